@@ -1,0 +1,430 @@
+"""Poses, the Path interface every curve family implements, and input validation.
+
+Every family (Dubins, clothoid, PH, and their 3D counterparts) returns objects of
+the :class:`Path` interface, so that safety tests, the coordinator and the
+environment never branch on the family. Each family module also exposes a
+:class:`Family` object, the hook through which the coordinator and the env's
+action codec build, shorten and lengthen that family's paths.
+
+Conventions: heading measured counter-clockwise from +x (azimuth in 3D), climb
+the flight-path angle (positive up); L = left = +1, R = right = -1.
+"""
+
+from __future__ import annotations
+
+import math
+from abc import ABC, abstractmethod
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+TWO_PI = 2.0 * math.pi
+
+
+class NoPathError(ValueError):
+    """The requested path does not exist (a word that has no solution for the
+    given radii, a length no parameter reaches, ...)."""
+
+
+# --------------------------------------------------------------------------- validation
+
+
+def check_finite(name: str, value: Any) -> float:
+    """Return ``value`` as a float, or raise ``ValueError`` naming ``name``."""
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a finite number, got {value!r}") from None
+    if not math.isfinite(v):
+        raise ValueError(f"{name} must be a finite number, got {value!r}")
+    return v
+
+
+def check_positive(name: str, value: Any) -> float:
+    """Return ``value`` as a float > 0, or raise ``ValueError`` naming ``name``."""
+    v = check_finite(name, value)
+    if v <= 0.0:
+        raise ValueError(f"{name} must be > 0, got {value!r}")
+    return v
+
+
+def check_array(name: str, value: Any, shape_tail: tuple[int, ...] | None = None) -> np.ndarray:
+    """Return ``value`` as a finite float array; ``shape_tail`` fixes trailing dims."""
+    try:
+        a = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be an array of numbers, got {value!r}") from None
+    if shape_tail is not None and a.shape[a.ndim - len(shape_tail):] != shape_tail:
+        raise ValueError(f"{name} must have shape (..., {', '.join(map(str, shape_tail))}), "
+                         f"got {a.shape}")
+    if not np.all(np.isfinite(a)):
+        raise ValueError(f"{name} must contain only finite numbers")
+    return a
+
+
+def mod2pi(a: float, snap: float = 1e-12) -> float:
+    """Map an angle to [0, 2 pi), snapping values within ``snap`` of 0 or 2 pi to 0.
+
+    Snapping avoids the spurious full loop that ``mod2pi(-1e-17) == 2 pi`` gives a
+    Dubins arc whose goal lies on the start circle (curves.md, pydubins pitfall).
+    """
+    r = math.fmod(a, TWO_PI)
+    if r < 0.0:
+        r += TWO_PI
+    if r < snap or TWO_PI - r < snap:
+        return 0.0
+    return r
+
+
+def mod2pi_array(a: np.ndarray, snap: float = 1e-12) -> np.ndarray:
+    """Vectorized :func:`mod2pi`."""
+    r = np.mod(a, TWO_PI)
+    return np.where((r < snap) | (TWO_PI - r < snap), 0.0, r)
+
+
+def wrap_pi(a):
+    """Map angles to [-pi, pi)."""
+    return (np.asarray(a) + math.pi) % TWO_PI - math.pi
+
+
+# --------------------------------------------------------------------------- poses
+
+
+@dataclass(frozen=True)
+class Pose2D:
+    """Planar pose: position and heading (rad, counter-clockwise from +x)."""
+
+    x: float
+    y: float
+    heading: float
+
+    def __post_init__(self) -> None:
+        for f in ("x", "y", "heading"):
+            object.__setattr__(self, f, check_finite(f"pose.{f}", getattr(self, f)))
+
+    def as_array(self) -> np.ndarray:
+        return np.array([self.x, self.y, self.heading])
+
+    def __iter__(self):
+        return iter((self.x, self.y, self.heading))
+
+
+@dataclass(frozen=True)
+class Pose3D:
+    """Spatial pose: position, heading (azimuth) and climb (flight-path angle), rad."""
+
+    x: float
+    y: float
+    z: float
+    heading: float
+    climb: float = 0.0
+
+    def __post_init__(self) -> None:
+        for f in ("x", "y", "z", "heading", "climb"):
+            object.__setattr__(self, f, check_finite(f"pose.{f}", getattr(self, f)))
+        if abs(self.climb) >= math.pi / 2:
+            raise ValueError(f"pose.climb must lie in (-pi/2, pi/2), got {self.climb!r}")
+
+    def as_array(self) -> np.ndarray:
+        return np.array([self.x, self.y, self.z, self.heading, self.climb])
+
+    def tangent(self) -> np.ndarray:
+        """Unit tangent (cos climb cos heading, cos climb sin heading, sin climb)."""
+        c = math.cos(self.climb)
+        return np.array([c * math.cos(self.heading), c * math.sin(self.heading),
+                         math.sin(self.climb)])
+
+    def __iter__(self):
+        return iter((self.x, self.y, self.z, self.heading, self.climb))
+
+
+def as_pose2d(p: Any, name: str = "pose") -> Pose2D:
+    """Accept a :class:`Pose2D` or any length-3 sequence ``(x, y, heading)``."""
+    if isinstance(p, Pose2D):
+        return p
+    try:
+        vals = [float(v) for v in p]
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a Pose2D or (x, y, heading), got {p!r}") from None
+    if len(vals) != 3:
+        raise ValueError(f"{name} must have 3 components (x, y, heading), got {len(vals)}")
+    try:
+        return Pose2D(*vals)
+    except ValueError as e:
+        raise ValueError(f"{name}: {e}") from None
+
+
+def as_pose3d(p: Any, name: str = "pose") -> Pose3D:
+    """Accept a :class:`Pose3D` or a sequence ``(x, y, z, heading[, climb])``."""
+    if isinstance(p, Pose3D):
+        return p
+    try:
+        vals = [float(v) for v in p]
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a Pose3D or (x, y, z, heading, climb), "
+                         f"got {p!r}") from None
+    if len(vals) not in (4, 5):
+        raise ValueError(f"{name} must have 5 components (x, y, z, heading, climb), "
+                         f"got {len(vals)}")
+    try:
+        return Pose3D(*vals)
+    except ValueError as e:
+        raise ValueError(f"{name}: {e}") from None
+
+
+def as_pose(p: Any, dim: int, name: str = "pose") -> Pose2D | Pose3D:
+    """:func:`as_pose2d` or :func:`as_pose3d` by ``dim``."""
+    return as_pose2d(p, name) if dim == 2 else as_pose3d(p, name)
+
+
+# --------------------------------------------------------------------------- limits
+
+
+@dataclass(frozen=True)
+class Limits:
+    """What a vehicle can fly, and the ranges the tunable parameters live in.
+
+    ``kappa_max`` bounds curvature (1/r_min). ``sigma_max`` bounds the curvature
+    rate of clothoid paths (default: ``kappa_max**2``, a turn-in over one radius
+    of arc). ``tau_max`` bounds torsion and ``climb_max`` the flight-path angle in
+    3D (``None``: unbounded). ``radius_max`` is the largest turn radius the
+    coordinator and the env's actions may pick (default ``20 / kappa_max``),
+    ``scale_max`` the largest PH tangent scaling (default 4).
+    """
+
+    kappa_max: float
+    sigma_max: float | None = None
+    tau_max: float | None = None
+    climb_max: float | None = None
+    radius_max: float | None = None
+    scale_max: float = 4.0
+
+    def __post_init__(self) -> None:
+        k = check_positive("kappa_max", self.kappa_max)
+        object.__setattr__(self, "kappa_max", k)
+        if self.sigma_max is None:
+            object.__setattr__(self, "sigma_max", k * k)
+        else:
+            object.__setattr__(self, "sigma_max", check_positive("sigma_max", self.sigma_max))
+        if self.tau_max is not None:
+            object.__setattr__(self, "tau_max", check_positive("tau_max", self.tau_max))
+        if self.climb_max is not None:
+            c = check_positive("climb_max", self.climb_max)
+            if c >= math.pi / 2:
+                raise ValueError(f"climb_max must lie in (0, pi/2), got {self.climb_max!r}")
+            object.__setattr__(self, "climb_max", c)
+        if self.radius_max is None:
+            object.__setattr__(self, "radius_max", 20.0 / k)
+        else:
+            rm = check_positive("radius_max", self.radius_max)
+            if rm < 1.0 / k:
+                raise ValueError(f"radius_max must be >= 1/kappa_max = {1.0 / k!r}, got {rm!r}")
+            object.__setattr__(self, "radius_max", rm)
+        sm = check_finite("scale_max", self.scale_max)
+        if sm <= 1.0:
+            raise ValueError(f"scale_max must be > 1, got {self.scale_max!r}")
+        object.__setattr__(self, "scale_max", sm)
+
+    @property
+    def r_min(self) -> float:
+        return 1.0 / self.kappa_max
+
+
+# --------------------------------------------------------------------------- paths
+
+
+class Path(ABC):
+    """A flyable-path candidate, parametrized by arc length ``s`` in ``[0, length]``.
+
+    Subclasses implement :attr:`length`, :meth:`pose`, :meth:`curvature` (and
+    :meth:`torsion` in 3D) and set ``dim``, ``kind`` and ``params``. Arc lengths
+    outside ``[0, length]`` are clipped to it; non-finite ones raise ``ValueError``.
+    """
+
+    dim: int = 2
+    kind: str = "path"
+    params: dict
+
+    @property
+    @abstractmethod
+    def length(self) -> float:
+        """Exact arc length."""
+
+    @abstractmethod
+    def _pose(self, s: np.ndarray) -> np.ndarray:
+        """Poses for clipped arc lengths ``s`` (1-D): (n, 3) in 2D, (n, 5) in 3D."""
+
+    @abstractmethod
+    def _curvature(self, s: np.ndarray) -> np.ndarray:
+        """Signed curvature in 2D (left positive), curvature magnitude in 3D."""
+
+    def _torsion(self, s: np.ndarray) -> np.ndarray:
+        return np.zeros_like(s)
+
+    # -- public, validated wrappers ------------------------------------------------
+
+    def _clip(self, s: Any) -> np.ndarray:
+        a = np.atleast_1d(np.asarray(s, dtype=float))
+        if a.ndim != 1:
+            a = a.ravel()
+        if not np.all(np.isfinite(a)):
+            raise ValueError("s must contain only finite arc lengths")
+        return np.clip(a, 0.0, self.length)
+
+    def pose(self, s: Any) -> np.ndarray:
+        """Poses at arc lengths ``s``: (n, 3) ``x, y, heading`` or (n, 5)
+        ``x, y, z, heading, climb``."""
+        return self._pose(self._clip(s))
+
+    def positions(self, s: Any) -> np.ndarray:
+        """Positions at arc lengths ``s``: (n, dim)."""
+        return self.pose(s)[:, : self.dim]
+
+    def curvature(self, s: Any) -> np.ndarray:
+        """Curvature at arc lengths ``s`` (2D: signed, left positive)."""
+        return self._curvature(self._clip(s))
+
+    def torsion(self, s: Any) -> np.ndarray:
+        """Torsion at arc lengths ``s`` (identically 0 for planar paths)."""
+        return self._torsion(self._clip(s))
+
+    @property
+    def max_curvature(self) -> float:
+        """max |kappa| over the path (subclasses give it in closed form where they can)."""
+        return float(np.max(np.abs(self.curvature(self.grid(4001)))))
+
+    @property
+    def max_torsion(self) -> float:
+        if self.dim == 2:
+            return 0.0
+        return float(np.max(np.abs(self.torsion(self.grid(4001)))))
+
+    @property
+    def max_climb(self) -> float:
+        """max |flight-path angle| (0 in 2D)."""
+        if self.dim == 2:
+            return 0.0
+        return float(np.max(np.abs(self.pose(self.grid(4001))[:, 4])))
+
+    @property
+    def start(self) -> np.ndarray:
+        return self.pose(0.0)[0]
+
+    @property
+    def end(self) -> np.ndarray:
+        return self.pose(self.length)[0]
+
+    def grid(self, n: int) -> np.ndarray:
+        """``n`` equally spaced arc lengths from 0 to ``length`` inclusive."""
+        return np.linspace(0.0, self.length, max(int(n), 2))
+
+    def is_flyable(self, limits: Limits, tol: float = 1e-9) -> bool:
+        """True when curvature (3D: torsion, climb) respect ``limits``."""
+        if self.max_curvature > limits.kappa_max * (1 + tol) + tol:
+            return False
+        if self.dim == 3:
+            if limits.tau_max is not None and self.max_torsion > limits.tau_max * (1 + tol) + tol:
+                return False
+            if limits.climb_max is not None and self.max_climb > limits.climb_max + tol:
+                return False
+        return True
+
+    def __repr__(self) -> str:
+        return f"<{type(self).__name__} kind={self.kind} length={self.length:.6g} {self.params}>"
+
+
+class PiecewisePath(Path):
+    """A path made of consecutive parts (arcs, lines, clothoids, sub-paths).
+
+    Evaluation groups the query arc lengths by part, so the cost is one
+    vectorized call per part, not a Python loop per pose.
+    """
+
+    def __init__(self, parts: Sequence[Path], kind: str, params: dict | None = None):
+        parts = [p for p in parts if p.length > 0.0] or list(parts[:1])
+        if not parts:
+            raise ValueError("parts must contain at least one path")
+        self.parts = tuple(parts)
+        self.dim = parts[0].dim
+        self.kind = kind
+        self.params = dict(params or {})
+        lengths = np.array([p.length for p in self.parts])
+        self._cum = np.concatenate([[0.0], np.cumsum(lengths)])
+        self._length = float(self._cum[-1])
+
+    @property
+    def length(self) -> float:
+        return self._length
+
+    def _split(self, s: np.ndarray) -> np.ndarray:
+        return np.clip(np.searchsorted(self._cum, s, side="right") - 1, 0, len(self.parts) - 1)
+
+    def _eval(self, s: np.ndarray, what: str, width: int | None) -> np.ndarray:
+        idx = self._split(s)
+        out = np.empty((s.size, width)) if width else np.empty(s.size)
+        for i in np.unique(idx):
+            m = idx == i
+            part = self.parts[i]
+            local = np.clip(s[m] - self._cum[i], 0.0, part.length)
+            out[m] = getattr(part, what)(local)
+        return out
+
+    def _pose(self, s):
+        return self._eval(s, "_pose", 3 if self.dim == 2 else 5)
+
+    def _curvature(self, s):
+        return self._eval(s, "_curvature", None)
+
+    def _torsion(self, s):
+        return self._eval(s, "_torsion", None)
+
+    @property
+    def max_curvature(self) -> float:
+        return max(p.max_curvature for p in self.parts)
+
+    @property
+    def max_torsion(self) -> float:
+        return max(p.max_torsion for p in self.parts)
+
+    @property
+    def max_climb(self) -> float:
+        return max(p.max_climb for p in self.parts)
+
+
+# --------------------------------------------------------------------------- families
+
+
+class Family(ABC):
+    """A curve family as the coordinator and the env's action codec see it.
+
+    ``words`` are the discrete shapes an action may pick (e.g. ``("LSL", "LSR",
+    "RSL", "RSR")``; empty for PH); ``param_names`` the continuous parameters
+    (e.g. ``("radius",)`` or ``("c0", "c5")``). ``build`` makes the path for given
+    parameters; ``shortest`` the shortest path the parameters can express;
+    ``lengthen`` a path of a prescribed length. All raise :class:`NoPathError`
+    when no such path exists and ``ValueError`` for bad input.
+    """
+
+    name: str
+    dim: int
+    words: tuple[str, ...] = ()
+    param_names: tuple[str, ...] = ()
+
+    @abstractmethod
+    def param_bounds(self, limits: Limits) -> dict[str, tuple[float, float]]:
+        """Range of each continuous parameter, e.g. ``{"radius": (r_min, r_max)}``."""
+
+    @abstractmethod
+    def build(self, start, goal, params: dict, limits: Limits) -> Path:
+        """The path with parameters ``params`` (``word`` plus ``param_names``)."""
+
+    @abstractmethod
+    def shortest(self, start, goal, limits: Limits) -> Path:
+        """The shortest flyable path that :meth:`build` can express."""
+
+    @abstractmethod
+    def lengthen(self, start, goal, length: float, limits: Limits,
+                 rtol: float = 1e-9) -> Path:
+        """A flyable path of length ``length`` (relative tolerance ``rtol``)."""

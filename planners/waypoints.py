@@ -1,0 +1,63 @@
+"""Intermediate waypoints (thesis sec. 5.2): where they go and the paths through them.
+
+A waypoint sits beside the chord from the current position to the target, at its
+midpoint, offset to the left (positive) or right (negative); in 3D it may also be
+raised or lowered. Its heading is the chord's azimuth, its climb zero, so that
+both legs are ordinary family paths. The env's waypoint action and the
+coordinator's replanning use these same functions, so a planned waypoint can be
+replayed as an action.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .base import Family, Limits, NoPathError, Path, PiecewisePath, as_pose, check_finite
+
+
+def waypoint_pose(start, goal, offset: float, dim: int = 2, vertical: float = 0.0) -> tuple:
+    """Pose of the waypoint ``offset`` to the left of the chord midpoint (and
+    ``vertical`` above it in 3D), heading along the chord."""
+    offset = check_finite("offset", offset)
+    vertical = check_finite("vertical", vertical)
+    a = as_pose(start, dim, "start").as_array()
+    b = as_pose(goal, dim, "goal").as_array()
+    chord = b[:2] - a[:2]
+    d = math.hypot(chord[0], chord[1])
+    heading = math.atan2(chord[1], chord[0]) if d > 1e-12 else float(a[2])
+    nx, ny = -math.sin(heading), math.cos(heading)
+    x = 0.5 * (a[0] + b[0]) + offset * nx
+    y = 0.5 * (a[1] + b[1]) + offset * ny
+    if dim == 2:
+        return (x, y, heading)
+    return (x, y, 0.5 * (a[2] + b[2]) + vertical, heading, 0.0)
+
+
+def triangle_area(p, q, r) -> float:
+    """Unsigned area of the triangle p, q, r (positions, 2D or 3D)."""
+    p, q, r = (np.asarray(v, dtype=float)[:3] for v in (p, q, r))
+    u, v = q - p, r - p
+    if u.size == 2:
+        return 0.5 * abs(u[0] * v[1] - u[1] * v[0])
+    return 0.5 * float(np.linalg.norm(np.cross(u, v)))
+
+
+def via(family: Family, start, waypoint, goal, params: dict | None, limits: Limits,
+        length: float | None = None) -> Path:
+    """Path ``start -> waypoint -> goal``: the first leg the family's shortest, the
+    second built from ``params`` or, when ``length`` is given, lengthened so that
+    the whole path has that length. Raises :class:`NoPathError` if a leg fails."""
+    leg1 = family.shortest(start, waypoint, limits)
+    if length is not None:
+        rest = float(length) - leg1.length
+        if rest <= 0.0:
+            raise NoPathError(f"the first leg to the waypoint is already {leg1.length:.6g} "
+                              f"long, more than the requested length {length:.6g}")
+        leg2 = family.lengthen(waypoint, goal, rest, limits)
+    else:
+        leg2 = family.build(waypoint, goal, params or {}, limits)
+    p = dict(leg2.params)
+    p["waypoint"] = tuple(float(v) for v in as_pose(waypoint, family.dim).as_array())
+    return PiecewisePath([leg1, leg2], kind=family.name, params=p)
