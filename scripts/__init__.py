@@ -1,1 +1,1 @@
-"""placeholder"""
+"""The ``unison`` command line, benchmarks and figure scripts."""
