@@ -1,0 +1,65 @@
+"""Command-line flags that describe an environment, shared by train, evaluate and render."""
+
+from __future__ import annotations
+
+import argparse
+from typing import Any
+
+FAMILIES_3D = ("dubins3d", "airplane", "ph3d")
+
+
+def add_env_arguments(p: argparse.ArgumentParser) -> None:
+    g = p.add_argument_group("environment")
+    g.add_argument("--family", default="dubins",
+                   choices=["dubins", "clothoid", "ph", "dubins3d", "airplane", "ph3d"],
+                   help="curve family (3D families imply --dim 3)")
+    g.add_argument("--threats", default="none", choices=["none", "known", "popup", "mixed"])
+    g.add_argument("--n-uavs", type=int, default=3)
+    g.add_argument("--n-threats", type=int, default=None,
+                   help="number of threats (default: the env's)")
+    g.add_argument("--action-mode", default="continuous", choices=["continuous", "discrete"])
+    g.add_argument("--initial-plan", default="planner", choices=["planner", "shortest"])
+    g.add_argument("--max-steps", type=int, default=None, help="episode limit (default: the env's)")
+    g.add_argument("--scenario", default=None,
+                   help="a scenario file (.toml/.json) or a named scenario; default: generated "
+                        "from the seed")
+
+
+def env_config(args: argparse.Namespace) -> dict[str, Any]:
+    """Keyword arguments for ``unison.envs.parallel_env`` from parsed flags (JSON-safe:
+    a scenario stays a name or a path, loaded by :func:`make_env_kwargs`)."""
+    if args.n_uavs < 1:
+        raise ValueError(f"--n-uavs must be >= 1, got {args.n_uavs}")
+    cfg: dict[str, Any] = {
+        "family": args.family,
+        "dim": 3 if args.family in FAMILIES_3D else 2,
+        "threats": args.threats,
+        "n_uavs": args.n_uavs,
+        "action_mode": args.action_mode,
+        "initial_plan": args.initial_plan,
+    }
+    if args.n_threats is not None:
+        cfg["n_threats"] = args.n_threats
+    if args.max_steps is not None:
+        cfg["max_steps"] = args.max_steps
+    if getattr(args, "scenario", None):
+        cfg["scenario"] = args.scenario
+    return cfg
+
+
+def make_env_kwargs(cfg: dict[str, Any]) -> dict[str, Any]:
+    """Turn a JSON-safe env config into ``parallel_env`` keyword arguments (loads
+    a scenario given by name or file)."""
+    kw = dict(cfg)
+    scen = kw.get("scenario")
+    if isinstance(scen, str):
+        from unison.planners import scenarios
+        from unison.planners.scenario import Scenario
+
+        if scen in scenarios.NAMES:
+            kw["scenario"] = scenarios.named(scen)
+        else:
+            kw["scenario"] = Scenario.load(scen)
+        kw["n_uavs"] = kw["scenario"].n_uavs
+        kw["dim"] = kw["scenario"].dim
+    return kw

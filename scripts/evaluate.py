@@ -1,0 +1,145 @@
+"""``unison evaluate``: policies on the same seeded scenarios, one table, one JSON, one plot.
+
+Each policy plays episodes ``seed, seed + 1, ..., seed + K - 1`` of the same env
+configuration, so every policy meets the same scenarios. Per episode: the
+arrival-time spread, collisions (steps with lost separation), intrusions (steps
+with a safety circle inside a threat), the path-length excess over the planner's
+reference (relative, mean over UAVs) and the return (mean over UAVs). The table
+gives means with 95 % intervals (Student t over episodes).
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .envargs import add_env_arguments, env_config, make_env_kwargs
+from .files import atomic_write_json
+
+METRICS = ("spread", "collisions", "intrusions", "length_excess", "return")
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    add_env_arguments(p)
+    g = p.add_argument_group("evaluation")
+    g.add_argument("--policy", action="append", default=None,
+                   help="'planner', 'random' or a run directory from 'unison train'; "
+                        "may be given several times (default: planner and random)")
+    g.add_argument("--episodes", type=int, default=20)
+    g.add_argument("--seed", type=int, default=0)
+    g.add_argument("--out", default=None, help="folder for results.json and results.png")
+
+
+def make_agent(spec: str, env: Any, seed: int):
+    from unison.agents import PlannerAgent, RandomAgent, SB3Agent
+
+    if spec == "planner":
+        return PlannerAgent(env)
+    if spec == "random":
+        return RandomAgent(seed=seed)
+    return SB3Agent(spec)
+
+
+def ci95(values) -> float:
+    """Half-width of the 95 % Student-t interval of the mean (0 for one value)."""
+    from scipy import stats
+
+    v = np.asarray(values, dtype=float)
+    if v.size < 2:
+        return 0.0
+    return float(stats.t.ppf(0.975, v.size - 1) * v.std(ddof=1) / math.sqrt(v.size))
+
+
+def episode_metrics(result: dict[str, Any]) -> dict[str, float]:
+    """The per-episode figures from :func:`unison.agents.base.run_episode`'s result."""
+    infos = result["infos"]
+    summary = next((i["summary"] for i in infos.values() if "summary" in i), None)
+    if summary is None:
+        raise RuntimeError("the env ended an episode without infos[agent]['summary']")
+    ref = summary["reference"]
+    lengths = np.asarray(summary["path_lengths"], dtype=float)
+    ref_len = np.asarray(ref["path_lengths"], dtype=float)
+    return {
+        "spread": float(summary["spread"]),
+        "collisions": float(summary["collisions"]),
+        "intrusions": float(summary["intrusions"]),
+        "length_excess": float(np.mean((lengths - ref_len) / ref_len)),
+        "return": float(np.mean(list(result["returns"].values()))),
+    }
+
+
+def evaluate(cfg: dict[str, Any], policies: list[str], episodes: int = 20, seed: int = 0,
+             ) -> dict[str, dict[str, Any]]:
+    """Run every policy on the same ``episodes`` seeded scenarios; returns
+    ``{policy: {metric_mean, metric_ci95, ..., episodes: [...]}}``."""
+    from unison.agents.base import run_episode
+    from unison.envs import parallel_env
+
+    if episodes < 1:
+        raise ValueError(f"episodes must be >= 1, got {episodes}")
+    kw = make_env_kwargs(cfg)
+    results: dict[str, dict[str, Any]] = {}
+    for spec in policies:
+        env = parallel_env(**kw)
+        agent = make_agent(spec, env, seed)
+        per_ep = [episode_metrics(run_episode(env, agent, seed=seed + k))
+                  for k in range(episodes)]
+        env.close()
+        name = spec if spec in ("planner", "random") else Path(spec).name
+        row: dict[str, Any] = {"policy": spec, "episodes": per_ep, "n_episodes": episodes}
+        for m in METRICS:
+            vals = [e[m] for e in per_ep]
+            row[f"{m}_mean"] = float(np.mean(vals))
+            row[f"{m}_ci95"] = ci95(vals)
+        results[name] = row
+    return results
+
+
+def format_table(results: dict[str, dict[str, Any]]) -> str:
+    head = f"{'policy':<16}" + "".join(f"{m:>24}" for m in METRICS)
+    lines = [head, "-" * len(head)]
+    for name, r in results.items():
+        cells = "".join(f"{r[m + '_mean']:>13.4g} ± {r[m + '_ci95']:<8.3g}" for m in METRICS)
+        lines.append(f"{name:<16}{cells}")
+    return "\n".join(lines)
+
+
+def bar_plot(results: dict[str, dict[str, Any]], path: str | Path) -> Path:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    names = list(results)
+    fig, axes = plt.subplots(1, len(METRICS), figsize=(3.2 * len(METRICS), 3.2))
+    for ax, m in zip(axes, METRICS):
+        means = [results[n][f"{m}_mean"] for n in names]
+        errs = [results[n][f"{m}_ci95"] for n in names]
+        ax.bar(names, means, yerr=errs, capsize=4, color="C0")
+        ax.set_title(m)
+        ax.tick_params(axis="x", rotation=30)
+    fig.tight_layout()
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    return path
+
+
+def run(args: argparse.Namespace) -> int:
+    cfg = env_config(args)
+    policies = args.policy or ["planner", "random"]
+    results = evaluate(cfg, policies, episodes=args.episodes, seed=args.seed)
+    print(format_table(results))
+    if args.out:
+        out = Path(args.out)
+        for row in results.values():
+            row["config"], row["seed"] = cfg, args.seed
+        atomic_write_json(out / "results.json", results)
+        bar_plot(results, out / "results.png")
+        print(f"wrote {out / 'results.json'} and {out / 'results.png'}")
+    return 0

@@ -1,0 +1,114 @@
+"""``unison train``: train a shared policy for every UAV with stable-baselines3.
+
+Writes into ``--out``: ``model.zip`` (final), ``config.json`` (env config, algorithm,
+seed, budget: what ``unison evaluate`` and :class:`unison.agents.SB3Agent` need),
+``checkpoints/model_<steps>_steps.zip`` (periodic, atomic) and ``tb/`` (TensorBoard).
+``--resume CHECKPOINT`` continues a run from a checkpoint up to ``--timesteps``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import re
+from pathlib import Path
+from typing import Any
+
+from .envargs import add_env_arguments, env_config, make_env_kwargs
+from .files import atomic_save_model, atomic_write_json
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    add_env_arguments(p)
+    g = p.add_argument_group("training")
+    g.add_argument("--algo", default="ppo", choices=["ppo", "sac"],
+                   help="PPO (default) or SAC (continuous actions only)")
+    g.add_argument("--timesteps", type=int, default=100_000, help="total agent-steps")
+    g.add_argument("--seed", type=int, default=0)
+    g.add_argument("--n-envs", type=int, default=4, help="env copies (each gives one "
+                   "sub-env per UAV)")
+    g.add_argument("--checkpoint-every", type=int, default=10_000,
+                   help="agent-steps between checkpoints")
+    g.add_argument("--resume", default=None, help="checkpoint .zip to continue from")
+    g.add_argument("--no-progress", action="store_true", help="no progress bar")
+    g.add_argument("--out", required=True, help="run directory")
+
+
+def make_vec_env(cfg: dict[str, Any], n_envs: int):
+    from unison.envs import parallel_env
+    from unison.envs.sb3 import ParallelVecEnv
+
+    kw = make_env_kwargs(cfg)
+    return ParallelVecEnv([lambda: parallel_env(**kw)] * n_envs)
+
+
+def _checkpoint_callback(out: Path, every: int, num_envs: int):
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    class AtomicCheckpoint(BaseCallback):
+        """Saves ``checkpoints/model_<steps>_steps.zip`` every ``every`` agent-steps."""
+
+        def __init__(self):
+            super().__init__()
+            self.next_at = every
+
+        def _on_step(self) -> bool:
+            if self.num_timesteps >= self.next_at:
+                atomic_save_model(self.model,
+                                  out / "checkpoints" / f"model_{self.num_timesteps}_steps.zip")
+                self.next_at += every
+            return True
+
+    return AtomicCheckpoint()
+
+
+def train(cfg: dict[str, Any], out: str | Path, *, algo: str = "ppo", timesteps: int = 100_000,
+          seed: int = 0, n_envs: int = 4, checkpoint_every: int = 10_000,
+          resume: str | None = None, progress_bar: bool = False,
+          algo_kwargs: dict | None = None):
+    """Train and save; returns the model. See the module docstring for the files."""
+    import stable_baselines3 as sb3
+
+    if timesteps < 1:
+        raise ValueError(f"timesteps must be >= 1, got {timesteps}")
+    if n_envs < 1:
+        raise ValueError(f"n_envs must be >= 1, got {n_envs}")
+    if checkpoint_every < 1:
+        raise ValueError(f"checkpoint_every must be >= 1, got {checkpoint_every}")
+    if algo == "sac" and cfg.get("action_mode") == "discrete":
+        raise ValueError("--algo sac needs --action-mode continuous")
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    venv = make_vec_env(cfg, n_envs)
+    venv.seed(seed)
+    cls = {"ppo": sb3.PPO, "sac": sb3.SAC}[algo]
+    done = 0
+    if resume:
+        m = re.search(r"_(\d+)_steps\.zip$", str(resume))
+        if not Path(resume).is_file():
+            raise ValueError(f"--resume: no checkpoint at {resume}")
+        model = cls.load(resume, env=venv, device="cpu")
+        done = int(m.group(1)) if m else model.num_timesteps
+    else:
+        kwargs = dict(algo_kwargs or {})
+        model = cls("MlpPolicy", venv, seed=seed, device="cpu", verbose=0,
+                    tensorboard_log=str(out / "tb"), **kwargs)
+    meta = {"env": cfg, "algo": algo, "seed": seed, "timesteps": timesteps, "n_envs": n_envs,
+            "algo_kwargs": algo_kwargs or {}, "format": 1}
+    atomic_write_json(out / "config.json", meta)
+    model.learn(total_timesteps=max(timesteps - done, 1), reset_num_timesteps=not resume,
+                callback=_checkpoint_callback(out, checkpoint_every, venv.num_envs),
+                progress_bar=progress_bar, tb_log_name=algo)
+    atomic_save_model(model, out / "model.zip")
+    venv.close()
+    return model
+
+
+def run(args: argparse.Namespace) -> int:
+    cfg = env_config(args)
+    train(cfg, args.out, algo=args.algo, timesteps=args.timesteps, seed=args.seed,
+          n_envs=args.n_envs, checkpoint_every=args.checkpoint_every, resume=args.resume,
+          progress_bar=not args.no_progress)
+    print(json.dumps({"model": str(Path(args.out) / "model.zip"),
+                      "config": str(Path(args.out) / "config.json")}))
+    return 0
