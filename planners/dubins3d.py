@@ -1,0 +1,465 @@
+"""3D Dubins paths: an initial arc into a plane, then a 2D Dubins word in it (thesis ch. 3).
+
+The thesis's construction (sec. 3.2-3.4) made well-posed as in curves.md ("3D
+Dubins"): an initial arc of radius r from the start pose, turning towards a
+unit normal n, ends where its position and tangent are coplanar with the goal
+position and tangent; the plane holding both is found by SVD; the planar
+manoeuvre is the 2D Dubins word of :mod:`unison.planners.dubins`, rebuilt in 3D.
+The length is thesis eq. 3.5.1, ``L = r a_i + L_2D``.
+
+Candidates for the initial arc are both signs of n times both roots of the
+coplanarity equation; :func:`path` keeps the shortest for one word,
+:func:`shortest` the shortest over every word. Coplanar input (in particular
+planar, constant-altitude input) takes the initial angle 0, so that it reduces
+exactly to 2D Dubins.
+
+No climb limit is imposed: :attr:`Path.max_climb` (closed form here, also
+``params["max_climb"]``) tells how steep a path gets; the Dubins airplane
+(:mod:`unison.planners.airplane`) is the family that bounds it.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import brentq
+
+from . import dubins
+from .base import (
+    TWO_PI,
+    Family,
+    Limits,
+    NoPathError,
+    Path,
+    PiecewisePath,
+    Pose3D,
+    as_pose3d,
+    check_array,
+    check_finite,
+    check_positive,
+    mod2pi,
+)
+
+CSC_WORDS: tuple[str, ...] = ("LSL", "RSR", "LSR", "RSL")
+
+# Below this, a determinant or a cross product counts as zero (relative to the
+# lengths involved): the configuration is then coplanar or collinear.
+_EPS = 1e-12
+
+
+# --------------------------------------------------------------------------- primitives
+
+
+def _unit(v: np.ndarray) -> np.ndarray:
+    return v / np.linalg.norm(v)
+
+
+def _tangent_poses(p: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """(n, 5) poses from positions (n, 3) and unit tangents (n, 3)."""
+    heading = np.arctan2(t[:, 1], t[:, 0])
+    climb = np.arcsin(np.clip(t[:, 2], -1.0, 1.0))
+    return np.column_stack([p, heading, climb])
+
+
+class Line3D(Path):
+    """Straight segment from ``point`` along the unit ``direction``, ``length`` long."""
+
+    dim = 3
+    kind = "line3d"
+
+    def __init__(self, point, direction, length: float):
+        self.point = check_array("point", point, (3,)).reshape(3)
+        d = check_array("direction", direction, (3,)).reshape(3)
+        nd = float(np.linalg.norm(d))
+        if nd < 1e-12:
+            raise ValueError("direction must be a non-zero 3-vector")
+        self.direction = d / nd
+        self._length = check_finite("length", length)
+        if self._length < 0.0:
+            raise ValueError(f"length must be >= 0, got {length!r}")
+        self.params = {}
+
+    @property
+    def length(self) -> float:
+        return self._length
+
+    def _pose(self, s):
+        p = self.point + s[:, None] * self.direction
+        return _tangent_poses(p, np.broadcast_to(self.direction, p.shape))
+
+    def _curvature(self, s):
+        return np.zeros_like(s)
+
+    @property
+    def max_curvature(self) -> float:
+        return 0.0
+
+    @property
+    def max_torsion(self) -> float:
+        return 0.0
+
+    @property
+    def max_climb(self) -> float:
+        return abs(math.asin(min(1.0, max(-1.0, float(self.direction[2])))))
+
+
+class Arc3D(Path):
+    """Circular arc in any plane: ``centre``, ``radius``, unit rotation ``axis``,
+    swept ``angle`` (rad, >= 0) counter-clockwise about the axis from ``start``.
+
+    ``p(s) = c + r (cos(s/r) u + sin(s/r) (k x u))``, ``u = (start - c)/r``;
+    curvature 1/r, torsion 0.
+    """
+
+    dim = 3
+    kind = "arc3d"
+
+    def __init__(self, centre, radius: float, axis, angle: float, start):
+        self.centre = check_array("centre", centre, (3,)).reshape(3)
+        self.radius = check_positive("radius", radius)
+        k = check_array("axis", axis, (3,)).reshape(3)
+        nk = float(np.linalg.norm(k))
+        if nk < 1e-12:
+            raise ValueError("axis must be a non-zero 3-vector")
+        self.axis = k / nk
+        self.angle = check_finite("angle", angle)
+        if self.angle < 0.0:
+            raise ValueError(f"angle must be >= 0, got {angle!r}")
+        p0 = check_array("start", start, (3,)).reshape(3)
+        u = p0 - self.centre
+        # Project out any axial component so the arc stays a circle of this radius.
+        u = u - (u @ self.axis) * self.axis
+        nu = float(np.linalg.norm(u))
+        if abs(nu - self.radius) > 1e-9 * max(1.0, self.radius):
+            raise ValueError(f"start must lie at distance radius={self.radius!r} from the "
+                             f"centre in the plane normal to axis, got {nu!r}")
+        self.u = u / nu
+        self.w = np.cross(self.axis, self.u)
+        self.params = {}
+
+    @classmethod
+    def from_pose(cls, point, tangent, radius: float, axis, angle: float) -> Arc3D:
+        """The arc leaving ``point`` along unit ``tangent`` (perpendicular to ``axis``);
+        its centre is ``point + r (k x t)``."""
+        p = check_array("point", point, (3,)).reshape(3)
+        k = _unit(check_array("axis", axis, (3,)).reshape(3))
+        t = check_array("tangent", tangent, (3,)).reshape(3)
+        t = _unit(t - (t @ k) * k)
+        r = check_positive("radius", radius)
+        return cls(p + r * np.cross(k, t), r, k, angle, p)
+
+    @property
+    def length(self) -> float:
+        return self.radius * self.angle
+
+    def _pose(self, s):
+        th = (s / self.radius)[:, None]
+        c, sn = np.cos(th), np.sin(th)
+        p = self.centre + self.radius * (c * self.u + sn * self.w)
+        t = -sn * self.u + c * self.w
+        return _tangent_poses(p, t)
+
+    def _curvature(self, s):
+        return np.full_like(s, 1.0 / self.radius)
+
+    @property
+    def max_curvature(self) -> float:
+        return 1.0 / self.radius
+
+    @property
+    def max_torsion(self) -> float:
+        return 0.0
+
+    @property
+    def max_climb(self) -> float:
+        # t_z(th) = -u_z sin th + w_z cos th: extremes at the ends or where d/dth = 0.
+        a, b = float(self.w[2]), -float(self.u[2])
+        cands = [0.0, self.angle]
+        th0 = math.atan2(b, a)
+        for th in (th0 + m * math.pi for m in range(-2, 5)):
+            if 0.0 <= th <= self.angle:
+                cands.append(th)
+        tz = max(abs(a * math.cos(th) + b * math.sin(th)) for th in cands)
+        return math.asin(min(1.0, tz))
+
+
+# --------------------------------------------------------------------------- construction
+
+
+@dataclass(frozen=True)
+class _Plane:
+    """The initial arc and the plane of the 2D manoeuvre for one candidate."""
+
+    angle: float            # initial arc angle a
+    normal: np.ndarray      # n, the initial turn direction (unit, perpendicular to ts)
+    point: np.ndarray       # p(a), end of the initial arc
+    tangent: np.ndarray     # t(a)
+    e1: np.ndarray          # plane frame: e1 along tf
+    e2: np.ndarray
+    plane_normal: np.ndarray
+    start2d: tuple[float, float, float]
+
+
+def _least_rotation_normal(ps, ts, pf, tf) -> np.ndarray | None:
+    """n perpendicular to ts that turns ts towards the plane of (pf, tf, ps) by the
+    least rotation (curves.md); ``None`` when everything is collinear."""
+    scale = max(1.0, float(np.linalg.norm(ps - pf)))
+    N0 = np.cross(tf, ps - pf)
+    if np.linalg.norm(N0) <= _EPS * scale:
+        N0 = np.cross(tf, ts)
+        if np.linalg.norm(N0) <= _EPS:
+            return None
+    N0 = _unit(N0)
+    s = float(ts @ N0)
+    perp = N0 - s * ts
+    if np.linalg.norm(perp) <= 1e-9:
+        # ts is the plane normal itself: any turn leaves it; turn towards tf.
+        perp = tf - (tf @ ts) * ts
+    sgn = -1.0 if s > 0.0 else 1.0  # sgn(0) = +1, numpy's sign(0) = 0 would zero n
+    return sgn * _unit(perp)
+
+
+def _initial_roots(ps, ts, pf, tf, n, r) -> list[float]:
+    """Roots a in [0, 2 pi) of f(a) = det[p(a) - pf, t(a), tf] = A cos a + B sin a
+    + C (1 - cos a) (curves.md, the coplanarity condition of thesis sec. 3.4)."""
+    d0 = ps - pf
+    A = float(np.linalg.det(np.array([d0, ts, tf])))
+    B = float(np.linalg.det(np.array([d0, n, tf])))
+    C = r * float(np.linalg.det(np.array([ts, n, tf])))
+    rho = math.hypot(A - C, B)
+    scale = max(1.0, float(np.linalg.norm(d0)), r)
+    if rho <= _EPS * scale:
+        return [0.0] if abs(C) <= _EPS * scale else []
+    q = -C / rho
+    if abs(q) > 1.0 + 1e-12:
+        return []
+    phi = math.atan2(B, A - C)
+    w = math.acos(max(-1.0, min(1.0, q)))
+    return sorted({mod2pi(phi + w), mod2pi(phi - w)})
+
+
+def _plane(ps, ts, pf, tf, n, a, r) -> _Plane:
+    """The plane holding p(a), t(a), pf and tf, with the 2D start in its frame."""
+    p1 = ps + r * math.sin(a) * ts + r * (1.0 - math.cos(a)) * n
+    t1 = _unit(math.cos(a) * ts + math.sin(a) * n)
+    d = p1 - pf
+    Ls = float(np.linalg.norm(d)) + TWO_PI * r
+    # SVD rather than a cross product: exact to 1e-14 also when |d| is tiny.
+    N = np.linalg.svd(np.array([d, Ls * t1, Ls * tf]))[2][2]
+    # Orient the plane upwards so that horizontal input keeps the 2D word's labels.
+    if N[2] < 0.0 or (N[2] == 0.0 and (N[1] < 0.0 or (N[1] == 0.0 and N[0] < 0.0))):
+        N = -N
+    e1 = _unit(tf - (tf @ N) * N)
+    e2 = np.cross(N, e1)
+    start2d = (float(d @ e1), float(d @ e2), math.atan2(float(t1 @ e2), float(t1 @ e1)))
+    return _Plane(a, n, p1, t1, e1, e2, N, start2d)
+
+
+def _planes(start: Pose3D, goal: Pose3D, r: float) -> list[tuple[tuple[int, int], _Plane]]:
+    """Every initial-arc candidate, keyed by (sign of n, root index)."""
+    ps, pf = start.as_array()[:3], goal.as_array()[:3]
+    ts, tf = start.tangent(), goal.tangent()
+    n = _least_rotation_normal(ps, ts, pf, tf)
+    scale = max(1.0, float(np.linalg.norm(ps - pf)), r)
+    if n is None:
+        n = _unit(np.cross(ts, [1.0, 0.0, 0.0]) if abs(ts[0]) < 0.9
+                  else np.cross(ts, [0.0, 1.0, 0.0]))
+        return [((1, 0), _plane(ps, ts, pf, tf, n, 0.0, r))]
+    if abs(float(np.linalg.det(np.array([ps - pf, ts, tf])))) <= _EPS * scale:
+        # Already coplanar: no initial arc, which makes planar input exactly 2D Dubins.
+        return [((1, 0), _plane(ps, ts, pf, tf, n, 0.0, r))]
+    out = []
+    for sgn in (1, -1):
+        for i, a in enumerate(_initial_roots(ps, ts, pf, tf, sgn * n, r)):
+            out.append(((sgn, i), _plane(ps, ts, pf, tf, sgn * n, a, r)))
+    return out
+
+
+class Dubins3DPath(PiecewisePath):
+    """Initial :class:`Arc3D` then the 2D word rebuilt from :class:`Line3D` and
+    :class:`Arc3D` parts; ``params``: word, radius/radii, initial_angle, normal,
+    plane_normal, branch, max_climb."""
+
+
+def _build(start: Pose3D, goal: Pose3D, word: str, radii: tuple[float, float],
+           key: tuple[int, int], pl: _Plane) -> Dubins3DPath:
+    p2d = dubins.path(pl.start2d, (0.0, 0.0, 0.0), word, radii=radii)
+    r0 = radii[0]
+    ps, pf = start.as_array()[:3], goal.as_array()[:3]
+    ts = start.tangent()
+    parts: list[Path] = []
+    if pl.angle > 0.0:
+        parts.append(Arc3D.from_pose(ps, ts, r0, np.cross(ts, pl.normal), pl.angle))
+    # The 2D parts through the Path interface only: start pose and signed curvature.
+    for part in getattr(p2d, "parts", (p2d,)):
+        x, y, h = part.pose(0.0)[0]
+        point = pf + x * pl.e1 + y * pl.e2
+        tangent = math.cos(h) * pl.e1 + math.sin(h) * pl.e2
+        k = float(part.curvature(0.0)[0])
+        if k == 0.0:
+            parts.append(Line3D(point, tangent, part.length))
+        else:
+            rad = 1.0 / abs(k)
+            parts.append(Arc3D.from_pose(point, tangent, rad, math.copysign(1.0, k)
+                                         * pl.plane_normal, part.length / rad))
+    params = {"word": word, "radius": r0, "radii": tuple(radii),
+              "initial_angle": pl.angle, "normal": tuple(pl.normal.tolist()),
+              "plane_normal": tuple(pl.plane_normal.tolist()), "branch": key,
+              "length_2d": p2d.length}
+    path_ = Dubins3DPath(parts, kind="dubins3d", params=params)
+    path_.params["max_climb"] = path_.max_climb
+    return path_
+
+
+def _radii(radius, radii) -> tuple[float, float]:
+    if radii is not None:
+        try:
+            r0, r1 = radii
+        except (TypeError, ValueError):
+            raise ValueError(f"radii must be a pair (r_start, r_finish), got {radii!r}") from None
+        return check_positive("radii[0]", r0), check_positive("radii[1]", r1)
+    if radius is None:
+        raise ValueError("radius or radii must be given")
+    r = check_positive("radius", radius)
+    return r, r
+
+
+def _check_word(word: str, words: tuple[str, ...]) -> str:
+    if word not in words:
+        raise ValueError(f"word must be one of {words}, got {word!r}")
+    return word
+
+
+def path(start, goal, word: str, radius: float | None = None,
+         radii: tuple[float, float] | None = None,
+         branch: tuple[int, int] | None = None) -> Dubins3DPath:
+    """The 3D Dubins path of ``word``: initial arc of radius ``radii[0]`` (or
+    ``radius``) into the plane of the goal, then the 2D ``word`` in it.
+
+    Of the initial-arc candidates (both signs of n times both roots) the
+    shortest for which the word exists is returned, or the one named by
+    ``branch = (sign of n, root index)``. Length: thesis eq. 3.5.1.
+    Raises :class:`NoPathError` when the word exists for no candidate.
+    """
+    a, b = as_pose3d(start, "start"), as_pose3d(goal, "goal")
+    _check_word(word, tuple(dubins.WORDS))
+    rr = _radii(radius, radii)
+    best: Dubins3DPath | None = None
+    for key, pl in _planes(a, b, rr[0]):
+        if branch is not None and key != tuple(branch):
+            continue
+        try:
+            p = _build(a, b, word, rr, key, pl)
+        except NoPathError:
+            continue
+        if best is None or p.length < best.length:
+            best = p
+    if best is None:
+        where = f"branch {branch}" if branch is not None else "any initial-arc candidate"
+        raise NoPathError(f"word {word} has no 3D Dubins path with radii {rr} for {where}")
+    return best
+
+
+def shortest(start, goal, radius: float,
+             words: tuple[str, ...] | None = None) -> Dubins3DPath:
+    """The shortest 3D Dubins path over every initial-arc candidate and every
+    word in ``words`` (default: all of ``dubins.WORDS``)."""
+    words = tuple(dubins.WORDS) if words is None else tuple(words)
+    for w in words:
+        _check_word(w, tuple(dubins.WORDS))
+    a, b = as_pose3d(start, "start"), as_pose3d(goal, "goal")
+    r = check_positive("radius", radius)
+    best: Dubins3DPath | None = None
+    for key, pl in _planes(a, b, r):
+        for w in words:
+            try:
+                p = _build(a, b, w, (r, r), key, pl)
+            except NoPathError:
+                continue
+            if best is None or p.length < best.length:
+                best = p
+    if best is None:
+        raise NoPathError(f"no 3D Dubins path of words {words} with radius {r}")
+    return best
+
+
+# --------------------------------------------------------------------------- family
+
+
+def _word_length(a: Pose3D, b: Pose3D, word: str, r: float, key) -> float:
+    try:
+        return path(a, b, word, radius=r, branch=key).length
+    except NoPathError:
+        return math.nan
+
+
+class Dubins3DFamily(Family):
+    """The 3D Dubins family for the coordinator and the env: CSC words, radius
+    in ``[r_min, radius_max]``; lengthening by bracketing + brentq on the radius,
+    per word and per initial-arc branch (a word's length jumps when an arc wraps,
+    so the shortest path's length is not a function to bisect)."""
+
+    name = "dubins3d"
+    dim = 3
+    words = CSC_WORDS
+    param_names = ("radius",)
+    n_grid: int = 40
+
+    def param_bounds(self, limits: Limits) -> dict[str, tuple[float, float]]:
+        return {"radius": (limits.r_min, limits.radius_max)}
+
+    def _radius(self, params: dict, limits: Limits) -> float:
+        r = check_positive("params['radius']", params.get("radius", limits.r_min))
+        lo, hi = limits.r_min, limits.radius_max
+        if not lo * (1 - 1e-12) <= r <= hi * (1 + 1e-12):
+            raise ValueError(f"params['radius'] must lie in [{lo!r}, {hi!r}], got {r!r}")
+        return min(max(r, lo), hi)
+
+    def build(self, start, goal, params: dict, limits: Limits) -> Path:
+        if not isinstance(params, dict) or "word" not in params:
+            raise ValueError(f"params must be a dict with a 'word', got {params!r}")
+        word = _check_word(params["word"], self.words)
+        return path(start, goal, word, radius=self._radius(params, limits))
+
+    def shortest(self, start, goal, limits: Limits) -> Path:
+        return shortest(start, goal, limits.r_min, words=self.words)
+
+    def lengthen(self, start, goal, length: float, limits: Limits,
+                 rtol: float = 1e-9) -> Path:
+        a, b = as_pose3d(start, "start"), as_pose3d(goal, "goal")
+        target = check_positive("length", length)
+        rtol = check_positive("rtol", rtol)
+        radii = np.geomspace(limits.r_min, limits.radius_max, self.n_grid)
+        best: Path | None = None
+        keys = [k for k, _ in _planes(a, b, limits.r_min)]
+        keys = sorted(set(keys) | {(1, 0), (1, 1), (-1, 0), (-1, 1)})
+        for w in self.words:
+            for key in keys:
+                vals = np.array([_word_length(a, b, w, r, key) for r in radii]) - target
+                for i in range(len(radii) - 1):
+                    f0, f1 = vals[i], vals[i + 1]
+                    if not (np.isfinite(f0) and np.isfinite(f1)) or f0 * f1 > 0.0:
+                        continue
+                    if f0 == 0.0:
+                        r_star = radii[i]
+                    else:
+                        r_star = brentq(lambda r, w=w, key=key: _word_length(a, b, w, r, key)
+                                        - target, radii[i], radii[i + 1], xtol=1e-14,
+                                        rtol=4 * np.finfo(float).eps, maxiter=200)
+                    try:
+                        p = path(a, b, w, radius=r_star, branch=key)
+                    except NoPathError:
+                        continue
+                    if abs(p.length - target) <= rtol * target:
+                        if best is None or p.params["radius"] < best.params["radius"]:
+                            best = p
+                        break
+        if best is None:
+            raise NoPathError(f"no {self.name} path of length {target:.6g} with a radius in "
+                              f"[{limits.r_min:.6g}, {limits.radius_max:.6g}]")
+        return best
+
+
+FAMILY = Dubins3DFamily()
