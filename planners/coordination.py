@@ -1,0 +1,688 @@
+"""The analytical coordinator: equal-length, flyable, safe paths (thesis algorithms 4.4, 5.3).
+
+:func:`plan` takes a :class:`~unison.planners.scenario.Scenario` and a curve family
+and returns a :class:`Plan`. The method is the thesis's, made explicit:
+
+1. a flyable path per UAV, the family's shortest (sec. 4.1);
+2. the reference: the longest of them, eq. 4.3.2; every other path is lengthened
+   to it by its family's own parameter, eq. 4.3.3 (:meth:`Family.lengthen`);
+3. the safety test (eqs. 4.2.1, 4.2.5 and the threat test 5.1.1, all decided by
+   :func:`unison.planners.safety.check`);
+4. replanning of the UAVs that conflict, and only those (sec. 5.2): the next word
+   at the same length (for a word-less family such as PH, the next tangent-scaling
+   direction), then an intermediate waypoint on the side whose triangle with the
+   start and the target has the smaller area, at least one safety radius clear of
+   the threat; a replanned path that must be longer than the reference becomes the
+   new reference (every other path is re-lengthened); when no single UAV can be
+   replanned, the common length grows, i.e. every turn radius grows (step vii of
+   algorithm 4.4);
+5. repeat from 3 until safe or ``max_iterations``.
+
+Unequal speeds (a generalization the thesis does not make): equal arrival *time*
+T means ``length_i = speed_i * T``; the reference is the UAV with the largest
+shortest time ``min_length_i / speed_i``, and the separation test is made at equal
+time (each path re-parametrized by time before the safety module sees it).
+
+Pop-up threats (``known=False``) are not known to the planner: it plans around
+known threats only; the environment reveals the others in flight.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from scipy.optimize import brentq
+
+from . import safety as _safety
+from .base import Family, Limits, NoPathError, Path
+from .families import get_family
+from .waypoints import via, waypoint_pose
+
+__all__ = ["Plan", "PlanConfig", "plan"]
+
+
+# --------------------------------------------------------------------------- config / result
+
+
+@dataclass(frozen=True)
+class PlanConfig:
+    """Bounds and knobs of the coordinator.
+
+    ``max_iterations`` bounds the test-replan loop; ``rtol`` is the relative
+    tolerance of equal lengths (times); ``growth`` the factor by which the common
+    arrival time grows when no conflicting UAV can be replanned, at most
+    ``max_growths`` times; ``scan_points`` the grid on which a word's parameter is
+    scanned to bracket a length; ``waypoint_fractions`` where pair-conflict
+    waypoints go, as fractions of the offset at which the two straight chords to
+    and from the waypoint alone have the reference length.
+    """
+
+    max_iterations: int = 40
+    rtol: float = 1e-9
+    growth: float = 1.12
+    max_growths: int = 10
+    scan_points: int = 25
+    waypoint_fractions: tuple[float, ...] = (0.3, 0.55, 0.8)
+    threat_margins: tuple[float, ...] = (0.0, 1.0, 2.5)
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.max_iterations, int) or self.max_iterations < 1:
+            raise ValueError(f"max_iterations must be an integer >= 1, got {self.max_iterations!r}")
+        if not (isinstance(self.rtol, float | int) and 0.0 < self.rtol <= 1e-3):
+            raise ValueError(f"rtol must lie in (0, 1e-3], got {self.rtol!r}")
+        if not (isinstance(self.growth, float | int) and 1.0 < self.growth <= 2.0):
+            raise ValueError(f"growth must lie in (1, 2], got {self.growth!r}")
+        if not isinstance(self.max_growths, int) or self.max_growths < 0:
+            raise ValueError(f"max_growths must be an integer >= 0, got {self.max_growths!r}")
+        if not isinstance(self.scan_points, int) or self.scan_points < 3:
+            raise ValueError(f"scan_points must be an integer >= 3, got {self.scan_points!r}")
+        if not self.waypoint_fractions or not all(0.0 < f < 1.0 for f in self.waypoint_fractions):
+            raise ValueError("waypoint_fractions must be a non-empty tuple of numbers in (0, 1), "
+                             f"got {self.waypoint_fractions!r}")
+        if not all(m >= 0.0 for m in self.threat_margins):
+            raise ValueError(f"threat_margins must be numbers >= 0, got {self.threat_margins!r}")
+
+
+@dataclass(frozen=True)
+class Plan:
+    """A coordinated plan.
+
+    ``paths`` in the order of ``scenario.uavs``; ``length`` the common length (with
+    unequal speeds: the reference UAV's length, see ``lengths``); ``arrival_time``
+    the common arrival time ``length_i / speed_i``; ``ok`` is True only when every
+    path is flyable, of equal time to ``rtol`` and the final safety test passed;
+    otherwise ``reason`` says what still fails. ``report`` holds per-UAV params
+    and lengths, per-pair separations and crossing figures, threat clearances,
+    the replanning steps taken and the iteration count; ``safety`` is the final
+    :class:`~unison.planners.safety.SafetyReport`.
+    """
+
+    paths: tuple[Path, ...]
+    family: str
+    length: float
+    arrival_time: float
+    ok: bool
+    reason: str
+    report: dict = field(repr=False)
+    safety: Any = field(repr=False)
+    arrival_times: tuple[float, ...] = ()
+    lengths: tuple[float, ...] = ()
+
+
+# --------------------------------------------------------------------------- options
+
+
+@dataclass(frozen=True)
+class _Option:
+    """One way to realize a UAV's path at a prescribed length.
+
+    ``auto``: :meth:`Family.lengthen` (the family picks the word); ``word``: the
+    given word (or, for word-less families, the tangent-scaling direction
+    ``active``) with its parameters solved for the length; ``waypoint``: through
+    :func:`waypoint_pose` ``(offset, vertical)`` via :func:`via`.
+    """
+
+    kind: str
+    word: str | None = None
+    active: tuple[str, ...] = ()
+    offset: float = 0.0
+    vertical: float = 0.0
+
+    def describe(self) -> dict:
+        if self.kind == "auto":
+            return {"kind": "auto"}
+        if self.kind == "word":
+            return {"kind": "word", "word": self.word, "active": list(self.active)}
+        return {"kind": "waypoint", "offset": self.offset, "vertical": self.vertical}
+
+
+_AUTO = _Option("auto")
+
+
+class _TimePath(Path):
+    """``path`` parametrized by time at ``speed``, so that the safety module's
+    equal-arc-length test becomes an equal-time test for unequal speeds."""
+
+    def __init__(self, path: Path, speed: float):
+        self.base, self.speed = path, float(speed)
+        self.dim, self.kind, self.params = path.dim, path.kind, path.params
+
+    @property
+    def length(self) -> float:
+        return self.base.length / self.speed
+
+    def _pose(self, s):
+        return self.base.pose(s * self.speed)
+
+    def _curvature(self, s):
+        return self.base.curvature(s * self.speed)
+
+    def _torsion(self, s):
+        return self.base.torsion(s * self.speed)
+
+
+@dataclass
+class _UAVState:
+    """The coordinator's working record of one UAV."""
+
+    start: Any
+    goal: Any
+    limits: Limits
+    speed: float
+    radius: float
+    dim: int
+    shortest: Path | None = None
+    option: _Option = _AUTO
+    path: Path | None = None
+    tried: set = field(default_factory=set)
+    min_cache: dict = field(default_factory=dict)
+    replans: int = 0
+
+
+# --------------------------------------------------------------------------- the planner
+
+
+class _Coordinator:
+    def __init__(self, scenario, family: Family, cfg: PlanConfig):
+        self.sc, self.fam, self.cfg = scenario, family, cfg
+        self.known = tuple(t for t in scenario.threats if getattr(t, "known", True))
+        self.known_index = [i for i, t in enumerate(scenario.threats) if getattr(t, "known", True)]
+        self.bounds: dict[int, dict] = {}
+        self.steps: list[dict] = []
+        self.family_calls = 0
+        self.safety_checks = 0
+        self.u: list[_UAVState] = []
+        for uav in scenario.uavs:
+            self.u.append(_UAVState(start=uav.start, goal=uav.target, limits=uav.limits,
+                                    speed=float(uav.speed), radius=float(uav.safety_radius),
+                                    dim=scenario.dim))
+        self.equal_speeds = len({u.speed for u in self.u}) <= 1
+
+    # -- realizing one option at one length --------------------------------------------
+
+    def _within(self, got: float, want: float) -> bool:
+        return abs(got - want) <= self.cfg.rtol * want
+
+    def _flyable(self, p: Path, u: _UAVState) -> Path:
+        if not p.is_flyable(u.limits):
+            raise NoPathError(f"the {p.kind} path is not flyable (max curvature "
+                              f"{p.max_curvature:.6g} > {u.limits.kappa_max:.6g})")
+        return p
+
+    def _shortest(self, u: _UAVState, a, b) -> Path:
+        self.family_calls += 1
+        return self.fam.shortest(a, b, u.limits)
+
+    def min_length(self, u: _UAVState, opt: _Option) -> float:
+        """The shortest length ``opt`` can realize (inf when it cannot)."""
+        if opt in u.min_cache:
+            return u.min_cache[opt]
+        m = math.inf
+        try:
+            if opt.kind == "auto":
+                m = u.shortest.length if u.shortest is not None else math.inf
+            elif opt.kind == "waypoint":
+                wp = waypoint_pose(u.start, u.goal, opt.offset, u.dim, opt.vertical)
+                m = self._shortest(u, u.start, wp).length + self._shortest(u, wp, u.goal).length
+            else:
+                lengths = self._scan(u, opt)[1]
+                if np.any(np.isfinite(lengths)):
+                    m = float(np.nanmin(lengths))
+        except (NoPathError, ValueError):
+            m = math.inf
+        u.min_cache[opt] = m
+        return m
+
+    def realize(self, u: _UAVState, opt: _Option, length: float) -> Path:
+        """The path of ``opt`` with length ``length`` (rtol); NoPathError if none."""
+        if opt.kind == "auto":
+            if u.shortest is None:
+                raise NoPathError("the family has no path from start to target")
+            if self._within(u.shortest.length, length):
+                return u.shortest
+            if length < u.shortest.length:
+                raise NoPathError(f"length {length:.9g} is below the shortest "
+                                  f"{u.shortest.length:.9g}")
+            self.family_calls += 1
+            p = self.fam.lengthen(u.start, u.goal, length, u.limits, self.cfg.rtol)
+        elif opt.kind == "word":
+            p = self._solve_word(u, opt, length)
+        else:
+            wp = waypoint_pose(u.start, u.goal, opt.offset, u.dim, opt.vertical)
+            leg2 = self._shortest(u, wp, u.goal)
+            leg1 = self._shortest(u, u.start, wp)
+            m = leg1.length + leg2.length
+            self.family_calls += 1
+            if self._within(m, length):
+                p = via(self.fam, u.start, wp, u.goal, dict(leg2.params), u.limits)
+            elif length < m:
+                raise NoPathError(f"length {length:.9g} is below the {m:.9g} of the "
+                                  "shortest path through the waypoint")
+            else:
+                p = via(self.fam, u.start, wp, u.goal, None, u.limits, length=length)
+            p.params["waypoint_offset"] = float(opt.offset)
+            if u.dim == 3:
+                p.params["waypoint_vertical"] = float(opt.vertical)
+        if not self._within(p.length, length):
+            raise NoPathError(f"the family returned length {p.length:.12g} for "
+                              f"{length:.12g}, outside rtol {self.cfg.rtol:g}")
+        return self._flyable(p, u)
+
+    # -- one word, its parameters solved for a length (eq. 4.3.3) -----------------------
+
+    def _param_bounds(self, u: _UAVState) -> dict:
+        key = id(u)
+        if key not in self.bounds:
+            self.bounds[key] = self.fam.param_bounds(u.limits)
+        return self.bounds[key]
+
+    def _params(self, u: _UAVState, opt: _Option, t: float) -> dict:
+        """Parameters at ray position ``t`` in [0, 1]: the active ones move from their
+        lower to their upper bound (log-uniformly, as the env's actions map them),
+        the others stay at their lower bound (the tightest turns)."""
+        out: dict[str, Any] = {} if opt.word is None else {"word": opt.word}
+        for name, (lo, hi) in self._param_bounds(u).items():
+            if name in opt.active:
+                out[name] = lo * (hi / lo) ** t if lo > 0.0 else lo + (hi - lo) * t
+            else:
+                out[name] = lo
+        return out
+
+    def _build_length(self, u: _UAVState, opt: _Option, t: float) -> float:
+        self.family_calls += 1
+        try:
+            p = self.fam.build(u.start, u.goal, self._params(u, opt, t), u.limits)
+        except (NoPathError, ValueError):
+            return math.nan
+        return p.length if p.is_flyable(u.limits) else math.nan
+
+    def _scan(self, u: _UAVState, opt: _Option) -> tuple[np.ndarray, np.ndarray]:
+        key = ("scan", opt)
+        if key not in u.min_cache:
+            ts = np.linspace(0.0, 1.0, self.cfg.scan_points)
+            u.min_cache[key] = (ts, np.array([self._build_length(u, opt, t) for t in ts]))
+        return u.min_cache[key]
+
+    def _solve_word(self, u: _UAVState, opt: _Option, length: float) -> Path:
+        """Bracket ``length`` on the scanned ray and solve with Brent, per bracket:
+        a word's length jumps where an arc wraps (curves.md), so a sign change
+        across a jump is rejected by the final length check and the next bracket
+        is tried."""
+        ts, ls = self._scan(u, opt)
+        for k in range(len(ts) - 1):
+            la, lb = ls[k], ls[k + 1]
+            if not (np.isfinite(la) and np.isfinite(lb)) or (la - length) * (lb - length) > 0:
+                continue
+
+            def f(t: float) -> float:
+                v = self._build_length(u, opt, t)
+                if not np.isfinite(v):
+                    raise NoPathError("the word ceased to exist inside the bracket")
+                return v - length
+
+            try:
+                t = ts[k] if la == length else brentq(f, ts[k], ts[k + 1], xtol=1e-15,
+                                                      rtol=4 * np.finfo(float).eps, maxiter=200)
+                self.family_calls += 1
+                p = self.fam.build(u.start, u.goal, self._params(u, opt, t), u.limits)
+            except (NoPathError, ValueError, RuntimeError):
+                continue
+            if self._within(p.length, length):
+                return p
+        raise NoPathError(f"no parameter of {opt.describe()} reaches length {length:.9g}")
+
+    # -- candidate options for a conflicting UAV -----------------------------------------
+
+    def _word_options(self) -> list[_Option]:
+        names = tuple(self.fam.param_names)
+        if self.fam.words:
+            return [_Option("word", word=w, active=names) for w in self.fam.words]
+        rays = [names] + ([(n,) for n in names] if len(names) > 1 else [])
+        return [_Option("word", active=r) for r in rays]
+
+    def _chord(self, u: _UAVState):
+        a = np.array(list(u.start), dtype=float)
+        b = np.array(list(u.goal), dtype=float)
+        chord = b[:2] - a[:2]
+        d = float(np.hypot(*chord))
+        heading = math.atan2(chord[1], chord[0]) if d > 1e-12 else float(a[u.dim])
+        n = np.array([-math.sin(heading), math.cos(heading)])
+        return a, b, d, n
+
+    def _threat_waypoints(self, u: _UAVState, threat) -> list[_Option]:
+        """Waypoints beside ``threat`` (thesis sec. 5.2): on each side of the chord,
+        the offset that puts the waypoint one safety radius (plus a margin) beyond
+        the threat's farthest extent; the side with the smaller triangle (start,
+        waypoint, target), i.e. the smaller |offset|, first."""
+        a, b, d, n = self._chord(u)
+        mid = 0.5 * (a[:2] + b[:2])
+        lo, hi = (np.asarray(v, dtype=float) for v in threat.aabb())
+        corners = np.array([[lo[0], lo[1]], [lo[0], hi[1]], [hi[0], lo[1]], [hi[0], hi[1]]])
+        proj = (corners - mid) @ n
+        r = u.radius
+        opts = []
+        for m in self.cfg.threat_margins:
+            extra = m * max(r, u.limits.r_min)
+            opts.append(_Option("waypoint", offset=float(proj.max() + r + extra)))
+            opts.append(_Option("waypoint", offset=float(proj.min() - r - extra)))
+        opts.sort(key=lambda o: abs(o.offset))
+        if u.dim == 3:
+            zmid = 0.5 * (a[2] + b[2])
+            for m in self.cfg.threat_margins[:2]:
+                extra = m * max(r, u.limits.r_min)
+                vs = [float(hi[2] - zmid + r + extra), float(lo[2] - zmid - r - extra)]
+                opts += [_Option("waypoint", vertical=v) for v in sorted(vs, key=abs)]
+        return opts
+
+    def _spread_waypoints(self, u: _UAVState, length: float, side: float) -> list[_Option]:
+        """Waypoints at fractions of the offset h at which start -> waypoint -> target
+        as two straight chords would be ``length`` long, on ``side`` first."""
+        _, _, d, _ = self._chord(u)
+        h = 0.5 * math.sqrt(max(length * length - d * d, 0.0))
+        h = max(h, u.radius, u.limits.r_min)
+        side = 1.0 if side >= 0.0 else -1.0
+        return ([_Option("waypoint", offset=side * f * h) for f in self.cfg.waypoint_fractions]
+                + [_Option("waypoint", offset=-side * f * h) for f in self.cfg.waypoint_fractions])
+
+    def _side_away(self, u: _UAVState, point: np.ndarray) -> float:
+        a, _, _, n = self._chord(u)
+        return -float(np.sign((np.asarray(point[:2]) - a[:2]) @ n) or 1.0)
+
+    # -- acceptance ----------------------------------------------------------------------
+
+    def _acceptable(self, i: int, p: Path, partner: int | None) -> bool:
+        """Clear of every known threat and, if given, safe against ``partner``."""
+        u = self.u[i]
+        paths, radii = [self._for_safety(p, u)], [u.radius]
+        if partner is not None and self.u[partner].path is not None:
+            paths.append(self._for_safety(self.u[partner].path, self.u[partner]))
+            radii.append(self.u[partner].radius)
+        self.safety_checks += 1
+        rep = _safety.check(paths, radii, self.known, known_only=True)
+        for c in rep.conflicts():
+            if hasattr(c, "threat_index"):
+                if c.uav == 0:
+                    return False
+            else:
+                return False
+        return True
+
+    def _for_safety(self, p: Path, u: _UAVState) -> Path:
+        return p if self.equal_speeds else _TimePath(p, u.speed)
+
+    def try_replan(self, i: int, cands: list[_Option], T: float, partner: int | None,
+                   reason: str, it: int) -> float | None:
+        """Give UAV ``i`` the first untried candidate that is acceptable at length
+        ``speed * T``; failing that, the acceptable candidate with the smallest own
+        shortest length, which then raises the common time. Returns the new common
+        time, or None when no candidate works."""
+        u = self.u[i]
+        L = u.speed * T
+        longer = []
+        for opt in cands:
+            if opt in u.tried or opt == u.option:
+                continue
+            u.tried.add(opt)
+            m = self.min_length(u, opt)
+            if not math.isfinite(m):
+                continue
+            if m > L * (1 + self.cfg.rtol):
+                longer.append((m, opt))
+                continue
+            try:
+                p = self.realize(u, opt, L)
+            except (NoPathError, ValueError):
+                continue
+            if self._acceptable(i, p, partner):
+                self._adopt(i, opt, p, reason, it)
+                return T
+        for m, opt in sorted(longer, key=lambda x: x[0]):
+            try:
+                p = self.realize(u, opt, m)
+            except (NoPathError, ValueError):
+                continue
+            if self._acceptable(i, p, partner):
+                self._adopt(i, opt, p, reason + "; it becomes the reference", it)
+                return m / u.speed
+        return None
+
+    def _adopt(self, i: int, opt: _Option, p: Path, reason: str, it: int) -> None:
+        u = self.u[i]
+        u.option, u.path = opt, p
+        u.replans += 1
+        self.steps.append({"iteration": it, "uav": i, "action": opt.kind,
+                           "option": opt.describe(), "reason": reason})
+
+    # -- the loop (algorithms 4.4 / 5.3) ----------------------------------------------------
+
+    def realize_all(self, T: float, it: int) -> tuple[float, list[int]]:
+        """Every UAV's path at length ``speed * T``; a UAV whose option cannot reach
+        it takes the next option (the other words, then spread waypoints). Returns
+        the common time (raised when a replanned UAV needs more) and the UAVs that
+        have no path at all."""
+        failed = []
+        for i, u in enumerate(self.u):
+            L = u.speed * T
+            if u.path is not None and self._within(u.path.length, L):
+                continue
+            try:
+                u.path = self.realize(u, u.option, L)
+                continue
+            except (NoPathError, ValueError):
+                u.path = None
+            cands = [_AUTO] + self._word_options() + self._spread_waypoints(u, L, 1.0)
+            u.tried.discard(u.option)
+            newT = self.try_replan(i, cands, T, None,
+                                   "no parameter of the current shape reaches the length", it)
+            if newT is None:
+                failed.append(i)
+            elif newT > T:
+                return newT, []
+        return T, failed
+
+    def _grow(self, T: float, it: int, reason: str) -> float:
+        """Step (vii) of algorithm 4.4: a longer common length, so larger radii."""
+        self._reset_tried()
+        T *= self.cfg.growth
+        self.steps.append({"iteration": it, "uav": None, "action": "grow",
+                           "reason": reason, "arrival_time": T})
+        return T
+
+    def _candidates(self, c, i: int, partner: int | None, T: float) -> list[_Option]:
+        u = self.u[i]
+        if partner is None:
+            return self._word_options() + self._threat_waypoints(u, self.sc.threats[c.threat_index])
+        other = self.u[partner]
+        s_other = float(c.s_at) * (1.0 if self.equal_speeds else other.speed)
+        point = other.path.positions(s_other)[0]
+        side = self._side_away(u, point)
+        return self._word_options() + self._spread_waypoints(u, u.speed * T, side)
+
+    def run(self) -> Plan:
+        cfg = self.cfg
+        for i, u in enumerate(self.u):
+            try:
+                u.shortest = self._flyable(self._shortest(u, u.start, u.goal), u)
+            except (NoPathError, ValueError) as e:
+                u.shortest = None
+                u.option = _Option("waypoint", offset=float(self._chord(u)[2] or 1.0))
+                self.steps.append({"iteration": 0, "uav": i, "action": "waypoint",
+                                   "option": u.option.describe(),
+                                   "reason": f"no direct path: {e}"})
+        times = [self.min_length(u, u.option) / u.speed for u in self.u]
+        if not all(math.isfinite(t) for t in times):
+            bad = [i for i, t in enumerate(times) if not math.isfinite(t)]
+            return self._result(math.nan, False, f"no flyable path for UAVs {bad}", 0, None)
+        T = max(times)  # eq. 4.3.2, in time
+        growths, rep, it = 0, None, 0
+        while it < cfg.max_iterations:
+            it += 1
+            newT, failed = self.realize_all(T, it)
+            if newT > T:
+                T = newT
+                continue  # a new reference: re-lengthen everyone first
+            if failed:
+                reason = f"no path of the common length for UAVs {failed}"
+                if growths >= cfg.max_growths:
+                    return self._result(T, False, reason, it, None)
+                growths += 1
+                T = self._grow(T, it, reason)
+                continue
+            rep = self._check()
+            conflicts = rep.conflicts()
+            if not conflicts:
+                return self._result(T, True, "", it, rep)
+            progressed, changed = False, set()
+            for c in conflicts:
+                if hasattr(c, "threat_index"):
+                    involved = [c.uav]
+                    order = [(c.uav, None)]
+                    why = f"threat {c.threat_index} clearance {c.clearance:.3g}"
+                else:
+                    involved = [c.i, c.j]
+                    order = self._pair_order(c.i, c.j)
+                    why = f"separation {c.equal_time_min:.3g} < {c.required:.3g} with UAV "
+                if changed.intersection(involved):
+                    progressed = True  # re-tested next iteration with the new path
+                    continue
+                for i, partner in order:
+                    msg = why + (str(partner) if partner is not None else "")
+                    newT = self.try_replan(i, self._candidates(c, i, partner, T), T,
+                                           partner, msg, it)
+                    if newT is not None:
+                        progressed = True
+                        changed.add(i)
+                        break
+                if newT is not None and newT > T:
+                    T = newT  # everyone is re-lengthened to the new reference
+                    break
+            if not progressed:
+                reason = f"{len(conflicts)} conflicts remain: {self._describe(conflicts)}"
+                if growths >= cfg.max_growths:
+                    return self._result(T, False, reason, it, rep)
+                growths += 1
+                T = self._grow(T, it, reason)
+        if all(u.path is not None and self._within(u.path.length, u.speed * T) for u in self.u):
+            rep = self._check()
+            if not rep.conflicts():
+                return self._result(T, True, "", it, rep)
+            detail = self._describe(rep.conflicts())
+        else:
+            detail = "some paths do not have the common length"
+        return self._result(T, False, f"iteration limit {cfg.max_iterations} reached; "
+                                      f"still failing: {detail}", it, rep)
+
+    def _pair_order(self, i: int, j: int) -> list[tuple[int, int]]:
+        """The UAV with fewer replans first; on a tie the later one (the earlier
+        keeps its path, as in the thesis's replanning of the non-reference UAV)."""
+        a, b = (i, j) if (self.u[i].replans, -i) < (self.u[j].replans, -j) else (j, i)
+        return [(a, b), (b, a)]
+
+    def _reset_tried(self) -> None:
+        for u in self.u:
+            u.tried.clear()
+
+    def _check(self):
+        self.safety_checks += 1
+        paths = [self._for_safety(u.path, u) for u in self.u]
+        return _safety.check(paths, [u.radius for u in self.u], self.known, known_only=True)
+
+    @staticmethod
+    def _describe(conflicts, limit: int = 5) -> str:
+        parts = []
+        for c in conflicts[:limit]:
+            if hasattr(c, "threat_index"):
+                parts.append(f"UAV {c.uav} meets threat {c.threat_index} "
+                             f"(clearance {c.clearance:.3g})")
+            else:
+                parts.append(f"UAVs {c.i},{c.j} separation {c.equal_time_min:.3g} "
+                             f"< {c.required:.3g}")
+        more = f" and {len(conflicts) - limit} more" if len(conflicts) > limit else ""
+        return "; ".join(parts) + more
+
+    # -- the result ----------------------------------------------------------------------
+
+    def _result(self, T: float, ok: bool, reason: str, it: int, rep) -> Plan:
+        paths = tuple(u.path for u in self.u)
+        if ok:
+            # never claim what does not hold: equal times and flyability re-checked here
+            for i, (u, p) in enumerate(zip(self.u, paths)):
+                if p is None or not self._within(p.length, u.speed * T):
+                    ok, reason = False, f"UAV {i}: length not equal to speed * T to rtol"
+                elif not p.is_flyable(u.limits):
+                    ok, reason = False, f"UAV {i}: path not flyable"
+        lengths = tuple(p.length if p is not None else math.nan for p in paths)
+        times = tuple(L / u.speed for L, u in zip(lengths, self.u))
+        ref = int(np.nanargmax(times)) if any(np.isfinite(times)) else 0
+        report = {
+            "uavs": [{"params": dict(p.params) if p is not None else None,
+                      "length": L, "arrival_time": t, "option": u.option.describe(),
+                      "replans": u.replans}
+                     for p, L, t, u in zip(paths, lengths, times, self.u)],
+            "reference_uav": ref,
+            "pairs": [], "threats": [],
+            "steps": list(self.steps),
+            "iterations": it,
+            "family_calls": self.family_calls,
+            "safety_checks": self.safety_checks,
+            "time_parametrized": not self.equal_speeds,
+        }
+        if rep is not None:
+            for pr in rep.pairs:
+                report["pairs"].append({
+                    "i": pr.i, "j": pr.j, "geometric_min": float(pr.geometric_min),
+                    "equal_time_min": float(pr.equal_time_min), "s_at": float(pr.s_at),
+                    "required": float(pr.required),
+                    "crossings": [(float(a), float(b), abs(float(a) - float(b)))
+                                  for a, b in pr.crossings],
+                    "safe": bool(pr.safe)})
+            for tr in rep.threats:
+                report["threats"].append({
+                    "uav": tr.uav, "threat": tr.threat_index,
+                    "clearance": float(tr.clearance), "s_at": float(tr.s_at),
+                    "clear": bool(tr.clear)})
+        if not all(p is not None for p in paths):
+            ok = False
+        return Plan(paths=paths, family=self.fam.name,
+                    length=lengths[ref] if paths and paths[ref] is not None else math.nan,
+                    arrival_time=float(T) if math.isfinite(T) else math.nan,
+                    ok=bool(ok), reason=reason, report=report, safety=rep,
+                    arrival_times=times, lengths=lengths)
+
+
+def plan(scenario, family: str | Family, *, max_iterations: int | None = None,
+         rtol: float | None = None, config: PlanConfig | None = None) -> Plan:
+    """Coordinated equal-time, flyable, safe paths for ``scenario`` (thesis
+    algorithms 4.4 and 5.3; equal lengths by eq. 4.3.2-4.3.3).
+
+    ``family`` is a family name (see :data:`~unison.planners.families.FAMILIES_2D`,
+    ``FAMILIES_3D``) or a :class:`Family`. ``max_iterations`` and ``rtol`` override
+    ``config``. Returns a :class:`Plan`; ``ok=False`` with a ``reason`` when the
+    limits were reached with something still failing (the paths are then the last
+    attempt, possibly ``None`` for a UAV that has none).
+    """
+    cfg = config if config is not None else PlanConfig()
+    if not isinstance(cfg, PlanConfig):
+        raise ValueError(f"config must be a PlanConfig, got {type(cfg).__name__}")
+    over = {}
+    if max_iterations is not None:
+        over["max_iterations"] = max_iterations
+    if rtol is not None:
+        over["rtol"] = rtol
+    if over:
+        cfg = PlanConfig(**{**cfg.__dict__, **over})
+    fam = get_family(family) if isinstance(family, str) else family
+    if not isinstance(fam, Family):
+        raise ValueError(f"family must be a family name or a Family, got {family!r}")
+    uavs = getattr(scenario, "uavs", None)
+    if uavs is None or not hasattr(scenario, "dim"):
+        raise ValueError(f"scenario must be a Scenario, got {type(scenario).__name__}")
+    if len(uavs) == 0:
+        raise ValueError("scenario.uavs must contain at least one UAV")
+    if fam.dim != scenario.dim:
+        raise ValueError(f"family {fam.name!r} is {fam.dim}D but the scenario is "
+                         f"{scenario.dim}D")
+    return _Coordinator(scenario, fam, cfg).run()
