@@ -1,0 +1,532 @@
+"""Continuous-curvature (CC) paths: Dubins-like CSC words whose turns are clothoids.
+
+A clothoid's curvature varies linearly with arc length (thesis sec. 2.3, eq. 2.3.1),
+so replacing each Dubins arc by clothoid-arc-clothoid gives a path whose curvature
+is continuous and starts and ends at zero: flyable by a fixed-wing UAV without a
+jump in lateral acceleration (thesis sec. 2.2). The construction of the turns is
+Fraichard & Scheuer's (IEEE T-RO 20(6), 2004), as collected in
+``reference/curves.md``: every turn, regular or small, starts and ends on one "CC
+circle" of centre ``Omega`` and radius ``R``, with the heading tilted ``mu`` from
+its tangent, so the straight part is a common tangent of two inner circles.
+
+Public API: :class:`ClothoidSegment` (one piece, curvature ``k0 + sigma s``),
+:func:`cc_circle`, :func:`path` (one word), :func:`shortest`, :func:`lengths`
+(vectorized word lengths), :class:`ClothoidPath` and :data:`FAMILY`.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from scipy.optimize import brentq
+from scipy.special import fresnel
+
+from .base import (
+    Family,
+    Limits,
+    NoPathError,
+    Path,
+    PiecewisePath,
+    Pose2D,
+    as_pose2d,
+    check_finite,
+    check_positive,
+    mod2pi_array,
+)
+
+WORDS: tuple[str, ...] = ("LSL", "LSR", "RSL", "RSR")
+
+#: First zero of D1(delta/2) (curves.md): a small turn of deflection at or beyond it
+#: does not exist, so words needing one are rejected.
+D1_ZERO = 4.594879
+
+# --------------------------------------------------------------------------- Fresnel core
+
+# 64-point Gauss-Legendre on [0, 1]: exact to ~2e-15 for phases b u + a u^2 / 2 with
+# |a| <= 1 and |b| <= 32 (checked against mpmath in the tests).
+_GL_X, _GL_W = np.polynomial.legendre.leggauss(64)
+_GL_U = 0.5 * (_GL_X + 1.0)
+_GL_W = 0.5 * _GL_W
+_A_SERIES = 1.0      # |a| at or below: quadrature / series; above: completed square
+_B_QUAD = 32.0       # |b| at or below: quadrature; above: series in a
+_N_SERIES = 16       # (1/2)^16 / 16! ~ 7e-19: truncation of the series in a
+
+
+def _fresnel_ce(z: np.ndarray) -> np.ndarray:
+    """C(z) + i S(z) (scipy's ``fresnel`` returns (S, C))."""
+    s, c = fresnel(z)
+    return c + 1j * s
+
+
+def _unit_integral(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """F(a, b) = int_0^1 exp(i (b u + a u^2 / 2)) du, elementwise.
+
+    The position of a clothoid of length s with curvature k0 + sigma t is
+    s F(sigma s^2, k0 s) in its start frame (thesis eq. 2.3.2). Three regimes keep it
+    accurate: completing the square into Fresnel integrals (thesis eq. 2.3.7) loses
+    eps * b^2 / a, so it is used only for |a| > 1; below, quadrature for moderate b,
+    and for large b a series in a over the moments J_m(b) = int_0^1 u^m e^{ibu} du,
+    whose upward recurrence is stable while m <= |b|.
+    """
+    a = np.asarray(a, dtype=float)
+    b = np.asarray(b, dtype=float)
+    out = np.empty(a.shape, dtype=complex)
+
+    quad = (np.abs(a) <= _A_SERIES) & (np.abs(b) <= _B_QUAD)
+    if np.any(quad):
+        ph = np.multiply.outer(b[quad], _GL_U) + 0.5 * np.multiply.outer(a[quad], _GL_U**2)
+        out[quad] = np.exp(1j * ph) @ _GL_W
+
+    series = (np.abs(a) <= _A_SERIES) & ~quad
+    if np.any(series):
+        aa, bb = a[series], b[series]
+        eib = np.exp(1j * bb)
+        ib = 1j * bb
+        jm = (eib - 1.0) / ib                       # J_0
+        total = jm.copy()
+        coef = np.ones_like(total)
+        for m in range(1, 2 * _N_SERIES + 1):
+            jm = (eib - m * jm) / ib                # J_m from J_{m-1}
+            if m % 2 == 0:
+                n = m // 2
+                coef = coef * (0.5j * aa) / n       # (i a / 2)^n / n!
+                total = total + coef * jm
+        out[series] = total
+
+    big = ~(quad | series)
+    if np.any(big):
+        # For a < 0 the integrand is the conjugate of the one for (-a, -b).
+        sgn = np.sign(a[big])
+        ap, bp = np.abs(a[big]), b[big] * sgn
+        scale = np.sqrt(ap / math.pi)
+        z0 = bp / ap * scale
+        z1 = (1.0 + bp / ap) * scale
+        val = np.sqrt(math.pi / ap) * np.exp(-0.5j * bp * bp / ap) * (
+            _fresnel_ce(z1) - _fresnel_ce(z0))
+        out[big] = np.where(sgn > 0, val, np.conj(val))
+    return out
+
+
+# --------------------------------------------------------------------------- one clothoid
+
+
+class ClothoidSegment(Path):
+    """A clothoid piece: curvature ``k0 + sigma s`` for ``s`` in ``[0, length]``.
+
+    Heading ``theta0 + k0 s + sigma s^2 / 2`` (thesis eq. 2.3.1), position by Fresnel
+    integrals (eq. 2.3.2-2.3.7) in a form that stays accurate as ``sigma -> 0``
+    (then it is an arc, or a line when ``k0 = 0`` too) and for any ``k0``.
+    """
+
+    dim = 2
+    kind = "clothoid"
+
+    def __init__(self, start_pose: Any, k0: float, sigma: float, length: float):
+        self.start_pose: Pose2D = as_pose2d(start_pose, "start_pose")
+        self.k0 = check_finite("k0", k0)
+        self.sigma = check_finite("sigma", sigma)
+        length = check_finite("length", length)
+        if length < 0.0:
+            raise ValueError(f"length must be >= 0, got {length!r}")
+        self._length = length
+        self.params = {"k0": self.k0, "sigma": self.sigma, "length": length,
+                       "start": tuple(self.start_pose)}
+
+    @property
+    def length(self) -> float:
+        return self._length
+
+    def _pose(self, s: np.ndarray) -> np.ndarray:
+        x0, y0, th0 = self.start_pose
+        w = s * _unit_integral(self.sigma * s * s, self.k0 * s) * complex(
+            math.cos(th0), math.sin(th0))
+        out = np.empty((s.size, 3))
+        out[:, 0] = x0 + w.real
+        out[:, 1] = y0 + w.imag
+        out[:, 2] = th0 + self.k0 * s + 0.5 * self.sigma * s * s
+        return out
+
+    def _curvature(self, s: np.ndarray) -> np.ndarray:
+        return self.k0 + self.sigma * s
+
+    @property
+    def max_curvature(self) -> float:
+        """Exact: |kappa| is linear in s, so its maximum is at an end."""
+        return max(abs(self.k0), abs(self.k0 + self.sigma * self._length))
+
+    @property
+    def end_pose(self) -> Pose2D:
+        return Pose2D(*self._pose(np.array([self._length]))[0])
+
+
+# --------------------------------------------------------------------------- CC circle
+
+
+@dataclass(frozen=True)
+class CCCircle:
+    """Constants of a CC turn for max curvature ``kappa`` and max sharpness ``sigma``.
+
+    ``lc = kappa / sigma`` and ``dc = kappa^2 / (2 sigma)`` are the length and the
+    deflection of the turn-in clothoid; ``(x, y)`` the CC circle's centre Omega in
+    the turn's start frame, ``radius = |Omega|`` and ``mu`` the angle between the
+    heading and the CC circle's tangent at the turn's ends (x = R sin mu,
+    y = R cos mu).
+    """
+
+    kappa: float
+    sigma: float
+    lc: float
+    dc: float
+    x: float
+    y: float
+    radius: float
+    mu: float
+
+
+def _cc_arrays(kappa: np.ndarray, sigma: np.ndarray) -> tuple[np.ndarray, ...]:
+    """Vectorized CC-circle constants (lc, dc, x, y, R, mu); thesis eq. 2.3.14 gives
+    the clothoid end point by Fresnel integrals of t = kappa / sqrt(pi sigma)."""
+    lc = kappa / sigma
+    dc = 0.5 * kappa * kappa / sigma
+    t = kappa / np.sqrt(math.pi * sigma)
+    fs, fc = fresnel(t)
+    scale = np.sqrt(math.pi / sigma)
+    x = scale * fc - np.sin(dc) / kappa
+    y = scale * fs + np.cos(dc) / kappa
+    return lc, dc, x, y, np.hypot(x, y), np.arctan2(x, y)
+
+
+def cc_circle(kappa: float, sigma: float) -> CCCircle:
+    """The :class:`CCCircle` of a turn with max curvature ``kappa`` and sharpness
+    ``sigma`` (both > 0)."""
+    kappa = check_positive("kappa", kappa)
+    sigma = check_positive("sigma", sigma)
+    vals = _cc_arrays(np.array(kappa), np.array(sigma))
+    return CCCircle(kappa, sigma, *(float(v) for v in vals))
+
+
+# --------------------------------------------------------------------------- turns
+
+
+def _d1(a: np.ndarray) -> np.ndarray:
+    """D1(a) = cos(a) C(sqrt(2a/pi)) + sin(a) S(sqrt(2a/pi)) (curves.md, small turns)."""
+    fs, fc = fresnel(np.sqrt(2.0 * np.asarray(a) / math.pi))
+    return np.cos(a) * fc + np.sin(a) * fs
+
+
+def _turn_lengths(delta: np.ndarray, kappa, lc, dc, x, radius, mu) -> tuple[np.ndarray, ...]:
+    """Length of CC turns of deflection ``delta`` and whether they exist.
+
+    Regular (delta >= 2 dc): delta / kappa + lc. Small (0 < delta < 2 dc): two
+    clothoids of reduced sharpness, chord sqrt(delta / pi) / D1(delta / 2), which
+    exists only while D1 > 0. delta = 0: a straight of 2 R sin(mu) = 2 x.
+    """
+    delta = np.asarray(delta, dtype=float)
+    regular = delta >= 2.0 * dc
+    half = np.where(regular, 1.0, 0.5 * delta)
+    d1 = _d1(half)
+    small_ok = (delta < D1_ZERO) & (d1 > 0.0)
+    chord = 2.0 * radius * np.sin(0.5 * delta + mu)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        small = np.where(delta > 0.0, chord * np.sqrt(delta / math.pi) / np.where(
+            small_ok, d1, 1.0), 2.0 * x)
+    length = np.where(regular, delta / kappa + lc, small)
+    ok = regular | small_ok | (delta == 0.0)
+    return np.where(ok, length, np.inf), ok
+
+
+def _turn(pose: Pose2D, turn: int, delta: float, cc: CCCircle) -> list[ClothoidSegment]:
+    """The pieces of one CC turn (``turn`` +1 left, -1 right), chained from ``pose``."""
+    s, k, sig = turn, cc.kappa, cc.sigma
+    if delta >= 2.0 * cc.dc:
+        specs = [(0.0, s * sig, cc.lc), (s * k, 0.0, (delta - 2.0 * cc.dc) / k),
+                 (s * k, -s * sig, cc.lc)]
+    elif delta > 0.0:
+        d1 = float(_d1(0.5 * delta))
+        if delta >= D1_ZERO or d1 <= 0.0:
+            raise NoPathError(f"no CC turn of deflection {delta:.6g} rad exists for "
+                              f"kappa^2/sigma = {k * k / sig:.6g}: a small turn needs "
+                              f"delta < {D1_ZERO} (the first zero of D1)")
+        chord = 2.0 * cc.radius * math.sin(0.5 * delta + cc.mu)
+        sig_e = 4.0 * math.pi * d1 * d1 / (chord * chord)
+        le = math.sqrt(delta / sig_e)
+        k_peak = math.sqrt(delta * sig_e)
+        # Both bounds hold in theory (curves.md); refuse rather than return an
+        # unflyable path if rounding ever says otherwise.
+        if sig_e > sig * (1 + 1e-9) or k_peak > k * (1 + 1e-9):
+            raise NoPathError(f"small CC turn of deflection {delta:.6g} rad would exceed "
+                              f"the curvature or sharpness bound")
+        specs = [(0.0, s * sig_e, le), (s * k_peak, -s * sig_e, le)]
+    else:
+        specs = [(0.0, 0.0, 2.0 * cc.x)]
+    pieces = []
+    for k0, sg, ln in specs:
+        seg = ClothoidSegment(pose, k0, sg, ln)
+        pieces.append(seg)
+        pose = seg.end_pose
+    return pieces
+
+
+# --------------------------------------------------------------------------- words
+
+# Each word function takes start/goal arrays (n, 3) and the CC constants (arrays
+# broadcastable to n) and returns (heading of the straight, its length, exists).
+
+
+def _centres(q0, q1, s1: int, s2: int, x, y):
+    """Cs = ps + Rot(th_s) (x, s1 y), Cf = pf + Rot(th_f) (-x, s2 y)."""
+    c0, n0 = np.cos(q0[:, 2]), np.sin(q0[:, 2])
+    c1, n1 = np.cos(q1[:, 2]), np.sin(q1[:, 2])
+    csx = q0[:, 0] + c0 * x - n0 * s1 * y
+    csy = q0[:, 1] + n0 * x + c0 * s1 * y
+    cfx = q1[:, 0] - c1 * x - n1 * s2 * y
+    cfy = q1[:, 1] - n1 * x + c1 * s2 * y
+    vx, vy = cfx - csx, cfy - csy
+    return np.hypot(vx, vy), np.arctan2(vy, vx)
+
+
+def _same(q0, q1, s: int, x, y):
+    d, phi = _centres(q0, q1, s, s, x, y)
+    seg = d - 2.0 * x
+    tol = 1e-11 * (1.0 + d)
+    return phi, np.maximum(seg, 0.0), seg >= -tol
+
+
+def _opposite(q0, q1, s1: int, x, y):
+    d, phi = _centres(q0, q1, s1, -s1, x, y)
+    tol = 1e-11 * (1.0 + d)
+    ratio = np.clip(2.0 * y / np.maximum(d, 1e-300), -1.0, 1.0)
+    th = phi + s1 * np.arcsin(ratio)
+    seg = np.sqrt(np.maximum(d * d - 4.0 * y * y, 0.0)) - 2.0 * x
+    return th, np.maximum(seg, 0.0), (d * d >= 4.0 * y * y - tol) & (seg >= -tol)
+
+
+def _lsl(q0, q1, x, y):
+    return _same(q0, q1, 1, x, y)
+
+
+def _rsr(q0, q1, x, y):
+    return _same(q0, q1, -1, x, y)
+
+
+def _lsr(q0, q1, x, y):
+    return _opposite(q0, q1, 1, x, y)
+
+
+def _rsl(q0, q1, x, y):
+    return _opposite(q0, q1, -1, x, y)
+
+
+_WORD_FUNCS: dict[str, tuple[Callable, int, int]] = {
+    "LSL": (_lsl, 1, 1), "LSR": (_lsr, 1, -1), "RSL": (_rsl, -1, 1), "RSR": (_rsr, -1, -1),
+}
+
+
+def _check_word(word: Any) -> str:
+    if word not in _WORD_FUNCS:
+        raise ValueError(f"word must be one of {WORDS}, got {word!r}")
+    return word
+
+
+def _word_arrays(word: str, q0: np.ndarray, q1: np.ndarray, kappa: np.ndarray,
+                 sigma: np.ndarray) -> dict[str, np.ndarray]:
+    """Everything about ``word`` for arrays of poses and (kappa, sigma), vectorized."""
+    func, s1, s2 = _WORD_FUNCS[word]
+    lc, dc, x, y, radius, mu = _cc_arrays(kappa, sigma)
+    th, seg, exists = func(q0, q1, x, y)
+    delta1 = mod2pi_array(s1 * (th - q0[:, 2]))
+    delta2 = mod2pi_array(s2 * (q1[:, 2] - th))
+    l1, ok1 = _turn_lengths(delta1, kappa, lc, dc, x, radius, mu)
+    l2, ok2 = _turn_lengths(delta2, kappa, lc, dc, x, radius, mu)
+    ok = exists & ok1 & ok2
+    return {"length": np.where(ok, l1 + seg + l2, np.inf), "ok": ok, "th": th, "seg": seg,
+            "delta1": delta1, "delta2": delta2}
+
+
+def _pose_rows(p: Any, name: str) -> np.ndarray:
+    a = np.asarray(p, dtype=float) if not isinstance(p, Pose2D) else p.as_array()
+    if a.ndim == 1:
+        return as_pose2d(a, name).as_array()[None, :]
+    if a.ndim != 2 or a.shape[1] != 3 or not np.all(np.isfinite(a)):
+        raise ValueError(f"{name} must be a pose (x, y, heading) or an (n, 3) array of "
+                         f"finite poses, got shape {a.shape}")
+    return a
+
+
+def lengths(starts: Any, goals: Any, word: str, kappa: Any, sigma: Any) -> np.ndarray:
+    """Lengths of ``word`` for arrays of start/goal poses ((n, 3) or one pose) and
+    ``kappa`` / ``sigma`` (scalars or length-n arrays); ``inf`` where the word does
+    not exist. Vectorized: no Python loop per pose."""
+    word = _check_word(word)
+    q0 = _pose_rows(starts, "starts")
+    q1 = _pose_rows(goals, "goals")
+    kappa = np.asarray(kappa, dtype=float)
+    sigma = np.asarray(sigma, dtype=float)
+    if not (np.all(np.isfinite(kappa)) and np.all(kappa > 0)):
+        raise ValueError("kappa must contain finite numbers > 0")
+    if not (np.all(np.isfinite(sigma)) and np.all(sigma > 0)):
+        raise ValueError("sigma must contain finite numbers > 0")
+    n = max(len(q0), len(q1), kappa.size, sigma.size)
+    q0, q1 = np.broadcast_to(q0, (n, 3)), np.broadcast_to(q1, (n, 3))
+    kappa, sigma = np.broadcast_to(kappa, (n,)), np.broadcast_to(sigma, (n,))
+    return _word_arrays(word, q0, q1, kappa, sigma)["length"]
+
+
+# --------------------------------------------------------------------------- paths
+
+
+class ClothoidPath(PiecewisePath):
+    """A CC path: turn, straight, turn, each turn clothoid-arc-clothoid (regular) or
+    clothoid-clothoid of reduced sharpness (small). ``params``: ``word``, ``kappa``,
+    ``sigma``, ``radius`` (= 1 / kappa), ``deflections`` and ``straight``."""
+
+    def __init__(self, parts, params: dict):
+        super().__init__(parts, kind="clothoid", params=params)
+
+
+def path(start: Any, goal: Any, word: str, kappa: float, sigma: float) -> ClothoidPath:
+    """The CC path of ``word`` from ``start`` to ``goal`` with max curvature ``kappa``
+    and max sharpness ``sigma``; :class:`NoPathError` when that word does not exist."""
+    word = _check_word(word)
+    p0 = as_pose2d(start, "start")
+    p1 = as_pose2d(goal, "goal")
+    kappa = check_positive("kappa", kappa)
+    sigma = check_positive("sigma", sigma)
+    cc = cc_circle(kappa, sigma)
+    w = _word_arrays(word, p0.as_array()[None, :], p1.as_array()[None, :],
+                     np.array([kappa]), np.array([sigma]))
+    d1, d2 = float(w["delta1"][0]), float(w["delta2"][0])
+    if not bool(w["ok"][0]):
+        raise NoPathError(f"word {word} does not exist from {tuple(p0)} to {tuple(p1)} with "
+                          f"kappa = {kappa:.6g}, sigma = {sigma:.6g}: the CC circles are too "
+                          f"close or a small turn would need D1 <= 0 "
+                          f"(kappa^2/sigma = {kappa * kappa / sigma:.6g})")
+    _, s1, s2 = _WORD_FUNCS[word]
+    seg = float(w["seg"][0])
+    parts: list[Path] = _turn(p0, s1, d1, cc)
+    pose = parts[-1].end_pose
+    line = ClothoidSegment(Pose2D(pose.x, pose.y, p0.heading + s1 * d1), 0.0, 0.0, seg)
+    parts.append(line)
+    parts += _turn(line.end_pose, s2, d2, cc)
+    return ClothoidPath(parts, {"word": word, "kappa": kappa, "sigma": sigma,
+                                "radius": 1.0 / kappa, "deflections": (d1, d2),
+                                "straight": seg})
+
+
+def shortest(start: Any, goal: Any, kappa_max: float, sigma_max: float) -> ClothoidPath:
+    """The shortest CSC CC path over the four words; :class:`NoPathError` if none exists."""
+    p0 = as_pose2d(start, "start").as_array()[None, :]
+    p1 = as_pose2d(goal, "goal").as_array()[None, :]
+    kappa_max = check_positive("kappa_max", kappa_max)
+    sigma_max = check_positive("sigma_max", sigma_max)
+    k, s = np.array([kappa_max]), np.array([sigma_max])
+    best = min(WORDS, key=lambda wd: float(_word_arrays(wd, p0, p1, k, s)["length"][0]))
+    return path(start, goal, best, kappa_max, sigma_max)
+
+
+# --------------------------------------------------------------------------- family
+
+
+class ClothoidFamily(Family):
+    """CC paths as the coordinator and the env's action codec see them: a word and a
+    turn radius ``1 / kappa``; the sharpness is always ``limits.sigma_max``."""
+
+    name = "clothoid"
+    dim = 2
+    words = WORDS
+    param_names = ("radius",)
+    grid_points = 257      # radii scanned per word by :meth:`lengthen`
+
+    def param_bounds(self, limits: Limits) -> dict[str, tuple[float, float]]:
+        return {"radius": (limits.r_min, limits.radius_max)}
+
+    def build(self, start, goal, params: dict, limits: Limits) -> ClothoidPath:
+        if not isinstance(params, dict):
+            raise ValueError(f"params must be a dict with 'word' and 'radius', got {params!r}")
+        if "word" not in params or "radius" not in params:
+            raise ValueError(f"params must contain 'word' and 'radius', got {sorted(params)}")
+        radius = check_positive("params['radius']", params["radius"])
+        lo, hi = limits.r_min, limits.radius_max
+        if not lo * (1 - 1e-12) <= radius <= hi * (1 + 1e-12):
+            raise ValueError(f"params['radius'] must lie in [{lo!r}, {hi!r}], got {radius!r}")
+        radius = min(max(radius, lo), hi)
+        return path(start, goal, _check_word(params["word"]), 1.0 / radius, limits.sigma_max)
+
+    def shortest(self, start, goal, limits: Limits) -> ClothoidPath:
+        return shortest(start, goal, limits.kappa_max, limits.sigma_max)
+
+    def lengthen(self, start, goal, length: float, limits: Limits,
+                 rtol: float = 1e-9) -> ClothoidPath:
+        """The CC path of length ``length`` with the smallest radius over all words.
+
+        Per word, L(r) is scanned on a geometric grid of radii; points where the word
+        does not exist or a deflection wraps (L jumps by about 2 pi r) split the grid
+        into continuous runs, and the first run step bracketing the target is solved by
+        Brent's method. With a small turn L(r) is not monotone (curves.md), so the
+        bracket comes from the scan, never from bisection on the whole range.
+        """
+        target = check_positive("length", length)
+        rtol = check_positive("rtol", rtol)
+        p0 = as_pose2d(start, "start")
+        p1 = as_pose2d(goal, "goal")
+        radii = np.geomspace(limits.r_min, limits.radius_max, self.grid_points)
+        n = radii.size
+        q0 = np.broadcast_to(p0.as_array(), (n, 3))
+        q1 = np.broadcast_to(p1.as_array(), (n, 3))
+        sig = np.full(n, limits.sigma_max)
+        best: tuple[float, str] | None = None
+        for word in WORDS:
+            w = _word_arrays(word, q0, q1, 1.0 / radii, sig)
+            f = w["length"] - target
+            ok = w["ok"]
+            cont = (ok[:-1] & ok[1:] & (np.abs(np.diff(w["delta1"])) < math.pi)
+                    & (np.abs(np.diff(w["delta2"])) < math.pi))
+            hits = np.flatnonzero(cont & (f[:-1] * f[1:] <= 0.0))
+            for i in hits:
+                r = self._solve(p0, p1, word, radii[i], radii[i + 1], f[i], f[i + 1],
+                                target, limits.sigma_max)
+                if r is not None:
+                    if best is None or r < best[0]:
+                        best = (r, word)
+                    break
+        if best is None:
+            raise NoPathError(f"no CC word reaches length {target:.6g} from {tuple(p0)} to "
+                              f"{tuple(p1)} with radius in [{limits.r_min:.6g}, "
+                              f"{limits.radius_max:.6g}]")
+        out = path(p0, p1, best[1], 1.0 / best[0], limits.sigma_max)
+        if abs(out.length - target) > rtol * target:
+            raise NoPathError(f"length tuning reached {out.length:.12g}, not {target:.12g} "
+                              f"within rtol {rtol:g}")
+        return out
+
+    @staticmethod
+    def _solve(p0, p1, word, ra, rb, fa, fb, target, sigma) -> float | None:
+        """Root of L(r) - target in [ra, rb], or None if the word breaks inside."""
+        if fa == 0.0:
+            return float(ra)
+        if fb == 0.0:
+            return float(rb)
+        a0, a1 = p0.as_array()[None, :], p1.as_array()[None, :]
+        s = np.array([sigma])
+
+        def g(r: float) -> float:
+            v = float(_word_arrays(word, a0, a1, np.array([1.0 / r]), s)["length"][0])
+            if not math.isfinite(v):
+                raise NoPathError("word ceased to exist inside the bracket")
+            return v - target
+
+        try:
+            return float(brentq(g, ra, rb, xtol=1e-15 * rb, rtol=4 * np.finfo(float).eps,
+                                maxiter=200))
+        except (NoPathError, RuntimeError):
+            return None
+
+
+FAMILY = ClothoidFamily()
+
+__all__ = ["WORDS", "D1_ZERO", "ClothoidSegment", "CCCircle", "cc_circle", "ClothoidPath",
+           "path", "shortest", "lengths", "ClothoidFamily", "FAMILY"]
