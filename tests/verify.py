@@ -30,7 +30,6 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.optimize import minimize_scalar
-
 from unison.planners.waypoints import waypoint_pose
 
 
