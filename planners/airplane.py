@@ -1,0 +1,405 @@
+"""The Dubins airplane: a horizontal Dubins path flown at a bounded flight-path angle.
+
+Chitsaz & LaValle (2007); Owen, Beard & McLain (2015); curves.md ("The Dubins
+airplane"). With the horizontal shortest path of length ``L2D`` at turn radius
+r, the height change ``dz`` and the climb limit ``gamma_max``:
+
+- low altitude, ``|dz| <= L2D tan gamma_max``: the horizontal path at the constant
+  flight-path angle ``atan(dz / L2D)``, ``L = sqrt(L2D^2 + dz^2)``;
+- medium, ``L2D tan g < |dz| < (L2D + 2 pi r) tan g``: an extra turn of radius r
+  and angle beta (the side and angle found by brentq) is inserted before the
+  Dubins word, so the horizontal length becomes ``|dz| / tan g``;
+  ``L = |dz| / sin gamma_max``;
+- high: k full helix turns at the start and a turn radius R >= r enlarged (brentq)
+  so that ``L2D(R) + 2 pi k R = |dz| / tan g``; ``L = |dz| / sin gamma_max``.
+
+Arcs become :class:`Helix` parts and lines climbing :class:`~.dubins3d.Line3D`
+parts, all at one flight-path angle. As in the literature the climb angles of
+the start and goal poses are ignored: the path starts and ends at its own
+constant flight-path angle, with the given positions and headings. Curvature
+is ``cos^2(gamma)/R <= 1/r``.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from scipy.optimize import brentq
+
+from . import dubins
+from .base import (
+    TWO_PI,
+    Family,
+    Limits,
+    NoPathError,
+    Path,
+    PiecewisePath,
+    Pose3D,
+    as_pose3d,
+    check_array,
+    check_finite,
+    check_positive,
+)
+from .dubins3d import CSC_WORDS, Line3D
+
+DEFAULT_MAX_CLIMB = math.radians(30.0)
+"""Climb limit used when none is given (``Limits.climb_max is None``)."""
+
+_TURN = {"L": 1.0, "R": -1.0}
+_N_SCAN = 64  # grid points of every bracketing scan (the search bound)
+
+
+class Helix(Path):
+    """Circular helix about a vertical axis: leaves ``point`` with azimuth ``heading``
+    at flight-path angle ``climb``, horizontal radius ``radius``, ``turn`` +1 (left)
+    or -1 (right), ``length`` of 3D arc.
+
+    Curvature ``cos^2(climb) / radius``, torsion ``turn sin(climb) cos(climb) / radius``
+    (the circular helix of thesis ch. 3: constant curvature-to-torsion ratio).
+    """
+
+    dim = 3
+    kind = "helix"
+
+    def __init__(self, point, heading: float, radius: float, turn: float, climb: float,
+                 length: float):
+        self.point = check_array("point", point, (3,)).reshape(3)
+        self.heading = check_finite("heading", heading)
+        self.radius = check_positive("radius", radius)
+        turn = check_finite("turn", turn)
+        if turn not in (1.0, -1.0):
+            raise ValueError(f"turn must be +1 (left) or -1 (right), got {turn!r}")
+        self.turn = turn
+        self.climb = check_finite("climb", climb)
+        if abs(self.climb) >= math.pi / 2:
+            raise ValueError(f"climb must lie in (-pi/2, pi/2), got {climb!r}")
+        self._length = check_finite("length", length)
+        if self._length < 0.0:
+            raise ValueError(f"length must be >= 0, got {length!r}")
+        x, y, h = self.point[0], self.point[1], self.heading
+        self.centre = np.array([x - turn * self.radius * math.sin(h),
+                                y + turn * self.radius * math.cos(h)])
+        self.params = {}
+
+    @property
+    def length(self) -> float:
+        return self._length
+
+    def _pose(self, s):
+        c, r, d = math.cos(self.climb), self.radius, self.turn
+        h = self.heading + d * s * c / r
+        x = self.centre[0] + d * r * np.sin(h)
+        y = self.centre[1] - d * r * np.cos(h)
+        z = self.point[2] + s * math.sin(self.climb)
+        return np.column_stack([x, y, z, h, np.full_like(s, self.climb)])
+
+    def _curvature(self, s):
+        return np.full_like(s, math.cos(self.climb) ** 2 / self.radius)
+
+    def _torsion(self, s):
+        return np.full_like(s, self.turn * math.sin(self.climb) * math.cos(self.climb)
+                            / self.radius)
+
+    @property
+    def max_curvature(self) -> float:
+        return math.cos(self.climb) ** 2 / self.radius
+
+    @property
+    def max_torsion(self) -> float:
+        return abs(math.sin(self.climb) * math.cos(self.climb)) / self.radius
+
+    @property
+    def max_climb(self) -> float:
+        return abs(self.climb)
+
+
+class AirplanePath(PiecewisePath):
+    """A Dubins airplane path; ``params``: word, radius, case ("low", "medium",
+    "high"), climb (the flight-path angle flown), max_climb (its magnitude),
+    climb_limit, length_2d, turns (full helix turns), pre_turn ((turn, angle) of
+    the inserted medium-altitude turn or None)."""
+
+
+# --------------------------------------------------------------------------- horizontal
+
+
+def _segments(p2d: Path) -> list[tuple[float, float, float, float, float]]:
+    """(x, y, heading, signed curvature, length) of each part of a 2D path, read
+    through the Path interface."""
+    out = []
+    for part in getattr(p2d, "parts", (p2d,)):
+        if part.length <= 0.0:
+            continue
+        x, y, h = part.pose(0.0)[0]
+        out.append((float(x), float(y), float(h), float(part.curvature(0.0)[0]), part.length))
+    return out
+
+
+def _arc_end(pose, turn: float, r: float, angle: float) -> tuple[float, float, float]:
+    x, y, h = pose
+    h1 = h + turn * angle
+    return (x - turn * r * math.sin(h) + turn * r * math.sin(h1),
+            y + turn * r * math.cos(h) - turn * r * math.cos(h1), h1)
+
+
+def _word_2d(a2, b2, word: str, r: float) -> Path | None:
+    try:
+        return dubins.path(a2, b2, word, radius=r)
+    except NoPathError:
+        return None
+
+
+def _shortest_2d(a2, b2, r: float, words) -> Path:
+    best = None
+    for w in words:
+        p = _word_2d(a2, b2, w, r)
+        if p is not None and (best is None or p.length < best.length):
+            best = p
+    if best is None:
+        raise NoPathError(f"no horizontal Dubins path of words {tuple(words)} with radius {r}")
+    return best
+
+
+def _bracket_roots(f, lo: float, hi: float, scale: float):
+    """Roots of f on [lo, hi]: scan, then brentq on each sign change, keeping those
+    where f really vanishes (a sign change at a wrap jump is no root)."""
+    xs = np.linspace(lo, hi, _N_SCAN + 1)
+    vs = np.array([f(x) for x in xs])
+    for i in range(_N_SCAN):
+        v0, v1 = vs[i], vs[i + 1]
+        if not (np.isfinite(v0) and np.isfinite(v1)) or v0 * v1 > 0.0:
+            continue
+        x = xs[i] if v0 == 0.0 else brentq(f, xs[i], xs[i + 1], xtol=1e-15,
+                                           rtol=4 * np.finfo(float).eps, maxiter=200)
+        v = f(x)
+        if np.isfinite(v) and abs(v) <= 1e-11 * scale:
+            yield x
+
+
+def _pre_turn(a2, b2, r: float, target: float, words, first: str):
+    """Medium altitude: a turn of radius r and angle beta, then a Dubins word, of
+    horizontal length ``target`` in [L2D, L2D + 2 pi r). Returns (segments, pre_turn,
+    word) or None."""
+    sides = (first, "R" if first == "L" else "L")
+    for side in (sides[1], sides[0]):
+        d = _TURN[side]
+        for w in words:
+            def h(beta, d=d, w=w):
+                p = _word_2d(_arc_end(a2, d, r, beta), b2, w, r)
+                return math.nan if p is None else r * beta + p.length - target
+            for beta in _bracket_roots(h, 0.0, TWO_PI, target):
+                p = _word_2d(_arc_end(a2, d, r, beta), b2, w, r)
+                seg = [(a2[0], a2[1], a2[2], d / r, r * beta)] if beta > 0.0 else []
+                return seg + _segments(p), (side, beta), w
+    return None
+
+
+def _helix_turns(a2, b2, word: str, r: float, target: float, k: int):
+    """High altitude: k full turns of radius R >= r at the start, then ``word`` at R,
+    of horizontal length ``target``. Returns (segments, R) or None."""
+    def f(R):
+        p = _word_2d(a2, b2, word, R)
+        return math.nan if p is None else p.length + TWO_PI * k * R - target
+    r_hi = max(r, target / (TWO_PI * k))
+    for R in _bracket_roots(f, r, r_hi, target):
+        p = _word_2d(a2, b2, word, R)
+        d = _TURN[word[0]]
+        return [(a2[0], a2[1], a2[2], d / R, TWO_PI * k * R)] + _segments(p), R
+    return None
+
+
+def _extend(a2, b2, word: str, r: float, target: float, words, case: str, dz: float,
+            gamma_max: float):
+    """Horizontal path of length ``target`` >= the word's: k loops of radius r at the
+    start (back to the start pose), the rest by an inserted turn (:func:`_pre_turn`).
+    Returns (segments, k, pre_turn, word)."""
+    p = _word_2d(a2, b2, word, r) if word else None
+    l2d = p.length if p is not None else 0.0
+    k = max(int(math.floor((target - l2d) / (TWO_PI * r))), 0)
+    first = word[0] if word else "L"
+    for kk in (k, k - 1):
+        if kk < 0:
+            continue
+        loop = [(a2[0], a2[1], a2[2], _TURN[first] / r, TWO_PI * kk * r)] if kk else []
+        pre = _pre_turn(a2, b2, r, target - TWO_PI * kk * r, words, first)
+        if pre is not None:
+            return loop + pre[0], kk, pre[1], pre[2]
+    raise NoPathError(f"no {case}-altitude airplane path climbs dz={dz:.6g} at "
+                      f"{gamma_max:.6g} rad with radius {r:.6g}")
+
+
+def _lift(start: Pose3D, segs, climb: float) -> list[Path]:
+    """The horizontal segments flown at the constant flight-path angle ``climb``."""
+    parts: list[Path] = []
+    c, sg = math.cos(climb), math.sin(climb)
+    z = start.z
+    for x, y, h, k, lh in segs:
+        point = (x, y, z)
+        if k == 0.0:
+            parts.append(Line3D(point, (c * math.cos(h), c * math.sin(h), sg), lh / c))
+        else:
+            parts.append(Helix(point, h, 1.0 / abs(k), math.copysign(1.0, k), climb, lh / c))
+        z += lh * math.tan(climb)
+    return parts
+
+
+def _assemble(start: Pose3D, goal: Pose3D, base: Path, r: float, gamma_max: float,
+              words) -> AirplanePath:
+    """Low / medium / high altitude construction on the horizontal path ``base``."""
+    a2, b2 = (start.x, start.y, start.heading), (goal.x, goal.y, goal.heading)
+    word = base.params.get("word", "")
+    dz = goal.z - start.z
+    l2d = base.length
+    need = abs(dz) / math.tan(gamma_max)  # horizontal length that climbs dz at gamma_max
+    params = {"word": word, "radius": r, "turns": 0, "pre_turn": None, "climb_limit": gamma_max}
+    if need <= l2d:
+        segs, case = _segments(base), "low"
+        climb = math.atan2(dz, l2d) if l2d > 0.0 else 0.0
+        params["length_2d"] = l2d
+    else:
+        climb = math.copysign(gamma_max, dz)
+        k = int(math.floor((need - l2d) / (TWO_PI * r)))
+        got = None
+        if k >= 1:
+            case = "high"
+            got = _helix_turns(a2, b2, word, r, need, k)
+            if got is not None:
+                segs, params["radius"] = got
+                params["turns"] = k
+        else:
+            case = "medium"
+        if got is None:
+            segs, k, pre, w = _extend(a2, b2, word, r, need, words, case, dz, gamma_max)
+            params.update(turns=k, pre_turn=pre, word=w)
+        params["length_2d"] = need
+    params.update(case=case, climb=climb, max_climb=abs(climb))
+    parts = _lift(start, segs, climb)
+    return AirplanePath(parts, kind="airplane", params=params)
+
+
+def _max_climb(max_climb) -> float:
+    if max_climb is None:
+        return DEFAULT_MAX_CLIMB
+    g = check_positive("max_climb", max_climb)
+    if g >= math.pi / 2:
+        raise ValueError(f"max_climb must lie in (0, pi/2), got {max_climb!r}")
+    return g
+
+
+def _check_words(words) -> tuple[str, ...]:
+    words = tuple(dubins.WORDS) if words is None else tuple(words)
+    for w in words:
+        if w not in tuple(dubins.WORDS):
+            raise ValueError(f"words must be drawn from {tuple(dubins.WORDS)}, got {w!r}")
+    if not words:
+        raise ValueError("words must not be empty")
+    return words
+
+
+def path(start, goal, word: str, radius: float, max_climb: float | None = None) -> AirplanePath:
+    """The airplane path on the horizontal Dubins ``word`` of turn radius ``radius``
+    (medium altitude may switch the word after the inserted turn)."""
+    a, b = as_pose3d(start, "start"), as_pose3d(goal, "goal")
+    r = check_positive("radius", radius)
+    g = _max_climb(max_climb)
+    if word not in tuple(dubins.WORDS):
+        raise ValueError(f"word must be one of {tuple(dubins.WORDS)}, got {word!r}")
+    base = dubins.path((a.x, a.y, a.heading), (b.x, b.y, b.heading), word, radius=r)
+    return _assemble(a, b, base, r, g, (word,) + tuple(w for w in CSC_WORDS if w != word))
+
+
+def shortest(start, goal, radius: float, max_climb: float | None = None,
+             words: tuple[str, ...] | None = None) -> AirplanePath:
+    """The Dubins airplane path from ``start`` to ``goal`` (climb angles of both
+    ignored) with turn radius ``radius`` and climb limit ``max_climb`` (rad, default
+    30 deg), on the shortest horizontal path over ``words`` (default all Dubins
+    words)."""
+    a, b = as_pose3d(start, "start"), as_pose3d(goal, "goal")
+    r = check_positive("radius", radius)
+    g = _max_climb(max_climb)
+    words = _check_words(words)
+    base = _shortest_2d((a.x, a.y, a.heading), (b.x, b.y, b.heading), r, words)
+    return _assemble(a, b, base, r, g, words)
+
+
+# --------------------------------------------------------------------------- family
+
+
+class AirplaneFamily(Family):
+    """The Dubins airplane for the coordinator and the env: CSC words, radius in
+    ``[r_min, radius_max]``, climb limit ``limits.climb_max`` (``DEFAULT_MAX_CLIMB``,
+    30 deg, when None).
+
+    ``lengthen`` to L: the height change is fixed, so the horizontal path must be
+    ``sqrt(L^2 - dz^2)`` long at the constant climb; that is the 2D family's radius
+    lengthening (per word, bracketing + brentq), with inserted turns as fallback.
+    """
+
+    name = "airplane"
+    dim = 3
+    words = CSC_WORDS
+    param_names = ("radius",)
+
+    def param_bounds(self, limits: Limits) -> dict[str, tuple[float, float]]:
+        return {"radius": (limits.r_min, limits.radius_max)}
+
+    def build(self, start, goal, params: dict, limits: Limits) -> Path:
+        if not isinstance(params, dict) or "word" not in params:
+            raise ValueError(f"params must be a dict with a 'word', got {params!r}")
+        if params["word"] not in self.words:
+            raise ValueError(f"params['word'] must be one of {self.words}, "
+                             f"got {params['word']!r}")
+        r = check_positive("params['radius']", params.get("radius", limits.r_min))
+        lo, hi = limits.r_min, limits.radius_max
+        if not lo * (1 - 1e-12) <= r <= hi * (1 + 1e-12):
+            raise ValueError(f"params['radius'] must lie in [{lo!r}, {hi!r}], got {r!r}")
+        return path(start, goal, params["word"], min(max(r, lo), hi), limits.climb_max)
+
+    def shortest(self, start, goal, limits: Limits) -> Path:
+        return shortest(start, goal, limits.r_min, limits.climb_max, words=self.words)
+
+    def lengthen(self, start, goal, length: float, limits: Limits,
+                 rtol: float = 1e-9) -> Path:
+        a, b = as_pose3d(start, "start"), as_pose3d(goal, "goal")
+        target = check_positive("length", length)
+        rtol = check_positive("rtol", rtol)
+        g = _max_climb(limits.climb_max)
+        dz = b.z - a.z
+        floor = abs(dz) / math.sin(g)
+        if target < floor * (1 - rtol):
+            raise NoPathError(f"length {target:.6g} is shorter than |dz|/sin(max_climb) = "
+                              f"{floor:.6g}: no path climbs that fast")
+        a2, b2 = (a.x, a.y, a.heading), (b.x, b.y, b.heading)
+        lh = math.sqrt(max(target * target - dz * dz, 0.0))
+        p2d = None
+        if lh > 0.0:
+            try:
+                p2d = dubins.FAMILY.lengthen(a2, b2, lh, Limits(limits.kappa_max,
+                                             radius_max=limits.radius_max), rtol=rtol / 4)
+            except NoPathError:
+                p2d = None
+        if p2d is not None:
+            r = float(p2d.params.get("radius", limits.r_min))
+            p = _assemble(a, b, p2d, r, g, self.words)
+        else:
+            # The radius cannot reach it (e.g. goal straight ahead): turns at r_min.
+            base = _shortest_2d(a2, b2, limits.r_min, self.words)
+            if lh < base.length * (1 - rtol):
+                raise NoPathError(f"length {target:.6g} is shorter than the shortest "
+                                  f"airplane path")
+            segs, k, pre, w = _extend(a2, b2, base.params.get("word", ""), limits.r_min, lh,
+                                      self.words, "lengthened", dz, g)
+            climb = math.atan2(dz, lh)
+            params = {"word": w, "radius": limits.r_min, "turns": k, "pre_turn": pre,
+                      "climb_limit": g, "case": "low" if k == 0 and pre is None else
+                      ("high" if k else "medium"), "climb": climb, "max_climb": abs(climb),
+                      "length_2d": lh}
+            p = AirplanePath(_lift(a, segs, climb), kind="airplane", params=params)
+        if abs(p.length - target) > rtol * target:
+            raise NoPathError(f"no {self.name} path of length {target:.6g} found "
+                              f"(best {p.length:.6g})")
+        return p
+
+
+FAMILY = AirplaneFamily()
