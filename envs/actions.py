@@ -1,0 +1,313 @@
+"""The action codec: path parameters <-> normalized actions, one mapping both ways.
+
+Continuous layout (every component in [-1, 1]):
+
+========================  ==========================================================
+component                 meaning
+========================  ==========================================================
+``gate``                  <= 0: keep the current path; > 0: replan to the target
+``start_turn``            (families with L/R words) sign: first turn L (>= 0) or R
+``finish_turn``           sign: last turn L (>= 0) or R; when both ``|start_turn|``
+                          and ``|finish_turn|`` exceed 2/3 with equal signs, the
+                          middle segment is a turn (CCC word: LRL / RLR) if the
+                          family has that word, otherwise a straight (CSC)
+one per ``param_names``   log-uniform onto ``family.param_bounds(limits)``:
+                          ``p = lo * (hi/lo) ** ((a + 1) / 2)`` (linear when lo <= 0)
+``waypoint_offset``       ``|a| < dead_zone``: no waypoint; otherwise the waypoint
+                          (``planners.waypoints.waypoint_pose``) sits
+                          ``sign(a) (|a| - dz) / (1 - dz) * waypoint_scale * chord``
+                          to the left of the chord midpoint, chord = horizontal
+                          distance from the current position to the target
+``waypoint_vertical``     (3D only) same mapping with ``vertical_scale``; a waypoint
+                          exists when either of the two offsets is out of its dead zone
+========================  ==========================================================
+
+So Dubins/clothoid 2D is ``[gate, start_turn, finish_turn, radius, waypoint_offset]``,
+PH 2D ``[gate, c0, c5, waypoint_offset]``, 3D adds ``waypoint_vertical``.
+
+Discrete mode: ``Discrete(n)``, 0 = keep, and ``1 .. n-1`` a lattice of continuous
+actions (gate = 1) over every word x parameter level in ``LEVELS`` for each
+parameter x waypoint choice (none, left, right; in 3D also up, down, at
+``WAYPOINT_LEVEL``) decoded by the same codec; :meth:`ActionCodec.lattice` lists it.
+
+Non-finite actions are treated as *keep* and reported (see
+:meth:`ActionCodec.decode`); finite out-of-range values are clipped to [-1, 1].
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from unison.planners.base import Family, Limits, Path, as_pose
+from unison.planners.waypoints import via, waypoint_pose
+
+CCC_THRESHOLD = 2.0 / 3.0
+# where encode() puts a CSC / CCC word inside its decoding zone (zone centres)
+CSC_CODE = 1.0 / 3.0
+CCC_CODE = 5.0 / 6.0
+LEVELS = (-1.0, -0.5, 0.0)  # discrete parameter levels (log-uniform: lo, ~lo*(hi/lo)^.25, ...)
+WAYPOINT_LEVEL = 0.4
+
+
+def _is_turn_words(words: tuple[str, ...]) -> bool:
+    return bool(words) and all(len(w) == 3 and w[0] in "LR" and w[2] in "LR" for w in words)
+
+
+@dataclass(frozen=True)
+class Decoded:
+    """A decoded action: ``keep`` or the parameters of a replan.
+
+    ``params`` is what ``family.build`` takes (``word`` and ``param_names``);
+    ``waypoint_offset`` / ``waypoint_vertical`` are None when there is no waypoint.
+    ``error`` is non-empty when the action was not usable (then ``keep`` is True).
+    """
+
+    keep: bool
+    params: dict | None = None
+    waypoint_offset: float | None = None
+    waypoint_vertical: float | None = None
+    error: str = ""
+
+
+class ActionCodec:
+    """Encode path parameters as normalized actions and decode actions back.
+
+    One codec per (family, limits): bounds come from ``family.param_bounds(limits)``.
+    """
+
+    def __init__(self, family: Family, limits: Limits, dim: int, *,
+                 dead_zone: float = 0.1, waypoint_scale: float = 1.0,
+                 vertical_scale: float = 0.5):
+        self.family = family
+        self.limits = limits
+        self.dim = int(dim)
+        self.dead_zone = float(dead_zone)
+        self.waypoint_scale = float(waypoint_scale)
+        self.vertical_scale = float(vertical_scale)
+        self.words = tuple(family.words)
+        self.turn_words = _is_turn_words(self.words)
+        self.param_names = tuple(family.param_names)
+        bounds = family.param_bounds(limits)
+        self.bounds = {n: (float(bounds[n][0]), float(bounds[n][1])) for n in self.param_names}
+        names = ["gate"]
+        if self.turn_words:
+            names += ["start_turn", "finish_turn"]
+        elif self.words:
+            names += ["word"]
+        names += list(self.param_names)
+        names += ["waypoint_offset"] + (["waypoint_vertical"] if self.dim == 3 else [])
+        self.names = tuple(names)
+        self.size = len(names)
+        self._lattice: np.ndarray | None = None
+
+    # -- scalar maps ----------------------------------------------------------------
+
+    def _param_to_unit(self, name: str, value: float) -> float:
+        lo, hi = self.bounds[name]
+        v = min(max(float(value), lo), hi)
+        if hi <= lo:
+            return -1.0
+        if lo > 0.0:
+            return 2.0 * math.log(v / lo) / math.log(hi / lo) - 1.0
+        return 2.0 * (v - lo) / (hi - lo) - 1.0
+
+    def _unit_to_param(self, name: str, a: float) -> float:
+        lo, hi = self.bounds[name]
+        u = 0.5 * (a + 1.0)
+        if hi <= lo:
+            return lo
+        if lo > 0.0:
+            return float(min(max(lo * (hi / lo) ** u, lo), hi))
+        return float(lo + u * (hi - lo))
+
+    def _offset_to_unit(self, x: float, scale: float) -> float:
+        """Inverse of :meth:`_unit_to_offset` for a value known to be a waypoint."""
+        dz = self.dead_zone
+        u = min(abs(x) / scale, 1.0)
+        return math.copysign(dz + (1.0 - dz) * u, x) if x != 0.0 else 0.0
+
+    def _unit_to_offset(self, a: float, scale: float) -> float:
+        dz = self.dead_zone
+        if abs(a) < dz:
+            return 0.0
+        return math.copysign((abs(a) - dz) / (1.0 - dz) * scale, a)
+
+    @staticmethod
+    def _chord(start, goal) -> float:
+        return max(math.hypot(goal[0] - start[0], goal[1] - start[1]), 1e-9)
+
+    # -- words ----------------------------------------------------------------------
+
+    def _word_to_units(self, word: str) -> list[float]:
+        if self.turn_words:
+            ccc = word[1] in "LR"
+            code = CCC_CODE if ccc else CSC_CODE
+            return [code if word[0] == "L" else -code, code if word[2] == "L" else -code]
+        if self.words:
+            i = self.words.index(word)
+            n = len(self.words)
+            return [-1.0 + (2.0 * i + 1.0) / n]
+        return []
+
+    def _units_to_word(self, a: np.ndarray) -> tuple[str | None, int]:
+        """Word from the action's word components and how many components it used."""
+        if self.turn_words:
+            s, f = float(a[0]), float(a[1])
+            first, last = ("L" if s >= 0.0 else "R"), ("L" if f >= 0.0 else "R")
+            if first == last and min(abs(s), abs(f)) > CCC_THRESHOLD:
+                ccc = first + ("R" if first == "L" else "L") + last
+                if ccc in self.words:
+                    return ccc, 2
+            csc = first + "S" + last
+            if csc in self.words:
+                return csc, 2
+            return self.words[0], 2
+        if self.words:
+            n = len(self.words)
+            i = min(int((float(a[0]) + 1.0) * 0.5 * n), n - 1)
+            return self.words[i], 1
+        return None, 0
+
+    # -- public API -----------------------------------------------------------------
+
+    def encode(self, params: dict, start=None, goal=None) -> np.ndarray:
+        """The continuous action (gate = 1) that decodes to ``params``.
+
+        ``params`` as a family path's ``params`` (``word``, ``param_names``, and,
+        for a path through a waypoint, ``waypoint_offset`` / ``waypoint_vertical``);
+        ``start`` and ``goal`` are needed for a waypoint (its offset is relative to
+        the chord). Values outside the action's reach are clipped.
+        """
+        if not isinstance(params, dict):
+            raise ValueError(f"params must be a dict, got {type(params).__name__}")
+        a = [1.0]
+        if self.words:
+            word = params.get("word")
+            if word not in self.words:
+                raise ValueError(f"params['word'] must be one of {self.words}, got {word!r}")
+            a += self._word_to_units(word)
+        for n in self.param_names:
+            if n not in params:
+                raise ValueError(f"params must contain {n!r} (family parameters "
+                                 f"{self.param_names}), got {sorted(params)}")
+            a.append(self._param_to_unit(n, params[n]))
+        has_wp = "waypoint" in params or "waypoint_offset" in params
+        if has_wp:
+            if start is None or goal is None:
+                raise ValueError("start and goal are needed to encode a waypoint")
+            s = as_pose(start, self.dim, "start").as_array()
+            g = as_pose(goal, self.dim, "goal").as_array()
+            chord = self._chord(s, g)
+            off = float(params.get("waypoint_offset", 0.0))
+            ver = float(params.get("waypoint_vertical", 0.0)) if self.dim == 3 else 0.0
+            ao = self._offset_to_unit(off, self.waypoint_scale * chord)
+            av = self._offset_to_unit(ver, self.vertical_scale * chord)
+            if ao == 0.0 and av == 0.0:
+                ao = self.dead_zone  # a waypoint exactly on the chord midpoint
+            a.append(ao)
+            if self.dim == 3:
+                a.append(av)
+        else:
+            a += [0.0] * (2 if self.dim == 3 else 1)
+        return np.clip(np.array(a, dtype=float), -1.0, 1.0)
+
+    def decode(self, action, start=None, goal=None) -> Decoded:
+        """Decode a continuous action.
+
+        Non-finite components: the action is treated as *keep* with ``error`` set
+        (a policy's NaN must neither crash an episode nor move a UAV). Finite
+        values outside [-1, 1] are clipped. A wrong shape raises ``ValueError``.
+        ``start`` / ``goal`` are needed only when a waypoint is decoded.
+        """
+        a = np.asarray(action, dtype=float).reshape(-1)
+        if a.size != self.size:
+            raise ValueError(f"action must have {self.size} components {self.names}, "
+                             f"got shape {np.shape(action)}")
+        if not np.all(np.isfinite(a)):
+            return Decoded(keep=True, error="non-finite action: kept the current path")
+        a = np.clip(a, -1.0, 1.0)
+        if a[0] <= 0.0:
+            return Decoded(keep=True)
+        i = 1
+        params: dict = {}
+        word, used = self._units_to_word(a[i:])
+        if word is not None:
+            params["word"] = word
+        i += used
+        for n in self.param_names:
+            params[n] = self._unit_to_param(n, float(a[i]))
+            i += 1
+        ao = float(a[i])
+        av = float(a[i + 1]) if self.dim == 3 else 0.0
+        dz = self.dead_zone
+        if abs(ao) < dz and abs(av) < dz:
+            return Decoded(keep=False, params=params)
+        if start is None or goal is None:
+            raise ValueError("start and goal are needed to decode a waypoint")
+        s = as_pose(start, self.dim, "start").as_array()
+        g = as_pose(goal, self.dim, "goal").as_array()
+        chord = self._chord(s, g)
+        off = self._unit_to_offset(ao, self.waypoint_scale * chord)
+        ver = self._unit_to_offset(av, self.vertical_scale * chord) if self.dim == 3 else None
+        return Decoded(keep=False, params=params, waypoint_offset=off, waypoint_vertical=ver)
+
+    def build(self, start, goal, decoded: Decoded) -> Path:
+        """The path a (non-keep) decoded action asks for, from ``start`` to ``goal``.
+
+        Raises ``NoPathError`` when the family has no such path."""
+        if decoded.keep or decoded.params is None:
+            raise ValueError("decoded must be a replan, not keep")
+        if decoded.waypoint_offset is None:
+            return self.family.build(start, goal, dict(decoded.params), self.limits)
+        wp = waypoint_pose(start, goal, decoded.waypoint_offset, self.dim,
+                           decoded.waypoint_vertical or 0.0)
+        path = via(self.family, start, wp, goal, dict(decoded.params), self.limits)
+        path.params["waypoint_offset"] = decoded.waypoint_offset
+        if self.dim == 3:
+            path.params["waypoint_vertical"] = decoded.waypoint_vertical or 0.0
+        return path
+
+    # -- discrete -------------------------------------------------------------------
+
+    def lattice(self) -> np.ndarray:
+        """Continuous actions of the discrete mode: row 0 keep, then the lattice."""
+        if self._lattice is None:
+            word_opts: list[list[float]]
+            if self.turn_words:
+                word_opts = [self._word_to_units(w) for w in self.words]
+            elif self.words:
+                word_opts = [self._word_to_units(w) for w in self.words]
+            else:
+                word_opts = [[]]
+            wl = WAYPOINT_LEVEL
+            wp_opts = [[0.0], [wl], [-wl]]
+            if self.dim == 3:
+                wp_opts = [[0.0, 0.0], [wl, 0.0], [-wl, 0.0], [0.0, wl], [0.0, -wl]]
+            rows = [np.zeros(self.size)]
+            rows[0][0] = -1.0
+            for w, levels, wp in itertools.product(
+                    word_opts, itertools.product(LEVELS, repeat=len(self.param_names)),
+                    wp_opts):
+                rows.append(np.array([1.0, *w, *levels, *wp]))
+            self._lattice = np.array(rows)
+        return self._lattice
+
+    @property
+    def n_discrete(self) -> int:
+        return len(self.lattice())
+
+    def discrete_to_continuous(self, index) -> np.ndarray:
+        """Row ``index`` of :meth:`lattice`; a bad index raises ``ValueError``."""
+        lat = self.lattice()
+        try:
+            f = float(np.asarray(index).reshape(-1)[0]) if np.size(index) == 1 else math.nan
+        except (TypeError, ValueError):
+            f = math.nan
+        if not math.isfinite(f) or f != int(f) or not 0 <= int(f) < len(lat):
+            raise ValueError(f"discrete action must be an integer in [0, {len(lat) - 1}], "
+                             f"got {index!r}")
+        return lat[int(f)]

@@ -1,0 +1,209 @@
+"""Observation and global-state layouts, computed for all UAVs at once.
+
+Per-agent observation (float32, fixed length; ``B = BOUND``: every unbounded
+quantity is clipped to [-B, B], counts and distances to [0, B]):
+
+Own block, 2D (8): ``dx, dy`` position relative to the target in the target's
+frame / ``world_scale``; ``cos, sin`` of heading minus target heading;
+remaining path length / ``L_ref``; arrival-time error ``(t + remaining / v -
+T_ref) / T_ref``; curvature * ``r_min`` (signed); ``t / T_ref``.
+3D (10): ``dx, dy, dz``, ``cos, sin`` of the heading error, ``sin(climb)``, then
+remaining, arrival-time error, curvature * r_min, ``t / T_ref``.
+
+Then ``K`` neighbour slots, nearest first, for the other UAVs within the sensor
+radius (including arrived ones, which sit at their targets): ``present`` (0/1),
+relative position in the own heading frame / ``sensor_radius`` (dim values),
+``cos, sin`` of their heading relative to the own, their arrival-time error.
+Absent slots are all zero.
+
+Then ``M`` threat slots, nearest first, for the known or revealed threats whose
+signed distance is within the sensor radius: ``present``, signed distance /
+``sensor_radius``, centre of its bounding box relative to the UAV in the own
+heading frame / ``sensor_radius`` (dim values), half-extents / ``sensor_radius``
+(dim values).
+
+Global state (``state()``, for centralized critics): per UAV ``flying,
+arrived``, position relative to the scenario centre / ``world_scale``, ``cos,
+sin`` heading (3D: and ``sin`` climb), remaining / ``L_ref``, arrival-time error,
+curvature * r_min; per threat slot ``exists, known, visible``, bounding-box
+centre relative to the scenario centre / world_scale, half-extents /
+world_scale; finally ``t / T_ref``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+BOUND = 10.0
+
+
+def own_size(dim: int) -> int:
+    return 8 if dim == 2 else 10
+
+
+def neighbour_size(dim: int) -> int:
+    return 1 + dim + 2 + 1
+
+
+def threat_size(dim: int) -> int:
+    return 2 + 2 * dim
+
+
+def obs_size(dim: int, k: int, m: int) -> int:
+    return own_size(dim) + k * neighbour_size(dim) + m * threat_size(dim)
+
+
+def state_size(dim: int, n_uavs: int, n_threats: int) -> int:
+    per_uav = 2 + dim + (2 if dim == 2 else 3) + 3
+    return n_uavs * per_uav + n_threats * (3 + 2 * dim) + 1
+
+
+def _bounds_obs(dim: int, k: int, m: int) -> tuple[np.ndarray, np.ndarray]:
+    b = BOUND
+    if dim == 2:
+        own_lo = [-b, -b, -1, -1, 0, -b, -b, 0]
+        own_hi = [b, b, 1, 1, b, b, b, b]
+    else:
+        own_lo = [-b, -b, -b, -1, -1, -1, 0, -b, -b, 0]
+        own_hi = [b, b, b, 1, 1, 1, b, b, b, b]
+    nb_lo = [0] + [-b] * dim + [-1, -1, -b]
+    nb_hi = [1] + [b] * dim + [1, 1, b]
+    th_lo = [0, -b] + [-b] * dim + [0] * dim
+    th_hi = [1, b] + [b] * dim + [b] * dim
+    lo = np.array(own_lo + nb_lo * k + th_lo * m, dtype=np.float32)
+    hi = np.array(own_hi + nb_hi * k + th_hi * m, dtype=np.float32)
+    return lo, hi
+
+
+def _bounds_state(dim: int, n: int, nt: int) -> tuple[np.ndarray, np.ndarray]:
+    b = BOUND
+    hd = 2 if dim == 2 else 3
+    u_lo = [0, 0] + [-b] * dim + [-1] * hd + [0, -b, -b]
+    u_hi = [1, 1] + [b] * dim + [1] * hd + [b, b, b]
+    t_lo = [0, 0, 0] + [-b] * dim + [0] * dim
+    t_hi = [1, 1, 1] + [b] * dim + [b] * dim
+    lo = np.array(u_lo * n + t_lo * nt + [0], dtype=np.float32)
+    hi = np.array(u_hi * n + t_hi * nt + [b], dtype=np.float32)
+    return lo, hi
+
+
+class ObservationModel:
+    """Builds the (N, obs_size) observation matrix and the state vector.
+
+    Scenario-dependent normalizers (``world_scale``, ``centre``, ``l_ref``,
+    ``t_ref``) and the threats' boxes are set by :meth:`configure` at reset.
+    """
+
+    def __init__(self, dim: int, n_uavs: int, n_threats: int, k: int, m: int):
+        self.dim, self.n, self.nt, self.k, self.m = dim, n_uavs, n_threats, k, m
+        self.size = obs_size(dim, k, m)
+        self.low, self.high = _bounds_obs(dim, k, m)
+        self.state_low, self.state_high = _bounds_state(dim, n_uavs, n_threats)
+
+    def configure(self, targets: np.ndarray, centre: np.ndarray, world_scale: float,
+                  l_ref: float, t_ref: float, speeds: np.ndarray, r_min: np.ndarray,
+                  sensor_radii: np.ndarray, threat_boxes: np.ndarray) -> None:
+        """``targets`` (N, pose_dim); ``threat_boxes`` (n_threats, 2, dim) lo/hi."""
+        d = self.dim
+        self.targets = np.asarray(targets, dtype=float)
+        self.centre = np.asarray(centre, dtype=float)[:d]
+        self.ws = float(world_scale)
+        self.l_ref, self.t_ref = float(l_ref), float(t_ref)
+        self.speeds = np.asarray(speeds, dtype=float)
+        self.r_min = np.asarray(r_min, dtype=float)
+        self.sr = np.asarray(sensor_radii, dtype=float)
+        boxes = np.asarray(threat_boxes, dtype=float).reshape(-1, 2, d)
+        self.t_centre = 0.5 * (boxes[:, 0] + boxes[:, 1])
+        self.t_half = 0.5 * (boxes[:, 1] - boxes[:, 0])
+        th = self.targets[:, d]
+        self._tc, self._ts = np.cos(th), np.sin(th)
+
+    def _eta_err(self, t: float, remaining: np.ndarray) -> np.ndarray:
+        return (t + remaining / self.speeds - self.t_ref) / self.t_ref
+
+    def observe(self, pose: np.ndarray, remaining: np.ndarray, kappa: np.ndarray, t: float,
+                distances: np.ndarray, clearance: np.ndarray, visible: np.ndarray) -> np.ndarray:
+        """Observations of all N UAVs: ``pose`` (N, pose_dim) at this step,
+        ``distances`` (N, N) (inf on the diagonal), ``clearance`` (N, n_threats)
+        signed distances, ``visible`` (n_threats,) bool."""
+        d, n = self.dim, self.n
+        out = np.zeros((n, self.size))
+        rel = pose[:, :d] - self.targets[:, :d]
+        x = self._tc * rel[:, 0] + self._ts * rel[:, 1]
+        y = -self._ts * rel[:, 0] + self._tc * rel[:, 1]
+        h = pose[:, d]
+        dh = h - self.targets[:, d]
+        eta = self._eta_err(t, remaining)
+        cols = [x / self.ws, y / self.ws]
+        if d == 3:
+            cols.append(rel[:, 2] / self.ws)
+        cols += [np.cos(dh), np.sin(dh)]
+        if d == 3:
+            cols.append(np.sin(pose[:, 4]))
+        cols += [remaining / self.l_ref, eta, kappa * self.r_min,
+                 np.full(n, t / self.t_ref)]
+        o = own_size(d)
+        out[:, :o] = np.stack(cols, axis=1)
+        ch, sh = np.cos(h), np.sin(h)
+        if self.k and n > 1:
+            masked = np.where(distances <= self.sr[:, None], distances, np.inf)
+            kk = min(self.k, n - 1)
+            idx = np.argsort(masked, axis=1, kind="stable")[:, :kk]
+            present = np.isfinite(np.take_along_axis(masked, idx, axis=1))
+            rp = pose[idx, :d] - pose[:, None, :d]
+            bx = ch[:, None] * rp[..., 0] + sh[:, None] * rp[..., 1]
+            by = -sh[:, None] * rp[..., 0] + ch[:, None] * rp[..., 1]
+            parts = [present, bx / self.sr[:, None], by / self.sr[:, None]]
+            if d == 3:
+                parts.append(rp[..., 2] / self.sr[:, None])
+            dhj = h[idx] - h[:, None]
+            parts += [np.cos(dhj), np.sin(dhj), eta[idx]]
+            block = np.stack(parts, axis=2) * present[..., None]
+            ns = neighbour_size(d)
+            out[:, o:o + kk * ns] = block.reshape(n, kk * ns)
+        base = o + self.k * neighbour_size(d)
+        if self.m and self.nt:
+            masked = np.where(visible[None, :] & (clearance <= self.sr[:, None]), clearance,
+                              np.inf)
+            mm = min(self.m, self.nt)
+            idx = np.argsort(masked, axis=1, kind="stable")[:, :mm]
+            dist = np.take_along_axis(masked, idx, axis=1)
+            present = np.isfinite(dist)
+            rc = self.t_centre[idx] - pose[:, None, :d]
+            bx = ch[:, None] * rc[..., 0] + sh[:, None] * rc[..., 1]
+            by = -sh[:, None] * rc[..., 0] + ch[:, None] * rc[..., 1]
+            sr = self.sr[:, None]
+            parts = [present, np.where(present, dist, 0.0) / sr, bx / sr, by / sr]
+            if d == 3:
+                parts.append(rc[..., 2] / sr)
+            half = self.t_half[idx] / sr[..., None]
+            parts += [half[..., j] for j in range(d)]
+            block = np.stack(parts, axis=2) * present[..., None]
+            ts = threat_size(d)
+            out[:, base:base + mm * ts] = block.reshape(n, mm * ts)
+        np.clip(out, self.low, self.high, out=out)
+        return out.astype(np.float32)
+
+    def state(self, pose: np.ndarray, remaining: np.ndarray, kappa: np.ndarray, t: float,
+              flying: np.ndarray, arrived: np.ndarray, known: np.ndarray,
+              visible: np.ndarray) -> np.ndarray:
+        d = self.dim
+        rel = (pose[:, :d] - self.centre) / self.ws
+        cols = [flying.astype(float), arrived.astype(float)] + [rel[:, j] for j in range(d)]
+        cols += [np.cos(pose[:, d]), np.sin(pose[:, d])]
+        if d == 3:
+            cols.append(np.sin(pose[:, 4]))
+        cols += [remaining / self.l_ref, self._eta_err(t, remaining), kappa * self.r_min]
+        parts = [np.stack(cols, axis=1).ravel()]
+        nt_real = min(len(self.t_centre), self.nt)
+        tb = np.zeros((self.nt, 3 + 2 * d))
+        if nt_real:
+            tb[:nt_real, 0] = 1.0
+            tb[:nt_real, 1] = known[:nt_real]
+            tb[:nt_real, 2] = visible[:nt_real]
+            tb[:nt_real, 3:3 + d] = (self.t_centre[:nt_real] - self.centre) / self.ws
+            tb[:nt_real, 3 + d:] = self.t_half[:nt_real] / self.ws
+        parts += [tb.ravel(), [t / self.t_ref]]
+        s = np.concatenate(parts)
+        np.clip(s, self.state_low, self.state_high, out=s)
+        return s.astype(np.float32)

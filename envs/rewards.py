@@ -1,0 +1,73 @@
+"""Reward terms. One agent's episode cost is
+
+    C_i = w_separation * (steps in which UAV i is closer than R_i + R_j to some UAV j)
+        + w_intrusion  * (steps in which UAV i's safety circle meets a threat)
+        + w_replan     * (replans accepted for UAV i)
+        + w_arrival    * |t_i - T_ref|                (seconds; T_ref: the planner's
+                                                        common arrival time)
+        + w_timeout    * [UAV i did not arrive]        (then t_i is the estimate
+                                                        t_end + remaining / v_i)
+
+and its reward is ``-(the per-step part)`` at every step, and
+``C_ref_i - (the final part)`` on its last step (arrival, truncation, or the
+collision termination), where ``C_ref_i`` is the same cost of the planner's plan
+flown unchanged in the same scenario (computed at reset). The episode return is
+therefore ``C_ref_i - C_i``: positive exactly when the policy did better than the
+planner for that UAV, 0 for a policy that keeps the planner's plan.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def step_penalty(cfg, lost: np.ndarray, intruding: np.ndarray,
+                 replanned: np.ndarray) -> np.ndarray:
+    """Per-step cost per UAV (arrays of bool of the same shape)."""
+    return (cfg.w_separation * lost + cfg.w_intrusion * intruding
+            + cfg.w_replan * replanned)
+
+
+def final_cost(cfg, arrived: np.ndarray, times: np.ndarray, t_ref: float) -> np.ndarray:
+    """Arrival part of the cost: ``times`` are arrival times (or estimates for the
+    UAVs that did not arrive)."""
+    return cfg.w_arrival * np.abs(times - t_ref) + cfg.w_timeout * (~arrived)
+
+
+def reference_costs(cfg, rollout: dict, arrival_step: np.ndarray, arrival_time: np.ndarray,
+                    t_ref: float, horizon: int, dt: float, remaining_end: np.ndarray,
+                    speeds: np.ndarray) -> tuple[np.ndarray, dict]:
+    """``C_ref`` per UAV from a keep-everything :meth:`World.rollout` of the plan,
+    with the same episode-end rules as the env, and the plan's figures.
+
+    The episode ends at the first step where every UAV has arrived, at the horizon,
+    or (``terminate_on_collision``) at the first step with a lost separation."""
+    steps = rollout["steps"]
+    active = rollout["active"]
+    end = int(min(horizon, max(int(arrival_step.max()), 0)))
+    collided_at = None
+    if cfg.terminate_on_collision:
+        hit = np.nonzero(rollout["pairs_lost"] > 0)[0]
+        if hit.size and steps[hit[0]] <= end:
+            collided_at = int(steps[hit[0]])
+            end = collided_at
+    upto = steps <= end
+    cost = step_penalty(cfg, rollout["lost"][upto] & active[upto],
+                        rollout["intruding"][upto], np.zeros_like(active[upto])).sum(axis=0)
+    arrived = arrival_step <= end
+    t_end = end * dt
+    times = np.where(arrived, arrival_time, t_end + remaining_end / speeds)
+    cost = cost + final_cost(cfg, arrived, times, t_ref)
+    done = np.where(arrived, arrival_time, np.nan)
+    figures = {
+        "arrival_times": [float(t) if np.isfinite(t) else None for t in done],
+        "spread": float(np.ptp(done[arrived])) if arrived.any() else None,
+        "min_separation": (float(rollout["min_distance"][upto].min())
+                           if upto.any() and np.isfinite(rollout["min_distance"][upto]).any()
+                           else None),
+        "collisions": int(rollout["pairs_lost"][upto].sum()),
+        "intrusions": int(rollout["intruding"][upto].sum()),
+        "steps": int(end),
+        "collided_at_step": collided_at,
+    }
+    return cost, figures
