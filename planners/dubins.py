@@ -1,0 +1,641 @@
+"""Planar Dubins paths (thesis sec. 2.1): arcs joined by a common tangent, or three arcs.
+
+The six words LSL, LSR, RSL, RSR (CSC) and RLR, LRL (CCC) are computed from the
+geometry of the turning-circle centres (thesis eqs. 2.1.13-2.1.23), not from the
+normalized ``2 + d^2 - 2`` forms, so that tiny offsets keep their length. CSC
+words take distinct start and finish radii (thesis eqs. 2.1.1-2.1.6); CCC words
+one radius.
+
+The module has three layers, each checked against the others in the tests:
+
+* scalar word functions (one per word, :data:`_WORD_FN`) used to build paths;
+* :func:`shortest_lengths`, a fused vectorized kernel for batches of pose pairs;
+* :data:`FAMILY`, the :class:`~unison.planners.base.Family` hook the coordinator
+  and the env's action codec use (CSC words at one common radius).
+
+Headings along a path are continuous (not wrapped), so the end heading equals
+the goal heading modulo 2 pi.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from scipy.optimize import brentq
+
+from .base import (
+    TWO_PI,
+    Family,
+    Limits,
+    NoPathError,
+    Path,
+    PiecewisePath,
+    Pose2D,
+    as_pose2d,
+    check_array,
+    check_finite,
+    check_positive,
+    mod2pi,
+)
+
+__all__ = [
+    "WORDS", "CSC_WORDS", "CCC_WORDS", "Line2D", "Arc2D", "DubinsPath", "DubinsFamily",
+    "FAMILY", "path", "shortest", "lengths", "shortest_lengths", "word_lengths",
+]
+
+WORDS = ("LSL", "LSR", "RSL", "RSR", "RLR", "LRL")
+CSC_WORDS = ("LSL", "LSR", "RSL", "RSR")
+CCC_WORDS = ("RLR", "LRL")
+_TURN = {"L": 1, "R": -1}
+
+# A centre distance below _SNAP_D * (r0 + r1) leaves the tangent direction to
+# rounding noise (goal on the start circle); the line is then taken along the
+# start heading, which is what keeps a spurious full loop out (curves.md).
+_SNAP_D = 1e-12
+# Tangency (D = |k|, CSC) and D = 4 r (CCC) are accepted up to this relative
+# slack, so that touching circles do not flip between "exists" and "missing".
+_EXIST = 1e-12
+
+
+# --------------------------------------------------------------------------- primitives
+
+
+class Line2D(Path):
+    """Straight segment of ``length`` from ``start_pose`` along its heading."""
+
+    dim = 2
+    kind = "line"
+
+    def __init__(self, start_pose, length: float):
+        self.start_pose = as_pose2d(start_pose, "start_pose")
+        length = check_finite("length", length)
+        if length < 0.0:
+            raise ValueError(f"length must be >= 0, got {length!r}")
+        self._length = length
+        self._c = math.cos(self.start_pose.heading)
+        self._s = math.sin(self.start_pose.heading)
+        self.params = {"length": length}
+
+    @property
+    def length(self) -> float:
+        return self._length
+
+    def _pose(self, s: np.ndarray) -> np.ndarray:
+        p = self.start_pose
+        out = np.empty((s.size, 3))
+        out[:, 0] = p.x + s * self._c
+        out[:, 1] = p.y + s * self._s
+        out[:, 2] = p.heading
+        return out
+
+    def _curvature(self, s: np.ndarray) -> np.ndarray:
+        return np.zeros_like(s)
+
+    @property
+    def max_curvature(self) -> float:
+        return 0.0
+
+
+class Arc2D(Path):
+    """Circular arc from ``start_pose``: ``radius`` > 0, ``turn`` +1 (left, CCW) or
+    -1 (right, CW), swept ``angle`` >= 0 rad; length ``radius * angle``."""
+
+    dim = 2
+    kind = "arc"
+
+    def __init__(self, start_pose, radius: float, turn: int, angle: float):
+        self.start_pose = as_pose2d(start_pose, "start_pose")
+        self.radius = check_positive("radius", radius)
+        if turn not in (1, -1):
+            raise ValueError(f"turn must be +1 (left) or -1 (right), got {turn!r}")
+        self.turn = int(turn)
+        angle = check_finite("angle", angle)
+        if angle < 0.0:
+            raise ValueError(f"angle must be >= 0, got {angle!r}")
+        self.angle = angle
+        self._length = self.radius * angle
+        self.params = {"radius": self.radius, "turn": self.turn, "angle": angle}
+
+    @property
+    def length(self) -> float:
+        return self._length
+
+    @property
+    def centre(self) -> np.ndarray:
+        """Turning-circle centre (thesis eq. 2.1.1)."""
+        p = self.start_pose
+        return np.array([p.x - self.turn * self.radius * math.sin(p.heading),
+                         p.y + self.turn * self.radius * math.cos(p.heading)])
+
+    def _pose(self, s: np.ndarray) -> np.ndarray:
+        p = self.start_pose
+        a = s / self.radius
+        # Chord form (length 2 r sin(a/2) along the mean heading) instead of
+        # centre + radius vector: exact to rounding for tiny a as well.
+        mid = p.heading + self.turn * 0.5 * a
+        chord = 2.0 * self.radius * np.sin(0.5 * a)
+        out = np.empty((s.size, 3))
+        out[:, 0] = p.x + chord * np.cos(mid)
+        out[:, 1] = p.y + chord * np.sin(mid)
+        out[:, 2] = p.heading + self.turn * a
+        return out
+
+    def _curvature(self, s: np.ndarray) -> np.ndarray:
+        return np.full_like(s, self.turn / self.radius)
+
+    @property
+    def max_curvature(self) -> float:
+        return 1.0 / self.radius
+
+
+def _end_pose(part: Path) -> Pose2D:
+    return Pose2D(*part._pose(np.array([part.length]))[0])
+
+
+# --------------------------------------------------------------------------- words
+
+
+class _Goal:
+    """The goal seen from the start frame (start at the origin, heading 0)."""
+
+    __slots__ = ("x", "y", "phi", "sphi", "omc")
+
+    def __init__(self, start: Pose2D, goal: Pose2D):
+        c, s = math.cos(start.heading), math.sin(start.heading)
+        dx, dy = goal.x - start.x, goal.y - start.y
+        self.x = c * dx + s * dy
+        self.y = c * dy - s * dx
+        self.phi = goal.heading - start.heading
+        self.sphi = math.sin(self.phi)
+        # 1 - cos(phi) in the half-angle form: no cancellation for small phi, so a
+        # goal 1e-12 beside the start keeps its offset.
+        self.omc = 2.0 * math.sin(0.5 * self.phi) ** 2
+
+
+def _csc(g: _Goal, s0: int, s1: int, r0: float, r1: float):
+    """Segments ``(a0, l, a1)`` of a CSC word, or None (thesis eqs. 2.1.13-2.1.23).
+
+    Centres c = p + s r (-sin th, cos th); v = c1 - c0 = l u + k n with u the line
+    direction, n its left normal, k = s1 r1 - s0 r0; exists iff |v| >= |k|
+    (eq. 2.1.18).
+    """
+    k = s1 * r1 - s0 * r0
+    vx = g.x - s1 * r1 * g.sphi
+    vy = g.y + k - s1 * r1 * g.omc
+    d2 = vx * vx + vy * vy
+    l2 = d2 - k * k
+    if l2 < -_EXIST * (r0 + r1) ** 2:
+        return None
+    ll = math.sqrt(max(l2, 0.0))
+    if math.sqrt(d2) <= _SNAP_D * (r0 + r1):
+        h = 0.0
+    else:
+        h = math.atan2(ll * vy - k * vx, ll * vx + k * vy)
+    return mod2pi(s0 * h), ll, mod2pi(s1 * (g.phi - h))
+
+
+def _ccc(g: _Goal, s0: int, r: float):
+    """Segments ``(a0, middle angle, a1)`` of a CCC word, or None.
+
+    Both outer circles turn ``s0``; the middle one, tangent to both, sits at 2 r
+    from each centre and sweeps 2 pi - 2 asin(D / 4r) (the long middle arc, as
+    in OMPL); exists iff D <= 4 r.
+    """
+    vx = g.x - s0 * r * g.sphi
+    vy = g.y - s0 * r * g.omc
+    d = math.hypot(vx, vy)
+    if d > 4.0 * r * (1.0 + _EXIST):
+        return None
+    psi = 0.0 if d <= 2.0 * _SNAP_D * r else math.atan2(vy, vx)
+    q = math.asin(min(d / (4.0 * r), 1.0))
+    a0 = mod2pi(s0 * psi + math.pi - q)
+    a1 = mod2pi(s0 * (g.phi - psi) - math.pi - q)
+    return a0, TWO_PI - 2.0 * q, a1
+
+
+def _lsl(g, r0, r1):
+    return _csc(g, 1, 1, r0, r1)
+
+
+def _lsr(g, r0, r1):
+    return _csc(g, 1, -1, r0, r1)
+
+
+def _rsl(g, r0, r1):
+    return _csc(g, -1, 1, r0, r1)
+
+
+def _rsr(g, r0, r1):
+    return _csc(g, -1, -1, r0, r1)
+
+
+def _rlr(g, r0, r1):
+    return _ccc(g, -1, r0)
+
+
+def _lrl(g, r0, r1):
+    return _ccc(g, 1, r0)
+
+
+_WORD_FN = {"LSL": _lsl, "LSR": _lsr, "RSL": _rsl, "RSR": _rsr, "RLR": _rlr, "LRL": _lrl}
+
+
+def _seg_length(word: str, segs, r0: float, r1: float) -> float:
+    a0, mid, a1 = segs
+    mid_len = mid if word[1] == "S" else r0 * mid
+    return r0 * a0 + mid_len + r1 * a1
+
+
+# --------------------------------------------------------------------------- paths
+
+
+class DubinsPath(PiecewisePath):
+    """A Dubins word as arc, line/arc, arc (kind ``"dubins"``).
+
+    ``params``: ``word``, ``radii`` (start, finish), ``radius`` (the common radius,
+    None when they differ) and ``segments`` (the three segment lengths).
+    """
+
+    def __init__(self, start: Pose2D, word: str, segs, r0: float, r1: float):
+        a0, mid, a1 = segs
+        s0, s_mid, s1 = (_TURN.get(c, 0) for c in word)
+        first = Arc2D(start, r0, s0, a0)
+        p1 = _end_pose(first)
+        middle = Line2D(p1, mid) if word[1] == "S" else Arc2D(p1, r0, s_mid, mid)
+        last = Arc2D(_end_pose(middle), r1, s1, a1)
+        params = {"word": word, "radii": (r0, r1), "radius": r0 if r0 == r1 else None,
+                  "segments": (first.length, middle.length, last.length)}
+        super().__init__([first, middle, last], kind="dubins", params=params)
+        self.word = word
+
+
+def _check_word(word) -> str:
+    if word not in WORDS:
+        raise ValueError(f"word must be one of {WORDS}, got {word!r}")
+    return word
+
+
+def _radii(word: str, radius, radii) -> tuple[float, float]:
+    if (radius is None) == (radii is None):
+        raise ValueError("give exactly one of radius (common) or radii (start, finish)")
+    if radius is not None:
+        r = check_positive("radius", radius)
+        return r, r
+    try:
+        r0, r1 = radii
+    except (TypeError, ValueError):
+        raise ValueError(f"radii must be a pair (r_start, r_finish), got {radii!r}") from None
+    r0, r1 = check_positive("radii[0]", r0), check_positive("radii[1]", r1)
+    if word in CCC_WORDS and r0 != r1:
+        raise ValueError(f"radii of a CCC word ({word}) must be equal, got {radii!r}")
+    return r0, r1
+
+
+def path(start, goal, word: str, radius: float | None = None,
+         radii: tuple[float, float] | None = None) -> DubinsPath:
+    """The Dubins path of ``word`` from ``start`` to ``goal``.
+
+    Give ``radius`` (both arcs) or ``radii = (r_start, r_finish)`` (CSC words
+    only may differ). Raises :class:`NoPathError` when the word does not exist
+    for those radii (thesis eq. 2.1.5 / 2.1.18), ``ValueError`` for bad input.
+    """
+    s, g = as_pose2d(start, "start"), as_pose2d(goal, "goal")
+    word = _check_word(word)
+    r0, r1 = _radii(word, radius, radii)
+    segs = _WORD_FN[word](_Goal(s, g), r0, r1)
+    if segs is None:
+        why = ("the turning circles are nested or overlapping" if word in CSC_WORDS
+               else "the turning circles are more than 4 radii apart")
+        raise NoPathError(f"Dubins word {word} does not exist for radii ({r0:.6g}, {r1:.6g}):"
+                          f" {why}")
+    return DubinsPath(s, word, segs, r0, r1)
+
+
+def lengths(start, goal, radius: float) -> dict[str, float]:
+    """Length of every word at a common ``radius`` (``inf`` where it does not exist)."""
+    s, g = as_pose2d(start, "start"), as_pose2d(goal, "goal")
+    r = check_positive("radius", radius)
+    gg = _Goal(s, g)
+    out = {}
+    for w in WORDS:
+        segs = _WORD_FN[w](gg, r, r)
+        out[w] = math.inf if segs is None else _seg_length(w, segs, r, r)
+    return out
+
+
+def _shortest_of(start, goal, radius, words) -> DubinsPath:
+    s, g = as_pose2d(start, "start"), as_pose2d(goal, "goal")
+    r = check_positive("radius", radius)
+    gg = _Goal(s, g)
+    best, best_len = None, math.inf
+    for w in words:
+        segs = _WORD_FN[w](gg, r, r)
+        if segs is not None:
+            L = _seg_length(w, segs, r, r)
+            if L < best_len:
+                best, best_len = (w, segs), L
+    if best is None:  # cannot happen for LSL/RSR at equal radii, kept as a guard
+        raise NoPathError(f"no Dubins word among {words} exists")
+    return DubinsPath(s, best[0], best[1], r, r)
+
+
+def shortest(start, goal, radius: float) -> DubinsPath:
+    """The shortest Dubins path over all six words at turn ``radius``."""
+    return _shortest_of(start, goal, radius, WORDS)
+
+
+# --------------------------------------------------------------------------- batch
+
+
+_INV_2PI = 1.0 / TWO_PI
+_CHUNK = 8192
+
+
+def _m2p(a: np.ndarray) -> np.ndarray:
+    """In-place mod 2 pi with the snapping of :func:`base.mod2pi` (floor form:
+    ``np.mod`` is several times slower)."""
+    f = np.floor(a * _INV_2PI)
+    f *= TWO_PI
+    a -= f
+    a *= (a >= 1e-12) & (a <= TWO_PI - 1e-12)
+    return a
+
+
+def _batch_kernel(S: np.ndarray, G: np.ndarray, r, out: np.ndarray) -> None:
+    """Shortest normalized Dubins length for rows of ``S``, ``G`` (m, 3) into ``out``.
+
+    The same formulas as :func:`_csc`/:func:`_ccc` at r0 = r1 = 1 after dividing
+    positions by r. sin/cos come from tan(a/2) (numpy's tan is vectorized, its
+    sin/cos are not): cos = (1 - t^2)/(1 + t^2), sin = 2t/(1 + t^2).
+    """
+    th0 = S[:, 2]
+    t = np.tan(0.5 * th0)
+    t2 = t * t
+    w = 1.0 / (1.0 + t2)
+    c0 = (1.0 - t2) * w
+    s0 = 2.0 * t * w
+    dx = (G[:, 0] - S[:, 0]) / r
+    dy = (G[:, 1] - S[:, 1]) / r
+    x = c0 * dx + s0 * dy
+    y = c0 * dy - s0 * dx
+    phi = G[:, 2] - th0
+    t = np.tan(0.5 * phi)
+    t2 = t * t
+    w = 1.0 / (1.0 + t2)
+    sp = 2.0 * t * w
+    omc = 2.0 * t2 * w
+    del t, t2, w, c0, s0, dx, dy
+
+    def same_side(vx, vy, sign):
+        # LSL (sign +1) / RSR (-1), k = 0; returns (length, D, psi) for CCC reuse
+        d = np.sqrt(vx * vx + vy * vy)
+        psi = np.arctan2(vy, vx)
+        psi *= d > 2.0 * _SNAP_D
+        L = _m2p(sign * psi) + _m2p(sign * (phi - psi))
+        L += d
+        return L, d, psi
+
+    def cross(vx, vy, k):
+        # LSR (k = -2) / RSL (k = +2); s0 = -k/2, s1 = k/2
+        l2 = vx * vx + vy * vy - k * k
+        ok = l2 >= -4.0 * _EXIST
+        ll = np.sqrt(np.maximum(l2, 0.0))
+        h = np.arctan2(ll * vy - k * vx, ll * vx + k * vy)
+        s = -0.5 * k
+        L = _m2p(s * h) + _m2p(s * (h - phi))
+        L += ll
+        L[~ok] = np.inf
+        return L
+
+    def ccc(d, psi, sign):
+        # LRL (sign +1) / RLR (-1)
+        ok = d <= 4.0 * (1.0 + _EXIST)
+        q = np.arcsin(np.minimum(0.25 * d, 1.0))
+        L = _m2p(sign * psi + (math.pi - q)) + _m2p(sign * (phi - psi) - (math.pi + q))
+        L += TWO_PI - 2.0 * q
+        L[~ok] = np.inf
+        return L
+
+    vx, vy = x - sp, y - omc
+    best, d, psi = same_side(vx, vy, 1.0)
+    vy += 2.0
+    np.minimum(best, cross(vx, vy, 2.0), out=best)              # RSL
+    if np.any(d <= 4.0 * (1.0 + _EXIST)):
+        np.minimum(best, ccc(d, psi, 1.0), out=best)           # LRL
+    vx, vy = x + sp, y + omc
+    L, d, psi = same_side(vx, vy, -1.0)                         # RSR
+    np.minimum(best, L, out=best)
+    vy -= 2.0
+    np.minimum(best, cross(vx, vy, -2.0), out=best)             # LSR
+    if np.any(d <= 4.0 * (1.0 + _EXIST)):
+        np.minimum(best, ccc(d, psi, -1.0), out=best)          # RLR
+    np.multiply(best, r, out=out)
+
+
+def shortest_lengths(starts, goals, radius) -> np.ndarray:
+    """Shortest Dubins length (all six words) for each row of ``starts``, ``goals``.
+
+    ``starts`` and ``goals`` are (n, 3) arrays of ``(x, y, heading)``; ``radius``
+    a scalar or an (n,) array. Vectorized and chunked (no Python loop per pose);
+    agrees with :func:`shortest` to rounding.
+    """
+    S = check_array("starts", starts, (3,))
+    G = check_array("goals", goals, (3,))
+    if S.ndim != 2 or G.ndim != 2 or S.shape != G.shape:
+        raise ValueError(f"starts and goals must both have shape (n, 3), got {S.shape} "
+                         f"and {G.shape}")
+    n = S.shape[0]
+    R = check_array("radius", radius)
+    if R.ndim == 0:
+        r_all = float(R)
+        if r_all <= 0.0:
+            raise ValueError(f"radius must be > 0, got {radius!r}")
+    elif R.shape == (n,):
+        if np.any(R <= 0.0):
+            raise ValueError("radius must be > 0 everywhere")
+        r_all = None
+    else:
+        raise ValueError(f"radius must be a scalar or shape ({n},), got {R.shape}")
+    out = np.empty(n)
+    for i in range(0, n, _CHUNK):
+        j = min(i + _CHUNK, n)
+        _batch_kernel(S[i:j], G[i:j], r_all if r_all is not None else R[i:j], out[i:j])
+    return out
+
+
+def word_lengths(start, goal, word: str, radii) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Length of one CSC ``word`` for each common radius in ``radii`` (m,).
+
+    Returns ``(length, a0, a1)``: lengths (``inf`` where the word does not exist)
+    and the two arc angles, which let callers see where an arc wraps through
+    2 pi (the jumps of L(r)). Vectorized form of :func:`_csc`.
+    """
+    s, g = as_pose2d(start, "start"), as_pose2d(goal, "goal")
+    if word not in CSC_WORDS:
+        raise ValueError(f"word must be one of {CSC_WORDS}, got {word!r}")
+    r = check_array("radii", radii)
+    if r.ndim != 1 or np.any(r <= 0.0):
+        raise ValueError("radii must be a 1-D array of radii > 0")
+    gg = _Goal(s, g)
+    s0, s1 = _TURN[word[0]], _TURN[word[2]]
+    k = (s1 - s0) * r
+    vx = gg.x - s1 * r * gg.sphi
+    vy = gg.y + k - s1 * r * gg.omc
+    d2 = vx * vx + vy * vy
+    l2 = d2 - k * k
+    ok = l2 >= -_EXIST * (2.0 * r) ** 2
+    ll = np.sqrt(np.maximum(l2, 0.0))
+    h = np.arctan2(ll * vy - k * vx, ll * vx + k * vy)
+    snap = np.sqrt(d2) <= _SNAP_D * 2.0 * r
+    h[snap] = 0.0
+    a0 = _m2p(s0 * h)
+    a1 = _m2p(s1 * (gg.phi - h))
+    L = np.where(ok, r * (a0 + a1) + ll, np.inf)
+    return L, a0, a1
+
+
+# --------------------------------------------------------------------------- family
+
+
+class DubinsFamily(Family):
+    """CSC Dubins paths at one common turn radius, as the coordinator and the env's
+    actions see them: ``word`` = start turn x finish turn, ``radius`` in
+    ``[r_min, radius_max]``."""
+
+    name = "dubins"
+    dim = 2
+    words = CSC_WORDS
+    param_names = ("radius",)
+    grid_points = 129       # radii scanned per word by lengthen (log-spaced)
+    refine_points = 17      # sub-grid for an interval that mixes a jump and a crossing
+
+    def param_bounds(self, limits: Limits) -> dict[str, tuple[float, float]]:
+        return {"radius": (limits.r_min, limits.radius_max)}
+
+    def _radius(self, params: dict, limits: Limits) -> float:
+        r = check_positive("params['radius']", params.get("radius", limits.r_min))
+        lo, hi = limits.r_min, limits.radius_max
+        if not lo * (1 - 1e-12) <= r <= hi * (1 + 1e-12):
+            raise ValueError(f"params['radius'] must lie in [r_min, radius_max] = "
+                             f"[{lo:.6g}, {hi:.6g}], got {r!r}")
+        return min(max(r, lo), hi)
+
+    def build(self, start, goal, params: dict, limits: Limits) -> DubinsPath:
+        """The CSC path ``params['word']`` at ``params['radius']`` (default r_min)."""
+        if not isinstance(params, dict):
+            raise ValueError(f"params must be a dict with 'word' and 'radius', got {params!r}")
+        word = params.get("word")
+        if word not in self.words:
+            raise ValueError(f"params['word'] must be one of {self.words}, got {word!r}")
+        return path(start, goal, word, radius=self._radius(params, limits))
+
+    def shortest(self, start, goal, limits: Limits) -> DubinsPath:
+        """The shortest CSC path at r_min."""
+        return _shortest_of(start, goal, limits.r_min, self.words)
+
+    def lengthen(self, start, goal, length: float, limits: Limits,
+                 rtol: float = 1e-9) -> DubinsPath:
+        """A CSC path of ``length`` (relative ``rtol``) with radius in
+        [r_min, radius_max]: per word, scan r, bracket a continuous sign change of
+        L(r) - length and solve with Brent; the word reaching it at the smallest
+        radius wins. Raises :class:`NoPathError` when no word reaches it."""
+        s, g = as_pose2d(start, "start"), as_pose2d(goal, "goal")
+        target = check_positive("length", length)
+        rtol = check_positive("rtol", rtol)
+        lo, hi = limits.r_min, limits.radius_max
+        grid = np.geomspace(lo, hi, self.grid_points) if hi > lo else np.array([lo])
+        best = None
+        for word in self.words:
+            r = self._lengthen_word(s, g, word, grid, target, rtol)
+            if r is not None and (best is None or r < best[1]):
+                best = (word, r)
+        if best is None:
+            raise NoPathError(f"no CSC word reaches length {target:.6g} with radius in "
+                              f"[{lo:.6g}, {hi:.6g}]")
+        p = path(s, g, best[0], radius=best[1])
+        if abs(p.length - target) > rtol * target:  # guarded by _lengthen_word
+            raise NoPathError(f"length {target:.6g} missed: {p.length:.6g}")
+        return p
+
+    def _lengthen_word(self, s, g, word, grid, target, rtol) -> float | None:
+        """Smallest radius on ``grid``'s range where ``word`` has length ``target``."""
+        fn = _WORD_FN[word]
+        gg = _Goal(s, g)
+
+        def f(r: float) -> float:
+            segs = fn(gg, r, r)
+            if segs is None:
+                raise _Missing
+            return _seg_length(word, segs, r, r) - target
+
+        def solve(a: float, b: float) -> float | None:
+            try:
+                fa, fb = f(a), f(b)
+                if fa == 0.0:
+                    return a
+                if fb == 0.0:
+                    return b
+                if fa * fb > 0.0:
+                    return None
+                r = brentq(f, a, b, xtol=1e-15 * b, rtol=4e-16, maxiter=200)
+                return r if abs(f(r)) <= rtol * target else None
+            except _Missing:
+                return None
+
+        radii = self._existence_grid(s, g, word, grid)
+        for a, b, continuous in self._intervals(s, g, word, radii, target):
+            if continuous:
+                r = solve(a, b)
+                if r is not None:
+                    return r
+                continue
+            sub = np.geomspace(a, b, self.refine_points)
+            for sa, sb, c in self._intervals(s, g, word, sub, target):
+                r = solve(sa, sb) if c else None
+                if r is not None:
+                    return r
+        return None
+
+    @staticmethod
+    def _existence_grid(s, g, word, grid) -> np.ndarray:
+        """``grid`` plus, where the word starts or stops existing between two grid
+        points, the boundary radius (bisection, 60 steps) on the existing side."""
+        if grid.size < 2:
+            return grid
+        L, _, _ = word_lengths(s, g, word, grid)
+        ok = np.isfinite(L)
+        extra = []
+        fn, gg = _WORD_FN[word], _Goal(s, g)
+        for i in np.flatnonzero(ok[:-1] != ok[1:]):
+            a, b = (grid[i], grid[i + 1]) if ok[i] else (grid[i + 1], grid[i])
+            for _ in range(60):  # a exists, b does not
+                m = 0.5 * (a + b)
+                if fn(gg, m, m) is None:
+                    b = m
+                else:
+                    a = m
+            extra.append(a)
+        return np.sort(np.concatenate([grid, extra])) if extra else grid
+
+    @staticmethod
+    def _intervals(s, g, word, radii, target):
+        """(a, b, continuous) for grid intervals where the word exists at both
+        ends and L - target changes sign (or vanishes); ``continuous`` is False
+        when an arc wraps inside (|delta angle| > pi), i.e. L jumps."""
+        L, a0, a1 = word_lengths(s, g, word, radii)
+        ok = np.isfinite(L)
+        f = np.where(ok, L - target, np.nan)
+        both = ok[:-1] & ok[1:]
+        with np.errstate(invalid="ignore"):
+            sign_change = both & (f[:-1] * f[1:] <= 0.0)
+        cont = (np.abs(np.diff(a0)) < math.pi) & (np.abs(np.diff(a1)) < math.pi)
+        for i in np.flatnonzero(sign_change):
+            yield float(radii[i]), float(radii[i + 1]), bool(cont[i])
+
+
+class _Missing(Exception):
+    """Internal: the word ceased to exist inside a bracket."""
+
+
+FAMILY = DubinsFamily()
