@@ -41,7 +41,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-
 from unison.planners.base import Family, Limits, Path, as_pose
 from unison.planners.waypoints import via, waypoint_pose
 

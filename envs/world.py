@@ -20,7 +20,6 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
-
 from unison.planners.base import Path
 
 # a length within this relative margin of a whole number of steps arrives on that step
