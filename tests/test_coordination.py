@@ -1,0 +1,269 @@
+"""Tests of the analytical coordinator (thesis algorithms 4.4 and 5.3).
+
+Plans are judged by the independent verifier in ``tests/verify.py`` (dense sampling
+through the public Path interface) and by hand-computed cases: straight-line
+shortest paths whose lengths are known in closed form.
+"""
+
+from __future__ import annotations
+
+import importlib
+import math
+import sys
+from pathlib import Path as FsPath
+
+import numpy as np
+import pytest
+
+sys.path.insert(0, str(FsPath(__file__).parent))
+
+from unison.planners import NoPathError  # noqa: E402
+from unison.planners.base import Family  # noqa: E402
+from unison.planners.coordination import Plan, PlanConfig, plan  # noqa: E402
+from unison.planners.families import get_family  # noqa: E402
+from unison.planners.scenario import UAV, Rect, Scenario  # noqa: E402
+from unison.planners.waypoints import triangle_area, waypoint_pose  # noqa: E402
+from verify import verify_plan  # noqa: E402
+
+
+def _family_or_skip(name: str) -> Family:
+    try:
+        return get_family(name)
+    except (ModuleNotFoundError, AttributeError) as e:  # family not landed yet
+        pytest.skip(f"family {name} unavailable: {e}")
+
+
+def _generate(**kw):
+    scenarios = pytest.importorskip("unison.planners.scenarios")
+    return scenarios.generate(**kw)
+
+
+def _straight(y: float, length: float, speed: float = 1.0, radius: float = 1.5) -> UAV:
+    return UAV(start=(0.0, y, 0.0), target=(length, y, 0.0), speed=speed,
+               safety_radius=radius)
+
+
+# --------------------------------------------------------------------------- hand-computed
+
+
+def test_reference_is_longest_and_others_lengthened_to_it():
+    _family_or_skip("dubins")
+    sc = Scenario(uavs=(_straight(0.0, 12.0), _straight(40.0, 25.0), _straight(80.0, 18.0)))
+    p = plan(sc, "dubins")
+    assert isinstance(p, Plan) and p.ok, p.reason
+    # straight poses: the shortest Dubins paths are the chords, so L_ref = 25 (eq. 4.3.2)
+    assert p.length == pytest.approx(25.0, rel=1e-12)
+    assert p.arrival_time == pytest.approx(25.0, rel=1e-12)
+    for path in p.paths:
+        assert path.length == pytest.approx(25.0, rel=1e-9)
+    assert p.paths[1].length == pytest.approx(25.0, rel=1e-14)  # the reference is untouched
+    v = verify_plan(p, sc)
+    assert v.ok, str(v)
+
+
+def test_unequal_speeds_equal_times():
+    _family_or_skip("dubins")
+    # shortest times 10/1 and 30/2 = 15: T = 15, so UAV 0 flies 15, UAV 1 its 30
+    sc = Scenario(uavs=(_straight(0.0, 10.0, speed=1.0), _straight(50.0, 30.0, speed=2.0)))
+    p = plan(sc, "dubins")
+    assert p.ok, p.reason
+    assert p.arrival_time == pytest.approx(15.0, rel=1e-12)
+    assert p.paths[0].length == pytest.approx(15.0, rel=1e-9)
+    assert p.paths[1].length == pytest.approx(30.0, rel=1e-12)
+    assert p.arrival_times == pytest.approx((15.0, 15.0), rel=1e-9)
+    v = verify_plan(p, sc)
+    assert v.ok, str(v)
+
+
+def test_head_on_crossing_is_resolved():
+    _family_or_skip("dubins")
+    pytest.importorskip("unison.planners.safety")
+    # both straight, 20 long, meeting at the origin at t = 10: conflict until replanned
+    sc = Scenario(uavs=(UAV(start=(0, -10, math.pi / 2), target=(0, 10, math.pi / 2)),
+                        UAV(start=(-10, 0, 0), target=(10, 0, 0))))
+    p = plan(sc, "dubins")
+    assert p.ok, p.reason
+    assert p.report["steps"], "a replanning step must have been taken"
+    v = verify_plan(p, sc)
+    assert v.ok, str(v)
+    assert v.figures["separations"][(0, 1)] >= 3.0 - 1e-6
+
+
+def test_threat_avoided_on_the_smaller_triangle_side():
+    _family_or_skip("dubins")
+    pytest.importorskip("unison.planners.safety")
+    # a wall across the chord, reaching 2 below it and 6 above: the right side
+    # (negative offset) gives the smaller triangle with start and target
+    sc = Scenario(uavs=(_straight(0.0, 40.0),), threats=(Rect((15.0, -2.0), (25.0, 6.0)),))
+    p = plan(sc, "dubins")
+    assert p.ok, p.reason
+    v = verify_plan(p, sc)
+    assert v.ok, str(v)
+    par = p.paths[0].params
+    assert "waypoint" in par and par["waypoint_offset"] < 0.0
+    u = sc.uavs[0]
+    left = waypoint_pose(u.start, u.target, 6.0 + 1.5, 2)
+    right = waypoint_pose(u.start, u.target, par["waypoint_offset"], 2)
+    assert triangle_area(u.start, right, u.target) < triangle_area(u.start, left, u.target)
+    # the waypoint itself is at least one safety radius clear of the wall
+    wx, wy = par["waypoint"][:2]
+    assert -2.0 - wy >= 1.5 - 1e-12 and 15.0 <= wx <= 25.0
+
+
+def test_popup_threats_are_not_known_to_the_planner():
+    _family_or_skip("dubins")
+    sc = Scenario(uavs=(_straight(0.0, 40.0),),
+                  threats=(Rect((15.0, -2.0), (25.0, 6.0), known=False),))
+    p = plan(sc, "dubins")
+    assert p.ok, p.reason
+    assert p.length == pytest.approx(40.0, rel=1e-12)  # straight through: it cannot know
+    assert verify_plan(p, sc).ok
+
+
+class _NoLengthen(Family):
+    """Dubins restricted to LSL/RSR and without a lengthening routine of its own:
+    between aligned poses neither word can be longer than the chord, so the
+    coordinator must take an intermediate waypoint."""
+
+    def __init__(self):
+        self.base = get_family("dubins")
+        self.name, self.dim = "dubins", 2
+        self.words = ("LSL", "RSR")
+        self.param_names = self.base.param_names
+
+    def param_bounds(self, limits):
+        return self.base.param_bounds(limits)
+
+    def build(self, start, goal, params, limits):
+        if params.get("word") not in self.words:
+            raise NoPathError(f"word must be one of {self.words}")
+        return self.base.build(start, goal, params, limits)
+
+    def shortest(self, start, goal, limits):
+        r = limits.r_min
+        paths = []
+        for w in self.words:
+            try:
+                paths.append(self.base.build(start, goal, {"word": w, "radius": r}, limits))
+            except NoPathError:
+                pass
+        if not paths:
+            raise NoPathError("neither LSL nor RSR exists")
+        return min(paths, key=lambda q: q.length)
+
+    def lengthen(self, start, goal, length, limits, rtol=1e-9):
+        raise NoPathError("this family does not lengthen")
+
+
+def test_nearly_aligned_pose_takes_a_waypoint():
+    _family_or_skip("dubins")
+    sc = Scenario(uavs=(_straight(0.0, 10.0), _straight(60.0, 30.0)))
+    p = plan(sc, _NoLengthen())
+    assert p.ok, p.reason
+    assert "waypoint" in p.paths[0].params
+    assert p.paths[0].length == pytest.approx(30.0, rel=1e-9)
+    v = verify_plan(p, sc)
+    assert v.ok, str(v)
+
+
+def test_impossible_scenario_is_reported_not_pretended():
+    _family_or_skip("dubins")
+    pytest.importorskip("unison.planners.safety")
+    # one target for both: they meet there at the common arrival time, always
+    sc = Scenario(uavs=(UAV(start=(0, 0, 0), target=(30, 0, 0)),
+                        UAV(start=(0, 20, 0), target=(30, 0, 0))))
+    p = plan(sc, "dubins", max_iterations=6)
+    assert not p.ok
+    assert p.reason
+    assert not verify_plan(p, sc).ok
+
+
+def test_params_follow_the_action_codec_contract():
+    fam = _family_or_skip("dubins")
+    sc = _generate(n_uavs=5, dim=2, seed=3)
+    p = plan(sc, "dubins")
+    for path in p.paths:
+        assert path.params["word"] in fam.words
+        lo, hi = fam.param_bounds(sc.uavs[0].limits)["radius"]
+        assert lo - 1e-12 <= path.params["radius"] <= hi + 1e-12
+        if "waypoint" in path.params:
+            assert "waypoint_offset" in path.params
+    rep = p.report
+    assert rep["iterations"] >= 1
+    assert len(rep["uavs"]) == 5
+    assert all(set(d) >= {"params", "length"} for d in rep["uavs"])
+
+
+# --------------------------------------------------------------------------- bad input
+
+
+def test_bad_input():
+    _family_or_skip("dubins")
+    sc = Scenario(uavs=(_straight(0.0, 10.0),))
+    with pytest.raises(ValueError, match="family"):
+        plan(sc, "bezier")
+    with pytest.raises(ValueError, match="max_iterations"):
+        plan(sc, "dubins", max_iterations=0)
+    with pytest.raises(ValueError, match="rtol"):
+        plan(sc, "dubins", rtol=-1.0)
+    with pytest.raises(ValueError, match="scenario"):
+        plan([1, 2], "dubins")
+    with pytest.raises(ValueError, match="growth"):
+        PlanConfig(growth=1.0)
+    if importlib.util.find_spec("unison.planners.dubins3d"):
+        with pytest.raises(ValueError, match="3D"):
+            plan(sc, "dubins3d")
+
+
+# --------------------------------------------------------------------------- sweeps
+
+
+def _sweep(family: str, dim: int, seeds, n_uavs: int = 5, **gen):
+    _family_or_skip(family)
+    ok = 0
+    bad = []
+    for seed in seeds:
+        sc = _generate(n_uavs=n_uavs, dim=dim, seed=seed, **gen)
+        p = plan(sc, family)
+        assert all(np.isfinite(p.lengths)) or not p.ok
+        if p.ok:
+            v = verify_plan(p, sc)
+            if not v.ok:
+                bad.append((seed, str(v)))
+            ok += 1
+    assert not bad, f"{family}: ok plans failing the verifier: {bad[:3]}"
+    return ok
+
+
+@pytest.mark.parametrize("family", ["dubins", "clothoid", "ph"])
+def test_free_space_sweep_fast_2d(family):
+    seeds = range(10)
+    assert _sweep(family, 2, seeds) >= 9
+
+
+@pytest.mark.parametrize("family", ["dubins3d", "airplane", "ph3d"])
+def test_free_space_sweep_fast_3d(family):
+    seeds = range(4)
+    assert _sweep(family, 3, seeds) >= 3
+
+
+def test_cluttered_sweep_fast():
+    assert _sweep("dubins", 2, range(5), n_threats=4) >= 4
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("family", ["dubins", "clothoid", "ph"])
+def test_free_space_sweep_2d(family):
+    assert _sweep(family, 2, range(200)) >= 190
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("family", ["dubins3d", "airplane", "ph3d"])
+def test_free_space_sweep_3d(family):
+    assert _sweep(family, 3, range(50)) >= 48
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("family", ["dubins", "clothoid", "ph"])
+def test_cluttered_sweep(family):
+    assert _sweep(family, 2, range(100), n_threats=6) >= 90
