@@ -1,0 +1,564 @@
+"""Safety of a set of paths (thesis ch. 4.2 and 5.1): separation and threat clearance.
+
+The verdict for a pair of UAVs k, l with safety radii R_k, R_l (DESIGN.md, "Safety"):
+
+1. geometric minimum distance between the two paths >= R_k + R_l (thesis
+   eq. 4.2.1): safe, nothing more to test;
+2. otherwise the exact test for a common departure at one speed: the separation
+   at equal arc length (equal time) ``|r_k(s) - r_l(s)| >= R_k + R_l`` for every
+   ``s``. A UAV whose path is shorter has arrived and stays at its end point.
+
+The thesis's "non-intersection at equal length" (eq. 4.2.5, ``|s_k - s_l|`` at
+each crossing) is reported in :class:`PairReport` but does not decide: it only
+looks at the crossings, and two UAVs can meet away from a crossing.
+
+A threat is met when the safety circle/sphere swept along the path enters it
+(thesis eq. 5.1.1): ``threat.distance(r(s)) - R < 0`` for some ``s``.
+
+Numerics. Paths are sampled on a grid of step ``h`` small against the radii.
+Each sampled quantity is Lipschitz in ``s`` (a separation with constant 2, a
+distance to a threat with constant 1), so the samples give a lower bound on
+every interval; only minima whose bound falls below the threshold are refined
+(golden section on the equal-time separation and the threat distance, a
+bounded trust-region Newton iteration on the geometric distance), to ~1e-9 on
+smooth pieces. :func:`check` samples all paths once into an (N, M, dim) array,
+prunes pairs whose inflated bounding boxes never overlap in any time window,
+and evaluates the rest in numpy batches.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from .base import Path, check_positive
+
+_MAX_SAMPLES = 200_001        # hard bound on any grid
+_GOLDEN_ITERS = 80            # bracket shrinks by 0.618**80 ~ 2e-17
+_NEWTON_ITERS = 60
+_MAX_CANDIDATES = 256
+_INV_PHI = (math.sqrt(5.0) - 1.0) / 2.0
+
+
+# --------------------------------------------------------------------------- validation
+
+
+def _check_path(name: str, p: Any) -> Path:
+    if not isinstance(p, Path):
+        raise ValueError(f"{name} must be a Path, got {type(p).__name__}")
+    return p
+
+
+def _check_pair(a: Any, b: Any) -> tuple[Path, Path]:
+    a, b = _check_path("path_a", a), _check_path("path_b", b)
+    if a.dim != b.dim:
+        raise ValueError(f"path_b must have the dimension of path_a ({a.dim}), got {b.dim}")
+    return a, b
+
+
+def _check_step(step: Any) -> float | None:
+    return None if step is None else check_positive("step", step)
+
+
+def _grid(length: float, step: float) -> np.ndarray:
+    n = min(max(int(math.ceil(length / step)) + 1, 2), _MAX_SAMPLES)
+    return np.linspace(0.0, length, n)
+
+
+def _default_step(*lengths: float) -> float:
+    return max(max(lengths), 1e-9) / 1000.0
+
+
+# --------------------------------------------------------------------------- kernels
+
+
+def _tangents(pose: np.ndarray, dim: int) -> np.ndarray:
+    if dim == 2:
+        return np.stack([np.cos(pose[:, 2]), np.sin(pose[:, 2])], axis=1)
+    c = np.cos(pose[:, 4])
+    return np.stack([c * np.cos(pose[:, 3]), c * np.sin(pose[:, 3]), np.sin(pose[:, 4])],
+                    axis=1)
+
+
+def _frame(path: Path, s: np.ndarray, eps: float = 1e-5):
+    """Position, unit tangent and (central-difference) curvature vector at ``s``."""
+    n = s.size
+    sp = np.minimum(s + eps, path.length)
+    sm = np.maximum(s - eps, 0.0)
+    pose = path.pose(np.concatenate([s, sp, sm]))
+    t = _tangents(pose, path.dim)
+    ds = np.maximum(sp - sm, 1e-300)[:, None]
+    return pose[:n, : path.dim], t[:n], (t[n: 2 * n] - t[2 * n:]) / ds
+
+
+def _golden(f, lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Vectorized golden-section minimization of ``f`` on each bracket [lo, hi]."""
+    a, b = lo.astype(float).copy(), hi.astype(float).copy()
+    c = b - _INV_PHI * (b - a)
+    d = a + _INV_PHI * (b - a)
+    fc, fd = f(c), f(d)
+    for _ in range(_GOLDEN_ITERS):
+        left = fc < fd
+        b = np.where(left, d, b)
+        a = np.where(left, a, c)
+        nc = np.where(left, b - _INV_PHI * (b - a), d)
+        nd = np.where(left, c, a + _INV_PHI * (b - a))
+        # one new evaluation per bracket: the kept interior point is reused
+        new = np.where(left, nc, nd)
+        fn = f(new)
+        fc, fd = np.where(left, fn, fd), np.where(left, fc, fn)
+        c, d = nc, nd
+    x = np.where(fc < fd, c, d)
+    return x, np.minimum(fc, fd)
+
+
+def _local_minima(v: np.ndarray) -> np.ndarray:
+    """Indices of the non-strict local minima of a 1-D sequence (ends included)."""
+    if v.size == 1:
+        return np.array([0])
+    left = np.concatenate([[True], v[1:] <= v[:-1]])
+    right = np.concatenate([v[:-1] <= v[1:], [True]])
+    return np.flatnonzero(left & right)
+
+
+def _newton_closest(a: Path, b: Path, sa: np.ndarray, sb: np.ndarray, radius: float):
+    """Local minima of |r_a(s_a) - r_b(s_b)| from the starts (sa, sb), vectorized.
+
+    Bound-constrained Newton on F = |r_a - r_b|^2 / 2 with the exact gradient
+    ((e . t_a), -(e . t_b)), the Hessian from the curvature vectors, a shift that
+    keeps it positive definite, and a trust radius (at most ``radius``) that
+    shrinks on any step that does not decrease F; at most ``_NEWTON_ITERS`` steps.
+    """
+    La, Lb = a.length, b.length
+    sa, sb = sa.astype(float).copy(), sb.astype(float).copy()
+    r = np.full(sa.size, float(radius))
+    F = 0.5 * np.sum((a.positions(sa) - b.positions(sb)) ** 2, axis=1)
+    for _ in range(_NEWTON_ITERS):
+        act = r > 1e-14 * (1.0 + La + Lb)
+        if not act.any():
+            break
+        pa, ta, ka = _frame(a, sa)
+        pb, tb, kb = _frame(b, sb)
+        e = pa - pb
+        ga, gb = np.sum(e * ta, axis=1), -np.sum(e * tb, axis=1)
+        haa = 1.0 + np.sum(e * ka, axis=1)
+        hbb = 1.0 - np.sum(e * kb, axis=1)
+        hab = -np.sum(ta * tb, axis=1)
+        free_a = ~(((sa <= 0.0) & (ga > 0)) | ((sa >= La) & (ga < 0)))
+        free_b = ~(((sb <= 0.0) & (gb > 0)) | ((sb >= Lb) & (gb < 0)))
+        ga, gb = np.where(free_a, ga, 0.0), np.where(free_b, gb, 0.0)
+        hab = np.where(free_a & free_b, hab, 0.0)
+        haa, hbb = np.where(free_a, haa, 1.0), np.where(free_b, hbb, 1.0)
+        lam_min = 0.5 * (haa + hbb) - np.sqrt(0.25 * (haa - hbb) ** 2 + hab ** 2)
+        shift = np.maximum(0.0, 1e-9 - lam_min)
+        haa, hbb = haa + shift, hbb + shift
+        det = haa * hbb - hab * hab
+        da = -(hbb * ga - hab * gb) / det
+        db = -(haa * gb - hab * ga) / det
+        norm = np.hypot(da, db)
+        scale = np.where(norm > r, r / np.maximum(norm, 1e-300), 1.0)
+        na = np.clip(sa + scale * da, 0.0, La)
+        nb = np.clip(sb + scale * db, 0.0, Lb)
+        Fn = 0.5 * np.sum((a.positions(na) - b.positions(nb)) ** 2, axis=1)
+        ok = act & (Fn <= F)
+        moved = np.hypot(na - sa, nb - sb)
+        sa, sb, F = np.where(ok, na, sa), np.where(ok, nb, sb), np.where(ok, Fn, F)
+        # a converged Newton step is tiny: stop that candidate instead of iterating on
+        r = np.where(ok, np.where(moved < 1e-13 * (1 + La + Lb), 0.0,
+                                  np.minimum(2.0 * r, radius)), 0.25 * r)
+    return np.sqrt(2.0 * F), sa, sb
+
+
+def _nn_profile(a: Path, b: Path, step: float):
+    """Samples of a, and for each its nearest sample of b and that distance."""
+    sa, sb = _grid(a.length, step), _grid(b.length, step)
+    pa, pb = a.positions(sa), b.positions(sb)
+    q, j = cKDTree(pb).query(pa)
+    return sa, sb, q, j
+
+
+def _closest_approaches(a: Path, b: Path, step: float, upto: float):
+    """Refined local minima of the distance between two paths whose sampled
+    value is below ``upto``: arrays (d, s_a, s_b), deduplicated, sorted by s_a."""
+    sa, sb, q, j = _nn_profile(a, b, step)
+    k = _local_minima(q)
+    k = k[q[k] <= upto]
+    if k.size > _MAX_CANDIDATES:
+        k = k[np.argsort(q[k])[:_MAX_CANDIDATES]]
+    if k.size == 0:
+        return np.empty(0), np.empty(0), np.empty(0)
+    d, xa, xb = _newton_closest(a, b, sa[k], sb[j[k]], step)
+    order = np.argsort(xa)
+    d, xa, xb = d[order], xa[order], xb[order]
+    tol = 1e-7 * (1.0 + a.length + b.length)
+    keep = [0]
+    for m in range(1, d.size):  # bounded by _MAX_CANDIDATES
+        p = keep[-1]
+        if abs(xa[m] - xa[p]) + abs(xb[m] - xb[p]) < tol:
+            if d[m] < d[p]:
+                keep[-1] = m
+        else:
+            keep.append(m)
+    keep = np.array(keep)
+    return d[keep], xa[keep], xb[keep]
+
+
+# --------------------------------------------------------------------------- pairwise API
+
+
+def equal_time_separation(path_a: Path, path_b: Path, s: Any) -> np.ndarray:
+    """``|r_a(s) - r_b(s)|`` at equal arc lengths ``s`` (n,): the distance between
+    the two UAVs at equal time for one speed and a common departure (thesis
+    sec. 4.2.1). A path shorter than ``s`` stays at its end point."""
+    a, b = _check_pair(path_a, path_b)
+    return np.linalg.norm(a.positions(s) - b.positions(s), axis=1)
+
+
+def separation_at(paths: Sequence[Path], s: Any) -> np.ndarray:
+    """Equal-arc-length separations of every pair: (N, N, len(s)); N^2 len(s)
+    memory, meant for small N (use :func:`check` for many UAVs)."""
+    ps = _check_paths(paths)
+    P = np.stack([p.positions(s) for p in ps])
+    return np.linalg.norm(P[:, None] - P[None, :], axis=-1)
+
+
+def _min_sep(a: Path, b: Path, va: float, vb: float, dt: float) -> tuple[float, float]:
+    """Minimum over t of |r_a(va t) - r_b(vb t)| and its time t."""
+    T = max(a.length / va, b.length / vb)
+    t = _grid(T, dt)
+    dt = t[1] - t[0]
+    d = np.linalg.norm(a.positions(va * t) - b.positions(vb * t), axis=1)
+    # Lipschitz constant va + vb: no dip can hide more than (va + vb) dt below a sample
+    k = _local_minima(d)
+    k = k[d[k] - (va + vb) * dt <= d.min()]
+    if k.size > _MAX_CANDIDATES:
+        k = k[np.argsort(d[k])[:_MAX_CANDIDATES]]
+    lo, hi = t[np.maximum(k - 1, 0)], t[np.minimum(k + 1, t.size - 1)]
+
+    def f(x):
+        return np.sum((a.positions(va * x) - b.positions(vb * x)) ** 2, axis=1)
+
+    x, fx = _golden(f, lo, hi)
+    m = int(np.argmin(fx))
+    best, at = math.sqrt(max(fx[m], 0.0)), float(x[m])
+    i = int(np.argmin(d))
+    if d[i] < best:
+        best, at = float(d[i]), float(t[i])
+    return best, at
+
+
+def min_equal_time_separation(path_a: Path, path_b: Path,
+                              step: float | None = None) -> tuple[float, float]:
+    """Minimum over ``s`` of :func:`equal_time_separation` and the arc length where
+    it occurs: sampled at ``step`` (default: the longer length / 1000), then the
+    candidate minima refined by golden section."""
+    a, b = _check_pair(path_a, path_b)
+    step = _check_step(step) or _default_step(a.length, b.length)
+    return _min_sep(a, b, 1.0, 1.0, step)
+
+
+def min_distance(path_a: Path, path_b: Path,
+                 step: float | None = None) -> tuple[float, float, float]:
+    """Geometric minimum distance between two paths (thesis eq. 4.2.1) and the arc
+    lengths ``(d_min, s_a, s_b)`` where it occurs, refined by Newton's method."""
+    a, b = _check_pair(path_a, path_b)
+    step = _check_step(step) or _default_step(a.length, b.length)
+    return _min_distance(a, b, step)
+
+
+def _min_distance(a: Path, b: Path, step: float) -> tuple[float, float, float]:
+    sa, sb, q, j = _nn_profile(a, b, step)
+    # every point lies within step/2 of a sample on each path
+    k = _local_minima(q)
+    k = k[q[k] - step <= q.min()]
+    if k.size > _MAX_CANDIDATES:
+        k = k[np.argsort(q[k])[:_MAX_CANDIDATES]]
+    d, xa, xb = _newton_closest(a, b, sa[k], sb[j[k]], step)
+    m = int(np.argmin(d))
+    return float(d[m]), float(xa[m]), float(xb[m])
+
+
+def crossings(path_a: Path, path_b: Path, tol: float | None = None,
+              step: float | None = None) -> list[tuple[float, float]]:
+    """Points where the two paths meet, as ``(s_a, s_b)`` sorted by ``s_a``; the
+    thesis's eq. 4.2.5 figure is ``|s_a - s_b|`` at each.
+
+    In 2D these are the intersections (the distance refined to ~0; ``tol``
+    defaults to 1e-9 (1 + lengths)). In 3D paths seldom meet exactly: the local
+    closest approaches with distance <= ``tol`` (default 1e-6 (1 + lengths)).
+    """
+    a, b = _check_pair(path_a, path_b)
+    step = _check_step(step) or _default_step(a.length, b.length)
+    scale = 1.0 + a.length + b.length
+    if tol is None:
+        tol = (1e-9 if a.dim == 2 else 1e-6) * scale
+    else:
+        tol = check_positive("tol", tol)
+    d, xa, xb = _closest_approaches(a, b, step, tol + step)
+    ok = d <= tol
+    return [(float(u), float(v)) for u, v in zip(xa[ok], xb[ok])]
+
+
+# --------------------------------------------------------------------------- threats
+
+
+def _check_threat(t: Any, dim: int, name: str = "threat"):
+    from .scenario import Box, Circle, Cylinder, Rect
+
+    if not isinstance(t, (Rect, Circle, Box, Cylinder)):
+        raise ValueError(f"{name} must be a Rect, Circle, Box or Cylinder, "
+                         f"got {type(t).__name__}")
+    if t.dim != dim:
+        raise ValueError(f"{name} is {t.dim}D but the path is {dim}D")
+    return t
+
+
+def _refine_threat(path: Path, threat, radius: float, s: np.ndarray,
+                   d: np.ndarray) -> tuple[float, float]:
+    h = s[1] - s[0] if s.size > 1 else 0.0
+    k = _local_minima(d)
+    k = k[d[k] - h <= d.min()]  # 1-Lipschitz: nothing lower hides elsewhere
+    if k.size > _MAX_CANDIDATES:
+        k = k[np.argsort(d[k])[:_MAX_CANDIDATES]]
+    lo, hi = s[np.maximum(k - 1, 0)], s[np.minimum(k + 1, s.size - 1)]
+    x, fx = _golden(lambda x: threat.distance(path.positions(x)) - radius, lo, hi)
+    m = int(np.argmin(fx))
+    i = int(np.argmin(d))
+    if d[i] < fx[m]:
+        return float(d[i]), float(s[i])
+    return float(fx[m]), float(x[m])
+
+
+def threat_clearance(path: Path, threat, radius: float,
+                     step: float | None = None) -> tuple[float, float]:
+    """``min_s threat.distance(r(s)) - radius`` and the arc length where it occurs
+    (thesis eq. 5.1.1: negative when the safety circle/sphere meets the threat)."""
+    path = _check_path("path", path)
+    threat = _check_threat(threat, path.dim)
+    radius = check_positive("radius", radius)
+    step = _check_step(step) or min(radius / 4.0, _default_step(path.length))
+    s = _grid(path.length, step)
+    d = threat.distance(path.positions(s)) - radius
+    return _refine_threat(path, threat, radius, s, d)
+
+
+# --------------------------------------------------------------------------- check
+
+
+@dataclass(frozen=True)
+class PairReport:
+    """Safety of UAVs ``i < j``: geometric minimum distance (eq. 4.2.1), minimum
+    equal-time separation and where it occurs (``s_at``: arc length at unit
+    speeds, time otherwise), the required ``R_i + R_j``, the crossings ``(s_i,
+    s_j)`` (eq. 4.2.5) when the paths come closer than required, and the verdict.
+    Minima below ``required`` are refined; larger ones may be sampled values,
+    within one grid step of the truth."""
+
+    i: int
+    j: int
+    geometric_min: float
+    equal_time_min: float
+    s_at: float
+    required: float
+    crossings: list[tuple[float, float]]
+    safe: bool
+
+    @property
+    def crossing_gaps(self) -> list[float]:
+        """``|s_i - s_j|`` at each crossing (thesis eq. 4.2.5)."""
+        return [abs(u - v) for u, v in self.crossings]
+
+    @property
+    def thesis_safe(self) -> bool:
+        """The thesis's decision: geometric test, else every crossing gap >= required."""
+        return self.geometric_min >= self.required or all(
+            g >= self.required for g in self.crossing_gaps)
+
+
+@dataclass(frozen=True)
+class ThreatReport:
+    """Clearance of UAV ``uav`` from ``threats[threat_index]``: min distance minus
+    the safety radius, where it occurs, and whether it is >= 0."""
+
+    uav: int
+    threat_index: int
+    clearance: float
+    s_at: float
+    clear: bool
+
+
+@dataclass(frozen=True)
+class SafetyReport:
+    """Result of :func:`check`. Pairs and UAV-threat combinations pruned by their
+    bounding boxes have no record and count as safe."""
+
+    safe: bool
+    pairs: list[PairReport] = field(default_factory=list)
+    threats: list[ThreatReport] = field(default_factory=list)
+    n_pruned_pairs: int = 0
+    step: float = 0.0
+
+    def conflicts(self) -> list[PairReport | ThreatReport]:
+        """The failing pair and threat records."""
+        return [p for p in self.pairs if not p.safe] + [t for t in self.threats if not t.clear]
+
+    @property
+    def min_separation(self) -> float:
+        """Smallest equal-time separation over the recorded pairs (inf if none)."""
+        return min((p.equal_time_min for p in self.pairs), default=math.inf)
+
+
+def _check_paths(paths: Any) -> tuple[Path, ...]:
+    try:
+        ps = tuple(paths)
+    except TypeError:
+        raise ValueError("paths must be a sequence of Path objects") from None
+    if not ps:
+        raise ValueError("paths must contain at least one Path")
+    for k, p in enumerate(ps):
+        _check_path(f"paths[{k}]", p)
+        if p.dim != ps[0].dim:
+            raise ValueError(f"paths[{k}] is {p.dim}D but paths[0] is {ps[0].dim}D")
+    return ps
+
+
+def _per_uav(name: str, v: Any, n: int) -> np.ndarray:
+    try:
+        a = None if isinstance(v, str) else np.atleast_1d(np.asarray(v, dtype=float))
+    except (TypeError, ValueError):
+        a = None
+    if a is None or a.ndim != 1 or a.size not in (1, n):
+        raise ValueError(f"{name} must be a number or a sequence of {n} numbers, got {v!r}")
+    if not np.all(np.isfinite(a)) or np.any(a <= 0):
+        raise ValueError(f"{name} must be finite and > 0, got {v!r}")
+    return np.broadcast_to(a, (n,)).astype(float)
+
+
+def _window_boxes(P: np.ndarray, w: int) -> tuple[np.ndarray, np.ndarray]:
+    """Per path and time window of ``w`` intervals, the AABB of its samples
+    (both window ends included): (N, n_windows, dim) each."""
+    M = P.shape[1]
+    starts = np.arange(0, M - 1, w) if M > 1 else np.array([0])
+    ends = np.minimum(starts + w, M - 1)
+    lo = np.minimum(np.minimum.reduceat(P, starts, axis=1), P[:, ends])
+    hi = np.maximum(np.maximum.reduceat(P, starts, axis=1), P[:, ends])
+    return lo, hi
+
+
+def check(paths: Sequence[Path], radii: Any, threats: Sequence = (), known_only: bool = True,
+          *, speeds: Any = None, step: float | None = None,
+          window: int = 8) -> SafetyReport:
+    """Test every pair of paths for separation and every path for threat clearance.
+
+    ``radii``: one safety radius or one per path; ``threats``: Rect/Circle (2D) or
+    Box/Cylinder (3D) objects, only the ``known`` ones unless ``known_only`` is
+    False (``threat_index`` refers to this sequence). ``speeds`` (default equal)
+    turns equal arc length into equal time. ``step``: grid step in arc length
+    (default a quarter of the smallest radius, at most 20000 steps). ``window``:
+    grid intervals per bounding box of the time-window pruning.
+    """
+    ps = _check_paths(paths)
+    n = len(ps)
+    R = _per_uav("radii", radii, n)
+    v = np.ones(n) if speeds is None else _per_uav("speeds", speeds, n)
+    try:
+        tlist = list(threats)
+    except TypeError:
+        raise ValueError("threats must be a sequence of threats") from None
+    for k, t in enumerate(tlist):
+        _check_threat(t, ps[0].dim, f"threats[{k}]")
+    if not isinstance(known_only, bool):
+        raise ValueError(f"known_only must be True or False, got {known_only!r}")
+    if isinstance(window, bool) or not isinstance(window, int) or window < 1:
+        raise ValueError(f"window must be an integer >= 1, got {window!r}")
+    step = _check_step(step)
+    lengths = np.array([p.length for p in ps])
+    T = float(np.max(lengths / v))
+    vmax = float(v.max())
+    if step is None:
+        step = max(float(R.min()) / 4.0, vmax * T / 20000.0)
+    dt = step / vmax
+    t = _grid(T, dt)
+    dt = float(t[1] - t[0])
+    P = np.stack([p.positions(vi * t) for p, vi in zip(ps, v)])      # (N, M, dim)
+    pad = R + 0.5 * v * dt  # a point between samples is within v dt / 2 of one
+
+    # -- pairs: whole-path boxes, then per time window
+    lo_all, hi_all = P.min(axis=1) - pad[:, None], P.max(axis=1) + pad[:, None]
+    I, J = np.triu_indices(n, 1)
+    cand = np.all((lo_all[I] <= hi_all[J]) & (lo_all[J] <= hi_all[I]), axis=1)
+    I, J = I[cand], J[cand]
+    if I.size:
+        wlo, whi = _window_boxes(P, window)
+        wlo, whi = wlo - pad[:, None, None], whi + pad[:, None, None]
+        keep = np.zeros(I.size, dtype=bool)
+        chunk = max(1, 2_000_000 // (wlo.shape[1] * wlo.shape[2]))
+        for c in range(0, I.size, chunk):
+            a, b = I[c: c + chunk], J[c: c + chunk]
+            ov = np.all((wlo[a] <= whi[b]) & (wlo[b] <= whi[a]), axis=2)
+            keep[c: c + chunk] = ov.any(axis=1)
+        I, J = I[keep], J[keep]
+    n_pruned = n * (n - 1) // 2 - int(I.size)
+
+    pairs: list[PairReport] = []
+    chunk = max(1, 2_000_000 // max(P.shape[1], 1))
+    for c in range(0, I.size, chunk):
+        a_idx, b_idx = I[c: c + chunk], J[c: c + chunk]
+        D = np.linalg.norm(P[a_idx] - P[b_idx], axis=2)               # (K, M)
+        slack = (v[a_idx] + v[b_idx]) * dt
+        lb = (0.5 * (D[:, 1:] + D[:, :-1]) - 0.5 * slack[:, None]).min(axis=1) \
+            if D.shape[1] > 1 else D[:, 0]
+        for k in range(a_idx.size):
+            pairs.append(_pair_report(ps, int(a_idx[k]), int(b_idx[k]), R, v, t, D[k],
+                                      float(lb[k]), step, dt))
+
+    # -- threats: whole-path box against the threat's box, then the grid
+    treps: list[ThreatReport] = []
+    for ti, th in enumerate(tlist):
+        if known_only and not th.known:
+            continue
+        tlo, thi = th.aabb()
+        hit = np.all((lo_all <= thi) & (tlo <= hi_all), axis=1)
+        for u in np.flatnonzero(hit):
+            u = int(u)
+            d = th.distance(P[u]) - R[u]
+            lbt = (0.5 * (d[1:] + d[:-1]) - 0.5 * v[u] * dt).min() if d.size > 1 else d[0]
+            if lbt >= 0.0:
+                i = int(np.argmin(d))
+                cl, s_at = float(d[i]), float(min(v[u] * t[i], lengths[u]))
+            else:
+                s = _grid(ps[u].length, step)
+                ds = th.distance(ps[u].positions(s)) - R[u]
+                cl, s_at = _refine_threat(ps[u], th, float(R[u]), s, ds)
+            treps.append(ThreatReport(u, ti, cl, s_at, cl >= 0.0))
+
+    safe = all(p.safe for p in pairs) and all(r.clear for r in treps)
+    return SafetyReport(safe, pairs, treps, n_pruned, step)
+
+
+def _pair_report(ps, i: int, j: int, R, v, t, D, lb: float, step: float,
+                 dt: float) -> PairReport:
+    a, b = ps[i], ps[j]
+    req = float(R[i] + R[j])
+    sa, sb, q, jj = _nn_profile(a, b, step)
+    if q.min() - step < req:
+        gmin = _min_distance(a, b, step)[0]
+    else:
+        gmin = float(q.min())
+    if lb < req:
+        emin, at = _min_sep(a, b, float(v[i]), float(v[j]), dt)
+    else:
+        k = int(np.argmin(D))
+        emin, at = float(D[k]), float(t[k])
+    if v[i] == v[j]:
+        at *= float(v[i])  # report an arc length when the speeds agree
+    cr: list[tuple[float, float]] = []
+    if gmin < req:
+        tol = None if a.dim == 2 else req
+        cr = crossings(a, b, tol=tol, step=step)
+    return PairReport(i, j, gmin, emin, at, req, cr, bool(gmin >= req or emin >= req))
