@@ -578,7 +578,7 @@ class DubinsFamily(Family):
                     return b
                 if fa * fb > 0.0:
                     return None
-                r = brentq(f, a, b, xtol=1e-15 * b, rtol=4e-16, maxiter=200)
+                r = brentq(f, a, b, xtol=1e-15 * b, rtol=4 * np.finfo(float).eps, maxiter=200)
                 return r if abs(f(r)) <= rtol * target else None
             except _Missing:
                 return None
