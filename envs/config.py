@@ -79,8 +79,8 @@ class EnvConfig:
     terminate_on_collision: bool = False
     action_mode: str = "continuous"
     waypoint_dead_zone: float = 0.1
-    waypoint_scale: float = 1.0
-    vertical_scale: float = 0.5
+    waypoint_scale: float = 1.5
+    vertical_scale: float = 1.0
     k_neighbours: int = 3
     m_threats: int = 3
     w_arrival: float = 1.0
@@ -113,8 +113,8 @@ class EnvConfig:
         for f in ("speed", "kappa_max", "safety_radius", "sensor_radius", "dt",
                   "waypoint_scale", "vertical_scale"):
             set_(self, f, check_positive(f, getattr(self, f)))
-        if self.sensor_radius < self.safety_radius:
-            raise ValueError(f"sensor_radius must be >= safety_radius ({self.safety_radius}), "
+        if self.sensor_radius <= self.safety_radius:
+            raise ValueError(f"sensor_radius must be > safety_radius ({self.safety_radius}), "
                              f"got {self.sensor_radius}")
         if self.threats not in THREAT_MODES:
             raise ValueError(f"threats must be one of {THREAT_MODES}, got {self.threats!r}")

@@ -1,0 +1,451 @@
+"""The PettingZoo parallel environment of simultaneous arrival."""
+
+from __future__ import annotations
+
+import math
+from collections import OrderedDict
+from typing import Any
+
+import numpy as np
+from gymnasium import spaces
+from gymnasium.utils import seeding
+from pettingzoo import ParallelEnv
+from unison.planners.base import Limits, NoPathError, Path
+from unison.planners.families import get_family
+
+from .actions import ActionCodec, Decoded
+from .config import EnvConfig
+from .observations import ObservationModel, state_size
+from .rewards import final_cost, reference_costs, step_penalty
+from .world import World
+
+
+class SimultaneousArrivalEnv(ParallelEnv):
+    """
+    ## Description
+
+    N constant-speed UAVs fly from their start poses to their targets and must
+    arrive at the same time, keeping their safety circles (spheres) apart and out
+    of threat regions (the problem of thesis ch. 1.3, eq. 1.3.1 / 5.0.1). Each UAV
+    flies a flyable path of a curve family (Dubins, clothoid, PH in 2D; 3D Dubins,
+    Dubins airplane, spatial PH in 3D). The analytical coordinator of
+    ``planners.coordination`` gives the reference: its plan, computed at reset,
+    fixes the reference arrival time ``T_ref``. Agents act by *replanning* their
+    path to the target: turn directions, turn radii or PH tangent scalings and an
+    optional intermediate waypoint, the parameters the planner itself uses. Pop-up
+    threats appear in the observations (and count for replanning) once a UAV's
+    sensor radius reaches them; they are physically there from the start.
+
+    ## Action Space
+
+    Continuous (default): ``Box(-1, 1, (n,), float32)``, decoded by
+    :class:`~unison.envs.actions.ActionCodec`:
+    Dubins/clothoid 2D ``[gate, start_turn, finish_turn, radius, waypoint_offset]``,
+    PH 2D ``[gate, c0, c5, waypoint_offset]``, 3D families add
+    ``waypoint_vertical`` (ph3d with ``m0, m5``). ``gate <= 0`` keeps the current
+    path; ``gate > 0`` replans from the current pose to the target. Radii and
+    scalings are log-uniform on the family's ``param_bounds``; ``|waypoint_offset|
+    < waypoint_dead_zone`` means no waypoint, beyond it the lateral offset grows
+    linearly to ``waypoint_scale`` times the chord to the target.
+    Discrete: ``Discrete(n)``, 0 = keep, 1.. a lattice of the same parameters
+    (``ActionCodec.lattice``).
+
+    If the decoded path does not exist (``NoPathError``) or is not flyable, the UAV
+    keeps its current path and ``infos[agent]["replan_error"]`` says why. An action
+    with a NaN or inf component is treated as *keep* and reported the same way;
+    finite values are clipped to [-1, 1].
+
+    ## Observation Space
+
+    ``Box(float32)`` of fixed length, documented component by component in
+    :mod:`unison.envs.observations`: own pose relative to the target (target
+    frame), heading error, remaining path length, arrival-time error against
+    ``T_ref``, current curvature, elapsed time; the ``k_neighbours`` nearest UAVs
+    and the ``m_threats`` nearest known or revealed threats inside the sensor
+    radius (padded, with presence flags). ``state()`` gives the global picture
+    (all UAVs and threats) in ``state_space``.
+
+    ## Rewards
+
+    See :mod:`unison.envs.rewards`: per step ``-w_separation`` while the UAV's
+    separation to another is lost, ``-w_intrusion`` while its safety circle meets
+    a threat, ``-w_replan`` per accepted replan; on its last step
+    ``C_ref - w_arrival |t_arrival - T_ref| (- w_timeout if it did not arrive)``,
+    where ``C_ref`` is the cost the planner's plan incurs under the same terms.
+    An episode return is ``C_ref - C``: positive exactly when the policy beat the
+    planner; keeping the planner's plan (``initial_plan="planner"``) returns 0.
+
+    ## Starting State
+
+    The scenario is ``config.scenario`` or, when None, ``planners.scenarios.generate``
+    with a seed drawn from the env's generator (seeded by ``reset(seed=...)``).
+    With ``initial_plan="planner"`` every UAV starts on the coordinated plan; with
+    ``"shortest"`` on its family's shortest flyable path to its target.
+
+    ## Episode End
+
+    A UAV that arrives is terminated and leaves ``env.agents``; its arrival time is
+    exact (interpolated inside the step). The episode ends when all have arrived
+    (terminated), or, with ``terminate_on_collision``, at the first lost separation
+    (all remaining terminated), or at ``max_steps`` (all remaining truncated). The
+    last step's ``infos[agent]["summary"]`` holds the episode figures and the
+    planner's (``reference``).
+
+    ## Arguments
+
+    Every field of :class:`~unison.envs.config.EnvConfig` as a keyword (``max_cycles``
+    is an alias of ``max_steps``), or ``config=EnvConfig(...)``:
+
+    ```python
+    >>> from unison.envs import parallel_env
+    >>> env = parallel_env(n_uavs=3, family="dubins", threats="popup", n_threats=2)
+    >>> obs, infos = env.reset(seed=0)
+    ```
+    """
+
+    metadata = {"name": "unison_arrival_v0", "render_modes": ["human", "rgb_array"],
+                "render_fps": 10, "is_parallelizable": True}
+
+    def __init__(self, config: EnvConfig | None = None, **kwargs: Any):
+        self.config = cfg = EnvConfig.from_kwargs(config=config, **kwargs)
+        self.family = get_family(cfg.family)
+        self.dim = cfg.dim
+        self.render_mode = cfg.render_mode
+        self.possible_agents = [f"uav_{i}" for i in range(cfg.n_uavs)]
+        self.agent_name_mapping = {a: i for i, a in enumerate(self.possible_agents)}
+        self.agents: list[str] = []
+        self.max_steps = cfg.max_steps
+        self._codec_template = self._make_codec(Limits(kappa_max=cfg.kappa_max))
+        self._obs_model = ObservationModel(cfg.dim, cfg.n_uavs, cfg.n_threats,
+                                           cfg.k_neighbours, cfg.m_threats)
+        self._obs_spaces = {a: spaces.Box(self._obs_model.low, self._obs_model.high,
+                                          dtype=np.float32) for a in self.possible_agents}
+        if cfg.action_mode == "continuous":
+            n = self._codec_template.size
+            self._act_spaces = {a: spaces.Box(-1.0, 1.0, (n,), dtype=np.float32)
+                                for a in self.possible_agents}
+        else:
+            n = self._codec_template.n_discrete
+            self._act_spaces = {a: spaces.Discrete(n) for a in self.possible_agents}
+        self.state_space = spaces.Box(self._obs_model.state_low, self._obs_model.state_high,
+                                      dtype=np.float32)
+        assert self.state_space.shape == (state_size(cfg.dim, cfg.n_uavs, cfg.n_threats),)
+        self._np_random: np.random.Generator | None = None
+        self._plan_cache: OrderedDict = OrderedDict()
+        self._renderer = None
+        self.scenario = None
+        self.plan = None
+        self.world: World | None = None
+        self.summary: dict | None = None
+
+    # -- PettingZoo API -------------------------------------------------------------
+
+    @property
+    def max_cycles(self) -> int:
+        """Alias of ``max_steps`` (PettingZoo's test utilities set it)."""
+        return self.max_steps
+
+    @max_cycles.setter
+    def max_cycles(self, value: int) -> None:
+        if isinstance(value, bool) or int(value) != value or value < 1:
+            raise ValueError(f"max_cycles must be an integer >= 1, got {value!r}")
+        self.max_steps = int(value)
+
+    def observation_space(self, agent: str) -> spaces.Box:
+        """The agent's observation space (the same object on every call)."""
+        return self._obs_spaces[agent]
+
+    def action_space(self, agent: str) -> spaces.Space:
+        """The agent's action space (the same object on every call)."""
+        return self._act_spaces[agent]
+
+    def reset(self, seed: int | None = None, options: dict | None = None):
+        cfg = self.config
+        if seed is not None or self._np_random is None:
+            self._np_random, _ = seeding.np_random(seed)
+        sc_seed = int(self._np_random.integers(2**31 - 1))
+        if cfg.scenario is not None:
+            key: tuple = ("fixed", self.max_steps)
+        else:
+            key = ("seed", sc_seed, self.max_steps)
+        entry = self._plan_cache.get(key)
+        if entry is None:
+            entry = self._prepare(sc_seed)
+            if cfg.plan_cache_size:
+                self._plan_cache[key] = entry
+                while len(self._plan_cache) > cfg.plan_cache_size:
+                    self._plan_cache.popitem(last=False)
+        else:
+            self._plan_cache.move_to_end(key)
+        self._entry = entry
+        self.scenario, self.plan = entry["scenario"], entry["plan"]
+        self.scenario_seed = None if cfg.scenario is not None else sc_seed
+        self.t_ref, self.l_ref = entry["t_ref"], entry["l_ref"]
+        n = cfg.n_uavs
+        self.world = w = self._new_world()
+        for i, p in enumerate(entry["start_paths"]):
+            w.set_path(i, p, 0)
+        w.start()
+        self._codecs = entry["codecs"]
+        self._obs_model.configure(*entry["obs_args"])
+        self._targets = entry["targets"]
+        self.agents = [a for i, a in enumerate(self.possible_agents) if not w.arrived[i]]
+        self._cost = np.zeros(n)
+        self._replans = np.zeros(n, dtype=int)
+        self._collisions = 0
+        self._intrusions = 0
+        self._min_sep = math.inf
+        self._ended = np.zeros(n, dtype=bool)
+        self._end_time = np.full(n, np.nan)
+        self.summary = None
+        self._last_d = None
+        obs = self._observe()
+        infos = {a: {"reference_arrival_time": self.t_ref, "eta": float(w.arrival_time[i]),
+                     "scenario_seed": self.scenario_seed, "planner_ok": entry["plan_ok"]}
+                 for i, a in enumerate(self.possible_agents) if a in self.agents}
+        return {a: obs[self.agent_name_mapping[a]] for a in self.agents}, infos
+
+    def step(self, actions: dict):
+        if not self.agents:
+            return {}, {}, {}, {}, {}
+        if not isinstance(actions, dict):
+            raise ValueError(f"actions must be a dict agent -> action, "
+                             f"got {type(actions).__name__}")
+        cfg, w, idx = self.config, self.world, self.agent_name_mapping
+        live = list(self.agents)
+        n = cfg.n_uavs
+        replanned = np.zeros(n, dtype=bool)
+        infos: dict[str, dict] = {a: {} for a in live}
+        for a in live:
+            if a not in actions or actions[a] is None:
+                continue
+            i = idx[a]
+            err = self._replan(i, actions[a], replanned)
+            if err:
+                infos[a]["replan_error"] = err
+        ev = w.step()
+        lost_i = ev.lost.any(axis=1) & ev.active
+        pen = step_penalty(cfg, lost_i, ev.intruding, replanned)
+        self._cost += pen
+        iu = np.triu_indices(n, 1)
+        lost_pairs = int(ev.lost[iu].sum())
+        self._collisions += lost_pairs
+        self._intrusions += int(ev.intruding.sum())
+        dm = np.where(ev.active[:, None] | ev.active[None, :], ev.distances, np.inf)
+        if n > 1:
+            self._min_sep = min(self._min_sep, float(dm.min()))
+        self._last_d = ev.distances
+        k = w.k
+        done_all = not np.any(~w.arrived)
+        collided = cfg.terminate_on_collision and lost_pairs > 0
+        trunc_all = k >= self.max_steps and not done_all
+        ending = ev.arrived.copy()
+        if collided or trunc_all:
+            ending |= ev.active
+        rewards_arr = -pen
+        if ending.any():
+            times = np.where(w.arrived, w.arrival_time,
+                             w.t + w.remaining[:, k] / w.speeds)
+            fc = final_cost(cfg, w.arrived, times, self.t_ref)
+            self._cost[ending] += fc[ending]
+            rewards_arr = rewards_arr + np.where(ending, self._entry["ref_cost"] - fc, 0.0)
+            self._ended |= ending
+            self._end_time[ending] = times[ending]
+        obs = self._observe()
+        observations, rewards, terms, truncs = {}, {}, {}, {}
+        for a in live:
+            i = idx[a]
+            observations[a] = obs[i]
+            rewards[a] = float(rewards_arr[i])
+            terms[a] = bool(ev.arrived[i] or (collided and ev.active[i]))
+            # at the horizon every live agent is truncated (an arrival in that step is
+            # terminated too), so all-agents checks of wrappers see one flag
+            truncs[a] = bool(trunc_all and not collided)
+            info = infos[a]
+            info["eta"] = float(w.arrival_time[i])
+            info["lost_separation"] = bool(lost_i[i])
+            info["intrusion"] = bool(ev.intruding[i])
+            info["replanned"] = bool(replanned[i])
+            if ev.arrived[i]:
+                info["arrival_time"] = float(w.arrival_time[i])
+        if ev.revealed.any():
+            rev = [int(j) for j in np.nonzero(ev.revealed)[0]]
+            for a in live:
+                infos[a]["revealed_threats"] = rev
+        self.agents = [a for a in live if not (terms[a] or truncs[a])]
+        if not self.agents:
+            self.summary = self._summary()
+            for a in live:
+                infos[a]["summary"] = self.summary
+        if self.render_mode == "human":
+            self.render()
+        return observations, rewards, terms, truncs, infos
+
+    def state(self) -> np.ndarray:
+        if self.world is None:
+            raise ValueError("call reset() before state()")
+        w = self.world
+        k = w.k
+        return self._obs_model.state(w.pose[:, k], w.remaining[:, k], w.kappa[:, k], w.t,
+                                     ~w.arrived, w.arrived, w.known, w.visible)
+
+    def render(self):
+        if self.render_mode is None:
+            import gymnasium
+            gymnasium.logger.warn("render() called without a render_mode; pass "
+                                  "render_mode='rgb_array' or 'human' to the env")
+            return None
+        if self.world is None:
+            raise ValueError("call reset() before render()")
+        if self._renderer is None:
+            from .rendering import Renderer
+            self._renderer = Renderer(self.dim, self.render_mode, self.config.render_size,
+                                      self.metadata["render_fps"])
+        return self._renderer.render(self)
+
+    def close(self) -> None:
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+
+    # -- internals --------------------------------------------------------------------
+
+    def _make_codec(self, limits: Limits) -> ActionCodec:
+        c = self.config
+        return ActionCodec(self.family, limits, c.dim, dead_zone=c.waypoint_dead_zone,
+                           waypoint_scale=c.waypoint_scale, vertical_scale=c.vertical_scale)
+
+    def _new_world(self) -> World:
+        sc = self.scenario
+        return World(self.dim, self.config.dt, self.max_steps,
+                     [u.speed for u in sc.uavs], [u.safety_radius for u in sc.uavs],
+                     [u.sensor_radius for u in sc.uavs], sc.threats)
+
+    def _generate(self, seed: int):
+        from unison.planners import scenarios
+        c = self.config
+        return scenarios.generate(c.n_uavs, dim=c.dim, seed=seed, n_threats=c.generated_threats,
+                                  popup_fraction=c.popup_fraction, kappa_max=c.kappa_max,
+                                  safety_radius=c.safety_radius,
+                                  sensor_radius=c.sensor_radius, speed=c.speed)
+
+    def _prepare(self, sc_seed: int) -> dict:
+        """Scenario, plan, start paths, reference costs: what a reset needs and can
+        cache (all of it depends only on the scenario and ``max_steps``)."""
+        from unison.planners.coordination import plan as make_plan
+        cfg = self.config
+        sc = cfg.scenario if cfg.scenario is not None else self._generate(sc_seed)
+        if sc.dim != cfg.dim or sc.n_uavs != cfg.n_uavs:
+            raise ValueError(f"the scenario has {sc.n_uavs} {sc.dim}D UAVs, the config "
+                             f"{cfg.n_uavs} {cfg.dim}D")
+        self.scenario = sc
+        shortest: list[Path | None] = []
+        for k, u in enumerate(sc.uavs):
+            try:
+                shortest.append(self.family.shortest(u.start, u.target, u.limits))
+            except NoPathError as e:
+                raise NoPathError(f"uav {k} has no {cfg.family} path to its target: {e}") from e
+        reason = ""
+        try:
+            plan = make_plan(sc, cfg.family)
+            plan_paths = [p if p is not None else s for p, s in zip(plan.paths, shortest)]
+            plan_ok, reason = bool(plan.ok), plan.reason
+            t_ref = float(plan.arrival_time)
+        except NoPathError as e:
+            plan, plan_ok, reason = None, False, f"planner failed: {e}"
+            plan_paths = shortest
+            t_ref = max(p.length / u.speed for p, u in zip(shortest, sc.uavs))
+        if not (math.isfinite(t_ref) and t_ref > 0.0):
+            t_ref = max(max(p.length / u.speed for p, u in zip(plan_paths, sc.uavs)), cfg.dt)
+        speeds = np.array([u.speed for u in sc.uavs])
+        l_ref = float(t_ref * speeds.max())
+        ref_world = self._new_world()
+        for i, p in enumerate(plan_paths):
+            ref_world.set_path(i, p, 0)
+        ref_world.start()
+        ro = ref_world.rollout()
+        end = int(min(self.max_steps, max(int(ref_world.arrival_step.max()), 0)))
+        ref_cost, ref_fig = reference_costs(cfg, ro, ref_world.arrival_step,
+                                            ref_world.arrival_time, t_ref, self.max_steps,
+                                            cfg.dt, ref_world.remaining[:, end], speeds)
+        ref_fig.update({"arrival_time": t_ref, "ok": plan_ok, "reason": reason,
+                        "path_lengths": [float(p.length) for p in plan_paths],
+                        "cost": [float(c) for c in ref_cost]})
+        codecs, cache = [], {}
+        for u in sc.uavs:
+            key = u.limits
+            if key not in cache:
+                cache[key] = self._make_codec(u.limits)
+            codecs.append(cache[key])
+        starts = plan_paths if cfg.initial_plan == "planner" else shortest
+        pts = np.array([[*u.start][: cfg.dim] for u in sc.uavs]
+                       + [[*u.target][: cfg.dim] for u in sc.uavs])
+        targets = np.array([np.array(list(u.target)) for u in sc.uavs])
+        ws = max(float(np.max(np.hypot(*(targets[:, :2] - pts[: cfg.n_uavs, :2]).T))), 1.0)
+        boxes = np.array([np.array(t.aabb()) for t in sc.threats]).reshape(-1, 2, cfg.dim)
+        entry = {"scenario": sc, "plan": plan, "plan_ok": plan_ok, "t_ref": t_ref,
+                 "l_ref": l_ref, "start_paths": list(starts), "plan_paths": list(plan_paths),
+                 "ref_cost": ref_cost, "reference": ref_fig, "codecs": codecs,
+                 "targets": targets, "centre": pts.mean(axis=0), "world_scale": ws,
+                 "boxes": boxes}
+        entry["obs_args"] = (targets, entry["centre"], ws, l_ref, t_ref, speeds,
+                             np.array([u.limits.r_min for u in sc.uavs]),
+                             np.array([u.sensor_radius for u in sc.uavs]), boxes)
+        return entry
+
+    def _replan(self, i: int, action, replanned: np.ndarray) -> str:
+        """Apply agent ``i``'s action; return an error string ('' when fine)."""
+        codec = self._codecs[i]
+        if self.config.action_mode == "discrete":
+            action = codec.discrete_to_continuous(action)
+        w = self.world
+        cur = w.current_pose(i)
+        goal = self._targets[i]
+        dec: Decoded = codec.decode(action, cur, goal)
+        if dec.keep:
+            return dec.error
+        try:
+            path = codec.build(cur, goal, dec)
+        except (NoPathError, ValueError) as e:
+            return f"no path for the decoded parameters, kept the current path: {e}"
+        if not path.is_flyable(codec.limits):
+            return (f"decoded path not flyable (max curvature {path.max_curvature:.6g}), "
+                    "kept the current path")
+        w.set_path(i, path)
+        replanned[i] = True
+        self._replans[i] += 1
+        return ""
+
+    def _observe(self) -> np.ndarray:
+        w = self.world
+        k = w.k
+        d = self._last_d
+        if d is None:
+            from .world import pair_distances
+            d = pair_distances(w.pose[:, k, : self.dim])
+        return self._obs_model.observe(w.pose[:, k], w.remaining[:, k], w.kappa[:, k], w.t, d,
+                                       w.clearance[:, k, :], w.visible)
+
+    def _summary(self) -> dict:
+        w = self.world
+        arr = w.arrived
+        times = [float(t) if a else None for t, a in zip(w.arrival_time, arr)]
+        done = w.arrival_time[arr]
+        flown = w.speeds * np.where(arr, w.arrival_time, w.t)
+        ret = self._entry["ref_cost"] - self._cost
+        return {
+            "arrival_times": times,
+            "spread": float(np.ptp(done)) if done.size else None,
+            "arrived": int(arr.sum()),
+            "min_separation": float(self._min_sep) if math.isfinite(self._min_sep) else None,
+            "collisions": self._collisions,
+            "intrusions": self._intrusions,
+            "path_lengths": [float(x) for x in flown],
+            "replans": [int(x) for x in self._replans],
+            "steps": int(w.k),
+            "revealed_threats": [int(j) for j in np.nonzero(w.visible & ~w.known)[0]],
+            "cost": [float(c) for c in self._cost],
+            "returns": [float(r) for r in ret],
+            "reference_arrival_time": self.t_ref,
+            "reference": dict(self._entry["reference"]),
+        }
