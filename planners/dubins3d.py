@@ -371,28 +371,39 @@ def shortest(start, goal, radius: float,
         _check_word(w, tuple(dubins.WORDS))
     a, b = as_pose3d(start, "start"), as_pose3d(goal, "goal")
     r = check_positive("radius", radius)
-    best: Dubins3DPath | None = None
-    for key, pl in _planes(a, b, r):
-        for w in words:
-            try:
-                p = _build(a, b, w, (r, r), key, pl)
-            except NoPathError:
-                continue
-            if best is None or p.length < best.length:
-                best = p
-    if best is None:
+    planes = dict(_planes(a, b, r))
+    table = _length_table(planes, r, words)
+    if not table:
         raise NoPathError(f"no 3D Dubins path of words {words} with radius {r}")
-    return best
+    (key, w), _ = min(table.items(), key=lambda kv: kv[1])
+    return _build(a, b, w, (r, r), key, planes[key])
+
+
+def _length_table(planes: dict, r: float, words) -> dict[tuple, float]:
+    """{(branch, word): length} of the words that exist, from the 2D lengths alone
+    (thesis eq. 3.5.1), without building the paths."""
+    out = {}
+    for key, pl in planes.items():
+        ls = dubins.lengths(pl.start2d, (0.0, 0.0, 0.0), r)
+        for w in words:
+            if math.isfinite(ls[w]):
+                out[(key, w)] = r * pl.angle + ls[w]
+    return out
 
 
 # --------------------------------------------------------------------------- family
 
 
+class _Missing(Exception):
+    """Internal: a word or branch ceased to exist inside a bracket."""
+
+
 def _word_length(a: Pose3D, b: Pose3D, word: str, r: float, key) -> float:
-    try:
-        return path(a, b, word, radius=r, branch=key).length
-    except NoPathError:
-        return math.nan
+    """Length of ``word`` on initial-arc ``key`` at radius r; raises _Missing."""
+    L = _length_table(dict(_planes(a, b, r)), r, (word,)).get((key, word))
+    if L is None:
+        raise _Missing
+    return L
 
 
 class Dubins3DFamily(Family):
@@ -405,7 +416,7 @@ class Dubins3DFamily(Family):
     dim = 3
     words = CSC_WORDS
     param_names = ("radius",)
-    n_grid: int = 40
+    n_grid: int = 65  # radii scanned per (branch, word): the search bound
 
     def param_bounds(self, limits: Limits) -> dict[str, tuple[float, float]]:
         return {"radius": (limits.r_min, limits.radius_max)}
@@ -432,30 +443,30 @@ class Dubins3DFamily(Family):
         target = check_positive("length", length)
         rtol = check_positive("rtol", rtol)
         radii = np.geomspace(limits.r_min, limits.radius_max, self.n_grid)
+        tables = [_length_table(dict(_planes(a, b, r)), r, self.words) for r in radii]
+        keys = sorted({k for t in tables for k in t})
         best: Path | None = None
-        keys = [k for k, _ in _planes(a, b, limits.r_min)]
-        keys = sorted(set(keys) | {(1, 0), (1, 1), (-1, 0), (-1, 1)})
-        for w in self.words:
-            for key in keys:
-                vals = np.array([_word_length(a, b, w, r, key) for r in radii]) - target
-                for i in range(len(radii) - 1):
-                    f0, f1 = vals[i], vals[i + 1]
-                    if not (np.isfinite(f0) and np.isfinite(f1)) or f0 * f1 > 0.0:
-                        continue
-                    if f0 == 0.0:
-                        r_star = radii[i]
-                    else:
-                        r_star = brentq(lambda r, w=w, key=key: _word_length(a, b, w, r, key)
-                                        - target, radii[i], radii[i + 1], xtol=1e-14,
-                                        rtol=4 * np.finfo(float).eps, maxiter=200)
-                    try:
-                        p = path(a, b, w, radius=r_star, branch=key)
-                    except NoPathError:
-                        continue
-                    if abs(p.length - target) <= rtol * target:
-                        if best is None or p.params["radius"] < best.params["radius"]:
-                            best = p
-                        break
+        for key in keys:  # (branch, word)
+            vals = np.array([t.get(key, math.nan) for t in tables]) - target
+            for i in range(len(radii) - 1):
+                f0, f1 = vals[i], vals[i + 1]
+                if not (np.isfinite(f0) and np.isfinite(f1)) or f0 * f1 > 0.0:
+                    continue
+                if best is not None and radii[i] >= best.params["radius"]:
+                    break
+                try:
+                    r_star = radii[i] if f0 == 0.0 else brentq(
+                        lambda r, key=key: _word_length(a, b, key[1], r, key[0]) - target,
+                        radii[i], radii[i + 1], xtol=1e-15 * radii[i + 1],
+                        rtol=4 * np.finfo(float).eps, maxiter=200)
+                    p = path(a, b, key[1], radius=r_star, branch=key[0])
+                except (NoPathError, _Missing):
+                    continue
+                # A sign change across a jump (an arc wrapping) is no root: check.
+                if abs(p.length - target) <= rtol * target:
+                    if best is None or p.params["radius"] < best.params["radius"]:
+                        best = p
+                    break
         if best is None:
             raise NoPathError(f"no {self.name} path of length {target:.6g} with a radius in "
                               f"[{limits.r_min:.6g}, {limits.radius_max:.6g}]")
