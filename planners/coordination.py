@@ -21,7 +21,7 @@ and returns a :class:`Plan`. The method is the thesis's, made explicit:
 Unequal speeds (a generalization the thesis does not make): equal arrival *time*
 T means ``length_i = speed_i * T``; the reference is the UAV with the largest
 shortest time ``min_length_i / speed_i``, and the separation test is made at equal
-time (each path re-parametrized by time before the safety module sees it).
+time (the safety module's ``speeds``).
 
 Pop-up threats (``known=False``) are not known to the planner: it plans around
 known threats only; the environment reveals the others in flight.
@@ -122,7 +122,10 @@ class _Option:
     ``auto``: :meth:`Family.lengthen` (the family picks the word); ``word``: the
     given word (or, for word-less families, the tangent-scaling direction
     ``active``) with its parameters solved for the length; ``waypoint``: through
-    :func:`waypoint_pose` ``(offset, vertical)`` via :func:`via`.
+    :func:`waypoint_pose` ``(offset, vertical)`` via :func:`via`, the second leg
+    lengthened; ``fit``: a waypoint on side ``offset`` (its sign) whose offset is
+    solved so that the two shortest legs together have the length, which works
+    where no parameter of the direct shape can lengthen it (aligned poses).
     """
 
     kind: str
@@ -136,32 +139,12 @@ class _Option:
             return {"kind": "auto"}
         if self.kind == "word":
             return {"kind": "word", "word": self.word, "active": list(self.active)}
+        if self.kind == "fit":
+            return {"kind": "fit", "side": 1 if self.offset > 0 else -1}
         return {"kind": "waypoint", "offset": self.offset, "vertical": self.vertical}
 
 
 _AUTO = _Option("auto")
-
-
-class _TimePath(Path):
-    """``path`` parametrized by time at ``speed``, so that the safety module's
-    equal-arc-length test becomes an equal-time test for unequal speeds."""
-
-    def __init__(self, path: Path, speed: float):
-        self.base, self.speed = path, float(speed)
-        self.dim, self.kind, self.params = path.dim, path.kind, path.params
-
-    @property
-    def length(self) -> float:
-        return self.base.length / self.speed
-
-    def _pose(self, s):
-        return self.base.pose(s * self.speed)
-
-    def _curvature(self, s):
-        return self.base.curvature(s * self.speed)
-
-    def _torsion(self, s):
-        return self.base.torsion(s * self.speed)
 
 
 @dataclass
@@ -225,8 +208,9 @@ class _Coordinator:
             if opt.kind == "auto":
                 m = u.shortest.length if u.shortest is not None else math.inf
             elif opt.kind == "waypoint":
-                wp = waypoint_pose(u.start, u.goal, opt.offset, u.dim, opt.vertical)
-                m = self._shortest(u, u.start, wp).length + self._shortest(u, wp, u.goal).length
+                m = self._via_min(u, opt.offset, opt.vertical)
+            elif opt.kind == "fit":
+                m = self._via_min(u, math.copysign(self._fit_h0(u), opt.offset), 0.0)
             else:
                 lengths = self._scan(u, opt)[1]
                 if np.any(np.isfinite(lengths)):
@@ -250,6 +234,8 @@ class _Coordinator:
             p = self.fam.lengthen(u.start, u.goal, length, u.limits, self.cfg.rtol)
         elif opt.kind == "word":
             p = self._solve_word(u, opt, length)
+        elif opt.kind == "fit":
+            p = self._fit_waypoint(u, opt, length)
         else:
             wp = waypoint_pose(u.start, u.goal, opt.offset, u.dim, opt.vertical)
             leg2 = self._shortest(u, wp, u.goal)
@@ -272,6 +258,59 @@ class _Coordinator:
         return self._flyable(p, u)
 
     # -- one word, its parameters solved for a length (eq. 4.3.3) -----------------------
+
+    def _via_min(self, u: _UAVState, offset: float, vertical: float) -> float:
+        wp = waypoint_pose(u.start, u.goal, offset, u.dim, vertical)
+        return self._shortest(u, u.start, wp).length + self._shortest(u, wp, u.goal).length
+
+    def _fit_h0(self, u: _UAVState) -> float:
+        """The smallest offset a fitted waypoint may take: one turn radius, so the
+        waypoint is never on the chord itself (where the via path is the chord)."""
+        return u.limits.r_min
+
+    def _fit_waypoint(self, u: _UAVState, opt: _Option, length: float) -> Path:
+        """Solve the offset h of a waypoint on side ``sign(opt.offset)`` so that the
+        shortest legs start -> waypoint -> target have ``length`` in total: scan h
+        from one turn radius to ``length / 2`` (where the chords alone exceed the
+        length), bracket, Brent, per bracket (the shortest length can jump where
+        the best word changes)."""
+        side = 1.0 if opt.offset > 0 else -1.0
+        h0 = self._fit_h0(u)
+        h1 = max(0.5 * length + h0, 2.0 * h0)
+        hs = h0 + (h1 - h0) * np.linspace(0.0, 1.0, self.cfg.scan_points) ** 2
+
+        def m(h: float) -> float:
+            try:
+                return self._via_min(u, side * h, 0.0) - length
+            except (NoPathError, ValueError):
+                return math.nan
+
+        fs = np.array([m(h) for h in hs])
+        for k in range(len(hs) - 1):
+            fa, fb = fs[k], fs[k + 1]
+            if not (np.isfinite(fa) and np.isfinite(fb)) or fa * fb > 0:
+                continue
+
+            def f(h: float) -> float:
+                v = m(h)
+                if not np.isfinite(v):
+                    raise NoPathError("a leg ceased to exist inside the bracket")
+                return v
+
+            try:
+                h = hs[k] if fa == 0 else brentq(f, hs[k], hs[k + 1], xtol=1e-14 * h1,
+                                                 rtol=4 * np.finfo(float).eps, maxiter=200)
+                wp = waypoint_pose(u.start, u.goal, side * h, u.dim, 0.0)
+                leg2 = self._shortest(u, wp, u.goal)
+                p = via(self.fam, u.start, wp, u.goal, dict(leg2.params), u.limits)
+            except (NoPathError, ValueError, RuntimeError):
+                continue
+            if self._within(p.length, length):
+                p.params["waypoint_offset"] = float(side * h)
+                if u.dim == 3:
+                    p.params["waypoint_vertical"] = 0.0
+                return p
+        raise NoPathError(f"no waypoint offset on side {side:+.0f} gives length {length:.9g}")
 
     def _param_bounds(self, u: _UAVState) -> dict:
         key = id(u)
@@ -384,8 +423,11 @@ class _Coordinator:
         h = 0.5 * math.sqrt(max(length * length - d * d, 0.0))
         h = max(h, u.radius, u.limits.r_min)
         side = 1.0 if side >= 0.0 else -1.0
-        return ([_Option("waypoint", offset=side * f * h) for f in self.cfg.waypoint_fractions]
-                + [_Option("waypoint", offset=-side * f * h) for f in self.cfg.waypoint_fractions])
+        out = []
+        for sg in (side, -side):
+            out.append(_Option("fit", offset=sg))
+            out += [_Option("waypoint", offset=sg * f * h) for f in self.cfg.waypoint_fractions]
+        return out
 
     def _side_away(self, u: _UAVState, point: np.ndarray) -> float:
         a, _, _, n = self._chord(u)
@@ -396,12 +438,14 @@ class _Coordinator:
     def _acceptable(self, i: int, p: Path, partner: int | None) -> bool:
         """Clear of every known threat and, if given, safe against ``partner``."""
         u = self.u[i]
-        paths, radii = [self._for_safety(p, u)], [u.radius]
+        paths, radii, speeds = [p], [u.radius], [u.speed]
         if partner is not None and self.u[partner].path is not None:
-            paths.append(self._for_safety(self.u[partner].path, self.u[partner]))
-            radii.append(self.u[partner].radius)
+            o = self.u[partner]
+            paths.append(o.path)
+            radii.append(o.radius)
+            speeds.append(o.speed)
         self.safety_checks += 1
-        rep = _safety.check(paths, radii, self.known, known_only=True)
+        rep = _safety.check(paths, radii, self.known, known_only=True, speeds=speeds)
         for c in rep.conflicts():
             if hasattr(c, "threat_index"):
                 if c.uav == 0:
@@ -409,9 +453,6 @@ class _Coordinator:
             else:
                 return False
         return True
-
-    def _for_safety(self, p: Path, u: _UAVState) -> Path:
-        return p if self.equal_speeds else _TimePath(p, u.speed)
 
     def try_replan(self, i: int, cands: list[_Option], T: float, partner: int | None,
                    reason: str, it: int) -> float | None:
@@ -501,8 +542,41 @@ class _Coordinator:
         side = self._side_away(u, point)
         return self._word_options() + self._spread_waypoints(u, u.speed * T, side)
 
+    def impossible(self) -> str:
+        """What no plan can fix: at departure every UAV is at its start and at the
+        common arrival at its target, so those separations and clearances are fixed."""
+        dim = self.sc.dim
+        radii = np.array([u.radius for u in self.u])
+        need = radii[:, None] + radii[None, :]
+        for name, pts in (("starts", [u.start for u in self.u]),
+                          ("targets", [u.goal for u in self.u])):
+            xyz = np.array([list(p)[:dim] for p in pts], dtype=float)
+            # sort-and-sweep on x keeps this O(N log N) for spread-out fleets
+            order = np.argsort(xyz[:, 0])
+            reach = 2.0 * radii.max()
+            for a_pos, a in enumerate(order):
+                for b in order[a_pos + 1:]:
+                    if xyz[b, 0] - xyz[a, 0] >= reach:
+                        break
+                    d = float(np.linalg.norm(xyz[a] - xyz[b]))
+                    if d < need[a, b]:
+                        i, j = sorted((int(a), int(b)))
+                        return (f"the {name} of UAVs {i} and {j} are {d:.6g} apart, less than "
+                                f"the sum of their safety radii {need[a, b]:.6g}")
+        for k, t in zip(self.known_index, self.known):
+            for i, u in enumerate(self.u):
+                for name, p in (("start", u.start), ("target", u.goal)):
+                    c = float(t.distance(np.array([list(p)[:dim]], dtype=float))[0]) - u.radius
+                    if c < 0.0:
+                        return (f"the {name} of UAV {i} is within its safety radius of "
+                                f"threat {k} (clearance {c:.6g})")
+        return ""
+
     def run(self) -> Plan:
         cfg = self.cfg
+        why = self.impossible()
+        if why:
+            return self._result(math.nan, False, why, 0, None)
         for i, u in enumerate(self.u):
             try:
                 u.shortest = self._flyable(self._shortest(u, u.start, u.goal), u)
@@ -587,8 +661,8 @@ class _Coordinator:
 
     def _check(self):
         self.safety_checks += 1
-        paths = [self._for_safety(u.path, u) for u in self.u]
-        return _safety.check(paths, [u.radius for u in self.u], self.known, known_only=True)
+        return _safety.check([u.path for u in self.u], [u.radius for u in self.u], self.known,
+                             known_only=True, speeds=[u.speed for u in self.u])
 
     @staticmethod
     def _describe(conflicts, limit: int = 5) -> str:
@@ -628,7 +702,7 @@ class _Coordinator:
             "iterations": it,
             "family_calls": self.family_calls,
             "safety_checks": self.safety_checks,
-            "time_parametrized": not self.equal_speeds,
+            "equal_time_by_speeds": not self.equal_speeds,
         }
         if rep is not None:
             for pr in rep.pairs:
