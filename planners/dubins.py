@@ -56,6 +56,8 @@ _SNAP_D = 1e-12
 # Tangency (D = |k|, CSC) and D = 4 r (CCC) are accepted up to this relative
 # slack, so that touching circles do not flip between "exists" and "missing".
 _EXIST = 1e-12
+# Arc angles within this of 2 pi are rounding noise around 0 (see _arc_angle).
+_SNAP_A = 1e-12
 
 
 # --------------------------------------------------------------------------- primitives
@@ -173,6 +175,18 @@ class _Goal:
         self.omc = 2.0 * math.sin(0.5 * self.phi) ** 2
 
 
+def _arc_angle(a: float) -> float:
+    """``a`` mod 2 pi in [0, 2 pi), an angle within 1e-12 below 2 pi taken as 0.
+
+    This is :func:`base.mod2pi`'s snapping made one-sided. Angles just below
+    2 pi are rounding noise around 0 (goal on the start circle) and would add a
+    spurious full loop (curves.md); angles just above 0 are real tiny arcs (a
+    goal 1e-12 ahead turns by 5e-13 twice on LSR/RSL) and are kept.
+    """
+    r = mod2pi(a, 0.0)
+    return 0.0 if r > TWO_PI - _SNAP_A else r
+
+
 def _csc(g: _Goal, s0: int, s1: int, r0: float, r1: float):
     """Segments ``(a0, l, a1)`` of a CSC word, or None (thesis eqs. 2.1.13-2.1.23).
 
@@ -182,9 +196,12 @@ def _csc(g: _Goal, s0: int, s1: int, r0: float, r1: float):
     """
     k = s1 * r1 - s0 * r0
     vx = g.x - s1 * r1 * g.sphi
-    vy = g.y + k - s1 * r1 * g.omc
+    wy = g.y - s1 * r1 * g.omc
+    vy = wy + k
     d2 = vx * vx + vy * vy
-    l2 = d2 - k * k
+    # D^2 - k^2 with (vy - k)(vy + k) factored: no cancellation when the circles
+    # almost touch (a goal 1e-12 ahead keeps LSR/RSL at 1e-12, not 0)
+    l2 = vx * vx + wy * (wy + 2.0 * k)
     if l2 < -_EXIST * (r0 + r1) ** 2:
         return None
     ll = math.sqrt(max(l2, 0.0))
@@ -192,7 +209,7 @@ def _csc(g: _Goal, s0: int, s1: int, r0: float, r1: float):
         h = 0.0
     else:
         h = math.atan2(ll * vy - k * vx, ll * vx + k * vy)
-    return mod2pi(s0 * h), ll, mod2pi(s1 * (g.phi - h))
+    return _arc_angle(s0 * h), ll, _arc_angle(s1 * (g.phi - h))
 
 
 def _ccc(g: _Goal, s0: int, r: float):
@@ -209,8 +226,8 @@ def _ccc(g: _Goal, s0: int, r: float):
         return None
     psi = 0.0 if d <= 2.0 * _SNAP_D * r else math.atan2(vy, vx)
     q = math.asin(min(d / (4.0 * r), 1.0))
-    a0 = mod2pi(s0 * psi + math.pi - q)
-    a1 = mod2pi(s0 * (g.phi - psi) - math.pi - q)
+    a0 = _arc_angle(s0 * psi + math.pi - q)
+    a1 = _arc_angle(s0 * (g.phi - psi) - math.pi - q)
     return a0, TWO_PI - 2.0 * q, a1
 
 
@@ -349,87 +366,106 @@ def shortest(start, goal, radius: float) -> DubinsPath:
 
 
 _INV_2PI = 1.0 / TWO_PI
-_CHUNK = 8192
+_SNAP_TURNS = _SNAP_A * _INV_2PI
+_CHUNK = 16384  # rows per kernel call: temporaries stay in cache, call overhead small
 
 
 def _m2p(a: np.ndarray) -> np.ndarray:
-    """In-place mod 2 pi with the snapping of :func:`base.mod2pi` (floor form:
-    ``np.mod`` is several times slower)."""
-    f = np.floor(a * _INV_2PI)
+    """In-place ``a mod 2 pi`` for the batch kernel.
+
+    Floor form (``np.mod`` is several times slower). Shifting by the snap before
+    the floor maps values within 1e-12 below 2 pi to within 1e-12 below 0, the
+    one-sided snapping of :func:`_arc_angle` without a comparison.
+    """
+    f = a * _INV_2PI
+    f += _SNAP_TURNS
+    np.floor(f, out=f)
     f *= TWO_PI
     a -= f
-    a *= (a >= 1e-12) & (a <= TWO_PI - 1e-12)
     return a
 
 
 def _batch_kernel(S: np.ndarray, G: np.ndarray, r, out: np.ndarray) -> None:
-    """Shortest normalized Dubins length for rows of ``S``, ``G`` (m, 3) into ``out``.
+    """Shortest Dubins length for rows of ``S``, ``G`` (m, 3) into ``out``.
 
-    The same formulas as :func:`_csc`/:func:`_ccc` at r0 = r1 = 1 after dividing
-    positions by r. sin/cos come from tan(a/2) (numpy's tan is vectorized, its
-    sin/cos are not): cos = (1 - t^2)/(1 + t^2), sin = 2t/(1 + t^2).
+    The formulas of :func:`_csc` and :func:`_ccc` at r0 = r1 = 1 after dividing
+    positions by r. sin/cos come from t = tan(a/2) (numpy vectorizes tan, not
+    sin/cos): cos = (1 - t^2)/(1 + t^2), sin = 2t/(1 + t^2), 1 - cos = 2t^2/(1 + t^2).
+    CCC words are evaluated only on the rows whose centres are within 4 r.
     """
     th0 = S[:, 2]
     t = np.tan(0.5 * th0)
     t2 = t * t
     w = 1.0 / (1.0 + t2)
+    w /= r
     c0 = (1.0 - t2) * w
-    s0 = 2.0 * t * w
-    dx = (G[:, 0] - S[:, 0]) / r
-    dy = (G[:, 1] - S[:, 1]) / r
-    x = c0 * dx + s0 * dy
-    y = c0 * dy - s0 * dx
+    s0 = (2.0 * w) * t
+    dx = G[:, 0] - S[:, 0]
+    dy = G[:, 1] - S[:, 1]
+    x = c0 * dx
+    x += s0 * dy
+    y = c0 * dy
+    y -= s0 * dx
     phi = G[:, 2] - th0
     t = np.tan(0.5 * phi)
     t2 = t * t
-    w = 1.0 / (1.0 + t2)
-    sp = 2.0 * t * w
-    omc = 2.0 * t2 * w
-    del t, t2, w, c0, s0, dx, dy
+    w = 2.0 / (1.0 + t2)
+    sp = w * t
+    omc = w * t2
+    ccc_max = 4.0 * (1.0 + _EXIST)
+    snap_d = 2.0 * _SNAP_D
 
-    def same_side(vx, vy, sign):
-        # LSL (sign +1) / RSR (-1), k = 0; returns (length, D, psi) for CCC reuse
-        d = np.sqrt(vx * vx + vy * vy)
-        psi = np.arctan2(vy, vx)
-        psi *= d > 2.0 * _SNAP_D
-        L = _m2p(sign * psi) + _m2p(sign * (phi - psi))
-        L += d
-        return L, d, psi
-
-    def cross(vx, vy, k):
-        # LSR (k = -2) / RSL (k = +2); s0 = -k/2, s1 = k/2
-        l2 = vx * vx + vy * vy - k * k
-        ok = l2 >= -4.0 * _EXIST
-        ll = np.sqrt(np.maximum(l2, 0.0))
-        h = np.arctan2(ll * vy - k * vx, ll * vx + k * vy)
-        s = -0.5 * k
-        L = _m2p(s * h) + _m2p(s * (h - phi))
-        L += ll
-        L[~ok] = np.inf
-        return L
-
-    def ccc(d, psi, sign):
-        # LRL (sign +1) / RLR (-1)
-        ok = d <= 4.0 * (1.0 + _EXIST)
-        q = np.arcsin(np.minimum(0.25 * d, 1.0))
-        L = _m2p(sign * psi + (math.pi - q)) + _m2p(sign * (phi - psi) - (math.pi + q))
-        L += TWO_PI - 2.0 * q
-        L[~ok] = np.inf
-        return L
-
-    vx, vy = x - sp, y - omc
-    best, d, psi = same_side(vx, vy, 1.0)
+    # LSL: v = c1L - c0L, k = 0
+    vx = x - sp
+    vy = y - omc
+    d_l = np.sqrt(vx * vx + vy * vy)
+    psi_l = np.arctan2(vy, vx)
+    psi_l *= d_l > snap_d
+    best = _m2p(psi_l.copy())
+    best += _m2p(phi - psi_l)
+    best += d_l
+    # RSL: v = c1L - c0R, k = +2
+    l2 = vx * vx + vy * (vy + 4.0)  # D^2 - k^2 factored, as in _csc
     vy += 2.0
-    np.minimum(best, cross(vx, vy, 2.0), out=best)              # RSL
-    if np.any(d <= 4.0 * (1.0 + _EXIST)):
-        np.minimum(best, ccc(d, psi, 1.0), out=best)           # LRL
-    vx, vy = x + sp, y + omc
-    L, d, psi = same_side(vx, vy, -1.0)                         # RSR
+    ll = np.sqrt(np.maximum(l2, 0.0))
+    h = np.arctan2(ll * vy - 2.0 * vx, ll * vx + 2.0 * vy)
+    L = _m2p(-h)
+    L += _m2p(phi - h)
+    L += ll
+    np.copyto(L, np.inf, where=l2 < -4.0 * _EXIST)
     np.minimum(best, L, out=best)
+    # RSR: v = c1R - c0R, k = 0
+    vx = x + sp
+    vy = y + omc
+    d_r = np.sqrt(vx * vx + vy * vy)
+    psi_r = np.arctan2(vy, vx)
+    psi_r *= d_r > snap_d
+    L = _m2p(-psi_r)
+    L += _m2p(psi_r - phi)
+    L += d_r
+    np.minimum(best, L, out=best)
+    # LSR: v = c1R - c0L, k = -2
+    l2 = vx * vx + vy * (vy - 4.0)
     vy -= 2.0
-    np.minimum(best, cross(vx, vy, -2.0), out=best)             # LSR
-    if np.any(d <= 4.0 * (1.0 + _EXIST)):
-        np.minimum(best, ccc(d, psi, -1.0), out=best)          # RLR
+    ll = np.sqrt(np.maximum(l2, 0.0))
+    h = np.arctan2(ll * vy + 2.0 * vx, ll * vx - 2.0 * vy)
+    L = _m2p(h.copy())
+    L += _m2p(h - phi)
+    L += ll
+    np.copyto(L, np.inf, where=l2 < -4.0 * _EXIST)
+    np.minimum(best, L, out=best)
+    # LRL (outer circles left) and RLR (right), on the rows where they exist
+    for d, psi, sign in ((d_l, psi_l, 1.0), (d_r, psi_r, -1.0)):
+        idx = np.flatnonzero(d <= ccc_max)
+        if idx.size:
+            q = np.arcsin(np.minimum(0.25 * d[idx], 1.0))
+            ps = sign * psi[idx]
+            L = _m2p(ps + (math.pi - q))
+            L += _m2p(sign * phi[idx] - ps - (math.pi + q))
+            L += TWO_PI - 2.0 * q
+            best[idx] = np.minimum(best[idx], L)
+    # the snapped angles may be -1e-12: lengths stay >= 0
+    np.maximum(best, 0.0, out=best)
     np.multiply(best, r, out=out)
 
 
@@ -481,9 +517,10 @@ def word_lengths(start, goal, word: str, radii) -> tuple[np.ndarray, np.ndarray,
     s0, s1 = _TURN[word[0]], _TURN[word[2]]
     k = (s1 - s0) * r
     vx = gg.x - s1 * r * gg.sphi
-    vy = gg.y + k - s1 * r * gg.omc
+    wy = gg.y - s1 * r * gg.omc
+    vy = wy + k
     d2 = vx * vx + vy * vy
-    l2 = d2 - k * k
+    l2 = vx * vx + wy * (wy + 2.0 * k)
     ok = l2 >= -_EXIST * (2.0 * r) ** 2
     ll = np.sqrt(np.maximum(l2, 0.0))
     h = np.arctan2(ll * vy - k * vx, ll * vx + k * vy)
