@@ -234,7 +234,8 @@ def _lift(start: Pose3D, segs, climb: float) -> list[Path]:
     parts: list[Path] = []
     c, sg = math.cos(climb), math.sin(climb)
     z = start.z
-    for x, y, h, k, lh in segs:
+    # Coincident poses: one zero-length line keeps the path well-formed.
+    for x, y, h, k, lh in segs or [(start.x, start.y, start.heading, 0.0, 0.0)]:
         point = (x, y, z)
         if k == 0.0:
             parts.append(Line3D(point, (c * math.cos(h), c * math.sin(h), sg), lh / c))
