@@ -1,0 +1,457 @@
+"""Tests of the planar Dubins family against closed forms, numerical integration,
+hand-computed cases and an independent Shkel & Lumelsky implementation."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from unison.planners import Limits, NoPathError
+from unison.planners import dubins as D
+from unison.planners.base import Family
+
+PI = math.pi
+
+
+def wrap(a):
+    return (np.asarray(a) + PI) % (2 * PI) - PI
+
+
+def closure(p, goal) -> float:
+    e = p.end
+    return max(abs(e[0] - goal[0]), abs(e[1] - goal[1]), abs(float(wrap(e[2] - goal[2]))))
+
+
+def random_pairs(n, seed, box=10.0):
+    rng = np.random.default_rng(seed)
+    S = np.column_stack([rng.uniform(-box, box, (n, 2)), rng.uniform(-PI, PI, n)])
+    G = np.column_stack([rng.uniform(-box, box, (n, 2)), rng.uniform(-PI, PI, n)])
+    return S, G
+
+
+# ------------------------------------------------------- independent reference
+# Shkel & Lumelsky (2001) normalized form: d = D/r, alpha, beta relative to the
+# chord, as in the classic dubins.c; written here independently of the module.
+
+
+def _m(a):
+    return a % (2 * PI)
+
+
+def sl_lengths(start, goal, r):
+    dx, dy = goal[0] - start[0], goal[1] - start[1]
+    d = math.hypot(dx, dy) / r
+    th = math.atan2(dy, dx) if d > 0 else 0.0
+    a, b = _m(start[2] - th), _m(goal[2] - th)
+    sa, sb, ca, cb = math.sin(a), math.sin(b), math.cos(a), math.cos(b)
+    cab = math.cos(a - b)
+    out = {}
+    p2 = 2 + d * d - 2 * cab + 2 * d * (sa - sb)
+    if p2 >= 0:
+        t1 = math.atan2(cb - ca, d + sa - sb)
+        out["LSL"] = _m(t1 - a) + math.sqrt(p2) + _m(b - t1)
+    p2 = 2 + d * d - 2 * cab + 2 * d * (sb - sa)
+    if p2 >= 0:
+        t1 = math.atan2(ca - cb, d - sa + sb)
+        out["RSR"] = _m(a - t1) + math.sqrt(p2) + _m(t1 - b)
+    p2 = -2 + d * d + 2 * cab + 2 * d * (sa + sb)
+    if p2 >= 0:
+        p = math.sqrt(p2)
+        t0 = math.atan2(-ca - cb, d + sa + sb) - math.atan2(-2.0, p)
+        out["LSR"] = _m(t0 - a) + p + _m(t0 - b)
+    p2 = d * d - 2 + 2 * cab - 2 * d * (sa + sb)
+    if p2 >= 0:
+        p = math.sqrt(p2)
+        t0 = math.atan2(ca + cb, d - sa - sb) - math.atan2(2.0, p)
+        out["RSL"] = _m(a - t0) + p + _m(b - t0)
+    tmp = (6 - d * d + 2 * cab + 2 * d * (sa - sb)) / 8
+    if abs(tmp) <= 1:
+        ph = math.atan2(ca - cb, d - sa + sb)
+        p = _m(2 * PI - math.acos(tmp))
+        t = _m(a - ph + _m(p / 2))
+        out["RLR"] = t + p + _m(a - b - t + _m(p))
+    tmp = (6 - d * d + 2 * cab + 2 * d * (sb - sa)) / 8
+    if abs(tmp) <= 1:
+        ph = math.atan2(ca - cb, d + sa - sb)
+        p = _m(2 * PI - math.acos(tmp))
+        t = _m(-a - ph + p / 2)
+        out["LRL"] = t + p + _m(_m(b) - a - t + _m(p))
+    return {w: r * v for w, v in out.items()}
+
+
+# ------------------------------------------------------------------ primitives
+
+
+def test_line_closed_form():
+    ln = D.Line2D((1.0, 2.0, PI / 6), 4.0)
+    assert ln.kind == "line" and ln.length == 4.0 and ln.max_curvature == 0.0
+    p = ln.pose([0.0, 2.0, 4.0, 9.0])  # 9 is clipped to the end
+    np.testing.assert_allclose(p[2], [1 + 4 * math.cos(PI / 6), 2 + 2.0, PI / 6], atol=1e-14)
+    np.testing.assert_allclose(p[3], p[2])
+    np.testing.assert_allclose(ln.curvature([0.5, 1.0]), 0.0)
+
+
+def test_arc_closed_form():
+    # quarter left turn of radius 2 from the origin ends at (2, 2) heading pi/2
+    arc = D.Arc2D((0.0, 0.0, 0.0), 2.0, +1, PI / 2)
+    assert arc.kind == "arc" and math.isclose(arc.length, PI)
+    np.testing.assert_allclose(arc.end, [2.0, 2.0, PI / 2], atol=1e-14)
+    # right half turn of radius 1 heading north ends 2 to the east heading south
+    arc = D.Arc2D((0.0, 0.0, PI / 2), 1.0, -1, PI)
+    np.testing.assert_allclose(arc.end, [2.0, 0.0, -PI / 2], atol=1e-14)
+    s = np.linspace(0, arc.length, 101)
+    pts = arc.positions(s)
+    np.testing.assert_allclose(np.hypot(pts[:, 0] - 1.0, pts[:, 1]), 1.0, atol=1e-14)
+    np.testing.assert_allclose(arc.curvature(s), -1.0)
+    assert arc.max_curvature == 1.0
+    np.testing.assert_allclose(arc.centre, [1.0, 0.0], atol=1e-15)
+
+
+@pytest.mark.parametrize("bad", [
+    dict(start_pose=(0, 0, math.nan), radius=1.0, turn=1, angle=1.0),
+    dict(start_pose=(0, 0, 0), radius=0.0, turn=1, angle=1.0),
+    dict(start_pose=(0, 0, 0), radius=1.0, turn=0, angle=1.0),
+    dict(start_pose=(0, 0, 0), radius=1.0, turn=1, angle=-1.0),
+    dict(start_pose=(0, 0), radius=1.0, turn=1, angle=1.0),
+])
+def test_arc_bad_input(bad):
+    with pytest.raises(ValueError):
+        D.Arc2D(**bad)
+
+
+def test_line_bad_input():
+    with pytest.raises(ValueError, match="length"):
+        D.Line2D((0, 0, 0), -1.0)
+    with pytest.raises(ValueError, match="start_pose"):
+        D.Line2D((0, 0, math.inf), 1.0)
+
+
+# ---------------------------------------------------------------- path geometry
+
+
+def _random_word_paths(n, seed):
+    rng = np.random.default_rng(seed)
+    S, G = random_pairs(n, seed)
+    for s, g in zip(S, G):
+        for w in D.WORDS:
+            r0 = rng.uniform(0.5, 3.0)
+            r1 = r0 if w in D.CCC_WORDS else rng.uniform(0.5, 3.0)
+            try:
+                yield s, g, w, (r0, r1), D.path(s, g, w, radii=(r0, r1))
+            except NoPathError:
+                continue
+
+
+def test_closure_every_word_distinct_radii():
+    seen = set()
+    for _, g, w, (r0, r1), p in _random_word_paths(300, 1):
+        assert closure(p, g) <= 1e-9, (w, r0, r1)
+        assert p.kind == "dubins" and p.params["word"] == w
+        assert p.params["radii"] == (r0, r1)
+        if r0 != r1:
+            seen.add(w)
+    assert seen == set(D.CSC_WORDS)
+
+
+def test_heading_matches_finite_differences_and_curvature_bound():
+    for _, _, w, (r0, r1), p in _random_word_paths(20, 2):
+        s = np.linspace(0, p.length, 20001)
+        pts = p.positions(s)
+        d = np.diff(pts, axis=0)
+        direction = np.arctan2(d[:, 1], d[:, 0])
+        mid = p.pose(0.5 * (s[1:] + s[:-1]))[:, 2]
+        assert np.max(np.abs(wrap(direction - mid))) < 1e-6, w
+        k = np.abs(p.curvature(s))
+        assert np.all(k <= 1.0 / min(r0, r1) * (1 + 1e-12))
+        assert math.isclose(p.max_curvature, 1.0 / min(r0, r1)) or p.length == 0
+
+
+def test_length_matches_numerical_integration():
+    for _, _, w, _, p in _random_word_paths(15, 3):
+        s = np.linspace(0, p.length, 40001)
+        pts = p.positions(s)
+        # polyline length of dense samples = integral of |dr/ds| up to O(h^2)
+        num = float(np.sum(np.hypot(*np.diff(pts, axis=0).T)))
+        assert num == pytest.approx(p.length, rel=1e-7), w
+        assert sum(p.params["segments"]) == pytest.approx(p.length, rel=1e-14)
+
+
+def test_hand_computed_lsl_distinct_radii():
+    # left pi/2 at r0 = 1 to (1, 1), north 3 to (1, 4), left pi/2 at r1 = 2 about
+    # (-1, 4) to (-1, 6) heading west
+    p = D.path((0, 0, 0), (-1, 6, PI), "LSL", radii=(1.0, 2.0))
+    np.testing.assert_allclose(p.params["segments"], [PI / 2, 3.0, PI], atol=1e-12)
+    assert p.length == pytest.approx(PI / 2 + 3 + PI, abs=1e-12)
+    assert p.params["radius"] is None
+    # the word does not exist when the finish circle contains the start circle
+    with pytest.raises(NoPathError, match="LSL"):
+        D.path((0, 0, 0), (0, -0.5, 0), "LSL", radii=(0.5, 3.0))
+
+
+@pytest.mark.parametrize("r", [0.7, 1.0, 3.0])
+@pytest.mark.parametrize("frame", [(0.0, 0.0, 0.0), (12.5, -3.0, 2.2)])
+def test_hand_computed_cases(r, frame):
+    ox, oy, oth = frame
+    c, s = math.cos(oth), math.sin(oth)
+
+    def T(x, y, h):  # the same case seen from a rotated, shifted frame
+        return (ox + c * x - s * y, oy + s * x + c * y, h + oth)
+
+    start = T(0, 0, 0)
+    cases = [
+        (T(10 * r, 0, 0), 10 * r),                      # straight line
+        (T(0, 2 * r, PI), PI * r),                      # half turn
+        (T(r, r, PI / 2), PI / 2 * r),                  # goal on the start circle
+        (T(r * math.sin(3), r * (1 - math.cos(3)), 3.0), 3.0 * r),
+        (T(0, 0, 0), 0.0),                              # coincident
+        (T(0, 0, PI), 7 * PI / 3 * r),                  # same position, opposite heading
+    ]
+    for goal, want in cases:
+        assert D.shortest(start, goal, r).length == pytest.approx(want, abs=1e-9), goal
+        b = D.shortest_lengths(np.array([start]), np.array([goal]), r)
+        assert b[0] == pytest.approx(want, abs=1e-9), goal
+
+
+def test_tiny_offset_keeps_its_length():
+    assert D.shortest((0, 0, 0), (1e-12, 0, 0), 1.0).length == pytest.approx(1e-12, rel=1e-9)
+    for w in D.CSC_WORDS:
+        assert D.path((0, 0, 0), (1e-12, 0, 0), w, radius=1.0).length == pytest.approx(
+            1e-12, rel=1e-9)
+    b = D.shortest_lengths(np.array([[0, 0, 0.0]]), np.array([[1e-12, 0, 0.0]]), 1.0)
+    assert b[0] == pytest.approx(1e-12, rel=1e-9)
+    # rotated frame: rounding in the inputs is 1e-16, far below the offset
+    s, g = (3.0, 4.0, 1.0), (3 + 1e-12 * math.cos(1.0), 4 + 1e-12 * math.sin(1.0), 1.0)
+    assert D.shortest(s, g, 1.0).length == pytest.approx(1e-12, rel=1e-3)
+
+
+def test_ccc_opposite_heading_segments():
+    p = D.shortest((0, 0, 0), (0, 0, PI), 2.0)
+    assert p.params["word"] in D.CCC_WORDS
+    np.testing.assert_allclose(p.params["segments"], [2 * PI / 3, 10 * PI / 3, 2 * PI / 3],
+                               atol=1e-12)
+    assert closure(p, (0, 0, PI)) <= 1e-12
+
+
+def test_goal_on_start_circle_no_spurious_loop():
+    # goals placed on the start's left circle with rounding noise in the inputs
+    rng = np.random.default_rng(4)
+    for _ in range(200):
+        x0, y0, th0 = rng.uniform(-50, 50), rng.uniform(-50, 50), rng.uniform(-PI, PI)
+        r, a = rng.uniform(0.5, 5), rng.uniform(1e-3, 2 * PI - 1e-3)
+        cx, cy = x0 - r * math.sin(th0), y0 + r * math.cos(th0)
+        g = (cx + r * math.sin(th0 + a), cy - r * math.cos(th0 + a), th0 + a)
+        p = D.path((x0, y0, th0), g, "LSL", radius=r)
+        assert p.length == pytest.approx(r * a, abs=1e-9)
+
+
+# ------------------------------------------------------------------- optimality
+
+
+def test_words_match_independent_shkel_lumelsky():
+    S, G = random_pairs(1500, 5)
+    rng = np.random.default_rng(5)
+    for s, g in zip(S, G):
+        r = rng.uniform(0.5, 4)
+        mine = D.lengths(s, g, r)
+        ref = sl_lengths(s, g, r)
+        for w in D.WORDS:
+            if w in ref:
+                assert mine[w] == pytest.approx(ref[w], rel=1e-9, abs=1e-9), w
+            else:
+                assert mine[w] == math.inf, w
+        L = D.shortest(s, g, r).length
+        assert L == pytest.approx(min(ref.values()), rel=1e-9, abs=1e-9)
+        assert all(L <= v + 1e-12 for v in mine.values())
+
+
+def test_batch_matches_scalar_random_and_degenerate():
+    S, G = random_pairs(3000, 6)
+    S[:500, 0:2] *= 0.1  # many close pairs, where CCC words matter
+    G[:500, 0:2] = S[:500, 0:2] + 0.2 * (G[:500, 0:2] - S[:500, 0:2])
+    degenerate = [
+        ((0, 0, 0), (1e-12, 0, 0)), ((0, 0, 0), (0, 0, 0)), ((0, 0, 0), (0, 0, PI)),
+        ((0, 0, 0), (1, 1, PI / 2)), ((1, 2, 3), (1, 2, 3 + 2 * PI)),
+        ((0, 0, 0), (0, 2, PI)), ((0, 0, 0), (0, 2, -PI)), ((5, 5, 1), (5, 5, 1 + PI)),
+        ((0, 0, 0), (4, 0, PI)), ((0, 0, 0), (0, 4, 0)), ((0, 0, 0), (2, 0, PI)),
+    ]
+    S = np.vstack([S, [d[0] for d in degenerate]])
+    G = np.vstack([G, [d[1] for d in degenerate]])
+    rng = np.random.default_rng(6)
+    for radius in (1.0, 2.5, rng.uniform(0.5, 3, len(S))):
+        b = D.shortest_lengths(S, G, radius)
+        rr = np.broadcast_to(radius, (len(S),))
+        ref = np.array([D.shortest(s, g, r).length for s, g, r in zip(S, G, rr)])
+        np.testing.assert_allclose(b, ref, rtol=1e-9, atol=1e-9)
+        assert np.all(np.isfinite(b)) and np.all(b >= 0)
+
+
+def test_batch_empty_and_chunk_boundaries():
+    assert D.shortest_lengths(np.zeros((0, 3)), np.zeros((0, 3)), 1.0).shape == (0,)
+    S, G = random_pairs(D._CHUNK + 7, 7)
+    b = D.shortest_lengths(S, G, 1.5)
+    idx = [0, D._CHUNK - 1, D._CHUNK, D._CHUNK + 6]
+    for i in idx:
+        assert b[i] == pytest.approx(D.shortest(S[i], G[i], 1.5).length, rel=1e-12)
+
+
+# ------------------------------------------------------------ hypothesis
+
+
+coord = st.floats(-30, 30, allow_nan=False)
+angle = st.floats(-10, 10, allow_nan=False)
+radius = st.floats(0.05, 10, allow_nan=False)
+tiny = st.sampled_from([0.0, 1e-15, 1e-12, -1e-12, 1e-9, 1e-6])
+
+
+@st.composite
+def pose_pairs(draw):
+    s = (draw(coord), draw(coord), draw(angle))
+    kind = draw(st.sampled_from(["random", "near", "circle", "opposite"]))
+    if kind == "random":
+        g = (draw(coord), draw(coord), draw(angle))
+    elif kind == "near":
+        g = (s[0] + draw(tiny), s[1] + draw(tiny), s[2] + draw(tiny))
+    elif kind == "circle":
+        r, a, side = draw(radius), draw(angle), draw(st.sampled_from([1, -1]))
+        cx, cy = s[0] - side * r * math.sin(s[2]), s[1] + side * r * math.cos(s[2])
+        h = s[2] + side * a
+        g = (cx + side * r * math.sin(h), cy - side * r * math.cos(h), h)
+    else:
+        g = (s[0] + draw(tiny), s[1], s[2] + PI)
+    return s, g
+
+
+@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(pose_pairs(), radius, radius, st.sampled_from(D.WORDS))
+def test_property_closure_or_nopath(pair, r0, r1, word):
+    s, g = pair
+    if word in D.CCC_WORDS:
+        r1 = r0
+    try:
+        p = D.path(s, g, word, radii=(r0, r1))
+    except NoPathError:
+        return
+    assert math.isfinite(p.length) and p.length >= 0
+    assert closure(p, g) <= 1e-9 * max(1.0, r0, r1, abs(s[0]), abs(s[1]))
+    assert np.all(np.isfinite(p.pose(p.grid(50))))
+
+
+@settings(max_examples=150, deadline=None)
+@given(pose_pairs(), radius)
+def test_property_batch_equals_scalar(pair, r):
+    s, g = pair
+    L = D.shortest(s, g, r).length
+    b = D.shortest_lengths(np.array([s]), np.array([g]), r)[0]
+    assert math.isfinite(b)
+    assert b == pytest.approx(L, rel=1e-9, abs=1e-9 * max(1.0, r))
+
+
+# ------------------------------------------------------------------ family
+
+
+LIM = Limits(kappa_max=1.0, radius_max=20.0)
+
+
+def test_family_interface():
+    f = D.FAMILY
+    assert isinstance(f, Family)
+    assert (f.name, f.dim, f.words, f.param_names) == ("dubins", 2, D.CSC_WORDS, ("radius",))
+    assert f.param_bounds(LIM) == {"radius": (1.0, 20.0)}
+    p = f.build((0, 0, 0), (10, 5, 1), {"word": "RSL", "radius": 2.0}, LIM)
+    assert p.params["word"] == "RSL" and p.params["radius"] == 2.0
+    assert closure(p, (10, 5, 1)) <= 1e-12
+    sh = f.shortest((0, 0, 0), (10, 5, 1), LIM)
+    L = D.lengths((0, 0, 0), (10, 5, 1), 1.0)
+    assert sh.length == pytest.approx(min(L[w] for w in D.CSC_WORDS), rel=1e-15)
+    assert sh.params["word"] in D.CSC_WORDS and sh.is_flyable(LIM)
+
+
+@pytest.mark.parametrize("factor", [1.0, 1.01, 1.3, 2.0, 4.0])
+def test_lengthen_hits_target(factor):
+    S, G = random_pairs(25, 8)
+    hits = 0
+    for s, g in zip(S, G):
+        target = factor * D.FAMILY.shortest(s, g, LIM).length
+        try:
+            p = D.FAMILY.lengthen(s, g, target, LIM)
+        except NoPathError:
+            continue
+        hits += 1
+        assert abs(p.length - target) <= 1e-9 * target
+        # the length is the exact geometric length, not just the formula's
+        num = float(np.sum(np.hypot(*np.diff(p.positions(p.grid(20001)), axis=0).T)))
+        assert num == pytest.approx(target, rel=1e-6)
+        assert p.params["word"] in D.CSC_WORDS
+        r = p.params["radius"]
+        assert LIM.r_min <= r <= LIM.radius_max
+        assert p.is_flyable(LIM) and closure(p, g) <= 1e-9
+    assert hits >= 20
+
+
+def test_lengthen_picks_smallest_radius_among_words():
+    # independent dense scan with the scalar paths: the first continuous crossing
+    S, G = random_pairs(6, 9)
+    radii = np.geomspace(1.0, 20.0, 3000)
+    for s, g in zip(S, G):
+        target = 1.5 * D.FAMILY.shortest(s, g, LIM).length
+        p = D.FAMILY.lengthen(s, g, target, LIM)
+        first = math.inf
+        for w in D.CSC_WORDS:
+            L = np.array([D.lengths(s, g, r)[w] for r in radii]) - target
+            for i in range(len(radii) - 1):
+                if (np.isfinite(L[i]) and np.isfinite(L[i + 1]) and L[i] * L[i + 1] <= 0
+                        and abs(L[i] - L[i + 1]) < 0.1):
+                    first = min(first, radii[i])
+                    break
+        assert p.params["radius"] <= first * (1 + 3e-3)
+
+
+def test_lengthen_unreachable_raises():
+    with pytest.raises(NoPathError, match="reaches"):
+        D.FAMILY.lengthen((0, 0, 0), (10, 0, 0), 1e5, LIM)
+    with pytest.raises(NoPathError):  # shorter than the straight line
+        D.FAMILY.lengthen((0, 0, 0), (10, 0, 0), 5.0, LIM)
+
+
+# ---------------------------------------------------------------- bad input
+
+
+def test_bad_inputs_name_the_argument():
+    with pytest.raises(ValueError, match="start"):
+        D.path((0, math.nan, 0), (1, 1, 1), "LSL", radius=1.0)
+    with pytest.raises(ValueError, match="goal"):
+        D.shortest((0, 0, 0), (1, 1), 1.0)
+    with pytest.raises(ValueError, match="radius"):
+        D.shortest((0, 0, 0), (1, 1, 1), 0.0)
+    with pytest.raises(ValueError, match="radius"):
+        D.path((0, 0, 0), (1, 1, 1), "LSL", radius=-2.0)
+    with pytest.raises(ValueError, match="word"):
+        D.path((0, 0, 0), (1, 1, 1), "SLS", radius=1.0)
+    with pytest.raises(ValueError, match="CCC"):
+        D.path((0, 0, 0), (1, 1, 1), "RLR", radii=(1.0, 2.0))
+    with pytest.raises(ValueError, match="radii"):
+        D.path((0, 0, 0), (1, 1, 1), "LSR", radii=(1.0, math.nan))
+    with pytest.raises(ValueError, match="exactly one"):
+        D.path((0, 0, 0), (1, 1, 1), "LSR")
+    with pytest.raises(ValueError, match="starts"):
+        D.shortest_lengths(np.zeros((4, 2)), np.zeros((4, 3)), 1.0)
+    with pytest.raises(ValueError, match="goals"):
+        D.shortest_lengths(np.zeros((4, 3)), np.full((4, 3), math.nan), 1.0)
+    with pytest.raises(ValueError, match="shape"):
+        D.shortest_lengths(np.zeros((4, 3)), np.zeros((5, 3)), 1.0)
+    with pytest.raises(ValueError, match="radius"):
+        D.shortest_lengths(np.zeros((4, 3)), np.zeros((4, 3)), np.ones(3))
+    with pytest.raises(ValueError, match="radius"):
+        D.shortest_lengths(np.zeros((4, 3)), np.zeros((4, 3)), -1.0)
+    with pytest.raises(ValueError, match="word"):
+        D.FAMILY.build((0, 0, 0), (5, 5, 0), {"word": "RLR", "radius": 1.0}, LIM)
+    with pytest.raises(ValueError, match="radius"):
+        D.FAMILY.build((0, 0, 0), (5, 5, 0), {"word": "LSL", "radius": 0.5}, LIM)
+    with pytest.raises(ValueError, match="length"):
+        D.FAMILY.lengthen((0, 0, 0), (5, 5, 0), -1.0, LIM)
+    with pytest.raises(ValueError, match="s must"):
+        D.shortest((0, 0, 0), (5, 5, 0), 1.0).pose([math.nan])
