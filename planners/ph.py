@@ -1,0 +1,674 @@
+"""Planar quintic Pythagorean-hodograph (PH) paths (thesis sec. 2.4, appendix B).
+
+A planar PH quintic is the integral of the square of a complex quadratic, the
+*preimage* ``w(t) = w0 (1-t)^2 + 2 w1 (1-t) t + w2 t^2`` (Farouki & Neff 1995):
+``r'(t) = w(t)^2``. Its parametric speed ``sigma(t) = |w(t)|^2`` is a polynomial,
+so the arc length is exact; curvature and offsets are rational.
+
+First-order Hermite data (two poses and tangent magnitudes) give four preimages
+in closed form; :func:`hermite` keeps the one of least bending energy.
+The tangent magnitudes are the thesis's tangent scalings (eq. 2.4.16) made
+scale-free: ``|d0| = c0 |p5 - p0|``, ``|d1| = c5 |p5 - p0|``. :func:`flyable`
+searches ``(c0, c5)`` for the shortest path whose curvature respects a bound
+(thesis sec. 2.4.1), and :data:`FAMILY` exposes the family to the coordinator.
+
+All Hermite work happens in the canonical frame of the chord (``p0 = 0``,
+``p5 = 1``), where the search is scale-free; world paths follow by the similarity
+``r -> p0 + (p5 - p0) r``, i.e. ``w -> sqrt(p5 - p0) w``.
+"""
+
+from __future__ import annotations
+
+import cmath
+import math
+from typing import Any
+
+import numpy as np
+from scipy.optimize import brentq
+
+from .base import (
+    Family,
+    Limits,
+    NoPathError,
+    Path,
+    as_pose2d,
+    check_array,
+    check_finite,
+    check_positive,
+)
+
+__all__ = ["FAMILY", "PHFamily", "PHPath", "flyable", "hermite", "C_LO", "C_RANGE"]
+
+#: Lower bound of the tangent scalings the family searches and the env's actions
+#: span (see :meth:`PHFamily.param_bounds` for why it lies below the thesis's 1).
+C_LO = 0.25
+#: Scalings :func:`hermite` accepts at all: outside it the preimage over- or
+#: underflows in double precision.
+C_RANGE = (1e-6, 1e6)
+
+# Gauss-Legendre nodes on [0, 1] for the bending energy of the candidates.
+_GL_X, _GL_W = np.polynomial.legendre.leggauss(12)
+_GL_T = 0.5 * (_GL_X + 1.0)
+_GL_W = 0.5 * _GL_W
+# Uniform samples for the curvature maximum in the search (refined parabolically).
+_N_SAMPLE = 64
+_T_SAMPLE = np.linspace(0.0, 1.0, _N_SAMPLE)
+# Relative size of |w| under which the preimage counts as vanishing (a cusp).
+_CUSP_TOL = 1e-8
+_NEWTON_ITERS = 60
+# Relative margin the search keeps below the curvature bound, so that the sampled
+# maximum's error (~1e-6 relative) does not push the exact maximum over it.
+_K_MARGIN = 1e-4
+
+
+# --------------------------------------------------------------------------- preimage algebra
+
+
+def _power(w0, w1, w2):
+    """Power-basis coefficients (c, b, a) of w(t) = c + b t + a t^2 from its
+    Bernstein coefficients (thesis appendix B, quadratic preimage)."""
+    return w0, 2.0 * (w1 - w0), w0 - 2.0 * w1 + w2
+
+
+def _eval_w(w0, w1, w2, t):
+    """w(t) and w'(t), broadcasting the coefficients against ``t``."""
+    u = 1.0 - t
+    w = w0 * u * u + 2.0 * w1 * u * t + w2 * t * t
+    dw = 2.0 * ((w1 - w0) * u + (w2 - w1) * t)
+    return w, dw
+
+
+def _near_roots(w0, w1, w2) -> np.ndarray:
+    """clip(Re r, 0, 1) for both roots r of w (stacked on a new first axis): where
+    |w| is smallest on [0, 1] when a root is near it. Cancellation-free roots."""
+    c, b, a = _power(w0, w1, w2)
+    disc = np.sqrt(b * b - 4.0 * a * c)
+    q = -0.5 * np.where((np.conj(b) * disc).real < 0.0, b - disc, b + disc)
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        roots = np.stack([q / a, c / q])
+    return np.clip(np.where(np.isfinite(roots), roots.real, 0.0), 0.0, 1.0)
+
+
+def _cusp(w0, w1, w2) -> np.ndarray:
+    """True where w(t) vanishes (relative to its coefficients) for some t in [0, 1].
+
+    A zero of the preimage is a cusp of the curve: zero speed, unbounded curvature.
+    The roots of the quadratic are taken in the cancellation-free form; near a
+    complex root r, |w| on the real axis is smallest near Re r, so testing |w| at
+    clip(Re r, 0, 1) (and at the ends) catches exact and near zeros alike.
+    """
+    c, b, a = _power(w0, w1, w2)
+    tol = _CUSP_TOL * (np.abs(w0) + np.abs(w1) + np.abs(w2))
+    t = _near_roots(w0, w1, w2)
+    bad = np.any(np.abs(c + t * (b + t * a)) <= tol, axis=0)
+    return bad | (np.abs(w0) <= tol) | (np.abs(w2) <= tol) | ~(tol > 0.0)
+
+
+def _speed_bernstein(w0, w1, w2):
+    """Bernstein coefficients s0..s4 of sigma(t) = |w(t)|^2 (curves.md, Farouki)."""
+    s0 = np.abs(w0) ** 2
+    s1 = (w0 * np.conj(w1)).real
+    s2 = (2.0 * np.abs(w1) ** 2 + (w0 * np.conj(w2)).real) / 3.0
+    s3 = (w1 * np.conj(w2)).real
+    s4 = np.abs(w2) ** 2
+    return s0, s1, s2, s3, s4
+
+
+def _length(w0, w1, w2):
+    """Exact arc length S = (s0 + ... + s4) / 5."""
+    return sum(_speed_bernstein(w0, w1, w2)) / 5.0
+
+
+def _candidates(d0, d1):
+    """The four Hermite preimages in the canonical frame (p0 = 0, p5 = 1).
+
+    w0 = sqrt(d0), w2 = +-sqrt(d1), w1 = -3/4 (w0 + w2) +- 1/4 sqrt(120 - 15 (d0 + d1)
+    + 10 w0 w2) (Farouki & Neff 1995; curves.md). ``d0, d1``: complex arrays (n,);
+    returns three (n, 4) arrays, columns (+,+), (+,-), (-,+), (-,-).
+    """
+    w0 = np.sqrt(d0)
+    r = np.sqrt(d1)
+    w2 = r[:, None] * _SIGN2
+    q = np.sqrt((120.0 - 15.0 * (d0 + d1))[:, None] + (10.0 * w0 * r)[:, None] * _SIGN2)
+    w0 = np.repeat(w0[:, None], 4, axis=1)
+    return w0, -0.75 * (w0 + w2) + 0.25 * _SIGN1 * q, w2
+
+
+_SIGN2 = np.array([1.0, 1.0, -1.0, -1.0])
+_SIGN1 = np.array([1.0, -1.0, 1.0, -1.0])
+
+
+def _basis(t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Quadratic Bernstein basis (1-t)^2, 2(1-t)t, t^2 and its derivative, (3, m)."""
+    u = 1.0 - t
+    return (np.stack([u * u, 2.0 * u * t, t * t]),
+            np.stack([-2.0 * u, 2.0 * (u - t), 2.0 * t]))
+
+
+_GL_B = _basis(_GL_T)
+_S_B = _basis(_T_SAMPLE)
+
+
+def _num_sig(w0, w1, w2, basis):
+    """N = Im(conj(w) w') and sigma = |w|^2 at the basis's nodes, as real matrix
+    products (one row per preimage, one column per node)."""
+    W = np.stack([w0.ravel(), w1.ravel(), w2.ravel()], axis=-1)
+    B, dB = basis
+    wr, wi = W.real @ B, W.imag @ B
+    dr, di = W.real @ dB, W.imag @ dB
+    return wr * di - wi * dr, wr * wr + wi * wi
+
+
+def _bending_energy(w0, w1, w2):
+    """E = int kappa^2 ds = int 4 Im(conj(w) w')^2 / |w|^6 dt (Gauss-Legendre)."""
+    num, sig = _num_sig(w0, w1, w2, _GL_B)
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        e = (4.0 * num * num / (sig * sig * sig)) @ _GL_W
+    e = e.reshape(np.shape(w0))
+    return np.where(np.isfinite(e), e, np.inf)
+
+
+def _select(d0, d1):
+    """The preimage of least bending energy among the four, per row.
+
+    Candidates with a cusp are rejected; ties in energy (collinear data: all four
+    have E = 0) go to the shortest. Returns (w0, w1, w2, index, ok) with ``ok``
+    False where all four were rejected.
+    """
+    w0, w1, w2 = _candidates(d0, d1)
+    e = _bending_energy(w0, w1, w2)
+    e = np.where(_cusp(w0, w1, w2), np.inf, e)
+    emin = np.min(e, axis=1, keepdims=True)
+    ok = np.isfinite(emin[:, 0])
+    near = e <= emin * (1.0 + 1e-9) + 1e-12
+    key = np.where(near, _length(w0, w1, w2), np.inf)
+    idx = np.argmin(key, axis=1)
+    rows = np.arange(w0.shape[0])
+    return w0[rows, idx], w1[rows, idx], w2[rows, idx], idx, ok
+
+
+def _kappa(w0, w1, w2, t):
+    """kappa(t) = 2 Im(conj(w) w') / |w|^4 (thesis eq. B.0.8 in complex form)."""
+    w, dw = _eval_w(w0, w1, w2, t)
+    sig = (w * np.conj(w)).real
+    return 2.0 * np.imag(np.conj(w) * dw) / (sig * sig)
+
+
+def _refine(w0, w1, w2, tc):
+    """max |kappa| over 9 samples spanning one sample interval either side of
+    ``tc`` and the vertex of a parabola through the largest and its neighbours."""
+    h = _T_SAMPLE[1]
+    t = tc[:, None] + h * _FINE
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        kf = np.abs(_kappa(w0[:, None], w1[:, None], w2[:, None], t))
+    kf = np.where(np.isfinite(kf), kf, np.inf)
+    i = np.clip(np.argmax(kf, axis=1), 1, _FINE.size - 2)
+    rows = np.arange(kf.shape[0])
+    km, k0, kp = kf[rows, i - 1], kf[rows, i], kf[rows, i + 1]
+    den = km - 2.0 * k0 + kp
+    with np.errstate(divide="ignore", invalid="ignore"):
+        off = np.where(den < 0.0, 0.5 * (km - kp) / den, 0.0)
+    off = np.clip(np.where(np.isfinite(off), off, 0.0), -1.0, 1.0)
+    tv = np.clip(t[rows, i] + off * h * (_FINE[1] - _FINE[0]), 0.0, 1.0)
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        kr = np.abs(_kappa(w0, w1, w2, tv))
+    return np.maximum(np.max(kf, axis=1), np.where(np.isfinite(kr), kr, np.inf))
+
+
+def _max_kappa_sampled(w0, w1, w2):
+    """max |kappa| per row, the search's cheap estimate: 64 uniform samples, then
+    :func:`_refine` about the two largest local maxima, and |kappa| where |w| is
+    smallest (a peak narrower than the samples). Relative error <= ~1e-6 on
+    random Hermite data (measured against the exact root-based maximum)."""
+    num, sig = _num_sig(w0, w1, w2, _S_B)
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        k = np.abs(2.0 * num / (sig * sig))
+    k = np.where(np.isfinite(k), k, np.inf)
+    pad = np.pad(k, ((0, 0), (1, 1)), constant_values=-1.0)
+    peak = np.where((k >= pad[:, :-2]) & (k >= pad[:, 2:]), k, -1.0)
+    j1 = np.argmax(peak, axis=1)
+    rows = np.arange(k.shape[0])
+    peak[rows, j1] = -1.0
+    j2 = np.argmax(peak, axis=1)
+    tc1 = _T_SAMPLE[np.clip(j1, 1, _N_SAMPLE - 2)]
+    tc2 = _T_SAMPLE[np.clip(j2, 1, _N_SAMPLE - 2)]
+    out = np.maximum(np.max(k, axis=1), _refine(w0, w1, w2, tc1))
+    out = np.maximum(out, _refine(w0, w1, w2, tc2))
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        kn = np.max(np.abs(_kappa(w0, w1, w2, _near_roots(w0, w1, w2))), axis=0)
+    return np.maximum(out, np.where(np.isfinite(kn), kn, np.inf))
+
+
+_FINE = np.linspace(-1.0, 1.0, 9)
+
+
+def _canonical_tangents(start, goal, c0, c5):
+    """Chord (complex), and end derivatives d0, d1 in the canonical frame."""
+    p0 = complex(start.x, start.y)
+    p5 = complex(goal.x, goal.y)
+    chord = p5 - p0
+    size = max(abs(p0), abs(p5))
+    if not abs(chord) > max(1e-12 * size, 1e-150):
+        raise NoPathError("start and goal positions coincide: a PH path needs a chord "
+                          f"(|p5 - p0| = {abs(chord):.3g})")
+    phi = cmath.phase(chord)
+    d0 = np.asarray(c0, dtype=float) * np.exp(1j * (start.heading - phi))
+    d1 = np.asarray(c5, dtype=float) * np.exp(1j * (goal.heading - phi))
+    return p0, chord, np.atleast_1d(d0), np.atleast_1d(d1)
+
+
+def _evaluate(start, goal, c0, c5):
+    """Batch evaluation in the canonical frame: (w0, w1, w2, idx, ok, length, kmax)
+    for arrays of scalings (lengths and curvatures in chord units)."""
+    _, _, d0, d1 = _canonical_tangents(start, goal, c0, c5)
+    w0, w1, w2, idx, ok = _select(d0, d1)
+    length = np.where(ok, _length(w0, w1, w2), np.inf)
+    kmax = np.where(ok, _max_kappa_sampled(w0, w1, w2), np.inf)
+    return w0, w1, w2, idx, ok, length, kmax
+
+
+# --------------------------------------------------------------------------- the path
+
+
+class PHPath(Path):
+    """A planar PH quintic r(t) = p0 + int_0^t w(u)^2 du, t in [0, 1], by arc length.
+
+    ``w0, w1, w2`` are the Bernstein coefficients of the complex preimage (world
+    frame). The preimage must not vanish on [0, 1] (a cusp): ``ValueError``
+    otherwise. ``heading0`` picks the branch of the start heading (it must equal
+    arg(w0^2) modulo 2 pi); headings along the path are
+    ``heading0 + 2 arg(w(t) / w0)``, continuous while the path turns less than
+    2 pi either way.
+    """
+
+    dim = 2
+    kind = "ph"
+
+    def __init__(self, p0: complex, w0: complex, w1: complex, w2: complex,
+                 heading0: float | None = None, params: dict | None = None):
+        vals = {}
+        for name, v in (("p0", p0), ("w0", w0), ("w1", w1), ("w2", w2)):
+            try:
+                z = complex(v)
+            except (TypeError, ValueError):
+                raise ValueError(f"{name} must be a complex number, got {v!r}") from None
+            if not (math.isfinite(z.real) and math.isfinite(z.imag)):
+                raise ValueError(f"{name} must be finite, got {v!r}")
+            vals[name] = z
+        self.p0, self.w0, self.w1, self.w2 = (vals[k] for k in ("p0", "w0", "w1", "w2"))
+        if bool(_cusp(np.array(self.w0), np.array(self.w1), np.array(self.w2))):
+            raise ValueError("w0, w1, w2: the preimage w(t) vanishes on [0, 1] "
+                             "(a cusp, unbounded curvature)")
+        h0 = 2.0 * cmath.phase(self.w0)
+        if heading0 is not None:
+            heading0 = check_finite("heading0", heading0)
+            if abs(math.remainder(heading0 - h0, 2.0 * math.pi)) > 1e-9:
+                raise ValueError(f"heading0 must equal arg(w0^2) = {h0!r} modulo 2 pi, "
+                                 f"got {heading0!r}")
+            h0 = heading0
+        self._h0 = h0
+        c, b, a = _power(self.w0, self.w1, self.w2)
+        self._wc = (c, b, a)
+        # sigma(t) and s(t) in the power basis (ascending), for Newton's inversion.
+        self._sig = np.array([abs(c) ** 2, 2 * (np.conj(c) * b).real,
+                              abs(b) ** 2 + 2 * (np.conj(c) * a).real,
+                              2 * (np.conj(b) * a).real, abs(a) ** 2])
+        self._s = np.concatenate([[0.0], self._sig / np.arange(1, 6)])
+        # r(t) - p0 = int w^2: ascending complex coefficients.
+        sq = np.array([c * c, 2 * b * c, b * b + 2 * a * c, 2 * a * b, a * a])
+        self._r = np.concatenate([[0.0], sq / np.arange(1, 6)])
+        self._length = float(_length(self.w0, self.w1, self.w2))
+        chord = abs(self.control_points[5, 0] - self.p0.real
+                    + 1j * (self.control_points[5, 1] - self.p0.imag))
+        self.params = {"c0": abs(self.w0) ** 2 / chord if chord > 0 else math.inf,
+                       "c5": abs(self.w2) ** 2 / chord if chord > 0 else math.inf}
+        self.params.update(params or {})
+        self._kmax: float | None = None
+
+    # -- Bezier form ---------------------------------------------------------------
+
+    @property
+    def preimage(self) -> tuple[complex, complex, complex]:
+        """(w0, w1, w2), Bernstein coefficients of w(t)."""
+        return self.w0, self.w1, self.w2
+
+    @property
+    def control_points(self) -> np.ndarray:
+        """(6, 2) Bezier control points P0..P5 (Farouki & Neff; curves.md)."""
+        w0, w1, w2 = self.w0, self.w1, self.w2
+        inc = [0.0, w0 * w0 / 5, w0 * w1 / 5, (2 * w1 * w1 + w0 * w2) / 15, w1 * w2 / 5,
+               w2 * w2 / 5]
+        p = self.p0 + np.cumsum(inc)
+        return np.column_stack([p.real, p.imag])
+
+    # -- parameter-domain evaluation ------------------------------------------------
+
+    def speed(self, t: Any) -> np.ndarray:
+        """Parametric speed sigma(t) = |w(t)|^2 (thesis eq. 2.4.6)."""
+        t = self._check_t(t)
+        return np.polynomial.polynomial.polyval(t, self._sig)
+
+    def arc_length(self, t: Any) -> np.ndarray:
+        """s(t) = int_0^t sigma, a degree-5 polynomial (exact)."""
+        t = self._check_t(t)
+        return np.polynomial.polynomial.polyval(t, self._s)
+
+    def point(self, t: Any) -> np.ndarray:
+        """(n, 2) points r(t)."""
+        t = self._check_t(t)
+        z = self.p0 + np.polynomial.polynomial.polyval(t, self._r)
+        return np.column_stack([z.real, z.imag])
+
+    def kappa_t(self, t: Any) -> np.ndarray:
+        """Signed curvature at parameters t: 2 Im(conj(w) w') / |w|^4 (eq. B.0.8)."""
+        t = self._check_t(t)
+        return _kappa(self.w0, self.w1, self.w2, t)
+
+    def heading_t(self, t: Any) -> np.ndarray:
+        """Heading at parameters t, heading0 + 2 arg(w(t) / w0)."""
+        t = self._check_t(t)
+        w, _ = _eval_w(self.w0, self.w1, self.w2, t)
+        return self._h0 + 2.0 * np.angle(w / self.w0)
+
+    @staticmethod
+    def _check_t(t: Any) -> np.ndarray:
+        a = np.atleast_1d(check_array("t", t)).ravel()
+        if np.any((a < 0.0) | (a > 1.0)):
+            raise ValueError("t must lie in [0, 1]")
+        return a
+
+    def param_of(self, s: Any) -> np.ndarray:
+        """Curve parameters t with s(t) = s: Newton's method on the monotone
+        quintic s(t), safeguarded by bisection, at most 60 iterations."""
+        s = self._clip(s)
+        L = self._length
+        if L <= 0.0:
+            return np.zeros_like(s)
+        t = s / L
+        lo, hi = np.zeros_like(s), np.ones_like(s)
+        for _ in range(_NEWTON_ITERS):
+            f = np.polynomial.polynomial.polyval(t, self._s) - s
+            lo = np.where(f <= 0.0, t, lo)
+            hi = np.where(f >= 0.0, t, hi)
+            sig = np.polynomial.polynomial.polyval(t, self._sig)
+            step = f / sig
+            tn = t - step
+            out = ~((tn > lo) & (tn < hi))
+            tn = np.where(out, 0.5 * (lo + hi), tn)
+            done = np.max(np.abs(tn - t)) <= 1e-15
+            t = tn
+            if done:
+                break
+        return np.clip(t, 0.0, 1.0)
+
+    # -- Path interface ----------------------------------------------------------------
+
+    @property
+    def length(self) -> float:
+        """Exact arc length (s0 + ... + s4) / 5."""
+        return self._length
+
+    def _pose(self, s: np.ndarray) -> np.ndarray:
+        t = self.param_of(s)
+        z = self.p0 + np.polynomial.polynomial.polyval(t, self._r)
+        w, _ = _eval_w(self.w0, self.w1, self.w2, t)
+        return np.column_stack([z.real, z.imag, self._h0 + 2.0 * np.angle(w / self.w0)])
+
+    def _curvature(self, s: np.ndarray) -> np.ndarray:
+        return _kappa(self.w0, self.w1, self.w2, self.param_of(s))
+
+    @property
+    def max_curvature(self) -> float:
+        """max |kappa|: at the ends or where d kappa/dt = 0, i.e. at the real roots in
+        [0, 1] of N' sigma - 2 N sigma' (N = Im(conj(w) w'), degree 5), combined with
+        257 samples as a guard against roots lost to rounding."""
+        if self._kmax is None:
+            P = np.polynomial.polynomial
+            c, b, a = self._wc
+            n = np.array([(np.conj(c) * b).imag, 2 * (np.conj(c) * a).imag,
+                          (np.conj(b) * a).imag])
+            g = P.polysub(P.polymul(P.polyder(n), self._sig),
+                          2.0 * P.polymul(n, P.polyder(self._sig)))
+            scale = np.max(np.abs(g)) if g.size else 0.0
+            ts = [np.linspace(0.0, 1.0, 257)]
+            if scale > 0.0:
+                g = np.trim_zeros(np.where(np.abs(g) > 1e-14 * scale, g, 0.0), "b")
+                if g.size > 1:
+                    r = np.roots(g[::-1])
+                    r = r.real[(np.abs(r.imag) <= 1e-6) & (r.real >= 0) & (r.real <= 1)]
+                    ts.append(r)
+            k = np.abs(_kappa(self.w0, self.w1, self.w2, np.concatenate(ts)))
+            self._kmax = float(np.max(k))
+        return self._kmax
+
+    def offset(self, d: float, s: Any) -> np.ndarray:
+        """(n, 2) points of the offset curve r - i d w^2/|w|^2 at arc lengths ``s``
+        (thesis eq. 4.2.3, N = -i T): ``d > 0`` to the right of the direction of
+        travel, ``d < 0`` to the left."""
+        d = check_finite("d", d)
+        t = self.param_of(s)
+        z = self.p0 + np.polynomial.polynomial.polyval(t, self._r)
+        w, _ = _eval_w(self.w0, self.w1, self.w2, t)
+        o = z - 1j * d * (w * w) / (w * np.conj(w)).real
+        return np.column_stack([o.real, o.imag])
+
+
+# --------------------------------------------------------------------------- construction
+
+
+def _scaling(name: str, value: Any) -> float:
+    v = check_positive(name, value)
+    if not C_RANGE[0] <= v <= C_RANGE[1]:
+        raise ValueError(f"{name} must lie in [{C_RANGE[0]:g}, {C_RANGE[1]:g}], got {value!r}")
+    return v
+
+
+def _world(start, p0: complex, chord: complex, w0, w1, w2, params: dict) -> PHPath:
+    root = cmath.sqrt(chord)
+    return PHPath(p0, root * complex(w0), root * complex(w1), root * complex(w2),
+                  heading0=start.heading, params=params)
+
+
+def hermite(start, goal, c0: float = 1.0, c5: float = 1.0) -> PHPath:
+    """The PH quintic from ``start`` to ``goal`` (poses ``(x, y, heading)``) with end
+    derivatives of magnitude ``c0 |p5 - p0|`` and ``c5 |p5 - p0|`` (thesis eq.
+    2.4.16, made scale-free), the least-bending-energy solution of the four.
+
+    Raises ``NoPathError`` when the positions coincide or every solution has a cusp.
+    """
+    start = as_pose2d(start, "start")
+    goal = as_pose2d(goal, "goal")
+    c0 = _scaling("c0", c0)
+    c5 = _scaling("c5", c5)
+    p0, chord, d0, d1 = _canonical_tangents(start, goal, c0, c5)
+    w0, w1, w2, idx, ok = _select(d0, d1)
+    if not ok[0]:
+        raise NoPathError(f"every Hermite PH solution for c0={c0:g}, c5={c5:g} has a cusp")
+    return _world(start, p0, chord, w0[0], w1[0], w2[0],
+                  {"c0": c0, "c5": c5, "solution": int(idx[0])})
+
+
+def _bounds(c_lo: float, c_hi: float) -> tuple[float, float]:
+    c_lo = _scaling("c_lo", c_lo)
+    c_hi = _scaling("c_hi", c_hi)
+    if c_hi <= c_lo:
+        raise ValueError(f"c_hi must be > c_lo = {c_lo!r}, got {c_hi!r}")
+    return c_lo, c_hi
+
+
+def _search(start, goal, K: float, lo: float, hi: float, grid: int, rounds: int):
+    """Shortest (c0, c5) with sampled max curvature <= K (chord units): a ``grid`` x
+    ``grid`` log-spaced scan (a 2x denser one if nothing was feasible), then
+    ``rounds`` zooms by 3 of a 7 x 7 grid about the best point. Returns
+    ((c0, c5, w0, w1, w2, solution) or None, least max curvature seen)."""
+    a, b = math.log(lo), math.log(hi)
+
+    def run(u0, u5):
+        u0, u5 = np.clip(u0, a, b), np.clip(u5, a, b)
+        w0, w1, w2, idx, ok, length, kmax = _evaluate(start, goal, np.exp(u0), np.exp(u5))
+        score = np.where(kmax <= K * (1.0 - _K_MARGIN), length, np.inf)
+        j = int(np.argmin(score))
+        return score[j], (u0[j], u5[j], w0[j], w1[j], w2[j], int(idx[j])), float(np.min(kmax))
+
+    g = np.linspace(a, b, grid)
+    U0, U5 = np.meshgrid(g, g, indexing="ij")
+    score, best, kmin = run(U0.ravel(), U5.ravel())
+    if not math.isfinite(score):
+        g = np.linspace(a, b, 2 * grid)
+        U0, U5 = np.meshgrid(g, g, indexing="ij")
+        score, best, kmin = run(U0.ravel(), U5.ravel())
+    if not math.isfinite(score):
+        return None, kmin
+    step = g[1] - g[0]
+    off = np.linspace(-1.0, 1.0, 7)
+    O0, O5 = (x.ravel() for x in np.meshgrid(off, off, indexing="ij"))
+    for _ in range(rounds):
+        sc, cand, _ = run(best[0] + step * O0, best[1] + step * O5)
+        if sc < score:
+            score, best = sc, cand
+        step /= 3.0
+    u0, u5, w0, w1, w2, idx = best
+    return (math.exp(u0), math.exp(u5), w0, w1, w2, idx), kmin
+
+
+def flyable(start, goal, kappa_max: float, c_lo: float = C_LO, c_hi: float = 4.0,
+            grid: int = 10, rounds: int = 4) -> PHPath:
+    """A PH path with max |kappa| <= ``kappa_max`` and length close to the shortest
+    such over ``c0, c5`` in [``c_lo``, ``c_hi``] (thesis sec. 2.4.1).
+
+    A bounded search (:func:`_search`: by default 100, at most 400 more, then 4 x 49
+    batched evaluations); the result's exact curvature maximum is checked, and the best
+    feasible points are retried a bounded number of times if the cheap estimate
+    let one slip. Raises ``NoPathError`` when no scaling in the range is flyable.
+    """
+    start = as_pose2d(start, "start")
+    goal = as_pose2d(goal, "goal")
+    kappa_max = check_positive("kappa_max", kappa_max)
+    lo, hi = _bounds(c_lo, c_hi)
+    grid = int(grid)
+    if not 3 <= grid <= 200:
+        raise ValueError(f"grid must lie in [3, 200], got {grid!r}")
+    rounds = int(rounds)
+    if not 0 <= rounds <= 20:
+        raise ValueError(f"rounds must lie in [0, 20], got {rounds!r}")
+    p0, chord, _, _ = _canonical_tangents(start, goal, 1.0, 1.0)
+    D = abs(chord)
+    margin = 1.0
+    for _ in range(4):
+        best, kmin = _search(start, goal, kappa_max * D * margin, lo, hi, grid, rounds)
+        if best is None:
+            raise NoPathError(
+                f"no PH path from {tuple(start)} to {tuple(goal)} has max curvature <= "
+                f"{kappa_max:g} for c0, c5 in [{lo:g}, {hi:g}] (least found: {kmin / D:.6g})")
+        c0, c5, w0, w1, w2, idx = best
+        path = _world(start, p0, chord, w0, w1, w2, {"c0": c0, "c5": c5, "solution": idx})
+        if path.max_curvature <= kappa_max * (1.0 + 1e-12):
+            return path
+        # The sampled maximum underestimated this one: tighten and search again.
+        margin *= min(kappa_max / path.max_curvature, 1.0 - 1e-6)
+    raise NoPathError(f"the PH search did not settle on a path with max curvature <= "
+                      f"{kappa_max:g} (c0, c5 in [{lo:g}, {hi:g}])")
+
+
+# --------------------------------------------------------------------------- the family
+
+
+class PHFamily(Family):
+    """The planar PH family: no words, parameters the tangent scalings (c0, c5)."""
+
+    name = "ph"
+    dim = 2
+    words: tuple[str, ...] = ()
+    param_names = ("c0", "c5")
+
+    def param_bounds(self, limits: Limits) -> dict[str, tuple[float, float]]:
+        """``[C_LO, limits.scale_max]`` for both scalings.
+
+        C_LO = 0.25 lies below the thesis's 1 (its eq. 2.4.16 allows [1, inf)
+        with unit-free tangents): with the scale-free definition, c = 1 is the
+        straight segment's own speed, and short flyable paths between headings
+        that differ a lot from the chord need shorter tangents (the shortest
+        flyable paths of such data sit near c ~ 0.4-0.8); below 0.25 the
+        curvature at the ends grows quickly and nothing flyable is found.
+        """
+        return {"c0": (C_LO, limits.scale_max), "c5": (C_LO, limits.scale_max)}
+
+    def build(self, start, goal, params: dict, limits: Limits) -> PHPath:
+        """:func:`hermite` with ``params["c0"], params["c5"]`` (default 1). The path is
+        returned whether or not it is flyable: callers check ``is_flyable(limits)``."""
+        if not isinstance(params, dict):
+            raise ValueError(f"params must be a dict with c0, c5, got {params!r}")
+        return hermite(start, goal, params.get("c0", 1.0), params.get("c5", 1.0))
+
+    def shortest(self, start, goal, limits: Limits) -> PHPath:
+        """:func:`flyable` over the family's parameter bounds."""
+        lo, hi = self.param_bounds(limits)["c0"]
+        return flyable(start, goal, limits.kappa_max, c_lo=lo, c_hi=hi)
+
+    def lengthen(self, start, goal, length: float, limits: Limits,
+                 rtol: float = 1e-9) -> PHPath:
+        """A flyable PH path of length ``length`` (relative ``rtol``).
+
+        From the shortest flyable scalings (c0*, c5*), scan rays in log-scaling
+        space towards the corners and edges of the box [C_LO, scale_max]^2 (33
+        points each), bracket the target length between consecutive flyable
+        points, and solve with Brent's method; the result's length and exact
+        curvature are verified, the next bracket tried otherwise.
+        """
+        length = check_positive("length", length)
+        rtol = check_positive("rtol", rtol)
+        start = as_pose2d(start, "start")
+        goal = as_pose2d(goal, "goal")
+        base = self.shortest(start, goal, limits)
+        L0 = base.length
+        if length < L0 * (1.0 - rtol):
+            raise NoPathError(f"length {length:.9g} is shorter than the shortest flyable "
+                              f"PH path, {L0:.9g}")
+        if length <= L0 * (1.0 + rtol):
+            return base
+        lo, hi = self.param_bounds(limits)["c0"]
+        a, b = math.log(lo), math.log(hi)
+        u0, u5 = math.log(base.params["c0"]), math.log(base.params["c5"])
+        targets = [(b, b), (b, u5), (u0, b), (a, b), (b, a)]
+        _, chord, _, _ = _canonical_tangents(start, goal, 1.0, 1.0)
+        D = abs(chord)
+        K = limits.kappa_max * D
+        x = np.linspace(0.0, 1.0, 33)
+        rays = [(u0 + x * (t0 - u0), u5 + x * (t5 - u5)) for t0, t5 in targets]
+        e0 = np.exp(np.concatenate([r[0] for r in rays]))
+        e5 = np.exp(np.concatenate([r[1] for r in rays]))
+        *_, lens, kmax = _evaluate(start, goal, e0, e5)
+        lens = (lens * D).reshape(len(rays), x.size)
+        feas = (kmax <= K).reshape(len(rays), x.size)
+        feas[:, 0] = True
+        lens[:, 0] = L0
+        reach = float(np.max(np.where(feas, lens, -np.inf)))
+        for r, (t0, t5) in enumerate(targets):
+            for i in range(x.size - 1):
+                if not (feas[r, i] and feas[r, i + 1]):
+                    continue
+                f_lo, f_hi = lens[r, i] - length, lens[r, i + 1] - length
+                if f_lo * f_hi > 0.0:
+                    continue
+
+                def ray(xx, t0=t0, t5=t5):
+                    return (math.exp(u0 + xx * (t0 - u0)), math.exp(u5 + xx * (t5 - u5)))
+
+                def f(xx, ray=ray):
+                    c0, c5 = ray(xx)
+                    return hermite(start, goal, c0, c5).length - length
+
+                try:
+                    xs = brentq(f, x[i], x[i + 1], xtol=1e-15, rtol=4e-16, maxiter=200)
+                except (ValueError, RuntimeError, NoPathError):
+                    continue
+                path = hermite(start, goal, *ray(xs))
+                if (abs(path.length - length) <= rtol * length
+                        and path.max_curvature <= limits.kappa_max * (1.0 + 1e-12)):
+                    return path
+        raise NoPathError(
+            f"no flyable PH path of length {length:.9g}: scalings in [{lo:g}, "
+            f"{hi:g}] reach lengths {L0:.9g} to about {reach:.9g} from this start")
+
+
+FAMILY = PHFamily()
