@@ -61,15 +61,20 @@ class Decoded:
     """A decoded action: ``keep`` or the parameters of a replan.
 
     ``params`` is what ``family.build`` takes (``word`` and ``param_names``);
-    ``waypoint_offset`` / ``waypoint_vertical`` are None when there is no waypoint.
-    ``error`` is non-empty when the action was not usable (then ``keep`` is True).
+    ``waypoint`` is None (no waypoint) or the waypoint components ``(lateral,
+    vertical)`` in [-1, 1], turned into offsets by :meth:`ActionCodec.waypoint_offsets`
+    from the start and goal. ``error`` is non-empty when the action was not usable
+    (then ``keep`` is True).
     """
 
     keep: bool
     params: dict | None = None
-    waypoint_offset: float | None = None
-    waypoint_vertical: float | None = None
+    waypoint: tuple[float, float] | None = None
     error: str = ""
+
+
+KEEP = Decoded(keep=True)
+NON_FINITE = Decoded(keep=True, error="non-finite action: kept the current path")
 
 
 class ActionCodec:
@@ -214,23 +219,26 @@ class ActionCodec:
             a += [0.0] * (2 if self.dim == 3 else 1)
         return np.clip(np.array(a, dtype=float), -1.0, 1.0)
 
-    def decode(self, action, start=None, goal=None) -> Decoded:
+    def decode(self, action) -> Decoded:
         """Decode a continuous action.
 
         Non-finite components: the action is treated as *keep* with ``error`` set
         (a policy's NaN must neither crash an episode nor move a UAV). Finite
         values outside [-1, 1] are clipped. A wrong shape raises ``ValueError``.
-        ``start`` / ``goal`` are needed only when a waypoint is decoded.
         """
-        a = np.asarray(action, dtype=float).reshape(-1)
-        if a.size != self.size:
-            raise ValueError(f"action must have {self.size} components {self.names}, "
-                             f"got shape {np.shape(action)}")
-        if not np.all(np.isfinite(a)):
-            return Decoded(keep=True, error="non-finite action: kept the current path")
-        a = np.clip(a, -1.0, 1.0)
+        a = action if type(action) is np.ndarray else np.asarray(action, dtype=float)
+        if a.shape != (self.size,):
+            a = a.reshape(-1)
+            if a.size != self.size:
+                raise ValueError(f"action must have {self.size} components {self.names}, "
+                                 f"got shape {np.shape(action)}")
+        # a float64 sum is finite exactly when every component is (float32 inputs
+        # cannot overflow it), one reduction instead of isfinite + all
+        if not math.isfinite(a.sum(dtype=np.float64)):
+            return NON_FINITE
         if a[0] <= 0.0:
-            return Decoded(keep=True)
+            return KEEP
+        a = np.clip(a.astype(float), -1.0, 1.0)
         i = 1
         params: dict = {}
         word, used = self._units_to_word(a[i:])
@@ -245,14 +253,20 @@ class ActionCodec:
         dz = self.dead_zone
         if abs(ao) < dz and abs(av) < dz:
             return Decoded(keep=False, params=params)
-        if start is None or goal is None:
-            raise ValueError("start and goal are needed to decode a waypoint")
+        return Decoded(keep=False, params=params, waypoint=(ao, av))
+
+    def waypoint_offsets(self, decoded: Decoded, start, goal) -> tuple[float, float] | None:
+        """``(offset, vertical)`` for :func:`~unison.planners.waypoints.waypoint_pose`,
+        or None when ``decoded`` has no waypoint."""
+        if decoded.waypoint is None:
+            return None
         s = as_pose(start, self.dim, "start").as_array()
         g = as_pose(goal, self.dim, "goal").as_array()
         chord = self._chord(s, g)
+        ao, av = decoded.waypoint
         off = self._unit_to_offset(ao, self.waypoint_scale * chord)
-        ver = self._unit_to_offset(av, self.vertical_scale * chord) if self.dim == 3 else None
-        return Decoded(keep=False, params=params, waypoint_offset=off, waypoint_vertical=ver)
+        ver = self._unit_to_offset(av, self.vertical_scale * chord) if self.dim == 3 else 0.0
+        return off, ver
 
     def build(self, start, goal, decoded: Decoded) -> Path:
         """The path a (non-keep) decoded action asks for, from ``start`` to ``goal``.
@@ -260,14 +274,14 @@ class ActionCodec:
         Raises ``NoPathError`` when the family has no such path."""
         if decoded.keep or decoded.params is None:
             raise ValueError("decoded must be a replan, not keep")
-        if decoded.waypoint_offset is None:
+        offs = self.waypoint_offsets(decoded, start, goal)
+        if offs is None:
             return self.family.build(start, goal, dict(decoded.params), self.limits)
-        wp = waypoint_pose(start, goal, decoded.waypoint_offset, self.dim,
-                           decoded.waypoint_vertical or 0.0)
+        wp = waypoint_pose(start, goal, offs[0], self.dim, offs[1])
         path = via(self.family, start, wp, goal, dict(decoded.params), self.limits)
-        path.params["waypoint_offset"] = decoded.waypoint_offset
+        path.params["waypoint_offset"] = offs[0]
         if self.dim == 3:
-            path.params["waypoint_vertical"] = decoded.waypoint_vertical or 0.0
+            path.params["waypoint_vertical"] = offs[1]
         return path
 
     # -- discrete -------------------------------------------------------------------

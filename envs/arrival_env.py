@@ -116,6 +116,7 @@ class SimultaneousArrivalEnv(ParallelEnv):
         self.agents: list[str] = []
         self.max_steps = cfg.max_steps
         self._codec_template = self._make_codec(Limits(kappa_max=cfg.kappa_max))
+        self._discrete = cfg.action_mode == "discrete"
         self._obs_model = ObservationModel(cfg.dim, cfg.n_uavs, cfg.n_threats,
                                            cfg.k_neighbours, cfg.m_threats)
         self._obs_spaces = {a: spaces.Box(self._obs_model.low, self._obs_model.high,
@@ -198,8 +199,8 @@ class SimultaneousArrivalEnv(ParallelEnv):
         self._ended = np.zeros(n, dtype=bool)
         self._end_time = np.full(n, np.nan)
         self.summary = None
-        self._last_d = None
-        obs = self._observe()
+        self._obs_src, self._obs_vv = None, -1
+        obs = self._observe(w.win, 0)
         infos = {a: {"reference_arrival_time": self.t_ref, "eta": float(w.arrival_time[i]),
                      "scenario_seed": self.scenario_seed, "planner_ok": entry["plan_ok"]}
                  for i, a in enumerate(self.possible_agents) if a in self.agents}
@@ -216,60 +217,66 @@ class SimultaneousArrivalEnv(ParallelEnv):
         n = cfg.n_uavs
         replanned = np.zeros(n, dtype=bool)
         infos: dict[str, dict] = {a: {} for a in live}
-        for a in live:
-            if a not in actions or actions[a] is None:
-                continue
-            i = idx[a]
-            err = self._replan(i, actions[a], replanned)
+        for a in self._to_replan(live, actions):
+            err = self._replan(idx[a], actions[a], replanned)
             if err:
                 infos[a]["replan_error"] = err
-        ev = w.step()
-        lost_i = ev.lost.any(axis=1) & ev.active
-        pen = step_penalty(cfg, lost_i, ev.intruding, replanned)
-        self._cost += pen
-        iu = np.triu_indices(n, 1)
-        lost_pairs = int(ev.lost[iu].sum())
-        self._collisions += lost_pairs
-        self._intrusions += int(ev.intruding.sum())
-        dm = np.where(ev.active[:, None] | ev.active[None, :], ev.distances, np.inf)
-        if n > 1:
-            self._min_sep = min(self._min_sep, float(dm.min()))
-        self._last_d = ev.distances
+        win, j, revealed = w.step()
         k = w.k
-        done_all = not np.any(~w.arrived)
+        active = win.active[j]
+        lost_pairs = 0
+        if win.events[j] or replanned.any():
+            lost_i = win.lost_any[j]
+            pen = step_penalty(cfg, lost_i, win.intruding[j], replanned)
+            self._cost += pen
+            lost_pairs = int(win.pairs_lost[j])
+            self._collisions += lost_pairs
+            self._intrusions += int(win.intruding[j].sum())
+            rewards_arr = -pen
+        else:
+            lost_i = win.lost_any[j]
+            rewards_arr = np.zeros(n)
+        self._min_sep = min(self._min_sep, float(win.min_distance[j]))
+        arrived_now = win.arrived[j]
+        done_all = bool(w.arrived.all())
         collided = cfg.terminate_on_collision and lost_pairs > 0
         trunc_all = k >= self.max_steps and not done_all
-        ending = ev.arrived.copy()
         if collided or trunc_all:
-            ending |= ev.active
-        rewards_arr = -pen
+            ending = active
+        else:
+            ending = arrived_now
         if ending.any():
-            times = np.where(w.arrived, w.arrival_time,
-                             w.t + w.remaining[:, k] / w.speeds)
+            times = np.where(w.arrived, w.arrival_time, w.t + w.remaining[k] / w.speeds)
             fc = final_cost(cfg, w.arrived, times, self.t_ref)
             self._cost[ending] += fc[ending]
             rewards_arr = rewards_arr + np.where(ending, self._entry["ref_cost"] - fc, 0.0)
             self._ended |= ending
-            self._end_time[ending] = times[ending]
-        obs = self._observe()
+        obs = self._observe(win, j)
+        rew_l = rewards_arr.tolist()
+        arr_l = arrived_now.tolist()
+        eta_l = w.arrival_time.tolist()
+        lost_l = lost_i.tolist()
+        intr_l = win.intruding[j].tolist()
+        rep_l = replanned.tolist()
+        # at the horizon every live agent is truncated (an arrival in that step is
+        # terminated too), so all-agents checks of wrappers see one flag
+        trunc = bool(trunc_all and not collided)
         observations, rewards, terms, truncs = {}, {}, {}, {}
         for a in live:
             i = idx[a]
             observations[a] = obs[i]
-            rewards[a] = float(rewards_arr[i])
-            terms[a] = bool(ev.arrived[i] or (collided and ev.active[i]))
-            # at the horizon every live agent is truncated (an arrival in that step is
-            # terminated too), so all-agents checks of wrappers see one flag
-            truncs[a] = bool(trunc_all and not collided)
+            rewards[a] = rew_l[i]
+            terms[a] = arr_l[i] or collided
+            truncs[a] = trunc
             info = infos[a]
-            info["eta"] = float(w.arrival_time[i])
-            info["lost_separation"] = bool(lost_i[i])
-            info["intrusion"] = bool(ev.intruding[i])
-            info["replanned"] = bool(replanned[i])
-            if ev.arrived[i]:
-                info["arrival_time"] = float(w.arrival_time[i])
-        if ev.revealed.any():
-            rev = [int(j) for j in np.nonzero(ev.revealed)[0]]
+            info["eta"] = eta_l[i]
+            info["lost_separation"] = lost_l[i]
+            info["intrusion"] = intr_l[i]
+            info["replanned"] = rep_l[i]
+            if arr_l[i]:
+                info["arrival_time"] = eta_l[i]
+        if revealed is not None:
+            rev = [int(m) for m in np.nonzero(revealed)[0]]
             for a in live:
                 infos[a]["revealed_threats"] = rev
         self.agents = [a for a in live if not (terms[a] or truncs[a])]
@@ -286,8 +293,8 @@ class SimultaneousArrivalEnv(ParallelEnv):
             raise ValueError("call reset() before state()")
         w = self.world
         k = w.k
-        return self._obs_model.state(w.pose[:, k], w.remaining[:, k], w.kappa[:, k], w.t,
-                                     ~w.arrived, w.arrived, w.known, w.visible)
+        return self._obs_model.state(w.pose[k], w.remaining[k], w.kappa[k], w.t,
+                                     w.arrival_time, ~w.arrived, w.arrived, w.known, w.visible)
 
     def render(self):
         if self.render_mode is None:
@@ -363,11 +370,10 @@ class SimultaneousArrivalEnv(ParallelEnv):
         for i, p in enumerate(plan_paths):
             ref_world.set_path(i, p, 0)
         ref_world.start()
-        ro = ref_world.rollout()
-        end = int(min(self.max_steps, max(int(ref_world.arrival_step.max()), 0)))
-        ref_cost, ref_fig = reference_costs(cfg, ro, ref_world.arrival_step,
-                                            ref_world.arrival_time, t_ref, self.max_steps,
-                                            cfg.dt, ref_world.remaining[:, end], speeds)
+        ref_cost, ref_fig = reference_costs(cfg, ref_world.window(1, self.max_steps),
+                                            ref_world.arrival_step, ref_world.arrival_time,
+                                            t_ref, self.max_steps, cfg.dt,
+                                            ref_world.remaining, speeds)
         ref_fig.update({"arrival_time": t_ref, "ok": plan_ok, "reason": reason,
                         "path_lengths": [float(p.length) for p in plan_paths],
                         "cost": [float(c) for c in ref_cost]})
@@ -393,17 +399,40 @@ class SimultaneousArrivalEnv(ParallelEnv):
                              np.array([u.sensor_radius for u in sc.uavs]), boxes)
         return entry
 
+    def _to_replan(self, live: list[str], actions: dict) -> list[str]:
+        """The agents whose action is not a plain keep (replans, and non-finite or
+        malformed actions, which :meth:`_replan` reports), found with a few array
+        operations over all agents instead of a decode per agent."""
+        acts = [actions.get(a) for a in live]
+        if any(x is None for x in acts):
+            return [a for a, x in zip(live, acts) if x is not None]
+        try:
+            arr = np.asarray(acts, dtype=float)
+        except (TypeError, ValueError):
+            return live
+        if self._discrete:
+            if arr.shape != (len(live),):
+                return live
+            return [live[i] for i in np.nonzero(arr != 0.0)[0]]
+        if arr.shape != (len(live), self._codec_template.size):
+            return live
+        tot = arr.sum(axis=1)
+        go = ~np.isfinite(tot) | (arr[:, 0] > 0.0)
+        return [live[i] for i in np.nonzero(go)[0]]
+
     def _replan(self, i: int, action, replanned: np.ndarray) -> str:
         """Apply agent ``i``'s action; return an error string ('' when fine)."""
         codec = self._codecs[i]
-        if self.config.action_mode == "discrete":
+        if self._discrete:
+            if action == 0 and not isinstance(action, bool | float):
+                return ""
             action = codec.discrete_to_continuous(action)
+        dec: Decoded = codec.decode(action)
+        if dec.keep:
+            return dec.error
         w = self.world
         cur = w.current_pose(i)
         goal = self._targets[i]
-        dec: Decoded = codec.decode(action, cur, goal)
-        if dec.keep:
-            return dec.error
         try:
             path = codec.build(cur, goal, dec)
         except (NoPathError, ValueError) as e:
@@ -416,15 +445,15 @@ class SimultaneousArrivalEnv(ParallelEnv):
         self._replans[i] += 1
         return ""
 
-    def _observe(self) -> np.ndarray:
+    def _observe(self, win, j: int) -> np.ndarray:
+        """Observation rows of step ``win.k0 + j``, computed for the rest of the
+        window at once and recomputed when the window or the visible threats change."""
         w = self.world
-        k = w.k
-        d = self._last_d
-        if d is None:
-            from .world import pair_distances
-            d = pair_distances(w.pose[:, k, : self.dim])
-        return self._obs_model.observe(w.pose[:, k], w.remaining[:, k], w.kappa[:, k], w.t, d,
-                                       w.clearance[:, k, :], w.visible)
+        if self._obs_src is not win or self._obs_vv != w.visible_version:
+            self._obs_src, self._obs_vv = win, w.visible_version
+            self._obs_k0 = win.k0 + j
+            self._obs_win = self._obs_model.observe(w, win.k0 + j, win.k1, win.distances[j:])
+        return self._obs_win[win.k0 + j - self._obs_k0]
 
     def _summary(self) -> dict:
         w = self.world

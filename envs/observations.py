@@ -118,82 +118,87 @@ class ObservationModel:
         th = self.targets[:, d]
         self._tc, self._ts = np.cos(th), np.sin(th)
 
-    def _eta_err(self, t: float, remaining: np.ndarray) -> np.ndarray:
-        return (t + remaining / self.speeds - self.t_ref) / self.t_ref
-
-    def observe(self, pose: np.ndarray, remaining: np.ndarray, kappa: np.ndarray, t: float,
-                distances: np.ndarray, clearance: np.ndarray, visible: np.ndarray) -> np.ndarray:
-        """Observations of all N UAVs: ``pose`` (N, pose_dim) at this step,
-        ``distances`` (N, N) (inf on the diagonal), ``clearance`` (N, n_threats)
-        signed distances, ``visible`` (n_threats,) bool."""
+    def observe(self, world, k0: int, k1: int, distances: np.ndarray) -> np.ndarray:
+        """Observations of all N UAVs at steps ``k0 .. k1 - 1``: (T, N, size) float32,
+        from the world's tables, ``distances`` (T, N, N) and its visible threats."""
         d, n = self.dim, self.n
-        out = np.zeros((n, self.size))
-        rel = pose[:, :d] - self.targets[:, :d]
-        x = self._tc * rel[:, 0] + self._ts * rel[:, 1]
-        y = -self._ts * rel[:, 0] + self._tc * rel[:, 1]
-        h = pose[:, d]
+        pose = world.pose[k0:k1]
+        remaining = world.remaining[k0:k1]
+        kappa = world.kappa[k0:k1]
+        T = pose.shape[0]
+        t = (np.arange(k0, k1) * world.dt)[:, None]
+        out = np.zeros((T, n, self.size))
+        rel = pose[..., :d] - self.targets[:, :d]
+        x = self._tc * rel[..., 0] + self._ts * rel[..., 1]
+        y = -self._ts * rel[..., 0] + self._tc * rel[..., 1]
+        h = pose[..., d]
         dh = h - self.targets[:, d]
-        eta = self._eta_err(t, remaining)
+        # the arrival time of a kept path is fixed: t + remaining / v = arrival_time
+        eta = np.broadcast_to((world.arrival_time - self.t_ref) / self.t_ref, (T, n))
         cols = [x / self.ws, y / self.ws]
         if d == 3:
-            cols.append(rel[:, 2] / self.ws)
+            cols.append(rel[..., 2] / self.ws)
         cols += [np.cos(dh), np.sin(dh)]
         if d == 3:
-            cols.append(np.sin(pose[:, 4]))
+            cols.append(np.sin(pose[..., 4]))
         cols += [remaining / self.l_ref, eta, kappa * self.r_min,
-                 np.full(n, t / self.t_ref)]
+                 np.broadcast_to(t / self.t_ref, (T, n))]
         o = own_size(d)
-        out[:, :o] = np.stack(cols, axis=1)
-        ch, sh = np.cos(h), np.sin(h)
+        out[..., :o] = np.stack(cols, axis=-1)
+        ch, sh = np.cos(h)[..., None], np.sin(h)[..., None]
+        sr = self.sr[:, None]
         if self.k and n > 1:
-            masked = np.where(distances <= self.sr[:, None], distances, np.inf)
+            masked = np.where(distances <= sr, distances, np.inf)
             kk = min(self.k, n - 1)
-            idx = np.argsort(masked, axis=1, kind="stable")[:, :kk]
-            present = np.isfinite(np.take_along_axis(masked, idx, axis=1))
-            rp = pose[idx, :d] - pose[:, None, :d]
-            bx = ch[:, None] * rp[..., 0] + sh[:, None] * rp[..., 1]
-            by = -sh[:, None] * rp[..., 0] + ch[:, None] * rp[..., 1]
-            parts = [present, bx / self.sr[:, None], by / self.sr[:, None]]
+            idx = np.argsort(masked, axis=-1, kind="stable")[..., :kk]
+            present = np.isfinite(np.take_along_axis(masked, idx, axis=-1))
+            tt = np.arange(T)[:, None, None]
+            other = pose[tt, idx]
+            rp = other[..., :d] - pose[:, :, None, :d]
+            bx = ch * rp[..., 0] + sh * rp[..., 1]
+            by = -sh * rp[..., 0] + ch * rp[..., 1]
+            parts = [present, bx / sr, by / sr]
             if d == 3:
-                parts.append(rp[..., 2] / self.sr[:, None])
-            dhj = h[idx] - h[:, None]
-            parts += [np.cos(dhj), np.sin(dhj), eta[idx]]
-            block = np.stack(parts, axis=2) * present[..., None]
+                parts.append(rp[..., 2] / sr)
+            dhj = other[..., d] - h[..., None]
+            parts += [np.cos(dhj), np.sin(dhj), eta[tt, idx]]
+            block = np.stack(parts, axis=-1) * present[..., None]
             ns = neighbour_size(d)
-            out[:, o:o + kk * ns] = block.reshape(n, kk * ns)
+            out[..., o:o + kk * ns] = block.reshape(T, n, kk * ns)
         base = o + self.k * neighbour_size(d)
-        if self.m and self.nt:
-            masked = np.where(visible[None, :] & (clearance <= self.sr[:, None]), clearance,
-                              np.inf)
-            mm = min(self.m, self.nt)
-            idx = np.argsort(masked, axis=1, kind="stable")[:, :mm]
-            dist = np.take_along_axis(masked, idx, axis=1)
+        visible = world.visible
+        if self.m and self.nt and visible.any():
+            clearance = world.clearance[k0:k1]
+            masked = np.where(visible & (clearance <= sr), clearance, np.inf)
+            mm = min(self.m, clearance.shape[-1])
+            idx = np.argsort(masked, axis=-1, kind="stable")[..., :mm]
+            dist = np.take_along_axis(masked, idx, axis=-1)
             present = np.isfinite(dist)
-            rc = self.t_centre[idx] - pose[:, None, :d]
-            bx = ch[:, None] * rc[..., 0] + sh[:, None] * rc[..., 1]
-            by = -sh[:, None] * rc[..., 0] + ch[:, None] * rc[..., 1]
-            sr = self.sr[:, None]
+            rc = self.t_centre[idx] - pose[:, :, None, :d]
+            bx = ch * rc[..., 0] + sh * rc[..., 1]
+            by = -sh * rc[..., 0] + ch * rc[..., 1]
             parts = [present, np.where(present, dist, 0.0) / sr, bx / sr, by / sr]
             if d == 3:
                 parts.append(rc[..., 2] / sr)
             half = self.t_half[idx] / sr[..., None]
             parts += [half[..., j] for j in range(d)]
-            block = np.stack(parts, axis=2) * present[..., None]
+            block = np.stack(parts, axis=-1) * present[..., None]
             ts = threat_size(d)
-            out[:, base:base + mm * ts] = block.reshape(n, mm * ts)
+            out[..., base:base + mm * ts] = block.reshape(T, n, mm * ts)
         np.clip(out, self.low, self.high, out=out)
         return out.astype(np.float32)
 
     def state(self, pose: np.ndarray, remaining: np.ndarray, kappa: np.ndarray, t: float,
-              flying: np.ndarray, arrived: np.ndarray, known: np.ndarray,
+              eta: np.ndarray, flying: np.ndarray, arrived: np.ndarray, known: np.ndarray,
               visible: np.ndarray) -> np.ndarray:
+        """The global state vector (layout in the module docstring)."""
         d = self.dim
         rel = (pose[:, :d] - self.centre) / self.ws
         cols = [flying.astype(float), arrived.astype(float)] + [rel[:, j] for j in range(d)]
         cols += [np.cos(pose[:, d]), np.sin(pose[:, d])]
         if d == 3:
             cols.append(np.sin(pose[:, 4]))
-        cols += [remaining / self.l_ref, self._eta_err(t, remaining), kappa * self.r_min]
+        cols += [remaining / self.l_ref, (eta - self.t_ref) / self.t_ref, kappa * self.r_min]
         parts = [np.stack(cols, axis=1).ravel()]
         nt_real = min(len(self.t_centre), self.nt)
         tb = np.zeros((self.nt, 3 + 2 * d))

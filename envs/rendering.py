@@ -90,13 +90,13 @@ class Renderer:
             self._threat(th, popup=not w.known[j])
         for i, u in enumerate(sc.uavs):
             c = _COLOURS[i % len(_COLOURS)]
-            flown = w.flown[: k + 1, i]
-            planned = w.pose[i, k:, :d]
+            flown = w.pose[: k + 1, i, :d]
+            planned = w.pose[k:, i, :d]
             self._line(flown, c, "-", 1.8)
             self._line(planned, c, "--", 1.0)
             tgt = np.asarray(list(u.target))[:d]
             self._point(tgt, c, "x")
-            here = w.pose[i, k, :d]
+            here = w.pose[k, i, :d]
             self._point(here, c, "o")
             path = w.paths[i]
             if hasattr(path, "offset") and d == 2:

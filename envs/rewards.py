@@ -34,39 +34,37 @@ def final_cost(cfg, arrived: np.ndarray, times: np.ndarray, t_ref: float) -> np.
     return cfg.w_arrival * np.abs(times - t_ref) + cfg.w_timeout * (~arrived)
 
 
-def reference_costs(cfg, rollout: dict, arrival_step: np.ndarray, arrival_time: np.ndarray,
-                    t_ref: float, horizon: int, dt: float, remaining_end: np.ndarray,
+def reference_costs(cfg, win, arrival_step: np.ndarray, arrival_time: np.ndarray,
+                    t_ref: float, horizon: int, dt: float, remaining: np.ndarray,
                     speeds: np.ndarray) -> tuple[np.ndarray, dict]:
-    """``C_ref`` per UAV from a keep-everything :meth:`World.rollout` of the plan,
-    with the same episode-end rules as the env, and the plan's figures.
+    """``C_ref`` per UAV from a keep-everything window of steps ``1 .. horizon``
+    (:meth:`World.window`) of the plan, with the env's episode-end rules, and the
+    plan's figures; ``remaining`` (horizon + 1, N) the world's remaining lengths.
 
     The episode ends at the first step where every UAV has arrived, at the horizon,
     or (``terminate_on_collision``) at the first step with a lost separation."""
-    steps = rollout["steps"]
-    active = rollout["active"]
+    steps = np.arange(win.k0, win.k1)
     end = int(min(horizon, max(int(arrival_step.max()), 0)))
     collided_at = None
     if cfg.terminate_on_collision:
-        hit = np.nonzero(rollout["pairs_lost"] > 0)[0]
+        hit = np.nonzero(win.pairs_lost > 0)[0]
         if hit.size and steps[hit[0]] <= end:
             collided_at = int(steps[hit[0]])
             end = collided_at
     upto = steps <= end
-    cost = step_penalty(cfg, rollout["lost"][upto] & active[upto],
-                        rollout["intruding"][upto], np.zeros_like(active[upto])).sum(axis=0)
+    cost = step_penalty(cfg, win.lost_any[upto], win.intruding[upto],
+                        np.zeros_like(win.active[upto])).sum(axis=0)
     arrived = arrival_step <= end
-    t_end = end * dt
-    times = np.where(arrived, arrival_time, t_end + remaining_end / speeds)
+    times = np.where(arrived, arrival_time, end * dt + remaining[end] / speeds)
     cost = cost + final_cost(cfg, arrived, times, t_ref)
-    done = np.where(arrived, arrival_time, np.nan)
+    done = arrival_time[arrived]
+    mind = win.min_distance[upto]
     figures = {
-        "arrival_times": [float(t) if np.isfinite(t) else None for t in done],
-        "spread": float(np.ptp(done[arrived])) if arrived.any() else None,
-        "min_separation": (float(rollout["min_distance"][upto].min())
-                           if upto.any() and np.isfinite(rollout["min_distance"][upto]).any()
-                           else None),
-        "collisions": int(rollout["pairs_lost"][upto].sum()),
-        "intrusions": int(rollout["intruding"][upto].sum()),
+        "arrival_times": [float(t) if a else None for t, a in zip(arrival_time, arrived)],
+        "spread": float(np.ptp(done)) if done.size else None,
+        "min_separation": float(mind.min()) if mind.size and np.isfinite(mind).any() else None,
+        "collisions": int(win.pairs_lost[upto].sum()),
+        "intrusions": int(win.intruding[upto].sum()),
         "steps": int(end),
         "collided_at_step": collided_at,
     }

@@ -2,15 +2,21 @@
 
 It knows paths, speeds, radii and threat regions, nothing of scenarios, families
 or actions. When a UAV gets a new path at step ``k`` the path is sampled once, in
-one vectorized ``path.pose`` call, at every future step point
-``s_j = v dt j`` (``j = 0 .. horizon - k``, clipped to the path's length: an
-arrived UAV stays at its end pose); curvature, remaining length and the signed
-distance to every threat are tabulated at the same points. A step is then array
-indexing plus one N x N distance computation.
+one vectorized ``path.pose`` call, at every future step point ``s_j = v dt j``
+(``j = 0 .. horizon - k``, clipped to the path's length, so an arrived UAV stays at
+its end pose); curvature and remaining length are tabulated at the same points.
+
+Everything a step reports (pairwise distances, lost separations, intrusions,
+sensed threats, arrivals) is computed ahead for a *window* of steps in one
+vectorized pass over a leading time axis; a step is then array indexing. A new
+path invalidates the window; its length adapts (doubling while windows run out,
+shrinking to what was used when a replan cut one short), so a policy that
+replans every step costs about what per-step computation would, and one that
+keeps its path costs almost nothing per step.
 
 Time is ``t_k = k dt`` (a product, not a running sum). A UAV that (re)planned at
 step ``k0`` onto a path of length ``L`` arrives at ``t = k0 dt + L / v`` exactly,
-inside the step ``ceil(L / (v dt))`` after ``k0``.
+during step ``k0 + ceil(L / (v dt))``.
 """
 
 from __future__ import annotations
@@ -24,25 +30,36 @@ from unison.planners.base import Path
 
 # a length within this relative margin of a whole number of steps arrives on that step
 _STEP_SNAP = 1e-9
+MAX_WINDOW = 64
+_NEVER = np.iinfo(np.int64).max // 4
 
 
 @dataclass(frozen=True)
-class StepEvents:
-    """What happened in one step, for the UAVs flying at its start (``active``).
+class Window:
+    """Steps ``k0 .. k1 - 1`` computed ahead (row ``j`` is step ``k0 + j``).
 
-    ``distances`` (N, N) positions' pairwise distances (inf on the diagonal),
-    ``lost`` (N, N) bool pairs closer than ``R_k + R_l`` (one of the two flying),
-    ``intruding`` (N,) bool: the safety circle meets a threat, ``arrived`` (N,)
-    bool: arrived during this step, ``revealed`` (n_threats,) bool: pop-up threats
-    first sensed in this step.
+    A row describes the move from step ``k - 1`` to ``k``: ``active`` (W, N) the
+    UAVs flying at its start, ``distances`` (W, N, N) pairwise distances at step k
+    (inf on the diagonal), ``lost`` (W, N, N) pairs closer than ``R_k + R_l`` with
+    one of the two flying, ``lost_any`` (W, N) UAV i in such a pair and flying,
+    ``pairs_lost`` (W,), ``min_distance`` (W,) over pairs with one flying,
+    ``intruding`` (W, N) a flying UAV's safety circle meets a threat, ``sensed``
+    (W, n_threats) a flying UAV's sensor reaches the threat, ``arrived`` (W, N)
+    arrived during the step, ``events`` (W,) any lost separation or intrusion.
     """
 
+    k0: int
+    k1: int
     active: np.ndarray
     distances: np.ndarray
     lost: np.ndarray
+    lost_any: np.ndarray
+    pairs_lost: np.ndarray
+    min_distance: np.ndarray
     intruding: np.ndarray
+    sensed: np.ndarray
     arrived: np.ndarray
-    revealed: np.ndarray
+    events: np.ndarray
 
 
 def pair_distances(pos: np.ndarray) -> np.ndarray:
@@ -59,7 +76,8 @@ class World:
 
     ``threats`` are objects with ``distance(points (n, dim)) -> (n,)`` (signed,
     negative inside) and ``known``; ``radii`` the safety radii, ``sensor_radii``
-    the ranges inside which a pop-up threat is revealed.
+    the ranges inside which a pop-up threat is revealed. Tables are time-major:
+    ``pose[k, i]`` is UAV i's pose at step k.
     """
 
     def __init__(self, dim: int, dt: float, horizon: int, speeds: Sequence[float],
@@ -69,128 +87,128 @@ class World:
         self.dt = float(dt)
         self.horizon = int(horizon)
         self.speeds = np.asarray(speeds, dtype=float)
-        self.n = len(self.speeds)
+        self.n = n = len(self.speeds)
         self.radii = np.asarray(radii, dtype=float)
         self.sensor_radii = np.asarray(sensor_radii, dtype=float)
         self.rsum = self.radii[:, None] + self.radii[None, :]
         self.threats = tuple(threats)
         self.known = np.array([bool(getattr(t, "known", True)) for t in self.threats], dtype=bool)
         self.visible = self.known.copy()
-        n, h, m = self.n, self.horizon + 1, len(self.threats)
-        self.pose = np.zeros((n, h, self.pose_dim))
-        self.kappa = np.zeros((n, h))
-        self.remaining = np.zeros((n, h))
-        self.clearance = np.full((n, h, m), np.inf)
-        self.flown = np.zeros((h, n, self.dim))
+        self.visible_version = 0
+        h, m = self.horizon + 1, len(self.threats)
+        self.pose = np.zeros((h, n, self.pose_dim))
+        self.kappa = np.zeros((h, n))
+        self.remaining = np.zeros((h, n))
+        self.clearance = np.full((h, n, m), np.inf)
         self.paths: list[Path | None] = [None] * n
         self.path_step = np.zeros(n, dtype=int)
-        self.arrival_step = np.full(n, np.iinfo(np.int64).max // 2, dtype=np.int64)
+        self.arrival_step = np.full(n, _NEVER, dtype=np.int64)
         self.arrival_time = np.full(n, np.inf)
         self.arrived = np.zeros(n, dtype=bool)
         self.k = 0
+        self.win: Window | None = None
+        self._wlen = 16
+        self._iu = np.triu_indices(n, 1)
 
     @property
     def t(self) -> float:
         return self.k * self.dt
 
     def set_path(self, i: int, path: Path, k: int | None = None) -> None:
-        """UAV ``i`` flies ``path`` from step ``k`` (default: now); its start must be
-        the UAV's pose at that step (the caller builds it from :meth:`current_pose`)."""
+        """UAV ``i`` flies ``path`` from step ``k`` (default: now); its start should be
+        the UAV's pose at that step (callers build it from :meth:`current_pose`)."""
         k = self.k if k is None else int(k)
-        v, ds = self.speeds[i], self.speeds[i] * self.dt
+        ds = self.speeds[i] * self.dt
         length = float(path.length)
         n_arr = max(int(math.ceil(length / ds - _STEP_SNAP)), 0)
         m = min(n_arr, self.horizon - k)
         s = ds * np.arange(m + 1)
-        poses = path.pose(s)
-        self.pose[i, k:k + m + 1] = poses
-        self.kappa[i, k:k + m + 1] = path.curvature(s)
-        self.remaining[i, k:k + m + 1] = np.maximum(length - s, 0.0)
-        if m + 1 < self.horizon + 1 - k:
+        self.pose[k:k + m + 1, i] = path.pose(s)
+        self.kappa[k:k + m + 1, i] = path.curvature(s)
+        self.remaining[k:k + m + 1, i] = np.maximum(length - s, 0.0)
+        if k + m + 1 <= self.horizon:
             # arrived before the horizon: the UAV stays at its end pose
-            end = path.pose(length)[0]
-            self.pose[i, k + m + 1:] = end
-            self.kappa[i, k + m + 1:] = 0.0
-            self.remaining[i, k + m + 1:] = 0.0
+            self.pose[k + m + 1:, i] = path.pose(length)[0]
+            self.kappa[k + m + 1:, i] = 0.0
+            self.remaining[k + m + 1:, i] = 0.0
         if self.threats:
-            pts = self.pose[i, k:, : self.dim]
+            pts = self.pose[k:, i, : self.dim]
             for j, th in enumerate(self.threats):
-                self.clearance[i, k:, j] = th.distance(pts)
+                self.clearance[k:, i, j] = th.distance(pts)
         self.paths[i] = path
         self.path_step[i] = k
         self.arrival_step[i] = k + n_arr
-        self.arrival_time[i] = k * self.dt + length / v
+        self.arrival_time[i] = k * self.dt + length / self.speeds[i]
+        if self.win is not None:
+            used = self.k + 1 - self.win.k0
+            self._wlen = max(1, min(MAX_WINDOW, 2 * used))
+        self.win = None
 
     def start(self) -> None:
         """Call once every UAV has its path at step 0."""
         self.k = 0
-        self.flown[0] = self.pose[:, 0, : self.dim]
         self.arrived[:] = self.arrival_step <= 0
-        self._reveal(0, ~self.arrived)
+        self.win = self.window(0, self._wlen)
+        self._reveal(self.win.sensed[0] if self.threats else None)
 
     def current_pose(self, i: int) -> np.ndarray:
-        return self.pose[i, self.k].copy()
+        return self.pose[self.k, i].copy()
 
     def path_s(self, i: int) -> float:
         """Arc length flown along UAV ``i``'s current path."""
         p = self.paths[i]
         return min((self.k - self.path_step[i]) * self.speeds[i] * self.dt, p.length)
 
-    def eta(self) -> np.ndarray:
-        """Estimated arrival time of every UAV (exact: the current paths are kept)."""
-        return self.arrival_time.copy()
-
-    def _reveal(self, k: int, flying: np.ndarray) -> np.ndarray:
-        if not self.threats:
-            return np.zeros(0, dtype=bool)
-        sensed = np.any((self.clearance[:, k, :] <= self.sensor_radii[:, None])
-                        & flying[:, None], axis=0)
-        new = sensed & ~self.visible
-        self.visible |= sensed
-        return new
-
-    def step(self) -> StepEvents:
-        """Advance every UAV one step; arrivals, separation, intrusions, reveals."""
-        if self.k >= self.horizon:
-            raise ValueError(f"the world is at its horizon of {self.horizon} steps")
-        active = ~self.arrived
-        self.k += 1
-        k = self.k
-        pos = self.pose[:, k, : self.dim]
-        self.flown[k] = pos
+    def window(self, k0: int, length: int) -> Window:
+        """Events of steps ``k0 .. min(k0 + length, horizon + 1) - 1`` with the current
+        paths kept (does not change the world)."""
+        k1 = min(k0 + max(int(length), 1), self.horizon + 1)
+        ks = np.arange(k0, k1)
+        pos = self.pose[k0:k1, :, : self.dim]
+        active = self.arrival_step[None, :] >= ks[:, None]
         d = pair_distances(pos)
-        lost = (d < self.rsum) & (active[:, None] | active[None, :])
+        either = active[:, :, None] | active[:, None, :]
+        lost = (d < self.rsum) & either
+        lost_any = lost.any(axis=2) & active
+        dm = np.where(either, d, np.inf)
+        mind = dm.min(axis=(1, 2)) if self.n > 1 else np.full(len(ks), np.inf)
         if self.threats:
-            intruding = active & np.any(self.clearance[:, k, :] < self.radii[:, None], axis=1)
-        else:
-            intruding = np.zeros(self.n, dtype=bool)
-        arrived = active & (self.arrival_step <= k)
-        self.arrived |= arrived
-        revealed = self._reveal(k, active)
-        return StepEvents(active, d, lost, intruding, arrived, revealed)
-
-    def rollout(self) -> dict:
-        """Every step to the horizon, vectorized over time, with the current paths
-        kept (no replans): per-step ``lost`` (H, N) bool (UAV i in a lost pair),
-        ``intruding`` (H, N), ``min_distance`` (H,) over flying pairs, ``active``
-        (H, N), ``pairs_lost`` (H,) count of lost pairs. Row h is step h + 1.
-        Does not advance the world."""
-        k0 = self.k
-        ks = np.arange(k0 + 1, self.horizon + 1)
-        pos = np.transpose(self.pose[:, ks, : self.dim], (1, 0, 2))
-        active = (self.arrival_step[None, :] >= ks[:, None])  # flying at the step's start
-        d = pair_distances(pos)
-        both = active[:, :, None] | active[:, None, :]
-        lost = (d < self.rsum) & both
-        dm = np.where(both, d, np.inf)
-        if self.threats:
-            clear = np.transpose(self.clearance[:, ks, :], (1, 0, 2))
+            clear = self.clearance[k0:k1]
             intr = active & np.any(clear < self.radii[None, :, None], axis=2)
+            sensed = np.any((clear <= self.sensor_radii[None, :, None]) & active[:, :, None],
+                            axis=1)
         else:
             intr = np.zeros_like(active)
-        iu = np.triu_indices(self.n, 1)
-        return {
-            "steps": ks, "active": active, "lost": lost.any(axis=2),
-            "pairs_lost": lost[:, iu[0], iu[1]].sum(axis=1), "intruding": intr,
-            "min_distance": dm.min(axis=(1, 2)) if self.n > 1 else np.full(len(ks), np.inf),
-        }
+            sensed = np.zeros((len(ks), 0), dtype=bool)
+        arrived = active & (self.arrival_step[None, :] <= ks[:, None])
+        pairs = lost[:, self._iu[0], self._iu[1]].sum(axis=1)
+        events = lost_any.any(axis=1) | intr.any(axis=1)
+        return Window(k0, k1, active, d, lost, lost_any, pairs, mind, intr, sensed, arrived,
+                      events)
+
+    def _reveal(self, sensed: np.ndarray | None) -> np.ndarray | None:
+        if sensed is None:
+            return None
+        new = sensed & ~self.visible
+        if new.any():
+            self.visible |= new
+            self.visible_version += 1
+            return new
+        return None
+
+    def step(self) -> tuple[Window, int, np.ndarray | None]:
+        """Advance one step; returns the window, the row of this step in it and the
+        pop-up threats revealed in this step (None if none)."""
+        if self.k >= self.horizon:
+            raise ValueError(f"the world is at its horizon of {self.horizon} steps")
+        self.k += 1
+        k = self.k
+        win = self.win
+        if win is None or k >= win.k1:
+            if win is not None:
+                self._wlen = min(MAX_WINDOW, 2 * self._wlen)
+            win = self.win = self.window(k, self._wlen)
+        j = k - win.k0
+        self.arrived |= win.arrived[j]
+        revealed = self._reveal(win.sensed[j]) if self.threats else None
+        return win, j, revealed
