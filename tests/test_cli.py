@@ -1,0 +1,50 @@
+"""The ``unison`` command line, run through its installed entry point as a user would."""
+
+from __future__ import annotations
+
+import shutil
+import subprocess
+import sys
+
+import pytest
+
+UNISON = shutil.which("unison") or ""
+
+
+def run_cli(*args, cwd=None):
+    cmd = [UNISON, *args] if UNISON else [sys.executable, "-m", "unison.scripts.cli", *args]
+    return subprocess.run(cmd, capture_output=True, text=True, timeout=600, cwd=cwd)
+
+
+def png_size(path):
+    """(width, height) read from the PNG header: no image library needed."""
+    data = path.read_bytes()
+    assert data[:8] == b"\x89PNG\r\n\x1a\n", f"{path} is not a PNG"
+    return int.from_bytes(data[16:20], "big"), int.from_bytes(data[20:24], "big")
+
+
+def test_help_lists_every_subcommand():
+    from unison.scripts.cli import COMMANDS
+
+    r = run_cli("--help")
+    assert r.returncode == 0
+    for name in COMMANDS:
+        assert name in r.stdout
+        sub = run_cli(name, "--help")
+        assert sub.returncode == 0 and "usage: unison " + name in sub.stdout
+
+
+def test_demo_prints_the_table_and_writes_the_figure(tmp_path):
+    r = run_cli("demo", "--out", str(tmp_path))
+    assert r.returncode == 0, r.stderr
+    for family in ("dubins", "clothoid", "ph"):
+        assert family in r.stdout
+    w, h = png_size(tmp_path / "curves_2d.png")
+    assert w > 400 and h > 200
+
+
+@pytest.mark.parametrize("args", [["demo", "--bogus"], ["no-such-command"]])
+def test_bad_usage_exits_2_with_one_message(args):
+    r = run_cli(*args)
+    assert r.returncode == 2
+    assert "Traceback" not in r.stderr and r.stderr.strip()
