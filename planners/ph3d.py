@@ -44,7 +44,9 @@ from .base import (
 
 __all__ = [
     "FAMILY",
+    "COORD_MAX",
     "M_MIN",
+    "M_RANGE",
     "PH3DFamily",
     "PH3DPath",
     "flyable",
@@ -56,11 +58,18 @@ __all__ = [
     "qrotate",
 ]
 
-#: Smallest tangent scaling the family offers. Below about half the chord the end
-#: derivatives are much slower than the mean speed and the curve bunches its
-#: turning into tight hooks at the ends; the shortest flyable paths found by
-#: :func:`flyable` lie well above this bound in practice.
-M_MIN = 0.5
+#: Smallest tangent scaling the family offers, the planar family's (``ph.C_LO``), so
+#: that an action means the same in 2D and 3D. With the scale-free scalings, 1 is
+#: the chord's own speed; data whose headings differ much from the chord need
+#: shorter end tangents. Measured on 150 random pose pairs (kappa_max = tau_max =
+#: 0.2, 60^3 box): the shortest flyable paths found with a lower bound of 0.25 or
+#: 0.5 agree to 0.05 % of the chord on average, with 1 they are 3.5 % longer.
+M_MIN = 0.25
+#: Scalings :func:`hermite` accepts: outside, the preimage would over- or underflow.
+M_RANGE = (1e-6, 1e6)
+#: Largest coordinate magnitude accepted: the curvature's cross products grow as
+#: the fourth power of the chord.
+COORD_MAX = 1e12
 
 # Relative floor of the parametric speed below which the hodograph is taken to
 # vanish: a cusp, where no tangent exists.
@@ -282,6 +291,10 @@ def _data(start, goal):
     b = as_pose3d(goal, "goal")
     p0 = np.array([a.x, a.y, a.z])
     p5 = np.array([b.x, b.y, b.z])
+    for name, p in (("start", p0), ("goal", p5)):
+        if np.max(np.abs(p)) > COORD_MAX:
+            raise ValueError(f"{name} position must lie within {COORD_MAX:g} of the origin "
+                             f"in each coordinate, got {tuple(p)}")
     chord = p5 - p0
     c = float(np.linalg.norm(chord))
     if not c > 1e-12 * max(1.0, float(np.max(np.abs(p0))), float(np.max(np.abs(p5)))):
@@ -292,6 +305,13 @@ def _data(start, goal):
     t0 = R.T @ a.tangent()
     t1 = R.T @ b.tangent()
     return p0, p5, c, q, t0, t1
+
+
+def _scaling(name: str, value: Any) -> float:
+    v = check_positive(name, value)
+    if not M_RANGE[0] <= v <= M_RANGE[1]:
+        raise ValueError(f"{name} must lie in [{M_RANGE[0]:g}, {M_RANGE[1]:g}], got {value!r}")
+    return v
 
 
 def _check_phi(phi) -> tuple[float, float, float]:
@@ -568,8 +588,8 @@ def hermite(start: Any, goal: Any, m0: float = 1.0, m5: float = 1.0,
     Raises ``ValueError`` for bad input and :class:`NoPathError` when the positions
     coincide or the resulting hodograph has a cusp.
     """
-    m0 = check_positive("m0", m0)
-    m5 = check_positive("m5", m5)
+    m0 = _scaling("m0", m0)
+    m5 = _scaling("m5", m5)
     ph = _check_phi(phi)
     p0, _, c, q, t0, t1 = _data(start, goal)
     A0, A1, A2 = _hermite_frame(t0, t1, np.array([m0]), np.array([m5]), ph)
@@ -585,33 +605,104 @@ def _to_world(p0, c, q, A0, A1, A2, m0, m5, ph) -> PH3DPath:
     return PH3DPath(p0, A[0], A[1], A[2], params)
 
 
-def _batch_shape(t0, t1, m0, m5, ph, n_t: int):
-    """Lengths (per unit chord), sampled max curvature (times chord), max |torsion|
-    (times chord), max |sin climb| in the frame and a cusp flag, for scalings
-    ``m0, m5`` (``(K,)``), in one vectorized pass."""
-    A0, A1, A2 = _hermite_frame(t0, t1, m0, m5, ph)
-    h, sig = _hodograph_bernstein(A0, A1, A2)
-    length = np.sum(sig, axis=-1) / 5.0
-    tg = np.linspace(0.0, 1.0, n_t)
-    kappa, tau, _, d1 = _shape(_derivs_pow(h), tg)
-    speed = np.sqrt(np.sum(d1 * d1, axis=-1))
-    cusp = speed.min(axis=1) <= 1e-9 * length
-    return length, kappa.max(axis=1), np.abs(tau).max(axis=1), d1, speed, cusp
+class _Problem:
+    """One start/goal pair prepared for many scalings: chord frame, unit tangents."""
+
+    def __init__(self, start: Any, goal: Any):
+        self.start, self.goal = start, goal
+        self.p0, _, self.c, self.q, self.t0, self.t1 = _data(start, goal)
+        self.R = _rotmat(self.q)
+
+    def screen(self, m0: np.ndarray, m5: np.ndarray, ph, limits: Limits):
+        """Lengths and a sampled flyability flag for scalings ``m0, m5`` (``(K,)``), in
+        one vectorized pass: curvature, torsion and climb at 64 parameters (which can
+        only underestimate their maxima, so the exact check must follow)."""
+        A0, A1, A2 = _hermite_frame(self.t0, self.t1, m0, m5, ph)
+        h, sig = _hodograph_bernstein(A0, A1, A2)
+        length = np.sum(sig, axis=-1) / 5.0
+        kappa, tau, _, d1 = _shape(_derivs_pow(h), _SCREEN_T)
+        speed = np.sqrt(np.sum(d1 * d1, axis=-1))
+        with np.errstate(invalid="ignore"):
+            # Curvature and torsion scale as 1/chord (the frame curve has unit chord).
+            ok = (speed.min(axis=1) > 1e-9 * length) & (kappa.max(axis=1)
+                                                          <= limits.kappa_max * self.c)
+            if limits.tau_max is not None:
+                ok &= np.abs(tau).max(axis=1) <= limits.tau_max * self.c
+            if limits.climb_max is not None:
+                vz = np.abs(d1 @ self.R[2]) / speed
+                ok &= vz.max(axis=1) <= math.sin(limits.climb_max)
+        return length * self.c, ok
+
+    def length(self, m0: float, m5: float, ph) -> float:
+        A0, A1, A2 = _hermite_frame(self.t0, self.t1, np.array([m0]), np.array([m5]), ph)
+        return float(np.sum(_hodograph_bernstein(A0, A1, A2)[1]) / 5.0 * self.c)
+
+    def path(self, m0: float, m5: float, ph) -> PH3DPath:
+        A0, A1, A2 = _hermite_frame(self.t0, self.t1, np.array([m0]), np.array([m5]), ph)
+        return _to_world(self.p0, self.c, self.q, A0[0], A1[0], A2[0], m0, m5, ph)
+
+
+_SCREEN_T = np.linspace(0.0, 1.0, 64)
+
+# Free angles tried by ``flyable(..., search_phi=True)`` after the default fails. A
+# common shift of all three angles leaves the curve unchanged, so phi0 = 0; phi1 = pi
+# and phi2 = pi are the other planar branches (the four planar PH solutions).
+_PHI_SET = tuple((0.0, f1, k * math.pi / 4.0) for f1 in (0.0, math.pi) for k in range(8))
+
+
+def _search(prob: _Problem, ph, limits: Limits, lo: float, hi: float,
+            n_grid: int) -> PH3DPath | None:
+    """Shortest flyable path over a log grid of ``(m0, m5)`` in ``[lo, hi]^2`` refined
+    twice around its best point; at most 12 candidates get the exact check."""
+    llo, lhi = math.log(lo), math.log(hi)
+    lg = np.linspace(llo, lhi, n_grid)
+    g0, g5 = np.meshgrid(lg, lg, indexing="ij")
+    ms0, ms5 = np.exp(g0.ravel()), np.exp(g5.ravel())
+    L, ok = prob.screen(ms0, ms5, ph, limits)
+    all_m0, all_m5, all_L, all_ok = [ms0], [ms5], [L], [ok]
+    step = lg[1] - lg[0]
+    for _ in range(2):
+        if not np.any(ok) or step == 0.0:
+            break
+        i = int(np.argmin(np.where(ok, all_L[-1], np.inf)))
+        c0, c5 = math.log(ms0[i]), math.log(ms5[i])
+        f0 = np.clip(np.linspace(c0 - step, c0 + step, 9), llo, lhi)
+        f5 = np.clip(np.linspace(c5 - step, c5 + step, 9), llo, lhi)
+        g0, g5 = np.meshgrid(f0, f5, indexing="ij")
+        ms0, ms5 = np.exp(g0.ravel()), np.exp(g5.ravel())
+        L, ok = prob.screen(ms0, ms5, ph, limits)
+        all_m0.append(ms0)
+        all_m5.append(ms5)
+        all_L.append(L)
+        all_ok.append(ok)
+        step /= 4.0
+    m0a, m5a = np.concatenate(all_m0), np.concatenate(all_m5)
+    La, oka = np.concatenate(all_L), np.concatenate(all_ok)
+    for i in [i for i in np.argsort(La, kind="stable") if oka[i]][:12]:
+        try:
+            path = prob.path(float(m0a[i]), float(m5a[i]), ph)
+        except NoPathError:
+            continue
+        if path.is_flyable(limits):
+            return path
+    return None
 
 
 def flyable(start: Any, goal: Any, kappa_max: float, tau_max: float | None = None,
             climb_max: float | None = None, m_range: tuple[float, float] = (M_MIN, 4.0),
-            n_grid: int = 16, phi: tuple[float, float, float] = (0.0, 0.0, 0.0)
-            ) -> PH3DPath:
+            n_grid: int = 16, phi: tuple[float, float, float] = (0.0, 0.0, 0.0),
+            search_phi: bool = False) -> PH3DPath:
     """The shortest flyable PH quintic found over scalings ``(m0, m5)`` in ``m_range``
     (thesis sec. 3.7.1: the end tangents are lengthened until the curvature bound
-    (3.7.15) and the torsion bound (3.7.18) hold, here along the whole path).
+    (3.7.15) and the torsion bound (3.7.18) hold, here along the whole path, and
+    ``|climb| <= climb_max`` where given).
 
-    A log-spaced ``n_grid x n_grid`` grid, then two finer grids around the best
-    point, are evaluated in one vectorized pass each with curvature, torsion and
-    climb sampled at 64 parameters; the shortest candidates that pass are then
-    checked exactly (:meth:`PH3DPath.is_flyable`), at most 12 of them. Raises
-    :class:`NoPathError` naming the searched range when none passes.
+    A log-spaced ``n_grid x n_grid`` grid, then two finer 9 x 9 grids around the
+    best point, are screened in one vectorized pass each; the shortest candidates
+    that pass get the exact check (:meth:`PH3DPath.is_flyable`), at most 12. With
+    ``search_phi`` and no success at ``phi``, the same search runs over 16 other
+    free angles (``_PHI_SET``; the returned path's ``params["phi"]`` says which).
+    Raises :class:`NoPathError` naming the searched range when nothing passes.
     """
     kappa_max = check_positive("kappa_max", kappa_max)
     if tau_max is not None:
@@ -621,75 +712,38 @@ def flyable(start: Any, goal: Any, kappa_max: float, tau_max: float | None = Non
         if climb_max >= math.pi / 2:
             raise ValueError(f"climb_max must lie in (0, pi/2), got {climb_max!r}")
     try:
-        lo, hi = (check_positive("m_range", v) for v in m_range)
-    except TypeError:
-        raise ValueError(f"m_range must be (low, high), got {m_range!r}") from None
+        lo, hi = (_scaling("m_range", v) for v in m_range)
+    except (TypeError, ValueError):
+        raise ValueError(f"m_range must be (low, high) with {M_RANGE[0]:g} <= low <= high "
+                         f"<= {M_RANGE[1]:g}, got {m_range!r}") from None
     if not hi >= lo:
-        raise ValueError(f"m_range must have low <= high, got {m_range!r}")
+        raise ValueError(f"m_range must be (low, high) with low <= high, got {m_range!r}")
     if isinstance(n_grid, bool) or not isinstance(n_grid, (int, np.integer)) or n_grid < 2:
         raise ValueError(f"n_grid must be an integer >= 2, got {n_grid!r}")
     ph = _check_phi(phi)
-    p0, _, c, q, t0, t1 = _data(start, goal)
+    prob = _Problem(start, goal)
     limits = Limits(kappa_max=kappa_max, tau_max=tau_max, climb_max=climb_max)
-    R = _rotmat(q)
-
-    def evaluate(m0, m5):
-        length, km, tm, d1, speed, cusp = _batch_shape(t0, t1, m0, m5, ph, 64)
-        # Frame -> world: only the vertical component of the tangent matters.
-        ok = ~cusp & (km <= kappa_max * c)
-        if tau_max is not None:
-            ok &= tm <= tau_max * c
-        if climb_max is not None:
-            vz = np.abs(d1 @ R[2]) / speed
-            ok &= vz.max(axis=1) <= math.sin(climb_max)
-        return length * c, ok
-
-    lg = np.linspace(math.log(lo), math.log(hi), int(n_grid))
-    g0, g5 = np.meshgrid(lg, lg, indexing="ij")
-    ms0, ms5 = np.exp(g0.ravel()), np.exp(g5.ravel())
-    L, ok = evaluate(ms0, ms5)
-    all_m0, all_m5, all_L, all_ok = [ms0], [ms5], [L], [ok]
-    step = (lg[1] - lg[0]) if lg.size > 1 else 0.0
-    for _ in range(2):
-        if not np.any(ok) or step == 0.0:
-            break
-        i = int(np.argmin(np.where(ok, L, np.inf)))
-        c0, c5 = math.log(ms0[i]), math.log(ms5[i])
-        f0 = np.clip(np.linspace(c0 - step, c0 + step, 9), math.log(lo), math.log(hi))
-        f5 = np.clip(np.linspace(c5 - step, c5 + step, 9), math.log(lo), math.log(hi))
-        g0, g5 = np.meshgrid(f0, f5, indexing="ij")
-        ms0, ms5 = np.exp(g0.ravel()), np.exp(g5.ravel())
-        L, ok = evaluate(ms0, ms5)
-        all_m0.append(ms0)
-        all_m5.append(ms5)
-        all_L.append(L)
-        all_ok.append(ok)
-        step /= 4.0
-    m0a, m5a = np.concatenate(all_m0), np.concatenate(all_m5)
-    La, oka = np.concatenate(all_L), np.concatenate(all_ok)
-    order = [i for i in np.argsort(La) if oka[i]][:12]
-    for i in order:
-        A0, A1, A2 = _hermite_frame(t0, t1, m0a[i:i + 1], m5a[i:i + 1], ph)
-        try:
-            path = _to_world(p0, c, q, A0[0], A1[0], A2[0], m0a[i], m5a[i], ph)
-        except NoPathError:
-            continue
-        if path.is_flyable(limits):
+    tries = [ph] + ([p for p in _PHI_SET if p != ph] if search_phi else [])
+    for p in tries:
+        path = _search(prob, p, limits, lo, hi, int(n_grid))
+        if path is not None:
             return path
     bounds = f"kappa_max={kappa_max:g}"
     if tau_max is not None:
         bounds += f", tau_max={tau_max:g}"
     if climb_max is not None:
         bounds += f", climb_max={climb_max:g}"
-    raise NoPathError(f"no PH quintic with scalings m0, m5 in [{lo:g}, {hi:g}] meets "
-                      f"{bounds} (chord {c:.6g})")
+    angles = f"{len(tries)} choices of the free angles" if search_phi else f"phi={ph}"
+    raise NoPathError(f"no PH quintic with scalings m0, m5 in [{lo:g}, {hi:g}] and {angles} "
+                      f"meets {bounds} (chord {prob.c:.6g})")
 
 
 # --------------------------------------------------------------------------- family
 
 
 class PH3DFamily(Family):
-    """The spatial PH family: parameters the tangent scalings ``m0, m5``."""
+    """The spatial PH family as the coordinator and the env's action codec see it:
+    no words, parameters the tangent scalings ``m0, m5`` (thesis eq. 3.7.19)."""
 
     name = "ph3d"
     dim = 3
@@ -702,29 +756,32 @@ class PH3DFamily(Family):
         return {"m0": (M_MIN, hi), "m5": (M_MIN, hi)}
 
     def build(self, start, goal, params: dict, limits: Limits) -> PH3DPath:
-        """:func:`hermite` with ``params["m0"], params["m5"]`` (optional ``"phi"``)."""
+        """:func:`hermite` with ``params["m0"], params["m5"]`` (default 1, as the planar
+        family) and, if present, ``params["phi"]``; other keys (e.g. ``"waypoint"``)
+        are ignored. The path is returned whether or not it is flyable."""
         if not isinstance(params, dict):
             raise ValueError(f"params must be a dict with m0 and m5, got {params!r}")
-        for k in ("m0", "m5"):
-            if k not in params:
-                raise ValueError(f"params must contain {k!r} (ph3d takes m0, m5), "
-                                 f"got keys {sorted(params)}")
-        return hermite(start, goal, params["m0"], params["m5"],
+        return hermite(start, goal, params.get("m0", 1.0), params.get("m5", 1.0),
                        params.get("phi", (0.0, 0.0, 0.0)))
 
     def shortest(self, start, goal, limits: Limits) -> PH3DPath:
-        """:func:`flyable` with the limits' curvature, torsion and climb bounds."""
+        """:func:`flyable` with the limits' curvature, torsion and climb bounds over
+        :meth:`param_bounds`; the default free angles first, the others only when
+        no path exists with them (so the result is usually expressible by ``m0, m5``
+        alone)."""
         lo, hi = self.param_bounds(limits)["m0"]
         return flyable(start, goal, limits.kappa_max, limits.tau_max, limits.climb_max,
-                       m_range=(lo, hi))
+                       m_range=(lo, hi), search_phi=True)
 
     def lengthen(self, start, goal, length: float, limits: Limits,
                  rtol: float = 1e-9) -> PH3DPath:
-        """A flyable path of length ``length``: the scalings move on the segment from
-        the shortest path's ``(m0, m5)`` to ``(scale_max, scale_max)``; 33 samples of
-        it bracket the target between two flyable points and Brent's method solves
-        ``L = length`` there (the length is exact, so the tolerance is that of the
-        root finder). :class:`NoPathError` when no flyable bracket holds the target."""
+        """A flyable path of length ``length`` (relative tolerance ``rtol``).
+
+        The scalings move on the segment from the shortest path's ``(m0, m5)`` to
+        ``(scale_max, scale_max)`` with its free angles; 33 screened samples of the
+        segment bracket the target between two flyable points and Brent's method
+        solves the exact ``L = length`` there; the result gets the exact flyability
+        check. :class:`NoPathError` when no bracket yields a flyable path."""
         length = check_positive("length", length)
         rtol = check_positive("rtol", rtol)
         base = self.shortest(start, goal, limits)
@@ -733,55 +790,32 @@ class PH3DFamily(Family):
         if length < base.length:
             raise NoPathError(f"length {length:.9g} is below the shortest flyable PH path "
                               f"({base.length:.9g})")
-        lo_m = (base.params["m0"], base.params["m5"])
-        hi_m = float(limits.scale_max)
-        p0, _, c, q, t0, t1 = _data(start, goal)
+        prob = _Problem(start, goal)
         ph = base.params["phi"]
-
-        def scal(lam):
-            lam = np.atleast_1d(np.asarray(lam, dtype=float))
-            return (lo_m[0] + lam * (hi_m - lo_m[0]), lo_m[1] + lam * (hi_m - lo_m[1]))
-
-        def length_of(lam) -> float:
-            m0, m5 = scal(lam)
-            A0, A1, A2 = _hermite_frame(t0, t1, m0, m5, ph)
-            sig = _hodograph_bernstein(A0, A1, A2)[1]
-            return float(np.sum(sig) / 5.0 * c)
-
+        a0, a5 = base.params["m0"], base.params["m5"]
+        hi = float(limits.scale_max)
         lam = np.linspace(0.0, 1.0, 33)
-        m0s, m5s = scal(lam)
-        A0, A1, A2 = _hermite_frame(t0, t1, m0s, m5s, ph)
-        Ls = np.sum(_hodograph_bernstein(A0, A1, A2)[1], axis=-1) / 5.0 * c
-        f = Ls - length
-        fly: dict[int, bool] = {0: True}
+        Ls, ok = prob.screen(a0 + lam * (hi - a0), a5 + lam * (hi - a5), ph, limits)
+        ok[0] = True  # the shortest path passed the exact check
 
-        def flyable_at(i: int) -> bool:
-            if i not in fly:
-                try:
-                    fly[i] = build_at(lam[i]).is_flyable(limits)
-                except NoPathError:
-                    fly[i] = False
-            return fly[i]
-
-        def build_at(x: float) -> PH3DPath:
-            m0, m5 = scal(x)
-            return hermite(start, goal, float(m0[0]), float(m5[0]), ph)
+        def scal(x: float) -> tuple[float, float]:
+            return a0 + x * (hi - a0), a5 + x * (hi - a5)
 
         for i in range(lam.size - 1):
-            if f[i] == 0.0 and flyable_at(i):
-                return build_at(lam[i])
-            if f[i] * f[i + 1] > 0.0:
+            if not (ok[i] and ok[i + 1]) or (Ls[i] - length) * (Ls[i + 1] - length) > 0.0:
                 continue
-            if not (flyable_at(i) and flyable_at(i + 1)):
+            x = brentq(lambda v: prob.length(*scal(v), ph) - length, lam[i], lam[i + 1],
+                       xtol=1e-15, rtol=1e-15, maxiter=200)
+            try:
+                path = prob.path(*scal(x), ph)
+            except NoPathError:
                 continue
-            x = brentq(lambda v: length_of(v) - length, lam[i], lam[i + 1],
-                       xtol=1e-15, rtol=4e-16, maxiter=200)
-            path = build_at(x)
             if abs(path.length - length) <= rtol * length and path.is_flyable(limits):
                 return path
+        reach = Ls[ok]
         raise NoPathError(f"no flyable PH path of length {length:.9g}: scalings from "
-                          f"({lo_m[0]:.4g}, {lo_m[1]:.4g}) to ({hi_m:g}, {hi_m:g}) give "
-                          f"lengths {float(Ls.min()):.9g} to {float(Ls.max()):.9g}")
+                          f"({a0:.4g}, {a5:.4g}) to ({hi:g}, {hi:g}) reach flyable lengths "
+                          f"{float(reach.min()):.9g} to {float(reach.max()):.9g}")
 
 
 FAMILY = PH3DFamily()
