@@ -513,7 +513,10 @@ def word_lengths(start, goal, word: str, radii) -> tuple[np.ndarray, np.ndarray,
     r = check_array("radii", radii)
     if r.ndim != 1 or np.any(r <= 0.0):
         raise ValueError("radii must be a 1-D array of radii > 0")
-    gg = _Goal(s, g)
+    return _word_lengths(_Goal(s, g), word, r)
+
+
+def _word_lengths(gg: _Goal, word: str, r: np.ndarray):
     s0, s1 = _TURN[word[0]], _TURN[word[2]]
     k = (s1 - s0) * r
     vx = gg.x - s1 * r * gg.sphi
@@ -524,12 +527,35 @@ def word_lengths(start, goal, word: str, radii) -> tuple[np.ndarray, np.ndarray,
     ok = l2 >= -_EXIST * (2.0 * r) ** 2
     ll = np.sqrt(np.maximum(l2, 0.0))
     h = np.arctan2(ll * vy - k * vx, ll * vx + k * vy)
-    snap = np.sqrt(d2) <= _SNAP_D * 2.0 * r
-    h[snap] = 0.0
+    h[np.sqrt(d2) <= _SNAP_D * 2.0 * r] = 0.0
     a0 = _m2p(s0 * h)
     a1 = _m2p(s1 * (gg.phi - h))
     L = np.where(ok, r * (a0 + a1) + ll, np.inf)
     return L, a0, a1
+
+
+def _existence_bounds(gg: _Goal, word: str, lo: float, hi: float) -> np.ndarray:
+    """Common radii in [lo, hi] where a CSC word starts or stops existing.
+
+    With one radius r, D^2 - k^2 = A r^2 + B r + C is a quadratic in r (the
+    centres move linearly with r): its real roots are the tangency radii of
+    thesis eq. 2.1.5.
+    """
+    s0, s1 = _TURN[word[0]], _TURN[word[2]]
+    e = -s1 * gg.omc
+    f = e + 2.0 * (s1 - s0)
+    A = gg.sphi ** 2 + e * f
+    B = -2.0 * s1 * gg.x * gg.sphi + (e + f) * gg.y
+    C = gg.x ** 2 + gg.y ** 2
+    if abs(A) <= 1e-14 * (abs(B) + abs(C)):
+        roots = [-C / B] if B != 0.0 else []
+    else:
+        disc = B * B - 4.0 * A * C
+        if disc < 0.0:
+            return np.empty(0)
+        q = -0.5 * (B + math.copysign(math.sqrt(disc), B))
+        roots = [q / A] + ([C / q] if q != 0.0 else [])
+    return np.array([x for x in roots if lo < x < hi])
 
 
 # --------------------------------------------------------------------------- family
@@ -544,8 +570,8 @@ class DubinsFamily(Family):
     dim = 2
     words = CSC_WORDS
     param_names = ("radius",)
-    grid_points = 129       # radii scanned per word by lengthen (log-spaced)
-    refine_points = 17      # sub-grid for an interval that mixes a jump and a crossing
+    grid_points = 129   # radii scanned per word by lengthen (log-spaced)
+    refine_points = 17  # sub-grid of an interval that holds an arc wrap
 
     def param_bounds(self, limits: Limits) -> dict[str, tuple[float, float]]:
         return {"radius": (limits.r_min, limits.radius_max)}
@@ -574,101 +600,81 @@ class DubinsFamily(Family):
     def lengthen(self, start, goal, length: float, limits: Limits,
                  rtol: float = 1e-9) -> DubinsPath:
         """A CSC path of ``length`` (relative ``rtol``) with radius in
-        [r_min, radius_max]: per word, scan r, bracket a continuous sign change of
-        L(r) - length and solve with Brent; the word reaching it at the smallest
-        radius wins. Raises :class:`NoPathError` when no word reaches it."""
+        [r_min, radius_max].
+
+        Per word, L(r) is scanned on a log grid (plus the radii where the word
+        starts or stops existing), and every grid interval where the word exists
+        and L - length changes sign is a candidate; an interval across which an
+        arc wraps (L jumps by about 2 pi r) is re-scanned finer, and only
+        continuous sign changes are solved (Brent). Candidates are tried by
+        increasing radius across words, so the word reaching the length at the
+        smallest radius (least deviation) wins. Raises :class:`NoPathError` when
+        no word reaches it (the coordinator then adds a waypoint).
+        """
         s, g = as_pose2d(start, "start"), as_pose2d(goal, "goal")
         target = check_positive("length", length)
         rtol = check_positive("rtol", rtol)
         lo, hi = limits.r_min, limits.radius_max
+        gg = _Goal(s, g)
         grid = np.geomspace(lo, hi, self.grid_points) if hi > lo else np.array([lo])
-        best = None
+        cands = []
         for word in self.words:
-            r = self._lengthen_word(s, g, word, grid, target, rtol)
-            if r is not None and (best is None or r < best[1]):
-                best = (word, r)
+            radii = np.union1d(grid, _existence_bounds(gg, word, lo, hi))
+            cands += [(a, b, c, word) for a, b, c in _intervals(gg, word, radii, target)]
+        cands.sort()
+        best = None
+        for a, b, continuous, word in cands:
+            if best is not None and a >= best[0]:
+                break
+            if continuous:
+                r = _solve(gg, word, a, b, target, rtol)
+            else:
+                sub = np.geomspace(a, b, self.refine_points)
+                r = next((x for sa, sb, c in _intervals(gg, word, sub, target) if c
+                          for x in [_solve(gg, word, sa, sb, target, rtol)] if x is not None),
+                         None)
+            if r is not None and (best is None or r < best[0]):
+                best = (r, word)
         if best is None:
             raise NoPathError(f"no CSC word reaches length {target:.6g} with radius in "
                               f"[{lo:.6g}, {hi:.6g}]")
-        p = path(s, g, best[0], radius=best[1])
-        if abs(p.length - target) > rtol * target:  # guarded by _lengthen_word
-            raise NoPathError(f"length {target:.6g} missed: {p.length:.6g}")
-        return p
+        return path(s, g, best[1], radius=best[0])
 
-    def _lengthen_word(self, s, g, word, grid, target, rtol) -> float | None:
-        """Smallest radius on ``grid``'s range where ``word`` has length ``target``."""
-        fn = _WORD_FN[word]
-        gg = _Goal(s, g)
 
-        def f(r: float) -> float:
-            segs = fn(gg, r, r)
-            if segs is None:
-                raise _Missing
-            return _seg_length(word, segs, r, r) - target
+def _intervals(gg: _Goal, word: str, radii: np.ndarray, target: float):
+    """``(a, b, continuous)`` for the intervals of ``radii`` where ``word`` exists at
+    both ends and L - target changes sign (or vanishes); ``continuous`` is False
+    when an arc wraps inside (an arc angle moves by more than pi), i.e. L jumps."""
+    L, a0, a1 = _word_lengths(gg, word, radii)
+    ok = np.isfinite(L)
+    f = np.where(ok, L - target, 1.0)
+    hit = ok[:-1] & ok[1:] & (f[:-1] * f[1:] <= 0.0)
+    cont = (np.abs(np.diff(a0)) < math.pi) & (np.abs(np.diff(a1)) < math.pi)
+    return [(float(radii[i]), float(radii[i + 1]), bool(cont[i])) for i in np.flatnonzero(hit)]
 
-        def solve(a: float, b: float) -> float | None:
-            try:
-                fa, fb = f(a), f(b)
-                if fa == 0.0:
-                    return a
-                if fb == 0.0:
-                    return b
-                if fa * fb > 0.0:
-                    return None
-                r = brentq(f, a, b, xtol=1e-15 * b, rtol=4 * np.finfo(float).eps, maxiter=200)
-                return r if abs(f(r)) <= rtol * target else None
-            except _Missing:
-                return None
 
-        radii = self._existence_grid(s, g, word, grid)
-        for a, b, continuous in self._intervals(s, g, word, radii, target):
-            if continuous:
-                r = solve(a, b)
-                if r is not None:
-                    return r
-                continue
-            sub = np.geomspace(a, b, self.refine_points)
-            for sa, sb, c in self._intervals(s, g, word, sub, target):
-                r = solve(sa, sb) if c else None
-                if r is not None:
-                    return r
+def _solve(gg: _Goal, word: str, a: float, b: float, target: float,
+           rtol: float) -> float | None:
+    """Radius in [a, b] where ``word`` has length ``target`` (Brent), or None when
+    the bracket holds no root (the word vanishes inside, or L jumps)."""
+    fn = _WORD_FN[word]
+
+    def f(r: float) -> float:
+        segs = fn(gg, r, r)
+        if segs is None:
+            raise _Missing
+        return _seg_length(word, segs, r, r) - target
+
+    try:
+        fa, fb = f(a), f(b)
+        if fa == 0.0 or fb == 0.0:
+            return a if fa == 0.0 else b
+        if fa * fb > 0.0:
+            return None
+        r = brentq(f, a, b, xtol=1e-15 * b, rtol=1e-15, maxiter=200)
+        return r if abs(f(r)) <= rtol * target else None
+    except _Missing:
         return None
-
-    @staticmethod
-    def _existence_grid(s, g, word, grid) -> np.ndarray:
-        """``grid`` plus, where the word starts or stops existing between two grid
-        points, the boundary radius (bisection, 60 steps) on the existing side."""
-        if grid.size < 2:
-            return grid
-        L, _, _ = word_lengths(s, g, word, grid)
-        ok = np.isfinite(L)
-        extra = []
-        fn, gg = _WORD_FN[word], _Goal(s, g)
-        for i in np.flatnonzero(ok[:-1] != ok[1:]):
-            a, b = (grid[i], grid[i + 1]) if ok[i] else (grid[i + 1], grid[i])
-            for _ in range(60):  # a exists, b does not
-                m = 0.5 * (a + b)
-                if fn(gg, m, m) is None:
-                    b = m
-                else:
-                    a = m
-            extra.append(a)
-        return np.sort(np.concatenate([grid, extra])) if extra else grid
-
-    @staticmethod
-    def _intervals(s, g, word, radii, target):
-        """(a, b, continuous) for grid intervals where the word exists at both
-        ends and L - target changes sign (or vanishes); ``continuous`` is False
-        when an arc wraps inside (|delta angle| > pi), i.e. L jumps."""
-        L, a0, a1 = word_lengths(s, g, word, radii)
-        ok = np.isfinite(L)
-        f = np.where(ok, L - target, np.nan)
-        both = ok[:-1] & ok[1:]
-        with np.errstate(invalid="ignore"):
-            sign_change = both & (f[:-1] * f[1:] <= 0.0)
-        cont = (np.abs(np.diff(a0)) < math.pi) & (np.abs(np.diff(a1)) < math.pi)
-        for i in np.flatnonzero(sign_change):
-            yield float(radii[i]), float(radii[i + 1]), bool(cont[i])
 
 
 class _Missing(Exception):

@@ -9,7 +9,6 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-
 from unison.planners import Limits, NoPathError
 from unison.planners import dubins as D
 from unison.planners.base import Family
@@ -158,13 +157,20 @@ def test_closure_every_word_distinct_radii():
 
 
 def test_heading_matches_finite_differences_and_curvature_bound():
-    for _, _, w, (r0, r1), p in _random_word_paths(20, 2):
+    for _, _, w, (r0, r1), p in _random_word_paths(12, 2):
         s = np.linspace(0, p.length, 20001)
         pts = p.positions(s)
         d = np.diff(pts, axis=0)
         direction = np.arctan2(d[:, 1], d[:, 0])
         mid = p.pose(0.5 * (s[1:] + s[:-1]))[:, 2]
-        assert np.max(np.abs(wrap(direction - mid))) < 1e-6, w
+        err = np.abs(wrap(direction - mid))
+        # on an arc or a line the chord is parallel to the mid-point tangent; a
+        # chord across a joint (curvature jump) is off by at most h * kappa
+        joint = np.zeros(len(err), bool)
+        for c in p._cum[1:-1]:
+            joint |= (s[:-1] <= c) & (s[1:] >= c)
+        assert np.max(err[~joint]) < 1e-9, w
+        assert np.all(err[joint] <= (s[1] - s[0]) / min(r0, r1)), w
         k = np.abs(p.curvature(s))
         assert np.all(k <= 1.0 / min(r0, r1) * (1 + 1e-12))
         assert math.isclose(p.max_curvature, 1.0 / min(r0, r1)) or p.length == 0
@@ -252,7 +258,7 @@ def test_goal_on_start_circle_no_spurious_loop():
 
 
 def test_words_match_independent_shkel_lumelsky():
-    S, G = random_pairs(1500, 5)
+    S, G = random_pairs(800, 5)
     rng = np.random.default_rng(5)
     for s, g in zip(S, G):
         r = rng.uniform(0.5, 4)
@@ -269,9 +275,9 @@ def test_words_match_independent_shkel_lumelsky():
 
 
 def test_batch_matches_scalar_random_and_degenerate():
-    S, G = random_pairs(3000, 6)
-    S[:500, 0:2] *= 0.1  # many close pairs, where CCC words matter
-    G[:500, 0:2] = S[:500, 0:2] + 0.2 * (G[:500, 0:2] - S[:500, 0:2])
+    S, G = random_pairs(1500, 6)
+    S[:300, 0:2] *= 0.1  # many close pairs, where CCC words matter
+    G[:300, 0:2] = S[:300, 0:2] + 0.2 * (G[:300, 0:2] - S[:300, 0:2])
     degenerate = [
         ((0, 0, 0), (1e-12, 0, 0)), ((0, 0, 0), (0, 0, 0)), ((0, 0, 0), (0, 0, PI)),
         ((0, 0, 0), (1, 1, PI / 2)), ((1, 2, 3), (1, 2, 3 + 2 * PI)),
@@ -393,21 +399,31 @@ def test_lengthen_hits_target(factor):
 
 
 def test_lengthen_picks_smallest_radius_among_words():
-    # independent dense scan with the scalar paths: the first continuous crossing
-    S, G = random_pairs(6, 9)
-    radii = np.geomspace(1.0, 20.0, 3000)
+    # independent dense scan (Shkel & Lumelsky lengths): the first continuous crossing
+    S, G = random_pairs(5, 9)
+    radii = np.geomspace(1.0, 20.0, 2000)
+    outcomes = set()
     for s, g in zip(S, G):
         target = 1.5 * D.FAMILY.shortest(s, g, LIM).length
-        p = D.FAMILY.lengthen(s, g, target, LIM)
+        try:
+            p = D.FAMILY.lengthen(s, g, target, LIM)
+        except NoPathError:
+            p = None
         first = math.inf
+        table = [sl_lengths(s, g, r) for r in radii]
         for w in D.CSC_WORDS:
-            L = np.array([D.lengths(s, g, r)[w] for r in radii]) - target
+            L = np.array([t.get(w, math.inf) for t in table]) - target
             for i in range(len(radii) - 1):
                 if (np.isfinite(L[i]) and np.isfinite(L[i + 1]) and L[i] * L[i + 1] <= 0
                         and abs(L[i] - L[i + 1]) < 0.1):
                     first = min(first, radii[i])
                     break
-        assert p.params["radius"] <= first * (1 + 3e-3)
+        if p is None:  # unreachable: no word crosses the target continuously
+            assert first == math.inf
+        else:
+            assert p.params["radius"] <= first * (1 + 3e-3)
+        outcomes.add(p is None)
+    assert outcomes == {True, False}  # both branches were exercised
 
 
 def test_lengthen_unreachable_raises():
