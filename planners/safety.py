@@ -102,7 +102,12 @@ def _golden(f, lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     c = b - _INV_PHI * (b - a)
     d = a + _INV_PHI * (b - a)
     fc, fd = f(c), f(d)
-    for _ in range(_GOLDEN_ITERS):
+    # every bracket shrinks by the same factor: stop at ~1e-10 of the largest |s|
+    width = float(np.max(b - a, initial=0.0))
+    tol = 1e-10 * (1.0 + float(np.max(np.abs(b), initial=0.0)))
+    n_iter = 0 if width <= tol else min(_GOLDEN_ITERS,
+                                        math.ceil(math.log(tol / width) / math.log(_INV_PHI)))
+    for _ in range(n_iter):
         left = fc < fd
         b = np.where(left, d, b)
         a = np.where(left, a, c)
@@ -124,6 +129,21 @@ def _local_minima(v: np.ndarray) -> np.ndarray:
     left = np.concatenate([[True], v[1:] <= v[:-1]])
     right = np.concatenate([v[:-1] <= v[1:], [True]])
     return np.flatnonzero(left & right)
+
+
+def _basins(k: np.ndarray, v: np.ndarray, limit: int = _MAX_CANDIDATES) -> np.ndarray:
+    """One candidate per run of nearby indices in ``k`` (sorted): the lowest of ``v``.
+
+    A plateau or a rounding-noise sawtooth makes every sample a local minimum;
+    they all belong to one basin, which one refinement settles."""
+    if k.size <= 1:
+        return k
+    cut = np.flatnonzero(np.diff(k) > 2) + 1
+    groups = np.split(k, cut)
+    reps = np.array([g[np.argmin(v[g])] for g in groups[:4 * limit]])
+    if reps.size > limit:
+        reps = np.sort(reps[np.argsort(v[reps])[:limit]])
+    return reps
 
 
 def _newton_closest(a: Path, b: Path, sa: np.ndarray, sb: np.ndarray, radius: float):
@@ -164,22 +184,46 @@ def _newton_closest(a: Path, b: Path, sa: np.ndarray, sb: np.ndarray, radius: fl
         scale = np.where(norm > r, r / np.maximum(norm, 1e-300), 1.0)
         na = np.clip(sa + scale * da, 0.0, La)
         nb = np.clip(sb + scale * db, 0.0, Lb)
+        # predicted decrease of F; ~0 at a minimum, and along a valley of equal
+        # distance (parallel pieces) where no step gains anything
+        pred = -(ga * (na - sa) + gb * (nb - sb))
+        done = pred <= 1e-14 * F + 1e-300
         Fn = 0.5 * np.sum((a.positions(na) - b.positions(nb)) ** 2, axis=1)
-        ok = act & (Fn <= F)
-        moved = np.hypot(na - sa, nb - sb)
+        ok = act & ~done & (Fn < F)
         sa, sb, F = np.where(ok, na, sa), np.where(ok, nb, sb), np.where(ok, Fn, F)
-        # a converged Newton step is tiny: stop that candidate instead of iterating on
-        r = np.where(ok, np.where(moved < 1e-13 * (1 + La + Lb), 0.0,
-                                  np.minimum(2.0 * r, radius)), 0.25 * r)
+        r = np.where(done, 0.0, np.where(ok, np.minimum(2.0 * r, radius), 0.25 * r))
     return np.sqrt(2.0 * F), sa, sb
 
 
+class _Samples:
+    """Per-path grid samples and KD-trees, computed once and shared by all pairs."""
+
+    def __init__(self, paths: Sequence[Path], step: float):
+        self.paths, self.step = paths, step
+        self._s: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+        self._tree: dict[int, cKDTree] = {}
+
+    def samples(self, i: int) -> tuple[np.ndarray, np.ndarray]:
+        if i not in self._s:
+            s = _grid(self.paths[i].length, self.step)
+            self._s[i] = (s, self.paths[i].positions(s))
+        return self._s[i]
+
+    def tree(self, i: int) -> cKDTree:
+        if i not in self._tree:
+            self._tree[i] = cKDTree(self.samples(i)[1])
+        return self._tree[i]
+
+    def nn_profile(self, i: int, j: int):
+        """Samples of path i, and for each its nearest sample of path j and that
+        distance."""
+        sa, pa = self.samples(i)
+        q, k = self.tree(j).query(pa)
+        return sa, self.samples(j)[0], q, k
+
+
 def _nn_profile(a: Path, b: Path, step: float):
-    """Samples of a, and for each its nearest sample of b and that distance."""
-    sa, sb = _grid(a.length, step), _grid(b.length, step)
-    pa, pb = a.positions(sa), b.positions(sb)
-    q, j = cKDTree(pb).query(pa)
-    return sa, sb, q, j
+    return _Samples((a, b), step).nn_profile(0, 1)
 
 
 def _closest_approaches(a: Path, b: Path, step: float, upto: float):
@@ -187,9 +231,7 @@ def _closest_approaches(a: Path, b: Path, step: float, upto: float):
     value is below ``upto``: arrays (d, s_a, s_b), deduplicated, sorted by s_a."""
     sa, sb, q, j = _nn_profile(a, b, step)
     k = _local_minima(q)
-    k = k[q[k] <= upto]
-    if k.size > _MAX_CANDIDATES:
-        k = k[np.argsort(q[k])[:_MAX_CANDIDATES]]
+    k = _basins(k[q[k] <= upto], q)
     if k.size == 0:
         return np.empty(0), np.empty(0), np.empty(0)
     d, xa, xb = _newton_closest(a, b, sa[k], sb[j[k]], step)
@@ -235,9 +277,7 @@ def _min_sep(a: Path, b: Path, va: float, vb: float, dt: float) -> tuple[float, 
     d = np.linalg.norm(a.positions(va * t) - b.positions(vb * t), axis=1)
     # Lipschitz constant va + vb: no dip can hide more than (va + vb) dt below a sample
     k = _local_minima(d)
-    k = k[d[k] - (va + vb) * dt <= d.min()]
-    if k.size > _MAX_CANDIDATES:
-        k = k[np.argsort(d[k])[:_MAX_CANDIDATES]]
+    k = _basins(k[d[k] - (va + vb) * dt <= d.min()], d)
     lo, hi = t[np.maximum(k - 1, 0)], t[np.minimum(k + 1, t.size - 1)]
 
     def f(x):
@@ -271,13 +311,11 @@ def min_distance(path_a: Path, path_b: Path,
     return _min_distance(a, b, step)
 
 
-def _min_distance(a: Path, b: Path, step: float) -> tuple[float, float, float]:
-    sa, sb, q, j = _nn_profile(a, b, step)
+def _min_distance(a: Path, b: Path, step: float, profile=None) -> tuple[float, float, float]:
+    sa, sb, q, j = _nn_profile(a, b, step) if profile is None else profile
     # every point lies within step/2 of a sample on each path
     k = _local_minima(q)
-    k = k[q[k] - step <= q.min()]
-    if k.size > _MAX_CANDIDATES:
-        k = k[np.argsort(q[k])[:_MAX_CANDIDATES]]
+    k = _basins(k[q[k] - step <= q.min()], q)
     d, xa, xb = _newton_closest(a, b, sa[k], sb[j[k]], step)
     m = int(np.argmin(d))
     return float(d[m]), float(xa[m]), float(xb[m])
@@ -322,9 +360,7 @@ def _refine_threat(path: Path, threat, radius: float, s: np.ndarray,
                    d: np.ndarray) -> tuple[float, float]:
     h = s[1] - s[0] if s.size > 1 else 0.0
     k = _local_minima(d)
-    k = k[d[k] - h <= d.min()]  # 1-Lipschitz: nothing lower hides elsewhere
-    if k.size > _MAX_CANDIDATES:
-        k = k[np.argsort(d[k])[:_MAX_CANDIDATES]]
+    k = _basins(k[d[k] - h <= d.min()], d)  # 1-Lipschitz: nothing lower hides elsewhere
     lo, hi = s[np.maximum(k - 1, 0)], s[np.minimum(k + 1, s.size - 1)]
     x, fx = _golden(lambda x: threat.distance(path.positions(x)) - radius, lo, hi)
     m = int(np.argmin(fx))
@@ -506,6 +542,7 @@ def check(paths: Sequence[Path], radii: Any, threats: Sequence = (), known_only:
     n_pruned = n * (n - 1) // 2 - int(I.size)
 
     pairs: list[PairReport] = []
+    samples = _Samples(ps, step)
     chunk = max(1, 2_000_000 // max(P.shape[1], 1))
     for c in range(0, I.size, chunk):
         a_idx, b_idx = I[c: c + chunk], J[c: c + chunk]
@@ -515,7 +552,7 @@ def check(paths: Sequence[Path], radii: Any, threats: Sequence = (), known_only:
             if D.shape[1] > 1 else D[:, 0]
         for k in range(a_idx.size):
             pairs.append(_pair_report(ps, int(a_idx[k]), int(b_idx[k]), R, v, t, D[k],
-                                      float(lb[k]), step, dt))
+                                      float(lb[k]), step, dt, samples))
 
     # -- threats: whole-path box against the threat's box, then the grid
     treps: list[ThreatReport] = []
@@ -542,12 +579,13 @@ def check(paths: Sequence[Path], radii: Any, threats: Sequence = (), known_only:
 
 
 def _pair_report(ps, i: int, j: int, R, v, t, D, lb: float, step: float,
-                 dt: float) -> PairReport:
+                 dt: float, samples: _Samples) -> PairReport:
     a, b = ps[i], ps[j]
     req = float(R[i] + R[j])
-    sa, sb, q, jj = _nn_profile(a, b, step)
+    prof = samples.nn_profile(i, j)
+    q = prof[2]
     if q.min() - step < req:
-        gmin = _min_distance(a, b, step)[0]
+        gmin = _min_distance(a, b, step, prof)[0]
     else:
         gmin = float(q.min())
     if lb < req:
