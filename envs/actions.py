@@ -84,8 +84,8 @@ class ActionCodec:
     """
 
     def __init__(self, family: Family, limits: Limits, dim: int, *,
-                 dead_zone: float = 0.1, waypoint_scale: float = 1.0,
-                 vertical_scale: float = 0.5):
+                 dead_zone: float = 0.1, waypoint_scale: float = 1.5,
+                 vertical_scale: float = 1.0):
         self.family = family
         self.limits = limits
         self.dim = int(dim)

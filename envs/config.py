@@ -75,7 +75,7 @@ class EnvConfig:
     scenario: Any = None
     initial_plan: str = "planner"
     dt: float = 0.1
-    max_steps: int = 1000
+    max_steps: int = 500
     terminate_on_collision: bool = False
     action_mode: str = "continuous"
     waypoint_dead_zone: float = 0.1
