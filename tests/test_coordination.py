@@ -104,7 +104,8 @@ def test_threat_avoided_on_the_smaller_triangle_side():
     u = sc.uavs[0]
     left = waypoint_pose(u.start, u.target, 6.0 + 1.5, 2)
     right = waypoint_pose(u.start, u.target, par["waypoint_offset"], 2)
-    assert triangle_area(u.start, right, u.target) < triangle_area(u.start, left, u.target)
+    a, b = list(u.start)[:2], list(u.target)[:2]
+    assert triangle_area(a, right[:2], b) < triangle_area(a, left[:2], b)
     # the waypoint itself is at least one safety radius clear of the wall
     wx, wy = par["waypoint"][:2]
     assert -2.0 - wy >= 1.5 - 1e-12 and 15.0 <= wx <= 25.0
@@ -227,7 +228,9 @@ def _sweep(family: str, dim: int, seeds, n_uavs: int = 5, **gen):
         p = plan(sc, family)
         assert all(np.isfinite(p.lengths)) or not p.ok
         if p.ok:
-            v = verify_plan(p, sc)
+            # the Dubins airplane flies its own constant climb angle from end to end,
+            # ignoring the poses' climbs (planners/airplane.py docstring)
+            v = verify_plan(p, sc, check_climb=family != "airplane")
             if not v.ok:
                 bad.append((seed, str(v)))
             ok += 1

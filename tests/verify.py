@@ -77,7 +77,7 @@ def _refine_min(fun, t: np.ndarray, k: int) -> float:
     return best
 
 
-def _check_path(i, p, uav, dim, n, fails, figs):
+def _check_path(i, p, uav, dim, n, fails, figs, check_climb=True):
     L = p.length
     s = np.linspace(0.0, L, n)
     pose = p.pose(s)
@@ -88,7 +88,8 @@ def _check_path(i, p, uav, dim, n, fails, figs):
     # endpoints
     for name, q, want in (("start", pose[0], start), ("target", pose[-1], target)):
         e_pos = float(np.linalg.norm(q[:dim] - want[:dim]))
-        e_ang = float(np.max(_angle_diff(q[dim:], want[dim:])))
+        ang = slice(dim, None) if check_climb else slice(dim, dim + 1)
+        e_ang = float(np.max(_angle_diff(q[ang], want[ang])))
         if e_pos > 1e-6 * scale or e_ang > 1e-6:
             fails.append(f"UAV {i}: {name} off by {e_pos:.3g} (position), {e_ang:.3g} (angle)")
     # arc-length parametrization: a polyline through points of a curve is never
@@ -110,7 +111,10 @@ def _check_path(i, p, uav, dim, n, fails, figs):
                                 np.cos(mid[:, 4]) * np.sin(mid[:, 3]), np.sin(mid[:, 4])])
         u = d / np.maximum(seg, 1e-300)[:, None]
         tan_err = np.arccos(np.clip(np.sum(u * tang, axis=1), -1, 1))[ok]
-    if tan_err.size and float(tan_err.max()) > 1e-3:
+    # at a curvature jump the chord turns away from the mid-sample tangent by up
+    # to about kappa h / 8; a wrong heading is off by far more than kappa h
+    h = L / (n - 1)
+    if tan_err.size and float(tan_err.max()) > uav.limits.kappa_max * h + 1e-9:
         fails.append(f"UAV {i}: heading differs from the tangent by {tan_err.max():.3g} rad")
     # flyable
     lim = uav.limits
@@ -166,8 +170,12 @@ def _check_path(i, p, uav, dim, n, fails, figs):
 
 
 def verify_plan(plan, scenario, *, rtol: float = 1e-9, n: int = 4001,
-                sep_tol: float = 1e-6) -> Verdict:
-    """Check ``plan`` against ``scenario``; returns a :class:`Verdict`."""
+                sep_tol: float = 1e-6, check_climb: bool = True) -> Verdict:
+    """Check ``plan`` against ``scenario``; returns a :class:`Verdict`.
+
+    ``check_climb=False`` leaves the endpoint flight-path angles out of the
+    endpoint test, for a family that documents it flies its own constant climb
+    angle (the Dubins airplane)."""
     fails: list[str] = []
     figs: dict = {}
     uavs = scenario.uavs
@@ -191,7 +199,7 @@ def verify_plan(plan, scenario, *, rtol: float = 1e-9, n: int = 4001,
         if p.dim != dim:
             fails.append(f"UAV {i}: path is {p.dim}D in a {dim}D scenario")
             continue
-        _check_path(i, p, u, dim, max(n, int(p.length / 0.01) + 1), fails, figs)
+        _check_path(i, p, u, dim, max(n, int(p.length / 0.01) + 1), fails, figs, check_climb)
     # separation at equal time, on a common time grid
     nt = max(n, int(T * speeds.max() / 0.01) + 1)
     t = np.linspace(0.0, T, nt)
