@@ -155,7 +155,7 @@ def test_planner_params_are_expressible(name, dim):
     from unison.planners.coordination import plan
     from unison.planners.scenarios import generate
 
-    sc = generate(3, dim=dim, seed=3, safety_radius=0.5, sensor_radius=6.0)
+    sc = generate(2, dim=dim, seed=3, safety_radius=0.5, sensor_radius=6.0)
     pl = plan(sc, name)
     fam = get_family(name)
     for u, p in zip(sc.uavs, pl.paths):

@@ -1,0 +1,167 @@
+"""The simulator core against closed forms: straight lines and circular arcs flown
+at constant speed, exact arrival times, separation and intrusion by hand."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from unison.envs.world import World, pair_distances
+from unison.planners.base import Path
+from unison.planners.scenario import Circle
+
+
+class Line(Path):
+    """Straight path from (x0, y0) with heading th and length L (closed form)."""
+
+    def __init__(self, x0, y0, th, length):
+        self.x0, self.y0, self.th, self._L = x0, y0, th, float(length)
+        self.params, self.kind, self.dim = {}, "line", 2
+
+    @property
+    def length(self):
+        return self._L
+
+    def _pose(self, s):
+        return np.column_stack([self.x0 + s * math.cos(self.th), self.y0 + s * math.sin(self.th),
+                                np.full_like(s, self.th)])
+
+    def _curvature(self, s):
+        return np.zeros_like(s)
+
+
+class Arc(Path):
+    """Left circular arc of radius r from the origin heading +x (closed form)."""
+
+    def __init__(self, r, length):
+        self.r, self._L = r, float(length)
+        self.params, self.kind, self.dim = {}, "arc", 2
+
+    @property
+    def length(self):
+        return self._L
+
+    def _pose(self, s):
+        a = s / self.r
+        return np.column_stack([self.r * np.sin(a), self.r * (1 - np.cos(a)), a])
+
+    def _curvature(self, s):
+        return np.full_like(s, 1.0 / self.r)
+
+
+def test_pair_distances_hand_case():
+    d = pair_distances(np.array([[0.0, 0.0], [3.0, 4.0], [0.0, 1.0]]))
+    assert d[0, 1] == 5.0 and d[1, 0] == 5.0 and d[0, 2] == 1.0
+    assert d[1, 2] == pytest.approx(math.hypot(3, 3))
+    assert np.all(np.isinf(np.diag(d)))
+
+
+def test_kinematics_follow_the_closed_form_and_arrive_exactly():
+    dt, v = 0.1, 2.0
+    w = World(2, dt, 100, [v, 1.0], [0.1, 0.1], [1.0, 1.0])
+    arc = Arc(3.0, 5.05)  # 5.05 / (2 * 0.1) = 25.25 steps: arrives inside step 26
+    w.set_path(0, arc, 0)
+    w.set_path(1, Line(0.0, 50.0, 0.0, 7.0), 0)  # 70 steps exactly
+    w.start()
+    arrivals = {}
+    for k in range(1, 80):
+        win, j, _ = w.step()
+        s = min(v * dt * k, 5.05)
+        a = s / 3.0
+        assert w.pose[k, 0] == pytest.approx([3 * math.sin(a), 3 * (1 - math.cos(a)), a],
+                                             abs=1e-12)
+        for i in np.nonzero(win.arrived[j])[0]:
+            arrivals[int(i)] = (k, w.arrival_time[i])
+    assert arrivals[0][0] == 26 and arrivals[0][1] == pytest.approx(5.05 / v, abs=1e-15)
+    assert arrivals[1][0] == 70 and arrivals[1][1] == pytest.approx(7.0, abs=1e-15)
+
+
+def test_replan_mid_flight_keeps_time_exact():
+    dt = 0.25
+    w = World(2, dt, 200, [1.0], [0.1], [1.0])
+    w.set_path(0, Line(0.0, 0.0, 0.0, 100.0), 0)
+    w.start()
+    for _ in range(10):
+        w.step()
+    x, y, th = w.current_pose(0)
+    assert (x, y) == pytest.approx((2.5, 0.0))
+    w.set_path(0, Line(x, y, math.pi / 2, 3.3))  # 13.2 steps -> arrives in step 10 + 14
+    for _ in range(20):
+        win, j, _ = w.step()
+        if win.arrived[j, 0]:
+            break
+    assert w.k == 24 and w.arrival_time[0] == pytest.approx(2.5 + 3.3, abs=1e-14)
+    assert w.pose[w.k, 0, :2] == pytest.approx([2.5, 3.3], abs=1e-12)
+
+
+def test_lost_separation_by_hand():
+    """Two UAVs on crossing lines through the origin, R = 0.5 each: separation is
+    lost while |p0 - p1| = sqrt(2) |5 - t| < 1, i.e. t in (5 - 1/sqrt 2, 5 + 1/sqrt 2)."""
+    dt = 0.1
+    w = World(2, dt, 150, [1.0, 1.0], [0.5, 0.5], [2.0, 2.0])
+    w.set_path(0, Line(-5.0, 0.0, 0.0, 10.0), 0)
+    w.set_path(1, Line(0.0, -5.0, math.pi / 2, 10.0), 0)
+    w.start()
+    lost_steps = []
+    for k in range(1, 100):
+        win, j, _ = w.step()
+        if win.lost_any[j, 0]:
+            assert win.lost_any[j, 1] and win.pairs_lost[j] == 1
+            lost_steps.append(k)
+        assert win.min_distance[j] == pytest.approx(math.sqrt(2) * abs(5 - k * dt), abs=1e-12)
+    ts = np.array(lost_steps) * dt
+    expect = [k for k in range(1, 100) if math.sqrt(2) * abs(5 - k * dt) < 1.0]
+    assert lost_steps == expect and ts.min() > 5 - 1 / math.sqrt(2)
+
+
+def test_intrusion_and_popup_reveal_by_hand():
+    """A line along y = 0 past a circle threat at (10, 1.5) of radius 1: the safety
+    circle (R = 0.6) meets it while hypot(x - 10, 1.5) < 1.6; a sensor of 3 sees it
+    while hypot(x - 10, 1.5) - 1 <= 3."""
+    dt = 0.05
+    th = Circle((10.0, 1.5), 1.0, known=False)
+    w = World(2, dt, 500, [1.0], [0.6], [3.0], [th])
+    w.set_path(0, Line(0.0, 0.0, 0.0, 20.0), 0)
+    w.start()
+    assert not w.visible[0]
+    revealed_at, intr = None, []
+    for k in range(1, 400):
+        win, j, rev = w.step()
+        x = k * dt
+        if rev is not None:
+            revealed_at = k
+        if win.intruding[j, 0]:
+            intr.append(k)
+        assert win.intruding[j, 0] == (math.hypot(x - 10, 1.5) < 1.6)
+    first_seen = next(k for k in range(1, 400) if math.hypot(k * dt - 10, 1.5) - 1 <= 3)
+    assert revealed_at == first_seen and w.visible[0]
+    assert intr
+
+
+def test_window_matches_step_by_step():
+    """The whole-horizon window (used for the planner's reference) equals the
+    rows that step-by-step windows report."""
+    dt = 0.1
+    th = Circle((5.0, 0.4), 0.3)
+    paths = [Line(0.0, 0.0, 0.0, 9.0), Line(0.0, 0.8, 0.0, 11.0), Arc(2.0, 6.0)]
+
+    def make():
+        w = World(2, dt, 130, [1.0, 1.0, 1.0], [0.5, 0.5, 0.5], [2.0] * 3, [th])
+        for i, p in enumerate(paths):
+            w.set_path(i, p, 0)
+        w.start()
+        return w
+
+    full = make().window(1, 130)
+    w = make()
+    for k in range(1, 131):
+        win, j, _ = w.step()
+        r = k - 1
+        assert np.array_equal(win.lost_any[j], full.lost_any[r])
+        assert np.array_equal(win.intruding[j], full.intruding[r])
+        assert np.array_equal(win.arrived[j], full.arrived[r])
+        assert win.min_distance[j] == full.min_distance[r]
+    with pytest.raises(ValueError, match="horizon"):
+        w.step()
