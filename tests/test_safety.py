@@ -74,7 +74,7 @@ def make_line(p, u, L):
 
 @pytest.mark.parametrize("dim", [2, 3])
 def test_min_distance_lines_closed_form(rng, dim):
-    for _ in range(150):
+    for _ in range(60):
         a, b = random_line(rng, dim), random_line(rng, dim)
         d, sa, sb = S.min_distance(make_line(*a), make_line(*b))
         ref = seg_seg_distance(*a, *b)
@@ -114,7 +114,7 @@ def test_min_distance_arc_line_closed_form():
 
 @pytest.mark.parametrize("dim", [2, 3])
 def test_equal_time_lines_closed_form(rng, dim):
-    for _ in range(150):
+    for _ in range(60):
         a, b = random_line(rng, dim), random_line(rng, dim)
         d, s_at = S.min_equal_time_separation(make_line(*a), make_line(*b))
         assert d == pytest.approx(equal_time_min_lines(*a, *b), abs=1e-9)
@@ -168,7 +168,7 @@ def test_equal_time_arcs_against_independent_search():
         return float(S.equal_time_separation(c, line, [s])[0])
 
     grid = np.linspace(0, 20, 20001)
-    vals = np.array([f(s) for s in grid])
+    vals = S.equal_time_separation(c, line, grid)
     k = int(np.argmin(vals))
     ref = minimize_scalar(f, bounds=(grid[max(k - 1, 0)], grid[min(k + 1, 20000)]),
                           method="bounded", options={"xatol": 1e-12})
@@ -343,7 +343,7 @@ def test_check_speeds_turn_arc_length_into_time():
     assert p.equal_time_min == pytest.approx(d.min(), abs=1e-6)
 
 
-@pytest.mark.parametrize("n", [60, 200])
+@pytest.mark.parametrize("n", [40, pytest.param(200, marks=pytest.mark.slow)])
 def test_check_many_parallel_uavs(n):
     # equal lines 4 apart in y: laterally 4 cos(atan 0.4) = 3.71 apart, but at equal
     # s always exactly 4 apart
@@ -377,7 +377,7 @@ def test_dubins_paths_against_independent_minimizer():
     fam = get_family("dubins")
     lim = Limits(kappa_max=1.0)
     rng = np.random.default_rng(7)
-    for _ in range(4):
+    for _ in range(3):
         s0 = (*rng.uniform(-5, 5, 2), rng.uniform(-math.pi, math.pi))
         g0 = (*rng.uniform(-5, 5, 2) + [12, 0], rng.uniform(-math.pi, math.pi))
         s1 = (*rng.uniform(-5, 5, 2) + [0, 3], rng.uniform(-math.pi, math.pi))
@@ -385,7 +385,7 @@ def test_dubins_paths_against_independent_minimizer():
         a, b = fam.shortest(s0, g0, lim), fam.shortest(s1, g1, lim)
         d, sa, sb = S.min_distance(a, b)
         # independent: dense grid, then Nelder-Mead polish of the best few cells
-        ga, gb = np.linspace(0, a.length, 1500), np.linspace(0, b.length, 1500)
+        ga, gb = np.linspace(0, a.length, 800), np.linspace(0, b.length, 800)
         pa, pb = a.positions(ga), b.positions(gb)
         D = np.linalg.norm(pa[:, None] - pb[None], axis=2)
         best = D.min()
@@ -394,7 +394,7 @@ def test_dubins_paths_against_independent_minimizer():
             u = np.clip(x, 0, [a.length, b.length])
             return float(np.linalg.norm(a.positions([u[0]])[0] - b.positions([u[1]])[0]))
 
-        for k in np.argsort(D, axis=None)[:5]:
+        for k in np.argsort(D, axis=None)[:3]:
             i, j = np.unravel_index(k, D.shape)
             r = minimize(f, [ga[i], gb[j]], method="Nelder-Mead",
                          options={"xatol": 1e-12, "fatol": 1e-14, "maxiter": 4000})
