@@ -13,6 +13,12 @@ r, the height change ``dz`` and the climb limit ``gamma_max``:
 - high: k full helix turns at the start and a turn radius R >= r enlarged (brentq)
   so that ``L2D(R) + 2 pi k R = |dz| / tan g``; ``L = |dz| / sin gamma_max``.
 
+Some close pairs have no horizontal path of exactly ``|dz| / tan g`` among these
+constructions (each extension jumps past it where an arc wraps; OMPL's
+``OwenStateSpace`` fails there too): the path then flies one more full loop and
+climbs below the limit (``params["pre_turn"] == "loop"``), longer than
+``|dz| / sin g`` but flyable; about 0.4 % of random pairs in a 60^3 box, r = 5.
+
 Arcs become :class:`Helix` parts and lines climbing :class:`~.dubins3d.Line3D`
 parts, all at one flight-path angle. As in the literature the climb angles of
 the start and goal poses are ignored: the path starts and ends at its own
@@ -118,7 +124,7 @@ class AirplanePath(PiecewisePath):
     """A Dubins airplane path; ``params``: word, radius, case ("low", "medium",
     "high"), climb (the flight-path angle flown), max_climb (its magnitude),
     climb_limit, length_2d, turns (full helix turns), pre_turn ((turn, angle) of
-    the inserted medium-altitude turn or None)."""
+    the inserted medium-altitude turn, "loop" for the longer fallback, or None)."""
 
 
 # --------------------------------------------------------------------------- horizontal
@@ -143,90 +149,107 @@ def _arc_end(pose, turn: float, r: float, angle: float) -> tuple[float, float, f
             y + turn * r * math.cos(h) - turn * r * math.cos(h1), h1)
 
 
-def _word_2d(a2, b2, word: str, r: float) -> Path | None:
-    try:
-        return dubins.path(a2, b2, word, radius=r)
-    except NoPathError:
-        return None
-
-
 def _shortest_2d(a2, b2, r: float, words) -> Path:
-    best = None
-    for w in words:
-        p = _word_2d(a2, b2, w, r)
-        if p is not None and (best is None or p.length < best.length):
-            best = p
-    if best is None:
+    ls = dubins.lengths(a2, b2, r)
+    w = min(words, key=lambda w: ls[w])
+    if not math.isfinite(ls[w]):
         raise NoPathError(f"no horizontal Dubins path of words {tuple(words)} with radius {r}")
-    return best
+    return dubins.path(a2, b2, w, radius=r)
 
 
-def _bracket_roots(f, lo: float, hi: float, scale: float):
-    """Roots of f on [lo, hi]: scan, then brentq on each sign change, keeping those
-    where f really vanishes (a sign change at a wrap jump is no root)."""
-    xs = np.linspace(lo, hi, _N_SCAN + 1)
-    vs = np.array([f(x) for x in xs])
-    for i in range(_N_SCAN):
+def _bracket_roots(f, xs: np.ndarray, vs: np.ndarray, scale: float):
+    """Roots of f from its values ``vs`` on the grid ``xs``: brentq on each sign
+    change, keeping those where f really vanishes (a sign change at a wrap jump is
+    no root). ``f`` may raise NoPathError where the word ceases to exist."""
+    for i in range(xs.size - 1):
         v0, v1 = vs[i], vs[i + 1]
         if not (np.isfinite(v0) and np.isfinite(v1)) or v0 * v1 > 0.0:
             continue
-        x = xs[i] if v0 == 0.0 else brentq(f, xs[i], xs[i + 1], xtol=1e-15,
-                                           rtol=4 * np.finfo(float).eps, maxiter=200)
-        v = f(x)
+        try:
+            x = xs[i] if v0 == 0.0 else brentq(f, xs[i], xs[i + 1], xtol=1e-15 * xs[i + 1],
+                                               rtol=4 * np.finfo(float).eps, maxiter=200)
+            v = f(x)
+        except NoPathError:
+            continue
         if np.isfinite(v) and abs(v) <= 1e-11 * scale:
             yield x
+
+
+def _len_2d(a2, b2, word: str, r: float) -> float:
+    L = dubins.lengths(a2, b2, r)[word]
+    if not math.isfinite(L):
+        raise NoPathError(f"word {word} does not exist")
+    return L
 
 
 def _pre_turn(a2, b2, r: float, target: float, words, first: str):
     """Medium altitude: a turn of radius r and angle beta, then a Dubins word, of
     horizontal length ``target`` in [L2D, L2D + 2 pi r). Returns (segments, pre_turn,
     word) or None."""
-    sides = (first, "R" if first == "L" else "L")
-    for side in (sides[1], sides[0]):
+    betas = np.linspace(0.0, TWO_PI, _N_SCAN + 1)
+    # The opposite side first: continuing the word's own first turn only slides
+    # along the same path until its arc wraps (a jump, no root).
+    for side in (("R", "L") if first == "L" else ("L", "R")):
         d = _TURN[side]
+        table = [dubins.lengths(_arc_end(a2, d, r, be), b2, r) for be in betas]
         for w in words:
+            vals = np.array([r * be + t[w] - target for be, t in zip(betas, table)])
+
             def h(beta, d=d, w=w):
-                p = _word_2d(_arc_end(a2, d, r, beta), b2, w, r)
-                return math.nan if p is None else r * beta + p.length - target
-            for beta in _bracket_roots(h, 0.0, TWO_PI, target):
-                p = _word_2d(_arc_end(a2, d, r, beta), b2, w, r)
+                return r * beta + _len_2d(_arc_end(a2, d, r, beta), b2, w, r) - target
+
+            for beta in _bracket_roots(h, betas, vals, target):
+                p = dubins.path(_arc_end(a2, d, r, beta), b2, w, radius=r)
                 seg = [(a2[0], a2[1], a2[2], d / r, r * beta)] if beta > 0.0 else []
-                return seg + _segments(p), (side, beta), w
+                return seg + _segments(p), (side, float(beta)), w
     return None
 
 
 def _helix_turns(a2, b2, word: str, r: float, target: float, k: int):
-    """High altitude: k full turns of radius R >= r at the start, then ``word`` at R,
-    of horizontal length ``target``. Returns (segments, R) or None."""
+    """k full turns of radius R >= r at the start, then ``word`` at R, of horizontal
+    length ``target`` (high altitude; k = 0 is plain radius enlargement). Returns
+    (segments, R) or None."""
     def f(R):
-        p = _word_2d(a2, b2, word, R)
-        return math.nan if p is None else p.length + TWO_PI * k * R - target
-    r_hi = max(r, target / (TWO_PI * k))
-    for R in _bracket_roots(f, r, r_hi, target):
-        p = _word_2d(a2, b2, word, R)
-        d = _TURN[word[0]]
-        return [(a2[0], a2[1], a2[2], d / R, TWO_PI * k * R)] + _segments(p), R
+        return _len_2d(a2, b2, word, R) + TWO_PI * k * R - target
+    r_hi = max(r, target / (TWO_PI * k)) if k else max(20.0 * r, target)
+    if r_hi <= r:
+        return None
+    xs = np.geomspace(r, r_hi, _N_SCAN + 1)
+    vs = np.array([dubins.lengths(a2, b2, R)[word] + TWO_PI * k * R - target for R in xs])
+    for R in _bracket_roots(f, xs, vs, target):
+        p = dubins.path(a2, b2, word, radius=R)
+        loop = [(a2[0], a2[1], a2[2], _TURN[word[0]] / R, TWO_PI * k * R)] if k else []
+        return loop + _segments(p), float(R)
     return None
 
 
 def _extend(a2, b2, word: str, r: float, target: float, words, case: str, dz: float,
             gamma_max: float):
-    """Horizontal path of length ``target`` >= the word's: k loops of radius r at the
-    start (back to the start pose), the rest by an inserted turn (:func:`_pre_turn`).
-    Returns (segments, k, pre_turn, word)."""
-    p = _word_2d(a2, b2, word, r) if word else None
-    l2d = p.length if p is not None else 0.0
+    """Horizontal path of length ``target`` >= the word's. First k loops of radius r
+    at the start (back to the start pose) and an inserted turn (:func:`_pre_turn`);
+    failing that, k' helix turns with an enlarged radius (:func:`_helix_turns`, k' = 0
+    being radius enlargement alone). Returns (segments, k, pre_turn, word, radius)."""
+    l2d = _len_2d(a2, b2, word, r) if word else 0.0
     k = max(int(math.floor((target - l2d) / (TWO_PI * r))), 0)
     first = word[0] if word else "L"
-    for kk in (k, k - 1):
-        if kk < 0:
-            continue
+    for kk in sorted({k, max(k - 1, 0)}, reverse=True):
         loop = [(a2[0], a2[1], a2[2], _TURN[first] / r, TWO_PI * kk * r)] if kk else []
         pre = _pre_turn(a2, b2, r, target - TWO_PI * kk * r, words, first)
         if pre is not None:
-            return loop + pre[0], kk, pre[1], pre[2]
-    raise NoPathError(f"no {case}-altitude airplane path climbs dz={dz:.6g} at "
-                      f"{gamma_max:.6g} rad with radius {r:.6g}")
+            return loop + pre[0], kk, pre[1], pre[2], r
+    for kk in sorted({k, max(k - 1, 0), 0}, reverse=True):
+        for w in words:
+            got = _helix_turns(a2, b2, w, r, target, kk)
+            if got is not None:
+                return got[0], kk, None, w, got[1]
+    if not word:
+        raise NoPathError(f"no {case}-altitude airplane path climbs dz={dz:.6g} at "
+                          f"{gamma_max:.6g} rad with radius {r:.6g}")
+    # Some close pairs have no path of exactly this length (every extension above
+    # jumps past it when an arc wraps): fly k + 1 loops instead, a longer path
+    # climbing below the limit. Reported as pre_turn "loop".
+    loop = [(a2[0], a2[1], a2[2], _TURN[first] / r, TWO_PI * (k + 1) * r)]
+    return loop + _segments(dubins.path(a2, b2, word, radius=r)), k + 1, "loop", word, r
 
 
 def _lift(start: Pose3D, segs, climb: float) -> list[Path]:
@@ -271,9 +294,14 @@ def _assemble(start: Pose3D, goal: Pose3D, base: Path, r: float, gamma_max: floa
         else:
             case = "medium"
         if got is None:
-            segs, k, pre, w = _extend(a2, b2, word, r, need, words, case, dz, gamma_max)
-            params.update(turns=k, pre_turn=pre, word=w)
+            segs, k, pre, w, rr = _extend(a2, b2, word, r, need, words, case, dz, gamma_max)
+            params.update(turns=k, pre_turn=pre, word=w, radius=rr)
         params["length_2d"] = need
+    if case != "low":
+        # Exact cases fly gamma_max to rounding; the loop fallback flies below it.
+        lh = math.fsum(sg[4] for sg in segs)
+        climb = math.atan2(dz, lh) if lh >= need * (1 + 1e-12) else climb
+        params["length_2d"] = lh
     params.update(case=case, climb=climb, max_climb=abs(climb))
     parts = _lift(start, segs, climb)
     return AirplanePath(parts, kind="airplane", params=params)
@@ -389,10 +417,10 @@ class AirplaneFamily(Family):
             if lh < base.length * (1 - rtol):
                 raise NoPathError(f"length {target:.6g} is shorter than the shortest "
                                   f"airplane path")
-            segs, k, pre, w = _extend(a2, b2, base.params.get("word", ""), limits.r_min, lh,
-                                      self.words, "lengthened", dz, g)
+            segs, k, pre, w, rr = _extend(a2, b2, base.params.get("word", ""), limits.r_min,
+                                          lh, self.words, "lengthened", dz, g)
             climb = math.atan2(dz, lh)
-            params = {"word": w, "radius": limits.r_min, "turns": k, "pre_turn": pre,
+            params = {"word": w, "radius": rr, "turns": k, "pre_turn": pre,
                       "climb_limit": g, "case": "low" if k == 0 and pre is None else
                       ("high" if k else "medium"), "climb": climb, "max_climb": abs(climb),
                       "length_2d": lh}

@@ -254,6 +254,19 @@ def test_property_valid_path_or_no_path(a, b, same_xy, r, g):
 # --------------------------------------------------------------------------- family
 
 
+def test_loop_fallback_where_no_exact_medium_path_is_found():
+    """A close pair whose every extension jumps past |dz| / tan g: a flyable, longer
+    path that climbs below the limit."""
+    a = (12.25908881479452, 50.11473867168619, 0.0, -2.819426745196422)
+    b = (0.517497793409869, 53.50760315330611, 12.2122, -3.003811023345718)
+    p = ap.shortest(a, b, 5.0, G30)
+    assert p.params["pre_turn"] == "loop" and p.params["case"] == "medium"
+    check_path(p, a, b, 5.0, G30)
+    assert p.length > 12.2122 / math.sin(G30)
+    l2d = csc_min((a[0], a[1], a[3]), (b[0], b[1], b[3]), 5.0)
+    assert p.length == pytest.approx(math.hypot(l2d + 2 * math.pi * 5.0, 12.2122), rel=1e-12)
+
+
 def test_ccc_words_when_allowed():
     """Same position, opposite heading: the horizontal RLR/LRL is 7 pi/3 r (curves.md)."""
     b = (0, 0, 1.0, math.pi)
