@@ -26,6 +26,7 @@ from scipy.optimize import brentq
 from scipy.special import fresnel
 
 from .base import (
+    TWO_PI,
     Family,
     Limits,
     NoPathError,
@@ -111,6 +112,38 @@ def _unit_integral(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return out
 
 
+_COND_MAX = 500.0     # completed square over a whole segment while its error stays ~1e-13 L
+
+
+def _local_positions(s: np.ndarray, k0: float, sigma: float, length: float) -> np.ndarray:
+    """Positions x + i y at arc lengths ``s`` of a clothoid from the origin, heading 0,
+    curvature ``k0 + sigma s``, of total length ``length``.
+
+    An arc or line (sigma = 0) is closed form, s e^{ib/2} sinc(b/2) with b = k0 s. A
+    clothoid whose completed-square form is well conditioned over its whole length
+    (absolute error ~ eps L (min(sqrt(pi/|a|), |b|/|a|) + b^2/|a|) for a = sigma L^2,
+    b = k0 L; true of every piece of a CC path) uses Fresnel integrals alone, the
+    cheap path; anything else goes through :func:`_unit_integral`'s regimes.
+    """
+    b = k0 * s
+    if sigma == 0.0:
+        return s * np.exp(0.5j * b) * np.sinc(b / TWO_PI)
+    a_len, b_len = abs(sigma) * length * length, abs(k0) * length
+    if a_len == 0.0:
+        return s * _unit_integral(sigma * s * s, b)
+    cond = min(math.sqrt(math.pi / a_len), b_len / a_len) + b_len * b_len / a_len
+    a = sigma * s * s
+    if cond > _COND_MAX:
+        return s * _unit_integral(a, b)
+    sgn = 1.0 if sigma > 0 else -1.0
+    ap, kp = abs(sigma), k0 * sgn
+    scale = math.sqrt(ap / math.pi)
+    z0 = kp / ap * scale
+    val = math.sqrt(math.pi / ap) * np.exp(-0.5j * kp * kp / ap) * (
+        _fresnel_ce((s + kp / ap) * scale) - _fresnel_ce(np.array(z0)))
+    return val if sgn > 0 else np.conj(val)
+
+
 # --------------------------------------------------------------------------- one clothoid
 
 
@@ -142,7 +175,7 @@ class ClothoidSegment(Path):
 
     def _pose(self, s: np.ndarray) -> np.ndarray:
         x0, y0, th0 = self.start_pose
-        w = s * _unit_integral(self.sigma * s * s, self.k0 * s) * complex(
+        w = _local_positions(s, self.k0, self.sigma, self._length) * complex(
             math.cos(th0), math.sin(th0))
         out = np.empty((s.size, 3))
         out[:, 0] = x0 + w.real
