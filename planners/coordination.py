@@ -270,14 +270,12 @@ class _Coordinator:
 
     def _fit_waypoint(self, u: _UAVState, opt: _Option, length: float) -> Path:
         """Solve the offset h of a waypoint on side ``sign(opt.offset)`` so that the
-        shortest legs start -> waypoint -> target have ``length`` in total: scan h
-        from one turn radius to ``length / 2`` (where the chords alone exceed the
-        length), bracket, Brent, per bracket (the shortest length can jump where
-        the best word changes)."""
+        shortest legs start -> waypoint -> target have ``length`` in total. From one
+        turn radius, h doubles until the legs are too long (at most ``scan_points``
+        steps; past ``length / 2`` the chords alone exceed the length), then Brent
+        on the last bracket; a bracket across a jump (the best word changes) fails
+        the final length check and is halved instead."""
         side = 1.0 if opt.offset > 0 else -1.0
-        h0 = self._fit_h0(u)
-        h1 = max(0.5 * length + h0, 2.0 * h0)
-        hs = h0 + (h1 - h0) * np.linspace(0.0, 1.0, self.cfg.scan_points) ** 2
 
         def m(h: float) -> float:
             try:
@@ -285,31 +283,41 @@ class _Coordinator:
             except (NoPathError, ValueError):
                 return math.nan
 
-        fs = np.array([m(h) for h in hs])
-        for k in range(len(hs) - 1):
-            fa, fb = fs[k], fs[k + 1]
-            if not (np.isfinite(fa) and np.isfinite(fb)) or fa * fb > 0:
-                continue
-
-            def f(h: float) -> float:
-                v = m(h)
-                if not np.isfinite(v):
-                    raise NoPathError("a leg ceased to exist inside the bracket")
-                return v
-
+        a = self._fit_h0(u)
+        fa = m(a)
+        if not np.isfinite(fa) or fa > 0.0:
+            raise NoPathError(f"the shortest path through the nearest waypoint on side "
+                              f"{side:+.0f} is already longer than {length:.9g}")
+        b, fb = a, fa
+        for _ in range(self.cfg.scan_points):
+            b = 2.0 * b
+            fb = m(b)
+            if np.isfinite(fb) and fb >= 0.0:
+                break
+            if np.isfinite(fb):
+                a, fa = b, fb
+        else:
+            raise NoPathError(f"no waypoint offset on side {side:+.0f} gives length {length:.9g}")
+        for _ in range(8):  # a few bracket halvings when Brent lands on a jump
             try:
-                h = hs[k] if fa == 0 else brentq(f, hs[k], hs[k + 1], xtol=1e-14 * h1,
-                                                 rtol=4 * np.finfo(float).eps, maxiter=200)
+                h = b if fb == 0.0 else brentq(
+                    lambda x: np.nan_to_num(m(x), nan=1.0), a, b, xtol=1e-14 * b,
+                    rtol=4 * np.finfo(float).eps, maxiter=200)
                 wp = waypoint_pose(u.start, u.goal, side * h, u.dim, 0.0)
                 leg2 = self._shortest(u, wp, u.goal)
                 p = via(self.fam, u.start, wp, u.goal, dict(leg2.params), u.limits)
             except (NoPathError, ValueError, RuntimeError):
-                continue
+                break
             if self._within(p.length, length):
                 p.params["waypoint_offset"] = float(side * h)
                 if u.dim == 3:
                     p.params["waypoint_vertical"] = 0.0
                 return p
+            c = 0.5 * (a + b)
+            fc = m(c)
+            if not np.isfinite(fc):
+                break
+            a, fa, b, fb = (c, fc, b, fb) if fc < 0.0 else (a, fa, c, fc)
         raise NoPathError(f"no waypoint offset on side {side:+.0f} gives length {length:.9g}")
 
     def _param_bounds(self, u: _UAVState) -> dict:

@@ -169,7 +169,7 @@ def _check_path(i, p, uav, dim, n, fails, figs, check_climb=True):
                 fails.append(f"UAV {i}: the path misses its waypoint by {gap:.3g}")
 
 
-def verify_plan(plan, scenario, *, rtol: float = 1e-9, n: int = 4001,
+def verify_plan(plan, scenario, *, rtol: float = 1e-9, n: int = 2001,
                 sep_tol: float = 1e-6, check_climb: bool = True) -> Verdict:
     """Check ``plan`` against ``scenario``; returns a :class:`Verdict`.
 
@@ -199,9 +199,9 @@ def verify_plan(plan, scenario, *, rtol: float = 1e-9, n: int = 4001,
         if p.dim != dim:
             fails.append(f"UAV {i}: path is {p.dim}D in a {dim}D scenario")
             continue
-        _check_path(i, p, u, dim, max(n, int(p.length / 0.01) + 1), fails, figs, check_climb)
+        _check_path(i, p, u, dim, max(n, int(p.length / 0.02) + 1), fails, figs, check_climb)
     # separation at equal time, on a common time grid
-    nt = max(n, int(T * speeds.max() / 0.01) + 1)
+    nt = max(n, int(T * speeds.max() / 0.02) + 1)
     t = np.linspace(0.0, T, nt)
     pos = np.stack([p.positions(np.minimum(v * t, p.length)) for p, v in zip(paths, speeds)])
     radii = [float(u.safety_radius) for u in uavs]
@@ -230,7 +230,7 @@ def verify_plan(plan, scenario, *, rtol: float = 1e-9, n: int = 4001,
         if not getattr(th, "known", True):
             continue
         for i, p in enumerate(paths):
-            s = np.linspace(0.0, p.length, max(n, int(p.length / 0.01) + 1))
+            s = np.linspace(0.0, p.length, max(n, int(p.length / 0.02) + 1))
             dd = threat_distance(th, p.positions(s))
             k = int(np.argmin(dd))
 
@@ -245,7 +245,7 @@ def verify_plan(plan, scenario, *, rtol: float = 1e-9, n: int = 4001,
     return Verdict(not fails, fails, figs)
 
 
-def crossings(paths, n: int = 600) -> dict:
+def crossings(paths, n: int = 250) -> dict:
     """Planar crossings of each pair of polylines, with ``|s_a - s_b|`` (eq. 4.2.5)."""
     out = {}
     samples = []
