@@ -247,7 +247,14 @@ def _plane(ps, ts, pf, tf, n, a, r) -> _Plane:
     d = p1 - pf
     Ls = float(np.linalg.norm(d)) + TWO_PI * r
     # SVD rather than a cross product: exact to 1e-14 also when |d| is tiny.
-    N = np.linalg.svd(np.array([d, Ls * t1, Ls * tf]))[2][2]
+    _, sv, vt = np.linalg.svd(np.array([d, Ls * t1, Ls * tf]))
+    N = vt[2]
+    if sv[1] <= 1e-12 * sv[0]:
+        # All collinear: every plane through the line holds them; take the one
+        # closest to horizontal so that a level U-turn stays level.
+        u = vt[0]
+        zp = np.array([0.0, 0.0, 1.0]) - u[2] * u
+        N = _unit(zp) if np.linalg.norm(zp) > 1e-9 else np.cross(u, [1.0, 0.0, 0.0])
     # Orient the plane upwards so that horizontal input keeps the 2D word's labels.
     if N[2] < 0.0 or (N[2] == 0.0 and (N[1] < 0.0 or (N[1] == 0.0 and N[0] < 0.0))):
         N = -N

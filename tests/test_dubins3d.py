@@ -250,6 +250,18 @@ def test_planar_input_reduces_to_2d_dubins():
                 assert d3.path(a, b, w, R).length == pytest.approx(expect, rel=1e-12, abs=1e-12)
 
 
+@pytest.mark.parametrize("b2", [(-10.0, 0.0, 0.0), (10.0, 0.0, math.pi), (0.0, 0.0, math.pi),
+                                (-10.0, 0.0, math.pi), (3.0, 0.0, 0.0)])
+def test_planar_collinear_pairs_stay_level(b2):
+    """Start, goal and both tangents on one line: the level plane, not a vertical loop."""
+    a = (0.0, 0.0, 5.0, 0.0, 0.0)
+    b = (b2[0], b2[1], 5.0, b2[2], 0.0)
+    p = d3.shortest(a, b, 2.0)
+    assert p.length == pytest.approx(dubins_2d_min((0.0, 0.0, 0.0), b2, 2.0), rel=1e-12)
+    assert np.allclose(p.pose(p.grid(200))[:, 2], 5.0, atol=1e-12)
+    check_closure(p, a, b)
+
+
 def test_planar_words_keep_their_horizontal_sense():
     # LSL on the level turns left (counter-clockwise seen from above) first.
     p = d3.path((0, 0, 0, 0, 0), (0, 30, 0, math.pi, 0), "LSL", R)
