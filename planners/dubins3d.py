@@ -56,6 +56,18 @@ def _unit(v: np.ndarray) -> np.ndarray:
     return v / np.linalg.norm(v)
 
 
+def _cross(a, b) -> np.ndarray:
+    """Cross product of two 3-vectors (np.cross costs ~30x more on one pair)."""
+    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2],
+                     a[0] * b[1] - a[1] * b[0]], dtype=float)
+
+
+def _det3(a, b, c) -> float:
+    """det[a, b, c] = a . (b x c)."""
+    return float(a[0] * (b[1] * c[2] - b[2] * c[1]) + a[1] * (b[2] * c[0] - b[0] * c[2])
+                 + a[2] * (b[0] * c[1] - b[1] * c[0]))
+
+
 def _tangent_poses(p: np.ndarray, t: np.ndarray) -> np.ndarray:
     """(n, 5) poses from positions (n, 3) and unit tangents (n, 3)."""
     heading = np.arctan2(t[:, 1], t[:, 0])
@@ -136,7 +148,7 @@ class Arc3D(Path):
             raise ValueError(f"start must lie at distance radius={self.radius!r} from the "
                              f"centre in the plane normal to axis, got {nu!r}")
         self.u = u / nu
-        self.w = np.cross(self.axis, self.u)
+        self.w = _cross(self.axis, self.u)
         self.params = {}
 
     @classmethod
@@ -148,7 +160,7 @@ class Arc3D(Path):
         t = check_array("tangent", tangent, (3,)).reshape(3)
         t = _unit(t - (t @ k) * k)
         r = check_positive("radius", radius)
-        return cls(p + r * np.cross(k, t), r, k, angle, p)
+        return cls(p + r * _cross(k, t), r, k, angle, p)
 
     @property
     def length(self) -> float:
@@ -206,9 +218,9 @@ def _least_rotation_normal(ps, ts, pf, tf) -> np.ndarray | None:
     """n perpendicular to ts that turns ts towards the plane of (pf, tf, ps) by the
     least rotation (curves.md); ``None`` when everything is collinear."""
     scale = max(1.0, float(np.linalg.norm(ps - pf)))
-    N0 = np.cross(tf, ps - pf)
+    N0 = _cross(tf, ps - pf)
     if np.linalg.norm(N0) <= _EPS * scale:
-        N0 = np.cross(tf, ts)
+        N0 = _cross(tf, ts)
         if np.linalg.norm(N0) <= _EPS:
             return None
     N0 = _unit(N0)
@@ -225,9 +237,9 @@ def _initial_roots(ps, ts, pf, tf, n, r) -> list[float]:
     """Roots a in [0, 2 pi) of f(a) = det[p(a) - pf, t(a), tf] = A cos a + B sin a
     + C (1 - cos a) (curves.md, the coplanarity condition of thesis sec. 3.4)."""
     d0 = ps - pf
-    A = float(np.linalg.det(np.array([d0, ts, tf])))
-    B = float(np.linalg.det(np.array([d0, n, tf])))
-    C = r * float(np.linalg.det(np.array([ts, n, tf])))
+    A = _det3(d0, ts, tf)
+    B = _det3(d0, n, tf)
+    C = r * _det3(ts, n, tf)
     rho = math.hypot(A - C, B)
     scale = max(1.0, float(np.linalg.norm(d0)), r)
     if rho <= _EPS * scale:
@@ -254,12 +266,12 @@ def _plane(ps, ts, pf, tf, n, a, r) -> _Plane:
         # closest to horizontal so that a level U-turn stays level.
         u = vt[0]
         zp = np.array([0.0, 0.0, 1.0]) - u[2] * u
-        N = _unit(zp) if np.linalg.norm(zp) > 1e-9 else np.cross(u, [1.0, 0.0, 0.0])
+        N = _unit(zp) if np.linalg.norm(zp) > 1e-9 else _cross(u, [1.0, 0.0, 0.0])
     # Orient the plane upwards so that horizontal input keeps the 2D word's labels.
     if N[2] < 0.0 or (N[2] == 0.0 and (N[1] < 0.0 or (N[1] == 0.0 and N[0] < 0.0))):
         N = -N
     e1 = _unit(tf - (tf @ N) * N)
-    e2 = np.cross(N, e1)
+    e2 = _cross(N, e1)
     start2d = (float(d @ e1), float(d @ e2), math.atan2(float(t1 @ e2), float(t1 @ e1)))
     return _Plane(a, n, p1, t1, e1, e2, N, start2d)
 
@@ -271,10 +283,10 @@ def _planes(start: Pose3D, goal: Pose3D, r: float) -> list[tuple[tuple[int, int]
     n = _least_rotation_normal(ps, ts, pf, tf)
     scale = max(1.0, float(np.linalg.norm(ps - pf)), r)
     if n is None:
-        n = _unit(np.cross(ts, [1.0, 0.0, 0.0]) if abs(ts[0]) < 0.9
-                  else np.cross(ts, [0.0, 1.0, 0.0]))
+        n = _unit(_cross(ts, [1.0, 0.0, 0.0]) if abs(ts[0]) < 0.9
+                  else _cross(ts, [0.0, 1.0, 0.0]))
         return [((1, 0), _plane(ps, ts, pf, tf, n, 0.0, r))]
-    if abs(float(np.linalg.det(np.array([ps - pf, ts, tf])))) <= _EPS * scale:
+    if abs(_det3(ps - pf, ts, tf)) <= _EPS * scale:
         # Already coplanar: no initial arc, which makes planar input exactly 2D Dubins.
         return [((1, 0), _plane(ps, ts, pf, tf, n, 0.0, r))]
     out = []
@@ -298,7 +310,7 @@ def _build(start: Pose3D, goal: Pose3D, word: str, radii: tuple[float, float],
     ts = start.tangent()
     parts: list[Path] = []
     if pl.angle > 0.0:
-        parts.append(Arc3D.from_pose(ps, ts, r0, np.cross(ts, pl.normal), pl.angle))
+        parts.append(Arc3D.from_pose(ps, ts, r0, _cross(ts, pl.normal), pl.angle))
     # The 2D parts through the Path interface only: start pose and signed curvature.
     for part in getattr(p2d, "parts", (p2d,)):
         x, y, h = part.pose(0.0)[0]
