@@ -534,6 +534,40 @@ def _word_lengths(gg: _Goal, word: str, r: np.ndarray):
     return L, a0, a1
 
 
+def _breaks(gg: _Goal, word: str, lo: float, hi: float) -> np.ndarray:
+    """Radii in (lo, hi) that split L(r) of a CSC word into continuous pieces.
+
+    Besides the tangency radii (:func:`_existence_bounds`), L jumps by 2 pi r
+    where an arc wraps through 2 pi, i.e. where the line direction h passes the
+    start heading (a0) or the goal heading (a1), and may jump where the centres
+    coincide (h undefined). With one radius the centre vector is v = P + r Q and
+    k = K r, so h = u holds where v . n(u) = k: linear in r. Those radii enter
+    as pairs r (1 -+ 1e-9), so that the jump, and the angles within the 1e-12
+    snap of 2 pi next to it, fall in a sliver left out.
+    """
+    s0, s1 = _TURN[word[0]], _TURN[word[2]]
+    px, py = gg.x, gg.y
+    qx, qy = -s1 * gg.sphi, -s1 * gg.omc + (s1 - s0)
+    K = float(s1 - s0)
+    jumps = []
+    for u in (0.0, gg.phi):
+        nx, ny = -math.sin(u), math.cos(u)
+        den = K - (qx * nx + qy * ny)
+        if abs(den) > 1e-15:
+            r = (px * nx + py * ny) / den
+            if (px + r * qx) * ny - (py + r * qy) * nx >= 0.0:  # v . u >= 0: on the line
+                jumps.append(r)
+    qq = qx * qx + qy * qy
+    if K == 0.0 and qq > 0.0:
+        r = -(px * qx + py * qy) / qq
+        if math.hypot(px + r * qx, py + r * qy) <= 1e-9 * max(1.0, abs(r)):
+            jumps.append(r)
+    near = np.array(jumps, dtype=float)
+    near = np.concatenate([near * (1.0 - 1e-9), near * (1.0 + 1e-9)])
+    out = np.concatenate([near, _existence_bounds(gg, word, lo, hi)])
+    return out[(out > lo) & (out < hi)]
+
+
 def _existence_bounds(gg: _Goal, word: str, lo: float, hi: float) -> np.ndarray:
     """Common radii in [lo, hi] where a CSC word starts or stops existing.
 
@@ -571,7 +605,6 @@ class DubinsFamily(Family):
     words = CSC_WORDS
     param_names = ("radius",)
     grid_points = 129   # radii scanned per word by lengthen (log-spaced)
-    refine_points = 17  # sub-grid of an interval that holds an arc wrap
 
     def param_bounds(self, limits: Limits) -> dict[str, tuple[float, float]]:
         return {"radius": (limits.r_min, limits.radius_max)}
@@ -619,20 +652,14 @@ class DubinsFamily(Family):
         grid = np.geomspace(lo, hi, self.grid_points) if hi > lo else np.array([lo])
         cands = []
         for word in self.words:
-            radii = np.union1d(grid, _existence_bounds(gg, word, lo, hi))
-            cands += [(a, b, c, word) for a, b, c in _intervals(gg, word, radii, target)]
+            radii = np.union1d(grid, _breaks(gg, word, lo, hi))
+            cands += [(a, b, word) for a, b in _brackets(gg, word, radii, target, rtol)]
         cands.sort()
         best = None
-        for a, b, continuous, word in cands:
+        for a, b, word in cands:
             if best is not None and a >= best[0]:
                 break
-            if continuous:
-                r = _solve(gg, word, a, b, target, rtol)
-            else:
-                sub = np.geomspace(a, b, self.refine_points)
-                r = next((x for sa, sb, c in _intervals(gg, word, sub, target) if c
-                          for x in [_solve(gg, word, sa, sb, target, rtol)] if x is not None),
-                         None)
+            r = _solve(gg, word, a, b, target, rtol)
             if r is not None and (best is None or r < best[0]):
                 best = (r, word)
         if best is None:
@@ -641,16 +668,26 @@ class DubinsFamily(Family):
         return path(s, g, best[1], radius=best[0])
 
 
-def _intervals(gg: _Goal, word: str, radii: np.ndarray, target: float):
-    """``(a, b, continuous)`` for the intervals of ``radii`` where ``word`` exists at
-    both ends and L - target changes sign (or vanishes); ``continuous`` is False
-    when an arc wraps inside (an arc angle moves by more than pi), i.e. L jumps."""
+def _brackets(gg: _Goal, word: str, radii: np.ndarray, target: float, rtol: float) -> list:
+    """Intervals ``(a, b)`` of common radius over which ``word`` exists, L(r) is
+    continuous and L - target changes sign; ``(r, r)`` where a grid radius
+    already has the length to ``rtol`` (the target is often L(r_min) itself).
+
+    ``radii`` must include :func:`_breaks`, so that the word exists throughout
+    an interval whose ends it exists at and no arc wraps inside. The test that
+    no arc angle moves by more than pi across an interval is kept as a guard:
+    such an interval is dropped, never solved across a jump.
+    """
     L, a0, a1 = _word_lengths(gg, word, radii)
     ok = np.isfinite(L)
     f = np.where(ok, L - target, 1.0)
-    hit = ok[:-1] & ok[1:] & (f[:-1] * f[1:] <= 0.0)
+    both = ok[:-1] & ok[1:]
     cont = (np.abs(np.diff(a0)) < math.pi) & (np.abs(np.diff(a1)) < math.pi)
-    return [(float(radii[i]), float(radii[i + 1]), bool(cont[i])) for i in np.flatnonzero(hit)]
+    out = [(float(radii[i]), float(radii[i + 1]))
+           for i in np.flatnonzero(both & cont & (f[:-1] * f[1:] <= 0.0))]
+    out += [(float(radii[i]), float(radii[i]))
+            for i in np.flatnonzero(ok & (np.abs(f) <= 0.5 * rtol * target))]
+    return out
 
 
 def _solve(gg: _Goal, word: str, a: float, b: float, target: float,
@@ -667,8 +704,8 @@ def _solve(gg: _Goal, word: str, a: float, b: float, target: float,
 
     try:
         fa, fb = f(a), f(b)
-        if fa == 0.0 or fb == 0.0:
-            return a if fa == 0.0 else b
+        if abs(fa) <= rtol * target or abs(fb) <= rtol * target:
+            return a if abs(fa) <= rtol * target else b
         if fa * fb > 0.0:
             return None
         r = brentq(f, a, b, xtol=1e-15 * b, rtol=1e-15, maxiter=200)

@@ -426,6 +426,40 @@ def test_lengthen_picks_smallest_radius_among_words():
     assert outcomes == {True, False}  # both branches were exercised
 
 
+def test_existence_bounds_are_tangency_radii():
+    # the closed-form roots must sit where the independent formulas switch the
+    # word on or off
+    S, G = random_pairs(300, 10, box=6.0)
+    found = 0
+    for s, g in zip(S, G):
+        gg = D._Goal(D.as_pose2d(s), D.as_pose2d(g))
+        for w in ("LSR", "RSL"):
+            for b in D._existence_bounds(gg, w, 0.05, 50.0):
+                found += 1
+                below = w in sl_lengths(s, g, b * (1 - 1e-6))
+                above = w in sl_lengths(s, g, b * (1 + 1e-6))
+                assert below != above
+                assert math.isfinite(D.lengths(s, g, b)[w])  # tangency itself exists
+    assert found > 50
+
+
+def test_lengthen_reaches_lengths_next_to_the_existence_boundary():
+    # targets in the last sliver before a cross word vanishes, between grid radii
+    S, G = random_pairs(200, 11, box=6.0)
+    tried = 0
+    for s, g in zip(S, G):
+        gg = D._Goal(D.as_pose2d(s), D.as_pose2d(g))
+        for w in ("LSR", "RSL"):
+            for b in D._existence_bounds(gg, w, 1.0, 20.0):
+                r_in = b * (1 - 1e-7) if w in sl_lengths(s, g, b * (1 - 1e-6)) else b * (1 + 1e-7)
+                target = sl_lengths(s, g, r_in)[w]
+                p = D.FAMILY.lengthen(s, g, target, LIM)
+                assert abs(p.length - target) <= 1e-9 * target
+                assert p.params["radius"] <= r_in * (1 + 1e-6)
+                tried += 1
+    assert tried > 10
+
+
 def test_lengthen_unreachable_raises():
     with pytest.raises(NoPathError, match="reaches"):
         D.FAMILY.lengthen((0, 0, 0), (10, 0, 0), 1e5, LIM)
