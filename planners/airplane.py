@@ -419,6 +419,10 @@ class AirplaneFamily(Family):
                                   f"airplane path")
             segs, k, pre, w, rr = _extend(a2, b2, base.params.get("word", ""), limits.r_min,
                                           lh, self.words, "lengthened", dz, g)
+            if rr > limits.radius_max * (1 + 1e-12):
+                raise NoPathError(f"length {target:.6g} needs turn radius {rr:.6g} > "
+                                  f"radius_max {limits.radius_max:.6g}")
+            lh = math.fsum(sg[4] for sg in segs)
             climb = math.atan2(dz, lh)
             params = {"word": w, "radius": rr, "turns": k, "pre_turn": pre,
                       "climb_limit": g, "case": "low" if k == 0 and pre is None else
