@@ -305,6 +305,16 @@ def test_family_lengthen_hits_the_target(b, factor):
     check_path(p, a, b, 2.0, 0.5)
 
 
+@pytest.mark.parametrize("b", [(30, 0, 0, 0), (30, 0, 10, 0), (25, 10, 4, 1.0)])
+def test_family_lengthen_beyond_the_radius_range_adds_turns(b):
+    lim = Limits(kappa_max=0.5, climb_max=0.5, radius_max=2.5)
+    a = (0, 0, 0, 0)
+    p = ap.FAMILY.lengthen(a, b, 90.0, lim)
+    assert abs(p.length - 90.0) <= 1e-9 * 90.0
+    assert p.params["turns"] >= 1
+    check_path(p, a, b, 2.0, 0.5)
+
+
 def test_family_lengthen_refuses_what_cannot_climb():
     lim = Limits(kappa_max=0.5, climb_max=0.5)
     a, b = (0, 0, 0, 0), (25, 10, 30, 1.0)
