@@ -496,45 +496,61 @@ class ClothoidFamily(Family):
                  rtol: float = 1e-9) -> ClothoidPath:
         """The CC path of length ``length`` with the smallest radius over all words.
 
-        Per word, L(r) is scanned on a geometric grid of radii; points where the word
-        does not exist or a deflection wraps (L jumps by about 2 pi r) split the grid
-        into continuous runs, and the first run step bracketing the target is solved by
-        Brent's method. With a small turn L(r) is not monotone (curves.md), so the
-        bracket comes from the scan, never from bisection on the whole range.
+        Per word, L(r) is scanned on a geometric grid of radii. Intervals where the
+        word exists at both ends and no deflection wraps (L jumps by about 2 pi r
+        when one does) are continuous; those where L - length changes sign are
+        solved by Brent's method. An interval holding a wrap or an existence
+        boundary is re-scanned finer (bounded depth), so that the continuous part
+        beside the jump is not lost. With a small turn L(r) is not monotone
+        (curves.md): brackets come from the scan, never from bisection on the whole
+        range. Candidates are taken by increasing radius, the first solved wins.
         """
         target = check_positive("length", length)
         rtol = check_positive("rtol", rtol)
         p0 = as_pose2d(start, "start")
         p1 = as_pose2d(goal, "goal")
-        radii = np.geomspace(limits.r_min, limits.radius_max, self.grid_points)
-        n = radii.size
-        q0 = np.broadcast_to(p0.as_array(), (n, 3))
-        q1 = np.broadcast_to(p1.as_array(), (n, 3))
-        sig = np.full(n, limits.sigma_max)
+        lo, hi = limits.r_min, limits.radius_max
+        radii = np.geomspace(lo, hi, self.grid_points) if hi > lo else np.array([lo, lo])
         best: tuple[float, str] | None = None
         for word in WORDS:
-            w = _word_arrays(word, q0, q1, 1.0 / radii, sig)
-            f = w["length"] - target
-            ok = w["ok"]
-            cont = (ok[:-1] & ok[1:] & (np.abs(np.diff(w["delta1"])) < math.pi)
-                    & (np.abs(np.diff(w["delta2"])) < math.pi))
-            hits = np.flatnonzero(cont & (f[:-1] * f[1:] <= 0.0))
-            for i in hits:
-                r = self._solve(p0, p1, word, radii[i], radii[i + 1], f[i], f[i + 1],
-                                target, limits.sigma_max)
+            for ra, rb, fa, fb in self._candidates(word, p0, p1, radii, target,
+                                                   limits.sigma_max, 0):
+                if best is not None and ra >= best[0]:
+                    break
+                r = self._solve(p0, p1, word, ra, rb, fa, fb, target, limits.sigma_max)
                 if r is not None:
                     if best is None or r < best[0]:
                         best = (r, word)
                     break
         if best is None:
             raise NoPathError(f"no CC word reaches length {target:.6g} from {tuple(p0)} to "
-                              f"{tuple(p1)} with radius in [{limits.r_min:.6g}, "
-                              f"{limits.radius_max:.6g}]")
+                              f"{tuple(p1)} with radius in [{lo:.6g}, {hi:.6g}]")
         out = path(p0, p1, best[1], 1.0 / best[0], limits.sigma_max)
         if abs(out.length - target) > rtol * target:
             raise NoPathError(f"length tuning reached {out.length:.12g}, not {target:.12g} "
                               f"within rtol {rtol:g}")
         return out
+
+    refine_points = 17     # radii per re-scanned interval
+    refine_depth = 3       # re-scans nested at most this deep (16^3 finer)
+
+    def _candidates(self, word, p0, p1, radii, target, sigma, depth):
+        """Continuous intervals (ra, rb, f(ra), f(rb)) of ``radii`` where
+        f = L - target changes sign, in increasing radius."""
+        n = radii.size
+        w = _word_arrays(word, np.broadcast_to(p0.as_array(), (n, 3)),
+                         np.broadcast_to(p1.as_array(), (n, 3)), 1.0 / radii,
+                         np.full(n, sigma))
+        ok, f = w["ok"], w["length"] - target
+        cont = (ok[:-1] & ok[1:] & (np.abs(np.diff(w["delta1"])) < math.pi)
+                & (np.abs(np.diff(w["delta2"])) < math.pi))
+        for i in range(n - 1):
+            if cont[i]:
+                if f[i] * f[i + 1] <= 0.0:
+                    yield float(radii[i]), float(radii[i + 1]), float(f[i]), float(f[i + 1])
+            elif depth < self.refine_depth and (ok[i] or ok[i + 1]):
+                sub = np.geomspace(radii[i], radii[i + 1], self.refine_points)
+                yield from self._candidates(word, p0, p1, sub, target, sigma, depth + 1)
 
     @staticmethod
     def _solve(p0, p1, word, ra, rb, fa, fb, target, sigma) -> float | None:

@@ -433,6 +433,29 @@ def test_family_lengthen_hits_target():
     assert reached >= 30
 
 
+def test_family_lengthen_picks_smallest_reaching_radius():
+    # Property of the search: on a dense radius scan no word reaches the target
+    # continuously at a clearly smaller radius than the one returned.
+    lim = Limits(kappa_max=1.0)
+    radii = np.geomspace(lim.r_min, lim.radius_max, 4001)
+    a, b = random_pairs(25, seed=33)
+    rng = np.random.default_rng(4)
+    for p0, p1 in zip(a, b):
+        target = C.FAMILY.shortest(p0, p1, lim).length * rng.uniform(1.0, 2.0)
+        try:
+            r = C.FAMILY.lengthen(p0, p1, target, lim).params["radius"]
+        except NoPathError:
+            r = math.inf
+        for w in WORDS:
+            f = C.lengths(p0, p1, w, 1 / radii, lim.sigma_max) - target
+            fin = np.isfinite(f[:-1]) & np.isfinite(f[1:])
+            g = np.where(np.isfinite(f), f, 0.0)
+            fin &= np.abs(np.diff(g)) < 0.05 * target  # no wrap (L jumps ~ 2 pi r)
+            hit = np.flatnonzero(fin & (f[:-1] * f[1:] <= 0))
+            if hit.size:
+                assert radii[hit[0]] >= r * (1 - 2e-3)
+
+
 def test_family_lengthen_unreachable():
     lim = Limits(kappa_max=1.0)
     base = C.FAMILY.shortest((0, 0, 0), (20, 5, 0.5), lim).length
