@@ -98,6 +98,11 @@ class Line2D(Path):
     def max_curvature(self) -> float:
         return 0.0
 
+    def end_pose(self) -> Pose2D:
+        """Pose at the end, in closed form."""
+        p = self.start_pose
+        return Pose2D(p.x + self._length * self._c, p.y + self._length * self._s, p.heading)
+
 
 class Arc2D(Path):
     """Circular arc from ``start_pose``: ``radius`` > 0, ``turn`` +1 (left, CCW) or
@@ -150,9 +155,13 @@ class Arc2D(Path):
     def max_curvature(self) -> float:
         return 1.0 / self.radius
 
-
-def _end_pose(part: Path) -> Pose2D:
-    return Pose2D(*part._pose(np.array([part.length]))[0])
+    def end_pose(self) -> Pose2D:
+        """Pose at the end, in closed form (the chord form of :meth:`_pose`)."""
+        p = self.start_pose
+        mid = p.heading + self.turn * 0.5 * self.angle
+        chord = 2.0 * self.radius * math.sin(0.5 * self.angle)
+        return Pose2D(p.x + chord * math.cos(mid), p.y + chord * math.sin(mid),
+                      p.heading + self.turn * self.angle)
 
 
 # --------------------------------------------------------------------------- words
@@ -278,9 +287,9 @@ class DubinsPath(PiecewisePath):
         a0, mid, a1 = segs
         s0, s_mid, s1 = (_TURN.get(c, 0) for c in word)
         first = Arc2D(start, r0, s0, a0)
-        p1 = _end_pose(first)
+        p1 = first.end_pose()
         middle = Line2D(p1, mid) if word[1] == "S" else Arc2D(p1, r0, s_mid, mid)
-        last = Arc2D(_end_pose(middle), r1, s1, a1)
+        last = Arc2D(middle.end_pose(), r1, s1, a1)
         params = {"word": word, "radii": (r0, r1), "radius": r0 if r0 == r1 else None,
                   "segments": (first.length, middle.length, last.length)}
         super().__init__([first, middle, last], kind="dubins", params=params)

@@ -443,6 +443,26 @@ def test_existence_bounds_are_tangency_radii():
     assert found > 50
 
 
+def test_breaks_cover_every_jump_of_the_length():
+    # dense independent scan: every jump of L(r) (an arc wrapping, ~2 pi r) lies
+    # next to a break radius, so the pieces lengthen solves on are continuous
+    S, G = random_pairs(20, 12)
+    radii = np.geomspace(1.0, 20.0, 1000)
+    jumps = 0
+    for s, g in zip(S, G):
+        gg = D._Goal(D.as_pose2d(s), D.as_pose2d(g))
+        table = [sl_lengths(s, g, r) for r in radii]
+        for w in D.CSC_WORDS:
+            L = np.array([t.get(w, math.inf) for t in table])
+            br = D._breaks(gg, w, 1.0, 20.0)
+            ok = np.isfinite(L)
+            step = np.abs(np.diff(np.where(ok, L, 0.0)))
+            for i in np.flatnonzero(ok[:-1] & ok[1:] & (step > 3.0)):
+                jumps += 1
+                assert np.any((br >= radii[i] * (1 - 1e-8)) & (br <= radii[i + 1] * (1 + 1e-8)))
+    assert jumps > 10
+
+
 def test_lengthen_reaches_lengths_next_to_the_existence_boundary():
     # targets in the last sliver before a cross word vanishes, between grid radii
     S, G = random_pairs(200, 11, box=6.0)
