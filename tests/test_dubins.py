@@ -110,6 +110,23 @@ def test_arc_closed_form():
     np.testing.assert_allclose(arc.centre, [1.0, 0.0], atol=1e-15)
 
 
+def test_arcs_and_lines_match_pyclothoids():
+    # an independent library: a clothoid with zero sharpness is an arc (k0 != 0)
+    # or a line (k0 = 0)
+    pc = pytest.importorskip("pyclothoids")
+    rng = np.random.default_rng(0)
+    for _ in range(50):
+        x, y, th = rng.uniform(-5, 5), rng.uniform(-5, 5), rng.uniform(-PI, PI)
+        r, turn, ang = rng.uniform(0.2, 5), int(rng.choice([1, -1])), rng.uniform(0, 2 * PI)
+        parts = [D.Arc2D((x, y, th), r, turn, ang), D.Line2D((x, y, th), r * ang)]
+        for part, k0 in zip(parts, (turn / r, 0.0)):
+            ref = pc.Clothoid.StandardParams(x, y, th, k0, 0.0, part.length)
+            s = np.linspace(0, part.length, 7)
+            got = part.pose(s)
+            want = np.array([[ref.X(v), ref.Y(v), ref.Theta(v)] for v in s])
+            np.testing.assert_allclose(got, want, atol=1e-10)
+
+
 @pytest.mark.parametrize("bad", [
     dict(start_pose=(0, 0, math.nan), radius=1.0, turn=1, angle=1.0),
     dict(start_pose=(0, 0, 0), radius=0.0, turn=1, angle=1.0),
