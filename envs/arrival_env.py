@@ -19,6 +19,30 @@ from .observations import ObservationModel, state_size
 from .rewards import final_cost, reference_costs, step_penalty
 from .world import World
 
+# Plans shared by every env of the process (vectorized copies of one env, a test
+# matrix): planning is by far the costliest part of a reset, and a plan depends
+# only on the scenario and the family. Least recently used first out.
+_PLANS: OrderedDict = OrderedDict()
+_PLANS_MAX = 32
+
+
+def _cached_plan(scenario, family: str):
+    from unison.planners.coordination import plan as make_plan
+
+    try:
+        key = (family, scenario)
+        hash(key)
+    except TypeError:
+        return make_plan(scenario, family)
+    p = _PLANS.get(key)
+    if p is None:
+        p = _PLANS[key] = make_plan(scenario, family)
+        while len(_PLANS) > _PLANS_MAX:
+            _PLANS.popitem(last=False)
+    else:
+        _PLANS.move_to_end(key)
+    return p
+
 
 class SimultaneousArrivalEnv(ParallelEnv):
     """
@@ -339,7 +363,6 @@ class SimultaneousArrivalEnv(ParallelEnv):
     def _prepare(self, sc_seed: int) -> dict:
         """Scenario, plan, start paths, reference costs: what a reset needs and can
         cache (all of it depends only on the scenario and ``max_steps``)."""
-        from unison.planners.coordination import plan as make_plan
         cfg = self.config
         sc = cfg.scenario if cfg.scenario is not None else self._generate(sc_seed)
         if sc.dim != cfg.dim or sc.n_uavs != cfg.n_uavs:
@@ -354,7 +377,7 @@ class SimultaneousArrivalEnv(ParallelEnv):
                 raise NoPathError(f"uav {k} has no {cfg.family} path to its target: {e}") from e
         reason = ""
         try:
-            plan = make_plan(sc, cfg.family)
+            plan = _cached_plan(sc, cfg.family)
             plan_paths = [p if p is not None else s for p, s in zip(plan.paths, shortest)]
             plan_ok, reason = bool(plan.ok), plan.reason
             t_ref = float(plan.arrival_time)
