@@ -151,15 +151,16 @@ def _newton_closest(a: Path, b: Path, sa: np.ndarray, sb: np.ndarray, radius: fl
 
     Bound-constrained Newton on F = |r_a - r_b|^2 / 2 with the exact gradient
     ((e . t_a), -(e . t_b)), the Hessian from the curvature vectors, a shift that
-    keeps it positive definite, and a trust radius (at most ``radius``) that
+    keeps it positive definite, and a trust radius (starting at ``radius``) that
     shrinks on any step that does not decrease F; at most ``_NEWTON_ITERS`` steps.
     """
     La, Lb = a.length, b.length
     sa, sb = sa.astype(float).copy(), sb.astype(float).copy()
     r = np.full(sa.size, float(radius))
     F = 0.5 * np.sum((a.positions(sa) - b.positions(sb)) ** 2, axis=1)
+    tiny = (1e-13 * (1.0 + La + Lb)) ** 2  # the paths meet: nothing left to gain
     for _ in range(_NEWTON_ITERS):
-        act = r > 1e-14 * (1.0 + La + Lb)
+        act = (r > 1e-13 * (1.0 + La + Lb)) & (F > tiny)
         if not act.any():
             break
         pa, ta, ka = _frame(a, sa)
@@ -191,7 +192,9 @@ def _newton_closest(a: Path, b: Path, sa: np.ndarray, sb: np.ndarray, radius: fl
         Fn = 0.5 * np.sum((a.positions(na) - b.positions(nb)) ** 2, axis=1)
         ok = act & ~done & (Fn < F)
         sa, sb, F = np.where(ok, na, sa), np.where(ok, nb, sb), np.where(ok, Fn, F)
-        r = np.where(done, 0.0, np.where(ok, np.minimum(2.0 * r, radius), 0.25 * r))
+        # the radius may grow past the first one: a minimum at the far end of a long
+        # valley of slowly converging pieces is then reached in a few doublings
+        r = np.where(done | ~act, 0.0, np.where(ok, np.minimum(2.0 * r, La + Lb), 0.25 * r))
     return np.sqrt(2.0 * F), sa, sb
 
 
@@ -226,12 +229,14 @@ def _nn_profile(a: Path, b: Path, step: float):
     return _Samples((a, b), step).nn_profile(0, 1)
 
 
-def _closest_approaches(a: Path, b: Path, step: float, upto: float):
+def _closest_approaches(a: Path, b: Path, step: float, upto: float, profile=None):
     """Refined local minima of the distance between two paths whose sampled
-    value is below ``upto``: arrays (d, s_a, s_b), deduplicated, sorted by s_a."""
-    sa, sb, q, j = _nn_profile(a, b, step)
+    value is below ``upto``, and the sampled global minimum's basin: arrays
+    (d, s_a, s_b), deduplicated, sorted by s_a."""
+    sa, sb, q, j = _nn_profile(a, b, step) if profile is None else profile
     k = _local_minima(q)
-    k = _basins(k[q[k] <= upto], q)
+    # every point lies within step/2 of a sample on each path
+    k = _basins(k[(q[k] <= upto) | (q[k] - step <= q.min())], q)
     if k.size == 0:
         return np.empty(0), np.empty(0), np.empty(0)
     d, xa, xb = _newton_closest(a, b, sa[k], sb[j[k]], step)
@@ -283,7 +288,11 @@ def _min_sep(a: Path, b: Path, va: float, vb: float, dt: float) -> tuple[float, 
     def f(x):
         return np.sum((a.positions(va * x) - b.positions(vb * x)) ** 2, axis=1)
 
-    x, fx = _golden(f, lo, hi)
+    if k.size <= 8:
+        x, dx = _newton_sep(a, b, va, vb, t[k], T, 2.0 * dt)
+        fx = dx * dx
+    else:  # a long equal-distance stretch: golden section needs no derivatives
+        x, fx = _golden(f, lo, hi)
     m = int(np.argmin(fx))
     best, at = math.sqrt(max(fx[m], 0.0)), float(x[m])
     i = int(np.argmin(d))
@@ -292,11 +301,56 @@ def _min_sep(a: Path, b: Path, va: float, vb: float, dt: float) -> tuple[float, 
     return best, at
 
 
+def _newton_sep(a: Path, b: Path, va: float, vb: float, t: np.ndarray, T: float,
+                radius: float) -> tuple[np.ndarray, np.ndarray]:
+    """Local minima over time of |r_a(va t) - r_b(vb t)| from the starts ``t``.
+
+    Trust-region Newton on F = |e|^2 / 2, e = r_a - r_b: F' = e . w with the
+    relative velocity w = va t_a - vb t_b (a parked UAV has none), F'' = |w|^2 +
+    e . (va^2 k_a - vb^2 k_b) with the curvature vectors k; a step that does not
+    decrease F shrinks the trust radius (first ``radius``). Bounded iterations.
+    """
+    La, Lb = a.length, b.length
+    x = t.astype(float).copy()
+    r = np.full(x.size, float(radius))
+    tiny = (1e-13 * (1.0 + T)) ** 2
+
+    def value(x):
+        return 0.5 * np.sum((a.positions(va * x) - b.positions(vb * x)) ** 2, axis=1)
+
+    F = value(x)
+    for _ in range(_NEWTON_ITERS):
+        act = (r > 1e-13 * (1.0 + T)) & (F > tiny)
+        if not act.any():
+            break
+        sa, sb = va * x, vb * x
+        pa, ta, ka = _frame(a, np.minimum(sa, La))
+        pb, tb, kb = _frame(b, np.minimum(sb, Lb))
+        ma, mb = (sa < La)[:, None], (sb < Lb)[:, None]
+        e = pa - pb
+        w = va * ta * ma - vb * tb * mb
+        g = np.sum(e * w, axis=1)
+        h = np.sum(w * w, axis=1) + np.sum(e * (va * va * ka * ma - vb * vb * kb * mb), axis=1)
+        free = ~(((x <= 0.0) & (g > 0)) | ((x >= T) & (g < 0)))
+        g = np.where(free, g, 0.0)
+        step = -g / np.maximum(h, 1e-9 * (1.0 + np.sum(w * w, axis=1)))
+        step = np.clip(step, -r, r)
+        nx = np.clip(x + step, 0.0, T)
+        pred = -g * (nx - x)
+        done = pred <= 1e-14 * F + 1e-300
+        Fn = value(nx)
+        ok = act & ~done & (Fn < F)
+        x, F = np.where(ok, nx, x), np.where(ok, Fn, F)
+        r = np.where(done | ~act, 0.0, np.where(ok, np.minimum(2.0 * r, T), 0.25 * r))
+    return x, np.sqrt(2.0 * F)
+
+
 def min_equal_time_separation(path_a: Path, path_b: Path,
                               step: float | None = None) -> tuple[float, float]:
     """Minimum over ``s`` of :func:`equal_time_separation` and the arc length where
     it occurs: sampled at ``step`` (default: the longer length / 1000), then the
-    candidate minima refined by golden section."""
+    candidate minima refined by Newton's method (golden section on long stretches
+    of equal distance)."""
     a, b = _check_pair(path_a, path_b)
     step = _check_step(step) or _default_step(a.length, b.length)
     return _min_sep(a, b, 1.0, 1.0, step)
@@ -584,8 +638,14 @@ def _pair_report(ps, i: int, j: int, R, v, t, D, lb: float, step: float,
     req = float(R[i] + R[j])
     prof = samples.nn_profile(i, j)
     q = prof[2]
+    cr: list[tuple[float, float]] = []
     if q.min() - step < req:
-        gmin = _min_distance(a, b, step, prof)[0]
+        tol = (1e-9 if a.dim == 2 else 0.0) * (1.0 + a.length + b.length)
+        tol = tol if a.dim == 2 else req
+        d, xa, xb = _closest_approaches(a, b, step, tol + step, prof)
+        gmin = float(d.min())
+        if gmin < req:
+            cr = [(float(u), float(w)) for u, w, dd in zip(xa, xb, d) if dd <= tol]
     else:
         gmin = float(q.min())
     if lb < req:
@@ -595,8 +655,4 @@ def _pair_report(ps, i: int, j: int, R, v, t, D, lb: float, step: float,
         emin, at = float(D[k]), float(t[k])
     if v[i] == v[j]:
         at *= float(v[i])  # report an arc length when the speeds agree
-    cr: list[tuple[float, float]] = []
-    if gmin < req:
-        tol = None if a.dim == 2 else req
-        cr = crossings(a, b, tol=tol, step=step)
     return PairReport(i, j, gmin, emin, at, req, cr, bool(gmin >= req or emin >= req))
