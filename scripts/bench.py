@@ -60,7 +60,8 @@ def _batch_rate(n: int, seed: int, repeats: int) -> float:
 
 
 def bench_curves(n_batch: int = 1_000_000, n_pairs: int = 300, n_lengthen: int = 50,
-                 seed: int = 0, repeats: int = 3, print_fn=print) -> dict:
+                 seed: int = 0, repeats: int = 3, families: Sequence[str] | None = None,
+                 print_fn=print) -> dict:
     """Print and return the curve figures.
 
     * ``dubins_batch_per_s``: :func:`dubins.shortest_lengths` on ``n_batch``
@@ -69,7 +70,7 @@ def bench_curves(n_batch: int = 1_000_000, n_pairs: int = 300, n_lengthen: int =
     * per family that imports: mean microseconds of ``FAMILY.shortest`` over
       ``n_pairs`` random pairs, of ``FAMILY.lengthen`` to 1.3 x the shortest
       length over ``n_lengthen`` pairs, and for ``ph`` / ``ph3d`` of ``flyable``;
-      with the count of NoPathError outcomes.
+      with the count of NoPathError outcomes (``families``: default all).
     """
     out: dict = {"families": {}, "skipped": {}}
     rng = np.random.default_rng(seed)
@@ -90,7 +91,7 @@ def bench_curves(n_batch: int = 1_000_000, n_pairs: int = 300, n_lengthen: int =
 
     print_fn(f"{'family':<10}{'shortest us':>13}{'fails':>7}{'lengthen us':>13}{'fails':>7}"
              f"{'flyable us':>12}{'fails':>7}")
-    for name in FAMILIES_2D + FAMILIES_3D:
+    for name in (FAMILIES_2D + FAMILIES_3D) if families is None else tuple(families):
         try:
             fam = get_family(name)
         except Exception as e:
@@ -149,13 +150,14 @@ def _flyable_fn(name: str, limits: Limits):
 
 def _run_curves(args) -> dict:
     return bench_curves(n_batch=args.n_batch, n_pairs=args.pairs, n_lengthen=args.lengthen,
-                        seed=args.seed, repeats=args.repeats)
+                        seed=args.seed, repeats=args.repeats, families=args.families)
 
 
 def _run_plan(args):
     from unison.scripts.bench_plan import bench_plan
 
-    return bench_plan(seed=args.seed, repeats=args.repeats)
+    kw = {"families": args.families} if args.families else {}
+    return bench_plan(seed=args.seed, repeats=args.repeats, **kw)
 
 
 #: name -> function(parsed args); extend with further benchmarks (env, ...)
@@ -171,6 +173,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="pose pairs per family for the construction time")
     parser.add_argument("--lengthen", type=int, default=50,
                         help="pose pairs per family for lengthen / flyable")
+    parser.add_argument("--families", nargs="+", default=None,
+                        help="curve families to time (default: all that import)")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--repeats", type=int, default=3)
 

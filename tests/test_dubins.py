@@ -542,3 +542,16 @@ def test_bad_inputs_name_the_argument():
         D.FAMILY.lengthen((0, 0, 0), (5, 5, 0), -1.0, LIM)
     with pytest.raises(ValueError, match="s must"):
         D.shortest((0, 0, 0), (5, 5, 0), 1.0).pose([math.nan])
+
+
+def test_bench_curves_smoke():
+    from unison.scripts.bench import bench_curves, main
+
+    lines = []
+    out = bench_curves(n_batch=2000, n_pairs=5, n_lengthen=3, repeats=1,
+                       families=("dubins", "no_such_family"), print_fn=lines.append)
+    assert out["dubins_batch_per_s"] > 0 and out["families"]["dubins"]["shortest_us"] > 0
+    assert "no_such_family" in out["skipped"]
+    assert any("skipped" in ln for ln in lines)
+    assert main(["curves", "--n-batch", "1000", "--pairs", "2", "--lengthen", "1",
+                 "--repeats", "1", "--families", "dubins"]) == 0
