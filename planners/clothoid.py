@@ -10,8 +10,8 @@ circle" of centre ``Omega`` and radius ``R``, with the heading tilted ``mu`` fro
 its tangent, so the straight part is a common tangent of two inner circles.
 
 Public API: :class:`ClothoidSegment` (one piece, curvature ``k0 + sigma s``),
-:func:`cc_circle`, :func:`path` (one word), :func:`shortest`, :func:`lengths`
-(vectorized word lengths), :class:`ClothoidPath` and :data:`FAMILY`.
+:func:`cc_circle`, :func:`path` (one word), :func:`shortest`, :func:`lengths` and
+:func:`shortest_lengths` (vectorized), :class:`ClothoidPath` and :data:`FAMILY`.
 """
 
 from __future__ import annotations
@@ -409,6 +409,12 @@ def lengths(starts: Any, goals: Any, word: str, kappa: Any, sigma: Any) -> np.nd
     return _word_arrays(word, q0, q1, kappa, sigma)["length"]
 
 
+def shortest_lengths(starts: Any, goals: Any, kappa: Any, sigma: Any) -> np.ndarray:
+    """Length of the shortest CSC CC path for each start/goal pair (arrays as in
+    :func:`lengths`); ``inf`` where no word exists. Vectorized."""
+    return np.min([lengths(starts, goals, w, kappa, sigma) for w in WORDS], axis=0)
+
+
 # --------------------------------------------------------------------------- paths
 
 
@@ -578,4 +584,5 @@ class ClothoidFamily(Family):
 FAMILY = ClothoidFamily()
 
 __all__ = ["WORDS", "D1_ZERO", "ClothoidSegment", "CCCircle", "cc_circle", "ClothoidPath",
-           "path", "shortest", "lengths", "ClothoidFamily", "FAMILY"]
+           "path", "shortest", "lengths", "shortest_lengths", "ClothoidFamily",
+           "FAMILY"]

@@ -183,6 +183,40 @@ def test_cc_circle_against_integrated_clothoid(k, sig):
     assert abs(cc.radius * math.cos(cc.mu) - oy) < 1e-13
 
 
+@pytest.mark.parametrize("k,sig", [(1.0, 1.0), (0.5, 0.1), (2.0, 3.0)])
+@pytest.mark.parametrize("frac", [0.0, 1e-3, 0.3, 0.999999, 1.0, 1.000001, 1.7, 2.9])
+def test_turn_ends_on_cc_circle_with_tilt_mu(k, sig, frac):
+    # Every turn (small, limit, regular) of a left turn from the origin must end on
+    # the CC circle |p - Omega| = R, with its heading tilted mu outward from the
+    # circle's tangent and turned by exactly delta.
+    cc = C.cc_circle(k, sig)
+    delta = frac * 2 * cc.dc if frac > 0 else 1e-9
+    if delta >= 2 * math.pi:
+        pytest.skip("deflection beyond a full turn")
+    parts = C._turn(C.Pose2D(0.0, 0.0, 0.0), 1, delta, cc)
+    x, y, th = parts[-1].pose(parts[-1].length)[0]
+    assert abs(th - delta) < 1e-12
+    rx, ry = x - cc.x, y - cc.y
+    assert abs(math.hypot(rx, ry) - cc.radius) < 1e-12
+    tx, ty = -ry, rx  # CCW tangent
+    tilt = math.atan2(tx * math.sin(th) - ty * math.cos(th),
+                      tx * math.cos(th) + ty * math.sin(th))
+    assert abs(tilt + cc.mu) < 1e-11   # heading rotated clockwise from the tangent
+
+
+def test_small_turn_joins_regular_turn_continuously():
+    cc = C.cc_circle(1.0, 1.0)
+    below = C._turn(C.Pose2D(0, 0, 0), -1, 2 * cc.dc * (1 - 1e-10), cc)
+    above = C._turn(C.Pose2D(0, 0, 0), -1, 2 * cc.dc * (1 + 1e-10), cc)
+    assert len(below) == 2 and len(above) == 3
+    lb, la = sum(p.length for p in below), sum(p.length for p in above)
+    assert abs(lb - la) < 1e-8
+    eb, ea = below[-1].pose(below[-1].length)[0], above[-1].pose(above[-1].length)[0]
+    assert pose_err(eb, ea) < 1e-8
+    # the regular turn's length is delta / k + k / sigma (curves.md)
+    assert la == pytest.approx(2 * cc.dc * (1 + 1e-10) / cc.kappa + cc.lc, rel=1e-14)
+
+
 # --------------------------------------------------------------------------- words
 
 SETTINGS = [(1.0, 1.0), (0.5, 0.1), (2.0, 10.0), (1.0, 0.3), (0.2, 5.0)]
@@ -300,6 +334,7 @@ def test_shortest_is_min_over_words_and_batch_lengths_agree():
     a, b = random_pairs(40, seed=9)
     k, sig = 1.0, 0.8
     batch = {w: C.lengths(a, b, w, k, sig) for w in WORDS}
+    batch_best = C.shortest_lengths(a, b, k, sig)
     for i, (p0, p1) in enumerate(zip(a, b)):
         per_word = {}
         for w in WORDS:
@@ -311,6 +346,7 @@ def test_shortest_is_min_over_words_and_batch_lengths_agree():
                 math.isinf(batch[w][i]) and math.isinf(per_word[w]))
         best = C.shortest(p0, p1, k, sig)
         assert best.length == pytest.approx(min(per_word.values()), rel=1e-12)
+        assert best.length == pytest.approx(batch_best[i], rel=1e-12)
         assert best.kind == "clothoid" and isinstance(best, PiecewisePath)
         assert set(best.params) >= {"word", "kappa", "sigma", "radius"}
         assert best.params["radius"] == 1 / k and best.params["sigma"] == sig
