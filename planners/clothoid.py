@@ -264,9 +264,8 @@ def _turn_lengths(delta: np.ndarray, kappa, lc, dc, x, radius, mu) -> tuple[np.n
     d1 = _d1(half)
     small_ok = (delta < D1_ZERO) & (d1 > 0.0)
     chord = 2.0 * radius * np.sin(0.5 * delta + mu)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        small = np.where(delta > 0.0, chord * np.sqrt(delta / math.pi) / np.where(
-            small_ok, d1, 1.0), 2.0 * x)
+    small = np.where(delta > 0.0, chord * np.sqrt(delta / math.pi) / np.where(
+        small_ok & (delta > 0.0), d1, 1.0), 2.0 * x)
     length = np.where(regular, delta / kappa + lc, small)
     ok = regular | small_ok | (delta == 0.0)
     return np.where(ok, length, np.inf), ok
@@ -435,9 +434,15 @@ def path(start: Any, goal: Any, word: str, kappa: float, sigma: float) -> Clotho
     p1 = as_pose2d(goal, "goal")
     kappa = check_positive("kappa", kappa)
     sigma = check_positive("sigma", sigma)
-    cc = cc_circle(kappa, sigma)
     w = _word_arrays(word, p0.as_array()[None, :], p1.as_array()[None, :],
                      np.array([kappa]), np.array([sigma]))
+    return _build(p0, p1, word, kappa, sigma, w)
+
+
+def _build(p0: Pose2D, p1: Pose2D, word: str, kappa: float, sigma: float,
+           w: dict[str, np.ndarray]) -> ClothoidPath:
+    """The path of ``word`` from the scalar word data ``w`` of :func:`_word_arrays`."""
+    cc = cc_circle(kappa, sigma)
     d1, d2 = float(w["delta1"][0]), float(w["delta2"][0])
     if not bool(w["ok"][0]):
         raise NoPathError(f"word {word} does not exist from {tuple(p0)} to {tuple(p1)} with "
@@ -463,8 +468,9 @@ def shortest(start: Any, goal: Any, kappa_max: float, sigma_max: float) -> Cloth
     kappa_max = check_positive("kappa_max", kappa_max)
     sigma_max = check_positive("sigma_max", sigma_max)
     k, s = np.array([kappa_max]), np.array([sigma_max])
-    best = min(WORDS, key=lambda wd: float(_word_arrays(wd, p0, p1, k, s)["length"][0]))
-    return path(start, goal, best, kappa_max, sigma_max)
+    data = {wd: _word_arrays(wd, p0, p1, k, s) for wd in WORDS}
+    best = min(WORDS, key=lambda wd: float(data[wd]["length"][0]))
+    return _build(Pose2D(*p0[0]), Pose2D(*p1[0]), best, kappa_max, sigma_max, data[best])
 
 
 # --------------------------------------------------------------------------- family
