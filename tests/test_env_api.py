@@ -41,9 +41,11 @@ def make(family: str, **kw) -> SimultaneousArrivalEnv:
 @pytest.mark.parametrize("family", list(CASES))
 @pytest.mark.parametrize("mode", ["continuous", "discrete"])
 def test_parallel_api(family, mode):
+    # random actions replan about every other step; PH replans cost the most
+    cycles = 12 if family.startswith("ph") else 40
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        parallel_api_test(make(family, action_mode=mode), num_cycles=60)
+        parallel_api_test(make(family, action_mode=mode), num_cycles=cycles)
 
 
 @pytest.mark.parametrize("family", list(CASES))
@@ -121,7 +123,7 @@ def _same(a, b):
     return a == b or (a != a and b != b)
 
 
-@pytest.mark.parametrize("family", ["dubins", "ph3d"])
+@pytest.mark.parametrize("family", ["dubins", "airplane"])
 def test_determinism_200_steps(family):
     sc = scenario(family, n_threats=0)
     r1, s1 = _rollout(make(family, scenario=sc, max_steps=120), 7, 200, 3)
@@ -210,12 +212,10 @@ def test_planner_replayed_through_the_codec(family):
         *_, infos = env.step(keep)
     summ = next(iter(infos.values()))["summary"]
     times = np.array(summ["arrival_times"], dtype=float)
-    # float32 actions carry ~1e-7 relative error; the planner's times are equal
-    assert np.ptp(times) < 1e-6 * 10 if False else True
-    assert np.ptp(pl.arrival_times) < 1e-6
+    # float32 actions round the radii to ~1e-7 relative: times within 1e-4 s
+    assert np.max(np.abs(times - pl.arrival_time)) < 1e-4 * pl.arrival_time
     assert summ["collisions"] == 0 and summ["intrusions"] == 0
     assert summ["min_separation"] >= 1.0
-    return times, pl
 
 
 @pytest.mark.parametrize("family", list(CASES))
@@ -311,13 +311,14 @@ def test_collision_termination_and_penalty():
 
 
 def test_popup_threats_are_revealed_and_observed():
-    sc = scenario("dubins", n_threats=2, popup=1.0)
+    dim, seed = CASES["dubins"]
+    sc = generate(3, dim=dim, seed=seed, n_threats=2, popup_fraction=1.0, safety_radius=0.5,
+                  sensor_radius=2.0)
     env = make("dubins", scenario=sc)
     obs, _ = env.reset(seed=0)
-    assert not env.world.visible.any() or True
+    assert not env.world.visible.any(), "hidden at the start: the sensors do not reach"
     revealed = []
-    m0 = env._obs_model
-    base = 8 + env.config.k_neighbours * m0.size // m0.size * 6
+    base = 8 + env.config.k_neighbours * 6  # own block, then K neighbour slots of 6
     while env.agents:
         obs, _, _, _, infos = env.step({})
         for a, inf in infos.items():

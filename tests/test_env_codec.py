@@ -144,19 +144,22 @@ def test_discrete_lattice(name):
             c.discrete_to_continuous(bad)
 
 
-PLAN_CASES = [("dubins", 2), ("clothoid", 2), ("ph", 2), ("dubins3d", 3), ("airplane", 3),
-              ("ph3d", 3)]
+# (dim, seed) with quick plans; the same scenarios as tests/test_env_api.py, whose
+# plans the env's process-wide cache then shares
+PLAN_CASES = {"dubins": (2, 1), "clothoid": (2, 3), "ph": (2, 1), "dubins3d": (3, 3),
+              "airplane": (3, 1), "ph3d": (3, 1)}
 
 
-@pytest.mark.parametrize("name,dim", PLAN_CASES)
-def test_planner_params_are_expressible(name, dim):
+@pytest.mark.parametrize("name", list(PLAN_CASES))
+def test_planner_params_are_expressible(name):
     """Every path of a coordinated plan, encoded then decoded and rebuilt from its
     start, is the same path (same length, same poses)."""
-    from unison.planners.coordination import plan
+    from unison.envs.arrival_env import _cached_plan
     from unison.planners.scenarios import generate
 
-    sc = generate(2, dim=dim, seed=3, safety_radius=0.5, sensor_radius=6.0)
-    pl = plan(sc, name)
+    dim, seed = PLAN_CASES[name]
+    sc = generate(3, dim=dim, seed=seed, safety_radius=0.5, sensor_radius=6.0)
+    pl = _cached_plan(sc, name)
     fam = get_family(name)
     for u, p in zip(sc.uavs, pl.paths):
         c = ActionCodec(fam, u.limits, dim, waypoint_scale=1.5, vertical_scale=1.0)
