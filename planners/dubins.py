@@ -549,10 +549,11 @@ def _breaks(gg: _Goal, word: str, lo: float, hi: float) -> np.ndarray:
     Besides the tangency radii (:func:`_existence_bounds`), L jumps by 2 pi r
     where an arc wraps through 2 pi, i.e. where the line direction h passes the
     start heading (a0) or the goal heading (a1), and may jump where the centres
-    coincide (h undefined). With one radius the centre vector is v = P + r Q and
-    k = K r, so h = u holds where v . n(u) = k: linear in r. Those radii enter
-    as pairs r (1 -+ 1e-9), so that the jump, and the angles within the 1e-12
-    snap of 2 pi next to it, fall in a sliver left out.
+    coincide (h undefined; the closest approach of the centres is added too).
+    With one radius the centre vector is v = P + r Q and k = K r, so h = u
+    holds where v . n(u) = k: linear in r. Those radii enter as pairs
+    r (1 -+ 1e-9), so that the jump, and the angles within the 1e-12 snap of
+    2 pi next to it, fall in a sliver left out.
     """
     s0, s1 = _TURN[word[0]], _TURN[word[2]]
     px, py = gg.x, gg.y
@@ -566,14 +567,17 @@ def _breaks(gg: _Goal, word: str, lo: float, hi: float) -> np.ndarray:
             r = (px * nx + py * ny) / den
             if (px + r * qx) * ny - (py + r * qy) * nx >= 0.0:  # v . u >= 0: on the line
                 jumps.append(r)
+    extra = []
     qq = qx * qx + qy * qy
     if K == 0.0 and qq > 0.0:
+        # closest approach of the centres: h turns fast (by pi if they meet)
         r = -(px * qx + py * qy) / qq
+        extra.append(r)
         if math.hypot(px + r * qx, py + r * qy) <= 1e-9 * max(1.0, abs(r)):
             jumps.append(r)
     near = np.array(jumps, dtype=float)
     near = np.concatenate([near * (1.0 - 1e-9), near * (1.0 + 1e-9)])
-    out = np.concatenate([near, _existence_bounds(gg, word, lo, hi)])
+    out = np.concatenate([near, extra, _existence_bounds(gg, word, lo, hi)])
     return out[(out > lo) & (out < hi)]
 
 
@@ -644,14 +648,14 @@ class DubinsFamily(Family):
         """A CSC path of ``length`` (relative ``rtol``) with radius in
         [r_min, radius_max].
 
-        Per word, L(r) is scanned on a log grid (plus the radii where the word
-        starts or stops existing), and every grid interval where the word exists
-        and L - length changes sign is a candidate; an interval across which an
-        arc wraps (L jumps by about 2 pi r) is re-scanned finer, and only
-        continuous sign changes are solved (Brent). Candidates are tried by
-        increasing radius across words, so the word reaching the length at the
-        smallest radius (least deviation) wins. Raises :class:`NoPathError` when
-        no word reaches it (the coordinator then adds a waypoint).
+        Per word, L(r) is scanned on a log grid plus the radii, in closed form,
+        where the word starts or stops existing and where an arc wraps through
+        2 pi (L jumps by about 2 pi r there; :func:`_breaks`). Every interval
+        over which L is continuous and L - length changes sign is a candidate,
+        solved with Brent. Candidates are tried by increasing radius across
+        words, so the word reaching the length at the smallest radius (least
+        deviation) wins. Raises :class:`NoPathError` when no word reaches it
+        (the coordinator then adds a waypoint).
         """
         s, g = as_pose2d(start, "start"), as_pose2d(goal, "goal")
         target = check_positive("length", length)
