@@ -609,11 +609,12 @@ class PHFamily(Family):
                  rtol: float = 1e-9) -> PHPath:
         """A flyable PH path of length ``length`` (relative ``rtol``).
 
-        From the shortest flyable scalings (c0*, c5*), scan rays in log-scaling
-        space towards the corners and edges of the box [C_LO, scale_max]^2 (33
-        points each), bracket the target length between consecutive flyable
-        points, and solve with Brent's method; the result's length and exact
-        curvature are verified, the next bracket tried otherwise.
+        From the shortest flyable scalings (c0*, c5*), scan 16 rays in log-scaling
+        space to the edge of the box [C_LO, scale_max]^2 (33 points each, one
+        batch), bracket the target length between consecutive flyable points of
+        a ray (walking out from the optimum while the ray stays flyable), and
+        solve with Brent's method; the result's length and exact curvature are
+        verified, the next bracket tried otherwise (at most 12).
         """
         length = check_positive("length", length)
         rtol = check_positive("rtol", rtol)
@@ -629,38 +630,51 @@ class PHFamily(Family):
         lo, hi = self.param_bounds(limits)["c0"]
         a, b = math.log(lo), math.log(hi)
         u0, u5 = math.log(base.params["c0"]), math.log(base.params["c5"])
-        targets = [(b, b), (b, u5), (u0, b), (a, b), (b, a)]
         _, chord, _, _ = _canonical_tangents(start, goal, 1.0, 1.0)
         D = abs(chord)
-        K = limits.kappa_max * D
-        x = np.linspace(0.0, 1.0, 33)
-        rays = [(u0 + x * (t0 - u0), u5 + x * (t5 - u5)) for t0, t5 in targets]
-        e0 = np.exp(np.concatenate([r[0] for r in rays]))
-        e5 = np.exp(np.concatenate([r[1] for r in rays]))
-        *_, lens, kmax = _evaluate(start, goal, e0, e5)
-        lens = (lens * D).reshape(len(rays), x.size)
-        feas = (kmax <= K).reshape(len(rays), x.size)
+        K = limits.kappa_max * D * (1.0 - _K_MARGIN)
+        # Rays from the optimum in 16 directions of log-scaling space, each to the
+        # box's edge: at the optimum the longer side and the flyable side coincide
+        # locally (the gradients of length and curvature are opposed there), so
+        # about half of the rays start into flyable, longer paths.
+        ang = np.linspace(0.0, 2.0 * math.pi, _N_RAYS, endpoint=False)
+        du, dv = np.cos(ang), np.sin(ang)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            reach0 = np.where(du > 0, (b - u0) / du, np.where(du < 0, (a - u0) / du, np.inf))
+            reach5 = np.where(dv > 0, (b - u5) / dv, np.where(dv < 0, (a - u5) / dv, np.inf))
+        tmax = np.minimum(reach0, reach5)
+        x = np.linspace(0.0, 1.0, _RAY_POINTS)
+        U0 = np.clip(u0 + np.outer(tmax * du, x), a, b)
+        U5 = np.clip(u5 + np.outer(tmax * dv, x), a, b)
+        *_, lens, kmax = _evaluate(start, goal, np.exp(U0.ravel()), np.exp(U5.ravel()))
+        lens = (lens * D).reshape(U0.shape)
+        feas = (kmax <= K).reshape(U0.shape)
         feas[:, 0] = True
         lens[:, 0] = L0
         reach = float(np.max(np.where(feas, lens, -np.inf)))
-        for r, (t0, t5) in enumerate(targets):
+        tried = 0
+        for r in np.argsort(-np.where(feas[:, 1], lens[:, 1], -np.inf)):
+            if tmax[r] <= 1e-12:
+                continue
             for i in range(x.size - 1):
                 if not (feas[r, i] and feas[r, i + 1]):
+                    break
+                if (lens[r, i] - length) * (lens[r, i + 1] - length) > 0.0:
                     continue
-                f_lo, f_hi = lens[r, i] - length, lens[r, i + 1] - length
-                if f_lo * f_hi > 0.0:
-                    continue
+                tried += 1
+                if tried > _MAX_BRACKETS:
+                    break
 
-                def ray(xx, t0=t0, t5=t5):
-                    return (math.exp(u0 + xx * (t0 - u0)), math.exp(u5 + xx * (t5 - u5)))
+                def ray(xx, r=r):
+                    return (math.exp(u0 + xx * tmax[r] * du[r]),
+                            math.exp(u5 + xx * tmax[r] * dv[r]))
 
                 def f(xx, ray=ray):
-                    c0, c5 = ray(xx)
-                    return hermite(start, goal, c0, c5).length - length
+                    return hermite(start, goal, *ray(xx)).length - length
 
                 try:
-                    xs = brentq(f, x[i], x[i + 1], xtol=1e-15, rtol=4e-16, maxiter=200)
-                except (ValueError, RuntimeError, NoPathError):
+                    xs = brentq(f, x[i], x[i + 1], xtol=1e-15, rtol=1e-15, maxiter=200)
+                except (ValueError, RuntimeError):
                     continue
                 path = hermite(start, goal, *ray(xs))
                 if (abs(path.length - length) <= rtol * length
@@ -669,6 +683,11 @@ class PHFamily(Family):
         raise NoPathError(
             f"no flyable PH path of length {length:.9g}: scalings in [{lo:g}, "
             f"{hi:g}] reach lengths {L0:.9g} to about {reach:.9g} from this start")
+
+
+_N_RAYS = 16
+_RAY_POINTS = 33
+_MAX_BRACKETS = 12
 
 
 FAMILY = PHFamily()
