@@ -152,19 +152,20 @@ def _newton_closest(a: Path, b: Path, sa: np.ndarray, sb: np.ndarray, radius: fl
     Bound-constrained Newton on F = |r_a - r_b|^2 / 2 with the exact gradient
     ((e . t_a), -(e . t_b)), the Hessian from the curvature vectors, a shift that
     keeps it positive definite, and a trust radius (starting at ``radius``) that
-    shrinks on any step that does not decrease F; at most ``_NEWTON_ITERS`` steps.
+    shrinks on any step that does not decrease F; at most ``_NEWTON_ITERS`` steps,
+    each one evaluation of each path (the trial point's frame is the next step's).
     """
     La, Lb = a.length, b.length
     sa, sb = sa.astype(float).copy(), sb.astype(float).copy()
     r = np.full(sa.size, float(radius))
-    F = 0.5 * np.sum((a.positions(sa) - b.positions(sb)) ** 2, axis=1)
+    pa, ta, ka = _frame(a, sa)
+    pb, tb, kb = _frame(b, sb)
+    F = 0.5 * np.sum((pa - pb) ** 2, axis=1)
     tiny = (1e-13 * (1.0 + La + Lb)) ** 2  # the paths meet: nothing left to gain
     for _ in range(_NEWTON_ITERS):
         act = (r > 1e-13 * (1.0 + La + Lb)) & (F > tiny)
         if not act.any():
             break
-        pa, ta, ka = _frame(a, sa)
-        pb, tb, kb = _frame(b, sb)
         e = pa - pb
         ga, gb = np.sum(e * ta, axis=1), -np.sum(e * tb, axis=1)
         haa = 1.0 + np.sum(e * ka, axis=1)
@@ -189,8 +190,17 @@ def _newton_closest(a: Path, b: Path, sa: np.ndarray, sb: np.ndarray, radius: fl
         # distance (parallel pieces) where no step gains anything
         pred = -(ga * (na - sa) + gb * (nb - sb))
         done = pred <= 1e-14 * F + 1e-300
-        Fn = 0.5 * np.sum((a.positions(na) - b.positions(nb)) ** 2, axis=1)
-        ok = act & ~done & (Fn < F)
+        m = act & ~done
+        if not m.any():
+            break
+        qa, ua, ca = _frame(a, na[m])
+        qb, ub, cb = _frame(b, nb[m])
+        Fn = np.full(F.size, np.inf)
+        Fn[m] = 0.5 * np.sum((qa - qb) ** 2, axis=1)
+        ok = m & (Fn < F)
+        okm = ok[m]
+        for cur, new in ((pa, qa), (ta, ua), (ka, ca), (pb, qb), (tb, ub), (kb, cb)):
+            cur[ok] = new[okm]
         sa, sb, F = np.where(ok, na, sa), np.where(ok, nb, sb), np.where(ok, Fn, F)
         # the radius may grow past the first one: a minimum at the far end of a long
         # valley of slowly converging pieces is then reached in a few doublings
@@ -308,38 +318,46 @@ def _newton_sep(a: Path, b: Path, va: float, vb: float, t: np.ndarray, T: float,
     Trust-region Newton on F = |e|^2 / 2, e = r_a - r_b: F' = e . w with the
     relative velocity w = va t_a - vb t_b (a parked UAV has none), F'' = |w|^2 +
     e . (va^2 k_a - vb^2 k_b) with the curvature vectors k; a step that does not
-    decrease F shrinks the trust radius (first ``radius``). Bounded iterations.
+    decrease F shrinks the trust radius (first ``radius``). Bounded iterations,
+    each one evaluation of each path.
     """
     La, Lb = a.length, b.length
     x = t.astype(float).copy()
     r = np.full(x.size, float(radius))
     tiny = (1e-13 * (1.0 + T)) ** 2
 
-    def value(x):
-        return 0.5 * np.sum((a.positions(va * x) - b.positions(vb * x)) ** 2, axis=1)
-
-    F = value(x)
-    for _ in range(_NEWTON_ITERS):
-        act = (r > 1e-13 * (1.0 + T)) & (F > tiny)
-        if not act.any():
-            break
+    def state(x):
         sa, sb = va * x, vb * x
         pa, ta, ka = _frame(a, np.minimum(sa, La))
         pb, tb, kb = _frame(b, np.minimum(sb, Lb))
         ma, mb = (sa < La)[:, None], (sb < Lb)[:, None]
         e = pa - pb
         w = va * ta * ma - vb * tb * mb
+        acc = va * va * ka * ma - vb * vb * kb * mb
+        return 0.5 * np.sum(e * e, axis=1), e, w, acc
+
+    F, e, w, acc = state(x)
+    for _ in range(_NEWTON_ITERS):
+        act = (r > 1e-13 * (1.0 + T)) & (F > tiny)
+        if not act.any():
+            break
         g = np.sum(e * w, axis=1)
-        h = np.sum(w * w, axis=1) + np.sum(e * (va * va * ka * ma - vb * vb * kb * mb), axis=1)
+        ww = np.sum(w * w, axis=1)
+        h = ww + np.sum(e * acc, axis=1)
         free = ~(((x <= 0.0) & (g > 0)) | ((x >= T) & (g < 0)))
         g = np.where(free, g, 0.0)
-        step = -g / np.maximum(h, 1e-9 * (1.0 + np.sum(w * w, axis=1)))
-        step = np.clip(step, -r, r)
+        step = np.clip(-g / np.maximum(h, 1e-9 * (1.0 + ww)), -r, r)
         nx = np.clip(x + step, 0.0, T)
-        pred = -g * (nx - x)
-        done = pred <= 1e-14 * F + 1e-300
-        Fn = value(nx)
-        ok = act & ~done & (Fn < F)
+        done = -g * (nx - x) <= 1e-14 * F + 1e-300
+        m = act & ~done
+        if not m.any():
+            break
+        Fm, em, wm, am = state(nx[m])
+        Fn = np.full(F.size, np.inf)
+        Fn[m] = Fm
+        ok = m & (Fn < F)
+        okm = ok[m]
+        e[ok], w[ok], acc[ok] = em[okm], wm[okm], am[okm]
         x, F = np.where(ok, nx, x), np.where(ok, Fn, F)
         r = np.where(done | ~act, 0.0, np.where(ok, np.minimum(2.0 * r, T), 0.25 * r))
     return x, np.sqrt(2.0 * F)

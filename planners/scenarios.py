@@ -8,9 +8,11 @@ solvable in principle, deterministically from ``seed``:
   the ``2 R_s`` of thesis eq. 4.2.2); targets likewise, on a second lattice;
 - the two lattices face each other across a gap of at least 12 turning radii,
   so every start-target distance is many turning radii;
-- UAVs are paired with targets in order of lateral position (``pairing=
-  "sorted"``, nearly parallel routes) or at random (``"random"``, many
-  crossings); headings point roughly from base to target;
+- each UAV's target lies in the same cell of the target lattice as its start in
+  the base lattice (``pairing="parallel"``: the chords are near translates of
+  one another, same length to within the jitter, so their spacing is kept), or
+  in a random cell (``"random"``: many crossings); headings point from start to
+  target to within ``heading_spread``;
 - threats (rectangles/circles in 2D, boxes/cylinders in 3D) sit on the chord of
   a random UAV inside the gap, at least ``threat_clearance`` (default 3 R_s)
   from every start and target and 2 R_s from each other; a ``popup_fraction``
@@ -46,11 +48,12 @@ def _check_int(name: str, v, lo: int, hi: int) -> int:
     return int(v)
 
 
-def _lattice(rng: np.random.Generator, n: int, cols: int, rows: int, cell: float,
+def _lattice(rng: np.random.Generator, idx: np.ndarray, rows: int, cell: float,
              spacing: float) -> np.ndarray:
-    """``n`` points in distinct cells of a cols x rows lattice, jittered by at most
-    (cell - spacing)/2 per axis, so any two are >= ``spacing`` apart on some axis."""
-    idx = rng.choice(cols * rows, size=n, replace=False)
+    """Points in the distinct lattice cells ``idx`` (column-major, ``rows`` per
+    column), jittered by at most (cell - spacing)/2 per axis, so that any two are
+    >= ``spacing`` apart on some axis."""
+    n = idx.size
     c, r = idx // rows, idx % rows
     j = 0.5 * (cell - spacing)
     return np.stack([c * cell + rng.uniform(-j, j, n), r * cell + rng.uniform(-j, j, n)],
@@ -68,7 +71,7 @@ def generate(n_uavs: int, dim: int = 2, seed: int = 0, n_threats: int = 0,
              popup_fraction: float = 0.0, kappa_max: float = 1.0,
              safety_radius: float = 1.5, sensor_radius: float = 20.0, speed: float = 1.0,
              *, spacing: float | None = None, heading_spread: float = math.pi / 4,
-             pairing: str = "sorted", threat_clearance: float | None = None,
+             pairing: str = "parallel", threat_clearance: float | None = None,
              max_tries: int = 50, name: str = "") -> Scenario:
     """A random, solvable-in-principle scenario (layout and guarantees in the module
     docstring), identical for identical arguments."""
@@ -92,8 +95,8 @@ def generate(n_uavs: int, dim: int = 2, seed: int = 0, n_threats: int = 0,
     hs = check_finite("heading_spread", heading_spread)
     if not 0.0 <= hs <= math.pi / 2:
         raise ValueError(f"heading_spread must lie in [0, pi/2], got {heading_spread!r}")
-    if pairing not in ("sorted", "random"):
-        raise ValueError(f"pairing must be 'sorted' or 'random', got {pairing!r}")
+    if pairing not in ("parallel", "random"):
+        raise ValueError(f"pairing must be 'parallel' or 'random', got {pairing!r}")
     clear = 3.0 * rs if threat_clearance is None else check_positive(
         "threat_clearance", threat_clearance)
     tries = _check_int("max_tries", max_tries, 1, 10_000)
@@ -113,12 +116,12 @@ def generate(n_uavs: int, dim: int = 2, seed: int = 0, n_threats: int = 0,
     min_st = 4.0 * r_min
 
     for _ in range(tries):
-        s_xy = _lattice(rng, n, cols, rows, cell, sp)
-        t_xy = _lattice(rng, n, cols, rows, cell, sp) + [depth + gap, 0.0]
-        if pairing == "sorted":
-            t_xy = t_xy[np.argsort(t_xy[:, 1])][np.argsort(np.argsort(s_xy[:, 1]))]
-        else:
-            t_xy = t_xy[rng.permutation(n)]
+        idx = rng.choice(cols * rows, size=n, replace=False)
+        s_xy = _lattice(rng, idx, rows, cell, sp)
+        # "parallel": each target in the start's cell of the target lattice, so the
+        # chords are near translates of each other and keep their spacing
+        t_idx = idx if pairing == "parallel" else rng.permutation(idx)
+        t_xy = _lattice(rng, t_idx, rows, cell, sp) + [depth + gap, 0.0]
         chord = t_xy - s_xy
         az = np.arctan2(chord[:, 1], chord[:, 0])
         h0 = az + rng.uniform(-hs, hs, n)

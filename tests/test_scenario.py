@@ -270,7 +270,7 @@ def test_generator_properties_many_seeds(dim):
             nt = seed % 5
             s = generate(n, dim=dim, seed=seed, n_threats=nt, popup_fraction=0.5,
                          kappa_max=0.8, safety_radius=1.2, sensor_radius=12.0,
-                         pairing="random" if seed % 2 else "sorted")
+                         pairing="random" if seed % 2 else "parallel")
             _check_properties(s, n, dim, 1.2, 0.8, 3 * 1.2)
             assert len(s.threats) == nt
             assert len(s.popup_threats) == round(0.5 * nt)
@@ -294,11 +294,15 @@ def test_generator_deterministic_and_seeded():
     assert generate(4, dim=3, seed=1) == generate(4, dim=3, seed=1)
 
 
-def test_generator_sorted_pairing_keeps_lateral_order():
-    s = generate(50, seed=2)
-    ys = np.array([u.start.y for u in s.uavs])
-    yt = np.array([u.target.y for u in s.uavs])
-    assert np.all(np.diff(yt[np.argsort(ys)]) > 0)
+def test_generator_parallel_pairing_translates_the_base():
+    s = generate(50, seed=2, safety_radius=1.0)
+    st = np.array([[u.start.x, u.start.y] for u in s.uavs])
+    tg = np.array([[u.target.x, u.target.y] for u in s.uavs])
+    chord = tg - st
+    # every chord is the same translation up to the lattice jitter, 2 (1.25 - 1) 3 / 2
+    # per axis and end
+    assert np.ptp(chord, axis=0).max() <= 2 * 0.375 * 3.0 * 2 + 1e-9
+    assert np.all(chord[:, 0] > 0)
 
 
 def test_generator_explains_impossible_requests():
