@@ -55,6 +55,7 @@ _GL_W = 0.5 * _GL_W
 _A_SERIES = 1.0      # |a| at or below: quadrature / series; above: completed square
 _B_QUAD = 32.0       # |b| at or below: quadrature; above: series in a
 _N_SERIES = 16       # (1/2)^16 / 16! ~ 7e-19: truncation of the series in a
+_CHUNK = 4096        # rows per quadrature block
 
 
 def _fresnel_ce(z: np.ndarray) -> np.ndarray:
@@ -79,8 +80,11 @@ def _unit_integral(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
     quad = (np.abs(a) <= _A_SERIES) & (np.abs(b) <= _B_QUAD)
     if np.any(quad):
-        ph = np.multiply.outer(b[quad], _GL_U) + 0.5 * np.multiply.outer(a[quad], _GL_U**2)
-        out[quad] = np.exp(1j * ph) @ _GL_W
+        idx = np.flatnonzero(quad)
+        for c in range(0, idx.size, _CHUNK):   # bounds the (rows, 64) temporaries
+            j = idx[c:c + _CHUNK]
+            ph = np.multiply.outer(b[j], _GL_U) + 0.5 * np.multiply.outer(a[j], _GL_U**2)
+            out[j] = np.exp(1j * ph) @ _GL_W
 
     series = (np.abs(a) <= _A_SERIES) & ~quad
     if np.any(series):

@@ -238,6 +238,37 @@ def test_endpoint_closure_random(word, k, sig):
     assert built > 50
 
 
+@pytest.mark.parametrize("scale", [1e-3, 1e4])
+def test_closure_is_scale_invariant(scale):
+    # Lengths scale by c when positions do and kappa, sigma by 1/c, 1/c^2.
+    a, b = random_pairs(40, seed=13)
+    for w in WORDS:
+        for p0, p1 in zip(a, b):
+            q0 = (p0[0] * scale + 3 * scale, p0[1] * scale, p0[2])
+            q1 = (p1[0] * scale + 3 * scale, p1[1] * scale, p1[2])
+            try:
+                ref = C.path(p0, p1, w, 1.0, 1.0)
+            except NoPathError:
+                with pytest.raises(NoPathError):
+                    C.path(q0, q1, w, 1.0 / scale, 1.0 / scale**2)
+                continue
+            p = C.path(q0, q1, w, 1.0 / scale, 1.0 / scale**2)
+            assert p.length == pytest.approx(ref.length * scale, rel=1e-11)
+            e = p.end
+            assert max(abs(e[0] - q1[0]), abs(e[1] - q1[1])) <= 1e-12 * p.length
+            assert angle_err(e[2], q1[2]) < 1e-11
+
+
+def test_quadrature_regime_on_many_poses():
+    # a nearly-circular clothoid evaluated at many arc lengths at once (chunked)
+    seg = C.ClothoidSegment((0.0, 0.0, 0.0), 2.0, 1e-6, 15.0)
+    s = np.linspace(0, 15.0, 10007)
+    p = seg.pose(s)
+    ref = Clothoid.StandardParams(0.0, 0.0, 0.0, 2.0, 1e-6, 15.0)
+    for i in range(0, s.size, 997):
+        assert abs(p[i, 0] - ref.X(s[i])) < 1e-12 and abs(p[i, 1] - ref.Y(s[i])) < 1e-12
+
+
 @pytest.mark.parametrize("word", WORDS)
 def test_chain_through_pyclothoids_closes(word):
     # Rebuild the path by chaining pyclothoids pieces with the same (k0, dk, L):
