@@ -7,7 +7,6 @@ import math
 
 import numpy as np
 import pytest
-
 from unison.envs.world import World, pair_distances
 from unison.planners.base import Path
 from unison.planners.scenario import Circle
