@@ -1,0 +1,135 @@
+"""Environment speed: env-steps per second against MPE's ``simple_spread_v3``.
+
+``python -m unison.scripts.bench_env`` (or :func:`bench_env`) measures, in one
+process and one run, for 3 and 10 UAVs and every curve family:
+
+- ``keep``: every agent keeps its path (the planner's plan) every step;
+- ``mix``: each agent, each step, replans with probability ``replan_prob``
+  (default 1 %) with a uniformly random action whose gate is open, and keeps
+  otherwise;
+
+then ``mpe2.simple_spread_v3`` (``N`` agents, ``max_cycles=25``, discrete
+actions) under the same loop. Actions are drawn beforehand from the action
+spaces for both, so that neither rate includes sampling. Episodes reset
+whenever they end; resets cycle through ``n_scenarios`` generated scenarios
+whose plans are computed once in an untimed warm-up (their planning time is
+printed separately: it is the planner's cost, not the simulator's). Goals: at
+least 5x MPE's rate with 3 UAVs and 10x with 10 UAVs.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from collections.abc import Sequence
+
+import numpy as np
+from unison.envs import parallel_env
+from unison.planners.families import FAMILIES_2D, FAMILIES_3D
+
+__all__ = ["bench_env", "main"]
+
+
+def _rate(env, seeds: Sequence[int], seconds: float, replan_prob: float, rng) -> tuple:
+    """(env-steps/s, replans per step) of ``env`` over about ``seconds``."""
+    space = env.action_space(env.possible_agents[0])
+    pool = np.array([space.sample() for _ in range(256)], dtype=np.float32)
+    pool[:, 0] = 1.0
+    keep = np.full(space.shape, -1.0, dtype=np.float32)
+    draws = rng.random(1 << 16)
+    picks = rng.integers(0, len(pool), 1 << 16)
+    env.reset(seed=seeds[0])
+    steps = q = replans = 0
+    n_resets = 1
+    t0 = time.perf_counter()
+    while True:
+        if not env.agents:
+            env.reset(seed=seeds[n_resets % len(seeds)])
+            n_resets += 1
+        acts = {}
+        for a in env.agents:
+            q = (q + 1) & 0xFFFF
+            if draws[q] < replan_prob:
+                acts[a] = pool[picks[q]]
+                replans += 1
+            else:
+                acts[a] = keep
+        env.step(acts)
+        steps += 1
+        if steps % 64 == 0 and time.perf_counter() - t0 >= seconds:
+            break
+    dt = time.perf_counter() - t0
+    return steps / dt, replans / steps
+
+
+def _mpe_rate(n: int, seconds: float, rng) -> float:
+    from mpe2 import simple_spread_v3
+
+    env = simple_spread_v3.parallel_env(N=n, max_cycles=25, continuous_actions=False)
+    env.reset(seed=0)
+    pool = {a: [env.action_space(a).sample() for _ in range(256)] for a in env.possible_agents}
+    steps, t0 = 0, time.perf_counter()
+    while True:
+        if not env.agents:
+            env.reset()
+        env.step({a: pool[a][steps & 255] for a in env.agents})
+        steps += 1
+        if steps % 64 == 0 and time.perf_counter() - t0 >= seconds:
+            break
+    rate = steps / (time.perf_counter() - t0)
+    env.close()
+    return rate
+
+
+def bench_env(sizes: Sequence[int] = (3, 10), families: Sequence[str] | None = None,
+              seconds: float = 2.0, replan_prob: float = 0.01, n_scenarios: int = 2,
+              seed: int = 0) -> dict:
+    """Run the benchmark, print a table and return ``{(family, n): figures}`` plus
+    ``{("mpe", n): rate}``."""
+    families = list(families or (FAMILIES_2D + FAMILIES_3D))
+    rng = np.random.default_rng(seed)
+    out: dict = {}
+    print(f"env-steps/s; mix = {replan_prob:.1%} of agent-steps replan with a random "
+          f"action, the rest keep; {seconds:g} s per figure")
+    for n in sizes:
+        mpe = _mpe_rate(n, seconds, rng)
+        out[("mpe", n)] = mpe
+        goal = 5.0 if n <= 3 else 10.0
+        print(f"\n{n} UAVs   MPE simple_spread_v3: {mpe:9.0f} steps/s   (goal: {goal:g}x)")
+        print(f"  {'family':9s} {'keep':>9s} {'x MPE':>6s} {'mix':>9s} {'x MPE':>6s} "
+              f"{'replans/step':>12s} {'planning s':>10s}")
+        for fam in families:
+            dim = 2 if fam in FAMILIES_2D else 3
+            env = parallel_env(n_uavs=n, dim=dim, family=fam)
+            seeds = list(range(seed, seed + n_scenarios))
+            t0 = time.perf_counter()
+            for s in seeds:  # warm-up: plan every scenario once (cached afterwards)
+                env.reset(seed=s)
+            plan_s = (time.perf_counter() - t0) / len(seeds)
+            keep, _ = _rate(env, seeds, seconds, 0.0, rng)
+            mix, rps = _rate(env, seeds, seconds, replan_prob, rng)
+            out[(fam, n)] = {"keep": keep, "mix": mix, "replans_per_step": rps,
+                             "plan_seconds": plan_s, "keep_ratio": keep / mpe,
+                             "mix_ratio": mix / mpe}
+            print(f"  {fam:9s} {keep:9.0f} {keep / mpe:6.1f} {mix:9.0f} {mix / mpe:6.1f} "
+                  f"{rps:12.3f} {plan_s:10.2f}")
+            env.close()
+    return out
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    p = argparse.ArgumentParser(prog="python -m unison.scripts.bench_env",
+                                description=__doc__.splitlines()[0])
+    p.add_argument("--sizes", type=int, nargs="+", default=[3, 10])
+    p.add_argument("--families", nargs="+", default=None)
+    p.add_argument("--seconds", type=float, default=2.0)
+    p.add_argument("--replan-prob", type=float, default=0.01)
+    p.add_argument("--scenarios", type=int, default=2)
+    p.add_argument("--seed", type=int, default=0)
+    a = p.parse_args(argv)
+    bench_env(a.sizes, a.families, a.seconds, a.replan_prob, a.scenarios, a.seed)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
