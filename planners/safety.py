@@ -146,8 +146,28 @@ def _basins(k: np.ndarray, v: np.ndarray, limit: int = _MAX_CANDIDATES) -> np.nd
     return reps
 
 
+def _frames(paths: Sequence[Path], idx: np.ndarray, s: np.ndarray):
+    """:func:`_frame` for many (path index, arc length) items: one call per path."""
+    dim = paths[0].dim
+    P, Tn, K = (np.empty((s.size, dim)) for _ in range(3))
+    order = np.argsort(idx, kind="stable")
+    bounds = np.flatnonzero(np.diff(idx[order])) + 1
+    for grp in np.split(order, bounds):
+        if grp.size:
+            P[grp], Tn[grp], K[grp] = _frame(paths[int(idx[grp[0]])], s[grp])
+    return P, Tn, K
+
+
 def _newton_closest(a: Path, b: Path, sa: np.ndarray, sb: np.ndarray, radius: float):
-    """Local minima of |r_a(s_a) - r_b(s_b)| from the starts (sa, sb), vectorized.
+    """:func:`_newton_closest_multi` for one pair of paths."""
+    z = np.zeros(sa.size, dtype=int)
+    return _newton_closest_multi((a, b), z, z + 1, sa, sb, radius)
+
+
+def _newton_closest_multi(paths: Sequence[Path], ia: np.ndarray, ib: np.ndarray,
+                          sa: np.ndarray, sb: np.ndarray, radius: float):
+    """Local minima of |r_a(s_a) - r_b(s_b)| from the starts (sa, sb), for
+    candidates on the path pairs (paths[ia], paths[ib]), all in one batch.
 
     Bound-constrained Newton on F = |r_a - r_b|^2 / 2 with the exact gradient
     ((e . t_a), -(e . t_b)), the Hessian from the curvature vectors, a shift that
@@ -155,11 +175,12 @@ def _newton_closest(a: Path, b: Path, sa: np.ndarray, sb: np.ndarray, radius: fl
     shrinks on any step that does not decrease F; at most ``_NEWTON_ITERS`` steps,
     each one evaluation of each path (the trial point's frame is the next step's).
     """
-    La, Lb = a.length, b.length
+    lengths = np.array([p.length for p in paths])
+    La, Lb = lengths[ia], lengths[ib]
     sa, sb = sa.astype(float).copy(), sb.astype(float).copy()
     r = np.full(sa.size, float(radius))
-    pa, ta, ka = _frame(a, sa)
-    pb, tb, kb = _frame(b, sb)
+    pa, ta, ka = _frames(paths, ia, sa)
+    pb, tb, kb = _frames(paths, ib, sb)
     F = 0.5 * np.sum((pa - pb) ** 2, axis=1)
     tiny = (1e-13 * (1.0 + La + Lb)) ** 2  # the paths meet: nothing left to gain
     for _ in range(_NEWTON_ITERS):
@@ -193,8 +214,8 @@ def _newton_closest(a: Path, b: Path, sa: np.ndarray, sb: np.ndarray, radius: fl
         m = act & ~done
         if not m.any():
             break
-        qa, ua, ca = _frame(a, na[m])
-        qb, ub, cb = _frame(b, nb[m])
+        qa, ua, ca = _frames(paths, ia[m], na[m])
+        qb, ub, cb = _frames(paths, ib[m], nb[m])
         Fn = np.full(F.size, np.inf)
         Fn[m] = 0.5 * np.sum((qa - qb) ** 2, axis=1)
         ok = m & (Fn < F)
@@ -239,20 +260,20 @@ def _nn_profile(a: Path, b: Path, step: float):
     return _Samples((a, b), step).nn_profile(0, 1)
 
 
-def _closest_approaches(a: Path, b: Path, step: float, upto: float, profile=None):
-    """Refined local minima of the distance between two paths whose sampled
-    value is below ``upto``, and the sampled global minimum's basin: arrays
-    (d, s_a, s_b), deduplicated, sorted by s_a."""
-    sa, sb, q, j = _nn_profile(a, b, step) if profile is None else profile
+def _approach_starts(profile, step: float, upto: float):
+    """Starting points (s_a, s_b) for the closest approaches: one per basin of the
+    nearest-sample distance below ``upto``, and the global minimum's basin."""
+    sa, sb, q, j = profile
     k = _local_minima(q)
     # every point lies within step/2 of a sample on each path
     k = _basins(k[(q[k] <= upto) | (q[k] - step <= q.min())], q)
-    if k.size == 0:
-        return np.empty(0), np.empty(0), np.empty(0)
-    d, xa, xb = _newton_closest(a, b, sa[k], sb[j[k]], step)
+    return sa[k], sb[j[k]]
+
+
+def _dedupe(d: np.ndarray, xa: np.ndarray, xb: np.ndarray, tol: float):
+    """Merge refined minima that converged to the same point; sorted by s_a."""
     order = np.argsort(xa)
     d, xa, xb = d[order], xa[order], xb[order]
-    tol = 1e-7 * (1.0 + a.length + b.length)
     keep = [0]
     for m in range(1, d.size):  # bounded by _MAX_CANDIDATES
         p = keep[-1]
@@ -263,6 +284,16 @@ def _closest_approaches(a: Path, b: Path, step: float, upto: float, profile=None
             keep.append(m)
     keep = np.array(keep)
     return d[keep], xa[keep], xb[keep]
+
+
+def _closest_approaches(a: Path, b: Path, step: float, upto: float, profile=None):
+    """Refined local minima of the distance between two paths whose sampled
+    value is below ``upto``, and the sampled global minimum's basin: arrays
+    (d, s_a, s_b), deduplicated, sorted by s_a."""
+    prof = _nn_profile(a, b, step) if profile is None else profile
+    sa0, sb0 = _approach_starts(prof, step, upto)
+    d, xa, xb = _newton_closest(a, b, sa0, sb0, step)
+    return _dedupe(d, xa, xb, 1e-7 * (1.0 + a.length + b.length))
 
 
 # --------------------------------------------------------------------------- pairwise API
@@ -313,7 +344,17 @@ def _min_sep(a: Path, b: Path, va: float, vb: float, dt: float) -> tuple[float, 
 
 def _newton_sep(a: Path, b: Path, va: float, vb: float, t: np.ndarray, T: float,
                 radius: float) -> tuple[np.ndarray, np.ndarray]:
-    """Local minima over time of |r_a(va t) - r_b(vb t)| from the starts ``t``.
+    """:func:`_newton_sep_multi` for one pair of paths."""
+    z = np.zeros(t.size, dtype=int)
+    one = np.ones(t.size)
+    return _newton_sep_multi((a, b), z, z + 1, va * one, vb * one, t, T * one, radius)
+
+
+def _newton_sep_multi(paths: Sequence[Path], ia: np.ndarray, ib: np.ndarray,
+                      va: np.ndarray, vb: np.ndarray, t: np.ndarray, T: np.ndarray,
+                      radius: float) -> tuple[np.ndarray, np.ndarray]:
+    """Local minima over time of |r_a(va t) - r_b(vb t)| from the starts ``t``, for
+    candidates on the path pairs (paths[ia], paths[ib]), all in one batch.
 
     Trust-region Newton on F = |e|^2 / 2, e = r_a - r_b: F' = e . w with the
     relative velocity w = va t_a - vb t_b (a parked UAV has none), F'' = |w|^2 +
@@ -321,22 +362,23 @@ def _newton_sep(a: Path, b: Path, va: float, vb: float, t: np.ndarray, T: float,
     decrease F shrinks the trust radius (first ``radius``). Bounded iterations,
     each one evaluation of each path.
     """
-    La, Lb = a.length, b.length
+    lengths = np.array([p.length for p in paths])
     x = t.astype(float).copy()
     r = np.full(x.size, float(radius))
     tiny = (1e-13 * (1.0 + T)) ** 2
 
-    def state(x):
-        sa, sb = va * x, vb * x
-        pa, ta, ka = _frame(a, np.minimum(sa, La))
-        pb, tb, kb = _frame(b, np.minimum(sb, Lb))
+    def state(x, m):
+        La, Lb, ua, ub = lengths[ia[m]], lengths[ib[m]], va[m, None], vb[m, None]
+        sa, sb = va[m] * x, vb[m] * x
+        pa, ta, ka = _frames(paths, ia[m], np.minimum(sa, La))
+        pb, tb, kb = _frames(paths, ib[m], np.minimum(sb, Lb))
         ma, mb = (sa < La)[:, None], (sb < Lb)[:, None]
         e = pa - pb
-        w = va * ta * ma - vb * tb * mb
-        acc = va * va * ka * ma - vb * vb * kb * mb
+        w = ua * ta * ma - ub * tb * mb
+        acc = ua * ua * ka * ma - ub * ub * kb * mb
         return 0.5 * np.sum(e * e, axis=1), e, w, acc
 
-    F, e, w, acc = state(x)
+    F, e, w, acc = state(x, np.ones(x.size, dtype=bool))
     for _ in range(_NEWTON_ITERS):
         act = (r > 1e-13 * (1.0 + T)) & (F > tiny)
         if not act.any():
@@ -352,7 +394,7 @@ def _newton_sep(a: Path, b: Path, va: float, vb: float, t: np.ndarray, T: float,
         m = act & ~done
         if not m.any():
             break
-        Fm, em, wm, am = state(nx[m])
+        Fm, em, wm, am = state(nx[m], m)
         Fn = np.full(F.size, np.inf)
         Fn[m] = Fm
         ok = m & (Fn < F)
@@ -613,18 +655,7 @@ def check(paths: Sequence[Path], radii: Any, threats: Sequence = (), known_only:
         I, J = I[keep], J[keep]
     n_pruned = n * (n - 1) // 2 - int(I.size)
 
-    pairs: list[PairReport] = []
-    samples = _Samples(ps, step)
-    chunk = max(1, 2_000_000 // max(P.shape[1], 1))
-    for c in range(0, I.size, chunk):
-        a_idx, b_idx = I[c: c + chunk], J[c: c + chunk]
-        D = np.linalg.norm(P[a_idx] - P[b_idx], axis=2)               # (K, M)
-        slack = (v[a_idx] + v[b_idx]) * dt
-        lb = (0.5 * (D[:, 1:] + D[:, :-1]) - 0.5 * slack[:, None]).min(axis=1) \
-            if D.shape[1] > 1 else D[:, 0]
-        for k in range(a_idx.size):
-            pairs.append(_pair_report(ps, int(a_idx[k]), int(b_idx[k]), R, v, t, D[k],
-                                      float(lb[k]), step, dt, samples))
+    pairs = _pair_reports(ps, I, J, R, v, t, P, dt, step)
 
     # -- threats: whole-path box against the threat's box, then the grid
     treps: list[ThreatReport] = []
@@ -650,27 +681,83 @@ def check(paths: Sequence[Path], radii: Any, threats: Sequence = (), known_only:
     return SafetyReport(safe, pairs, treps, n_pruned, step)
 
 
-def _pair_report(ps, i: int, j: int, R, v, t, D, lb: float, step: float,
-                 dt: float, samples: _Samples) -> PairReport:
-    a, b = ps[i], ps[j]
-    req = float(R[i] + R[j])
-    prof = samples.nn_profile(i, j)
-    q = prof[2]
-    cr: list[tuple[float, float]] = []
-    if q.min() - step < req:
-        tol = (1e-9 if a.dim == 2 else 0.0) * (1.0 + a.length + b.length)
-        tol = tol if a.dim == 2 else req
-        d, xa, xb = _closest_approaches(a, b, step, tol + step, prof)
-        gmin = float(d.min())
-        if gmin < req:
-            cr = [(float(u), float(w)) for u, w, dd in zip(xa, xb, d) if dd <= tol]
-    else:
-        gmin = float(q.min())
-    if lb < req:
-        emin, at = _min_sep(a, b, float(v[i]), float(v[j]), dt)
-    else:
-        k = int(np.argmin(D))
-        emin, at = float(D[k]), float(t[k])
-    if v[i] == v[j]:
-        at *= float(v[i])  # report an arc length when the speeds agree
-    return PairReport(i, j, gmin, emin, at, req, cr, bool(gmin >= req or emin >= req))
+def _pair_reports(ps, I, J, R, v, t, P, dt: float, step: float) -> list[PairReport]:
+    """Records of the pairs (I, J) that survived the pruning: the grid gives the
+    bounds, the refinements of all pairs run in one batch each."""
+    K = I.size
+    if K == 0:
+        return []
+    lengths = np.array([p.length for p in ps])
+    req = R[I] + R[J]
+    T = np.maximum(lengths[I] / v[I], lengths[J] / v[J])
+
+    # -- equal time: grid minima, Lipschitz bound (constant v_i + v_j), refinement
+    emin, eat = np.empty(K), np.empty(K)
+    items: list[tuple[int, np.ndarray]] = []
+    golden: list[int] = []
+    chunk = max(1, 2_000_000 // max(P.shape[1], 1))
+    for c in range(0, K, chunk):
+        rows = np.arange(c, min(c + chunk, K))
+        D = np.linalg.norm(P[I[rows]] - P[J[rows]], axis=2)            # (k, M)
+        slack = (v[I[rows]] + v[J[rows]]) * dt
+        lb = (0.5 * (D[:, 1:] + D[:, :-1]) - 0.5 * slack[:, None]).min(axis=1) \
+            if D.shape[1] > 1 else D[:, 0]
+        kmin = np.argmin(D, axis=1)
+        emin[rows], eat[rows] = D[np.arange(rows.size), kmin], t[kmin]
+        for r in np.flatnonzero(lb < req[rows]):
+            d = D[r]
+            k = _local_minima(d)
+            k = _basins(k[d[k] - slack[r] <= d.min()], d)
+            if k.size <= 8:
+                items.append((int(rows[r]), np.minimum(t[k], T[rows[r]])))
+            else:  # a long equal-distance stretch: golden section, no derivatives
+                golden.append(int(rows[r]))
+    if items:
+        owner = np.concatenate([np.full(x.size, k) for k, x in items])
+        t0 = np.concatenate([x for _, x in items])
+        x, dx = _newton_sep_multi(ps, I[owner], J[owner], v[I[owner]], v[J[owner]], t0,
+                                  T[owner], 2.0 * dt)
+        for m in np.flatnonzero(dx < emin[owner]):
+            k = owner[m]
+            if dx[m] < emin[k]:
+                emin[k], eat[k] = dx[m], x[m]
+    for k in golden:
+        d, at = _min_sep(ps[I[k]], ps[J[k]], float(v[I[k]]), float(v[J[k]]), dt)
+        if d < emin[k]:
+            emin[k], eat[k] = d, at
+
+    # -- geometric minimum and crossings, refined where the samples cannot decide
+    samples = _Samples(ps, step)
+    gmin = np.empty(K)
+    tols = np.where(ps[0].dim == 2, 1e-9 * (1.0 + lengths[I] + lengths[J]), req)
+    owners, sa0, sb0 = [], [], []
+    for k in range(K):
+        prof = samples.nn_profile(int(I[k]), int(J[k]))
+        q = prof[2]
+        gmin[k] = q.min()
+        if q.min() - step < req[k]:
+            a0, b0 = _approach_starts(prof, step, tols[k] + step)
+            owners.append(np.full(a0.size, k))
+            sa0.append(a0)
+            sb0.append(b0)
+    cross: dict[int, list[tuple[float, float]]] = {}
+    if owners:
+        owner = np.concatenate(owners)
+        d, xa, xb = _newton_closest_multi(ps, I[owner], J[owner], np.concatenate(sa0),
+                                          np.concatenate(sb0), step)
+        order = np.argsort(owner, kind="stable")
+        bounds = np.flatnonzero(np.diff(owner[order])) + 1
+        for grp in np.split(order, bounds):
+            k = int(owner[grp[0]])
+            dd, ua, ub = _dedupe(d[grp], xa[grp], xb[grp],
+                                 1e-7 * (1.0 + lengths[I[k]] + lengths[J[k]]))
+            gmin[k] = min(gmin[k], float(dd.min()))
+            if gmin[k] < req[k]:
+                cross[k] = [(float(p), float(w)) for p, w, z in zip(ua, ub, dd)
+                            if z <= tols[k]]
+
+    same = v[I] == v[J]
+    at = np.where(same, eat * v[I], eat)  # an arc length when the speeds agree
+    return [PairReport(int(I[k]), int(J[k]), float(gmin[k]), float(emin[k]), float(at[k]),
+                       float(req[k]), cross.get(k, []),
+                       bool(gmin[k] >= req[k] or emin[k] >= req[k])) for k in range(K)]
