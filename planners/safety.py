@@ -19,11 +19,17 @@ Numerics. Paths are sampled on a grid of step ``h`` small against the radii.
 Each sampled quantity is Lipschitz in ``s`` (a separation with constant 2, a
 distance to a threat with constant 1), so the samples give a lower bound on
 every interval; only minima whose bound falls below the threshold are refined
-(golden section on the equal-time separation and the threat distance, a
-bounded trust-region Newton iteration on the geometric distance), to ~1e-9 on
-smooth pieces. :func:`check` samples all paths once into an (N, M, dim) array,
-prunes pairs whose inflated bounding boxes never overlap in any time window,
-and evaluates the rest in numpy batches.
+(bounded trust-region Newton iterations on the squared equal-time separation
+and on the squared geometric distance, with exact gradients from the path
+tangents; golden section on the threat distance and on long stretches of
+constant separation), to ~1e-9 on smooth pieces. Minima above the threshold
+may be reported as sampled values, within one grid step of the truth.
+
+:func:`check` samples all paths once on a common time grid into an (N, M, dim)
+array, prunes pairs whose whole-path and then per-time-window bounding boxes,
+inflated by the radii, never overlap (such pairs are safe and get no record),
+bounds the remaining pairs' separations from the grid in numpy batches, and
+refines all of them in one batch, with one path evaluation per path and step.
 """
 
 from __future__ import annotations
