@@ -165,8 +165,9 @@ BENCHES: dict[str, Callable] = {"curves": _run_curves, "plan": _run_plan}
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("what", nargs="*", default=["curves"], choices=sorted(BENCHES),
-                        help="benchmarks to run (default: curves)")
+    # no argparse choices: Python 3.11 checks a list default against them
+    parser.add_argument("what", nargs="*", default=None, metavar="BENCH",
+                        help=f"benchmarks to run, of {sorted(BENCHES)} (default: curves)")
     parser.add_argument("--n-batch", type=int, default=1_000_000,
                         help="pose pairs for the batch Dubins kernel")
     parser.add_argument("--pairs", type=int, default=300,
@@ -180,7 +181,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args) -> int:
-    for what in args.what:
+    whats = args.what or ["curves"]
+    unknown = [w for w in whats if w not in BENCHES]
+    if unknown:
+        raise ValueError(f"benchmarks must be among {sorted(BENCHES)}, got {unknown}")
+    for what in whats:
         BENCHES[what](args)
     return 0
 
@@ -189,7 +194,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m unison.scripts.bench",
                                      description=__doc__.splitlines()[0])
     add_arguments(parser)
-    return run(parser.parse_args(argv))
+    args = parser.parse_args(argv)
+    try:
+        return run(args)
+    except ValueError as e:
+        parser.error(str(e))
 
 
 if __name__ == "__main__":

@@ -553,5 +553,9 @@ def test_bench_curves_smoke():
     assert out["dubins_batch_per_s"] > 0 and out["families"]["dubins"]["shortest_us"] > 0
     assert "no_such_family" in out["skipped"]
     assert any("skipped" in ln for ln in lines)
-    assert main(["curves", "--n-batch", "1000", "--pairs", "2", "--lengthen", "1",
-                 "--repeats", "1", "--families", "dubins"]) == 0
+    args = ["--n-batch", "1000", "--pairs", "2", "--lengthen", "1", "--repeats", "1",
+            "--families", "dubins"]
+    assert main(["curves", *args]) == 0
+    assert main(args) == 0  # curves is the default
+    with pytest.raises(SystemExit):
+        main(["no_such_bench"])
