@@ -385,7 +385,7 @@ class SimultaneousArrivalEnv(ParallelEnv):
             plan, plan_ok, reason = None, False, f"planner failed: {e}"
             plan_paths = shortest
             t_ref = max(p.length / u.speed for p, u in zip(shortest, sc.uavs))
-        if not (math.isfinite(t_ref) and t_ref > 0.0):
+        if not (math.isfinite(t_ref) and t_ref > 0.0):  # a degenerate plan
             t_ref = max(max(p.length / u.speed for p, u in zip(plan_paths, sc.uavs)), cfg.dt)
         speeds = np.array([u.speed for u in sc.uavs])
         l_ref = float(t_ref * speeds.max())
@@ -482,12 +482,14 @@ class SimultaneousArrivalEnv(ParallelEnv):
         w = self.world
         arr = w.arrived
         times = [float(t) if a else None for t, a in zip(w.arrival_time, arr)]
-        done = w.arrival_time[arr]
+        # a UAV still flying counts with its estimated arrival time (now + remaining / v)
+        est = np.where(arr, w.arrival_time, w.t + w.remaining[w.k] / w.speeds)
         flown = w.speeds * np.where(arr, w.arrival_time, w.t)
         ret = self._entry["ref_cost"] - self._cost
         return {
             "arrival_times": times,
-            "spread": float(np.ptp(done)) if done.size else None,
+            "eta": [float(t) for t in est],
+            "spread": float(np.ptp(est)),
             "arrived": int(arr.sum()),
             "min_separation": float(self._min_sep) if math.isfinite(self._min_sep) else None,
             "collisions": self._collisions,
@@ -501,3 +503,22 @@ class SimultaneousArrivalEnv(ParallelEnv):
             "reference_arrival_time": self.t_ref,
             "reference": dict(self._entry["reference"]),
         }
+
+    # -- helpers for scripted agents (the planner baseline) ---------------------------
+
+    def codec(self, agent: str) -> ActionCodec:
+        """The action codec of ``agent`` (its family and limits), to encode path
+        parameters as this env's actions."""
+        return self._codecs[self.agent_name_mapping[agent]]
+
+    def current_pose(self, agent: str) -> np.ndarray:
+        """``agent``'s pose now: (x, y, heading) or (x, y, z, heading, climb)."""
+        return self.world.current_pose(self.agent_name_mapping[agent])
+
+    def current_path(self, agent: str) -> Path:
+        """The path ``agent`` is flying, from the pose it had when it last replanned."""
+        return self.world.paths[self.agent_name_mapping[agent]]
+
+    def visible_threats(self) -> tuple:
+        """The threats a policy may know of: the known ones and the revealed pop-ups."""
+        return tuple(t for t, v in zip(self.scenario.threats, self.world.visible) if v)

@@ -57,11 +57,11 @@ def reference_costs(cfg, win, arrival_step: np.ndarray, arrival_time: np.ndarray
     arrived = arrival_step <= end
     times = np.where(arrived, arrival_time, end * dt + remaining[end] / speeds)
     cost = cost + final_cost(cfg, arrived, times, t_ref)
-    done = arrival_time[arrived]
     mind = win.min_distance[upto]
     figures = {
         "arrival_times": [float(t) if a else None for t, a in zip(arrival_time, arrived)],
-        "spread": float(np.ptp(done)) if done.size else None,
+        "eta": [float(t) for t in times],
+        "spread": float(np.ptp(times)),
         "min_separation": float(mind.min()) if mind.size and np.isfinite(mind).any() else None,
         "collisions": int(win.pairs_lost[upto].sum()),
         "intrusions": int(win.intruding[upto].sum()),

@@ -339,3 +339,51 @@ def test_popup_threats_are_revealed_and_observed():
     # the revealing UAV now sees the threat in its threat slots (presence flag)
     flags = [o[base] for o in obs.values()]
     assert max(flags) == 1.0
+
+
+def test_failed_replan_keeps_the_path_and_reports(monkeypatch):
+    """A decoded path that does not exist (NoPathError) or is not flyable: the UAV
+    keeps its path and ``replan_error`` says why."""
+    from unison.planners.base import NoPathError
+
+    env = make("dubins")
+    env.reset(seed=0)
+    codec = env.codec("uav_0")
+    before = env.current_path("uav_0")
+
+    def no_path(start, goal, decoded):
+        raise NoPathError("LSR does not exist here")
+
+    monkeypatch.setattr(codec, "build", no_path)
+    go = np.array([1.0, 0.3, -0.3, 0.0, 0.0], np.float32)
+    *_, infos = env.step({"uav_0": go})
+    assert "LSR does not exist here" in infos["uav_0"]["replan_error"]
+    assert env.current_path("uav_0") is before and not infos["uav_0"]["replanned"]
+
+    class Unflyable:
+        max_curvature = 99.0
+
+        def is_flyable(self, limits):
+            return False
+
+    monkeypatch.setattr(codec, "build", lambda s, g, d: Unflyable())
+    *_, infos = env.step({"uav_0": go})
+    assert "not flyable" in infos["uav_0"]["replan_error"]
+    assert env.current_path("uav_0") is before
+
+
+def test_replan_from_the_current_pose_reaches_the_target():
+    env = make("dubins")
+    env.reset(seed=0)
+    for _ in range(20):
+        env.step({})
+    pose = env.current_pose("uav_1")
+    *_, infos = env.step({"uav_1": np.array([1.0, 0.3, 0.3, -0.5, 0.0], np.float32)})
+    assert infos["uav_1"]["replanned"], infos
+    p = env.current_path("uav_1")
+    assert p.pose(0.0)[0] == pytest.approx(pose, abs=1e-9)
+    tgt = np.array(list(env.scenario.uavs[1].target))
+    assert p.pose(p.length)[0][:2] == pytest.approx(tgt[:2], abs=1e-9)
+    # the eta is the exact arrival time of the new path: now (step 20) + L / v
+    assert infos["uav_1"]["eta"] == pytest.approx(20 * env.config.dt + p.length
+                                                  / env.scenario.uavs[1].speed, abs=1e-12)
