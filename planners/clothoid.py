@@ -12,6 +12,9 @@ its tangent, so the straight part is a common tangent of two inner circles.
 Public API: :class:`ClothoidSegment` (one piece, curvature ``k0 + sigma s``),
 :func:`cc_circle`, :func:`path` (one word), :func:`shortest`, :func:`lengths` and
 :func:`shortest_lengths` (vectorized), :class:`ClothoidPath` and :data:`FAMILY`.
+Besides the four CSC words, :func:`path` also builds the CCC words LRL / RLR (three
+CC turns meeting where the curvature passes through zero); the family and the
+env's actions use CSC only.
 """
 
 from __future__ import annotations
@@ -40,10 +43,13 @@ from .base import (
 )
 
 WORDS: tuple[str, ...] = ("LSL", "LSR", "RSL", "RSR")
+CCC_WORDS: tuple[str, ...] = ("LRL", "RLR")
+ALL_WORDS: tuple[str, ...] = WORDS + CCC_WORDS
 
 #: First zero of D1(delta/2) (curves.md): a small turn of deflection at or beyond it
 #: does not exist, so words needing one are rejected.
 D1_ZERO = 4.594879
+TURN = {"L": 1, "R": -1}
 
 # --------------------------------------------------------------------------- Fresnel core
 
@@ -362,15 +368,68 @@ _WORD_FUNCS: dict[str, tuple[Callable, int, int]] = {
 }
 
 
+def _ccc(q0, q1, s: int, x, y, radius, mu):
+    """Turn, opposite turn, turn (s = sign of the outer turns).
+
+    Two opposite CC turns meet where the curvature passes through zero: the junction
+    is the midpoint of two CC circle centres 2 R apart, its heading tilted
+    pi/2 - mu from the line of centres (s = +1: to the left). The middle centre is
+    2 R from both outer ones, on either side of their line; both are returned.
+    """
+    c0, n0 = np.cos(q0[:, 2]), np.sin(q0[:, 2])
+    c1, n1 = np.cos(q1[:, 2]), np.sin(q1[:, 2])
+    ax, ay = q0[:, 0] + c0 * x - n0 * s * y, q0[:, 1] + n0 * x + c0 * s * y
+    bx, by = q1[:, 0] - c1 * x - n1 * s * y, q1[:, 1] - n1 * x + c1 * s * y
+    d = np.hypot(bx - ax, by - ay)
+    phi = np.arctan2(by - ay, bx - ax)
+    exists = d <= 4.0 * radius * (1 + 1e-12)
+    gamma = np.arccos(np.clip(d / (4.0 * radius), -1.0, 1.0))
+    tilt = 0.5 * math.pi - mu
+    out = []
+    for side in (1.0, -1.0):
+        mx = ax + 2.0 * radius * np.cos(phi + side * gamma)
+        my = ay + 2.0 * radius * np.sin(phi + side * gamma)
+        th_a = np.arctan2(my - ay, mx - ax) + s * tilt
+        th_b = np.arctan2(by - my, bx - mx) - s * tilt
+        out.append((th_a, th_b))
+    return out, exists
+
+
 def _check_word(word: Any) -> str:
-    if word not in _WORD_FUNCS:
-        raise ValueError(f"word must be one of {WORDS}, got {word!r}")
+    if word not in ALL_WORDS:
+        raise ValueError(f"word must be one of {ALL_WORDS}, got {word!r}")
     return word
+
+
+def _ccc_arrays(word: str, q0, q1, kappa, sigma) -> dict[str, np.ndarray]:
+    """:func:`_word_arrays` for LRL / RLR: the shorter of the two middle circles."""
+    s = 1 if word == "LRL" else -1
+    lc, dc, x, y, radius, mu = _cc_arrays(kappa, sigma)
+    cands, exists = _ccc(q0, q1, s, x, y, radius, mu)
+    best = None
+    for th_a, th_b in cands:
+        d = [mod2pi_array(s * (th_a - q0[:, 2])), mod2pi_array(-s * (th_b - th_a)),
+             mod2pi_array(s * (q1[:, 2] - th_b))]
+        ls, oks = zip(*(_turn_lengths(di, kappa, lc, dc, x, radius, mu) for di in d))
+        ok = exists & oks[0] & oks[1] & oks[2]
+        length = np.where(ok, ls[0] + ls[1] + ls[2], np.inf)
+        if best is None:
+            best = {"length": length, "ok": ok, "delta1": d[0], "delta2": d[1],
+                    "delta3": d[2], "seg": np.zeros_like(length)}
+        else:
+            take = length < best["length"]
+            best = {"length": np.where(take, length, best["length"]),
+                    "ok": best["ok"] | ok, "delta1": np.where(take, d[0], best["delta1"]),
+                    "delta2": np.where(take, d[1], best["delta2"]),
+                    "delta3": np.where(take, d[2], best["delta3"]), "seg": best["seg"]}
+    return best
 
 
 def _word_arrays(word: str, q0: np.ndarray, q1: np.ndarray, kappa: np.ndarray,
                  sigma: np.ndarray) -> dict[str, np.ndarray]:
     """Everything about ``word`` for arrays of poses and (kappa, sigma), vectorized."""
+    if word in CCC_WORDS:
+        return _ccc_arrays(word, q0, q1, kappa, sigma)
     func, s1, s2 = _WORD_FUNCS[word]
     lc, dc, x, y, radius, mu = _cc_arrays(kappa, sigma)
     th, seg, exists = func(q0, q1, x, y)
@@ -453,9 +512,17 @@ def _build(p0: Pose2D, p1: Pose2D, word: str, kappa: float, sigma: float,
                           f"kappa = {kappa:.6g}, sigma = {sigma:.6g}: the CC circles are too "
                           f"close or a small turn would need D1 <= 0 "
                           f"(kappa^2/sigma = {kappa * kappa / sigma:.6g})")
+    if word in CCC_WORDS:
+        s, d3 = TURN[word[0]], float(w["delta3"][0])
+        parts: list[Path] = _turn(p0, s, d1, cc)
+        parts += _turn(parts[-1].end_pose, -s, d2, cc)
+        parts += _turn(parts[-1].end_pose, s, d3, cc)
+        return ClothoidPath(parts, {"word": word, "kappa": kappa, "sigma": sigma,
+                                    "radius": 1.0 / kappa, "deflections": (d1, d2, d3),
+                                    "straight": 0.0})
     _, s1, s2 = _WORD_FUNCS[word]
     seg = float(w["seg"][0])
-    parts: list[Path] = _turn(p0, s1, d1, cc)
+    parts = _turn(p0, s1, d1, cc)
     pose = parts[-1].end_pose
     line = ClothoidSegment(Pose2D(pose.x, pose.y, p0.heading + s1 * d1), 0.0, 0.0, seg)
     parts.append(line)
@@ -465,15 +532,20 @@ def _build(p0: Pose2D, p1: Pose2D, word: str, kappa: float, sigma: float,
                                 "straight": seg})
 
 
-def shortest(start: Any, goal: Any, kappa_max: float, sigma_max: float) -> ClothoidPath:
-    """The shortest CSC CC path over the four words; :class:`NoPathError` if none exists."""
+def shortest(start: Any, goal: Any, kappa_max: float, sigma_max: float,
+             words: tuple[str, ...] = WORDS) -> ClothoidPath:
+    """The shortest CC path over ``words`` (default the four CSC words; pass
+    :data:`ALL_WORDS` to include LRL / RLR); :class:`NoPathError` if none exists."""
     p0 = as_pose2d(start, "start").as_array()[None, :]
     p1 = as_pose2d(goal, "goal").as_array()[None, :]
     kappa_max = check_positive("kappa_max", kappa_max)
     sigma_max = check_positive("sigma_max", sigma_max)
+    if isinstance(words, str) or not words:
+        raise ValueError(f"words must be a non-empty tuple of words, got {words!r}")
+    words = tuple(_check_word(w) for w in words)
     k, s = np.array([kappa_max]), np.array([sigma_max])
-    data = {wd: _word_arrays(wd, p0, p1, k, s) for wd in WORDS}
-    best = min(WORDS, key=lambda wd: float(data[wd]["length"][0]))
+    data = {wd: _word_arrays(wd, p0, p1, k, s) for wd in words}
+    best = min(words, key=lambda wd: float(data[wd]["length"][0]))
     return _build(Pose2D(*p0[0]), Pose2D(*p1[0]), best, kappa_max, sigma_max, data[best])
 
 
@@ -503,7 +575,10 @@ class ClothoidFamily(Family):
         if not lo * (1 - 1e-12) <= radius <= hi * (1 + 1e-12):
             raise ValueError(f"params['radius'] must lie in [{lo!r}, {hi!r}], got {radius!r}")
         radius = min(max(radius, lo), hi)
-        return path(start, goal, _check_word(params["word"]), 1.0 / radius, limits.sigma_max)
+        if params["word"] not in self.words:
+            raise ValueError(f"params['word'] must be one of {self.words}, "
+                             f"got {params['word']!r}")
+        return path(start, goal, params["word"], 1.0 / radius, limits.sigma_max)
 
     def shortest(self, start, goal, limits: Limits) -> ClothoidPath:
         return shortest(start, goal, limits.kappa_max, limits.sigma_max)
@@ -593,6 +668,6 @@ class ClothoidFamily(Family):
 
 FAMILY = ClothoidFamily()
 
-__all__ = ["WORDS", "D1_ZERO", "ClothoidSegment", "CCCircle", "cc_circle", "ClothoidPath",
-           "path", "shortest", "lengths", "shortest_lengths", "ClothoidFamily",
-           "FAMILY"]
+__all__ = ["WORDS", "CCC_WORDS", "ALL_WORDS", "D1_ZERO", "ClothoidSegment", "CCCircle",
+           "cc_circle", "ClothoidPath", "path", "shortest", "lengths", "shortest_lengths",
+           "ClothoidFamily", "FAMILY"]

@@ -18,6 +18,7 @@ from unison.planners import clothoid as C
 from unison.planners.base import Limits, NoPathError, PiecewisePath
 
 WORDS = ("LSL", "LSR", "RSL", "RSR")
+ALL = WORDS + ("LRL", "RLR")
 TURN = {"L": 1, "R": -1}
 
 
@@ -222,10 +223,17 @@ def test_small_turn_joins_regular_turn_continuously():
 SETTINGS = [(1.0, 1.0), (0.5, 0.1), (2.0, 10.0), (1.0, 0.3), (0.2, 5.0)]
 
 
+def span_for(word, k, sig):
+    """Pose spread at which ``word`` exists often: CCC needs the outer CC circles
+    within 4 R of each other."""
+    return 20.0 if "S" in word else 2.0 * C.cc_circle(k, sig).radius
+
+
 @pytest.mark.parametrize("k,sig", SETTINGS)
-@pytest.mark.parametrize("word", WORDS)
+@pytest.mark.parametrize("word", ALL)
 def test_endpoint_closure_random(word, k, sig):
-    a, b = random_pairs(150, seed=hash((word, k, sig)) % 2**32)
+    a, b = random_pairs(150, seed=sum(map(ord, word)) + int(100 * k + 7 * sig),
+                        span=span_for(word, k, sig))
     built = 0
     for p0, p1 in zip(a, b):
         try:
@@ -269,11 +277,11 @@ def test_quadrature_regime_on_many_poses():
         assert abs(p[i, 0] - ref.X(s[i])) < 1e-12 and abs(p[i, 1] - ref.Y(s[i])) < 1e-12
 
 
-@pytest.mark.parametrize("word", WORDS)
+@pytest.mark.parametrize("word", ALL)
 def test_chain_through_pyclothoids_closes(word):
     # Rebuild the path by chaining pyclothoids pieces with the same (k0, dk, L):
     # an independent integration of the whole word.
-    a, b = random_pairs(30, seed=7)
+    a, b = random_pairs(30, seed=7, span=span_for(word, 1.0, 0.7))
     for p0, p1 in zip(a, b):
         try:
             p = C.path(p0, p1, word, 1.0, 0.7)
@@ -288,8 +296,8 @@ def test_chain_through_pyclothoids_closes(word):
 
 @pytest.mark.parametrize("k,sig", SETTINGS)
 def test_curvature_continuous_and_bounded(k, sig):
-    a, b = random_pairs(40, seed=11)
-    for word in WORDS:
+    for word in ALL:
+        a, b = random_pairs(30, seed=11, span=span_for(word, k, sig))
         for p0, p1 in zip(a, b):
             try:
                 p = C.path(p0, p1, word, k, sig)
@@ -319,8 +327,8 @@ def polyline_length(p, n):
 
 @pytest.mark.parametrize("k,sig", [(1.0, 1.0), (0.5, 0.1), (1.0, 0.3)])
 def test_length_against_sampled_positions(k, sig):
-    a, b = random_pairs(6, seed=3)
-    for word in WORDS:
+    for word in ALL:
+        a, b = random_pairs(5, seed=3, span=span_for(word, k, sig))
         for p0, p1 in zip(a, b):
             try:
                 p = C.path(p0, p1, word, k, sig)
@@ -333,8 +341,9 @@ def test_length_against_sampled_positions(k, sig):
             # as break points: the curvature has kinks there)
             turn = quad(lambda s: p.curvature(s)[0], 0, p.length,  # noqa: B023
                         points=p._cum[1:-1], limit=200, epsabs=1e-12)[0]
-            d1, d2 = p.params["deflections"]
-            assert abs(turn - (TURN[word[0]] * d1 + TURN[word[2]] * d2)) < 1e-9
+            signs = [TURN[c] for c in word if c != "S"]
+            expected = sum(sg * d for sg, d in zip(signs, p.params["deflections"]))
+            assert abs(turn - expected) < 1e-9
 
 
 @pytest.mark.parametrize("word", WORDS)
@@ -359,6 +368,57 @@ def test_large_sharpness_tends_to_dubins(word):
         assert errs[2] < 1e-5
         assert errs[2] <= errs[1] <= errs[0] + 1e-12
     assert compared > 20
+
+
+def dubins_ccc(p0, p1, word, r):
+    """Plain Dubins CCC length, written from the geometry: outer circle centres,
+    middle centre 2 r from both (either side), tangent points at the midpoints."""
+    s = TURN[word[0]]
+    c0 = np.array([p0[0] - s * r * math.sin(p0[2]), p0[1] + s * r * math.cos(p0[2])])
+    c1 = np.array([p1[0] - s * r * math.sin(p1[2]), p1[1] + s * r * math.cos(p1[2])])
+    v = c1 - c0
+    d = math.hypot(*v)
+    if d > 4 * r:
+        return None
+    best = None
+    for side in (1, -1):
+        ang = math.atan2(v[1], v[0]) + side * math.acos(d / (4 * r))
+        m = c0 + 2 * r * np.array([math.cos(ang), math.sin(ang)])
+        h1 = math.atan2(*(m - c0)[::-1]) + s * math.pi / 2   # heading at first tangency
+        h2 = math.atan2(*(c1 - m)[::-1]) - s * math.pi / 2
+        arcs = [(s * (h1 - p0[2])) % (2 * math.pi), (-s * (h2 - h1)) % (2 * math.pi),
+                (s * (p1[2] - h2)) % (2 * math.pi)]
+        total = r * sum(arcs)
+        if best is None or total < best[0]:
+            best = (total, arcs)
+    return best
+
+
+@pytest.mark.parametrize("word", ["LRL", "RLR"])
+def test_ccc_large_sharpness_tends_to_dubins(word):
+    r = 1.0
+    a, b = random_pairs(80, seed=17, span=2.0)
+    compared = 0
+    for p0, p1 in zip(a, b):
+        ref = dubins_ccc(p0, p1, word, r)
+        if ref is None or min(min(x, 2 * math.pi - x) for x in ref[1]) < 1e-2:
+            continue
+        try:
+            got = C.path(p0, p1, word, 1 / r, 1e6).length
+        except NoPathError:
+            continue
+        compared += 1
+        assert abs(got - ref[0]) < 1e-5
+    assert compared > 20
+
+
+def test_shortest_with_ccc_words_never_longer():
+    a, b = random_pairs(40, seed=19, span=3.0)
+    for p0, p1 in zip(a, b):
+        csc = C.shortest(p0, p1, 1.0, 1.0)
+        both = C.shortest(p0, p1, 1.0, 1.0, words=C.ALL_WORDS)
+        assert both.length <= csc.length * (1 + 1e-12)
+        assert pose_err(both.end, p1) < 1e-9
 
 
 def test_shortest_is_min_over_words_and_batch_lengths_agree():
@@ -446,7 +506,7 @@ def pose_pairs(draw):
 
 
 @settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(pose_pairs(), st.sampled_from(WORDS), st.floats(0.05, 5), st.floats(0.01, 100))
+@given(pose_pairs(), st.sampled_from(ALL), st.floats(0.05, 5), st.floats(0.01, 100))
 def test_property_closure_or_nopath(pair, word, k, sig):
     p0, p1 = pair
     try:
@@ -550,7 +610,10 @@ def test_family_lengthen_with_small_turns_beats_bisection_pitfall():
 
 
 @pytest.mark.parametrize("call,name", [
-    (lambda: C.path((0, 0, 0), (1, 1, 0), "LRL", 1, 1), "word"),
+    (lambda: C.path((0, 0, 0), (1, 1, 0), "LSS", 1, 1), "word"),
+    (lambda: C.shortest((0, 0, 0), (1, 1, 0), 1, 1, words="LSL"), "words"),
+    (lambda: C.FAMILY.build((0, 0, 0), (1, 1, 0), {"word": "LRL", "radius": 2.0},
+                            Limits(1.0)), "word"),
     (lambda: C.path((0, 0, 0), (1, 1, 0), "LSL", 0.0, 1), "kappa"),
     (lambda: C.path((0, 0, 0), (1, 1, 0), "LSL", 1, -1), "sigma"),
     (lambda: C.path((0, 0), (1, 1, 0), "LSL", 1, 1), "start"),
