@@ -158,13 +158,13 @@ def preimage(d: np.ndarray, phi: float | np.ndarray = 0.0) -> np.ndarray:
     """
     d = np.asarray(d, dtype=float)
     x, y, z = np.moveaxis(d, -1, 0)
-    r2 = y * y + z * z
-    r = np.sqrt(r2)
-    n = np.sqrt(x * x + r2)
-    # 1 + l and 1 - l from whichever side does not cancel: (1+l)(1-l) = r2/n^2.
+    # hypot, not sqrt of squares: tiny (m, n) must not underflow into wrong directions.
+    r = np.hypot(y, z)
+    n = np.hypot(x, r)
+    # 1 + l and 1 - l from whichever side does not cancel: (1+l)(1-l) = r^2/n^2.
     big = n + np.abs(x)
     with np.errstate(divide="ignore", invalid="ignore"):
-        small = np.where(big > 0.0, r2 / big, 0.0)
+        small = np.where(big > 0.0, r * (r / big), 0.0)
     one_plus = np.where(x >= 0.0, big, small)  # n (1 + l)
     one_minus = np.where(x >= 0.0, small, big)  # n (1 - l)
     safe_r = np.where(r > 0.0, r, 1.0)
@@ -250,7 +250,10 @@ def _shape(C: np.ndarray, t: np.ndarray):
     cr2 = cx * cx + cy * cy + cz * cz
     sp2 = x1 * x1 + y1 * y1 + z1 * z1
     sp = np.sqrt(sp2)
-    ok = cr2 > 1e-18 * sp2 * (x2 * x2 + y2 * y2 + z2 * z2)
+    # |r''| is measured against |r'| too (t spans [0, 1], both are lengths), so a
+    # straight piece with r'' ~ 0 counts as straight: torsion is zeroed only where
+    # kappa * length is below ~1e-9.
+    ok = cr2 > 1e-18 * sp2 * (x2 * x2 + y2 * y2 + z2 * z2 + sp2)
     with np.errstate(divide="ignore", invalid="ignore"):
         kappa = np.sqrt(cr2) / (sp2 * sp)
         tau = np.where(ok, (cx * x3 + cy * y3 + cz * z3) / np.where(ok, cr2, 1.0), 0.0)
@@ -614,24 +617,25 @@ class _Problem:
         self.R = _rotmat(self.q)
 
     def screen(self, m0: np.ndarray, m5: np.ndarray, ph, limits: Limits):
-        """Lengths and a sampled flyability flag for scalings ``m0, m5`` (``(K,)``), in
-        one vectorized pass: curvature, torsion and climb at 64 parameters (which can
-        only underestimate their maxima, so the exact check must follow)."""
+        """Lengths and flyability ratios for scalings ``m0, m5`` (``(K,)``) in one
+        vectorized pass. The ratio is the largest of ``kappa / kappa_max``, ``|tau| /
+        tau_max`` and ``sin|climb| / sin climb_max`` sampled at 64 parameters (so it
+        can only underestimate; the exact check must follow), ``inf`` at a cusp."""
         A0, A1, A2 = _hermite_frame(self.t0, self.t1, m0, m5, ph)
         h, sig = _hodograph_bernstein(A0, A1, A2)
         length = np.sum(sig, axis=-1) / 5.0
         kappa, tau, _, d1 = _shape(_derivs_pow(h), _SCREEN_T)
         speed = np.sqrt(np.sum(d1 * d1, axis=-1))
-        with np.errstate(invalid="ignore"):
+        with np.errstate(invalid="ignore", divide="ignore"):
             # Curvature and torsion scale as 1/chord (the frame curve has unit chord).
-            ok = (speed.min(axis=1) > 1e-9 * length) & (kappa.max(axis=1)
-                                                          <= limits.kappa_max * self.c)
+            ratio = kappa.max(axis=1) / (limits.kappa_max * self.c)
             if limits.tau_max is not None:
-                ok &= np.abs(tau).max(axis=1) <= limits.tau_max * self.c
+                ratio = np.maximum(ratio, np.abs(tau).max(axis=1) / (limits.tau_max * self.c))
             if limits.climb_max is not None:
                 vz = np.abs(d1 @ self.R[2]) / speed
-                ok &= vz.max(axis=1) <= math.sin(limits.climb_max)
-        return length * self.c, ok
+                ratio = np.maximum(ratio, vz.max(axis=1) / math.sin(limits.climb_max))
+        bad = ~(speed.min(axis=1) > 1e-9 * length) | ~np.isfinite(ratio)
+        return length * self.c, np.where(bad, np.inf, ratio)
 
     def length(self, m0: float, m5: float, ph) -> float:
         A0, A1, A2 = _hermite_frame(self.t0, self.t1, np.array([m0]), np.array([m5]), ph)
@@ -658,7 +662,8 @@ def _search(prob: _Problem, ph, limits: Limits, lo: float, hi: float,
     lg = np.linspace(llo, lhi, n_grid)
     g0, g5 = np.meshgrid(lg, lg, indexing="ij")
     ms0, ms5 = np.exp(g0.ravel()), np.exp(g5.ravel())
-    L, ok = prob.screen(ms0, ms5, ph, limits)
+    L, ratio = prob.screen(ms0, ms5, ph, limits)
+    ok = ratio <= 1.0
     all_m0, all_m5, all_L, all_ok = [ms0], [ms5], [L], [ok]
     step = lg[1] - lg[0]
     for _ in range(2):
@@ -670,7 +675,8 @@ def _search(prob: _Problem, ph, limits: Limits, lo: float, hi: float,
         f5 = np.clip(np.linspace(c5 - step, c5 + step, 9), llo, lhi)
         g0, g5 = np.meshgrid(f0, f5, indexing="ij")
         ms0, ms5 = np.exp(g0.ravel()), np.exp(g5.ravel())
-        L, ok = prob.screen(ms0, ms5, ph, limits)
+        L, ratio = prob.screen(ms0, ms5, ph, limits)
+        ok = ratio <= 1.0
         all_m0.append(ms0)
         all_m5.append(ms5)
         all_L.append(L)
@@ -775,13 +781,18 @@ class PH3DFamily(Family):
 
     def lengthen(self, start, goal, length: float, limits: Limits,
                  rtol: float = 1e-9) -> PH3DPath:
-        """A flyable path of length ``length`` (relative tolerance ``rtol``).
+        """A flyable path of length ``length`` (relative tolerance ``rtol``), with the
+        shortest path's free angles.
 
-        The scalings move on the segment from the shortest path's ``(m0, m5)`` to
-        ``(scale_max, scale_max)`` with its free angles; 33 screened samples of the
-        segment bracket the target between two flyable points and Brent's method
-        solves the exact ``L = length`` there; the result gets the exact flyability
-        check. :class:`NoPathError` when no bracket yields a flyable path."""
+        The length is continuous in ``(m0, m5)``, so a log grid of 20 x 20 scalings
+        over :meth:`param_bounds` is screened in one pass; every grid edge whose two
+        ends are flyable and whose lengths straddle the target is a bracket. Brent's
+        method solves the exact ``L = length`` on the brackets in order of their
+        flyability margin (the larger of the two ends' ``kappa / kappa_max``,
+        ``|tau| / tau_max``, climb ratios, smallest first) until a result passes the
+        exact check, at most 8 brackets; if none does, the same with the other free
+        angles of :func:`flyable`'s fallback, on 12 x 12 grids. :class:`NoPathError` when
+        nothing works."""
         length = check_positive("length", length)
         rtol = check_positive("rtol", rtol)
         base = self.shortest(start, goal, limits)
@@ -791,31 +802,62 @@ class PH3DFamily(Family):
             raise NoPathError(f"length {length:.9g} is below the shortest flyable PH path "
                               f"({base.length:.9g})")
         prob = _Problem(start, goal)
-        ph = base.params["phi"]
-        a0, a5 = base.params["m0"], base.params["m5"]
-        hi = float(limits.scale_max)
-        lam = np.linspace(0.0, 1.0, 33)
-        Ls, ok = prob.screen(a0 + lam * (hi - a0), a5 + lam * (hi - a5), ph, limits)
-        ok[0] = True  # the shortest path passed the exact check
-
-        def scal(x: float) -> tuple[float, float]:
-            return a0 + x * (hi - a0), a5 + x * (hi - a5)
-
-        for i in range(lam.size - 1):
-            if not (ok[i] and ok[i + 1]) or (Ls[i] - length) * (Ls[i + 1] - length) > 0.0:
-                continue
-            x = brentq(lambda v: prob.length(*scal(v), ph) - length, lam[i], lam[i + 1],
-                       xtol=1e-15, rtol=1e-15, maxiter=200)
-            try:
-                path = prob.path(*scal(x), ph)
-            except NoPathError:
-                continue
-            if abs(path.length - length) <= rtol * length and path.is_flyable(limits):
+        lo, hi = self.param_bounds(limits)["m0"]
+        others = [p for p in _PHI_SET if p != base.params["phi"]]
+        reach: list[float] = []
+        # The other angles on a coarser grid: they are a fallback, screened together.
+        for phis, n in (([base.params["phi"]], 20), (others, 12)):
+            path, fly = _lengthen_on_grid(prob, phis, n, length, limits, lo, hi, rtol)
+            if path is not None:
                 return path
-        reach = Ls[ok]
-        raise NoPathError(f"no flyable PH path of length {length:.9g}: scalings from "
-                          f"({a0:.4g}, {a5:.4g}) to ({hi:g}, {hi:g}) reach flyable lengths "
-                          f"{float(reach.min()):.9g} to {float(reach.max()):.9g}")
+            reach.extend(fly)
+        span = (f"flyable grid lengths {min(reach):.9g} to {max(reach):.9g}" if reach
+                else "no flyable grid point")
+        raise NoPathError(f"no flyable PH path of length {length:.9g} with m0, m5 in "
+                          f"[{lo:g}, {hi:g}] and {len(others) + 1} choices of the free "
+                          f"angles ({span})")
 
+
+def _lengthen_on_grid(prob: _Problem, phis: list, n: int, length: float, limits: Limits,
+                      lo: float, hi: float, rtol: float) -> tuple[PH3DPath | None, list[float]]:
+    """:meth:`PH3DFamily.lengthen` over the free angles ``phis`` on an ``n x n`` grid,
+    all screened in one pass: the path, or None and the flyable grid lengths."""
+    lg = np.linspace(math.log(lo), math.log(hi), n)
+    g0, g5 = np.meshgrid(lg, lg, indexing="ij")
+    k = len(phis)
+    ang = np.repeat(np.array(phis, dtype=float), n * n, axis=0)
+    L, ratio = prob.screen(np.tile(np.exp(g0.ravel()), k), np.tile(np.exp(g5.ravel()), k),
+                           (ang[:, 0], ang[:, 1], ang[:, 2]), limits)
+    L, ratio = L.reshape(k, n, n), ratio.reshape(k, n, n)
+    # Edges along m0 and along m5: (margin, angles index, end a, end b).
+    brackets = []
+    for axis in (1, 2):
+        a_sl = [slice(None)] * 3
+        b_sl = [slice(None)] * 3
+        a_sl[axis], b_sl[axis] = slice(0, n - 1), slice(1, n)
+        worst = np.maximum(ratio[tuple(a_sl)], ratio[tuple(b_sl)])
+        cross = (L[tuple(a_sl)] - length) * (L[tuple(b_sl)] - length) <= 0.0
+        for q, i, j in zip(*np.nonzero(cross & (worst <= 1.0))):
+            b = (i + 1, j) if axis == 1 else (i, j + 1)
+            brackets.append((float(worst[q, i, j]), int(q), (int(i), int(j)), b))
+    brackets.sort()
+    for _, q, a, b in brackets[:8]:
+        ph = phis[q]
+        la = np.array([g0[a], g5[a]])
+        lb = np.array([g0[b], g5[b]])
+
+        def scal(x: float, la=la, lb=lb) -> tuple[float, float]:
+            m = np.exp(la + x * (lb - la))
+            return float(m[0]), float(m[1])
+
+        x = brentq(lambda v, scal=scal, ph=ph: prob.length(*scal(v), ph) - length, 0.0, 1.0,
+                   xtol=1e-15, rtol=1e-15, maxiter=200)
+        try:
+            path = prob.path(*scal(x), ph)
+        except NoPathError:
+            continue
+        if abs(path.length - length) <= rtol * length and path.is_flyable(limits):
+            return path, []
+    return None, [float(v) for v in L[ratio <= 1.0]]
 
 FAMILY = PH3DFamily()
