@@ -46,12 +46,12 @@ C_LO = 0.25
 #: underflows in double precision.
 C_RANGE = (1e-6, 1e6)
 
-# Gauss-Legendre nodes on [0, 1] for the bending energy of the candidates.
-_GL_X, _GL_W = np.polynomial.legendre.leggauss(12)
+# Gauss-Legendre nodes on [0, 1] for the candidates' bending energy, and uniform
+# samples for the curvature maximum in the search (then refined locally).
+_GL_X, _GL_W = np.polynomial.legendre.leggauss(10)
 _GL_T = 0.5 * (_GL_X + 1.0)
 _GL_W = 0.5 * _GL_W
-# Uniform samples for the curvature maximum in the search (refined parabolically).
-_N_SAMPLE = 64
+_N_SAMPLE = 33
 _T_SAMPLE = np.linspace(0.0, 1.0, _N_SAMPLE)
 # Relative size of |w| under which the preimage counts as vanishing (a cusp).
 _CUSP_TOL = 1e-8
@@ -89,18 +89,19 @@ def _near_roots(w0, w1, w2) -> np.ndarray:
     return np.clip(np.where(np.isfinite(roots), roots.real, 0.0), 0.0, 1.0)
 
 
-def _cusp(w0, w1, w2) -> np.ndarray:
+def _cusp(w0, w1, w2, troots=None) -> np.ndarray:
     """True where w(t) vanishes (relative to its coefficients) for some t in [0, 1].
 
     A zero of the preimage is a cusp of the curve: zero speed, unbounded curvature.
-    The roots of the quadratic are taken in the cancellation-free form; near a
-    complex root r, |w| on the real axis is smallest near Re r, so testing |w| at
-    clip(Re r, 0, 1) (and at the ends) catches exact and near zeros alike.
+    Near a complex root r, |w| on the real axis is smallest near Re r, so testing
+    |w| at clip(Re r, 0, 1) (``troots``, from :func:`_near_roots`) and at the ends
+    catches exact and near zeros alike.
     """
+    if troots is None:
+        troots = _near_roots(w0, w1, w2)
     c, b, a = _power(w0, w1, w2)
     tol = _CUSP_TOL * (np.abs(w0) + np.abs(w1) + np.abs(w2))
-    t = _near_roots(w0, w1, w2)
-    bad = np.any(np.abs(c + t * (b + t * a)) <= tol, axis=0)
+    bad = np.any(np.abs(c + troots * (b + troots * a)) <= tol, axis=0)
     return bad | (np.abs(w0) <= tol) | (np.abs(w2) <= tol) | ~(tol > 0.0)
 
 
@@ -145,101 +146,91 @@ def _basis(t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
             np.stack([-2.0 * u, 2.0 * (u - t), 2.0 * t]))
 
 
-_GL_B = _basis(_GL_T)
 _S_B = _basis(_T_SAMPLE)
+_GL_B = _basis(_GL_T)
 
 
 def _num_sig(w0, w1, w2, basis):
     """N = Im(conj(w) w') and sigma = |w|^2 at the basis's nodes, as real matrix
     products (one row per preimage, one column per node)."""
-    W = np.stack([w0.ravel(), w1.ravel(), w2.ravel()], axis=-1)
     B, dB = basis
-    wr, wi = W.real @ B, W.imag @ B
-    dr, di = W.real @ dB, W.imag @ dB
+    W = np.concatenate([w0.reshape(-1, 1), w1.reshape(-1, 1), w2.reshape(-1, 1)], axis=1)
+    wr, wi, dr, di = W.real @ B, W.imag @ B, W.real @ dB, W.imag @ dB
     return wr * di - wi * dr, wr * wr + wi * wi
-
-
-def _bending_energy(w0, w1, w2):
-    """E = int kappa^2 ds = int 4 Im(conj(w) w')^2 / |w|^6 dt (Gauss-Legendre)."""
-    num, sig = _num_sig(w0, w1, w2, _GL_B)
-    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        e = (4.0 * num * num / (sig * sig * sig)) @ _GL_W
-    e = e.reshape(np.shape(w0))
-    return np.where(np.isfinite(e), e, np.inf)
 
 
 def _select(d0, d1):
     """The preimage of least bending energy among the four, per row.
 
-    Candidates with a cusp are rejected; ties in energy (collinear data: all four
-    have E = 0) go to the shortest. Returns (w0, w1, w2, index, ok) with ``ok``
-    False where all four were rejected.
+    E = int kappa^2 ds = int 4 N^2 / sigma^3 dt (N = Im(conj(w) w')) by 10-node
+    Gauss-Legendre quadrature; candidates with a cusp are rejected; ties in
+    energy (collinear data: all four have E = 0) go to the shortest. Returns w0,
+    w1, w2, index, ok (False where all four were rejected) and, for the selected
+    ones, :func:`_near_roots` (for :func:`_max_kappa`). Call under
+    ``np.errstate(all="ignore")``: rejected candidates may divide by zero.
     """
     w0, w1, w2 = _candidates(d0, d1)
-    e = _bending_energy(w0, w1, w2)
-    e = np.where(_cusp(w0, w1, w2), np.inf, e)
+    n = w0.shape[0]
+    num, sig = _num_sig(w0, w1, w2, _GL_B)
+    e = ((num * num / (sig * sig * sig)) @ _GL_W).reshape(n, 4)
+    tr = _near_roots(w0, w1, w2)
+    e[_cusp(w0, w1, w2, tr) | ~np.isfinite(e)] = np.inf
     emin = np.min(e, axis=1, keepdims=True)
-    ok = np.isfinite(emin[:, 0])
-    near = e <= emin * (1.0 + 1e-9) + 1e-12
-    key = np.where(near, _length(w0, w1, w2), np.inf)
+    ok = emin[:, 0] < np.inf
+    key = np.where(e <= emin * (1.0 + 1e-9) + 1e-12, _length(w0, w1, w2), np.inf)
     idx = np.argmin(key, axis=1)
-    rows = np.arange(w0.shape[0])
-    return w0[rows, idx], w1[rows, idx], w2[rows, idx], idx, ok
+    rows = np.arange(n)
+    return w0[rows, idx], w1[rows, idx], w2[rows, idx], idx, ok, tr[:, rows, idx]
 
 
 def _kappa(w0, w1, w2, t):
     """kappa(t) = 2 Im(conj(w) w') / |w|^4 (thesis eq. B.0.8 in complex form)."""
-    w, dw = _eval_w(w0, w1, w2, t)
-    sig = (w * np.conj(w)).real
-    return 2.0 * np.imag(np.conj(w) * dw) / (sig * sig)
-
-
-def _refine(w0, w1, w2, tc):
-    """max |kappa| over 9 samples spanning one sample interval either side of
-    ``tc`` and the vertex of a parabola through the largest and its neighbours."""
-    h = _T_SAMPLE[1]
-    t = tc[:, None] + h * _FINE
-    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        kf = np.abs(_kappa(w0[:, None], w1[:, None], w2[:, None], t))
-    kf = np.where(np.isfinite(kf), kf, np.inf)
-    i = np.clip(np.argmax(kf, axis=1), 1, _FINE.size - 2)
-    rows = np.arange(kf.shape[0])
-    km, k0, kp = kf[rows, i - 1], kf[rows, i], kf[rows, i + 1]
-    den = km - 2.0 * k0 + kp
-    with np.errstate(divide="ignore", invalid="ignore"):
-        off = np.where(den < 0.0, 0.5 * (km - kp) / den, 0.0)
-    off = np.clip(np.where(np.isfinite(off), off, 0.0), -1.0, 1.0)
-    tv = np.clip(t[rows, i] + off * h * (_FINE[1] - _FINE[0]), 0.0, 1.0)
-    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        kr = np.abs(_kappa(w0, w1, w2, tv))
-    return np.maximum(np.max(kf, axis=1), np.where(np.isfinite(kr), kr, np.inf))
-
-
-def _max_kappa_sampled(w0, w1, w2):
-    """max |kappa| per row, the search's cheap estimate: 64 uniform samples, then
-    :func:`_refine` about the two largest local maxima, and |kappa| where |w| is
-    smallest (a peak narrower than the samples). Relative error <= ~1e-6 on
-    random Hermite data (measured against the exact root-based maximum)."""
-    num, sig = _num_sig(w0, w1, w2, _S_B)
-    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        k = np.abs(2.0 * num / (sig * sig))
-    k = np.where(np.isfinite(k), k, np.inf)
-    pad = np.pad(k, ((0, 0), (1, 1)), constant_values=-1.0)
-    peak = np.where((k >= pad[:, :-2]) & (k >= pad[:, 2:]), k, -1.0)
-    j1 = np.argmax(peak, axis=1)
-    rows = np.arange(k.shape[0])
-    peak[rows, j1] = -1.0
-    j2 = np.argmax(peak, axis=1)
-    tc1 = _T_SAMPLE[np.clip(j1, 1, _N_SAMPLE - 2)]
-    tc2 = _T_SAMPLE[np.clip(j2, 1, _N_SAMPLE - 2)]
-    out = np.maximum(np.max(k, axis=1), _refine(w0, w1, w2, tc1))
-    out = np.maximum(out, _refine(w0, w1, w2, tc2))
-    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        kn = np.max(np.abs(_kappa(w0, w1, w2, _near_roots(w0, w1, w2))), axis=0)
-    return np.maximum(out, np.where(np.isfinite(kn), kn, np.inf))
+    c, b, a = _power(w0, w1, w2)
+    w = c + t * (b + t * a)
+    sig = w.real * w.real + w.imag * w.imag
+    return 2.0 * (np.conj(w) * (b + 2.0 * t * a)).imag / (sig * sig)
 
 
 _FINE = np.linspace(-1.0, 1.0, 9)
+
+
+def _max_kappa(w0, w1, w2, troots):
+    """max |kappa| per row, the search's cheap estimate: 33 samples, 9 more across
+    the two intervals beside each of the two largest local maxima, the vertices of
+    parabolas through the largest of those and their neighbours, and |kappa|
+    where |w| is smallest (a peak narrower than the samples). Relative error
+    <= ~1e-6 on random Hermite data, against the exact root-based maximum. Call
+    under ``np.errstate(all="ignore")``."""
+    num, sig = _num_sig(w0, w1, w2, _S_B)
+    k = np.abs(2.0 * num / (sig * sig))
+    k[~np.isfinite(k)] = np.inf
+    n = k.shape[0]
+    rows = np.arange(n)
+    peak = k.copy()
+    peak[:, 1:][k[:, 1:] < k[:, :-1]] = -1.0
+    peak[:, :-1][k[:, :-1] < k[:, 1:]] = -1.0
+    j1 = np.argmax(peak, axis=1)
+    peak[rows, j1] = -1.0
+    j = np.minimum(np.maximum(np.concatenate([j1, np.argmax(peak, axis=1)]), 1),
+                   _N_SAMPLE - 2)
+    h = _T_SAMPLE[1]
+    r2 = np.concatenate([rows, rows])
+    t = _T_SAMPLE[j][:, None] + h * _FINE
+    kf = np.abs(_kappa(w0[r2, None], w1[r2, None], w2[r2, None], t))
+    kf[~np.isfinite(kf)] = np.inf
+    i = np.minimum(np.maximum(np.argmax(kf, axis=1), 1), _FINE.size - 2)
+    r = np.arange(2 * n)
+    km, k0, kp = kf[r, i - 1], kf[r, i], kf[r, i + 1]
+    den = km - 2.0 * k0 + kp
+    off = 0.5 * (km - kp) / den
+    off[~(den < 0.0) | ~np.isfinite(off)] = 0.0
+    tv = t[r, i] + np.minimum(np.maximum(off, -1.0), 1.0) * h * (_FINE[1] - _FINE[0])
+    tt = np.concatenate([np.minimum(np.maximum(tv, 0.0), 1.0), troots.ravel()])
+    r4 = np.concatenate([r2, r2])
+    kr = np.abs(_kappa(w0[r4], w1[r4], w2[r4], tt))
+    kr[~np.isfinite(kr)] = np.inf
+    best = np.maximum(np.max(k, axis=1), np.max(kf, axis=1).reshape(2, n).max(axis=0))
+    return np.maximum(best, kr.reshape(4, n).max(axis=0))
 
 
 def _canonical_tangents(start, goal, c0, c5):
@@ -261,9 +252,10 @@ def _evaluate(start, goal, c0, c5):
     """Batch evaluation in the canonical frame: (w0, w1, w2, idx, ok, length, kmax)
     for arrays of scalings (lengths and curvatures in chord units)."""
     _, _, d0, d1 = _canonical_tangents(start, goal, c0, c5)
-    w0, w1, w2, idx, ok = _select(d0, d1)
-    length = np.where(ok, _length(w0, w1, w2), np.inf)
-    kmax = np.where(ok, _max_kappa_sampled(w0, w1, w2), np.inf)
+    with np.errstate(all="ignore"):
+        w0, w1, w2, idx, ok, tr = _select(d0, d1)
+        length = np.where(ok, _length(w0, w1, w2), np.inf)
+        kmax = np.where(ok, _max_kappa(w0, w1, w2, tr), np.inf)
     return w0, w1, w2, idx, ok, length, kmax
 
 
@@ -276,7 +268,8 @@ class PHPath(Path):
     ``w0, w1, w2`` are the Bernstein coefficients of the complex preimage (world
     frame). The preimage must not vanish on [0, 1] (a cusp): ``ValueError``
     otherwise. ``heading0`` picks the branch of the start heading (it must equal
-    arg(w0^2) modulo 2 pi); headings along the path are
+    arg(w0^2) modulo 2 pi). ``check=False`` skips the cusp test, for preimages
+    the caller has tested already. Headings along the path are
     ``heading0 + 2 arg(w(t) / w0)``, continuous while the path turns less than
     2 pi either way.
     """
@@ -285,7 +278,8 @@ class PHPath(Path):
     kind = "ph"
 
     def __init__(self, p0: complex, w0: complex, w1: complex, w2: complex,
-                 heading0: float | None = None, params: dict | None = None):
+                 heading0: float | None = None, params: dict | None = None, *,
+                 check: bool = True):
         vals = {}
         for name, v in (("p0", p0), ("w0", w0), ("w1", w1), ("w2", w2)):
             try:
@@ -296,7 +290,7 @@ class PHPath(Path):
                 raise ValueError(f"{name} must be finite, got {v!r}")
             vals[name] = z
         self.p0, self.w0, self.w1, self.w2 = (vals[k] for k in ("p0", "w0", "w1", "w2"))
-        if bool(_cusp(np.array(self.w0), np.array(self.w1), np.array(self.w2))):
+        if check and bool(_cusp(np.array(self.w0), np.array(self.w1), np.array(self.w2))):
             raise ValueError("w0, w1, w2: the preimage w(t) vanishes on [0, 1] "
                              "(a cusp, unbounded curvature)")
         h0 = 2.0 * cmath.phase(self.w0)
@@ -421,22 +415,22 @@ class PHPath(Path):
     def max_curvature(self) -> float:
         """max |kappa|: at the ends or where d kappa/dt = 0, i.e. at the real roots in
         [0, 1] of N' sigma - 2 N sigma' (N = Im(conj(w) w'), degree 5), combined with
-        257 samples as a guard against roots lost to rounding."""
+        65 samples as a guard against roots lost to rounding."""
         if self._kmax is None:
-            P = np.polynomial.polynomial
             c, b, a = self._wc
             n = np.array([(np.conj(c) * b).imag, 2 * (np.conj(c) * a).imag,
                           (np.conj(b) * a).imag])
-            g = P.polysub(P.polymul(P.polyder(n), self._sig),
-                          2.0 * P.polymul(n, P.polyder(self._sig)))
-            scale = np.max(np.abs(g)) if g.size else 0.0
-            ts = [np.linspace(0.0, 1.0, 257)]
+            sig = self._sig
+            g = (np.convolve(n[1:] * [1.0, 2.0], sig)
+                 - 2.0 * np.convolve(n, sig[1:] * [1.0, 2.0, 3.0, 4.0]))
+            ts = [_T_SAMPLE]
+            scale = float(np.max(np.abs(g)))
             if scale > 0.0:
                 g = np.trim_zeros(np.where(np.abs(g) > 1e-14 * scale, g, 0.0), "b")
                 if g.size > 1:
                     r = np.roots(g[::-1])
-                    r = r.real[(np.abs(r.imag) <= 1e-6) & (r.real >= 0) & (r.real <= 1)]
-                    ts.append(r)
+                    ts.append(r.real[(np.abs(r.imag) <= 1e-6) & (r.real >= 0.0)
+                                     & (r.real <= 1.0)])
             k = np.abs(_kappa(self.w0, self.w1, self.w2, np.concatenate(ts)))
             self._kmax = float(np.max(k))
         return self._kmax
@@ -465,8 +459,9 @@ def _scaling(name: str, value: Any) -> float:
 
 def _world(start, p0: complex, chord: complex, w0, w1, w2, params: dict) -> PHPath:
     root = cmath.sqrt(chord)
+    # The canonical preimage passed the cusp test; the similarity keeps it valid.
     return PHPath(p0, root * complex(w0), root * complex(w1), root * complex(w2),
-                  heading0=start.heading, params=params)
+                  heading0=start.heading, params=params, check=False)
 
 
 def hermite(start, goal, c0: float = 1.0, c5: float = 1.0) -> PHPath:
@@ -481,7 +476,8 @@ def hermite(start, goal, c0: float = 1.0, c5: float = 1.0) -> PHPath:
     c0 = _scaling("c0", c0)
     c5 = _scaling("c5", c5)
     p0, chord, d0, d1 = _canonical_tangents(start, goal, c0, c5)
-    w0, w1, w2, idx, ok = _select(d0, d1)
+    with np.errstate(all="ignore"):
+        w0, w1, w2, idx, ok, _ = _select(d0, d1)
     if not ok[0]:
         raise NoPathError(f"every Hermite PH solution for c0={c0:g}, c5={c5:g} has a cusp")
     return _world(start, p0, chord, w0[0], w1[0], w2[0],
@@ -499,7 +495,7 @@ def _bounds(c_lo: float, c_hi: float) -> tuple[float, float]:
 def _search(start, goal, K: float, lo: float, hi: float, grid: int, rounds: int):
     """Shortest (c0, c5) with sampled max curvature <= K (chord units): a ``grid`` x
     ``grid`` log-spaced scan (a 2x denser one if nothing was feasible), then
-    ``rounds`` zooms by 3 of a 7 x 7 grid about the best point. Returns
+    ``rounds`` zooms by 4 of a 7 x 7 grid about the best point. Returns
     ((c0, c5, w0, w1, w2, solution) or None, least max curvature seen)."""
     a, b = math.log(lo), math.log(hi)
 
@@ -526,17 +522,17 @@ def _search(start, goal, K: float, lo: float, hi: float, grid: int, rounds: int)
         sc, cand, _ = run(best[0] + step * O0, best[1] + step * O5)
         if sc < score:
             score, best = sc, cand
-        step /= 3.0
+        step /= 4.0
     u0, u5, w0, w1, w2, idx = best
     return (math.exp(u0), math.exp(u5), w0, w1, w2, idx), kmin
 
 
 def flyable(start, goal, kappa_max: float, c_lo: float = C_LO, c_hi: float = 4.0,
-            grid: int = 10, rounds: int = 4) -> PHPath:
+            grid: int = 10, rounds: int = 3) -> PHPath:
     """A PH path with max |kappa| <= ``kappa_max`` and length close to the shortest
     such over ``c0, c5`` in [``c_lo``, ``c_hi``] (thesis sec. 2.4.1).
 
-    A bounded search (:func:`_search`: by default 100, at most 400 more, then 4 x 49
+    A bounded search (:func:`_search`: by default 100, at most 400 more, then 3 x 49
     batched evaluations); the result's exact curvature maximum is checked, and the best
     feasible points are retried a bounded number of times if the cheap estimate
     let one slip. Raises ``NoPathError`` when no scaling in the range is flyable.

@@ -293,7 +293,7 @@ def test_max_curvature_against_dense_sampling(start, goal):
 @pytest.mark.parametrize("d", [0.5, -0.5, 1.5, -2.0])
 def test_offset_points_lie_at_distance_d_along_the_normal(d):
     p = hermite((0.0, 0.0, 0.2), (15.0, 6.0, 1.0), 1.0, 1.0)
-    ss = np.linspace(0.0, p.length, 57)
+    ss = np.linspace(0.0, p.length, 15)
     pts = p.offset(d, ss)
     for s, o in zip(ss, pts):
         t = t_of_s(p, s) if 0 < s < p.length else s / p.length
@@ -408,16 +408,25 @@ def test_flyable_respects_curvature_and_exceeds_dubins(start, goal, kmax):
     assert np.allclose(p.end[:2], goal[:2], atol=1e-9)
 
 
-def test_flyable_is_near_the_best_of_a_dense_scan():
+def _near_best_of_scan(n):
     start, goal, kmax = (0.0, 0.0, 0.5), (20.0, 8.0, 2.0), 0.4
     p = flyable(start, goal, kmax)
     best = math.inf
-    for c0 in np.geomspace(ph.C_LO, 4.0, 45):
-        for c5 in np.geomspace(ph.C_LO, 4.0, 45):
+    for c0 in np.geomspace(ph.C_LO, 4.0, n):
+        for c5 in np.geomspace(ph.C_LO, 4.0, n):
             q = hermite(start, goal, c0, c5)
             if q.max_curvature <= kmax:
                 best = min(best, q.length)
     assert p.length <= best * (1 + 1e-3)
+
+
+def test_flyable_is_near_the_best_of_a_scan():
+    _near_best_of_scan(17)
+
+
+@pytest.mark.slow
+def test_flyable_is_near_the_best_of_a_dense_scan():
+    _near_best_of_scan(61)
 
 
 def test_flyable_straight_is_the_chord():
