@@ -471,3 +471,61 @@ def test_bad_inputs_name_the_argument():
         S.check([a], 1.0, window=0)
     with pytest.raises(ValueError, match="paths"):
         S.separation_at([a, "b"], [0.0])
+
+
+# --------------------------------------------------------------------------- named scenarios
+
+
+@pytest.mark.parametrize("name", ["thesis-dubins-2d", "thesis-clothoid-2d", "thesis-ph-2d",
+                                  "thesis-ph-cluttered", "thesis-dubins-3d", "thesis-ph-3d"])
+def test_check_on_shortest_paths_against_dense_sampling(name):
+    """check() on the scenario's shortest paths against a dense, unrefined
+    evaluation: every refined minimum lies at or below the dense minimum and close
+    to it, and pruned pairs are safe on the dense grid."""
+    from unison.planners.families import get_family
+    from unison.planners.scenarios import named
+
+    sc = named(name)
+    pytest.importorskip(f"unison.planners.{sc.family}")
+    fam = get_family(sc.family)
+    paths = [fam.shortest(u.start, u.target, u.limits) for u in sc.uavs]
+    R = sc.safety_radii
+    rep = S.check(paths, R, sc.threats)
+    rec = {(p.i, p.j): p for p in rep.pairs}
+    Lmax = max(p.length for p in paths)
+    g = np.linspace(0.0, Lmax, 40_001)
+    hg = 2.0 * (g[1] - g[0])  # a dense minimum is within this of the truth
+    for i in range(len(paths)):
+        for j in range(i + 1, len(paths)):
+            dense = S.equal_time_separation(paths[i], paths[j], g).min()
+            req = R[i] + R[j]
+            if (i, j) not in rec:
+                assert dense >= req
+                continue
+            p = rec[(i, j)]
+            if p.equal_time_min < req:  # refined
+                assert p.equal_time_min <= dense + 1e-12
+                assert p.equal_time_min == pytest.approx(dense, abs=hg)
+            else:  # possibly a sampled value: an upper bound within one grid step
+                assert dense - 1e-9 <= p.equal_time_min <= dense + rep.step
+            if p.geometric_min < req:  # refined: compare with a dense point cloud
+                ga = paths[i].positions(np.linspace(0, paths[i].length, 3000))
+                gb = paths[j].positions(np.linspace(0, paths[j].length, 3000))
+                from scipy.spatial import cKDTree
+
+                dg = cKDTree(gb).query(ga)[0].min()
+                assert p.geometric_min <= dg + 1e-12
+                assert p.geometric_min == pytest.approx(dg, abs=0.02)
+                for sa, sb in p.crossings:
+                    pa, pb = paths[i].positions([sa])[0], paths[j].positions([sb])[0]
+                    assert np.linalg.norm(pa - pb) <= (1e-8 if sc.dim == 2 else req)
+            assert p.safe == (p.geometric_min >= req or p.equal_time_min >= req)
+    for t in rep.threats:
+        th = sc.threats[t.threat_index]
+        s = np.linspace(0, paths[t.uav].length, 40_001)
+        dense = (th.distance(paths[t.uav].positions(s)) - R[t.uav]).min()
+        if t.clearance < 0.0:  # refined
+            assert t.clearance <= dense + 1e-12
+            assert t.clearance == pytest.approx(dense, abs=2 * (s[1] - s[0]))
+        else:
+            assert dense - 1e-9 <= t.clearance <= dense + rep.step
