@@ -175,6 +175,7 @@ class _Coordinator:
         self.known_index = [i for i, t in enumerate(scenario.threats) if getattr(t, "known", True)]
         self.bounds: dict[int, dict] = {}
         self.steps: list[dict] = []
+        self._boxes: dict = {}
         self.family_calls = 0
         self.safety_checks = 0
         self.u: list[_UAVState] = []
@@ -443,34 +444,59 @@ class _Coordinator:
 
     # -- acceptance ----------------------------------------------------------------------
 
-    def _acceptable(self, i: int, p: Path, partner: int | None) -> bool:
-        """Clear of every known threat and, if given, safe against ``partner``."""
+    def _box(self, p: Path, pad: float) -> tuple[np.ndarray, np.ndarray]:
+        """Bounding box of ``p`` grown by ``pad`` plus half a sample step (a point
+        between samples is within that of one)."""
+        key = (id(p), pad)
+        hit = self._boxes.get(key)
+        if hit is not None and hit[0] is p:
+            return hit[1], hit[2]
+        pos = p.positions(p.grid(33))
+        g = pad + 0.5 * p.length / 32.0
+        lo, hi = pos.min(axis=0) - g, pos.max(axis=0) + g
+        self._boxes[key] = (p, lo, hi)
+        return lo, hi
+
+    def _conflicts(self, i: int, p: Path, partner: int | None) -> int:
+        """How many conflicts UAV ``i`` would have on path ``p`` against the other
+        UAVs' current paths (only those whose boxes meet its box, plus ``partner``),
+        a threat counting as more than any number of pair conflicts: threats are
+        fixed, the other UAVs may still move."""
         u = self.u[i]
-        paths, radii, speeds = [p], [u.radius], [u.speed]
-        if partner is not None and self.u[partner].path is not None:
-            o = self.u[partner]
-            paths.append(o.path)
-            radii.append(o.radius)
-            speeds.append(o.speed)
         self.safety_checks += 1
-        rep = _safety.check(paths, radii, self.known, known_only=True, speeds=speeds)
-        for c in rep.conflicts():
-            if hasattr(c, "threat_index"):
-                if c.uav == 0:
-                    return False
-            else:
-                return False
-        return True
+        n_threat = 0
+        if self.known:
+            rep = _safety.check([p], [u.radius], self.known, known_only=True)
+            n_threat = len(rep.conflicts())
+        rmax = max(o.radius for o in self.u)
+        lo, hi = self._box(p, u.radius + rmax)
+        nbrs = []
+        for k, o in enumerate(self.u):
+            if k == i or o.path is None:
+                continue
+            olo, ohi = self._box(o.path, 0.0)
+            if k == partner or (np.all(lo <= ohi) and np.all(olo <= hi)):
+                nbrs.append(k)
+        n_pair = 0
+        if nbrs:
+            self.safety_checks += 1
+            rep = _safety.check([p] + [self.u[k].path for k in nbrs],
+                                [u.radius] + [self.u[k].radius for k in nbrs], (),
+                                speeds=[u.speed] + [self.u[k].speed for k in nbrs])
+            n_pair = sum(1 for c in rep.conflicts() if c.i == 0)
+        return n_pair + len(self.u) * n_threat
 
     def try_replan(self, i: int, cands: list[_Option], T: float, partner: int | None,
                    reason: str, it: int) -> float | None:
-        """Give UAV ``i`` the first untried candidate that is acceptable at length
-        ``speed * T``; failing that, the acceptable candidate with the smallest own
-        shortest length, which then raises the common time. Returns the new common
-        time, or None when no candidate works."""
+        """Min-conflicts replanning of UAV ``i``: the first untried candidate at
+        length ``speed * T`` with no conflict at all; else the candidate with the
+        fewest, when that is fewer than the current path has; else the conflict-free
+        candidate with the smallest own shortest length, which raises the common
+        time (it becomes the reference). Returns the new common time, or None."""
         u = self.u[i]
         L = u.speed * T
         longer = []
+        best = None
         for opt in cands:
             if opt in u.tried or opt == u.option:
                 continue
@@ -485,15 +511,24 @@ class _Coordinator:
                 p = self.realize(u, opt, L)
             except (NoPathError, ValueError):
                 continue
-            if self._acceptable(i, p, partner):
+            n = self._conflicts(i, p, partner)
+            if n == 0:
                 self._adopt(i, opt, p, reason, it)
+                return T
+            if best is None or n < best[0]:
+                best = (n, opt, p)
+        if best is not None:
+            now = (self._conflicts(i, u.path, partner)
+                   if u.path is not None and self._within(u.path.length, L) else math.inf)
+            if best[0] < now:
+                self._adopt(i, best[1], best[2], reason + f"; {best[0]} conflicts left", it)
                 return T
         for m, opt in sorted(longer, key=lambda x: x[0]):
             try:
                 p = self.realize(u, opt, m)
             except (NoPathError, ValueError):
                 continue
-            if self._acceptable(i, p, partner):
+            if self._conflicts(i, p, partner) == 0:
                 self._adopt(i, opt, p, reason + "; it becomes the reference", it)
                 return m / u.speed
         return None
