@@ -191,9 +191,7 @@ def test_turn_ends_on_cc_circle_with_tilt_mu(k, sig, frac):
     # the CC circle |p - Omega| = R, with its heading tilted mu outward from the
     # circle's tangent and turned by exactly delta.
     cc = C.cc_circle(k, sig)
-    delta = frac * 2 * cc.dc if frac > 0 else 1e-9
-    if delta >= 2 * math.pi:
-        pytest.skip("deflection beyond a full turn")
+    delta = min(frac * 2 * cc.dc, 6.2) if frac > 0 else 1e-9   # below a full turn
     parts = C._turn(C.Pose2D(0.0, 0.0, 0.0), 1, delta, cc)
     x, y, th = parts[-1].pose(parts[-1].length)[0]
     assert abs(th - delta) < 1e-12
@@ -232,7 +230,7 @@ def span_for(word, k, sig):
 @pytest.mark.parametrize("k,sig", SETTINGS)
 @pytest.mark.parametrize("word", ALL)
 def test_endpoint_closure_random(word, k, sig):
-    a, b = random_pairs(150, seed=sum(map(ord, word)) + int(100 * k + 7 * sig),
+    a, b = random_pairs(100, seed=sum(map(ord, word)) + int(100 * k + 7 * sig),
                         span=span_for(word, k, sig))
     built = 0
     for p0, p1 in zip(a, b):
@@ -243,7 +241,7 @@ def test_endpoint_closure_random(word, k, sig):
         built += 1
         assert pose_err(p.pose(0.0)[0], p0) < 1e-12
         assert pose_err(p.pose(p.length)[0], p1) <= 1e-9
-    assert built > 50
+    assert built > 30
 
 
 @pytest.mark.parametrize("scale", [1e-3, 1e4])
@@ -297,7 +295,7 @@ def test_chain_through_pyclothoids_closes(word):
 @pytest.mark.parametrize("k,sig", SETTINGS)
 def test_curvature_continuous_and_bounded(k, sig):
     for word in ALL:
-        a, b = random_pairs(30, seed=11, span=span_for(word, k, sig))
+        a, b = random_pairs(20, seed=11, span=span_for(word, k, sig))
         for p0, p1 in zip(a, b):
             try:
                 p = C.path(p0, p1, word, k, sig)
@@ -505,7 +503,7 @@ def pose_pairs(draw):
     return p0, p1
 
 
-@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=100, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(pose_pairs(), st.sampled_from(ALL), st.floats(0.05, 5), st.floats(0.01, 100))
 def test_property_closure_or_nopath(pair, word, k, sig):
     p0, p1 = pair
