@@ -207,9 +207,8 @@ class SimultaneousArrivalEnv(ParallelEnv):
         self.scenario_seed = None if cfg.scenario is not None else sc_seed
         self.t_ref, self.l_ref = entry["t_ref"], entry["l_ref"]
         n = cfg.n_uavs
-        self.world = w = self._new_world()
-        for i, p in enumerate(entry["start_paths"]):
-            w.set_path(i, p, 0)
+        # the start paths were sampled once, in _prepare
+        self.world = w = entry["start_world"].clone()
         w.start()
         self._codecs = entry["codecs"]
         self._obs_model.configure(*entry["obs_args"])
@@ -407,13 +406,16 @@ class SimultaneousArrivalEnv(ParallelEnv):
                 cache[key] = self._make_codec(u.limits)
             codecs.append(cache[key])
         starts = plan_paths if cfg.initial_plan == "planner" else shortest
+        start_world = self._new_world()
+        for i, p in enumerate(starts):
+            start_world.set_path(i, p, 0)
         pts = np.array([[*u.start][: cfg.dim] for u in sc.uavs]
                        + [[*u.target][: cfg.dim] for u in sc.uavs])
         targets = np.array([np.array(list(u.target)) for u in sc.uavs])
         ws = max(float(np.max(np.hypot(*(targets[:, :2] - pts[: cfg.n_uavs, :2]).T))), 1.0)
         boxes = np.array([np.array(t.aabb()) for t in sc.threats]).reshape(-1, 2, cfg.dim)
         entry = {"scenario": sc, "plan": plan, "plan_ok": plan_ok, "t_ref": t_ref,
-                 "l_ref": l_ref, "start_paths": list(starts), "plan_paths": list(plan_paths),
+                 "l_ref": l_ref, "start_world": start_world, "plan_paths": list(plan_paths),
                  "ref_cost": ref_cost, "reference": ref_fig, "codecs": codecs,
                  "targets": targets, "centre": pts.mean(axis=0), "world_scale": ws,
                  "boxes": boxes}

@@ -144,6 +144,17 @@ class World:
             self._wlen = max(1, min(MAX_WINDOW, 2 * used))
         self.win = None
 
+    def clone(self) -> World:
+        """An independent copy (tables copied, paths shared: paths are immutable), so
+        that a reset restarts from tables sampled once."""
+        c = object.__new__(World)
+        c.__dict__.update(self.__dict__)
+        for name in ("pose", "kappa", "remaining", "clearance", "visible", "path_step",
+                     "arrival_step", "arrival_time", "arrived"):
+            setattr(c, name, getattr(self, name).copy())
+        c.paths = list(self.paths)
+        return c
+
     def start(self) -> None:
         """Call once every UAV has its path at step 0."""
         self.k = 0
