@@ -36,7 +36,6 @@ from .base import (
     check_array,
     check_finite,
     check_positive,
-    mod2pi,
 )
 
 __all__ = [
@@ -58,6 +57,8 @@ _SNAP_D = 1e-12
 _EXIST = 1e-12
 # Arc angles within this of 2 pi are rounding noise around 0 (see _arc_angle).
 _SNAP_A = 1e-12
+_INV_2PI = 1.0 / TWO_PI
+_SNAP_TURNS = _SNAP_A * _INV_2PI
 
 
 # --------------------------------------------------------------------------- primitives
@@ -190,10 +191,12 @@ def _arc_angle(a: float) -> float:
     This is :func:`base.mod2pi`'s snapping made one-sided. Angles just below
     2 pi are rounding noise around 0 (goal on the start circle) and would add a
     spurious full loop (curves.md); angles just above 0 are real tiny arcs (a
-    goal 1e-12 ahead turns by 5e-13 twice on LSR/RSL) and are kept.
+    goal 1e-12 ahead turns by 5e-13 twice on LSR/RSL) and are kept. The float
+    operations are those of the batch kernel's :func:`_m2p`, so that both
+    decide a snap at the threshold alike.
     """
-    r = mod2pi(a, 0.0)
-    return 0.0 if r > TWO_PI - _SNAP_A else r
+    f = math.floor(a * _INV_2PI + _SNAP_TURNS)
+    return max(a - f * TWO_PI, 0.0)
 
 
 def _csc(g: _Goal, s0: int, s1: int, r0: float, r1: float):
@@ -374,8 +377,6 @@ def shortest(start, goal, radius: float) -> DubinsPath:
 # --------------------------------------------------------------------------- batch
 
 
-_INV_2PI = 1.0 / TWO_PI
-_SNAP_TURNS = _SNAP_A * _INV_2PI
 _CHUNK = 16384  # rows per kernel call: temporaries stay in cache, call overhead small
 
 
