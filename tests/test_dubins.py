@@ -300,6 +300,8 @@ def test_batch_matches_scalar_random_and_degenerate():
         ((0, 0, 0), (1, 1, PI / 2)), ((1, 2, 3), (1, 2, 3 + 2 * PI)),
         ((0, 0, 0), (0, 2, PI)), ((0, 0, 0), (0, 2, -PI)), ((5, 5, 1), (5, 5, 1 + PI)),
         ((0, 0, 0), (4, 0, PI)), ((0, 0, 0), (0, 4, 0)), ((0, 0, 0), (2, 0, PI)),
+        ((0, 0, 0), (-1e-12, 0, 1e-12)), ((0, 0, 0), (0, 0, 1e-12)),  # at the snap
+        ((0, 0, 0), (0, 0, 2 * PI - 1e-12)), ((0, 0, 0), (2e-12, 0, 0)),
     ]
     S = np.vstack([S, [d[0] for d in degenerate]])
     G = np.vstack([G, [d[1] for d in degenerate]])
