@@ -466,9 +466,14 @@ def lengths(starts: Any, goals: Any, word: str, kappa: Any, sigma: Any) -> np.nd
     if not (np.all(np.isfinite(sigma)) and np.all(sigma > 0)):
         raise ValueError("sigma must contain finite numbers > 0")
     n = max(len(q0), len(q1), kappa.size, sigma.size)
+    for name, v in (("kappa", kappa), ("sigma", sigma)):
+        if v.ndim > 1 or v.size not in (1, n):
+            raise ValueError(f"{name} must be a scalar or have length {n}, got shape {v.shape}")
     q0, q1 = np.broadcast_to(q0, (n, 3)), np.broadcast_to(q1, (n, 3))
-    kappa, sigma = np.broadcast_to(kappa, (n,)), np.broadcast_to(sigma, (n,))
-    return _word_arrays(word, q0, q1, kappa, sigma)["length"]
+    # scalar kappa / sigma stay scalar: the CC constants are then computed once
+    kappa = kappa.reshape(-1) if kappa.size == n and n > 1 else kappa.reshape(())
+    sigma = sigma.reshape(-1) if sigma.size == n and n > 1 else sigma.reshape(())
+    return np.broadcast_to(_word_arrays(word, q0, q1, kappa, sigma)["length"], (n,)).copy()
 
 
 def shortest_lengths(starts: Any, goals: Any, kappa: Any, sigma: Any) -> np.ndarray:
