@@ -92,11 +92,10 @@ def bench_env(sizes: Sequence[int] = (3, 10), families: Sequence[str] | None = N
     print(f"env-steps/s; mix = {replan_prob:.1%} of agent-steps replan with a random "
           f"action, the rest keep; {seconds:g} s per figure")
     for n in sizes:
-        mpe = _mpe_rate(n, seconds, rng)
-        out[("mpe", n)] = mpe
         goal = 5.0 if n <= 3 else 10.0
-        print(f"\n{n} UAVs   MPE simple_spread_v3: {mpe:9.0f} steps/s   (goal: {goal:g}x)")
-        print(f"  {'family':9s} {'keep':>9s} {'x MPE':>6s} {'mix':>9s} {'x MPE':>6s} "
+        print(f"\n{n} UAVs (goal: {goal:g}x MPE; MPE re-measured next to each family, "
+              "since the machine's load drifts)")
+        print(f"  {'family':9s} {'MPE':>7s} {'keep':>8s} {'x MPE':>6s} {'mix':>8s} {'x MPE':>6s} "
               f"{'replans/step':>12s} {'planning s':>10s}")
         for fam in families:
             dim = 2 if fam in FAMILIES_2D else 3
@@ -106,13 +105,15 @@ def bench_env(sizes: Sequence[int] = (3, 10), families: Sequence[str] | None = N
             for s in seeds:  # warm-up: plan every scenario once (cached afterwards)
                 env.reset(seed=s)
             plan_s = (time.perf_counter() - t0) / len(seeds)
+            mpe_a = _mpe_rate(n, seconds / 2, rng)
             keep, _ = _rate(env, seeds, seconds, 0.0, rng)
             mix, rps = _rate(env, seeds, seconds, replan_prob, rng)
-            out[(fam, n)] = {"keep": keep, "mix": mix, "replans_per_step": rps,
+            mpe = 0.5 * (mpe_a + _mpe_rate(n, seconds / 2, rng))
+            out[(fam, n)] = {"mpe": mpe, "keep": keep, "mix": mix, "replans_per_step": rps,
                              "plan_seconds": plan_s, "keep_ratio": keep / mpe,
                              "mix_ratio": mix / mpe}
-            print(f"  {fam:9s} {keep:9.0f} {keep / mpe:6.1f} {mix:9.0f} {mix / mpe:6.1f} "
-                  f"{rps:12.3f} {plan_s:10.2f}")
+            print(f"  {fam:9s} {mpe:7.0f} {keep:8.0f} {keep / mpe:6.1f} {mix:8.0f} "
+                  f"{mix / mpe:6.1f} {rps:12.3f} {plan_s:10.2f}", flush=True)
             env.close()
     return out
 
