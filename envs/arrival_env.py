@@ -111,9 +111,17 @@ class SimultaneousArrivalEnv(ParallelEnv):
     A UAV that arrives is terminated and leaves ``env.agents``; its arrival time is
     exact (interpolated inside the step). The episode ends when all have arrived
     (terminated), or, with ``terminate_on_collision``, at the first lost separation
-    (all remaining terminated), or at ``max_steps`` (all remaining truncated). The
-    last step's ``infos[agent]["summary"]`` holds the episode figures and the
-    planner's (``reference``).
+    (all remaining terminated), or at ``max_steps`` (all remaining truncated; a UAV
+    arriving in that very step is terminated and truncated). The last step's
+    ``infos[agent]["summary"]`` holds ``arrival_times`` (None for a UAV that did not
+    arrive), ``eta`` (arrival or estimated arrival times), ``spread`` (max - min of
+    ``eta``), ``min_separation`` (over the step points), ``collisions`` (pair-steps
+    of lost separation), ``intrusions`` (UAV-steps), ``path_lengths`` (flown),
+    ``replans``, ``cost``, ``returns`` and ``reference`` (the same figures for the
+    planner's plan flown unchanged, plus its ``arrival_time``, ``ok``, ``reason``).
+    Every step's ``infos[agent]`` has ``eta``, ``lost_separation``, ``intrusion``,
+    ``replanned``, and when relevant ``replan_error``, ``arrival_time``,
+    ``revealed_threats``.
 
     ## Arguments
 
@@ -220,7 +228,6 @@ class SimultaneousArrivalEnv(ParallelEnv):
         self._intrusions = 0
         self._min_sep = math.inf
         self._ended = np.zeros(n, dtype=bool)
-        self._end_time = np.full(n, np.nan)
         self.summary = None
         self._obs_src, self._obs_vv = None, -1
         obs = self._observe(w.win, 0)
