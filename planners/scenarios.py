@@ -220,11 +220,11 @@ def _uavs(poses, **kw) -> tuple[UAV, ...]:
 
 def _dubins_2d() -> Scenario:
     """Thesis sec. 6.1: five UAVs, minimum turning radius 1.2, safety radius 2.5."""
-    poses = [((0.0, 0.0, 90 * _D), (22.0, 28.0, 0.0)),
-             ((7.0, -3.0, 45 * _D), (30.0, 24.0, 90 * _D)),
-             ((14.0, 0.0, 0.0), (38.0, 22.0, 60 * _D)),
-             ((21.0, -2.0, 120 * _D), (10.0, 30.0, 90 * _D)),
-             ((28.0, 0.0, 150 * _D), (2.0, 26.0, 120 * _D))]
+    poses = [((0.0, 0.0, 90 * _D), (4.0, 32.0, 90 * _D)),
+             ((7.0, 0.0, 60 * _D), (12.0, 34.0, 45 * _D)),
+             ((14.0, 0.0, 90 * _D), (20.0, 32.0, 90 * _D)),
+             ((21.0, 0.0, 120 * _D), (28.0, 30.0, 60 * _D)),
+             ((28.0, 0.0, 90 * _D), (36.0, 26.0, 30 * _D))]
     return Scenario(_uavs(poses, kappa_max=1 / 1.2, safety_radius=2.5, sensor_radius=25.0),
                     name="thesis-dubins-2d", family="dubins")
 
@@ -249,10 +249,11 @@ def _ph_2d() -> Scenario:
 
 def _ph_cluttered() -> Scenario:
     """Thesis sec. 6.4: two UAVs, tangent circles of radius 3, safety margin 3, chords
-    of about 30 (paths 36-43 long), restricted zones on the way."""
+    of about 30 (the thesis's paths are 36-43 long), a restricted zone on the first
+    UAV's chord and one beside the routes."""
     poses = [((0.0, 0.0, 0.0), (30.0, 8.0, 0.0)),
              ((0.0, 10.0, 0.0), (30.0, -2.0, 0.0))]
-    threats = (Rect((10.0, -1.0), (15.0, 4.0)), Rect((18.0, 8.0), (23.0, 13.0)))
+    threats = (Rect((11.0, -1.0), (14.0, 3.0)), Rect((15.0, 14.0), (19.0, 18.0)))
     return Scenario(_uavs(poses, kappa_max=1 / 3, safety_radius=3.0, sensor_radius=30.0),
                     threats, name="thesis-ph-cluttered", family="ph")
 
