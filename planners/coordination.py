@@ -176,6 +176,7 @@ class _Coordinator:
         self.bounds: dict[int, dict] = {}
         self.steps: list[dict] = []
         self._boxes: dict = {}
+        self._pos: dict = {}
         self.family_calls = 0
         self.safety_checks = 0
         self.u: list[_UAVState] = []
@@ -477,14 +478,44 @@ class _Coordinator:
             olo, ohi = self._box(o.path, 0.0)
             if k == partner or (np.all(lo <= ohi) and np.all(olo <= hi)):
                 nbrs.append(k)
-        n_pair = 0
-        if nbrs:
-            self.safety_checks += 1
-            rep = _safety.check([p] + [self.u[k].path for k in nbrs],
-                                [u.radius] + [self.u[k].radius for k in nbrs], (),
-                                speeds=[u.speed] + [self.u[k].speed for k in nbrs])
-            n_pair = sum(1 for c in rep.conflicts() if c.i == 0)
+        n_pair = self._pair_conflicts(i, p, nbrs) if nbrs else 0
         return n_pair + len(self.u) * n_threat
+
+    def _samples(self, p: Path, speed: float, dt: float, k: int) -> np.ndarray:
+        """Positions of ``p`` flown at ``speed`` at times 0, dt, ..., k dt (cached
+        for the current paths, which are sampled again and again)."""
+        key = (id(p), speed, dt, k)
+        hit = self._pos.get(key)
+        if hit is not None and hit[0] is p:
+            return hit[1]
+        pos = p.positions(speed * dt * np.arange(k + 1))
+        if len(self._pos) > 4 * len(self.u) + 64:
+            self._pos.clear()
+        self._pos[key] = (p, pos)
+        return pos
+
+    def _pair_conflicts(self, i: int, p: Path, nbrs: list[int]) -> int:
+        """Neighbours whose equal-time separation from ``p`` may fall below the sum
+        of radii. Sampled on a common time grid of step dt; the separation is
+        Lipschitz with constant v_i + v_k, so a sampled lower bound at least the
+        requirement proves a pair safe and anything else counts as a conflict
+        (a screen for replanning: the full test of the safety module decides)."""
+        u = self.u[i]
+        rmin = min([u.radius] + [self.u[k].radius for k in nbrs])
+        vmax = max([u.speed] + [self.u[k].speed for k in nbrs])
+        dt = rmin / (8.0 * vmax)
+        t_end = max([p.length / u.speed] + [self.u[k].path.length / self.u[k].speed
+                                             for k in nbrs])
+        kk = int(math.ceil(t_end / dt))
+        own = p.positions(u.speed * dt * np.arange(kk + 1))
+        n = 0
+        for k in nbrs:
+            o = self.u[k]
+            d = np.linalg.norm(own - self._samples(o.path, o.speed, dt, kk), axis=1)
+            lb = 0.5 * (d[1:] + d[:-1]) - 0.5 * (u.speed + o.speed) * dt
+            if (lb.min() if lb.size else d.min()) < u.radius + o.radius:
+                n += 1
+        return n
 
     def try_replan(self, i: int, cands: list[_Option], T: float, partner: int | None,
                    reason: str, it: int) -> float | None:
