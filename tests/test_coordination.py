@@ -238,20 +238,25 @@ def _sweep(family: str, dim: int, seeds, n_uavs: int = 5, **gen):
     return ok
 
 
+# the default run keeps a few seeds per family (each plan + verification takes
+# 0.5-4 s depending on the family); the full sweeps below are marked slow
+_FAST_SEEDS = {"dubins": 6, "clothoid": 2, "ph": 2, "dubins3d": 2, "airplane": 2, "ph3d": 2}
+
+
 @pytest.mark.parametrize("family", ["dubins", "clothoid", "ph"])
 def test_free_space_sweep_fast_2d(family):
-    seeds = range(10)
-    assert _sweep(family, 2, seeds) >= 9
+    n = _FAST_SEEDS[family]
+    assert _sweep(family, 2, range(n)) >= n - (1 if n > 5 else 0)
 
 
 @pytest.mark.parametrize("family", ["dubins3d", "airplane", "ph3d"])
 def test_free_space_sweep_fast_3d(family):
-    seeds = range(4)
-    assert _sweep(family, 3, seeds) >= 3
+    n = _FAST_SEEDS[family]
+    assert _sweep(family, 3, range(n)) >= n
 
 
 def test_cluttered_sweep_fast():
-    assert _sweep("dubins", 2, range(5), n_threats=4) >= 4
+    assert _sweep("dubins", 2, range(3), n_threats=4) >= 3
 
 
 @pytest.mark.slow
