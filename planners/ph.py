@@ -493,38 +493,70 @@ def _bounds(c_lo: float, c_hi: float) -> tuple[float, float]:
 
 
 def _search(start, goal, K: float, lo: float, hi: float, grid: int, rounds: int):
-    """Shortest (c0, c5) with sampled max curvature <= K (chord units): a ``grid`` x
-    ``grid`` log-spaced scan (a 2x denser one if nothing was feasible), then
-    ``rounds`` zooms by 4 of a 7 x 7 grid about the best point. Returns
-    ((c0, c5, w0, w1, w2, solution) or None, least max curvature seen)."""
+    """Shortest (c0, c5) with sampled max curvature <= K (chord units).
+
+    A ``grid`` x ``grid`` log-spaced scan (a 2x denser one if nothing was
+    feasible), then ``rounds`` zooms by 4 of a 7 x 7 grid about the best grid point
+    and, in the same batch, about the best one not next to it: the feasible set
+    can have two pockets, and a second track costs little since evaluation is
+    vectorized. Returns ((c0, c5, w0, w1, w2, solution) or None, least max
+    curvature seen)."""
     a, b = math.log(lo), math.log(hi)
 
     def run(u0, u5):
         u0, u5 = np.clip(u0, a, b), np.clip(u5, a, b)
         w0, w1, w2, idx, ok, length, kmax = _evaluate(start, goal, np.exp(u0), np.exp(u5))
         score = np.where(kmax <= K * (1.0 - _K_MARGIN), length, np.inf)
-        j = int(np.argmin(score))
-        return score[j], (u0[j], u5[j], w0[j], w1[j], w2[j], int(idx[j])), float(np.min(kmax))
+        return u0, u5, score, (w0, w1, w2, idx), float(np.min(kmax))
 
     g = np.linspace(a, b, grid)
     U0, U5 = np.meshgrid(g, g, indexing="ij")
-    score, best, kmin = run(U0.ravel(), U5.ravel())
-    if not math.isfinite(score):
+    u0, u5, score, _, kmin = run(U0.ravel(), U5.ravel())
+    if not np.any(score < np.inf):
         g = np.linspace(a, b, 2 * grid)
         U0, U5 = np.meshgrid(g, g, indexing="ij")
-        score, best, kmin = run(U0.ravel(), U5.ravel())
-    if not math.isfinite(score):
+        u0, u5, score, _, kmin = run(U0.ravel(), U5.ravel())
+    if not np.any(score < np.inf):
         return None, kmin
-    step = g[1] - g[0]
+    n = g.size
+    i = int(np.argmin(score))
+    cells = np.arange(n * n)
+    far = (np.abs(cells // n - i // n) > 1) | (np.abs(cells % n - i % n) > 1)
+    j = int(np.argmin(np.where(far, score, np.inf)))
+    tracks = [(u0[i], u5[i], score[i])]
+    if score[j] < np.inf:
+        tracks.append((u0[j], u5[j], score[j]))
+    steps = [g[1] - g[0]] * len(tracks)
     off = np.linspace(-1.0, 1.0, 7)
     O0, O5 = (x.ravel() for x in np.meshgrid(off, off, indexing="ij"))
-    for _ in range(rounds):
-        sc, cand, _ = run(best[0] + step * O0, best[1] + step * O5)
-        if sc < score:
-            score, best = sc, cand
-        step /= 4.0
-    u0, u5, w0, w1, w2, idx = best
-    return (math.exp(u0), math.exp(u5), w0, w1, w2, idx), kmin
+    edge = (np.abs(O0) == 1.0) | (np.abs(O5) == 1.0)
+    m = O0.size
+    found = None
+    for _ in range(rounds + _EXTRA_ROUNDS):
+        v0, v5, sc, ws, _ = run(np.concatenate([t[0] + s * O0 for t, s in zip(tracks, steps)]),
+                                np.concatenate([t[1] + s * O5 for t, s in zip(tracks, steps)]))
+        found = (v0, v5, sc, ws)
+        for k in range(len(tracks)):
+            q = int(np.argmin(sc[k * m:(k + 1) * m]))
+            # The window holds its centre, so a track never gets worse. A best
+            # point on the window's edge means the optimum lies further out
+            # (typically along the curvature bound): move without shrinking.
+            if sc[k * m + q] < tracks[k][2]:
+                tracks[k] = (v0[k * m + q], v5[k * m + q], sc[k * m + q])
+                if edge[q]:
+                    continue
+            steps[k] /= 4.0
+        kbest = min(range(len(tracks)), key=lambda k: tracks[k][2])
+        if steps[kbest] <= (g[1] - g[0]) * 0.25**rounds:
+            break
+    k = min(range(len(tracks)), key=lambda k: tracks[k][2])
+    bu0, bu5 = tracks[k][0], tracks[k][1]
+    if found is None:
+        *_, (w0, w1, w2, idx), _ = run(np.array([bu0]), np.array([bu5]))
+        return (math.exp(bu0), math.exp(bu5), w0[0], w1[0], w2[0], int(idx[0])), kmin
+    v0, v5, sc, (w0, w1, w2, idx) = found
+    q = int(np.argmin(np.where((v0 == bu0) & (v5 == bu5), sc, np.inf)))
+    return (math.exp(v0[q]), math.exp(v5[q]), w0[q], w1[q], w2[q], int(idx[q])), kmin
 
 
 def flyable(start, goal, kappa_max: float, c_lo: float = C_LO, c_hi: float = 4.0,
@@ -681,6 +713,7 @@ class PHFamily(Family):
             f"{hi:g}] reach lengths {L0:.9g} to about {reach:.9g} from this start")
 
 
+_EXTRA_ROUNDS = 4
 _N_RAYS = 16
 _RAY_POINTS = 33
 _MAX_BRACKETS = 12
