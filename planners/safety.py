@@ -238,15 +238,27 @@ def _newton_closest_multi(paths: Sequence[Path], ia: np.ndarray, ib: np.ndarray,
 class _Samples:
     """Per-path grid samples and KD-trees, computed once and shared by all pairs."""
 
-    def __init__(self, paths: Sequence[Path], step: float):
+    def __init__(self, paths: Sequence[Path], step: float, grid=None):
         self.paths, self.step = paths, step
         self._s: dict[int, tuple[np.ndarray, np.ndarray]] = {}
         self._tree: dict[int, cKDTree] = {}
+        self._grid = grid  # (t, v, P) of check(): its samples serve again
+
+    def _from_grid(self, i: int) -> tuple[np.ndarray, np.ndarray]:
+        t, v, P = self._grid
+        L = self.paths[i].length
+        s = v[i] * t
+        m = int(np.searchsorted(s, L))  # s[:m] < L; P[i, m] is the end point
+        m = min(m, s.size - 1)
+        return np.concatenate([s[:m], [L]]), P[i, : m + 1]
 
     def samples(self, i: int) -> tuple[np.ndarray, np.ndarray]:
         if i not in self._s:
-            s = _grid(self.paths[i].length, self.step)
-            self._s[i] = (s, self.paths[i].positions(s))
+            if self._grid is not None:
+                self._s[i] = self._from_grid(i)
+            else:
+                s = _grid(self.paths[i].length, self.step)
+                self._s[i] = (s, self.paths[i].positions(s))
         return self._s[i]
 
     def tree(self, i: int) -> cKDTree:
@@ -733,7 +745,7 @@ def _pair_reports(ps, I, J, R, v, t, P, dt: float, step: float) -> list[PairRepo
             emin[k], eat[k] = d, at
 
     # -- geometric minimum and crossings, refined where the samples cannot decide
-    samples = _Samples(ps, step)
+    samples = _Samples(ps, step, (t, v, P))  # grid spacing v_i dt <= step
     gmin = np.empty(K)
     tols = np.where(ps[0].dim == 2, 1e-9 * (1.0 + lengths[I] + lengths[J]), req)
     owners, sa0, sb0 = [], [], []
