@@ -123,12 +123,15 @@ class World:
         n_arr = max(int(math.ceil(length / ds - _STEP_SNAP)), 0)
         m = min(n_arr, self.horizon - k)
         s = ds * np.arange(m + 1)
-        self.pose[k:k + m + 1, i] = path.pose(s)
+        ends = k + m + 1 <= self.horizon  # arrives before the horizon
+        # the end pose rides along in the same (for PH: arc-length inverting) call
+        poses = path.pose(np.append(s, length) if ends else s)
+        self.pose[k:k + m + 1, i] = poses[: m + 1]
         self.kappa[k:k + m + 1, i] = path.curvature(s)
         self.remaining[k:k + m + 1, i] = np.maximum(length - s, 0.0)
-        if k + m + 1 <= self.horizon:
-            # arrived before the horizon: the UAV stays at its end pose
-            self.pose[k + m + 1:, i] = path.pose(length)[0]
+        if ends:
+            # the UAV then stays at its end pose
+            self.pose[k + m + 1:, i] = poses[-1]
             self.kappa[k + m + 1:, i] = 0.0
             self.remaining[k + m + 1:, i] = 0.0
         if self.threats:
