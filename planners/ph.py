@@ -640,9 +640,10 @@ class PHFamily(Family):
         From the shortest flyable scalings (c0*, c5*), scan 16 rays in log-scaling
         space to the edge of the box [C_LO, scale_max]^2 (33 points each, one
         batch), bracket the target length between consecutive flyable points of
-        a ray (walking out from the optimum while the ray stays flyable), and
-        solve with Brent's method; the result's length and exact curvature are
-        verified, the next bracket tried otherwise (at most 12).
+        a ray (nearest the optimum first), and solve with Brent's method; the
+        result's length and exact curvature are verified, the next bracket tried
+        otherwise (at most 12). If no ray brackets it, the same on the neighbour
+        pairs of a 24 x 24 grid over the box (at most 12 more).
         """
         length = check_positive("length", length)
         rtol = check_positive("rtol", rtol)
@@ -680,43 +681,69 @@ class PHFamily(Family):
         feas[:, 0] = True
         lens[:, 0] = L0
         reach = float(np.max(np.where(feas, lens, -np.inf)))
-        tried = 0
-        for r in np.argsort(-np.where(feas[:, 1], lens[:, 1], -np.inf)):
-            if tmax[r] <= 1e-12:
-                continue
-            for i in range(x.size - 1):
-                if not (feas[r, i] and feas[r, i + 1]):
-                    break
-                if (lens[r, i] - length) * (lens[r, i + 1] - length) > 0.0:
-                    continue
-                tried += 1
-                if tried > _MAX_BRACKETS:
-                    break
-
-                def ray(xx, r=r):
-                    return (math.exp(u0 + xx * tmax[r] * du[r]),
-                            math.exp(u5 + xx * tmax[r] * dv[r]))
-
-                def f(xx, ray=ray):
-                    return hermite(start, goal, *ray(xx)).length - length
-
-                try:
-                    xs = brentq(f, x[i], x[i + 1], xtol=1e-15, rtol=1e-15, maxiter=200)
-                except (ValueError, RuntimeError):
-                    continue
-                path = hermite(start, goal, *ray(xs))
-                if (abs(path.length - length) <= rtol * length
-                        and path.max_curvature <= limits.kappa_max * (1.0 + 1e-12)):
-                    return path
+        # Segments between consecutive flyable samples of a ray whose lengths
+        # bracket the target, nearest the optimum first.
+        ok = feas[:, :-1] & feas[:, 1:] & ((lens[:, :-1] - length) * (lens[:, 1:] - length) <= 0)
+        ok &= (tmax > 1e-12)[:, None]
+        ri, xi = np.nonzero(ok)
+        order = np.argsort(xi, kind="stable")
+        segs = [((U0[r, i], U5[r, i]), (U0[r, i + 1], U5[r, i + 1]))
+                for r, i in zip(ri[order], xi[order])]
+        path = self._solve_segments(start, goal, length, limits, rtol, segs)
+        if path is not None:
+            return path
+        # The flyable set can be thin near the optimum: fall back on the pairs of
+        # neighbours of a 24 x 24 grid over the whole box.
+        g = np.linspace(a, b, _LENGTHEN_GRID)
+        G0, G5 = np.meshgrid(g, g, indexing="ij")
+        *_, gl, gk = _evaluate(start, goal, np.exp(G0.ravel()), np.exp(G5.ravel()))
+        gl = (gl * D).reshape(G0.shape)
+        gf = (gk <= K).reshape(G0.shape)
+        reach = max(reach, float(np.max(np.where(gf, gl, -np.inf))))
+        segs = []
+        for sl_a, sl_b in (((slice(None), slice(0, -1)), (slice(None), slice(1, None))),
+                           ((slice(0, -1), slice(None)), (slice(1, None), slice(None)))):
+            m = gf[sl_a] & gf[sl_b] & ((gl[sl_a] - length) * (gl[sl_b] - length) <= 0)
+            for i, j in zip(*np.nonzero(m)):
+                segs.append(((G0[sl_a][i, j], G5[sl_a][i, j]), (G0[sl_b][i, j], G5[sl_b][i, j])))
+        segs.sort(key=lambda s: math.hypot(s[0][0] - u0, s[0][1] - u5))
+        path = self._solve_segments(start, goal, length, limits, rtol, segs)
+        if path is not None:
+            return path
         raise NoPathError(
             f"no flyable PH path of length {length:.9g}: scalings in [{lo:g}, "
-            f"{hi:g}] reach lengths {L0:.9g} to about {reach:.9g} from this start")
+            f"{hi:g}] reach lengths {L0:.9g} to about {reach:.9g} from this start, "
+            "with gaps where the least-energy solution switches branch")
+
+    @staticmethod
+    def _solve_segments(start, goal, length, limits, rtol, segs) -> PHPath | None:
+        """Brent's method on the length along each log-scaling segment (at most
+        ``_MAX_BRACKETS`` of them); the first path of the right length whose exact
+        curvature maximum respects the bound, or None."""
+        for (a0, a5), (b0, b5) in segs[:_MAX_BRACKETS]:
+
+            def at(x, a0=a0, a5=a5, b0=b0, b5=b5):
+                return math.exp(a0 + x * (b0 - a0)), math.exp(a5 + x * (b5 - a5))
+
+            def f(x, at=at):
+                return hermite(start, goal, *at(x)).length - length
+
+            try:
+                xs = brentq(f, 0.0, 1.0, xtol=1e-15, rtol=1e-15, maxiter=200)
+            except (ValueError, RuntimeError):
+                continue
+            path = hermite(start, goal, *at(xs))
+            if (abs(path.length - length) <= rtol * length
+                    and path.max_curvature <= limits.kappa_max * (1.0 + 1e-12)):
+                return path
+        return None
 
 
 _EXTRA_ROUNDS = 4
 _N_RAYS = 16
 _RAY_POINTS = 33
 _MAX_BRACKETS = 12
+_LENGTHEN_GRID = 24
 
 
 FAMILY = PHFamily()
