@@ -11,7 +11,13 @@ import pytest
 import unison.envs as envs
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-from pettingzoo.test import max_cycles_test, parallel_api_test, render_test, state_test
+from pettingzoo.test import (
+    max_cycles_test,
+    parallel_api_test,
+    parallel_seed_test,
+    render_test,
+    state_test,
+)
 from pettingzoo.utils.conversions import parallel_to_aec
 from unison.envs import ActionCodec, EnvConfig, SimultaneousArrivalEnv, parallel_env
 from unison.planners.families import get_family
@@ -70,6 +76,12 @@ def test_render_and_state(family):
     assert img.dtype == np.uint8 and img.shape == (120, 160, 3)
     assert img.std() > 0  # something was drawn
     env.close()
+
+
+@pytest.mark.parametrize("family", ["dubins", "airplane"])
+def test_parallel_seed_test(family):
+    # pettingzoo 1.27-1.28 stops it after one step: the 200-step test below is ours
+    parallel_seed_test(lambda: make(family), num_cycles=10)
 
 
 def test_max_cycles_on_the_module():
