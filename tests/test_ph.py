@@ -429,6 +429,23 @@ def test_flyable_is_near_the_best_of_a_dense_scan():
     _near_best_of_scan(61)
 
 
+@given(h0=st.floats(-math.pi, math.pi), h1=st.floats(-math.pi, math.pi),
+       dist=st.floats(0.5, 60.0), ang=st.floats(-math.pi, math.pi),
+       kmax=st.sampled_from([0.1, 0.5, 1.0, 3.0]))
+@settings(max_examples=30, deadline=None)
+def test_flyable_random_data_flyable_or_nopath(h0, h1, dist, ang, kmax):
+    start = (1.0, -2.0, h0)
+    goal = (1.0 + dist * math.cos(ang), -2.0 + dist * math.sin(ang), h1)
+    try:
+        p = flyable(start, goal, kmax)
+    except NoPathError:
+        return
+    t = np.linspace(0.0, 1.0, 20001)
+    assert np.max(np.abs(p.kappa_t(t))) <= kmax * (1 + 1e-9)
+    assert p.length >= dubins_min(start, goal, 1.0 / kmax) * (1 - 1e-12)
+    assert np.all(np.isfinite(p.pose(p.grid(50))))
+
+
 def test_flyable_straight_is_the_chord():
     p = flyable((0.0, 0.0, 0.0), (10.0, 0.0, 0.0), 1.0)
     assert p.length == pytest.approx(10.0, rel=1e-9)
@@ -484,6 +501,9 @@ def test_lengthen_hits_the_target(start, goal, kmax, factor):
     assert abs(val - target) <= 1e-9 * target
     t = np.linspace(0.0, 1.0, 50001)
     assert np.max(np.abs(p.kappa_t(t))) <= kmax * (1 + 1e-9)
+    # the parameters replay through build, as the env's action codec does
+    q = FAMILY.build(start, goal, p.params, lim)
+    assert abs(q.length - target) <= 1e-9 * target
 
 
 def test_collinear_data_cannot_be_lengthened():
