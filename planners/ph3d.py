@@ -71,6 +71,8 @@ M_RANGE = (1e-6, 1e6)
 #: the fourth power of the chord.
 COORD_MAX = 1e12
 
+_EPS = float(np.finfo(float).eps)
+
 # Relative floor of the parametric speed below which the hodograph is taken to
 # vanish: a cusp, where no tangent exists.
 _CUSP_RTOL = 1e-12
@@ -239,8 +241,9 @@ def _shape(C: np.ndarray, t: np.ndarray):
     """Curvature, torsion, sin(climb) and the hodograph at ``t`` from coefficients ``C``.
 
     Curvature ``|r' x r''| / |r'|^3``, torsion ``(r' x r'') . r''' / |r' x r''|^2``
-    (thesis eq. A.2.1-A.2.2). Where ``r' x r''`` vanishes against ``|r'| |r''|`` (a
-    straight piece, an inflection) torsion is undefined and reported as 0.
+    (thesis eq. A.2.1-A.2.2). Where ``r' x r''`` is too small for double precision to
+    determine the torsion to ``1e-6 / |r'|`` (a straight piece, an inflection, a
+    planar curve) it is reported as 0.
     """
     D = _horner(C, t)
     x1, y1, z1, x2, y2, z2, x3, y3, z3 = (D[..., k] for k in range(9))
@@ -250,10 +253,14 @@ def _shape(C: np.ndarray, t: np.ndarray):
     cr2 = cx * cx + cy * cy + cz * cz
     sp2 = x1 * x1 + y1 * y1 + z1 * z1
     sp = np.sqrt(sp2)
-    # |r''| is measured against |r'| too (t spans [0, 1], both are lengths), so a
-    # straight piece with r'' ~ 0 counts as straight: torsion is zeroed only where
-    # kappa * length is below ~1e-9.
-    ok = cr2 > 1e-18 * sp2 * (x2 * x2 + y2 * y2 + z2 * z2 + sp2)
+    # Torsion is taken as determined where the rounding of its numerator, about
+    # eps |r'| |r''| |r'''|, moves it by less than 1e-6 / |r'| (|r'| is the length
+    # scale, t spanning [0, 1]); elsewhere (near an inflection, or everywhere on a
+    # planar curve in a tilted plane: there kappa * length is below ~1e-5) it is 0.
+    # The second bound makes a straight piece with r'' ~ 0 count as straight.
+    n2 = np.sqrt(x2 * x2 + y2 * y2 + z2 * z2)
+    n3 = np.sqrt(x3 * x3 + y3 * y3 + z3 * z3)
+    ok = (cr2 > 1e6 * _EPS * sp2 * n2 * n3) & (cr2 > 1e-18 * sp2 * (n2 * n2 + sp2))
     with np.errstate(divide="ignore", invalid="ignore"):
         kappa = np.sqrt(cr2) / (sp2 * sp)
         tau = np.where(ok, (cx * x3 + cy * y3 + cz * z3) / np.where(ok, cr2, 1.0), 0.0)
@@ -328,6 +335,24 @@ def _check_phi(phi) -> tuple[float, float, float]:
     return vals  # type: ignore[return-value]
 
 
+def _golden(f, a: np.ndarray, b: np.ndarray, iters: int) -> np.ndarray:
+    """Maximizer of ``f`` (vectorized: one bracket ``[a_i, b_i]`` per entry) by
+    ``iters`` golden-section steps; unimodal ``f`` assumed on each bracket."""
+    g = (math.sqrt(5.0) - 1.0) / 2.0
+    a, b = a.astype(float).copy(), b.astype(float).copy()
+    x1, x2 = b - g * (b - a), a + g * (b - a)
+    f1, f2 = f(x1), f(x2)
+    for _ in range(iters):
+        left = f1 >= f2  # the maximum lies in [a, x2]
+        b = np.where(left, x2, b)
+        a = np.where(left, a, x1)
+        xn = np.where(left, b - g * (b - a), a + g * (b - a))
+        fn = f(xn)
+        x1, x2 = np.where(left, xn, x2), np.where(left, x1, xn)
+        f1, f2 = np.where(left, fn, f2), np.where(left, f1, fn)
+    return np.where(f1 >= f2, x1, x2)
+
+
 # --------------------------------------------------------------------------- the path
 
 
@@ -344,9 +369,13 @@ class PH3DPath(Path):
     kind = "ph3d"
 
     def __init__(self, p0: Any, A0: Any, A1: Any, A2: Any, params: dict | None = None):
-        self.p0 = check_array("p0", p0, (3,)).reshape(3)
-        A = [check_array(n, v, (4,)).reshape(4) for n, v in (("A0", A0), ("A1", A1),
-                                                               ("A2", A2))]
+        self.p0 = check_array("p0", p0, (3,))
+        if self.p0.shape != (3,):
+            raise ValueError(f"p0 must have shape (3,), got {self.p0.shape}")
+        A = [check_array(n, v, (4,)) for n, v in (("A0", A0), ("A1", A1), ("A2", A2))]
+        for n, a in zip(("A0", "A1", "A2"), A):
+            if a.shape != (4,):
+                raise ValueError(f"{n} must be a quaternion of shape (4,), got {a.shape}")
         self.A = np.stack(A)
         self.params = dict(params or {})
         h, sig = _hodograph_bernstein(self.A[0], self.A[1], self.A[2])
@@ -525,8 +554,37 @@ class PH3DPath(Path):
                 if np.any(m):
                     best[q] = max(best[q], float(np.max(f0[m])))
             h /= 8.0
+        best[1] = max(best[1], self._torsion_spikes(tg, vg[0]))
         climb = math.asin(min(1.0, float(best[2])))
         return float(best[0]), float(best[1]), climb
+
+    def _torsion_spikes(self, tg: np.ndarray, kg: np.ndarray) -> float:
+        """Largest |torsion| near the interior curvature minima of the samples.
+
+        Near an almost-inflection ``r' x r''`` passes close to zero and the torsion
+        peaks over a parameter width ``w = |r' x r''| / |r' x r'''|`` that the uniform
+        samples can miss. Each minimum is located by 60 golden-section steps on the
+        curvature, then |torsion| is maximized by 60 more on ``t0 +- 4 w``.
+        """
+        C = self._C
+        def width(t):
+            D = _horner(C, t)
+            r1, r2, r3 = D[:, 0:3], D[:, 3:6], D[:, 6:9]
+            return (np.linalg.norm(np.cross(r1, r2), axis=1)
+                    / np.maximum(np.linalg.norm(np.cross(r1, r3), axis=1), 1e-300))
+
+        h = tg[1] - tg[0]
+        inner = np.nonzero((kg[1:-1] < kg[:-2]) & (kg[1:-1] <= kg[2:]))[0] + 1
+        # Peaks wider than a few samples are already resolved by the sampling.
+        inner = inner[width(tg[inner]) < 4.0 * h] if inner.size else inner
+        if inner.size == 0:
+            return 0.0
+        t0 = _golden(lambda t: -_shape(C, t)[0], tg[inner - 1], tg[inner + 1], 60)
+        w = np.clip(width(t0), 1e-15, h)
+        lo, hi = np.clip(t0 - 4 * w, 0.0, 1.0), np.clip(t0 + 4 * w, 0.0, 1.0)
+        t1 = _golden(lambda t: np.abs(_shape(C, t)[1]), lo, hi, 60)
+        cand = np.concatenate([t0, t1])
+        return float(np.max(np.abs(_shape(C, cand)[1])))
 
     @property
     def max_curvature(self) -> float:

@@ -434,6 +434,35 @@ def test_curve_is_covariant_under_rigid_motions():
         assert abs(moved.length - base.length) <= 1e-12 * base.length
 
 
+def test_planar_data_in_a_tilted_plane_have_no_torsion():
+    # Parallel end tangents and a chord span a tilted plane: the curve lies in it.
+    a, b = (0.0, 0.0, 1.0, 1.0, 0.0), (0.0, 3.0, 0.0, 1.0, 0.0)
+    p = hermite(a, b, 1.0, 1.0)
+    normal = np.cross(tangent(1.0, 0.0), np.subtract(b[:3], a[:3]))
+    normal /= np.linalg.norm(normal)
+    pts = p.positions(p.grid(501))
+    assert np.allclose((pts - a[:3]) @ normal, 0.0, atol=1e-12)
+    assert p.max_torsion <= 1e-6 / p.length
+    assert p.max_curvature > 0.1
+
+
+def test_free_angles_common_shift_and_length_dependence():
+    base = hermite(START, GOAL, 1.3, 0.8)
+    # A common shift of the three angles multiplies A(t) by a unit quaternion on the
+    # right, which A i A* does not see.
+    same = hermite(START, GOAL, 1.3, 0.8, phi=(0.7, 0.7, 0.7))
+    assert np.allclose(same.control_points, base.control_points, atol=1e-12)
+    # The length depends on phi2 - phi0 only (Farouki et al. 2002), the shape on all.
+    a = hermite(START, GOAL, 1.3, 0.8, phi=(0.3, 1.2, 0.8))
+    b = hermite(START, GOAL, 1.3, 0.8, phi=(0.3, -0.7, 0.8))
+    assert abs(a.length - b.length) <= 1e-12 * a.length
+    assert not np.allclose(a.control_points, b.control_points, atol=1e-3)
+    for p in (a, b):
+        e = p.pose([0, p.length])
+        assert np.allclose(e[0, :3], START[:3], atol=1e-12)
+        assert angle(tangent(*e[1, 3:5]), tangent(*GOAL[3:5])) <= 1e-12
+
+
 # --------------------------------------------------------------------------- properties
 
 coord = st.floats(-1e3, 1e3, allow_nan=False)
@@ -509,6 +538,20 @@ def test_degenerate_data_give_a_valid_path_or_nopatherror(pair, m0, m5):
     check_valid(p, a, b)
 
 
+@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(poses(), poses(), st.floats(1e-3, 1.0), st.one_of(st.none(), st.floats(1e-3, 1.0)))
+def test_flyable_gives_a_flyable_path_or_nopatherror(a, b, kmax, tmax):
+    try:
+        p = flyable(a, b, kmax, tmax)
+    except NoPathError as e:
+        assert "no PH quintic" in str(e) or "coincide" in str(e)
+        return
+    check_valid(p, a, b)
+    k, tau, _ = dense_extrema(p, 4001)
+    assert k <= kmax * (1 + 1e-9)
+    assert tmax is None or tau <= tmax * (1 + 1e-9)
+
+
 @pytest.mark.parametrize("goal", [(1.0, 2.0, 3.0, 0.5, 0.1), (1.0 + 1e-15, 2.0, 3.0, 0.0, 0.0)])
 def test_coincident_positions_raise_nopatherror(goal):
     with pytest.raises(NoPathError, match="coincide"):
@@ -533,8 +576,13 @@ def dense_extrema(p, n=20001):
 
     r1, r2, r3 = bern(d1), bern(d2), bern(d3)
     c = np.cross(r1, r2)
-    k = np.linalg.norm(c, axis=1) / np.linalg.norm(r1, axis=1) ** 3
-    tau = np.sum(c * r3, axis=1) / np.maximum(np.sum(c * c, axis=1), 1e-300)
+    n1, n2, n3 = (np.linalg.norm(r, axis=1) for r in (r1, r2, r3))
+    k = np.linalg.norm(c, axis=1) / n1 ** 3
+    c2 = np.sum(c * c, axis=1)
+    # Torsion counts only where rounding (eps |r'| |r''| |r'''| in the numerator)
+    # leaves it determined to 1e-6 / |r'|, the module's documented definition.
+    det = c2 > 1e6 * np.finfo(float).eps * n1 * n1 * n2 * n3
+    tau = np.where(det, np.sum(c * r3, axis=1) / np.where(det, c2, 1.0), 0.0)
     cl = np.arcsin(np.abs(r1[:, 2]) / np.linalg.norm(r1, axis=1))
     return k.max(), np.abs(tau).max(), cl.max()
 
@@ -684,6 +732,8 @@ def test_family_lengthen_unreachable_raises():
     (lambda: hermite(A3, B3).tube(1.0, [0.0], n_around=2), "n_around"),
     (lambda: hermite(A3, B3).pose([0.0, float("nan")]), "s"),
     (lambda: PH3DPath([0, 0, 0], [1, 0, 0], [1, 0, 0, 0], [1, 0, 0, 0]), "A0"),
+    (lambda: PH3DPath([0, 0, 0], [1, 0, 0, 0], np.ones((2, 4)), [1, 0, 0, 0]), "A1"),
+    (lambda: PH3DPath([[0, 0, 0]], [1, 0, 0, 0], [1, 0, 0, 0], [1, 0, 0, 0]), "p0"),
     (lambda: FAMILY.build(A3, B3, [1.0, 2.0], LIM), "params"),
     (lambda: FAMILY.lengthen(A3, B3, -5.0, LIM), "length"),
 ])
