@@ -564,10 +564,14 @@ def flyable(start, goal, kappa_max: float, c_lo: float = C_LO, c_hi: float = 4.0
     """A PH path with max |kappa| <= ``kappa_max`` and length close to the shortest
     such over ``c0, c5`` in [``c_lo``, ``c_hi``] (thesis sec. 2.4.1).
 
-    A bounded search (:func:`_search`: by default 100, at most 400 more, then 3 x 49
-    batched evaluations); the result's exact curvature maximum is checked, and the best
-    feasible points are retried a bounded number of times if the cheap estimate
-    let one slip. Raises ``NoPathError`` when no scaling in the range is flyable.
+    A bounded search (:func:`_search`: a 10 x 10 batch, a 20 x 20 one if nothing
+    was flyable, then at most 7 batches of 2 x 49), with a cheap sampled
+    curvature maximum kept 1e-4 below the bound; the result's exact maximum
+    (roots of d kappa/dt) is checked, and the search is rerun with a tighter
+    bound, at most 4 times, if the estimate let one slip. Raises ``NoPathError``
+    when no scaling in the range is flyable (typically chords of a few turning
+    radii between very different headings, which need tangents longer than
+    ``c_hi``).
     """
     start = as_pose2d(start, "start")
     goal = as_pose2d(goal, "goal")
@@ -613,11 +617,14 @@ class PHFamily(Family):
         """``[C_LO, limits.scale_max]`` for both scalings.
 
         C_LO = 0.25 lies below the thesis's 1 (its eq. 2.4.16 allows [1, inf)
-        with unit-free tangents): with the scale-free definition, c = 1 is the
-        straight segment's own speed, and short flyable paths between headings
-        that differ a lot from the chord need shorter tangents (the shortest
-        flyable paths of such data sit near c ~ 0.4-0.8); below 0.25 the
-        curvature at the ends grows quickly and nothing flyable is found.
+        for tangents in absolute units). With the scale-free definition c = 1 is
+        the straight segment's own speed, and the shortest flyable paths of data
+        whose headings differ from the chord need shorter tangents: over random
+        pose pairs (chord 2-30 turning radii, c searched in [0.02, 10]) the
+        optimal c had median 0.68, quartiles 0.46 and 1.2, 5th percentile 0.2.
+        Restricting c >= 1 made the shortest flyable path 4.9 % longer at the
+        median (37 % at worst); c >= 0.25 matched the wide search at the median.
+        ``build`` itself accepts any c in ``C_RANGE``.
         """
         return {"c0": (C_LO, limits.scale_max), "c5": (C_LO, limits.scale_max)}
 
