@@ -163,7 +163,9 @@ def _bracket_roots(f, xs: np.ndarray, vs: np.ndarray, scale: float):
     no root). ``f`` may raise NoPathError where the word ceases to exist."""
     for i in range(xs.size - 1):
         v0, v1 = vs[i], vs[i + 1]
-        if not (np.isfinite(v0) and np.isfinite(v1)) or v0 * v1 > 0.0:
+        # Compare signs, not the product: the product of two tiny values underflows
+        # to 0 and would look like a sign change.
+        if not (np.isfinite(v0) and np.isfinite(v1)) or np.sign(v0) * np.sign(v1) > 0.0:
             continue
         try:
             x = xs[i] if v0 == 0.0 else brentq(f, xs[i], xs[i + 1], xtol=1e-15 * xs[i + 1],
@@ -277,9 +279,12 @@ def _assemble(start: Pose3D, goal: Pose3D, base: Path, r: float, gamma_max: floa
     l2d = base.length
     need = abs(dz) / math.tan(gamma_max)  # horizontal length that climbs dz at gamma_max
     params = {"word": word, "radius": r, "turns": 0, "pre_turn": None, "climb_limit": gamma_max}
-    if need <= l2d:
+    # A climb within rounding of the level length is low altitude: otherwise a
+    # denormal dz over coincident poses would ask for a full extra loop.
+    if need <= l2d + 1e-12 * max(r, l2d):
         segs, case = _segments(base), "low"
         climb = math.atan2(dz, l2d) if l2d > 0.0 else 0.0
+        climb = max(-gamma_max, min(gamma_max, climb))
         params["length_2d"] = l2d
     else:
         climb = math.copysign(gamma_max, dz)
