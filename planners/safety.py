@@ -228,10 +228,14 @@ def _newton_closest_multi(paths: Sequence[Path], ia: np.ndarray, ib: np.ndarray,
         okm = ok[m]
         for cur, new in ((pa, qa), (ta, ua), (ka, ca), (pb, qb), (tb, ub), (kb, cb)):
             cur[ok] = new[okm]
+        # a step that gains almost nothing ends the search: crawling along a flat
+        # valley (nearly collinear pieces) would change d by far less than 1e-9
+        stall = ok & (F - Fn <= 1e-12 * F)
         sa, sb, F = np.where(ok, na, sa), np.where(ok, nb, sb), np.where(ok, Fn, F)
         # the radius may grow past the first one: a minimum at the far end of a long
         # valley of slowly converging pieces is then reached in a few doublings
-        r = np.where(done | ~act, 0.0, np.where(ok, np.minimum(2.0 * r, La + Lb), 0.25 * r))
+        r = np.where(done | stall | ~act, 0.0,
+                     np.where(ok, np.minimum(2.0 * r, La + Lb), 0.25 * r))
     return np.sqrt(2.0 * F), sa, sb
 
 
@@ -418,8 +422,9 @@ def _newton_sep_multi(paths: Sequence[Path], ia: np.ndarray, ib: np.ndarray,
         ok = m & (Fn < F)
         okm = ok[m]
         e[ok], w[ok], acc[ok] = em[okm], wm[okm], am[okm]
+        stall = ok & (F - Fn <= 1e-12 * F)
         x, F = np.where(ok, nx, x), np.where(ok, Fn, F)
-        r = np.where(done | ~act, 0.0, np.where(ok, np.minimum(2.0 * r, T), 0.25 * r))
+        r = np.where(done | stall | ~act, 0.0, np.where(ok, np.minimum(2.0 * r, T), 0.25 * r))
     return x, np.sqrt(2.0 * F)
 
 
