@@ -16,6 +16,7 @@ import sys
 COMMANDS = {
     "demo": ("demo", "plan, fly and draw the built-in default scenario"),
     "figures": ("figures", "regenerate the figure gallery"),
+    "bench": ("bench", "run the benchmarks (curves, plan, env)"),
 }
 
 
