@@ -166,7 +166,7 @@ def _select(d0, d1):
     Gauss-Legendre quadrature; candidates with a cusp are rejected; ties in
     energy (collinear data: all four have E = 0) go to the shortest. Returns w0,
     w1, w2, index, ok (False where all four were rejected) and, for the selected
-    ones, :func:`_near_roots` (for :func:`_max_kappa`). Call under
+    ones, :func:`_near_roots` (for :func:`_max_kappa`) and the length. Call under
     ``np.errstate(all="ignore")``: rejected candidates may divide by zero.
     """
     w0, w1, w2 = _candidates(d0, d1)
@@ -177,10 +177,11 @@ def _select(d0, d1):
     e[_cusp(w0, w1, w2, tr) | ~np.isfinite(e)] = np.inf
     emin = np.min(e, axis=1, keepdims=True)
     ok = emin[:, 0] < np.inf
-    key = np.where(e <= emin * (1.0 + 1e-9) + 1e-12, _length(w0, w1, w2), np.inf)
-    idx = np.argmin(key, axis=1)
+    lengths = _length(w0, w1, w2)
+    idx = np.argmin(np.where(e <= emin * (1.0 + 1e-9) + 1e-12, lengths, np.inf), axis=1)
     rows = np.arange(n)
-    return w0[rows, idx], w1[rows, idx], w2[rows, idx], idx, ok, tr[:, rows, idx]
+    return (w0[rows, idx], w1[rows, idx], w2[rows, idx], idx, ok, tr[:, rows, idx],
+            lengths[rows, idx])
 
 
 def _kappa(w0, w1, w2, t):
@@ -253,8 +254,8 @@ def _evaluate(start, goal, c0, c5):
     for arrays of scalings (lengths and curvatures in chord units)."""
     _, _, d0, d1 = _canonical_tangents(start, goal, c0, c5)
     with np.errstate(all="ignore"):
-        w0, w1, w2, idx, ok, tr = _select(d0, d1)
-        length = np.where(ok, _length(w0, w1, w2), np.inf)
+        w0, w1, w2, idx, ok, tr, length = _select(d0, d1)
+        length = np.where(ok, length, np.inf)
         kmax = np.where(ok, _max_kappa(w0, w1, w2, tr), np.inf)
     return w0, w1, w2, idx, ok, length, kmax
 
@@ -477,7 +478,7 @@ def hermite(start, goal, c0: float = 1.0, c5: float = 1.0) -> PHPath:
     c5 = _scaling("c5", c5)
     p0, chord, d0, d1 = _canonical_tangents(start, goal, c0, c5)
     with np.errstate(all="ignore"):
-        w0, w1, w2, idx, ok, _ = _select(d0, d1)
+        w0, w1, w2, idx, ok, *_ = _select(d0, d1)
     if not ok[0]:
         raise NoPathError(f"every Hermite PH solution for c0={c0:g}, c5={c5:g} has a cusp")
     return _world(start, p0, chord, w0[0], w1[0], w2[0],
