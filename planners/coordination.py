@@ -63,10 +63,10 @@ class PlanConfig:
     max_iterations: int = 40
     rtol: float = 1e-9
     growth: float = 1.12
-    max_growths: int = 10
+    max_growths: int = 6
     scan_points: int = 25
     waypoint_fractions: tuple[float, ...] = (0.3, 0.55, 0.8)
-    threat_margins: tuple[float, ...] = (0.0, 1.0, 2.5)
+    threat_margins: tuple[float, ...] = (0.0, 1.0, 2.5, 4.0, 6.0)
 
     def __post_init__(self) -> None:
         if not isinstance(self.max_iterations, int) or self.max_iterations < 1:
@@ -177,6 +177,7 @@ class _Coordinator:
         self.steps: list[dict] = []
         self._boxes: dict = {}
         self._pos: dict = {}
+        self._met: dict[int, list[int]] = {}
         self.family_calls = 0
         self.safety_checks = 0
         self.u: list[_UAVState] = []
@@ -401,14 +402,15 @@ class _Coordinator:
         n = np.array([-math.sin(heading), math.cos(heading)])
         return a, b, d, n
 
-    def _threat_waypoints(self, u: _UAVState, threat) -> list[_Option]:
+    def _threat_waypoints(self, u: _UAVState, box) -> list[_Option]:
         """Waypoints beside ``threat`` (thesis sec. 5.2): on each side of the chord,
         the offset that puts the waypoint one safety radius (plus a margin) beyond
-        the threat's farthest extent; the side with the smaller triangle (start,
-        waypoint, target), i.e. the smaller |offset|, first."""
+        the threat's farthest extent (``box``: its bounding box, or that of several
+        threats); the side with the smaller triangle (start, waypoint, target),
+        i.e. the smaller |offset|, first."""
         a, b, d, n = self._chord(u)
         mid = 0.5 * (a[:2] + b[:2])
-        lo, hi = (np.asarray(v, dtype=float) for v in threat.aabb())
+        lo, hi = (np.asarray(v, dtype=float) for v in box)
         corners = np.array([[lo[0], lo[1]], [lo[0], hi[1]], [hi[0], lo[1]], [hi[0], hi[1]]])
         proj = (corners - mid) @ n
         r = u.radius
@@ -609,7 +611,15 @@ class _Coordinator:
     def _candidates(self, c, i: int, partner: int | None, T: float) -> list[_Option]:
         u = self.u[i]
         if partner is None:
-            return self._word_options() + self._threat_waypoints(u, self.sc.threats[c.threat_index])
+            boxes = [self.sc.threats[c.threat_index].aabb()]
+            met = self._met.get(i, [])
+            if len(met) > 1:  # one waypoint clear of all the threats this path meets
+                los, his = zip(*(self.sc.threats[k].aabb() for k in met))
+                boxes.append((np.min(los, axis=0), np.max(his, axis=0)))
+            opts = self._word_options()
+            for box in boxes:
+                opts += self._threat_waypoints(u, box)
+            return opts
         other = self.u[partner]
         s_other = float(c.s_at) * (1.0 if self.equal_speeds else other.speed)
         point = other.path.positions(s_other)[0]
@@ -684,6 +694,10 @@ class _Coordinator:
             if not conflicts:
                 return self._result(T, True, "", it, rep)
             progressed, changed = False, set()
+            self._met = {}
+            for c in conflicts:
+                if hasattr(c, "threat_index"):
+                    self._met.setdefault(c.uav, []).append(c.threat_index)
             for c in conflicts:
                 if hasattr(c, "threat_index"):
                     involved = [c.uav]
