@@ -297,7 +297,7 @@ class PHPath(Path):
         h0 = 2.0 * cmath.phase(self.w0)
         if heading0 is not None:
             heading0 = check_finite("heading0", heading0)
-            if abs(math.remainder(heading0 - h0, 2.0 * math.pi)) > 1e-9:
+            if abs(math.remainder(heading0 - h0, 2.0 * math.pi)) > 1e-9 * (1 + abs(heading0)):
                 raise ValueError(f"heading0 must equal arg(w0^2) = {h0!r} modulo 2 pi, "
                                  f"got {heading0!r}")
             h0 = heading0
