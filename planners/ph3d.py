@@ -241,8 +241,8 @@ def _shape(C: np.ndarray, t: np.ndarray):
     """Curvature, torsion, sin(climb) and the hodograph at ``t`` from coefficients ``C``.
 
     Curvature ``|r' x r''| / |r'|^3``, torsion ``(r' x r'') . r''' / |r' x r''|^2``
-    (thesis eq. A.2.1-A.2.2). Where ``r' x r''`` is too small for double precision to
-    determine the torsion to ``1e-6 / |r'|`` (a straight piece, an inflection, a
+    (thesis eq. A.2.1-A.2.2). Where double precision cannot determine the torsion
+    to ``1e-6 / |r'|`` nor to 1e-6 of its value (a straight piece, an inflection, a
     planar curve) it is reported as 0.
     """
     D = _horner(C, t)
@@ -255,15 +255,20 @@ def _shape(C: np.ndarray, t: np.ndarray):
     sp = np.sqrt(sp2)
     # Torsion is taken as determined where the rounding of its numerator, about
     # eps |r'| |r''| |r'''|, moves it by less than 1e-6 / |r'| (|r'| is the length
-    # scale, t spanning [0, 1]); elsewhere (near an inflection, or everywhere on a
-    # planar curve in a tilted plane: there kappa * length is below ~1e-5) it is 0.
-    # The second bound makes a straight piece with r'' ~ 0 count as straight.
+    # scale, t spanning [0, 1]) or by less than 1e-6 of its value (with r' x r''
+    # itself accurate to 1e-6); elsewhere (an inflection, or a planar curve in a
+    # tilted plane, whose numerator is pure rounding) it is 0. The last bound makes
+    # a straight piece with r'' ~ 0 count as straight.
     n2 = np.sqrt(x2 * x2 + y2 * y2 + z2 * z2)
     n3 = np.sqrt(x3 * x3 + y3 * y3 + z3 * z3)
-    ok = (cr2 > 1e6 * _EPS * sp2 * n2 * n3) & (cr2 > 1e-18 * sp2 * (n2 * n2 + sp2))
+    num = cx * x3 + cy * y3 + cz * z3
+    noise = _EPS * sp * n2
+    ok = ((cr2 > 1e6 * noise * sp * n3)
+          | ((np.abs(num) > 1e6 * noise * n3) & (cr2 > 4e12 * noise * noise)))
+    ok &= cr2 > 1e-18 * sp2 * (n2 * n2 + sp2)
     with np.errstate(divide="ignore", invalid="ignore"):
         kappa = np.sqrt(cr2) / (sp2 * sp)
-        tau = np.where(ok, (cx * x3 + cy * y3 + cz * z3) / np.where(ok, cr2, 1.0), 0.0)
+        tau = np.where(ok, num / np.where(ok, cr2, 1.0), 0.0)
         sin_climb = z1 / sp
     return kappa, tau, sin_climb, D[..., 0:3]
 

@@ -13,6 +13,7 @@ from __future__ import annotations
 import cmath
 import importlib
 import math
+from fractions import Fraction
 
 import numpy as np
 import pytest
@@ -580,7 +581,7 @@ def dense_extrema(p, n=20001):
     k = np.linalg.norm(c, axis=1) / n1 ** 3
     c2 = np.sum(c * c, axis=1)
     # Torsion counts only where rounding (eps |r'| |r''| |r'''| in the numerator)
-    # leaves it determined to 1e-6 / |r'|, the module's documented definition.
+    # leaves it determined to 1e-6 / |r'|: part of where the module counts it.
     det = c2 > 1e6 * np.finfo(float).eps * n1 * n1 * n2 * n3
     tau = np.where(det, np.sum(c * r3, axis=1) / np.where(det, c2, 1.0), 0.0)
     cl = np.arcsin(np.abs(r1[:, 2]) / np.linalg.norm(r1, axis=1))
@@ -753,3 +754,42 @@ def test_cusp_raises_nopatherror():
     i = np.array([0.0, 1.0, 0.0, 0.0])
     with pytest.raises(NoPathError, match="cusp"):
         PH3DPath([0, 0, 0], i, np.zeros(4), -i)
+
+
+def exact_torsion(cp, t):
+    """Torsion of the Bezier curve with the (float) control points ``cp`` at ``t`` in
+    exact rational arithmetic."""
+    P = [[Fraction(float(v)) for v in row] for row in cp]
+    t = Fraction(float(t))
+
+    def diff(Q, k):
+        return [[k * (Q[i + 1][j] - Q[i][j]) for j in range(3)] for i in range(len(Q) - 1)]
+
+    def cast(Q):
+        while len(Q) > 1:
+            Q = [[(1 - t) * Q[i][j] + t * Q[i + 1][j] for j in range(3)]
+                 for i in range(len(Q) - 1)]
+        return Q[0]
+
+    d1 = diff(P, 5)
+    d2 = diff(d1, 4)
+    d3 = diff(d2, 3)
+    r1, r2, r3 = cast(d1), cast(d2), cast(d3)
+    c = [r1[1] * r2[2] - r1[2] * r2[1], r1[2] * r2[0] - r1[0] * r2[2],
+         r1[0] * r2[1] - r1[1] * r2[0]]
+    return float(sum(c[i] * r3[i] for i in range(3)) / sum(x * x for x in c))
+
+
+def test_torsion_spike_near_an_almost_inflection_is_found():
+    # Almost planar data (found by the property test): r' x r'' nearly vanishes near
+    # t = 0.50912 and the torsion peaks there over a width (~1.5e-6 in t) far below
+    # the sample spacing.
+    a, b = (-151.0, 333.0, 0.0, 1.5, 0.0), (7.0, 0.0, 0.00390625, 1.0, 0.0)
+    p = hermite(a, b, 0.25, 0.25)
+    cp = p.control_points
+    t = np.linspace(0.5091244 - 3e-7, 0.5091244 + 3e-7, 61)
+    ref = max(abs(exact_torsion(cp, x)) for x in t)
+    assert ref > 100.0
+    assert abs(p.max_torsion - ref) <= 1e-4 * ref
+    with pytest.raises(NoPathError):
+        flyable(a, b, 1.0, 0.125)
