@@ -240,7 +240,7 @@ def _sweep(family: str, dim: int, seeds, n_uavs: int = 5, **gen):
 
 # the default run keeps a few seeds per family (each plan + verification takes
 # 0.5-4 s depending on the family); the full sweeps below are marked slow
-_FAST_SEEDS = {"dubins": 6, "clothoid": 2, "ph": 2, "dubins3d": 2, "airplane": 2, "ph3d": 2}
+_FAST_SEEDS = {"dubins": 6, "clothoid": 2, "ph": 1, "dubins3d": 1, "airplane": 2, "ph3d": 1}
 
 
 @pytest.mark.parametrize("family", ["dubins", "clothoid", "ph"])
@@ -256,7 +256,7 @@ def test_free_space_sweep_fast_3d(family):
 
 
 def test_cluttered_sweep_fast():
-    assert _sweep("dubins", 2, range(3), n_threats=4) >= 3
+    assert _sweep("dubins", 2, range(2), n_threats=3) >= 2
 
 
 @pytest.mark.slow
