@@ -513,6 +513,8 @@ class PH3DPath(Path):
         ``[0, 1]`` and falling back to the best stencil point when the parabola is
         not concave. The result is the largest value actually evaluated, so it never
         exceeds the true maximum and falls short of it by a fourth-order term.
+        Torsion peaks narrower than the samples (near almost-inflections) are found
+        separately (:meth:`_torsion_spikes`).
         """
         C = self._C
 
