@@ -15,7 +15,9 @@ and returns a :class:`Plan`. The method is the thesis's, made explicit:
    the threat; a replanned path that must be longer than the reference becomes the
    new reference (every other path is re-lengthened); when no single UAV can be
    replanned, the common length grows, i.e. every turn radius grows (step vii of
-   algorithm 4.4);
+   algorithm 4.4). A candidate is screened against the threats and the UAVs whose
+   bounding boxes meet its own (min-conflicts: the first with none, else the one
+   with the fewest if that improves on the current path);
 5. repeat from 3 until safe or ``max_iterations``.
 
 Unequal speeds (a generalization the thesis does not make): equal arrival *time*
