@@ -793,3 +793,16 @@ def test_torsion_spike_near_an_almost_inflection_is_found():
     assert abs(p.max_torsion - ref) <= 1e-4 * ref
     with pytest.raises(NoPathError):
         flyable(a, b, 1.0, 0.125)
+
+
+def test_euler_rodrigues_frame_is_orthonormal_with_the_tangent_first(path):
+    s = np.linspace(0, path.length, 51)
+    fr = path.frame(s)
+    assert np.allclose(fr @ np.swapaxes(fr, 1, 2), np.eye(3), atol=1e-13)
+    assert np.allclose(np.linalg.det(fr), 1.0, atol=1e-13)
+    pose = path.pose(s)
+    T = np.array([tangent(a, b) for a, b in pose[:, 3:5]])
+    assert np.allclose(fr[:, 0], T, atol=1e-12)
+    # Rotation-minimizing it is not, but continuous: neighbours turn by small angles.
+    turn = [angle(fr[i, 1], fr[i + 1, 1]) for i in range(50)]
+    assert max(turn) < 0.5
