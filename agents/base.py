@@ -33,8 +33,8 @@ class Agent(ABC):
 def run_episode(env: Any, agent: Agent, seed: int | None = None,
                 options: dict | None = None) -> dict[str, Any]:
     """Play one episode of ``env`` with ``agent``; returns the summed return per
-    agent, the number of steps and the last step's infos (with the env's
-    episode summary)."""
+    agent, the number of steps, each agent's last infos and the env's episode
+    ``summary`` (None if the env gives none)."""
     obs, infos = env.reset(seed=seed, options=options)
     agent.reset(env, obs, infos)
     returns = dict.fromkeys(env.possible_agents, 0.0)
@@ -50,4 +50,5 @@ def run_episode(env: Any, agent: Agent, seed: int | None = None,
             returns[a] += float(r)
         last_infos.update(infos)
         steps += 1
-    return {"returns": returns, "steps": steps, "infos": last_infos}
+    summary = next((i["summary"] for i in last_infos.values() if "summary" in i), None)
+    return {"returns": returns, "steps": steps, "infos": last_infos, "summary": summary}

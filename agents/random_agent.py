@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import copy
 from typing import Any
 
 import numpy as np
@@ -33,7 +34,9 @@ class RandomAgent(Agent):
         self._rng = np.random.default_rng(seed)
 
     def reset(self, env, observations, infos=None) -> None:
-        self._spaces = {a: env.action_space(a) for a in env.possible_agents}
+        # Copies: the env hands out one space object per agent on every call, and
+        # seeding it would couple this agent's draws to any other user of the env.
+        self._spaces = {a: copy.deepcopy(env.action_space(a)) for a in env.possible_agents}
         for i, a in enumerate(env.possible_agents):
             self._spaces[a].seed(int(self._rng.integers(2**31 - 1)) + i)
 

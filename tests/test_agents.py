@@ -1,0 +1,95 @@
+"""Agents: the planner baseline, random, and the common act() interface."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from unison.agents import PlannerAgent, RandomAgent, run_episode
+from unison.envs import parallel_env
+
+
+def _free_space_check(env, agent, seeds):
+    for seed in seeds:
+        r = run_episode(env, agent, seed=seed)
+        s = r["summary"]
+        ref = s["reference"]
+        assert s["arrived"] == env.config.n_uavs, (seed, s)
+        # The planner's own reference arrival time, and every UAV on it.
+        assert s["spread"] < 1e-6, (seed, s["eta"])
+        assert max(abs(t - ref["arrival_time"]) for t in s["arrival_times"]) < 1e-6
+        assert s["collisions"] == 0 and s["intrusions"] == 0, (seed, s)
+
+
+@pytest.mark.parametrize("family", ["dubins", "clothoid", "ph"])
+def test_planner_baseline_free_space(family):
+    env = parallel_env(n_uavs=3, family=family, threats="none")
+    _free_space_check(env, PlannerAgent(env), range(4))
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("family", ["dubins", "clothoid", "ph"])
+def test_planner_baseline_free_space_50_seeds(family):
+    env = parallel_env(n_uavs=3, family=family, threats="none")
+    _free_space_check(env, PlannerAgent(env), range(50))
+
+
+def test_planner_switches_from_shortest_to_the_plan():
+    # Starting on each UAV's own shortest path, the first step's actions put every
+    # UAV on the coordinated plan: arrival together, as in the planner's Plan.
+    env = parallel_env(n_uavs=3, family="dubins", initial_plan="shortest")
+    agent = PlannerAgent(env)
+    for seed in range(3):
+        s = run_episode(env, agent, seed=seed)["summary"]
+        assert s["spread"] < 1e-6 and s["collisions"] == 0
+
+
+def test_planner_replans_around_revealed_popups():
+    env = parallel_env(n_uavs=3, family="dubins", threats="popup", n_threats=2)
+    agent = PlannerAgent(env)
+    for seed in range(3):
+        s = run_episode(env, agent, seed=seed)["summary"]
+        # The reference flies the plan unchanged into the pop-ups; the baseline
+        # must not do worse on intrusions, and it must have replanned to do so.
+        assert s["intrusions"] <= s["reference"]["intrusions"]
+        if s["reference"]["intrusions"] > 0:
+            assert sum(s["replans"]) > 0 and s["intrusions"] < s["reference"]["intrusions"]
+        assert np.isfinite(s["spread"])
+
+
+@pytest.mark.parametrize("family", ["dubins", "ph"])
+def test_planner_in_discrete_mode(family):
+    env = parallel_env(n_uavs=2, family=family, action_mode="discrete", threats="popup",
+                       n_threats=1)
+    agent = PlannerAgent(env)
+    obs, infos = env.reset(seed=1)
+    agent.reset(env, obs, infos)
+    acts = agent.act(obs)
+    assert all(env.action_space(a).contains(np.int64(v)) for a, v in acts.items())
+    r = run_episode(env, agent, seed=1)
+    assert r["summary"] is not None and np.isfinite(r["summary"]["spread"])
+    assert r["summary"]["intrusions"] <= r["summary"]["reference"]["intrusions"]
+
+
+def test_random_agent_is_seeded_and_valid():
+    env = parallel_env(n_uavs=3)
+    obs, infos = env.reset(seed=0)
+    a, b = RandomAgent(seed=5), RandomAgent(seed=5)
+    a.reset(env, obs)
+    b.reset(env, obs)
+    xa, xb = a.act(obs), b.act(obs)
+    assert set(xa) == set(obs)
+    for k in xa:
+        assert env.action_space(k).contains(xa[k])
+        assert np.array_equal(xa[k], xb[k])
+    with pytest.raises(RuntimeError, match="reset"):
+        RandomAgent().act(obs)
+
+
+def test_run_episode_matches_the_env_summary():
+    env = parallel_env(n_uavs=2)
+    r = run_episode(env, RandomAgent(seed=0), seed=3)
+    assert r["summary"] is env.summary
+    assert r["steps"] == env.summary["steps"]
+    # The env's per-agent returns and the summed step rewards agree.
+    for i, a in enumerate(env.possible_agents):
+        assert r["returns"][a] == pytest.approx(env.summary["returns"][i], abs=1e-9)
