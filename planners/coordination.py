@@ -660,9 +660,6 @@ class _Coordinator:
 
     def run(self) -> Plan:
         cfg = self.cfg
-        why = self.impossible()
-        if why:
-            return self._result(math.nan, False, why, 0, None)
         for i, u in enumerate(self.u):
             try:
                 u.shortest = self._flyable(self._shortest(u, u.start, u.goal), u)
@@ -672,6 +669,13 @@ class _Coordinator:
                 self.steps.append({"iteration": 0, "uav": i, "action": "waypoint",
                                    "option": u.option.describe(),
                                    "reason": f"no direct path: {e}"})
+        why = self.impossible()
+        if why:  # report the shortest paths, unequal as they are, with the reason
+            for u in self.u:
+                u.path = u.shortest
+            T = max((u.path.length / u.speed for u in self.u if u.path is not None),
+                    default=math.nan)
+            return self._result(T, False, why, 0, None)
         times = [self.min_length(u, u.option) / u.speed for u in self.u]
         if not all(math.isfinite(t) for t in times):
             bad = [i for i, t in enumerate(times) if not math.isfinite(t)]
