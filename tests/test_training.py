@@ -1,0 +1,92 @@
+"""Training with stable-baselines3 end to end: train, save, reload, act, resume, evaluate."""
+
+from __future__ import annotations
+
+import json
+import zipfile
+
+import numpy as np
+import pytest
+
+pytest.importorskip("stable_baselines3")
+
+from unison.agents import SB3Agent, run_episode  # noqa: E402
+from unison.envs import parallel_env  # noqa: E402
+from unison.scripts.evaluate import evaluate  # noqa: E402
+from unison.scripts.train import train  # noqa: E402
+
+TINY = {"family": "dubins", "dim": 2, "threats": "none", "n_uavs": 2, "max_steps": 60,
+        "action_mode": "continuous", "initial_plan": "shortest"}
+FAST_PPO = {"n_steps": 64, "batch_size": 64, "n_epochs": 2}
+
+
+def _params(model):
+    return np.concatenate([p.detach().numpy().ravel() for p in model.policy.parameters()])
+
+
+def test_short_ppo_run_saves_reloads_and_acts(tmp_path):
+    model = train(TINY, tmp_path, timesteps=1024, seed=1, n_envs=2, checkpoint_every=512,
+                  algo_kwargs=FAST_PPO)
+    assert (tmp_path / "model.zip").is_file() and zipfile.is_zipfile(tmp_path / "model.zip")
+    cfg = json.loads((tmp_path / "config.json").read_text())
+    assert cfg["env"] == TINY and cfg["algo"] == "ppo" and cfg["seed"] == 1
+    ckpts = sorted((tmp_path / "checkpoints").glob("model_*_steps.zip"))
+    assert ckpts, "no checkpoint written"
+    assert not list(tmp_path.rglob("*.tmp")), "a temporary file was left behind"
+
+    agent = SB3Agent(tmp_path)
+    env = parallel_env(**TINY)
+    obs, infos = env.reset(seed=0)
+    agent.reset(env, obs, infos)
+    acts = agent.act(obs)
+    assert set(acts) == set(obs)
+    # The loaded policy is the trained one: same deterministic action.
+    ref, _ = model.predict(np.stack([obs[a] for a in obs]), deterministic=True)
+    assert np.allclose(np.stack([acts[a] for a in obs]), ref)
+    r = run_episode(env, agent, seed=0)
+    assert r["summary"] is not None
+
+    # Resume from a checkpoint up to a larger budget.
+    resumed = train(TINY, tmp_path, timesteps=1536, seed=1, n_envs=2, checkpoint_every=512,
+                    resume=str(ckpts[0]), algo_kwargs=FAST_PPO)
+    assert resumed.num_timesteps >= 1536
+
+
+def test_train_with_a_fixed_seed_is_reproducible(tmp_path):
+    a = train(TINY, tmp_path / "a", timesteps=512, seed=3, n_envs=2, algo_kwargs=FAST_PPO)
+    b = train(TINY, tmp_path / "b", timesteps=512, seed=3, n_envs=2, algo_kwargs=FAST_PPO)
+    assert np.array_equal(_params(a), _params(b))
+
+
+def test_damaged_or_missing_models_give_clear_errors(tmp_path):
+    with pytest.raises(ValueError, match="no trained model"):
+        SB3Agent(tmp_path)
+    (tmp_path / "model.zip").write_bytes(b"not a zip")
+    with pytest.raises(ValueError, match="not a valid model archive"):
+        SB3Agent(tmp_path)
+
+
+def test_evaluate_runs_every_policy_on_the_same_seeds():
+    res = evaluate(TINY, ["planner", "random"], episodes=3, seed=10)
+    assert set(res) == {"planner", "random"}
+    for row in res.values():
+        for key in ("return_mean", "return_ci95", "spread_mean", "collisions_mean",
+                    "intrusions_mean"):
+            assert np.isfinite(row[key])
+    # Independent recomputation of one row from its episodes.
+    eps = res["random"]["episodes"]
+    assert res["random"]["return_mean"] == pytest.approx(np.mean([e["return"] for e in eps]))
+    # The planner in free space: together, at its own reference.
+    assert res["planner"]["spread_mean"] < 1e-6
+
+
+@pytest.mark.slow
+def test_ppo_beats_random_on_popup_threats(tmp_path):
+    cfg = {"family": "dubins", "dim": 2, "threats": "popup", "n_threats": 2, "n_uavs": 2,
+           "max_steps": 120, "action_mode": "discrete", "initial_plan": "planner"}
+    train(cfg, tmp_path, timesteps=30_000, seed=0, n_envs=4,
+          algo_kwargs={"n_steps": 256, "batch_size": 256, "ent_coef": 0.01})
+    res = evaluate(cfg, [str(tmp_path), "random"], episodes=30, seed=1000)
+    learned, rnd = res[tmp_path.name], res["random"]
+    margin = learned["return_mean"] - rnd["return_mean"]
+    assert margin > learned["return_ci95"] + rnd["return_ci95"], (learned, rnd)
