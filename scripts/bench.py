@@ -160,8 +160,15 @@ def _run_plan(args):
     return bench_plan(seed=args.seed, repeats=args.repeats, **kw)
 
 
-#: name -> function(parsed args); extend with further benchmarks (env, ...)
-BENCHES: dict[str, Callable] = {"curves": _run_curves, "plan": _run_plan}
+def _run_env(args):
+    from unison.scripts.bench_env import bench_env
+
+    kw = {"families": args.families} if args.families else {}
+    return bench_env(seed=args.seed, **kw)
+
+
+#: name -> function(parsed args)
+BENCHES: dict[str, Callable] = {"curves": _run_curves, "plan": _run_plan, "env": _run_env}
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
