@@ -87,6 +87,9 @@ _B4_TO_POW = np.array([
 ], dtype=float)
 
 
+_POW_TO_B4 = np.linalg.inv(_B4_TO_POW)
+
+
 # --------------------------------------------------------------------------- quaternions
 
 
@@ -243,7 +246,7 @@ def _shape(C: np.ndarray, t: np.ndarray):
     Curvature ``|r' x r''| / |r'|^3``, torsion ``(r' x r'') . r''' / |r' x r''|^2``
     (thesis eq. A.2.1-A.2.2). Where double precision cannot determine the torsion
     to ``1e-6 / |r'|`` nor to 1e-6 of its value (a straight piece, an inflection, a
-    planar curve) it is reported as 0.
+    planar curve) it is reported as 0; see the comment below for the rounding model.
     """
     D = _horner(C, t)
     x1, y1, z1, x2, y2, z2, x3, y3, z3 = (D[..., k] for k in range(9))
@@ -254,18 +257,19 @@ def _shape(C: np.ndarray, t: np.ndarray):
     sp2 = x1 * x1 + y1 * y1 + z1 * z1
     sp = np.sqrt(sp2)
     # Torsion is taken as determined where the rounding of its numerator, about
-    # eps |r'| |r''| |r'''|, moves it by less than 1e-6 / |r'| (|r'| is the length
-    # scale, t spanning [0, 1]) or by less than 1e-6 of its value (with r' x r''
-    # itself accurate to 1e-6); elsewhere (an inflection, or a planar curve in a
-    # tilted plane, whose numerator is pure rounding) it is 0. The last bound makes
-    # a straight piece with r'' ~ 0 count as straight.
-    n2 = np.sqrt(x2 * x2 + y2 * y2 + z2 * z2)
-    n3 = np.sqrt(x3 * x3 + y3 * y3 + z3 * z3)
+    # eps S^3 with S the largest Bernstein coefficient of r', r'', r''' (rounding
+    # of the coefficients, not only of this evaluation: data planar in a tilted
+    # plane give a curve planar only to ~eps), moves it by less than 1e-6 / |r'|
+    # (|r'| is the length scale, t spanning [0, 1]) or by less than 1e-6 of its
+    # value (with r' x r'' itself accurate to 1e-6). Elsewhere (a straight piece,
+    # an inflection, a planar curve) it is 0.
+    Bc = np.einsum("kj,...jc->...kc", _POW_TO_B4, C)
+    S = np.sqrt(np.max(np.sum(Bc.reshape(Bc.shape[:-1] + (3, 3)) ** 2, axis=-1),
+                       axis=(-2, -1)))[..., None]
     num = cx * x3 + cy * y3 + cz * z3
-    noise = _EPS * sp * n2
-    ok = ((cr2 > 1e6 * noise * sp * n3)
-          | ((np.abs(num) > 1e6 * noise * n3) & (cr2 > 4e12 * noise * noise)))
-    ok &= cr2 > 1e-18 * sp2 * (n2 * n2 + sp2)
+    noise = _EPS * S * S
+    ok = ((cr2 > 1e6 * noise * S * sp)
+          | ((np.abs(num) > 1e6 * noise * S) & (cr2 > 4e12 * noise * noise)))
     with np.errstate(divide="ignore", invalid="ignore"):
         kappa = np.sqrt(cr2) / (sp2 * sp)
         tau = np.where(ok, num / np.where(ok, cr2, 1.0), 0.0)
@@ -561,17 +565,24 @@ class PH3DPath(Path):
                 if np.any(m):
                     best[q] = max(best[q], float(np.max(f0[m])))
             h /= 8.0
-        best[1] = max(best[1], self._torsion_spikes(tg, vg[0]))
+        self._kg = vg[0]
         climb = math.asin(min(1.0, float(best[2])))
         return float(best[0]), float(best[1]), climb
+
+    @cached_property
+    def _spike(self) -> float:
+        # Only when torsion is asked for: is_flyable checks curvature first.
+        kg = self._maxima and self._kg
+        return self._torsion_spikes(np.linspace(0.0, 1.0, kg.size), kg)
 
     def _torsion_spikes(self, tg: np.ndarray, kg: np.ndarray) -> float:
         """Largest |torsion| near the interior curvature minima of the samples.
 
         Near an almost-inflection ``r' x r''`` passes close to zero and the torsion
         peaks over a parameter width ``w = |r' x r''| / |r' x r'''|`` that the uniform
-        samples can miss. Each minimum is located by 60 golden-section steps on the
-        curvature, then |torsion| is maximized by 60 more on ``t0 +- 4 w``.
+        samples can miss. Each minimum is located by 30 golden-section steps on the
+        curvature (bracket 2/1024 shrunk to ~1e-9), then |torsion| is maximized by 40
+        more on ``t0 +- 4 w``.
         """
         C = self._C
         def width(t):
@@ -586,10 +597,10 @@ class PH3DPath(Path):
         inner = inner[width(tg[inner]) < 4.0 * h] if inner.size else inner
         if inner.size == 0:
             return 0.0
-        t0 = _golden(lambda t: -_shape(C, t)[0], tg[inner - 1], tg[inner + 1], 60)
+        t0 = _golden(lambda t: -_shape(C, t)[0], tg[inner - 1], tg[inner + 1], 30)
         w = np.clip(width(t0), 1e-15, h)
         lo, hi = np.clip(t0 - 4 * w, 0.0, 1.0), np.clip(t0 + 4 * w, 0.0, 1.0)
-        t1 = _golden(lambda t: np.abs(_shape(C, t)[1]), lo, hi, 60)
+        t1 = _golden(lambda t: np.abs(_shape(C, t)[1]), lo, hi, 40)
         cand = np.concatenate([t0, t1])
         return float(np.max(np.abs(_shape(C, cand)[1])))
 
@@ -599,7 +610,7 @@ class PH3DPath(Path):
 
     @property
     def max_torsion(self) -> float:
-        return self._maxima[1]
+        return max(self._maxima[1], self._spike)
 
     @property
     def max_climb(self) -> float:

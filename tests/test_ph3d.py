@@ -580,10 +580,16 @@ def dense_extrema(p, n=20001):
     n1, n2, n3 = (np.linalg.norm(r, axis=1) for r in (r1, r2, r3))
     k = np.linalg.norm(c, axis=1) / n1 ** 3
     c2 = np.sum(c * c, axis=1)
-    # Torsion counts only where rounding (eps |r'| |r''| |r'''| in the numerator)
-    # leaves it determined to 1e-6 / |r'|: part of where the module counts it.
-    det = c2 > 1e6 * np.finfo(float).eps * n1 * n1 * n2 * n3
-    tau = np.where(det, np.sum(c * r3, axis=1) / np.where(det, c2, 1.0), 0.0)
+    # Torsion counts only where the rounding of its numerator (eps S^3, S the largest
+    # Bezier coefficient of the derivatives) leaves it determined to 1e-6 / |r'| or
+    # to 1e-6 relative: the module's documented definition. S here bounds the
+    # module's S (degree elevation only averages), so these points are a subset.
+    S = max(np.linalg.norm(d, axis=1).max() for d in (d1, d2, d3))
+    eps = np.finfo(float).eps
+    num = np.sum(c * r3, axis=1)
+    det = ((c2 > 1e6 * eps * S ** 3 * n1)
+           | ((np.abs(num) > 1e6 * eps * S ** 3) & (c2 > 4e12 * (eps * S * S) ** 2)))
+    tau = np.where(det, num / np.where(det, c2, 1.0), 0.0)
     cl = np.arcsin(np.abs(r1[:, 2]) / np.linalg.norm(r1, axis=1))
     return k.max(), np.abs(tau).max(), cl.max()
 
