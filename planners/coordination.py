@@ -142,7 +142,8 @@ class _Option:
         if self.kind == "word":
             return {"kind": "word", "word": self.word, "active": list(self.active)}
         if self.kind == "fit":
-            return {"kind": "fit", "side": 1 if self.offset > 0 else -1}
+            return {"kind": "fit", "side": 1 if self.offset > 0 else -1,
+                    "min_offset": abs(self.offset)}
         return {"kind": "waypoint", "offset": self.offset, "vertical": self.vertical}
 
 
@@ -215,7 +216,7 @@ class _Coordinator:
             elif opt.kind == "waypoint":
                 m = self._via_min(u, opt.offset, opt.vertical)
             elif opt.kind == "fit":
-                m = self._via_min(u, math.copysign(self._fit_h0(u), opt.offset), 0.0)
+                m = self._via_min(u, math.copysign(self._fit_h0(u, opt), opt.offset), 0.0)
             else:
                 lengths = self._scan(u, opt)[1]
                 if np.any(np.isfinite(lengths)):
@@ -268,10 +269,11 @@ class _Coordinator:
         wp = waypoint_pose(u.start, u.goal, offset, u.dim, vertical)
         return self._shortest(u, u.start, wp).length + self._shortest(u, wp, u.goal).length
 
-    def _fit_h0(self, u: _UAVState) -> float:
-        """The smallest offset a fitted waypoint may take: one turn radius, so the
+    def _fit_h0(self, u: _UAVState, opt: _Option) -> float:
+        """The smallest offset a fitted waypoint may take: ``|opt.offset|`` (for a
+        threat, the offset that clears it), at least one turn radius, so the
         waypoint is never on the chord itself (where the via path is the chord)."""
-        return u.limits.r_min
+        return max(u.limits.r_min, abs(opt.offset))
 
     def _fit_waypoint(self, u: _UAVState, opt: _Option, length: float) -> Path:
         """Solve the offset h of a waypoint on side ``sign(opt.offset)`` so that the
@@ -288,7 +290,7 @@ class _Coordinator:
             except (NoPathError, ValueError):
                 return math.nan
 
-        a = self._fit_h0(u)
+        a = self._fit_h0(u, opt)
         fa = m(a)
         if not np.isfinite(fa) or fa > 0.0:
             raise NoPathError(f"the shortest path through the nearest waypoint on side "
@@ -419,8 +421,10 @@ class _Coordinator:
         opts = []
         for m in self.cfg.threat_margins:
             extra = m * max(r, u.limits.r_min)
-            opts.append(_Option("waypoint", offset=float(proj.max() + r + extra)))
-            opts.append(_Option("waypoint", offset=float(proj.min() - r - extra)))
+            for off in (float(proj.max() + r + extra), float(proj.min() - r - extra)):
+                # tight turns and the offset grown to the length keep the legs
+                # predictable; the fixed offset with a lengthened second leg next
+                opts += [_Option("fit", offset=off), _Option("waypoint", offset=off)]
         opts.sort(key=lambda o: abs(o.offset))
         if u.dim == 3:
             zmid = 0.5 * (a[2] + b[2])
