@@ -15,6 +15,7 @@ import sys
 # name -> (module under unison.scripts, one-line help)
 COMMANDS = {
     "demo": ("demo", "plan, fly and draw the built-in default scenario"),
+    "plan": ("plan", "coordinate a scenario: print the table, draw the figures"),
     "figures": ("figures", "regenerate the figure gallery"),
     "bench": ("bench", "run the benchmarks (curves, plan, env)"),
 }

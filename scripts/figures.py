@@ -27,9 +27,9 @@ DEMO_START = (0.0, 0.0, math.pi / 2)
 DEMO_GOAL = (12.0, 6.0, -math.pi / 3)
 DEMO_KAPPA_MAX = 0.5
 
-# The 3D pose pair of the three-family comparison: a quarter turn with a climb.
+# The 3D pose pair of the three-family comparison: a 135 deg turn with a climb.
 DEMO_START_3D = (0.0, 0.0, 0.0, 0.0, 0.0)
-DEMO_GOAL_3D = (40.0, 25.0, 12.0, math.pi / 2, 0.0)
+DEMO_GOAL_3D = (30.0, 20.0, 12.0, 0.75 * math.pi, 0.0)
 DEMO_LIMITS_3D = {"kappa_max": 0.2, "tau_max": 0.2, "climb_max": 0.5}
 DEMO_SAFETY_RADIUS_3D = 2.0
 
@@ -309,7 +309,7 @@ def draw_intrusions(ax, paths: Sequence, scenario, n: int = 800) -> None:
 
 
 def draw_tubes(ax, paths: Sequence, radii: Sequence[float], n_s: int = 120,
-               n_around: int = 18) -> None:
+               n_around: int = 18, alpha: float = 0.18) -> None:
     """Paths with their safety tubes on mplot3d axes (thesis Fig. 7.3)."""
     for i, (p, r) in enumerate(zip(paths, radii)):
         if p is None:
@@ -321,7 +321,7 @@ def draw_tubes(ax, paths: Sequence, radii: Sequence[float], n_s: int = 120,
         # close the surface around by repeating the first ring point
         tube = np.concatenate([tube, tube[:, :1]], axis=1)
         ax.plot_surface(tube[..., 0], tube[..., 1], tube[..., 2], color=f"C{i}",
-                        alpha=0.18, linewidth=0, shade=True)
+                        alpha=alpha, linewidth=0, shade=True)
 
 
 def equal_3d_aspect(ax, paths: Sequence, pad: float = 0.0) -> None:
@@ -689,7 +689,7 @@ def fig_families_3d(out_dir: str | Path) -> Path:
     paths = [get_family(n).shortest(DEMO_START_3D, DEMO_GOAL_3D, limits) for n in names]
     fig = plt.figure(figsize=(14, 6.2))
     ax3 = fig.add_subplot(1, 2, 1, projection="3d")
-    draw_tubes(ax3, paths, [DEMO_SAFETY_RADIUS_3D] * len(paths))
+    draw_tubes(ax3, paths, [DEMO_SAFETY_RADIUS_3D] * len(paths), alpha=0.12)
     for line, name in zip(ax3.get_lines(), names):
         line.set_label(f"{name} ({line.get_label().split('(')[1]}")
     for pose, mark in ((DEMO_START_3D, "o"), (DEMO_GOAL_3D, "s")):
