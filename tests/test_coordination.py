@@ -238,21 +238,22 @@ def _sweep(family: str, dim: int, seeds, n_uavs: int = 5, **gen):
     return ok
 
 
-# the default run keeps a few seeds per family (each plan + verification takes
-# 0.5-4 s depending on the family); the full sweeps below are marked slow
-_FAST_SEEDS = {"dubins": 6, "clothoid": 2, "ph": 1, "dubins3d": 1, "airplane": 2, "ph3d": 1}
+# the default run keeps a few seeds per family, fewer UAVs for the families whose
+# paths cost the most to build (PH, 3D Dubins); the full sweeps below are slow
+_FAST = {"dubins": (6, 5), "clothoid": (2, 5), "ph": (1, 3),
+         "dubins3d": (1, 3), "airplane": (2, 5), "ph3d": (1, 3)}
 
 
 @pytest.mark.parametrize("family", ["dubins", "clothoid", "ph"])
 def test_free_space_sweep_fast_2d(family):
-    n = _FAST_SEEDS[family]
-    assert _sweep(family, 2, range(n)) >= n - (1 if n > 5 else 0)
+    seeds, n_uavs = _FAST[family]
+    assert _sweep(family, 2, range(seeds), n_uavs=n_uavs) >= seeds - (1 if seeds > 5 else 0)
 
 
 @pytest.mark.parametrize("family", ["dubins3d", "airplane", "ph3d"])
 def test_free_space_sweep_fast_3d(family):
-    n = _FAST_SEEDS[family]
-    assert _sweep(family, 3, range(n)) >= n
+    seeds, n_uavs = _FAST[family]
+    assert _sweep(family, 3, range(seeds), n_uavs=n_uavs) >= seeds
 
 
 def test_cluttered_sweep_fast():
