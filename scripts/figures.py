@@ -258,10 +258,12 @@ def draw_paths(ax, paths: Sequence, *, ls: str = "-", lw: float = 1.6, alpha: fl
 def draw_crossings(ax, paths: Sequence, pairs: Sequence[dict]) -> None:
     """Crossings of the report's pairs, annotated with the thesis's eq. 4.2.5
     figure |s_i - s_j| (planar: the positions are drawn in x, y)."""
+    label = "crossing, |s_a - s_b|"
     for pr in pairs:
         for s_i, _, gap in pr.get("crossings", ()):
             p = paths[pr["i"]].positions(s_i)[0]
-            ax.plot(p[0], p[1], "kx", ms=6, mew=1.2)
+            ax.plot(p[0], p[1], "kx", ms=6, mew=1.2, label=label, ls="none")
+            label = None
             ax.annotate(f"{gap:.1f}", (p[0], p[1]), textcoords="offset points",
                         xytext=(4, 4), fontsize=7)
 
@@ -554,11 +556,13 @@ def save_curvature_torsion(out_dir, filename: str, scenario, paths: Sequence) ->
 
 
 def scenario_figures(scenario, family, plan, flyable: Sequence, out_dir,
-                     prefix: str = "") -> list[Path]:
+                     prefix: str = "", pairs: Sequence[dict] | None = None) -> list[Path]:
     """Every figure that applies to this scenario and plan (``unison plan --out``):
     flyable paths, equal-length paths, separations, PH offsets (paths with
-    ``offset``), cluttered stages (threats), 3D tubes and curvature/torsion."""
-    pairs = plan.report.get("pairs", ())
+    ``offset``), cluttered stages (threats), 3D tubes and curvature/torsion.
+    ``pairs``: records ``{"i", "j", "crossings": [(s_i, s_j, gap)]}`` whose
+    crossings are marked (default: the plan's safety report)."""
+    pairs = plan.report.get("pairs", ()) if pairs is None else pairs
     written = [
         save_paths(out_dir, f"{prefix}flyable.png", scenario, flyable,
                    "flyable (shortest) paths, before coordination"),

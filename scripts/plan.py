@@ -75,35 +75,57 @@ def _family(scenario, name: str | None):
 
 def pair_summary(scenario, plan) -> dict[tuple[int, int], dict]:
     """Per pair ``(i, j)``, i < j: minimum equal-time separation ``min_sep``, the
-    required ``R_i + R_j``, the crossing figures ``gaps`` (thesis eq. 4.2.5) and
-    whether the safety check recorded it (``recorded``; a pruned pair's
-    separation is computed here, or is only known to exceed ``required``
-    (``min_sep`` = nan) for fleets above 60 UAVs)."""
+    required ``R_i + R_j``, the ``crossings`` ``(s_i, s_j, |s_i - s_j|)`` and their
+    figures ``gaps`` (thesis eq. 4.2.5) and
+    whether the safety check recorded the pair (``recorded``).
+
+    The safety check keeps no record of pairs it pruned because they never come
+    near each other *at equal time*; their paths may still cross. For those the
+    separation and the crossings are computed here, for fleets up to 60 UAVs;
+    above, ``min_sep`` is nan (known only to exceed ``required``) and ``crossings``
+    and ``gaps`` None.
+    """
     from unison.planners import safety
 
     out: dict[tuple[int, int], dict] = {}
     for pr in plan.report.get("pairs", ()):
         out[(pr["i"], pr["j"])] = {"min_sep": pr["equal_time_min"], "required": pr["required"],
+                                   "crossings": list(pr["crossings"]),
                                    "gaps": [g for _, _, g in pr["crossings"]],
                                    "recorded": True}
     n = scenario.n_uavs
+    ps = plan.paths
+    exact = n <= _EXACT_PRUNED_MAX_UAVS
     equal_speeds = len({u.speed for u in scenario.uavs}) == 1
+    boxes = [None if p is None else _aabb(p) for p in ps]
     for i in range(n):
         for j in range(i + 1, n):
-            if (i, j) in out or plan.paths[i] is None or plan.paths[j] is None:
+            if (i, j) in out or ps[i] is None or ps[j] is None:
                 continue
             need = scenario.uavs[i].safety_radius + scenario.uavs[j].safety_radius
-            sep = math.nan
-            if n <= _EXACT_PRUNED_MAX_UAVS:
+            sep, cross = math.nan, None
+            if exact:
                 if equal_speeds:
-                    sep = safety.min_equal_time_separation(plan.paths[i], plan.paths[j])[0]
+                    sep = safety.min_equal_time_separation(ps[i], ps[j])[0]
                 else:
                     sep = float(figures.separation_profile(
-                        plan.paths[i], plan.paths[j], scenario.uavs[i].speed,
-                        scenario.uavs[j].speed, 4000)[1].min())
-            # pruned pairs' bounding boxes never come within the radii: no crossings
-            out[(i, j)] = {"min_sep": sep, "required": need, "gaps": [], "recorded": False}
+                        ps[i], ps[j], scenario.uavs[i].speed, scenario.uavs[j].speed,
+                        4000)[1].min())
+                (lo_i, hi_i), (lo_j, hi_j) = boxes[i], boxes[j]
+                meet = bool(((lo_i <= hi_j) & (lo_j <= hi_i)).all())
+                cross = ([(a, b, abs(a - b)) for a, b in safety.crossings(ps[i], ps[j])]
+                         if meet else [])
+            out[(i, j)] = {"min_sep": sep, "required": need, "crossings": cross,
+                           "gaps": None if cross is None else [g for _, _, g in cross],
+                           "recorded": False}
     return out
+
+
+def _aabb(path):
+    xyz = path.positions(path.grid(400))
+    # a point between samples is within half a sample step of one
+    pad = 0.5 * path.length / 399 + 1e-9
+    return xyz.min(axis=0) - pad, xyz.max(axis=0) + pad
 
 
 def _params_token(params: dict | None, names: tuple[str, ...]) -> str:
@@ -123,9 +145,10 @@ def _params_token(params: dict | None, names: tuple[str, ...]) -> str:
     return ",".join(bits) or "-"
 
 
-def format_table(scenario, plan, family) -> str:
-    """The per-UAV table (see the module docstring); lengths to 1e-9."""
-    pairs = pair_summary(scenario, plan)
+def format_table(scenario, plan, family, pairs: dict | None = None) -> str:
+    """The per-UAV table (see the module docstring); lengths to 1e-9. ``pairs``:
+    :func:`pair_summary` when already computed."""
+    pairs = pair_summary(scenario, plan) if pairs is None else pairs
     rows = []
     for i in range(scenario.n_uavs):
         entry = plan.report["uavs"][i]
@@ -137,7 +160,9 @@ def format_table(scenario, plan, family) -> str:
             other = b if a == i else a
             if not math.isnan(pr["min_sep"]) and pr["min_sep"] < best:
                 best, partner = pr["min_sep"], str(other)
-            if pr["gaps"]:
+            if pr["gaps"] is None:
+                crossings.append(f"{other}:?")
+            elif pr["gaps"]:
                 crossings.append(f"{other}:" + ",".join(f"{g:.4f}" for g in pr["gaps"]))
         sep = "-" if math.isinf(best) else f"{best:.6f}"
         rows.append((str(i), _params_token(entry["params"], tuple(family.param_names)),
@@ -162,12 +187,16 @@ def run(args: argparse.Namespace) -> int:
     title = scenario.name or args.scenario
     print(f"scenario {title}: {scenario.n_uavs} UAVs, {scenario.dim}D, family {fam.name}, "
           f"{len(scenario.threats)} threats")
-    print(format_table(scenario, result, fam))
+    pairs = pair_summary(scenario, result)
+    print(format_table(scenario, result, fam, pairs))
     print(f"common length {result.length:.9f}, arrival time {result.arrival_time:.9f}, "
           f"iterations {result.report['iterations']}")
     print(f"ok: {result.ok}" + ("" if result.ok else f"; reason: {result.reason}"))
     if args.out:
         flyable = figures.flyable_paths(scenario, fam)
-        for path in figures.scenario_figures(scenario, fam, result, flyable, args.out):
+        known = [{"i": i, "j": j, **pr} for (i, j), pr in sorted(pairs.items())
+                 if pr["crossings"]]
+        for path in figures.scenario_figures(scenario, fam, result, flyable, args.out,
+                                             pairs=known):
             print(f"wrote {path}")
     return 0 if result.ok else 1
