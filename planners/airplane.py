@@ -437,7 +437,18 @@ class AirplaneFamily(Family):
         if abs(p.length - target) > rtol * target:
             raise NoPathError(f"no {self.name} path of length {target:.6g} found "
                               f"(best {p.length:.6g})")
-        return p
+        # The coordinator's paths must be replayable as env actions, i.e. rebuilt by
+        # build(word, radius): an inserted turn or extra loops are not, so such a
+        # path is refused here (the coordinator then takes a waypoint).
+        try:
+            again = self.build(a, b, {"word": p.params["word"], "radius": p.params["radius"]},
+                               limits)
+        except (NoPathError, ValueError):
+            again = None
+        if again is None or abs(again.length - p.length) > rtol * target:
+            raise NoPathError(f"the {self.name} path of length {target:.6g} needs an "
+                              f"inserted turn that (word, radius) cannot express")
+        return again
 
 
 FAMILY = AirplaneFamily()

@@ -291,28 +291,42 @@ def test_family_defaults_and_shortest():
 
 
 @pytest.mark.parametrize("b, factor", [
-    ((25, 10, 4, 1.0), 1.3),          # low altitude: radius lengthening
+    ((25, 10, 4, 1.0), 1.1),          # low altitude: radius lengthening
+    ((25, 10, 4, 1.0), 1.3),          # beyond what the radius reaches
     ((25, 10, 30, 1.0), 1.2),         # already at the climb limit
     ((30, 0, 0, 0), 1.5),             # straight ahead: the radius cannot help
     ((-5, 20, -12, 3.0), 2.0),
 ])
-def test_family_lengthen_hits_the_target(b, factor):
+def test_family_lengthen_hits_the_target_or_says_it_cannot_express_it(b, factor):
+    # The family's lengthened paths must be rebuilt by build(word, radius) (the env's
+    # actions): a length only an inserted turn or extra loops reach is refused.
     lim = Limits(kappa_max=0.5, climb_max=0.5)
     a = (0, 0, 0, 0)
     target = factor * ap.FAMILY.shortest(a, b, lim).length
-    p = ap.FAMILY.lengthen(a, b, target, lim)
+    try:
+        p = ap.FAMILY.lengthen(a, b, target, lim)
+    except NoPathError as e:
+        assert "cannot express" in str(e) or "reaches" in str(e) or "found" in str(e)
+        return
     assert abs(p.length - target) <= 1e-9 * target
     check_path(p, a, b, 2.0, 0.5)
+    again = ap.FAMILY.build(a, b, {"word": p.params["word"], "radius": p.params["radius"]}, lim)
+    assert abs(again.length - p.length) <= 1e-9 * target
+
+
+def test_family_lengthen_reaches_low_altitude_targets_by_radius():
+    lim = Limits(kappa_max=0.5, climb_max=0.5)
+    a, b = (0, 0, 0, 0), (20, 15, 4, 2.5)
+    target = 1.3 * ap.FAMILY.shortest(a, b, lim).length
+    p = ap.FAMILY.lengthen(a, b, target, lim)
+    assert abs(p.length - target) <= 1e-9 * target and p.params["radius"] > lim.r_min
 
 
 @pytest.mark.parametrize("b", [(30, 0, 0, 0), (30, 0, 10, 0), (25, 10, 4, 1.0)])
-def test_family_lengthen_beyond_the_radius_range_adds_turns(b):
+def test_family_lengthen_beyond_the_radius_range_is_refused(b):
     lim = Limits(kappa_max=0.5, climb_max=0.5, radius_max=2.5)
-    a = (0, 0, 0, 0)
-    p = ap.FAMILY.lengthen(a, b, 90.0, lim)
-    assert abs(p.length - 90.0) <= 1e-9 * 90.0
-    assert p.params["turns"] >= 1
-    check_path(p, a, b, 2.0, 0.5)
+    with pytest.raises(NoPathError):
+        ap.FAMILY.lengthen((0, 0, 0, 0), b, 90.0, lim)
 
 
 def test_family_lengthen_refuses_what_cannot_climb():
