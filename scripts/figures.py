@@ -341,7 +341,8 @@ def equal_3d_aspect(ax, paths: Sequence, pad: float = 0.0) -> None:
 
 
 def draw_curvature_torsion(ax_k, ax_t, paths: Sequence, limits: Sequence,
-                           names: Sequence[str] | None = None, n: int = 1500) -> None:
+                           names: Sequence[str] | None = None, n: int = 1500,
+                           title_prefix: str = "") -> None:
     """Curvature and torsion versus arc length with the bounds (thesis Figs.
     7.8-7.14): ``limits`` per path (its UAV's ``Limits``)."""
     drawn_k, drawn_t = set(), set()
@@ -360,9 +361,11 @@ def draw_curvature_torsion(ax_k, ax_t, paths: Sequence, limits: Sequence,
                 ax_t.axhline(sign * lim.tau_max, color=f"C{i}", ls=":", lw=0.9)
             drawn_t.add(lim.tau_max)
     ax_k.set_ylabel("curvature kappa")
-    ax_k.set_title("curvature versus arc length (dotted: kappa_max)")
+    ax_k.set_title(f"{title_prefix}curvature versus arc length (dotted: kappa_max)",
+                   fontsize=10)
     ax_t.set_ylabel("torsion tau")
-    ax_t.set_title("torsion versus arc length (dotted: ±tau_max)")
+    bound = " (dotted: ±tau_max)" if drawn_t else " (no tau_max set)"
+    ax_t.set_title(f"{title_prefix}torsion versus arc length{bound}", fontsize=10)
     ax_t.set_xlabel("arc length s")
     for ax in (ax_k, ax_t):
         ax.grid(alpha=0.3)
@@ -432,7 +435,8 @@ def save_separation(out_dir, filename: str, scenario, plan) -> Path | None:
         return None
     cols = min(4, len(pairs))
     rows = math.ceil(len(pairs) / cols)
-    fig, axes = plt.subplots(rows, cols, figsize=(3.6 * cols, 2.9 * rows), squeeze=False)
+    size = (max(3.6 * cols, 6.5), max(2.9 * rows, 4.2))  # one pair still gets a readable plot
+    fig, axes = plt.subplots(rows, cols, figsize=size, squeeze=False)
     speeds = [u.speed for u in scenario.uavs]
     unit = len(set(speeds)) == 1
     for ax, (i, j) in zip(axes.flat, pairs):
@@ -675,9 +679,7 @@ def fig_curvature_torsion_3d(out_dir: str | Path) -> Path:
     for k, name in enumerate(("thesis-dubins-3d", "thesis-ph-3d")):
         sc, _, pl = named_plan(name)
         draw_curvature_torsion(axes[0, k], axes[1, k], pl.paths,
-                               [u.limits for u in sc.uavs])
-        axes[0, k].set_title(f"{sc.family}: curvature (dotted: kappa_max)", fontsize=9)
-        axes[1, k].set_title(f"{sc.family}: torsion (dotted: ±tau_max)", fontsize=9)
+                               [u.limits for u in sc.uavs], title_prefix=f"{sc.family}: ")
     fig.tight_layout()
     return _save(fig, out_dir, "curvature_torsion_3d.png")
 

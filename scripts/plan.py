@@ -19,8 +19,8 @@ from . import figures
 
 __all__ = ["add_arguments", "load_scenario", "pair_summary", "format_table", "run"]
 
-# Pairs pruned by the safety check have no record; their separation is computed
-# here, exactly for small fleets, and only bounded for large ones.
+# Up to this fleet size every pair's separation is refined and every pair's
+# crossings found here; above, only the safety check's records are shown.
 _EXACT_PRUNED_MAX_UAVS = 60
 
 
@@ -76,14 +76,16 @@ def _family(scenario, name: str | None):
 def pair_summary(scenario, plan) -> dict[tuple[int, int], dict]:
     """Per pair ``(i, j)``, i < j: minimum equal-time separation ``min_sep``, the
     required ``R_i + R_j``, the ``crossings`` ``(s_i, s_j, |s_i - s_j|)`` and their
-    figures ``gaps`` (thesis eq. 4.2.5) and
-    whether the safety check recorded the pair (``recorded``).
+    figures ``gaps`` (thesis eq. 4.2.5) and whether the safety check recorded the
+    pair (``recorded``).
 
-    The safety check keeps no record of pairs it pruned because they never come
-    near each other *at equal time*; their paths may still cross. For those the
-    separation and the crossings are computed here, for fleets up to 60 UAVs;
-    above, ``min_sep`` is nan (known only to exceed ``required``) and ``crossings``
-    and ``gaps`` None.
+    The safety check refines only separations below the requirement and keeps no
+    record of pairs it pruned because they never come near each other *at equal
+    time* (their paths may still cross). For fleets up to 60 UAVs every pair's
+    separation is therefore refined here (equal speeds; sampled finely for
+    unequal ones) and the crossings of pruned pairs computed; above, a pruned
+    pair's ``min_sep`` is nan (known only to exceed ``required``) and its
+    ``crossings`` and ``gaps`` None.
     """
     from unison.planners import safety
 
@@ -95,29 +97,37 @@ def pair_summary(scenario, plan) -> dict[tuple[int, int], dict]:
                                    "recorded": True}
     n = scenario.n_uavs
     ps = plan.paths
-    exact = n <= _EXACT_PRUNED_MAX_UAVS
+    if n > _EXACT_PRUNED_MAX_UAVS:
+        for i in range(n):
+            for j in range(i + 1, n):
+                if (i, j) not in out and ps[i] is not None and ps[j] is not None:
+                    need = scenario.uavs[i].safety_radius + scenario.uavs[j].safety_radius
+                    out[(i, j)] = {"min_sep": math.nan, "required": need, "crossings": None,
+                                   "gaps": None, "recorded": False}
+        return out
     equal_speeds = len({u.speed for u in scenario.uavs}) == 1
     boxes = [None if p is None else _aabb(p) for p in ps]
     for i in range(n):
         for j in range(i + 1, n):
-            if (i, j) in out or ps[i] is None or ps[j] is None:
+            if ps[i] is None or ps[j] is None:
                 continue
+            if equal_speeds:
+                sep = safety.min_equal_time_separation(ps[i], ps[j])[0]
+            else:
+                sep = float(figures.separation_profile(
+                    ps[i], ps[j], scenario.uavs[i].speed, scenario.uavs[j].speed,
+                    20001)[1].min())
+            if (i, j) in out:
+                rec = out[(i, j)]
+                rec["min_sep"] = min(sep, rec["min_sep"])
+                continue
+            (lo_i, hi_i), (lo_j, hi_j) = boxes[i], boxes[j]
+            meet = bool(((lo_i <= hi_j) & (lo_j <= hi_i)).all())
+            cross = ([(a, b, abs(a - b)) for a, b in safety.crossings(ps[i], ps[j])]
+                     if meet else [])
             need = scenario.uavs[i].safety_radius + scenario.uavs[j].safety_radius
-            sep, cross = math.nan, None
-            if exact:
-                if equal_speeds:
-                    sep = safety.min_equal_time_separation(ps[i], ps[j])[0]
-                else:
-                    sep = float(figures.separation_profile(
-                        ps[i], ps[j], scenario.uavs[i].speed, scenario.uavs[j].speed,
-                        4000)[1].min())
-                (lo_i, hi_i), (lo_j, hi_j) = boxes[i], boxes[j]
-                meet = bool(((lo_i <= hi_j) & (lo_j <= hi_i)).all())
-                cross = ([(a, b, abs(a - b)) for a, b in safety.crossings(ps[i], ps[j])]
-                         if meet else [])
             out[(i, j)] = {"min_sep": sep, "required": need, "crossings": cross,
-                           "gaps": None if cross is None else [g for _, _, g in cross],
-                           "recorded": False}
+                           "gaps": [g for _, _, g in cross], "recorded": False}
     return out
 
 
