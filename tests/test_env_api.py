@@ -38,14 +38,6 @@ def scenario(family: str, n: int = 3, n_threats: int = 0, popup: float = 0.0):
     return _SC[key]
 
 
-def xfail_if_inexpressible(plan):
-    """The Dubins airplane's ``lengthen`` can insert a turn (``params["pre_turn"]``)
-    that its ``build`` does not take, so such a path has no action (reported as a
-    contract gap of planners/airplane.py)."""
-    if any(p.params.get("pre_turn") for p in plan.paths):
-        pytest.xfail("airplane plan path with a pre_turn: build() cannot express it")
-
-
 def make(family: str, **kw) -> SimultaneousArrivalEnv:
     sc = kw.pop("scenario", None) or scenario(family)
     return parallel_env(scenario=sc, family=family, **kw)
@@ -218,7 +210,6 @@ def test_planner_replayed_through_the_codec(family):
     env = make(family, scenario=sc, initial_plan="shortest")
     env.reset(seed=0)
     pl = env.plan
-    xfail_if_inexpressible(pl)
     fam = get_family(family)
     acts = {}
     for i, a in enumerate(env.possible_agents):
@@ -245,7 +236,6 @@ def test_replay_exact_in_float64(family):
     env = make(family, scenario=sc, initial_plan="shortest")
     env.reset(seed=0)
     pl = env.plan
-    xfail_if_inexpressible(pl)
     fam = get_family(family)
     acts = {a: ActionCodec(fam, sc.uavs[i].limits, sc.dim).encode(
         pl.paths[i].params, sc.uavs[i].start, sc.uavs[i].target)

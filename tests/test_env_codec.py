@@ -159,9 +159,6 @@ def test_planner_params_are_expressible(name):
     dim, seed = PLAN_CASES[name]
     sc = generate(3, dim=dim, seed=seed, safety_radius=0.5, sensor_radius=6.0)
     pl = _cached_plan(sc, name)
-    if any(p.params.get("pre_turn") for p in pl.paths):
-        # the airplane's lengthen() can insert a turn its build() does not take
-        pytest.xfail("airplane plan path with a pre_turn: build() cannot express it")
     fam = get_family(name)
     for u, p in zip(sc.uavs, pl.paths):
         c = ActionCodec(fam, u.limits, dim, waypoint_scale=1.5, vertical_scale=1.0)
