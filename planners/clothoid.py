@@ -609,8 +609,9 @@ class ClothoidFamily(Family):
         radii = np.geomspace(lo, hi, self.grid_points) if hi > lo else np.array([lo, lo])
         best: tuple[float, str] | None = None
         for word in WORDS:
+            budget = [self.refine_budget]
             for ra, rb, fa, fb in self._candidates(word, p0, p1, radii, target,
-                                                   limits.sigma_max, 0):
+                                                   limits.sigma_max, 0, budget):
                 if best is not None and ra >= best[0]:
                     break
                 r = self._solve(p0, p1, word, ra, rb, fa, fb, target, limits.sigma_max)
@@ -629,10 +630,15 @@ class ClothoidFamily(Family):
 
     refine_points = 17     # radii per re-scanned interval
     refine_depth = 3       # re-scans nested at most this deep (16^3 finer)
+    # re-scans per word in all: rounding noise can make every interval look broken
+    # (coincident poses far from the origin: deflections jitter across 0 / 2 pi), and
+    # depth alone would then allow grid_points * 16^3 scans
+    refine_budget = 64
 
-    def _candidates(self, word, p0, p1, radii, target, sigma, depth):
+    def _candidates(self, word, p0, p1, radii, target, sigma, depth, budget):
         """Continuous intervals (ra, rb, f(ra), f(rb)) of ``radii`` where
-        f = L - target changes sign, in increasing radius."""
+        f = L - target changes sign, in increasing radius; ``budget`` ([int]) bounds
+        the re-scans of broken intervals."""
         n = radii.size
         w = _word_arrays(word, np.broadcast_to(p0.as_array(), (n, 3)),
                          np.broadcast_to(p1.as_array(), (n, 3)), 1.0 / radii,
@@ -644,9 +650,11 @@ class ClothoidFamily(Family):
             if cont[i]:
                 if f[i] * f[i + 1] <= 0.0:
                     yield float(radii[i]), float(radii[i + 1]), float(f[i]), float(f[i + 1])
-            elif depth < self.refine_depth and (ok[i] or ok[i + 1]):
+            elif depth < self.refine_depth and (ok[i] or ok[i + 1]) and budget[0] > 0:
+                budget[0] -= 1
                 sub = np.geomspace(radii[i], radii[i + 1], self.refine_points)
-                yield from self._candidates(word, p0, p1, sub, target, sigma, depth + 1)
+                yield from self._candidates(word, p0, p1, sub, target, sigma, depth + 1,
+                                            budget)
 
     @staticmethod
     def _solve(p0, p1, word, ra, rb, fa, fb, target, sigma) -> float | None:
