@@ -812,3 +812,28 @@ def test_euler_rodrigues_frame_is_orthonormal_with_the_tangent_first(path):
     # Rotation-minimizing it is not, but continuous: neighbours turn by small angles.
     turn = [angle(fr[i, 1], fr[i + 1, 1]) for i in range(50)]
     assert max(turn) < 0.5
+
+
+def test_family_paths_rebuild_from_their_scalings():
+    # The env's actions carry m0, m5 only: whatever the family returns must be what
+    # build() makes from those two numbers.
+    from unison.planners import Limits
+
+    lim = Limits(kappa_max=0.2, tau_max=0.2)
+    fam = ph3d.FAMILY
+    rng = np.random.default_rng(11)
+    checked = 0
+    for _ in range(12):
+        a = (0.0, 0.0, 0.0, rng.uniform(-np.pi, np.pi), 0.0)
+        b = (*rng.uniform(20, 40, 2), rng.uniform(-5, 5), rng.uniform(-np.pi, np.pi), 0.0)
+        try:
+            p = fam.shortest(a, b, lim)
+            q = fam.lengthen(a, b, 1.1 * p.length, lim)
+        except ph3d.NoPathError:
+            continue
+        for path in (p, q):
+            again = fam.build(a, b, {"m0": path.params["m0"], "m5": path.params["m5"]}, lim)
+            assert abs(again.length - path.length) <= 1e-12 * path.length
+            assert np.allclose(again.pose(again.grid(50)), path.pose(path.grid(50)), atol=1e-9)
+        checked += 1
+    assert checked >= 4
