@@ -196,7 +196,8 @@ class SimultaneousArrivalEnv(ParallelEnv):
         cfg = self.config
         if seed is not None or self._np_random is None:
             self._np_random, _ = seeding.np_random(seed)
-        sc_seed = int(self._np_random.integers(2**31 - 1))
+        pool = cfg.scenario_pool
+        sc_seed = int(self._np_random.integers(pool if pool else 2**31 - 1))
         if cfg.scenario is not None:
             key: tuple = ("fixed", self.max_steps)
         else:

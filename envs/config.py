@@ -59,6 +59,12 @@ class EnvConfig:
     ``w_intrusion`` per step of threat intrusion, ``w_timeout`` for not arriving,
     ``w_replan`` per accepted replan.
 
+    Scenario pool: ``scenario_pool`` = K > 0 draws every generated scenario from the
+    seeds ``0 .. K-1`` (the env's generator picks one per reset), so that training
+    meets K scenarios whose plans are computed once and cached
+    (``plan_cache_size`` >= K keeps them all); 0 (default): a fresh scenario at
+    every reset.
+
     Rendering: ``render_mode`` None, ``human`` or ``rgb_array``; ``render_size``
     (width, height) in pixels.
     """
@@ -91,6 +97,7 @@ class EnvConfig:
     render_mode: str | None = None
     render_size: tuple[int, int] = (480, 480)
     plan_cache_size: int = 64
+    scenario_pool: int = 0
 
     def __post_init__(self) -> None:
         set_ = object.__setattr__
@@ -154,6 +161,7 @@ class EnvConfig:
             raise ValueError(f"render_size must be at least (16, 16), got {self.render_size!r}")
         set_(self, "render_size", (w, h))
         set_(self, "plan_cache_size", _int("plan_cache_size", self.plan_cache_size, 0))
+        set_(self, "scenario_pool", _int("scenario_pool", self.scenario_pool, 0))
 
     @property
     def popup_fraction(self) -> float:

@@ -20,6 +20,9 @@ def add_env_arguments(p: argparse.ArgumentParser) -> None:
     g.add_argument("--action-mode", default="continuous", choices=["continuous", "discrete"])
     g.add_argument("--initial-plan", default="planner", choices=["planner", "shortest"])
     g.add_argument("--max-steps", type=int, default=None, help="episode limit (default: the env's)")
+    g.add_argument("--scenario-pool", type=int, default=0,
+                   help="draw generated scenarios from this many seeds (0: a new one each "
+                        "episode); training on a pool plans each scenario once")
     g.add_argument("--scenario", default=None,
                    help="a scenario file (.toml/.json) or a named scenario; default: generated "
                         "from the seed")
@@ -42,6 +45,8 @@ def env_config(args: argparse.Namespace) -> dict[str, Any]:
         cfg["n_threats"] = args.n_threats
     if args.max_steps is not None:
         cfg["max_steps"] = args.max_steps
+    if getattr(args, "scenario_pool", 0):
+        cfg["scenario_pool"] = args.scenario_pool
     if getattr(args, "scenario", None):
         cfg["scenario"] = args.scenario
     return cfg
