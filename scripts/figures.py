@@ -328,16 +328,19 @@ def draw_tubes(ax, paths: Sequence, radii: Sequence[float], n_s: int = 120,
 
 def equal_3d_aspect(ax, paths: Sequence, pad: float = 0.0) -> None:
     """Equal scales on the three axes so that tubes look round."""
-    pts = np.vstack([p.positions(p.grid(200)) for p in paths if p is not None])
+    ax.set_xlabel("x")
+    ax.set_ylabel("y")
+    ax.set_zlabel("z")
+    drawn = [p.positions(p.grid(200)) for p in paths if p is not None]
+    if not drawn:
+        return
+    pts = np.vstack(drawn)
     lo, hi = pts.min(axis=0) - pad, pts.max(axis=0) + pad
     c, h = 0.5 * (lo + hi), 0.5 * float(np.max(hi - lo))
     ax.set_xlim(c[0] - h, c[0] + h)
     ax.set_ylim(c[1] - h, c[1] + h)
     ax.set_zlim(c[2] - h, c[2] + h)
     ax.set_box_aspect((1, 1, 1))
-    ax.set_xlabel("x")
-    ax.set_ylabel("y")
-    ax.set_zlabel("z")
 
 
 def draw_curvature_torsion(ax_k, ax_t, paths: Sequence, limits: Sequence,
@@ -383,8 +386,18 @@ def _finish_2d(ax, title: str, legend: bool = True) -> None:
 
 
 def _equal_title(plan) -> str:
-    state = "ok" if plan.ok else "NOT ok"
-    return f"equal length L = {plan.length:.3f} ({state})"
+    if plan.ok:
+        return f"equal length L = {plan.length:.3f} (ok)"
+    reason = plan.reason if len(plan.reason) <= 60 else plan.reason[:57] + "..."
+    return f"plan NOT ok: {reason}"
+
+
+def _shown(plan, flyable: Sequence) -> tuple[Sequence, str]:
+    """The plan's paths and title; the flyable paths, said so, when the plan has
+    no path at all (a failed plan is shown, not hidden)."""
+    if any(p is not None for p in plan.paths):
+        return plan.paths, _equal_title(plan)
+    return flyable, _equal_title(plan) + " (flyable paths shown)"
 
 
 # --------------------------------------------------------------------------- per-scenario figures
@@ -606,7 +619,7 @@ def fig_equal_length(out_dir: str | Path) -> Path:
     for col, name in enumerate(names):
         sc, flyable, pl = named_plan(name)
         for row, (paths, title) in enumerate(((flyable, "flyable (shortest)"),
-                                              (pl.paths, _equal_title(pl)))):
+                                              _shown(pl, flyable))):
             ax = axes[row, col]
             draw_paths(ax, paths)
             if row == 1:
@@ -631,7 +644,7 @@ def fig_ph_offsets(out_dir: str | Path) -> Path:
     sc, flyable, pl = named_plan("thesis-ph-2d")
     fig, (ax_f, ax_e) = plt.subplots(1, 2, figsize=(13, 5.8))
     for ax, paths, title in ((ax_f, flyable, "flyable PH paths"),
-                             (ax_e, pl.paths, _equal_title(pl))):
+                             (ax_e, *_shown(pl, flyable))):
         draw_paths(ax, paths)
         for i, p in enumerate(paths):
             if p is None:
@@ -660,12 +673,13 @@ def fig_tubes_3d(out_dir: str | Path) -> Path:
     plt = _plt()
     fig = plt.figure(figsize=(13, 6.2))
     for k, name in enumerate(("thesis-dubins-3d", "thesis-ph-3d")):
-        sc, _, pl = named_plan(name)
+        sc, flyable, pl = named_plan(name)
+        paths, title = _shown(pl, flyable)
         ax = fig.add_subplot(1, 2, k + 1, projection="3d")
-        draw_tubes(ax, pl.paths, [u.safety_radius for u in sc.uavs])
+        draw_tubes(ax, paths, [u.safety_radius for u in sc.uavs])
         draw_poses(ax, sc)
-        equal_3d_aspect(ax, pl.paths)
-        ax.set_title(f"{sc.family}: {_equal_title(pl)}", fontsize=9)
+        equal_3d_aspect(ax, paths)
+        ax.set_title(f"{sc.family}: {title}", fontsize=9)
         ax.legend(fontsize=7, loc="upper left")
     fig.tight_layout()
     return _save(fig, out_dir, "tubes_3d.png")
@@ -677,8 +691,9 @@ def fig_curvature_torsion_3d(out_dir: str | Path) -> Path:
     plt = _plt()
     fig, axes = plt.subplots(2, 2, figsize=(13, 6.5), sharex="col")
     for k, name in enumerate(("thesis-dubins-3d", "thesis-ph-3d")):
-        sc, _, pl = named_plan(name)
-        draw_curvature_torsion(axes[0, k], axes[1, k], pl.paths,
+        sc, flyable, pl = named_plan(name)
+        paths, _ = _shown(pl, flyable)
+        draw_curvature_torsion(axes[0, k], axes[1, k], paths,
                                [u.limits for u in sc.uavs], title_prefix=f"{sc.family}: ")
     fig.tight_layout()
     return _save(fig, out_dir, "curvature_torsion_3d.png")
