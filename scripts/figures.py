@@ -96,11 +96,11 @@ def fig_curves(out_dir: str | Path, rows: list[dict] | None = None) -> Path:
     ax_p.set_title("flyable paths")
     ax_p.set_xlabel("x")
     ax_p.set_ylabel("y")
-    ax_p.legend(fontsize=8)
+    _legend(ax_p, fontsize=8)
     ax_k.set_title("curvature versus arc length")
     ax_k.set_xlabel("s")
     ax_k.set_ylabel("kappa")
-    ax_k.legend(fontsize=8)
+    _legend(ax_k, fontsize=8)
     fig.tight_layout()
     return _save(fig, out_dir, "curves_2d.png")
 
@@ -372,7 +372,13 @@ def draw_curvature_torsion(ax_k, ax_t, paths: Sequence, limits: Sequence,
     ax_t.set_xlabel("arc length s")
     for ax in (ax_k, ax_t):
         ax.grid(alpha=0.3)
-        ax.legend(fontsize=7, loc="best")
+        _legend(ax, fontsize=7, loc="best")
+
+
+def _legend(ax, **kw) -> None:
+    """A legend when something on the axes has a label (a failed plan may have none)."""
+    if ax.get_legend_handles_labels()[0]:
+        ax.legend(**kw)
 
 
 def _finish_2d(ax, title: str, legend: bool = True) -> None:
@@ -382,7 +388,7 @@ def _finish_2d(ax, title: str, legend: bool = True) -> None:
     ax.set_ylabel("y")
     ax.grid(alpha=0.25)
     if legend:
-        ax.legend(fontsize=7, loc="best")
+        _legend(ax, fontsize=7, loc="best")
 
 
 def _equal_title(plan) -> str:
@@ -423,7 +429,7 @@ def save_paths(out_dir, filename: str, scenario, paths: Sequence, title: str,
         draw_poses(ax, scenario)
         equal_3d_aspect(ax, paths)
         ax.set_title(title, fontsize=9)
-        ax.legend(fontsize=7, loc="upper left")
+        _legend(ax, fontsize=7, loc="upper left")
     fig.tight_layout()
     return _save(fig, out_dir, filename)
 
@@ -466,7 +472,7 @@ def save_separation(out_dir, filename: str, scenario, plan) -> Path | None:
         ax.set_ylim(bottom=0.0)
         ax.grid(alpha=0.3)
         ax.tick_params(labelsize=7)
-    axes.flat[0].legend(fontsize=7)
+    _legend(axes.flat[0], fontsize=7)
     for ax in list(axes.flat)[len(pairs):]:
         fig.delaxes(ax)
     fig.suptitle("separation at equal time versus arc length", fontsize=10)
@@ -555,7 +561,7 @@ def save_tubes(out_dir, filename: str, scenario, paths: Sequence, title: str) ->
     draw_poses(ax, scenario)
     equal_3d_aspect(ax, paths)
     ax.set_title(title, fontsize=9)
-    ax.legend(fontsize=7, loc="upper left")
+    _legend(ax, fontsize=7, loc="upper left")
     fig.tight_layout()
     return _save(fig, out_dir, filename)
 
@@ -580,6 +586,7 @@ def scenario_figures(scenario, family, plan, flyable: Sequence, out_dir,
     ``pairs``: records ``{"i", "j", "crossings": [(s_i, s_j, gap)]}`` whose
     crossings are marked (default: the plan's safety report)."""
     pairs = plan.report.get("pairs", ()) if pairs is None else pairs
+    shown, title = _shown(plan, flyable)
     written = [
         save_paths(out_dir, f"{prefix}flyable.png", scenario, flyable,
                    "flyable (shortest) paths, before coordination"),
@@ -588,10 +595,8 @@ def scenario_figures(scenario, family, plan, flyable: Sequence, out_dir,
         save_separation(out_dir, f"{prefix}separation.png", scenario, plan),
         save_offsets(out_dir, f"{prefix}offsets.png", scenario, plan),
         save_cluttered(out_dir, f"{prefix}cluttered.png", scenario, family, flyable, plan),
-        save_tubes(out_dir, f"{prefix}tubes.png", scenario, plan.paths,
-                   _equal_title(plan) + ", safety tubes"),
-        save_curvature_torsion(out_dir, f"{prefix}curvature_torsion.png", scenario,
-                               plan.paths),
+        save_tubes(out_dir, f"{prefix}tubes.png", scenario, shown, title + ", safety tubes"),
+        save_curvature_torsion(out_dir, f"{prefix}curvature_torsion.png", scenario, shown),
     ]
     return [p for p in written if p is not None]
 
@@ -680,7 +685,7 @@ def fig_tubes_3d(out_dir: str | Path) -> Path:
         draw_poses(ax, sc)
         equal_3d_aspect(ax, paths)
         ax.set_title(f"{sc.family}: {title}", fontsize=9)
-        ax.legend(fontsize=7, loc="upper left")
+        _legend(ax, fontsize=7, loc="upper left")
     fig.tight_layout()
     return _save(fig, out_dir, "tubes_3d.png")
 
@@ -718,7 +723,7 @@ def fig_families_3d(out_dir: str | Path) -> Path:
     equal_3d_aspect(ax3, paths)
     ax3.set_title(f"shortest flyable paths, safety tubes R_s = {DEMO_SAFETY_RADIUS_3D:g}",
                   fontsize=9)
-    ax3.legend(fontsize=7, loc="upper left")
+    _legend(ax3, fontsize=7, loc="upper left")
     ax_k = fig.add_subplot(2, 2, 2)
     ax_t = fig.add_subplot(2, 2, 4, sharex=ax_k)
     draw_curvature_torsion(ax_k, ax_t, paths, [limits] * len(paths), names)
