@@ -759,8 +759,10 @@ class _Coordinator:
 
     def _check(self):
         self.safety_checks += 1
-        return _safety.check([u.path for u in self.u], [u.radius for u in self.u], self.known,
-                             known_only=True, speeds=[u.speed for u in self.u])
+        # All the scenario's threats with known_only: the reports' threat_index then
+        # counts in scenario.threats, as the rest of the coordinator reads it.
+        return _safety.check([u.path for u in self.u], [u.radius for u in self.u],
+                             self.sc.threats, known_only=True, speeds=[u.speed for u in self.u])
 
     @staticmethod
     def _describe(conflicts, limit: int = 5) -> str:

@@ -121,6 +121,22 @@ def test_popup_threats_are_not_known_to_the_planner():
     assert verify_plan(p, sc).ok
 
 
+def test_threat_indices_count_in_the_scenario_with_popups_first():
+    # A pop-up listed before the known wall: the replanning must still go around the
+    # wall (the report's threat index counts in scenario.threats).
+    _family_or_skip("dubins")
+    wall = Rect((15.0, -2.0), (25.0, 6.0))
+    far_popup = Rect((100.0, 100.0), (101.0, 101.0), known=False)
+    sc = Scenario(uavs=(_straight(0.0, 40.0),), threats=(far_popup, wall))
+    p = plan(sc, "dubins")
+    assert p.ok, p.reason
+    assert verify_plan(p, sc).ok
+    par = p.paths[0].params
+    assert "waypoint" in par and par["waypoint_offset"] < 0.0
+    wx, wy = par["waypoint"][:2]
+    assert -2.0 - wy >= 1.5 - 1e-12 and 15.0 <= wx <= 25.0
+
+
 class _NoLengthen(Family):
     """Dubins restricted to LSL/RSR and without a lengthening routine of its own:
     between aligned poses neither word can be longer than the chord, so the
