@@ -1,7 +1,10 @@
 """``unison demo``: the README's main job on the built-in default.
 
-It draws the three 2D curve families between two built-in poses and prints
-their lengths and maximum curvatures.
+1. The three 2D curve families between two built-in poses: lengths, maximum
+   curvatures, and the figure ``curves_2d.png``.
+2. The default environment scenario (``parallel_env()``: 3 UAVs, 2D Dubins),
+   planned by the coordinator and flown by the planner baseline: the summary
+   table, the last frame ``episode.png`` and the animation ``episode.gif``.
 """
 
 from __future__ import annotations
@@ -14,6 +17,50 @@ from . import figures
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", default="out", help="output folder")
+    p.add_argument("--seed", type=int, default=0, help="scenario seed")
+    p.add_argument("--threats", default="none", choices=["none", "known", "popup", "mixed"],
+                   help="threats of the demo scenario")
+    p.add_argument("--frames", type=int, default=40, help="frames in the animation")
+
+
+def fly(out: Path, seed: int, threats: str, n_frames: int) -> dict:
+    """Fly the planner baseline on the default scenario; write the PNG and GIF."""
+    import imageio.v2 as imageio
+    from unison.agents import PlannerAgent
+    from unison.envs import parallel_env
+
+    env = parallel_env(threats=threats, n_threats=2, render_mode="rgb_array")
+    agent = PlannerAgent(env)
+    obs, infos = env.reset(seed=seed)
+    agent.reset(env, obs, infos)
+    frames = [env.render()]
+    expected = max(int(env.t_ref / env.config.dt), 1)
+    every = max(expected // max(n_frames, 1), 1)
+    k = 0
+    while env.agents:
+        obs, *_ = env.step(agent.act(obs))
+        k += 1
+        if k % every == 0 or not env.agents:
+            frames.append(env.render())
+    env.close()
+    out.mkdir(parents=True, exist_ok=True)
+    imageio.imwrite(out / "episode.png", frames[-1])
+    imageio.mimsave(out / "episode.gif", frames, duration=0.1, loop=0)
+    return {"summary": env.summary, "plan": env.plan, "scenario": env.scenario}
+
+
+def format_summary(s: dict) -> str:
+    ref = s["reference"]
+    lines = [f"{'uav':<6}{'arrival (s)':>14}{'length':>12}{'replans':>9}"]
+    for i, (t, L, r) in enumerate(zip(s["arrival_times"], s["path_lengths"], s["replans"])):
+        ts = f"{t:.6f}" if t is not None else "-"
+        lines.append(f"uav_{i:<2}{ts:>14}{L:>12.4f}{r:>9d}")
+    lines.append(f"arrival spread {s['spread']:.3g} s, min separation "
+                 f"{s['min_separation']:.3f}, lost-separation pair-steps {s['collisions']}, "
+                 f"intrusion steps {s['intrusions']}")
+    lines.append(f"planner reference: arrival {ref['arrival_time']:.6f} s, plan ok "
+                 f"{ref['ok']}, intrusion steps if flown unchanged {ref['intrusions']}")
+    return "\n".join(lines)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -22,6 +69,10 @@ def run(args: argparse.Namespace) -> int:
     print("Shortest flyable paths between the demo poses "
           f"{figures.DEMO_START} -> {figures.DEMO_GOAL}, kappa_max = {figures.DEMO_KAPPA_MAX}:")
     print(figures.format_rows(rows))
-    png = figures.fig_curves(out, rows)
-    print(f"wrote {png}")
+    print(f"wrote {figures.fig_curves(out, rows)}")
+    print(f"\nThe default scenario (3 UAVs, Dubins, {args.threats} threats, seed {args.seed}), "
+          "planned and flown by the planner baseline:")
+    got = fly(out, args.seed, args.threats, args.frames)
+    print(format_summary(got["summary"]))
+    print(f"wrote {out / 'episode.png'} and {out / 'episode.gif'}")
     return 0

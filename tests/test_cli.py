@@ -41,6 +41,12 @@ def test_demo_prints_the_table_and_writes_the_figure(tmp_path):
         assert family in r.stdout
     w, h = png_size(tmp_path / "curves_2d.png")
     assert w > 400 and h > 200
+    # The flown episode: the summary table, its last frame and the animation.
+    assert "arrival spread" in r.stdout and "uav_2" in r.stdout
+    w, h = png_size(tmp_path / "episode.png")
+    assert w >= 200 and h >= 200
+    gif = (tmp_path / "episode.gif").read_bytes()
+    assert gif[:6] in (b"GIF87a", b"GIF89a") and gif.count(b"\x21\xf9\x04") >= 2
 
 
 @pytest.mark.parametrize("args", [["demo", "--bogus"], ["no-such-command"]])

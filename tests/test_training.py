@@ -83,9 +83,11 @@ def test_evaluate_runs_every_policy_on_the_same_seeds():
 @pytest.mark.slow
 def test_ppo_beats_random_on_popup_threats(tmp_path):
     cfg = {"family": "dubins", "dim": 2, "threats": "popup", "n_threats": 2, "n_uavs": 2,
-           "max_steps": 120, "action_mode": "discrete", "initial_plan": "planner"}
+           "max_steps": 120, "action_mode": "discrete", "initial_plan": "planner",
+           "scenario_pool": 16}
     train(cfg, tmp_path, timesteps=30_000, seed=0, n_envs=4,
           algo_kwargs={"n_steps": 256, "batch_size": 256, "ent_coef": 0.01})
+    # Evaluated on the same pool of scenarios, on seeds training did not use.
     res = evaluate(cfg, [str(tmp_path), "random"], episodes=30, seed=1000)
     learned, rnd = res[tmp_path.name], res["random"]
     margin = learned["return_mean"] - rnd["return_mean"]
