@@ -29,6 +29,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    "sub-env per UAV)")
     g.add_argument("--checkpoint-every", type=int, default=10_000,
                    help="agent-steps between checkpoints")
+    g.add_argument("--n-steps", type=int, default=256,
+                   help="PPO: rollout steps per sub-env before each update")
+    g.add_argument("--batch-size", type=int, default=256, help="minibatch size")
     g.add_argument("--resume", default=None, help="checkpoint .zip to continue from")
     g.add_argument("--no-progress", action="store_true", help="no progress bar")
     g.add_argument("--out", required=True, help="run directory")
@@ -106,9 +109,14 @@ def train(cfg: dict[str, Any], out: str | Path, *, algo: str = "ppo", timesteps:
 
 def run(args: argparse.Namespace) -> int:
     cfg = env_config(args)
+    if args.n_steps < 1 or args.batch_size < 1:
+        raise ValueError("--n-steps and --batch-size must be >= 1")
+    kwargs = {"batch_size": args.batch_size}
+    if args.algo == "ppo":
+        kwargs["n_steps"] = args.n_steps
     train(cfg, args.out, algo=args.algo, timesteps=args.timesteps, seed=args.seed,
           n_envs=args.n_envs, checkpoint_every=args.checkpoint_every, resume=args.resume,
-          progress_bar=not args.no_progress)
+          progress_bar=not args.no_progress, algo_kwargs=kwargs)
     print(json.dumps({"model": str(Path(args.out) / "model.zip"),
                       "config": str(Path(args.out) / "config.json")}))
     return 0
