@@ -24,7 +24,8 @@ from __future__ import annotations
 import argparse
 import math
 import time
-from dataclasses import dataclass, field
+from collections.abc import Callable
+from dataclasses import dataclass
 from typing import Any
 
 from .envargs import add_env_arguments, env_config, make_env_kwargs
@@ -78,7 +79,8 @@ class RLlibSetup:
 class IterationReport:
     """Figures of one ``Algorithm.train()`` call. ``episode_return_mean`` is the sum
     over UAVs of the episode return, averaged over RLlib's smoothing window of
-    finished episodes (NaN only when no episode has finished yet)."""
+    finished episodes (NaN only when no episode has finished yet); ``modules`` the
+    RLModules the learner updated (just ``"shared"`` for a shared policy)."""
 
     iteration: int
     episode_return_mean: float
@@ -86,7 +88,7 @@ class IterationReport:
     env_steps_lifetime: int
     episodes: int
     seconds: float
-    extra: dict = field(default_factory=dict, compare=False)
+    modules: tuple[str, ...] = ()
 
 
 def env_creator(env_config: dict[str, Any]):
@@ -124,13 +126,13 @@ def build_config(cfg: dict[str, Any], setup: RLlibSetup = RLlibSetup(),
     from ray.rllib.core.rl_module.multi_rl_module import MultiRLModuleSpec
     from ray.rllib.core.rl_module.rl_module import RLModuleSpec
 
-    model = DefaultModelConfig(fcnet_hiddens=list(setup.hidden), head_fcnet_hiddens=[])
+    model = DefaultModelConfig(fcnet_hiddens=list(setup.hidden))
     return (
         PPOConfig()
         .environment(env_name, env_config=dict(cfg))
         .framework("torch")
         .env_runners(num_env_runners=setup.num_env_runners, num_envs_per_env_runner=1,
-                     # short fragments keep the batch close to train_batch_size
+                     # each runner samples its share of the batch per iteration
                      rollout_fragment_length="auto")
         .learners(num_learners=0)
         .training(train_batch_size_per_learner=setup.train_batch_size,
@@ -146,8 +148,10 @@ def build_config(cfg: dict[str, Any], setup: RLlibSetup = RLlibSetup(),
 
 def _report(i: int, result: dict, seconds: float) -> IterationReport:
     from ray.rllib.utils.metrics import (
+        ALL_MODULES,
         ENV_RUNNER_RESULTS,
         EPISODE_RETURN_MEAN,
+        LEARNER_RESULTS,
         NUM_ENV_STEPS_SAMPLED,
         NUM_ENV_STEPS_SAMPLED_LIFETIME,
         NUM_EPISODES,
@@ -160,11 +164,13 @@ def _report(i: int, result: dict, seconds: float) -> IterationReport:
     return IterationReport(iteration=i, episode_return_mean=float(ret),
                            env_steps=int(er.get(NUM_ENV_STEPS_SAMPLED, 0)),
                            env_steps_lifetime=int(lifetime),
-                           episodes=int(er.get(NUM_EPISODES, 0)), seconds=seconds)
+                           episodes=int(er.get(NUM_EPISODES, 0)), seconds=seconds,
+                           modules=tuple(sorted(m for m in result.get(LEARNER_RESULTS, {})
+                                                if m != ALL_MODULES)))
 
 
 def train(cfg: dict[str, Any], setup: RLlibSetup = RLlibSetup(), *,
-          print_fn=print) -> list[IterationReport]:
+          print_fn: Callable[[str], None] | None = print) -> list[IterationReport]:
     """Build the algorithm, run ``setup.iterations`` training iterations and stop it.
 
     Starts a local Ray with ``setup.num_cpus`` CPUs unless Ray is already up (then
@@ -188,7 +194,8 @@ def train(cfg: dict[str, Any], setup: RLlibSetup = RLlibSetup(), *,
             if print_fn is not None:
                 print_fn(f"iter {r.iteration}: episode_return_mean={r.episode_return_mean:.4g} "
                          f"env_steps={r.env_steps} (total {r.env_steps_lifetime}) "
-                         f"episodes={r.episodes} {r.seconds:.1f}s "
+                         f"episodes={r.episodes} modules={','.join(r.modules)} "
+                         f"{r.seconds:.1f}s "
                          f"({r.env_steps / max(r.seconds, 1e-9):.0f} env-steps/s)")
     finally:
         if algo is not None:

@@ -25,7 +25,7 @@ from unison.scripts import rllib_example as rx  # noqa: E402
 MAX_STEPS = 30
 BATCH = 120
 ITER_LINE = re.compile(r"^iter (\d+): episode_return_mean=(\S+) env_steps=(\d+) "
-                       r"\(total (\d+)\) episodes=(\d+) ")
+                       r"\(total (\d+)\) episodes=(\d+) modules=(\S*) ")
 
 
 @pytest.fixture(scope="module")
@@ -50,7 +50,7 @@ def test_main_exits_zero_after_two_iterations(run):
 def test_reported_figures_finite_and_consistent(run):
     _, lines, text = run
     total = 0
-    for it, ret, steps, lifetime, episodes in lines:
+    for it, ret, steps, lifetime, episodes, _ in lines:
         assert math.isfinite(float(ret)), text
         # RLlib samples at least the train batch per iteration, and the lifetime count
         # is the running sum of the per-iteration counts
@@ -64,11 +64,15 @@ def test_reported_figures_finite_and_consistent(run):
         assert int(episodes) >= least, text
 
 
+def test_training_updated_only_the_shared_module(run):
+    _, lines, text = run
+    assert [g[5] for g in lines] == [rx.MODULE_ID] * 2, text
+
+
 def test_config_shares_one_module():
     cfg = rx.build_config({"n_uavs": 3, "max_steps": MAX_STEPS})
     assert set(cfg.policies) == {rx.MODULE_ID}
-    assert cfg.policies_to_train == [rx.MODULE_ID] or set(cfg.policies_to_train) == {
-        rx.MODULE_ID}
+    assert set(cfg.policies_to_train) == {rx.MODULE_ID}
     for aid in ("uav_0", "uav_1", "uav_2", "uav_17"):
         assert cfg.policy_mapping_fn(aid, None) == rx.MODULE_ID
     assert cfg.train_batch_size_per_learner == rx.RLlibSetup().train_batch_size
