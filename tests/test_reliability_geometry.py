@@ -64,7 +64,10 @@ def check_path(p, a, b, dim: int, limits: Limits | None, flyable: bool = True,
     a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
     L = p.length
     assert math.isfinite(L) and L >= 0.0, L
-    s = p.grid(2001)
+    kclaim = p.max_curvature
+    assert math.isfinite(kclaim), kclaim
+    # enough samples that a turn cannot hide between two of them (within a bound)
+    s = p.grid(int(min(max(2001, 20.0 * L * kclaim), 200_001)))
     P = p.pose(s)
     K = p.curvature(s)
     assert np.all(np.isfinite(P)), "non-finite pose"
@@ -82,12 +85,13 @@ def check_path(p, a, b, dim: int, limits: Limits | None, flyable: bool = True,
             assert abs(P[-1, 4] - b[4]) <= ang_tol, ("climb", P[-1], b)
     assert abs(float(wrap(P[0, hd] - a[hd]))) <= ang_tol or L <= 1e-9 * sc
     # the claimed length against the sampled polyline: chords never exceed arcs and
-    # converge to them (the chord deficit is O(L kappa^2 h^2))
+    # converge to them (an arc of curvature k loses k^2 h^3 / 24 per chord of length h)
     poly = float(np.sum(np.linalg.norm(np.diff(P[:, :dim], axis=0), axis=1)))
     assert poly <= L * (1 + 1e-9) + tol, (poly, L)
-    h = L / 2000.0
-    kmax = float(np.max(np.abs(K))) if K.size else 0.0
-    assert L - poly <= L * (kmax * h) ** 2 + 1e-6 * sc, (poly, L)
+    h = L / (s.size - 1)
+    kmax = max(float(np.max(np.abs(K))), kclaim)
+    if kmax * h < 0.5:
+        assert L - poly <= L * (kmax * h) ** 2 / 8.0 + 1e-6 * sc, (poly, L)
     assert L >= float(np.linalg.norm(b[:dim] - a[:dim])) * (1 - 1e-9) - tol
     if flyable and limits is not None:
         assert p.is_flyable(limits, tol=1e-6), (p.max_curvature, limits)
