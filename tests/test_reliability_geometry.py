@@ -285,10 +285,9 @@ def test_bad_poses_raise_naming_the_pose(name, which):
     good_b = (10.0, 3.0, 1.0) if fam.dim == 2 else (10.0, 3.0, 1.0, 1.0, 0.0)
     for bad in (_BAD_POSES_2D if fam.dim == 2 else _BAD_POSES_3D):
         a, b = (bad, good_b) if which == "start" else (good_a, bad)
-        for call in (lambda: fam.shortest(a, b, lim),
-                     lambda: fam.lengthen(a, b, 50.0, lim)):
+        for fn, args in ((fam.shortest, (a, b, lim)), (fam.lengthen, (a, b, 50.0, lim))):
             with pytest.raises(ValueError, match=which) as e:
-                call()
+                fn(*args)
             assert not isinstance(e.value, NoPathError), "bad input is not an impossible path"
 
 
