@@ -15,13 +15,17 @@ import argparse
 import math
 from pathlib import Path
 
+import numpy as np
+
 from . import figures
 
 __all__ = ["add_arguments", "load_scenario", "pair_summary", "format_table", "run"]
 
-# Up to this fleet size every pair's separation is refined and every pair's
-# crossings found here; above, only the safety check's records are shown.
-_EXACT_PRUNED_MAX_UAVS = 60
+# Work bounds of the table (see pair_summary): samples per pair-grid, refined
+# pairs per UAV, the fleet size up to which pruned pairs' crossings are sought.
+_SAMPLE_BUDGET = 20_000_000
+_REFINE_PER_UAV = 4
+_CROSSINGS_MAX_UAVS = 30
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -76,66 +80,82 @@ def _family(scenario, name: str | None):
 def pair_summary(scenario, plan) -> dict[tuple[int, int], dict]:
     """Per pair ``(i, j)``, i < j: minimum equal-time separation ``min_sep``, the
     required ``R_i + R_j``, the ``crossings`` ``(s_i, s_j, |s_i - s_j|)`` and their
-    figures ``gaps`` (thesis eq. 4.2.5) and whether the safety check recorded the
+    figures ``gaps`` (thesis eq. 4.2.5), and whether the safety check recorded the
     pair (``recorded``).
 
     The safety check refines only separations below the requirement and keeps no
     record of pairs it pruned because they never come near each other *at equal
-    time* (their paths may still cross). For fleets up to 60 UAVs every pair's
-    separation is therefore refined here (equal speeds; sampled finely for
-    unequal ones) and the crossings of pruned pairs computed; above, a pruned
-    pair's ``min_sep`` is nan (known only to exceed ``required``) and its
-    ``crossings`` and ``gaps`` None.
+    time* (their paths may still cross). So every pair is sampled here on one
+    common time grid (all pairs at once, in numpy), and for each UAV the pairs
+    whose sampled minimum could be its smallest (within the grid's Lipschitz
+    bound, at most ``_REFINE_PER_UAV`` of them) are refined: the per-UAV minimum
+    is exact, other pairs' ``min_sep`` may be a sample above the truth by at most
+    one grid step. Crossings of pruned pairs are found for fleets up to
+    ``_CROSSINGS_MAX_UAVS``; above, those are None (unknown).
     """
     from unison.planners import safety
 
+    n = scenario.n_uavs
+    ps = plan.paths
+    live = [k for k in range(n) if ps[k] is not None]
     out: dict[tuple[int, int], dict] = {}
     for pr in plan.report.get("pairs", ()):
         out[(pr["i"], pr["j"])] = {"min_sep": pr["equal_time_min"], "required": pr["required"],
                                    "crossings": list(pr["crossings"]),
                                    "gaps": [g for _, _, g in pr["crossings"]],
                                    "recorded": True}
-    n = scenario.n_uavs
-    ps = plan.paths
-    if n > _EXACT_PRUNED_MAX_UAVS:
-        for i in range(n):
-            for j in range(i + 1, n):
-                if (i, j) not in out and ps[i] is not None and ps[j] is not None:
-                    need = scenario.uavs[i].safety_radius + scenario.uavs[j].safety_radius
-                    out[(i, j)] = {"min_sep": math.nan, "required": need, "crossings": None,
-                                   "gaps": None, "recorded": False}
+    if len(live) < 2:
         return out
-    equal_speeds = len({u.speed for u in scenario.uavs}) == 1
-    boxes = [None if p is None else _aabb(p) for p in ps]
-    for i in range(n):
-        for j in range(i + 1, n):
-            if ps[i] is None or ps[j] is None:
+    v = np.array([scenario.uavs[k].speed for k in live])
+    T = max(ps[k].length / scenario.uavs[k].speed for k in live)
+    m = int(np.clip(_SAMPLE_BUDGET // len(live) ** 2, 201, 4001))
+    t = np.linspace(0.0, T, m)
+    P = np.stack([ps[k].positions(vk * t) for k, vk in zip(live, v)])   # (n, m, dim)
+    D = np.empty((len(live), len(live)))
+    for a in range(len(live)):
+        D[a] = np.linalg.norm(P[a][None] - P, axis=2).min(axis=1)
+    # |r_a(v_a t) - r_b(v_b t)| is (v_a + v_b)-Lipschitz in t: nothing hides deeper
+    slack = 2.0 * float(v.max()) * (t[1] - t[0]) / 2.0
+    np.fill_diagonal(D, np.inf)
+    sampled = {}
+    for a, ka in enumerate(live):
+        for b in range(a + 1, len(live)):
+            sampled[(ka, live[b])] = float(D[a, b])
+    refined: dict[tuple[int, int], float] = {}
+    equal_speeds = len(set(v.tolist())) == 1
+    for a, ka in enumerate(live):
+        order = np.argsort(D[a])[:_REFINE_PER_UAV]
+        for b in order[D[a, order] <= D[a, order[0]] + slack]:
+            key = tuple(sorted((ka, live[int(b)])))
+            if key in refined:
                 continue
+            i, j = key
             if equal_speeds:
-                sep = safety.min_equal_time_separation(ps[i], ps[j])[0]
+                refined[key] = safety.min_equal_time_separation(ps[i], ps[j])[0]
             else:
-                sep = float(figures.separation_profile(
+                refined[key] = float(figures.separation_profile(
                     ps[i], ps[j], scenario.uavs[i].speed, scenario.uavs[j].speed,
                     20001)[1].min())
-            if (i, j) in out:
-                rec = out[(i, j)]
-                rec["min_sep"] = min(sep, rec["min_sep"])
-                continue
-            (lo_i, hi_i), (lo_j, hi_j) = boxes[i], boxes[j]
-            meet = bool(((lo_i <= hi_j) & (lo_j <= hi_i)).all())
-            cross = ([(a, b, abs(a - b)) for a, b in safety.crossings(ps[i], ps[j])]
-                     if meet else [])
-            need = scenario.uavs[i].safety_radius + scenario.uavs[j].safety_radius
-            out[(i, j)] = {"min_sep": sep, "required": need, "crossings": cross,
-                           "gaps": [g for _, _, g in cross], "recorded": False}
+    find_crossings = n <= _CROSSINGS_MAX_UAVS
+    boxes = {k: (P[a].min(axis=0) - slack, P[a].max(axis=0) + slack)
+             for a, k in enumerate(live)}
+    for (i, j), sep in sampled.items():
+        sep = min(sep, refined.get((i, j), math.inf))
+        if (i, j) in out:
+            out[(i, j)]["min_sep"] = min(sep, out[(i, j)]["min_sep"])
+            continue
+        (lo_i, hi_i), (lo_j, hi_j) = boxes[i], boxes[j]
+        if not ((lo_i <= hi_j) & (lo_j <= hi_i)).all():
+            cross = []
+        elif find_crossings:
+            cross = [(a, b, abs(a - b)) for a, b in safety.crossings(ps[i], ps[j])]
+        else:
+            cross = None
+        need = scenario.uavs[i].safety_radius + scenario.uavs[j].safety_radius
+        out[(i, j)] = {"min_sep": sep, "required": need, "crossings": cross,
+                       "gaps": None if cross is None else [g for _, _, g in cross],
+                       "recorded": False}
     return out
-
-
-def _aabb(path):
-    xyz = path.positions(path.grid(400))
-    # a point between samples is within half a sample step of one
-    pad = 0.5 * path.length / 399 + 1e-9
-    return xyz.min(axis=0) - pad, xyz.max(axis=0) + pad
 
 
 def _params_token(params: dict | None, names: tuple[str, ...]) -> str:
@@ -157,26 +177,29 @@ def _params_token(params: dict | None, names: tuple[str, ...]) -> str:
 
 def format_table(scenario, plan, family, pairs: dict | None = None) -> str:
     """The per-UAV table (see the module docstring); lengths to 1e-9. ``pairs``:
-    :func:`pair_summary` when already computed."""
+    :func:`pair_summary` when already computed. A trailing ``?`` in the crossings
+    says that some pairs' crossings were not computed (large fleets)."""
     pairs = pair_summary(scenario, plan) if pairs is None else pairs
+    n = scenario.n_uavs
+    best = [(math.inf, "-")] * n
+    crossings: list[list[str]] = [[] for _ in range(n)]
+    unknown = [False] * n
+    for (a, b), pr in sorted(pairs.items()):
+        for i, other in ((a, b), (b, a)):
+            if not math.isnan(pr["min_sep"]) and pr["min_sep"] < best[i][0]:
+                best[i] = (pr["min_sep"], str(other))
+            if pr["gaps"] is None:
+                unknown[i] = True
+            elif pr["gaps"]:
+                crossings[i].append(f"{other}:" + ",".join(f"{g:.4f}" for g in pr["gaps"]))
     rows = []
-    for i in range(scenario.n_uavs):
+    for i in range(n):
         entry = plan.report["uavs"][i]
         length = "-" if math.isnan(entry["length"]) else f"{entry['length']:.9f}"
-        best, partner, crossings = math.inf, "-", []
-        for (a, b), pr in sorted(pairs.items()):
-            if i not in (a, b):
-                continue
-            other = b if a == i else a
-            if not math.isnan(pr["min_sep"]) and pr["min_sep"] < best:
-                best, partner = pr["min_sep"], str(other)
-            if pr["gaps"] is None:
-                crossings.append(f"{other}:?")
-            elif pr["gaps"]:
-                crossings.append(f"{other}:" + ",".join(f"{g:.4f}" for g in pr["gaps"]))
-        sep = "-" if math.isinf(best) else f"{best:.6f}"
+        sep = "-" if math.isinf(best[i][0]) else f"{best[i][0]:.6f}"
+        cross = ";".join(crossings[i] + (["?"] if unknown[i] else [])) or "-"
         rows.append((str(i), _params_token(entry["params"], tuple(family.param_names)),
-                     length, sep, partner, ";".join(crossings) or "-"))
+                     length, sep, best[i][1], cross))
     head = ("uav", "word/params", "length", "min_sep", "with", "crossings |s_a-s_b|")
     widths = [max(len(r[k]) for r in [head, *rows]) for k in range(len(head) - 1)]
     lines = []
