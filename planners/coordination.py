@@ -66,6 +66,8 @@ class PlanConfig:
     rtol: float = 1e-9
     growth: float = 1.12
     max_growths: int = 6
+    formation_growth: float = 1.03
+    patience: int = 3
     scan_points: int = 25
     waypoint_fractions: tuple[float, ...] = (0.3, 0.55, 0.8)
     threat_margins: tuple[float, ...] = (0.0, 1.0, 2.5, 4.0, 6.0)
@@ -77,6 +79,11 @@ class PlanConfig:
             raise ValueError(f"rtol must lie in (0, 1e-3], got {self.rtol!r}")
         if not (isinstance(self.growth, float | int) and 1.0 < self.growth <= 2.0):
             raise ValueError(f"growth must lie in (1, 2], got {self.growth!r}")
+        if not (isinstance(self.formation_growth, float | int)
+                and 1.0 < self.formation_growth <= 2.0):
+            raise ValueError(f"formation_growth must lie in (1, 2], got {self.formation_growth!r}")
+        if not isinstance(self.patience, int) or self.patience < 1:
+            raise ValueError(f"patience must be an integer >= 1, got {self.patience!r}")
         if not isinstance(self.max_growths, int) or self.max_growths < 0:
             raise ValueError(f"max_growths must be an integer >= 0, got {self.max_growths!r}")
         if not isinstance(self.scan_points, int) or self.scan_points < 3:
@@ -166,6 +173,7 @@ class _UAVState:
     tried: set = field(default_factory=set)
     min_cache: dict = field(default_factory=dict)
     replans: int = 0
+    for_threat: bool = False
 
 
 # --------------------------------------------------------------------------- the planner
@@ -189,6 +197,8 @@ class _Coordinator:
                                     speed=float(uav.speed), radius=float(uav.safety_radius),
                                     dim=scenario.dim))
         self.equal_speeds = len({u.speed for u in self.u}) <= 1
+        # the team's common detour (_grow): a fitted waypoint left of every chord
+        self.formation = _Option("fit", offset=1.0)
 
     # -- realizing one option at one length --------------------------------------------
 
@@ -526,7 +536,7 @@ class _Coordinator:
         return n
 
     def try_replan(self, i: int, cands: list[_Option], T: float, partner: int | None,
-                   reason: str, it: int) -> float | None:
+                   reason: str, it: int, threat: bool = False) -> float | None:
         """Min-conflicts replanning of UAV ``i``: the first untried candidate at
         length ``speed * T`` with no conflict at all; else the candidate with the
         fewest, when that is fewer than the current path has; else the conflict-free
@@ -552,7 +562,7 @@ class _Coordinator:
                 continue
             n = self._conflicts(i, p, partner)
             if n == 0:
-                self._adopt(i, opt, p, reason, it)
+                self._adopt(i, opt, p, reason, it, threat)
                 return T
             if best is None or n < best[0]:
                 best = (n, opt, p)
@@ -560,7 +570,8 @@ class _Coordinator:
             now = (self._conflicts(i, u.path, partner)
                    if u.path is not None and self._within(u.path.length, L) else math.inf)
             if best[0] < now:
-                self._adopt(i, best[1], best[2], reason + f"; {best[0]} conflicts left", it)
+                self._adopt(i, best[1], best[2], reason + f"; {best[0]} conflicts left", it,
+                            threat)
                 return T
         for m, opt in sorted(longer, key=lambda x: x[0]):
             try:
@@ -568,14 +579,16 @@ class _Coordinator:
             except (NoPathError, ValueError):
                 continue
             if self._conflicts(i, p, partner) == 0:
-                self._adopt(i, opt, p, reason + "; it becomes the reference", it)
+                self._adopt(i, opt, p, reason + "; it becomes the reference", it, threat)
                 return m / u.speed
         return None
 
-    def _adopt(self, i: int, opt: _Option, p: Path, reason: str, it: int) -> None:
+    def _adopt(self, i: int, opt: _Option, p: Path, reason: str, it: int,
+               threat: bool = False) -> None:
         u = self.u[i]
         u.option, u.path = opt, p
         u.replans += 1
+        u.for_threat = threat
         self.steps.append({"iteration": it, "uav": i, "action": opt.kind,
                            "option": opt.describe(), "reason": reason})
 
@@ -596,6 +609,16 @@ class _Coordinator:
                 continue
             except (NoPathError, ValueError):
                 u.path = None
+            if u.option != self.formation:
+                # the team's common detour first: translates of one another keep
+                # the fleet's spacing (see _grow); the safety test judges it next
+                try:
+                    p = self.realize(u, self.formation, L)
+                    self._adopt(i, self.formation, p, "no parameter of the current shape "
+                                "reaches the length; the team's common detour", it)
+                    continue
+                except (NoPathError, ValueError):
+                    pass
             cands = [_AUTO] + self._word_options() + self._spread_waypoints(u, L, 1.0)
             u.tried.discard(u.option)
             newT = self.try_replan(i, cands, T, None,
@@ -606,10 +629,21 @@ class _Coordinator:
                 return newT, []
         return T, failed
 
-    def _grow(self, T: float, it: int, reason: str) -> float:
-        """Step (vii) of algorithm 4.4: a longer common length, so larger radii."""
+    def _grow(self, T: float, it: int, reason: str, growths: int) -> float:
+        """Step (vii) of algorithm 4.4: a longer common length for the whole team.
+
+        Every UAV not detouring around a threat takes the team's common detour: a
+        fitted waypoint on the same side of its chord. For a fleet whose chords are
+        near translates (a lattice flying one way), those paths are near translates
+        too and keep the fleet's spacing, where a radius grown by each UAV alone
+        swings its arcs into its neighbours. The first growth is the small
+        ``formation_growth`` (a detour needs some length beyond the reference to
+        exist at all), later ones ``growth``."""
         self._reset_tried()
-        T *= self.cfg.growth
+        T *= self.cfg.formation_growth if growths == 0 else self.cfg.growth
+        for u in self.u:
+            if not u.for_threat and u.option != self.formation:
+                u.option, u.path = self.formation, None
         self.steps.append({"iteration": it, "uav": None, "action": "grow",
                            "reason": reason, "arrival_time": T})
         return T
@@ -685,7 +719,7 @@ class _Coordinator:
             bad = [i for i, t in enumerate(times) if not math.isfinite(t)]
             return self._result(math.nan, False, f"no flyable path for UAVs {bad}", 0, None)
         T = max(times)  # eq. 4.3.2, in time
-        growths, rep, it = 0, None, 0
+        growths, rep, it, since = 0, None, 0, 0
         while it < cfg.max_iterations:
             it += 1
             newT, failed = self.realize_all(T, it)
@@ -696,8 +730,9 @@ class _Coordinator:
                 reason = f"no path of the common length for UAVs {failed}"
                 if growths >= cfg.max_growths:
                     return self._result(T, False, reason, it, None)
+                T = self._grow(T, it, reason, growths)
                 growths += 1
-                T = self._grow(T, it, reason)
+                since = 0
                 continue
             rep = self._check()
             conflicts = rep.conflicts()
@@ -723,7 +758,7 @@ class _Coordinator:
                 for i, partner in order:
                     msg = why + (str(partner) if partner is not None else "")
                     newT = self.try_replan(i, self._candidates(c, i, partner, T), T,
-                                           partner, msg, it)
+                                           partner, msg, it, threat=partner is None)
                     if newT is not None:
                         progressed = True
                         changed.add(i)
@@ -731,12 +766,14 @@ class _Coordinator:
                 if newT is not None and newT > T:
                     T = newT  # everyone is re-lengthened to the new reference
                     break
-            if not progressed:
+            since += 1
+            if not progressed or since > cfg.patience:
                 reason = f"{len(conflicts)} conflicts remain: {self._describe(conflicts)}"
                 if growths >= cfg.max_growths:
                     return self._result(T, False, reason, it, rep)
+                T = self._grow(T, it, reason, growths)
                 growths += 1
-                T = self._grow(T, it, reason)
+                since = 0
         if all(u.path is not None and self._within(u.path.length, u.speed * T) for u in self.u):
             rep = self._check()
             if not rep.conflicts():
