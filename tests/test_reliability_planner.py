@@ -1,0 +1,384 @@
+"""The coordinator under fire: impossible, degenerate and large scenarios.
+
+Every call of ``plan`` must come back (under a hang detector) with either a Plan
+that an independent check accepts (paths from start to target, flyable, of equal
+arrival time, separated and clear of the known threats on a dense common time
+grid, with the threats' distances computed here, not by the scenario module) or
+``ok=False`` and a reason. Bad input raises ``ValueError`` naming the field.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import math
+import signal
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+from unison.planners import UAV, Box, Circle, Cylinder, Rect, Scenario, plan
+from unison.planners import scenarios as gen
+from unison.planners.coordination import PlanConfig
+
+PI = math.pi
+HANG_S = 600  # a detector of unbounded loops, not a speed goal
+
+
+@contextlib.contextmanager
+def no_hang(seconds: int = HANG_S):
+    def boom(signum, frame):
+        raise TimeoutError(f"plan did not return within {seconds} s")
+
+    old = signal.signal(signal.SIGALRM, boom)
+    signal.alarm(seconds)
+    try:
+        yield
+    finally:
+        signal.alarm(0)
+        signal.signal(signal.SIGALRM, old)
+
+
+# ------------------------------------------------------ independent plan check
+
+def threat_distance(t, pts: np.ndarray) -> np.ndarray:
+    """Signed distance to a threat, written here from the geometry of each shape."""
+    if isinstance(t, Circle):
+        return np.hypot(pts[:, 0] - t.center[0], pts[:, 1] - t.center[1]) - t.radius
+    if isinstance(t, Cylinder):
+        radial = np.hypot(pts[:, 0] - t.center[0], pts[:, 1] - t.center[1]) - t.radius
+        vertical = np.maximum(t.z_lo - pts[:, 2], pts[:, 2] - t.z_hi)
+        out = np.hypot(np.maximum(radial, 0.0), np.maximum(vertical, 0.0))
+        return np.where((radial < 0) & (vertical < 0), np.maximum(radial, vertical), out)
+    lo, hi = np.asarray(t.lo), np.asarray(t.hi)  # Rect and Box
+    q = np.maximum(lo - pts, pts - hi)
+    outside = np.linalg.norm(np.maximum(q, 0.0), axis=1)
+    return np.where(np.all(q < 0.0, axis=1), q.max(axis=1), outside)
+
+
+def check_plan(sc: Scenario, p, n_time: int = 4001) -> None:
+    """Accept ``p`` only if it is valid by the checks above, or honestly failed."""
+    assert isinstance(p.reason, str)
+    if not p.ok:
+        assert p.reason.strip(), "a failed plan must say why"
+        for q in p.paths:
+            if q is not None:
+                assert math.isfinite(q.length)
+                assert np.all(np.isfinite(q.pose(q.grid(201))))
+        return
+    assert p.reason == ""
+    dim = sc.dim
+    assert len(p.paths) == sc.n_uavs
+    assert math.isfinite(p.arrival_time) and p.arrival_time >= 0.0, p.arrival_time
+    T = p.arrival_time
+    for i, (u, q) in enumerate(zip(sc.uavs, p.paths)):
+        assert q is not None, i
+        a, b = np.array(list(u.start)), np.array(list(u.target))
+        sc_len = max(1.0, q.length, float(np.abs(a[:dim]).max()), float(np.abs(b[:dim]).max()))
+        np.testing.assert_allclose(q.start[:dim], a[:dim], atol=1e-7 * sc_len)
+        np.testing.assert_allclose(q.end[:dim], b[:dim], atol=1e-7 * sc_len)
+        assert q.is_flyable(u.limits, tol=1e-6), (i, q.max_curvature, u.kappa_max)
+        # equal arrival time: every UAV flies its own length at its own speed
+        assert abs(q.length / u.speed - T) <= 1e-6 * max(T, 1.0), (i, q.length, u.speed, T)
+    # separation at equal time (common departure) and threat clearance, sampled
+    t = np.linspace(0.0, T, n_time)
+    pos = np.stack([q.positions(np.minimum(u.speed * t, q.length))
+                    for u, q in zip(sc.uavs, p.paths)])
+    radii = np.array([u.safety_radius for u in sc.uavs])
+    n = sc.n_uavs
+    need = radii[:, None] + radii[None, :]
+    np.fill_diagonal(need, 0.0)
+    if 1 < n <= 60:
+        for i in range(n):
+            d = np.linalg.norm(pos[i + 1:] - pos[i][None], axis=2).min(axis=1)
+            assert np.all(d >= need[i, i + 1:] * (1 - 1e-6)), (i, d.min())
+    elif n > 60:  # all pairs at fewer instants
+        for k in np.linspace(0, n_time - 1, 101).astype(int):
+            d = np.linalg.norm(pos[:, None, k] - pos[None, :, k], axis=2)
+            assert np.all(d >= need * (1 - 1e-6)), k
+    for thr in sc.known_threats:
+        for i in range(n):
+            c = threat_distance(thr, pos[i]).min()
+            assert c >= radii[i] * (1 - 1e-6), (i, thr, c)
+
+
+def run(sc, family, **kw):
+    with no_hang():
+        p = plan(sc, family, **kw)
+    check_plan(sc, p)
+    return p
+
+
+def u2(start, target, **kw):
+    return UAV(start, target, **kw)
+
+
+def u3(start, target, **kw):
+    return UAV(start, target, **kw)
+
+
+# ---------------------------------------------------------------- degenerate cases
+
+FAM2 = ("dubins", "clothoid", "ph")
+FAM3 = ("dubins3d", "airplane", "ph3d")
+
+
+@pytest.mark.parametrize("family", FAM2 + FAM3)
+def test_single_uav_gets_its_shortest_flyable_path(family):
+    if family in FAM2:
+        sc = Scenario((u2((0.0, 0.0, 0.3), (25.0, 8.0, -1.0)),))
+    else:
+        sc = Scenario((u3((0.0, 0.0, 0.0, 0.3, 0.0), (25.0, 8.0, 4.0, -1.0, 0.0)),))
+    p = run(sc, family)
+    assert p.ok, p.reason
+    chord = math.dist(list(sc.uavs[0].start)[: sc.dim], list(sc.uavs[0].target)[: sc.dim])
+    assert p.length >= chord
+
+
+@pytest.mark.parametrize("family", FAM2)
+def test_overlapping_starts_are_reported(family):
+    sc = Scenario((u2((0.0, 0.0, 0.0), (30.0, 0.0, 0.0)),
+                   u2((0.0, 0.5, 0.0), (30.0, 10.0, 0.0))))
+    p = run(sc, family)
+    assert not p.ok and "starts" in p.reason and "0 and 1" in p.reason
+
+
+@pytest.mark.parametrize("family", FAM2)
+def test_overlapping_targets_are_reported(family):
+    sc = Scenario((u2((0.0, 0.0, 0.0), (30.0, 0.0, 0.0)),
+                   u2((0.0, 10.0, 0.0), (30.0, 1.0, 0.0))))
+    p = run(sc, family)
+    assert not p.ok and "targets" in p.reason
+
+
+def test_identical_uavs_are_reported():
+    u = u2((0.0, 0.0, 0.0), (30.0, 0.0, 0.0))
+    p = run(Scenario((u, u)), "dubins")
+    assert not p.ok and "starts" in p.reason
+
+
+@pytest.mark.parametrize("family", FAM2)
+@pytest.mark.parametrize("where", ["target", "start"])
+def test_endpoint_inside_a_threat_is_reported(family, where):
+    sc = Scenario((u2((0.0, 0.0, 0.0), (30.0, 0.0, 0.0)),
+                   u2((0.0, 10.0, 0.0), (30.0, 10.0, 0.0))),
+                  (Circle((30.0, 0.0) if where == "target" else (0.0, 0.0), 3.0),))
+    p = run(sc, family)
+    assert not p.ok and where in p.reason and "threat 0" in p.reason
+
+
+def test_endpoint_inside_a_3d_threat_is_reported():
+    sc = Scenario((u3((0.0, 0.0, 0.0, 0.0, 0.0), (30.0, 0.0, 0.0, 0.0, 0.0)),),
+                  (Box((25.0, -5.0, -5.0), (35.0, 5.0, 5.0)),))
+    p = run(sc, "dubins3d")
+    assert not p.ok and "target" in p.reason
+
+
+def test_a_wall_across_every_route_fails_honestly():
+    sc = Scenario((u2((0.0, 0.0, 0.0), (40.0, 0.0, 0.0)),
+                   u2((0.0, 10.0, 0.0), (40.0, 10.0, 0.0))),
+                  (Rect((15.0, -1e3), (25.0, 1e3)),))
+    p = run(sc, "dubins")
+    assert not p.ok and "threat" in p.reason
+
+
+@pytest.mark.parametrize("family", FAM2)
+def test_reference_length_far_beyond_a_short_uav(family):
+    """One UAV 1000 away, the other 3 away: the short one must lengthen ~300 times
+    (radius at its bound is not enough: a waypoint is needed) or fail honestly."""
+    sc = Scenario((u2((0.0, 0.0, 0.0), (1000.0, 0.0, 0.0)),
+                   u2((0.0, 10.0, 0.0), (3.0, 10.0, 0.0))))
+    p = run(sc, family)
+    if p.ok:
+        assert p.length >= 1000.0 - 1e-6
+
+
+def test_unequal_speeds_give_equal_times():
+    sc = Scenario((u2((0.0, 0.0, 0.0), (50.0, 0.0, 0.0), speed=1.0),
+                   u2((0.0, 10.0, 0.0), (50.0, 10.0, 0.0), speed=2.0)))
+    p = run(sc, "dubins")
+    assert p.ok, p.reason
+    np.testing.assert_allclose(p.arrival_times, p.arrival_time, rtol=1e-9)
+
+
+def test_goal_at_the_start_position_dubins():
+    """A loop back to the start position: the CSC family has it (a full turn)."""
+    sc = Scenario((u2((0.0, 0.0, 0.0), (0.0, 0.0, 0.0)),
+                   u2((0.0, 10.0, 0.0), (20.0, 10.0, 0.0))))
+    run(sc, "dubins")
+
+
+@pytest.mark.parametrize("family", ["ph", "ph3d"])
+def test_goal_at_the_start_position_ph(family):
+    """PH paths need a chord; the coordinator's fallback is a waypoint. Either way
+    it must return, and what it returns must be valid or say why not."""
+    if family == "ph":
+        sc = Scenario((u2((0.0, 0.0, 0.0), (0.0, 0.0, 1.0)),
+                       u2((0.0, 10.0, 0.0), (20.0, 10.0, 0.0))))
+    else:
+        sc = Scenario((u3((0.0, 0.0, 0.0, 0.0, 0.0), (0.0, 0.0, 0.0, 1.0, 0.0)),
+                       u3((0.0, 10.0, 0.0, 0.0, 0.0), (20.0, 10.0, 0.0, 0.0, 0.0))))
+    run(sc, family)
+
+
+@pytest.mark.xfail(strict=True, reason="known: a failed plan reports NaN arrival_time and "
+                   "lengths when one UAV has no path (coordination._result)")
+def test_failed_plan_figures_are_finite():
+    sc = Scenario((u2((0.0, 0.0, 0.0), (0.0, 0.0, 1.0)),
+                   u2((0.0, 10.0, 0.0), (20.0, 10.0, 0.0))))
+    p = run(sc, "ph")
+    assert p.ok or (math.isfinite(p.arrival_time)
+                    and all(math.isfinite(x) for x in p.lengths))
+
+
+def test_tiny_and_huge_scales():
+    for s in (1e-3, 1e3):
+        sc = Scenario((u2((0.0, 0.0, 0.0), (40.0 * s, 0.0, 0.0), kappa_max=1.0 / s,
+                          safety_radius=1.5 * s, sensor_radius=20.0 * s),
+                       u2((0.0, 10.0 * s, 0.0), (40.0 * s, 12.0 * s, 0.5), kappa_max=1.0 / s,
+                          safety_radius=1.5 * s, sensor_radius=20.0 * s)))
+        p = run(sc, "dubins")
+        assert p.ok, (s, p.reason)
+
+
+def test_iteration_limit_is_honoured():
+    sc = gen.generate(6, seed=4, n_threats=3, kappa_max=1.0, safety_radius=1.5)
+    p = run(sc, "dubins", max_iterations=1)
+    assert p.report["iterations"] <= 1 + PlanConfig().max_growths + 1
+    if not p.ok:
+        assert p.reason
+
+
+# ------------------------------------------------------------------ bad input
+
+@pytest.mark.parametrize("field, value", [
+    ("safety_radius", 0.0), ("safety_radius", -1.0), ("safety_radius", math.nan),
+    ("kappa_max", 0.0), ("kappa_max", -2.0), ("kappa_max", math.inf),
+    ("speed", 0.0), ("speed", -1.0), ("sensor_radius", 1.0), ("sensor_radius", -5.0),
+    ("max_climb", PI / 2), ("tau_max", 0.0), ("sigma_max", -1.0)])
+def test_uav_rejects_bad_figures(field, value):
+    with pytest.raises(ValueError, match=field):
+        UAV((0.0, 0.0, 0.0), (10.0, 0.0, 0.0), **{field: value})
+
+
+@pytest.mark.parametrize("start, target, what", [
+    ((0.0, 0.0), (1.0, 0.0, 0.0), "start"), ((0.0, 0.0, math.nan), (1.0, 0.0, 0.0), "start"),
+    ((0.0, 0.0, 0.0), (1.0, 0.0, 0.0, 0.0, 0.0), "target"),
+    ((0.0, 0.0, 0.0, 0.0, 2.0), (1.0, 0.0, 0.0, 0.0, 0.0), "start"),
+    ("start", (1.0, 0.0, 0.0), "start")])
+def test_uav_rejects_bad_poses(start, target, what):
+    with pytest.raises(ValueError, match=what):
+        UAV(start, target)
+
+
+def test_scenario_rejects_bad_structure():
+    good = u2((0.0, 0.0, 0.0), (10.0, 0.0, 0.0))
+    with pytest.raises(ValueError, match="uavs"):
+        Scenario(())
+    with pytest.raises(ValueError, match=r"uavs\[1\]"):
+        Scenario((good, "uav"))
+    with pytest.raises(ValueError, match="dim"):
+        Scenario((good, u3((0.0, 0.0, 0.0, 0.0, 0.0), (1.0, 0.0, 0.0, 0.0, 0.0))))
+    with pytest.raises(ValueError, match=r"threats\[0\]"):
+        Scenario((good,), (Box((0.0, 0.0, 0.0), (1.0, 1.0, 1.0)),))
+    with pytest.raises(ValueError, match="radius"):
+        Circle((0.0, 0.0), 0.0)
+    with pytest.raises(ValueError, match="hi|lo"):
+        Rect((1.0, 1.0), (0.0, 2.0))
+
+
+def test_plan_rejects_bad_arguments():
+    sc = Scenario((u2((0.0, 0.0, 0.0), (10.0, 0.0, 0.0)),))
+    with pytest.raises(ValueError, match="family"):
+        plan(sc, "bezier")
+    with pytest.raises(ValueError, match="3D|2D"):
+        plan(sc, "dubins3d")
+    with pytest.raises(ValueError, match="scenario"):
+        plan("scenario", "dubins")
+    with pytest.raises(ValueError, match="config"):
+        plan(sc, "dubins", config={"max_iterations": 3})
+    for bad in (0, -1, 2.5):
+        with pytest.raises(ValueError, match="max_iterations"):
+            plan(sc, "dubins", max_iterations=bad)
+    for bad in (0.0, -1e-9, 0.5):
+        with pytest.raises(ValueError, match="rtol"):
+            plan(sc, "dubins", rtol=bad)
+
+
+# ------------------------------------------------------------------ random scenarios
+
+@st.composite
+def adversarial(draw, dim: int = 2):
+    """Starts and targets in a small box (so they may overlap, coincide, sit inside
+    threats), random headings, a few threats of random size anywhere."""
+    n = draw(st.integers(1, 4))
+    box = draw(st.sampled_from([5.0, 20.0, 60.0]))
+    c = st.floats(-box, box)
+    h = st.floats(-PI, PI)
+    uavs = []
+    for _ in range(n):
+        if dim == 2:
+            uavs.append(u2((draw(c), draw(c), draw(h)), (draw(c), draw(c), draw(h))))
+        else:
+            z = st.floats(-box / 4, box / 4)
+            uavs.append(u3((draw(c), draw(c), draw(z), draw(h), 0.0),
+                           (draw(c), draw(c), draw(z), draw(h), 0.0)))
+    threats = []
+    for _ in range(draw(st.integers(0, 2))):
+        r = draw(st.floats(0.5, box / 3))
+        if dim == 2:
+            threats.append(Circle((draw(c), draw(c)), r))
+        else:
+            threats.append(Cylinder((draw(c), draw(c)), r, -box, box))
+    return Scenario(tuple(uavs), tuple(threats))
+
+
+_FAST = settings(max_examples=8, deadline=None, derandomize=True,
+                 suppress_health_check=[HealthCheck.too_slow])
+
+
+@_FAST
+@given(sc=adversarial(2))
+def test_random_adversarial_scenarios_dubins(sc):
+    run(sc, "dubins", max_iterations=8)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("family", FAM2)
+@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(sc=adversarial(2))
+def test_random_adversarial_scenarios_2d_long(family, sc):
+    run(sc, family, max_iterations=8)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("family", FAM3)
+@settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(sc=adversarial(3))
+def test_random_adversarial_scenarios_3d_long(family, sc):
+    run(sc, family, max_iterations=6)
+
+
+@pytest.mark.parametrize("family", FAM2)
+@pytest.mark.parametrize("seed", [0, 1])
+def test_generated_scenarios(family, seed):
+    sc = gen.generate(3, seed=seed, n_threats=2)
+    run(sc, family)
+
+
+# ------------------------------------------------------------------ large N
+
+@pytest.mark.slow
+def test_five_hundred_uavs_in_lanes():
+    lanes = Scenario(tuple(u2((0.0, 10.0 * i, 0.0), (100.0 + (i % 7), 10.0 * i, 0.0))
+                           for i in range(500)))
+    p = run(lanes, "dubins")
+    assert p.ok, p.reason
+    assert len(p.paths) == 500
+
+
+@pytest.mark.slow
+def test_five_hundred_generated_uavs_bounded():
+    sc = gen.generate(500, seed=3)
+    p = run(sc, "dubins", max_iterations=1)
+    assert p.ok or p.reason
