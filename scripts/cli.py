@@ -16,6 +16,8 @@ import sys
 COMMANDS = {
     "demo": ("demo", "plan, fly and draw the built-in default scenario"),
     "plan": ("plan", "coordinate a scenario: print the table, draw the figures"),
+    "train": ("train", "train a shared policy for every UAV with stable-baselines3"),
+    "evaluate": ("evaluate", "policies against the planner and random on the same seeds"),
     "figures": ("figures", "regenerate the figure gallery"),
     "bench": ("bench", "run the benchmarks (curves, plan, env)"),
 }
