@@ -475,7 +475,9 @@ def save_separation(out_dir, filename: str, scenario, plan) -> Path | None:
     _legend(axes.flat[0], fontsize=7)
     for ax in list(axes.flat)[len(pairs):]:
         fig.delaxes(ax)
-    fig.suptitle("separation at equal time versus arc length", fontsize=10)
+    n_all = scenario.n_uavs * (scenario.n_uavs - 1) // 2
+    some = "" if len(pairs) == n_all else f" ({len(pairs)} closest of {n_all} pairs)"
+    fig.suptitle("separation at equal time versus arc length" + some, fontsize=10)
     fig.tight_layout()
     return _save(fig, out_dir, filename)
 

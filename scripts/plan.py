@@ -29,13 +29,16 @@ _CROSSINGS_MAX_UAVS = 30
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
+    from unison.planners.scenarios import NAMES
+
     p.add_argument("--scenario", required=True,
-                   help="a named scenario (see --list) or a .toml/.json scenario file")
+                   help=f"a named scenario ({', '.join(NAMES)}) or a .toml/.json file")
     p.add_argument("--family", default=None,
                    help="curve family (default: the scenario's own family hint)")
     p.add_argument("--out", default=None, help="write the figures to this folder")
     p.add_argument("--max-iterations", type=int, default=None,
                    help="bound of the coordinator's test-replan loop")
+    p.epilog = "exit status: 0 when the plan is ok, 1 when it is not, 2 on bad input"
 
 
 def _one_line(e: BaseException) -> str:

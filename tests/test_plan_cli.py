@@ -89,7 +89,7 @@ def sampled_separation(pa, pb, n: int = 20001):
     return float(d.min()), L / (n - 1)
 
 
-def polyline_crossing_gaps(pa, pb, n: int = 1201) -> list[float]:
+def polyline_crossing_gaps(pa, pb, n: int = 801) -> list[float]:
     """|s_a - s_b| at the intersections of the two paths sampled as polylines
     (segment-segment intersection, independent of the safety module)."""
     sa, sb = pa.grid(n), pb.grid(n)
@@ -108,6 +108,15 @@ def polyline_crossing_gaps(pa, pb, n: int = 1201) -> list[float]:
     i, j = np.nonzero(hit)
     s_a = sa[i] + t[i, j] * (sa[i + 1] - sa[i])
     s_b = sb[j] + w[i, j] * (sb[j + 1] - sb[j])
+    # Newton on r_a(s_a) = r_b(s_b) removes the chords' sag (tangents by differences)
+    h = 1e-6
+    for _ in range(6):
+        f = pa.positions(s_a) - pb.positions(s_b)
+        ta = (pa.positions(s_a + h) - pa.positions(s_a - h)) / (2 * h)
+        tb = (pb.positions(s_b + h) - pb.positions(s_b - h)) / (2 * h)
+        det = -ta[:, 0] * tb[:, 1] + ta[:, 1] * tb[:, 0]
+        s_a = s_a - (-tb[:, 1] * f[:, 0] + tb[:, 0] * f[:, 1]) / det
+        s_b = s_b - (-ta[:, 1] * f[:, 0] + ta[:, 0] * f[:, 1]) / det
     return sorted(np.abs(s_a - s_b).tolist())
 
 
@@ -219,3 +228,51 @@ def test_bad_input_exits_2_with_one_line(tmp_path, case, needle):
     lines = r.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("unison plan: error:"), r.stderr
     assert needle in lines[0]
+
+
+def test_table_of_a_generated_fleet_matches_independent_samplings():
+    from unison.planners import get_family, plan
+    from unison.planners.scenarios import generate
+    from unison.scripts.plan import format_table
+
+    sc = generate(8, seed=2, pairing="random")
+    pl = plan(sc, "dubins")
+    assert pl.ok
+    rows = table_rows(format_table(sc, pl, get_family("dubins")))
+    check_rows_against_plan(rows, pl)
+    listed = set()
+    for i, cells in rows.items():
+        if cells[5] == "-":
+            continue
+        for item in cells[5].split(";"):
+            tag, values = item.split(":")
+            j = int(tag)
+            listed.add(tuple(sorted((i, j))))
+            printed = sorted(float(v) for v in values.split(","))
+            assert np.allclose(printed, polyline_crossing_gaps(pl.paths[i], pl.paths[j]),
+                               atol=2e-4), (i, j)
+    assert listed  # random pairing: some paths cross
+    for i in range(8):
+        for j in range(i + 1, 8):
+            if (i, j) not in listed:
+                assert polyline_crossing_gaps(pl.paths[i], pl.paths[j]) == []
+
+
+def test_unequal_speeds_separation_is_at_equal_time():
+    from unison.planners import get_family, plan
+    from unison.planners.scenario import UAV, Scenario
+    from unison.scripts.plan import format_table
+
+    kw = {"kappa_max": 0.5, "safety_radius": 1.0, "sensor_radius": 5.0}
+    sc = Scenario((UAV((0.0, 0.0, 0.0), (40.0, 20.0, 0.0), speed=1.0, **kw),
+                   UAV((12.0, 20.0, 0.0), (52.0, 0.0, 0.0), speed=1.5, **kw)))
+    pl = plan(sc, "dubins")
+    assert pl.ok
+    rows = table_rows(format_table(sc, pl, get_family("dubins")))
+    a, b = pl.paths
+    assert a.length / 1.0 == pytest.approx(b.length / 1.5, rel=1e-9)  # equal times
+    t = np.linspace(0.0, a.length, 40001)
+    d = np.linalg.norm(a.positions(t) - b.positions(1.5 * t), axis=1)
+    lipschitz_slack = 2.5 * (t[1] - t[0]) / 2.0
+    for i in (0, 1):
+        assert d.min() - lipschitz_slack - 1e-6 <= float(rows[i][3]) <= d.min() + 1e-6
