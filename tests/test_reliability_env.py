@@ -1,0 +1,331 @@
+"""The environment under fire: random and extreme actions over many episodes.
+
+Each episode is played with a mix of random, extreme (all -1 / +1, huge, NaN,
+inf) and keep actions while the test records every UAV's position after every
+step. Then it checks: no exception, every observation, reward, state and info
+number finite, observations inside their space, no agent back after it left, no
+UAV faster than its speed, arrivals on the target at a time inside the step that
+reported them, and the episode summary recomputed from the recorded trajectory
+(arrivals, separations and collisions, threat intrusions with distances computed
+here, flown lengths, returns as the sum of the rewards handed out).
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+
+import numpy as np
+import pytest
+from unison.envs import parallel_env
+from unison.planners import Box, Circle, Cylinder, Rect
+
+FAMILIES = {"dubins": 2, "clothoid": 2, "ph": 2, "dubins3d": 3, "airplane": 3, "ph3d": 3}
+THREATS = ("none", "known", "popup", "mixed")
+
+
+def threat_distance(t, pts: np.ndarray) -> np.ndarray:
+    """Signed distance to a threat, from the geometry of each shape."""
+    if isinstance(t, Circle):
+        return np.hypot(pts[:, 0] - t.center[0], pts[:, 1] - t.center[1]) - t.radius
+    if isinstance(t, Cylinder):
+        radial = np.hypot(pts[:, 0] - t.center[0], pts[:, 1] - t.center[1]) - t.radius
+        vertical = np.maximum(t.z_lo - pts[:, 2], pts[:, 2] - t.z_hi)
+        out = np.hypot(np.maximum(radial, 0.0), np.maximum(vertical, 0.0))
+        return np.where((radial < 0) & (vertical < 0), np.maximum(radial, vertical), out)
+    assert isinstance(t, Rect | Box)
+    lo, hi = np.asarray(t.lo), np.asarray(t.hi)
+    q = np.maximum(lo - pts, pts - hi)
+    outside = np.linalg.norm(np.maximum(q, 0.0), axis=1)
+    return np.where(np.all(q < 0.0, axis=1), q.max(axis=1), outside)
+
+
+def all_finite(x, where="") -> None:
+    """Every number in a nested info structure is finite (None allowed)."""
+    if x is None or isinstance(x, str | bool):
+        return
+    if isinstance(x, dict):
+        for k, v in x.items():
+            all_finite(v, f"{where}.{k}")
+    elif isinstance(x, list | tuple):
+        for k, v in enumerate(x):
+            all_finite(v, f"{where}[{k}]")
+    elif isinstance(x, int | float | np.integer | np.floating):
+        assert math.isfinite(float(x)), f"non-finite {where}: {x!r}"
+    elif isinstance(x, np.ndarray):
+        assert np.all(np.isfinite(x)), f"non-finite {where}"
+
+
+def extreme_action(rng: np.random.Generator, space, discrete: bool):
+    """A random action, or one of the extremes a policy can emit."""
+    if discrete:
+        return int(rng.choice([0, 0, space.n - 1, rng.integers(space.n)]))
+    n = space.shape[0]
+    kind = rng.integers(10)
+    if kind == 0:
+        return np.ones(n, dtype=np.float32)
+    if kind == 1:
+        return -np.ones(n, dtype=np.float32)
+    if kind == 2:
+        a = rng.uniform(-1e30, 1e30, n)
+        a[0] = 1.0
+        return a
+    if kind == 3:
+        a = np.ones(n)
+        a[rng.integers(n)] = rng.choice([np.nan, np.inf, -np.inf])
+        return a
+    if kind == 4:
+        a = np.zeros(n)
+        a[0] = 1.0
+        return a  # replan with mid-range parameters, no waypoint
+    if kind in (5, 6):
+        a = space.sample()
+        a[0] = -1.0  # keep
+        return a
+    return space.sample()
+
+
+def play(env, seed: int, rng: np.random.Generator, extreme: bool = True) -> dict:
+    """One episode with the checks of the module docstring; returns its record."""
+    obs, infos = env.reset(seed=seed)
+    n = len(env.possible_agents)
+    sc = env.scenario
+    dim = sc.dim
+    idx = env.agent_name_mapping
+    discrete = env.config.action_mode == "discrete"
+    for a, o in obs.items():
+        assert env.observation_space(a).contains(o), (a, o)
+    all_finite(infos, "reset infos")
+    assert np.all(np.isfinite(env.state()))
+    traj = [np.array([env.world.current_pose(i) for i in range(n)])]
+    live_before: list[set] = []
+    gone: set = set(env.possible_agents) - set(env.agents)
+    returns = dict.fromkeys(env.possible_agents, 0.0)
+    term_step: dict[str, int] = {}
+    arrival: dict[str, float] = {}
+    summary = None
+    for k in range(1, env.max_steps + 2):
+        if not env.agents:
+            break
+        live = set(env.agents)
+        live_before.append(live)
+        acts = {a: (extreme_action(rng, env.action_space(a), discrete) if extreme
+                    else env.action_space(a).sample()) for a in env.agents}
+        obs, rew, terms, truncs, infos = env.step(acts)
+        # the dicts hold exactly the agents that were live
+        for d in (obs, rew, terms, truncs, infos):
+            assert set(d) == live, (k, set(d), live)
+            assert not (set(d) & gone)
+        for a in live:
+            assert env.observation_space(a).contains(obs[a]), (k, a)
+            assert math.isfinite(rew[a]), (k, a, rew[a])
+            returns[a] += float(rew[a])
+            if terms[a] or truncs[a]:
+                term_step[a] = k
+                if "arrival_time" in infos[a]:
+                    arrival[a] = infos[a]["arrival_time"]
+        all_finite(infos, f"step {k} infos")
+        assert np.all(np.isfinite(env.state()))
+        now = set(env.agents)
+        assert now <= live and not (now & gone)
+        assert now == {a for a in live if not (terms[a] or truncs[a])}
+        gone |= live - now
+        traj.append(np.array([env.world.current_pose(i) for i in range(n)]))
+        for i in infos.values():
+            if "summary" in i:
+                summary = i["summary"]
+    assert not env.agents, "the episode did not end within max_steps"
+    assert summary is not None
+    # a step after the end is a no-op
+    assert env.step({}) == ({}, {}, {}, {}, {})
+    traj = np.array(traj)
+    check_summary(env, sc, dim, idx, traj, live_before, returns, term_step, arrival, summary)
+    return {"summary": summary, "traj": traj, "returns": returns}
+
+
+def check_summary(env, sc, dim, idx, traj, live_before, returns, term_step, arrival,
+                  summary) -> None:
+    cfg = env.config
+    dt = cfg.dt
+    K = len(live_before)
+    n = len(env.possible_agents)
+    speeds = np.array([u.speed for u in sc.uavs])
+    radii = np.array([u.safety_radius for u in sc.uavs])
+    pos = traj[:, :, :dim]
+    assert summary["steps"] == K
+    # constant speed: no step moves a UAV farther than v dt
+    step_len = np.linalg.norm(np.diff(pos, axis=0), axis=2)
+    assert np.all(step_len <= speeds * dt * (1 + 1e-9) + 1e-9), step_len.max()
+    # arrivals: on the target, at a time inside the step that reported them
+    times = summary["arrival_times"]
+    for a, i in idx.items():
+        if times[i] is None:
+            assert a not in arrival
+            continue
+        assert a in arrival and abs(arrival[a] - times[i]) <= 1e-9 * max(1.0, times[i])
+        k = term_step[a]
+        assert (k - 1) * dt - 1e-9 <= times[i] <= k * dt + 1e-9, (a, times[i], k)
+        tgt = np.array(list(sc.uavs[i].target))[:dim]
+        assert np.linalg.norm(pos[k, i] - tgt) <= 1e-6 * max(1.0, float(np.abs(tgt).max()))
+        # it stays there
+        assert np.allclose(pos[k:, i], pos[k, i], atol=1e-9)
+    assert summary["arrived"] == sum(t is not None for t in times)
+    # flown lengths: speed times flight time; the recorded polyline is a lower bound
+    t_end = K * dt
+    flown = [speeds[i] * (times[i] if times[i] is not None else t_end) for i in range(n)]
+    np.testing.assert_allclose(summary["path_lengths"], flown, rtol=1e-9, atol=1e-9)
+    poly = step_len.sum(axis=0)
+    assert np.all(poly <= np.array(flown) * (1 + 1e-9) + 1e-9)
+    # separations and collisions at the step points, a pair counting while one flies
+    rs = radii[:, None] + radii[None, :]
+    min_sep, collisions, intrusions = math.inf, 0, 0
+    for k in range(1, K + 1):
+        act = np.array([a in live_before[k - 1] for a in env.possible_agents])
+        d = np.linalg.norm(pos[k][:, None] - pos[k][None, :], axis=2)
+        iu = np.triu_indices(n, 1)
+        either = act[iu[0]] | act[iu[1]]
+        if either.any():
+            min_sep = min(min_sep, float(d[iu][either].min()))
+        collisions += int(np.sum((d[iu] < rs[iu]) & either))
+        for i in np.nonzero(act)[0]:
+            if any(threat_distance(t, pos[k, i][None])[0] < radii[i] for t in sc.threats):
+                intrusions += 1
+    if n > 1 and math.isfinite(min_sep):
+        assert summary["min_separation"] is not None
+        assert abs(summary["min_separation"] - min_sep) <= 1e-9 * max(1.0, min_sep)
+    assert summary["collisions"] == collisions
+    assert summary["intrusions"] == intrusions
+    # returns: the rewards handed out, and C_ref - C by the reward's definition
+    np.testing.assert_allclose(summary["returns"], [returns[a] for a in env.possible_agents],
+                               rtol=1e-9, atol=1e-9)
+    ref = np.array(summary["reference"]["cost"])
+    np.testing.assert_allclose(np.array(summary["returns"]), ref - np.array(summary["cost"]),
+                               rtol=1e-9, atol=1e-9)
+    est = np.array(summary["eta"])
+    assert abs(summary["spread"] - (est.max() - est.min())) <= 1e-9 * max(1.0, est.max())
+    for i in range(n):
+        if times[i] is not None:
+            assert abs(est[i] - times[i]) <= 1e-9 * max(1.0, times[i])
+        else:
+            assert est[i] >= t_end - 1e-9
+
+
+def make_env(family: str, threats: str = "none", mode: str = "continuous",
+             n_uavs: int = 3, max_steps: int = 40, dt: float = 1.0, **kw):
+    return parallel_env(family=family, dim=FAMILIES[family], threats=threats,
+                        n_threats=2, action_mode=mode, n_uavs=n_uavs, max_steps=max_steps,
+                        dt=dt, scenario_pool=2, **kw)
+
+
+# ------------------------------------------------------------------ fast matrix
+
+@pytest.mark.parametrize("family", list(FAMILIES))
+@pytest.mark.parametrize("threats", ["none", "mixed"])
+def test_random_and_extreme_episodes(family, threats):
+    rng = np.random.default_rng(7)
+    env = make_env(family, threats, n_uavs=3, max_steps=30)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        for ep in range(3):
+            play(env, seed=ep, rng=rng)
+
+
+@pytest.mark.parametrize("family", ["dubins", "ph"])
+def test_discrete_extreme_episodes(family):
+    rng = np.random.default_rng(8)
+    env = make_env(family, "popup", mode="discrete", max_steps=30)
+    for ep in range(3):
+        play(env, seed=ep, rng=rng)
+
+
+def test_arrivals_are_recomputed_exactly():
+    """Keep actions only: every UAV flies the planner's plan and arrives together
+    (dt large enough that the episode ends inside max_steps)."""
+    env = make_env("dubins", max_steps=200, dt=1.0)
+    env.reset(seed=0)
+    T = env.t_ref
+    done_at = {}
+    k = 0
+    while env.agents:
+        k += 1
+        _, _, terms, truncs, infos = env.step({a: -np.ones(env.action_space(a).shape)
+                                              for a in env.agents})
+        for a, t in terms.items():
+            if t:
+                done_at[a] = infos[a]["arrival_time"]
+    assert len(done_at) == 3
+    np.testing.assert_allclose(list(done_at.values()), T, rtol=1e-9)
+    assert k == math.ceil(T / env.config.dt - 1e-9)
+
+
+def test_single_uav_and_many_uavs():
+    rng = np.random.default_rng(9)
+    play(make_env("dubins", n_uavs=1, max_steps=30), seed=0, rng=rng)
+    play(make_env("dubins", n_uavs=16, max_steps=20), seed=0, rng=rng)
+
+
+def test_terminate_on_collision_episode():
+    rng = np.random.default_rng(10)
+    env = make_env("dubins", n_uavs=4, max_steps=40, terminate_on_collision=True,
+                   safety_radius=2.0, sensor_radius=8.0)
+    for ep in range(3):
+        play(env, seed=ep, rng=rng)
+
+
+def test_malformed_actions_raise_clear_errors():
+    env = make_env("dubins")
+    env.reset(seed=0)
+    a0 = env.agents[0]
+    with pytest.raises(ValueError, match="actions must be a dict"):
+        env.step([np.zeros(5)])
+    with pytest.raises(ValueError, match="action must have"):
+        env.step({a0: np.ones(3)})
+    denv = make_env("dubins", mode="discrete")
+    denv.reset(seed=0)
+    for bad in (-1, denv.action_space(a0).n, 2.5, "x"):
+        with pytest.raises(ValueError, match="discrete action"):
+            denv.step({a0: bad})
+
+
+def test_non_finite_actions_keep_the_path_and_say_so():
+    env = make_env("dubins")
+    env.reset(seed=0)
+    before = {a: env.current_path(a) for a in env.agents}
+    _, rew, _, _, infos = env.step({a: np.full(5, np.nan) for a in env.agents})
+    for a in before:
+        assert env.current_path(a) is before[a]
+        assert "replan_error" in infos[a] and infos[a]["replanned"] is False
+        assert math.isfinite(rew[a])
+
+
+@pytest.mark.parametrize("field, value", [("n_uavs", 0), ("dim", 4), ("family", "ph3d"),
+                                          ("dt", 0.0), ("dt", -1.0), ("max_steps", 0),
+                                          ("safety_radius", -1.0), ("kappa_max", 0.0),
+                                          ("threats", "many"), ("action_mode", "both"),
+                                          ("w_arrival", -1.0), ("speed", math.nan)])
+def test_bad_config_raises_naming_the_field(field, value):
+    with pytest.raises(ValueError, match=field):
+        parallel_env(**{field: value})
+
+
+# ------------------------------------------------------------------ the long sweep
+
+@pytest.mark.slow
+def test_ten_thousand_random_episodes():
+    """10,000 episodes over every family, both action modes and all threat modes,
+    short (max_steps 30, dt 1) on pools of generated scenarios planned once."""
+    rng = np.random.default_rng(2026)
+    combos = [(f, t, m) for f in FAMILIES for t in THREATS
+              for m in ("continuous", "discrete")]
+    total, per = 10_000, math.ceil(10_000 / len(combos))
+    played = 0
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        for f, t, m in combos:
+            env = make_env(f, t, mode=m, n_uavs=int(rng.integers(1, 5)), max_steps=30)
+            for _ep in range(per):
+                if played >= total:
+                    break
+                play(env, seed=int(rng.integers(2**31)), rng=rng)
+                played += 1
+    assert played == total
