@@ -55,9 +55,13 @@ class PlanConfig:
 
     ``max_iterations`` bounds the test-replan loop; ``rtol`` is the relative
     tolerance of equal lengths (times); ``growth`` the factor by which the common
-    arrival time grows when no conflicting UAV can be replanned, at most
-    ``max_growths`` times; ``scan_points`` the grid on which a word's parameter is
-    scanned to bracket a length; ``waypoint_fractions`` where pair-conflict
+    arrival time grows when no conflicting UAV can be replanned or ``patience``
+    replanning rounds did not make the plan safe, at most ``max_growths`` times;
+    ``formation_growth`` the factor of the first growth, which sends the team on
+    its common detour (see ``_Coordinator._grow``); it comes at once, before any
+    one-by-one replanning, when more than ``max_local`` UAVs conflict in pairs;
+    ``scan_points`` the grid on which a word's parameter is scanned to bracket a
+    length; ``waypoint_fractions`` where pair-conflict
     waypoints go, as fractions of the offset at which the two straight chords to
     and from the waypoint alone have the reference length.
     """
@@ -68,6 +72,7 @@ class PlanConfig:
     max_growths: int = 6
     formation_growth: float = 1.03
     patience: int = 3
+    max_local: int = 4
     scan_points: int = 25
     waypoint_fractions: tuple[float, ...] = (0.3, 0.55, 0.8)
     threat_margins: tuple[float, ...] = (0.0, 1.0, 2.5, 4.0, 6.0)
@@ -82,6 +87,8 @@ class PlanConfig:
         if not (isinstance(self.formation_growth, float | int)
                 and 1.0 < self.formation_growth <= 2.0):
             raise ValueError(f"formation_growth must lie in (1, 2], got {self.formation_growth!r}")
+        if not isinstance(self.max_local, int) or self.max_local < 0:
+            raise ValueError(f"max_local must be an integer >= 0, got {self.max_local!r}")
         if not isinstance(self.patience, int) or self.patience < 1:
             raise ValueError(f"patience must be an integer >= 1, got {self.patience!r}")
         if not isinstance(self.max_growths, int) or self.max_growths < 0:
@@ -287,10 +294,11 @@ class _Coordinator:
 
     def _fit_waypoint(self, u: _UAVState, opt: _Option, length: float) -> Path:
         """Solve the offset h of a waypoint on side ``sign(opt.offset)`` so that the
-        shortest legs start -> waypoint -> target have ``length`` in total. From one
-        turn radius, h doubles until the legs are too long (at most ``scan_points``
-        steps; past ``length / 2`` the chords alone exceed the length), then Brent
-        on the last bracket; a bracket across a jump (the best word changes) fails
+        shortest legs start -> waypoint -> target have ``length`` in total. The
+        bracket comes from the chords' bound (:meth:`_fit_bracket`); where that
+        fails, h doubles from one turn radius until the legs are too long (at most
+        ``scan_points`` steps; past ``length / 2`` the chords alone exceed the
+        length). Then Brent on the bracket; a bracket across a jump (the best word changes) fails
         the final length check and is halved instead."""
         side = 1.0 if opt.offset > 0 else -1.0
 
@@ -301,20 +309,21 @@ class _Coordinator:
                 return math.nan
 
         a = self._fit_h0(u, opt)
-        fa = m(a)
+        a, fa, b, fb = self._fit_bracket(u, m, a, length)
         if not np.isfinite(fa) or fa > 0.0:
             raise NoPathError(f"the shortest path through the nearest waypoint on side "
                               f"{side:+.0f} is already longer than {length:.9g}")
-        b, fb = a, fa
-        for _ in range(self.cfg.scan_points):
-            b = 2.0 * b
-            fb = m(b)
-            if np.isfinite(fb) and fb >= 0.0:
-                break
-            if np.isfinite(fb):
-                a, fa = b, fb
-        else:
-            raise NoPathError(f"no waypoint offset on side {side:+.0f} gives length {length:.9g}")
+        if not (np.isfinite(fb) and fb >= 0.0):
+            for _ in range(self.cfg.scan_points):
+                b = 2.0 * b
+                fb = m(b)
+                if np.isfinite(fb) and fb >= 0.0:
+                    break
+                if np.isfinite(fb):
+                    a, fa = b, fb
+            else:
+                raise NoPathError(f"no waypoint offset on side {side:+.0f} gives length "
+                                  f"{length:.9g}")
         for _ in range(8):  # a few bracket halvings when Brent lands on a jump
             try:
                 h = b if fb == 0.0 else brentq(
@@ -336,6 +345,43 @@ class _Coordinator:
                 break
             a, fa, b, fb = (c, fc, b, fb) if fc < 0.0 else (a, fa, c, fc)
         raise NoPathError(f"no waypoint offset on side {side:+.0f} gives length {length:.9g}")
+
+    def _fit_bracket(self, u: _UAVState, m, h0: float, length: float):
+        """A tight bracket ``(a, m(a), b, m(b))`` of the fitted offset, ``m(a) < 0 <=
+        m(b)`` where it succeeds, else ``(h0, m(h0), h0, m(h0))`` for the doubling
+        search. A path through the waypoint is never shorter than the two chords
+        to and from it, ``2 sqrt(d^2 / 4 + h^2)``, so the offset h* at which those
+        alone have ``length`` bounds the root from above; the turns' share of the
+        length at h* (nearly constant in h) then places a guess just below the
+        root, and a few bisections toward ``h0`` (at most ``scan_points``) make it
+        a lower bound. Brent then needs a handful of steps instead of a doubling
+        search from ``h0``."""
+        a_pos = np.array(list(u.start)[: u.dim], dtype=float)
+        b_pos = np.array(list(u.goal)[: u.dim], dtype=float)
+        d = float(np.linalg.norm(b_pos - a_pos))
+
+        def chords(h: float) -> float:
+            return 2.0 * math.hypot(0.5 * d, h)
+
+        b = max(h0, 0.5 * math.sqrt(max(length * length - d * d, 0.0)))
+        fb = m(b)
+        if not np.isfinite(fb) or fb < 0.0 or b <= h0:
+            fa = fb if b <= h0 else m(h0)
+            return h0, fa, h0, fa
+        turns = fb + length - chords(b)
+        g = 0.5 * math.sqrt(max((length - turns) ** 2 - d * d, 0.0))
+        c = min(max(h0, g - 1e-3 * (b - h0)), b)
+        for _ in range(self.cfg.scan_points):
+            fc = m(c)
+            if np.isfinite(fc) and fc < 0.0:
+                return c, fc, b, fb
+            if np.isfinite(fc):
+                b, fb = c, fc
+            if c <= h0:
+                break
+            c = h0 if c - h0 < 1e-9 * b else 0.5 * (h0 + c)
+        fa = m(h0)
+        return h0, fa, b, fb
 
     def _param_bounds(self, u: _UAVState) -> dict:
         key = id(u)
@@ -738,6 +784,15 @@ class _Coordinator:
             conflicts = rep.conflicts()
             if not conflicts:
                 return self._result(T, True, "", it, rep)
+            crowd = {k for c in conflicts if not hasattr(c, "threat_index") for k in (c.i, c.j)}
+            if growths == 0 and len(crowd) > cfg.max_local and growths < cfg.max_growths:
+                # a crowd in conflict: one-by-one replanning would push each UAV
+                # into its neighbours; the team's common detour moves them together
+                T = self._grow(T, it, f"{len(crowd)} UAVs in separation conflicts: "
+                               f"{self._describe(conflicts)}", growths)
+                growths += 1
+                since = 0
+                continue
             progressed, changed = False, set()
             self._met = {}
             for c in conflicts:

@@ -211,6 +211,46 @@ def test_params_follow_the_action_codec_contract():
     assert all(set(d) >= {"params", "length"} for d in rep["uavs"])
 
 
+def test_crowded_fleet_takes_the_common_detour():
+    # a lattice of 30 UAVs flying one way: the lengths differ by the jitter, no turn
+    # radius lengthens the aligned ones, and one-by-one detours swing into the
+    # neighbours; the team's common detour (every waypoint left of its chord) must
+    # give a verified plan
+    _family_or_skip("dubins")
+    sc = _generate(n_uavs=30, dim=2, seed=0)
+    p = plan(sc, "dubins")
+    assert p.ok, p.reason
+    v = verify_plan(p, sc)
+    assert v.ok, str(v)
+    grows = [s for s in p.report["steps"] if s["action"] == "grow"]
+    assert grows, "the team's common length must have grown"
+    offsets = [q.params["waypoint_offset"] for q in p.paths if "waypoint" in q.params]
+    assert len(offsets) >= 25 and all(o > 0.0 for o in offsets)
+    # the common time grew by the formation factor over the longest shortest time
+    fam = get_family("dubins")
+    longest = max(fam.shortest(u.start, u.target, u.limits).length for u in sc.uavs)
+    assert p.arrival_time >= PlanConfig().formation_growth * longest * (1 - 1e-12)
+
+
+def test_fitted_waypoint_has_the_requested_length():
+    # the fitted offset h is solved to the length: compare with the closed form of
+    # straight chords, which bounds the via path from below (a path through the
+    # waypoint is never shorter than the two chords to and from it)
+    _family_or_skip("dubins")
+    sc = Scenario(uavs=(_straight(0.0, 40.0), _straight(60.0, 44.0)))
+    p = plan(sc, "dubins")  # no turn radius lengthens a straight chord by 4
+    assert p.ok, p.reason
+    q = p.paths[0]
+    assert q.length == pytest.approx(44.0, rel=1e-9)
+    h = abs(q.params["waypoint_offset"])
+    # straight poses, so the only turns are at the waypoint: the path is a bit
+    # longer than the chords, so h sits a bit below the chords' offset
+    h_star = 0.5 * math.sqrt(44.0**2 - 40.0**2)
+    assert 0.8 * h_star < h < h_star
+    assert 2.0 * math.hypot(20.0, h) <= 44.0 + 1e-9
+    assert verify_plan(p, sc).ok
+
+
 # --------------------------------------------------------------------------- bad input
 
 
@@ -227,6 +267,12 @@ def test_bad_input():
         plan([1, 2], "dubins")
     with pytest.raises(ValueError, match="growth"):
         PlanConfig(growth=1.0)
+    with pytest.raises(ValueError, match="formation_growth"):
+        PlanConfig(formation_growth=2.5)
+    with pytest.raises(ValueError, match="patience"):
+        PlanConfig(patience=0)
+    with pytest.raises(ValueError, match="max_local"):
+        PlanConfig(max_local=-1)
     if importlib.util.find_spec("unison.planners.dubins3d"):
         with pytest.raises(ValueError, match="3D"):
             plan(sc, "dubins3d")
