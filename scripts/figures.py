@@ -18,8 +18,15 @@ import functools
 import math
 from collections.abc import Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from unison.planners import Family
+    from unison.planners import Path as CurvePath
+    from unison.planners.coordination import Plan
+    from unison.planners.scenario import Scenario
 
 # The built-in pose pair of the curve comparison (thesis Figs. 2.6, 2.7, 2.9 use a
 # similar quarter-turn-and-offset manoeuvre).
@@ -108,7 +115,7 @@ def fig_curves(out_dir: str | Path, rows: list[dict] | None = None) -> Path:
 # --------------------------------------------------------------------------- geometry helpers
 
 
-def flyable_paths(scenario, family) -> list:
+def flyable_paths(scenario: Scenario, family: str | Family) -> list[CurvePath | None]:
     """Each UAV's shortest flyable path (before coordination), ``None`` where the
     family has none."""
     from unison.planners import NoPathError, get_family
@@ -139,14 +146,14 @@ def _split_by_part(path, s: np.ndarray):
         yield parts[k], np.clip(s[m] - cum[k], 0.0, parts[k].length), m
 
 
-def has_offset(path) -> bool:
+def has_offset(path: CurvePath | None) -> bool:
     """True when the path (or every part of a composite path) gives exact offset
     curves (planar PH, thesis eq. 4.2.3)."""
     return path is not None and (hasattr(path, "offset")
                                  or all(hasattr(p, "offset") for p in _parts(path)))
 
 
-def offset_points(path, d: float, s: np.ndarray) -> np.ndarray:
+def offset_points(path: CurvePath, d: float, s: np.ndarray) -> np.ndarray:
     """(n, 2) points of the offset curve at distance ``d`` (right positive),
     from the path's own ``offset`` or its parts'."""
     s = np.asarray(s, dtype=float)
@@ -158,7 +165,8 @@ def offset_points(path, d: float, s: np.ndarray) -> np.ndarray:
     return out
 
 
-def tube_points(path, radius: float, s: np.ndarray, n_around: int = 20) -> np.ndarray:
+def tube_points(path: CurvePath, radius: float, s: np.ndarray,
+                n_around: int = 20) -> np.ndarray:
     """(len(s), n_around, 3) points of the safety tube (thesis eq. 4.2.4): the
     path's canal surface from ``tube`` where it (or each part) has one, else
     circles of ``radius`` in the normal plane of the flight direction."""
@@ -181,8 +189,8 @@ def tube_points(path, radius: float, s: np.ndarray, n_around: int = 20) -> np.nd
     return pose[:, None, :3] + radius * ring
 
 
-def separation_profile(path_a, path_b, speed_a: float = 1.0, speed_b: float = 1.0,
-                       n: int = 1500) -> tuple[np.ndarray, np.ndarray]:
+def separation_profile(path_a: CurvePath, path_b: CurvePath, speed_a: float = 1.0,
+                       speed_b: float = 1.0, n: int = 1500) -> tuple[np.ndarray, np.ndarray]:
     """Times ``t`` on [0, T] (T the later arrival) and the separation
     ``|r_a(v_a t) - r_b(v_b t)|`` (thesis sec. 4.2.1; at unit speed t is the arc
     length). A UAV that has arrived stays at its target."""
@@ -580,7 +588,8 @@ def save_curvature_torsion(out_dir, filename: str, scenario, paths: Sequence) ->
     return _save(fig, out_dir, filename)
 
 
-def scenario_figures(scenario, family, plan, flyable: Sequence, out_dir,
+def scenario_figures(scenario: Scenario, family: str | Family, plan: Plan,
+                     flyable: Sequence, out_dir: str | Path,
                      prefix: str = "", pairs: Sequence[dict] | None = None) -> list[Path]:
     """Every figure that applies to this scenario and plan (``unison plan --out``):
     flyable paths, equal-length paths, separations, PH offsets (paths with

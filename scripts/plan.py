@@ -14,10 +14,16 @@ from __future__ import annotations
 import argparse
 import math
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from . import figures
+
+if TYPE_CHECKING:
+    from unison.planners import Family
+    from unison.planners.coordination import Plan
+    from unison.planners.scenario import Scenario
 
 __all__ = ["add_arguments", "load_scenario", "pair_summary", "format_table", "run"]
 
@@ -45,7 +51,7 @@ def _one_line(e: BaseException) -> str:
     return " ".join(str(e).split())
 
 
-def load_scenario(spec: str):
+def load_scenario(spec: str) -> Scenario:
     """The named scenario ``spec`` or the scenario file at ``spec``."""
     from unison.planners.scenario import Scenario
     from unison.planners.scenarios import NAMES, named
@@ -64,7 +70,7 @@ def load_scenario(spec: str):
         raise ValueError(f"--scenario {spec}: {_one_line(e)}") from None
 
 
-def _family(scenario, name: str | None):
+def _family(scenario: Scenario, name: str | None) -> Family:
     from unison.planners import get_family
 
     name = name or scenario.family
@@ -80,7 +86,7 @@ def _family(scenario, name: str | None):
     return fam
 
 
-def pair_summary(scenario, plan) -> dict[tuple[int, int], dict]:
+def pair_summary(scenario: Scenario, plan: Plan) -> dict[tuple[int, int], dict]:
     """Per pair ``(i, j)``, i < j: minimum equal-time separation ``min_sep``, the
     required ``R_i + R_j``, the ``crossings`` ``(s_i, s_j, |s_i - s_j|)`` and their
     figures ``gaps`` (thesis eq. 4.2.5), and whether the safety check recorded the
@@ -178,7 +184,8 @@ def _params_token(params: dict | None, names: tuple[str, ...]) -> str:
     return ",".join(bits) or "-"
 
 
-def format_table(scenario, plan, family, pairs: dict | None = None) -> str:
+def format_table(scenario: Scenario, plan: Plan, family: Family,
+                 pairs: dict | None = None) -> str:
     """The per-UAV table (see the module docstring); lengths to 1e-9. ``pairs``:
     :func:`pair_summary` when already computed. A trailing ``?`` in the crossings
     says that some pairs' crossings were not computed (large fleets)."""
