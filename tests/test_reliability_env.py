@@ -56,8 +56,11 @@ def all_finite(x, where="") -> None:
         assert np.all(np.isfinite(x)), f"non-finite {where}"
 
 
-def extreme_action(rng: np.random.Generator, space, discrete: bool):
-    """A random action, or one of the extremes a policy can emit."""
+def extreme_action(rng: np.random.Generator, space, discrete: bool, p_act: float = 1.0):
+    """A random action, or one of the extremes a policy can emit; with probability
+    ``1 - p_act`` a keep (replans are the costly part of a step)."""
+    if rng.random() >= p_act:
+        return 0 if discrete else -np.ones(space.shape[0], dtype=np.float32)
     if discrete:
         return int(rng.choice([0, 0, space.n - 1, rng.integers(space.n)]))
     n = space.shape[0]
@@ -85,7 +88,8 @@ def extreme_action(rng: np.random.Generator, space, discrete: bool):
     return space.sample()
 
 
-def play(env, seed: int, rng: np.random.Generator, extreme: bool = True) -> dict:
+def play(env, seed: int, rng: np.random.Generator, extreme: bool = True,
+         p_act: float = 1.0) -> dict:
     """One episode with the checks of the module docstring; returns its record."""
     obs, infos = env.reset(seed=seed)
     n = len(env.possible_agents)
@@ -109,7 +113,7 @@ def play(env, seed: int, rng: np.random.Generator, extreme: bool = True) -> dict
             break
         live = set(env.agents)
         live_before.append(live)
-        acts = {a: (extreme_action(rng, env.action_space(a), discrete) if extreme
+        acts = {a: (extreme_action(rng, env.action_space(a), discrete, p_act) if extreme
                     else env.action_space(a).sample()) for a in env.agents}
         obs, rew, terms, truncs, infos = env.step(acts)
         # the dicts hold exactly the agents that were live
@@ -313,8 +317,11 @@ def test_bad_config_raises_naming_the_field(field, value):
 @pytest.mark.slow
 def test_ten_thousand_random_episodes():
     """10,000 episodes over every family, both action modes and all threat modes,
-    short (max_steps 30, dt 1) on pools of generated scenarios planned once."""
+    short (max_steps 30, dt 1) on pools of generated scenarios planned once (the
+    two action modes share them). A replanning action in 8 % of the agent-steps,
+    a keep otherwise: replans dominate a step's cost."""
     rng = np.random.default_rng(2026)
+    n_of = {"none": 1, "known": 3, "popup": 2, "mixed": 3}
     combos = [(f, t, m) for f in FAMILIES for t in THREATS
               for m in ("continuous", "discrete")]
     total, per = 10_000, math.ceil(10_000 / len(combos))
@@ -322,10 +329,10 @@ def test_ten_thousand_random_episodes():
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         for f, t, m in combos:
-            env = make_env(f, t, mode=m, n_uavs=int(rng.integers(1, 5)), max_steps=30)
+            env = make_env(f, t, mode=m, n_uavs=n_of[t], max_steps=30)
             for _ep in range(per):
                 if played >= total:
                     break
-                play(env, seed=int(rng.integers(2**31)), rng=rng)
+                play(env, seed=int(rng.integers(2**31)), rng=rng, p_act=0.08)
                 played += 1
     assert played == total
