@@ -18,6 +18,7 @@ COMMANDS = {
     "plan": ("plan", "coordinate a scenario: print the table, draw the figures"),
     "train": ("train", "train a shared policy for every UAV with stable-baselines3"),
     "evaluate": ("evaluate", "policies against the planner and random on the same seeds"),
+    "render": ("render", "write a video of one episode of a policy"),
     "figures": ("figures", "regenerate the figure gallery"),
     "bench": ("bench", "run the benchmarks (curves, plan, env)"),
 }

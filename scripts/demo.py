@@ -29,23 +29,14 @@ def fly(out: Path, seed: int, threats: str, n_frames: int) -> dict:
     from unison.agents import PlannerAgent
     from unison.envs import parallel_env
 
+    from .render import record_episode, write_video
+
     env = parallel_env(threats=threats, n_threats=2, render_mode="rgb_array")
-    agent = PlannerAgent(env)
-    obs, infos = env.reset(seed=seed)
-    agent.reset(env, obs, infos)
-    frames = [env.render()]
-    expected = max(int(env.t_ref / env.config.dt), 1)
-    every = max(expected // max(n_frames, 1), 1)
-    k = 0
-    while env.agents:
-        obs, *_ = env.step(agent.act(obs))
-        k += 1
-        if k % every == 0 or not env.agents:
-            frames.append(env.render())
+    frames = record_episode(env, PlannerAgent(env), seed, n_frames)
     env.close()
     out.mkdir(parents=True, exist_ok=True)
     imageio.imwrite(out / "episode.png", frames[-1])
-    imageio.mimsave(out / "episode.gif", frames, duration=0.1, loop=0)
+    write_video(frames, out / "episode.gif")
     return {"summary": env.summary, "plan": env.plan, "scenario": env.scenario}
 
 

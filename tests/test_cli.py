@@ -54,3 +54,16 @@ def test_bad_usage_exits_2_with_one_message(args):
     r = run_cli(*args)
     assert r.returncode == 2
     assert "Traceback" not in r.stderr and r.stderr.strip()
+
+
+def test_render_writes_an_animated_gif(tmp_path):
+    out = tmp_path / "ep.gif"
+    r = run_cli("render", "--policy", "random", "--n-uavs", "2", "--max-steps", "30",
+                "--frames", "5", "--out", str(out))
+    assert r.returncode == 0, r.stderr
+    data = out.read_bytes()
+    # GIF header, and one graphic-control block per frame (>= 2 frames)
+    assert data[:6] in (b"GIF87a", b"GIF89a") and data.count(b"\x21\xf9\x04") >= 2
+    assert not list(tmp_path.glob(".*tmp*")), "temporary file left behind"
+    bad = run_cli("render", "--out", str(tmp_path / "ep.avi"))
+    assert bad.returncode == 2 and ".gif or .mp4" in bad.stderr and "Traceback" not in bad.stderr

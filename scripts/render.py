@@ -1,0 +1,89 @@
+"""``unison render``: a video (animated GIF) of one episode of a policy.
+
+The policy is ``planner``, ``random`` or a run directory from ``unison train``;
+the environment comes from the same flags as ``train`` and ``evaluate``. The
+frames are the env's own ``rgb_array`` rendering. MP4 needs the optional
+``imageio-ffmpeg`` package; a ``.gif`` path always works.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+from typing import Any
+
+from .envargs import add_env_arguments, env_config, make_env_kwargs
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    add_env_arguments(p)
+    p.add_argument("--policy", default="planner",
+                   help="'planner', 'random' or a run directory from 'unison train'")
+    p.add_argument("--seed", type=int, default=0, help="episode seed")
+    p.add_argument("--frames", type=int, default=60, help="frames in the video (about)")
+    p.add_argument("--fps", type=int, default=10)
+    p.add_argument("--out", default="out/episode.gif", help="video file (.gif or .mp4)")
+
+
+def record_episode(env: Any, agent: Any, seed: int, n_frames: int = 60) -> list:
+    """Play one episode and return about ``n_frames`` RGB frames, the last one
+    always included. ``env`` must have ``render_mode="rgb_array"``."""
+    if n_frames < 1:
+        raise ValueError(f"n_frames must be >= 1, got {n_frames}")
+    obs, infos = env.reset(seed=seed)
+    agent.reset(env, obs, infos)
+    frames = [env.render()]
+    expected = max(int(env.t_ref / env.config.dt), 1)
+    every = max(expected // n_frames, 1)
+    k = 0
+    limit = 10 * env.max_steps + 10
+    while env.agents and k < limit:
+        obs, *_ = env.step(agent.act(obs))
+        k += 1
+        if k % every == 0 or not env.agents:
+            frames.append(env.render())
+    return frames
+
+
+def write_video(frames: list, path: str | Path, fps: int = 10) -> Path:
+    """GIF (always) or MP4 (with imageio-ffmpeg), written through a temporary file."""
+    import imageio.v2 as imageio
+
+    if fps < 1:
+        raise ValueError(f"fps must be >= 1, got {fps}")
+    path = Path(path)
+    suffix = path.suffix.lower()
+    if suffix not in (".gif", ".mp4"):
+        raise ValueError(f"--out must end in .gif or .mp4, got {path.name!r}")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.stem}.tmp{suffix}")
+    if suffix == ".gif":
+        imageio.mimsave(tmp, frames, duration=1.0 / fps, loop=0)
+    else:
+        try:
+            imageio.mimsave(tmp, frames, fps=fps)
+        except (ImportError, ValueError, RuntimeError) as e:
+            tmp.unlink(missing_ok=True)
+            raise ValueError(f"writing MP4 needs the imageio-ffmpeg package ({e}); "
+                             f"use a .gif path") from None
+    tmp.replace(path)
+    return path
+
+
+def run(args: argparse.Namespace) -> int:
+    from unison.envs import parallel_env
+
+    from .evaluate import make_agent
+
+    kw = make_env_kwargs(env_config(args))
+    kw["render_mode"] = "rgb_array"
+    env = parallel_env(**kw)
+    agent = make_agent(args.policy, env, args.seed)
+    frames = record_episode(env, agent, args.seed, args.frames)
+    summary = env.summary
+    env.close()
+    out = write_video(frames, args.out, args.fps)
+    print(f"wrote {out} ({len(frames)} frames); arrival spread {summary['spread']:.3g} s, "
+          f"lost-separation pair-steps {summary['collisions']}, intrusion steps "
+          f"{summary['intrusions']}")
+    return 0
