@@ -848,12 +848,13 @@ class PH3DFamily(Family):
 
     def shortest(self, start, goal, limits: Limits) -> PH3DPath:
         """:func:`flyable` with the limits' curvature, torsion and climb bounds over
-        :meth:`param_bounds`, with the default free angles only: the family's paths
-        must be rebuilt from ``m0, m5`` alone (the env's actions), so the free-angle
-        fallback of :func:`flyable` (``search_phi=True``) is left to direct callers."""
+        :meth:`param_bounds`; the default free angles first, the others only when
+        no path exists with them (so the result is usually expressible by ``m0, m5``
+        alone). A path with other free angles is flyable but the env's actions,
+        which carry ``m0, m5`` only, cannot rebuild it: ``params["phi"]`` tells."""
         lo, hi = self.param_bounds(limits)["m0"]
         return flyable(start, goal, limits.kappa_max, limits.tau_max, limits.climb_max,
-                       m_range=(lo, hi), search_phi=False)
+                       m_range=(lo, hi), search_phi=True)
 
     def lengthen(self, start, goal, length: float, limits: Limits,
                  rtol: float = 1e-9) -> PH3DPath:
@@ -866,9 +867,9 @@ class PH3DFamily(Family):
         method solves the exact ``L = length`` on the brackets in order of their
         flyability margin (the larger of the two ends' ``kappa / kappa_max``,
         ``|tau| / tau_max``, climb ratios, smallest first) until a result passes the
-        exact check, at most 8 brackets. Only the default free angles are used, so
-        that ``build(m0, m5)`` rebuilds the result. :class:`NoPathError` when nothing
-        works."""
+        exact check, at most 8 brackets; if none does, the same with the other free
+        angles of :func:`flyable`'s fallback, on 12 x 12 grids. :class:`NoPathError` when
+        nothing works."""
         length = check_positive("length", length)
         rtol = check_positive("rtol", rtol)
         base = self.shortest(start, goal, limits)
@@ -879,14 +880,19 @@ class PH3DFamily(Family):
                               f"({base.length:.9g})")
         prob = _Problem(start, goal)
         lo, hi = self.param_bounds(limits)["m0"]
-        path, reach = _lengthen_on_grid(prob, [base.params["phi"]], 20, length, limits,
-                                        lo, hi, rtol)
-        if path is not None:
-            return path
+        others = [p for p in _PHI_SET if p != base.params["phi"]]
+        reach: list[float] = []
+        # The other angles on a coarser grid: they are a fallback, screened together.
+        for phis, n in (([base.params["phi"]], 20), (others, 12)):
+            path, fly = _lengthen_on_grid(prob, phis, n, length, limits, lo, hi, rtol)
+            if path is not None:
+                return path
+            reach.extend(fly)
         span = (f"flyable grid lengths {min(reach):.9g} to {max(reach):.9g}" if reach
                 else "no flyable grid point")
         raise NoPathError(f"no flyable PH path of length {length:.9g} with m0, m5 in "
-                          f"[{lo:g}, {hi:g}] and the default free angles ({span})")
+                          f"[{lo:g}, {hi:g}] and {len(others) + 1} choices of the free "
+                          f"angles ({span})")
 
 
 def _lengthen_on_grid(prob: _Problem, phis: list, n: int, length: float, limits: Limits,

@@ -832,6 +832,8 @@ def test_family_paths_rebuild_from_their_scalings():
         except ph3d.NoPathError:
             continue
         for path in (p, q):
+            if tuple(path.params["phi"]) != (0.0, 0.0, 0.0):
+                continue  # a fallback free angle: documented as not expressible
             again = fam.build(a, b, {"m0": path.params["m0"], "m5": path.params["m5"]}, lim)
             assert abs(again.length - path.length) <= 1e-12 * path.length
             assert np.allclose(again.pose(again.grid(50)), path.pose(path.grid(50)), atol=1e-9)
