@@ -184,6 +184,24 @@ class SimultaneousArrivalEnv(ParallelEnv):
             raise ValueError(f"max_cycles must be an integer >= 1, got {value!r}")
         self.max_steps = int(value)
 
+    @property
+    def np_random(self) -> np.random.Generator:
+        """The generator that draws each reset's scenario (seeded by ``reset(seed=...)``,
+        the only randomness of the env). To replay the following resets, save
+        ``env.np_random.bit_generator.state`` and set it back later, or assign a
+        ``numpy.random.Generator`` (a saved copy); assigning anything else raises
+        ``ValueError``."""
+        if self._np_random is None:
+            self._np_random, _ = seeding.np_random(None)
+        return self._np_random
+
+    @np_random.setter
+    def np_random(self, value: np.random.Generator) -> None:
+        if not isinstance(value, np.random.Generator):
+            raise ValueError(f"np_random must be a numpy.random.Generator, "
+                             f"got {type(value).__name__}")
+        self._np_random = value
+
     def observation_space(self, agent: str) -> spaces.Box:
         """The agent's observation space (the same object on every call)."""
         return self._obs_spaces[agent]
