@@ -73,6 +73,7 @@ class PlanConfig:
     formation_growth: float = 1.03
     patience: int = 3
     max_local: int = 4
+    max_candidates: int = 14
     scan_points: int = 25
     waypoint_fractions: tuple[float, ...] = (0.3, 0.55, 0.8)
     threat_margins: tuple[float, ...] = (0.0, 1.0, 2.5, 4.0, 6.0)
@@ -89,6 +90,9 @@ class PlanConfig:
             raise ValueError(f"formation_growth must lie in (1, 2], got {self.formation_growth!r}")
         if not isinstance(self.max_local, int) or self.max_local < 0:
             raise ValueError(f"max_local must be an integer >= 0, got {self.max_local!r}")
+        if not isinstance(self.max_candidates, int) or self.max_candidates < 1:
+            raise ValueError(f"max_candidates must be an integer >= 1, got "
+                             f"{self.max_candidates!r}")
         if not isinstance(self.patience, int) or self.patience < 1:
             raise ValueError(f"patience must be an integer >= 1, got {self.patience!r}")
         if not isinstance(self.max_growths, int) or self.max_growths < 0:
@@ -490,6 +494,54 @@ class _Coordinator:
                 opts += [_Option("waypoint", vertical=v) for v in sorted(vs, key=abs)]
         return opts
 
+    def _clear_profile(self, u: _UAVState, h: np.ndarray) -> np.ndarray:
+        """Clearance of every known threat from the two chords start -> waypoint(h)
+        -> target, less the safety radius, for each offset in ``h`` (one batch of
+        threat distances per threat). The legs of tight turns stay near those
+        chords, so this screens waypoint offsets before any family call."""
+        a, b, _, n = self._chord(u)
+        dim = u.dim
+        mid = 0.5 * (a[:dim] + b[:dim])
+        side = np.zeros(dim)
+        side[:2] = n
+        f = np.linspace(0.0, 1.0, 33)[:, None]
+        wps = mid[None, :] + h[:, None] * side[None, :]                     # (H, dim)
+        leg1 = a[None, None, :dim] + f[None] * (wps[:, None, :] - a[None, None, :dim])
+        leg2 = wps[:, None, :] + f[None] * (b[None, None, :dim] - wps[:, None, :])
+        pts = np.concatenate([leg1, leg2], axis=1).reshape(-1, dim)
+        out = np.full(h.size, np.inf)
+        for t in self.known:
+            out = np.minimum(out, t.distance(pts).reshape(h.size, -1).min(axis=1))
+        return out - u.radius
+
+    def _clearing_waypoints(self, u: _UAVState) -> list[_Option]:
+        """Waypoints whose chords clear every known threat (thesis sec. 5.2: at
+        least one safety radius clear), on both sides: per side and margin, the
+        smallest offset at which the two chords start -> waypoint -> target keep
+        the margin beyond the safety radius from every threat (the legs' turns
+        swing out by up to a turn diameter, hence the margins in turn radii). A
+        threat off the chord's midpoint needs more than its own extent: the legs
+        cross its station nearer the chord. Ordered by |offset|, the smaller
+        triangle (start, waypoint, target) first; fitted offsets (the length
+        reached by moving the waypoint out) before fixed ones."""
+        if not self.known:
+            return []
+        _, _, d, _ = self._chord(u)
+        rm = max(u.limits.r_min, 1e-9)
+        hmax = max(2.0 * d, 4.0 * u.radius + 8.0 * rm)
+        mag = rm + (hmax - rm) * np.linspace(0.0, 1.0, 121) ** 2   # finer near the chord
+        opts = []
+        for sg in (1.0, -1.0):
+            cl = self._clear_profile(u, sg * mag)
+            for m in (0.5, 1.5, 3.0):
+                ok = np.flatnonzero(cl >= m * rm)
+                if ok.size:
+                    h = float(sg * mag[ok[0]])
+                    opts += [_Option("fit", offset=h), _Option("waypoint", offset=h)]
+        opts = list(dict.fromkeys(opts))
+        opts.sort(key=lambda o: (abs(o.offset), o.kind != "fit"))
+        return opts
+
     def _spread_waypoints(self, u: _UAVState, length: float, side: float) -> list[_Option]:
         """Waypoints at fractions of the offset h at which start -> waypoint -> target
         as two straight chords would be ``length`` long, on ``side`` first."""
@@ -592,9 +644,13 @@ class _Coordinator:
         L = u.speed * T
         longer = []
         best = None
+        budget = self.cfg.max_candidates
         for opt in cands:
             if opt in u.tried or opt == u.option:
                 continue
+            if budget <= 0:
+                break
+            budget -= 1
             u.tried.add(opt)
             m = self.min_length(u, opt)
             if not math.isfinite(m):
@@ -675,7 +731,8 @@ class _Coordinator:
                 return newT, []
         return T, failed
 
-    def _grow(self, T: float, it: int, reason: str, growths: int) -> float:
+    def _grow(self, T: float, it: int, reason: str, growths: int,
+              formation: bool = True) -> float:
         """Step (vii) of algorithm 4.4: a longer common length for the whole team.
 
         Every UAV not detouring around a threat takes the team's common detour: a
@@ -688,7 +745,7 @@ class _Coordinator:
         self._reset_tried()
         T *= self.cfg.formation_growth if growths == 0 else self.cfg.growth
         for u in self.u:
-            if not u.for_threat and u.option != self.formation:
+            if formation and not u.for_threat and u.option != self.formation:
                 u.option, u.path = self.formation, None
         self.steps.append({"iteration": it, "uav": None, "action": "grow",
                            "reason": reason, "arrival_time": T})
@@ -702,7 +759,7 @@ class _Coordinator:
             if len(met) > 1:  # one waypoint clear of all the threats this path meets
                 los, his = zip(*(self.sc.threats[k].aabb() for k in met))
                 boxes.append((np.min(los, axis=0), np.max(his, axis=0)))
-            opts = self._word_options()
+            opts = self._clearing_waypoints(u) + self._word_options()
             for box in boxes:
                 opts += self._threat_waypoints(u, box)
             return opts
@@ -826,7 +883,9 @@ class _Coordinator:
                 reason = f"{len(conflicts)} conflicts remain: {self._describe(conflicts)}"
                 if growths >= cfg.max_growths:
                     return self._result(T, False, reason, it, rep)
-                T = self._grow(T, it, reason, growths)
+                # threats alone: more length lets detours reach farther, but moving
+                # the whole team onto its common detour would only meet new threats
+                T = self._grow(T, it, reason, growths, formation=bool(crowd))
                 growths += 1
                 since = 0
         if all(u.path is not None and self._within(u.path.length, u.speed * T) for u in self.u):
