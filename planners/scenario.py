@@ -39,6 +39,8 @@ from __future__ import annotations
 
 import json
 import math
+import os
+import tempfile
 from dataclasses import dataclass, field, fields
 from pathlib import Path as FsPath
 from typing import Any
@@ -489,25 +491,46 @@ class Scenario:
         return cls(tuple(built), tuple(ts), name=name, family=family)
 
     def save(self, path: str | FsPath) -> FsPath:
-        """Write to ``.toml`` or ``.json`` (by suffix); returns the path."""
+        """Write to ``.toml`` or ``.json`` (by suffix); returns the path.
+
+        The text goes to a temporary file in the same folder, renamed over ``path``
+        once complete, so an interrupted save leaves the previous file (or none),
+        never a truncated one. Another suffix raises ``ValueError``."""
         p = FsPath(path)
         suffix = p.suffix.lower()
         if suffix == ".json":
-            p.write_text(json.dumps(self.to_dict(), indent=2) + "\n")
+            text = json.dumps(self.to_dict(), indent=2) + "\n"
         elif suffix == ".toml":
-            p.write_text(_dump_toml(self.to_dict()))
+            text = _dump_toml(self.to_dict())
         else:
             raise ValueError(f"path must end in .toml or .json, got {str(path)!r}")
+        fd, tmp = tempfile.mkstemp(dir=p.parent, prefix=f".{p.name}.", suffix=".tmp")
+        try:
+            with os.fdopen(fd, "w", encoding="utf-8") as f:
+                f.write(text)
+                f.flush()
+                os.fsync(f.fileno())
+            os.replace(tmp, p)
+        except BaseException:
+            FsPath(tmp).unlink(missing_ok=True)
+            raise
         return p
 
     @classmethod
     def load(cls, path: str | FsPath) -> Scenario:
-        """Read a ``.toml`` or ``.json`` scenario file (schema in the module docstring)."""
+        """Read a ``.toml`` or ``.json`` scenario file (schema in the module docstring).
+
+        A damaged file (not UTF-8 text, not valid JSON / TOML, truncated) or one of
+        another schema (unknown or missing fields, wrong types) raises ``ValueError``
+        saying which; a missing file raises ``FileNotFoundError``."""
         p = FsPath(path)
         suffix = p.suffix.lower()
         if suffix not in (".toml", ".json"):
             raise ValueError(f"path must end in .toml or .json, got {str(path)!r}")
-        text = p.read_text()
+        try:
+            text = p.read_text(encoding="utf-8")
+        except UnicodeDecodeError as e:
+            raise ValueError(f"{p}: not a text scenario file (damaged?): {e}") from None
         if suffix == ".json":
             try:
                 data = json.loads(text)

@@ -382,3 +382,116 @@ def test_five_hundred_generated_uavs_bounded():
     sc = gen.generate(500, seed=3)
     p = run(sc, "dubins", max_iterations=1)
     assert p.ok or p.reason
+
+
+# ------------------------------------------------------------------ files
+
+def _two_uav_scenario():
+    return Scenario((u2((0.0, 0.0, 0.0), (30.0, 5.0, 0.5)),
+                     u2((0.0, 10.0, 0.0), (30.0, 15.0, 0.0))),
+                    (Circle((15.0, 30.0), 2.0, known=False),), name="files")
+
+
+@pytest.mark.parametrize("suffix", [".json", ".toml"])
+def test_scenario_save_is_atomic(tmp_path, monkeypatch, suffix):
+    """An interrupted save (the rename never happens) keeps the previous file whole
+    and leaves no temporary behind."""
+    import os
+
+    sc = _two_uav_scenario()
+    target = tmp_path / f"s{suffix}"
+    sc.save(target)
+    before = target.read_bytes()
+    other = Scenario((u2((1.0, 2.0, 3.0), (40.0, 0.0, 0.0)),))
+
+    def interrupted(src, dst):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(os, "replace", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        other.save(target)
+    monkeypatch.undo()
+    assert target.read_bytes() == before
+    assert sorted(p.name for p in tmp_path.iterdir()) == [target.name]
+    assert Scenario.load(target) == sc
+
+
+@pytest.mark.parametrize("suffix", [".json", ".toml"])
+def test_damaged_scenario_files_give_clear_errors(tmp_path, suffix):
+    sc = _two_uav_scenario()
+    good = sc.save(tmp_path / f"good{suffix}")
+    text = good.read_text()
+    cases = {
+        "truncated": text[: len(text) // 2],
+        "empty": "",
+        "garbage": "\x00\x01 not a scenario \x7f",
+    }
+    for what, body in cases.items():
+        p = tmp_path / f"{what}{suffix}"
+        p.write_text(body)
+        with pytest.raises(ValueError) as e:
+            Scenario.load(p)
+        assert str(e.value), what
+    binary = tmp_path / f"binary{suffix}"
+    binary.write_bytes(bytes(range(128, 256)) * 4)
+    with pytest.raises(ValueError, match="not a text scenario file"):
+        Scenario.load(binary)
+    with pytest.raises(FileNotFoundError):
+        Scenario.load(tmp_path / f"missing{suffix}")
+
+
+def test_scenario_of_another_schema_gives_clear_errors(tmp_path):
+    import json
+
+    d = _two_uav_scenario().to_dict()
+    cases = [({**d, "version": 2}, "unknown field"),
+             ({**d, "uavs": []}, "uavs"),
+             ({**d, "dim": 4}, "dim"),
+             ({**d, "uavs": [{**d["uavs"][0], "start": [0.0, 0.0]}]}, r"uavs\[0\]\.start"),
+             ({**d, "uavs": [{**d["uavs"][0], "wingspan": 3.0}]}, r"uavs\[0\]"),
+             ({**d, "threats": [{"type": "hexagon"}]}, r"threats\[0\]"),
+             ([1, 2, 3], "scenario")]
+    for k, (bad, match) in enumerate(cases):
+        p = tmp_path / f"bad{k}.json"
+        p.write_text(json.dumps(bad))
+        with pytest.raises(ValueError, match=match):
+            Scenario.load(p)
+    with pytest.raises(ValueError, match=".toml or .json"):
+        Scenario.load(tmp_path / "bad0.yaml")
+    with pytest.raises(ValueError, match=".toml or .json"):
+        _two_uav_scenario().save(tmp_path / "s.yaml")
+
+
+def test_results_and_models_are_written_atomically(tmp_path, monkeypatch):
+    """scripts.files: an interrupted write keeps the old file and no temporary."""
+    import os
+
+    from unison.scripts import files
+
+    p = tmp_path / "out" / "results.json"
+    files.atomic_write_json(p, {"a": 1})
+    before = p.read_bytes()
+
+    class Boom(Exception):
+        pass
+
+    def interrupted(src, dst):
+        raise Boom
+
+    monkeypatch.setattr(os, "replace", interrupted)
+    with pytest.raises(Boom):
+        files.atomic_write_json(p, {"a": 2})
+
+    class Model:
+        def save(self, path):
+            with open(path, "wb") as f:
+                f.write(b"half a model")
+            raise Boom
+
+    m = tmp_path / "out" / "model.zip"
+    with pytest.raises(Boom):
+        files.atomic_save_model(Model(), m)
+    monkeypatch.undo()
+    assert p.read_bytes() == before
+    assert not m.exists()
+    assert sorted(x.name for x in p.parent.iterdir()) == ["results.json"]
