@@ -36,12 +36,12 @@ from scipy.optimize import brentq
 from . import dubins
 from .base import (
     TWO_PI,
-    Family,
     Limits,
     NoPathError,
     Path,
     PiecewisePath,
     Pose3D,
+    RadiusFamily,
     as_pose3d,
     check_array,
     check_finite,
@@ -360,7 +360,7 @@ def shortest(start, goal, radius: float, max_climb: float | None = None,
 # --------------------------------------------------------------------------- family
 
 
-class AirplaneFamily(Family):
+class AirplaneFamily(RadiusFamily):
     """The Dubins airplane for the coordinator and the env: CSC words, radius in
     ``[r_min, radius_max]``, climb limit ``limits.climb_max`` (``DEFAULT_MAX_CLIMB``,
     30 deg, when None).
@@ -373,22 +373,10 @@ class AirplaneFamily(Family):
     name = "airplane"
     dim = 3
     words = CSC_WORDS
-    param_names = ("radius",)
-
-    def param_bounds(self, limits: Limits) -> dict[str, tuple[float, float]]:
-        return {"radius": (limits.r_min, limits.radius_max)}
 
     def build(self, start, goal, params: dict, limits: Limits) -> Path:
-        if not isinstance(params, dict) or "word" not in params:
-            raise ValueError(f"params must be a dict with a 'word', got {params!r}")
-        if params["word"] not in self.words:
-            raise ValueError(f"params['word'] must be one of {self.words}, "
-                             f"got {params['word']!r}")
-        r = check_positive("params['radius']", params.get("radius", limits.r_min))
-        lo, hi = limits.r_min, limits.radius_max
-        if not lo * (1 - 1e-12) <= r <= hi * (1 + 1e-12):
-            raise ValueError(f"params['radius'] must lie in [{lo!r}, {hi!r}], got {r!r}")
-        return path(start, goal, params["word"], min(max(r, lo), hi), limits.climb_max)
+        word, r = self.word_and_radius(params, limits)
+        return path(start, goal, word, r, limits.climb_max)
 
     def shortest(self, start, goal, limits: Limits) -> Path:
         return shortest(start, goal, limits.r_min, limits.climb_max, words=self.words)

@@ -428,3 +428,29 @@ class Family(ABC):
     def lengthen(self, start, goal, length: float, limits: Limits,
                  rtol: float = 1e-9) -> Path:
         """A flyable path of length ``length`` (relative tolerance ``rtol``)."""
+
+
+class RadiusFamily(Family):
+    """A family whose paths are picked by a word and one turn radius (Dubins,
+    clothoid, 3D Dubins, airplane): the radius lives in ``[r_min, radius_max]``."""
+
+    param_names: tuple[str, ...] = ("radius",)
+
+    def param_bounds(self, limits: Limits) -> dict[str, tuple[float, float]]:
+        return {"radius": (limits.r_min, limits.radius_max)}
+
+    def word_and_radius(self, params: Any, limits: Limits) -> tuple[str, float]:
+        """``params["word"]`` (one of ``words``) and ``params["radius"]`` (default
+        ``r_min``; values within 1e-12 relative of the bounds are snapped onto
+        them), or ``ValueError`` naming the bad entry."""
+        if not isinstance(params, dict):
+            raise ValueError(f"params must be a dict with 'word' and 'radius', got {params!r}")
+        word = params.get("word")
+        if word not in self.words:
+            raise ValueError(f"params['word'] must be one of {self.words}, got {word!r}")
+        r = check_positive("params['radius']", params.get("radius", limits.r_min))
+        lo, hi = limits.r_min, limits.radius_max
+        if not lo * (1 - 1e-12) <= r <= hi * (1 + 1e-12):
+            raise ValueError(f"params['radius'] must lie in [r_min, radius_max] = "
+                             f"[{lo:.6g}, {hi:.6g}], got {r!r}")
+        return word, min(max(r, lo), hi)

@@ -30,12 +30,12 @@ from scipy.special import fresnel
 
 from .base import (
     TWO_PI,
-    Family,
     Limits,
     NoPathError,
     Path,
     PiecewisePath,
     Pose2D,
+    RadiusFamily,
     as_pose2d,
     check_finite,
     check_positive,
@@ -557,33 +557,18 @@ def shortest(start: Any, goal: Any, kappa_max: float, sigma_max: float,
 # --------------------------------------------------------------------------- family
 
 
-class ClothoidFamily(Family):
+class ClothoidFamily(RadiusFamily):
     """CC paths as the coordinator and the env's action codec see them: a word and a
     turn radius ``1 / kappa``; the sharpness is always ``limits.sigma_max``."""
 
     name = "clothoid"
     dim = 2
     words = WORDS
-    param_names = ("radius",)
     grid_points = 257      # radii scanned per word by :meth:`lengthen`
 
-    def param_bounds(self, limits: Limits) -> dict[str, tuple[float, float]]:
-        return {"radius": (limits.r_min, limits.radius_max)}
-
     def build(self, start, goal, params: dict, limits: Limits) -> ClothoidPath:
-        if not isinstance(params, dict):
-            raise ValueError(f"params must be a dict with 'word' and 'radius', got {params!r}")
-        if "word" not in params or "radius" not in params:
-            raise ValueError(f"params must contain 'word' and 'radius', got {sorted(params)}")
-        radius = check_positive("params['radius']", params["radius"])
-        lo, hi = limits.r_min, limits.radius_max
-        if not lo * (1 - 1e-12) <= radius <= hi * (1 + 1e-12):
-            raise ValueError(f"params['radius'] must lie in [{lo!r}, {hi!r}], got {radius!r}")
-        radius = min(max(radius, lo), hi)
-        if params["word"] not in self.words:
-            raise ValueError(f"params['word'] must be one of {self.words}, "
-                             f"got {params['word']!r}")
-        return path(start, goal, params["word"], 1.0 / radius, limits.sigma_max)
+        word, radius = self.word_and_radius(params, limits)
+        return path(start, goal, word, 1.0 / radius, limits.sigma_max)
 
     def shortest(self, start, goal, limits: Limits) -> ClothoidPath:
         return shortest(start, goal, limits.kappa_max, limits.sigma_max)

@@ -26,12 +26,12 @@ from scipy.optimize import brentq
 
 from .base import (
     TWO_PI,
-    Family,
     Limits,
     NoPathError,
     Path,
     PiecewisePath,
     Pose2D,
+    RadiusFamily,
     as_pose2d,
     check_array,
     check_finite,
@@ -609,7 +609,7 @@ def _existence_bounds(gg: _Goal, word: str, lo: float, hi: float) -> np.ndarray:
 # --------------------------------------------------------------------------- family
 
 
-class DubinsFamily(Family):
+class DubinsFamily(RadiusFamily):
     """CSC Dubins paths at one common turn radius, as the coordinator and the env's
     actions see them: ``word`` = start turn x finish turn, ``radius`` in
     ``[r_min, radius_max]``."""
@@ -617,28 +617,12 @@ class DubinsFamily(Family):
     name = "dubins"
     dim = 2
     words = CSC_WORDS
-    param_names = ("radius",)
     grid_points = 129   # radii scanned per word by lengthen (log-spaced)
-
-    def param_bounds(self, limits: Limits) -> dict[str, tuple[float, float]]:
-        return {"radius": (limits.r_min, limits.radius_max)}
-
-    def _radius(self, params: dict, limits: Limits) -> float:
-        r = check_positive("params['radius']", params.get("radius", limits.r_min))
-        lo, hi = limits.r_min, limits.radius_max
-        if not lo * (1 - 1e-12) <= r <= hi * (1 + 1e-12):
-            raise ValueError(f"params['radius'] must lie in [r_min, radius_max] = "
-                             f"[{lo:.6g}, {hi:.6g}], got {r!r}")
-        return min(max(r, lo), hi)
 
     def build(self, start, goal, params: dict, limits: Limits) -> DubinsPath:
         """The CSC path ``params['word']`` at ``params['radius']`` (default r_min)."""
-        if not isinstance(params, dict):
-            raise ValueError(f"params must be a dict with 'word' and 'radius', got {params!r}")
-        word = params.get("word")
-        if word not in self.words:
-            raise ValueError(f"params['word'] must be one of {self.words}, got {word!r}")
-        return path(start, goal, word, radius=self._radius(params, limits))
+        word, r = self.word_and_radius(params, limits)
+        return path(start, goal, word, radius=r)
 
     def shortest(self, start, goal, limits: Limits) -> DubinsPath:
         """The shortest CSC path at r_min."""

@@ -29,12 +29,12 @@ from scipy.optimize import brentq
 from . import dubins
 from .base import (
     TWO_PI,
-    Family,
     Limits,
     NoPathError,
     Path,
     PiecewisePath,
     Pose3D,
+    RadiusFamily,
     as_pose3d,
     check_array,
     check_finite,
@@ -425,7 +425,7 @@ def _word_length(a: Pose3D, b: Pose3D, word: str, r: float, key) -> float:
     return L
 
 
-class Dubins3DFamily(Family):
+class Dubins3DFamily(RadiusFamily):
     """The 3D Dubins family for the coordinator and the env: CSC words, radius
     in ``[r_min, radius_max]``; lengthening by bracketing + brentq on the radius,
     per word and per initial-arc branch (a word's length jumps when an arc wraps,
@@ -434,24 +434,11 @@ class Dubins3DFamily(Family):
     name = "dubins3d"
     dim = 3
     words = CSC_WORDS
-    param_names = ("radius",)
     n_grid: int = 65  # radii scanned per (branch, word): the search bound
 
-    def param_bounds(self, limits: Limits) -> dict[str, tuple[float, float]]:
-        return {"radius": (limits.r_min, limits.radius_max)}
-
-    def _radius(self, params: dict, limits: Limits) -> float:
-        r = check_positive("params['radius']", params.get("radius", limits.r_min))
-        lo, hi = limits.r_min, limits.radius_max
-        if not lo * (1 - 1e-12) <= r <= hi * (1 + 1e-12):
-            raise ValueError(f"params['radius'] must lie in [{lo!r}, {hi!r}], got {r!r}")
-        return min(max(r, lo), hi)
-
     def build(self, start, goal, params: dict, limits: Limits) -> Path:
-        if not isinstance(params, dict) or "word" not in params:
-            raise ValueError(f"params must be a dict with a 'word', got {params!r}")
-        word = _check_word(params["word"], self.words)
-        return path(start, goal, word, radius=self._radius(params, limits))
+        word, r = self.word_and_radius(params, limits)
+        return path(start, goal, word, radius=r)
 
     def shortest(self, start, goal, limits: Limits) -> Path:
         return shortest(start, goal, limits.r_min, words=self.words)
