@@ -336,3 +336,31 @@ def test_ten_thousand_random_episodes():
                 play(env, seed=int(rng.integers(2**31)), rng=rng, p_act=0.08)
                 played += 1
     assert played == total
+
+
+# ------------------------------------------------------------------ the soak script
+
+def test_soak_runs_and_reports():
+    import io
+
+    from unison.scripts.soak import rss_bytes, soak
+
+    buf = io.StringIO()
+    res = soak(steps=400, warmup=50, samples=3, pool=2, max_steps=40, dt=1.0,
+               replan_prob=0.2, out=buf)
+    assert res["non_finite"] == 0
+    assert res["steps"] == 400 and res["episodes"] >= 1 and res["replans"] > 0
+    for k in ("steps_per_s", "rss_start_mb", "rss_end_mb", "slope_mb_per_m_steps"):
+        assert math.isfinite(res[k]), k
+    assert rss_bytes() > 1 << 20  # a Python process holds more than a megabyte
+    assert "steps/s" in buf.getvalue()
+
+
+@pytest.mark.parametrize("kw, name", [({"steps": 0}, "steps"), ({"samples": 1}, "samples"),
+                                      ({"replan_prob": 2.0}, "replan_prob"),
+                                      ({"pool": 0}, "pool"), ({"warmup": -1}, "warmup")])
+def test_soak_rejects_bad_arguments(kw, name):
+    from unison.scripts.soak import soak
+
+    with pytest.raises(ValueError, match=name):
+        soak(**kw)
