@@ -581,10 +581,7 @@ class _Coordinator:
         fixed, the other UAVs may still move."""
         u = self.u[i]
         self.safety_checks += 1
-        n_threat = 0
-        if self.known:
-            rep = _safety.check([p], [u.radius], self.known, known_only=True)
-            n_threat = len(rep.conflicts())
+        n_threat = self._threat_conflicts(p, u.radius)
         rmax = max(o.radius for o in self.u)
         lo, hi = self._box(p, u.radius + rmax)
         nbrs = []
@@ -596,6 +593,27 @@ class _Coordinator:
                 nbrs.append(k)
         n_pair = self._pair_conflicts(i, p, nbrs) if nbrs else 0
         return n_pair + len(self.u) * n_threat
+
+    def _threat_conflicts(self, p: Path, radius: float) -> int:
+        """Known threats that may come within ``radius`` of ``p``: a threat's
+        distance is 1-Lipschitz in arc length, so samples of step h whose mean on
+        each interval, less h / 2, stays at least ``radius`` prove it clear; any
+        other counts (a screen: the safety module's exact test decides)."""
+        if not self.known:
+            return 0
+        s = np.linspace(0.0, p.length, max(int(math.ceil(8.0 * p.length / radius)), 1) + 1)
+        h = float(s[1] - s[0])
+        pos = p.positions(s)
+        lo, hi = pos.min(axis=0) - radius - h, pos.max(axis=0) + radius + h
+        n = 0
+        for t in self.known:
+            tlo, thi = t.aabb()
+            if np.any(np.asarray(tlo) > hi) or np.any(np.asarray(thi) < lo):
+                continue
+            d = t.distance(pos)
+            if float((0.5 * (d[1:] + d[:-1])).min()) - 0.5 * h < radius:
+                n += 1
+        return n
 
     def _samples(self, p: Path, speed: float, dt: float, k: int) -> np.ndarray:
         """Positions of ``p`` flown at ``speed`` at times 0, dt, ..., k dt (cached
