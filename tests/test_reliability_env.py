@@ -364,3 +364,34 @@ def test_soak_rejects_bad_arguments(kw, name):
 
     with pytest.raises(ValueError, match=name):
         soak(**kw)
+
+
+# ------------------------------------------------------------ impossible scenarios
+
+def _impossible_scenarios():
+    from unison.planners import UAV, Scenario
+
+    kw = dict(safety_radius=0.5, sensor_radius=6.0)
+    overlap = Scenario((UAV((0.0, 0.0, 0.0), (20.0, 0.0, 0.0), **kw),
+                        UAV((0.0, 0.3, 0.0), (20.0, 5.0, 0.0), **kw)))
+    in_threat = Scenario((UAV((0.0, 0.0, 0.0), (20.0, 0.0, 0.0), **kw),
+                          UAV((0.0, 5.0, 0.0), (20.0, 5.0, 0.0), **kw)),
+                         (Circle((20.0, 0.0), 2.0), Circle((10.0, 5.0), 1.0, known=False)))
+    far = Scenario((UAV((0.0, 0.0, 0.0), (300.0, 0.0, 0.0), **kw),
+                    UAV((0.0, 5.0, 0.0), (2.0, 5.0, 0.0), **kw)))
+    return {"overlapping starts": overlap, "target in a threat": in_threat,
+            "unequal distances": far}
+
+
+@pytest.mark.parametrize("what", list(_impossible_scenarios()))
+def test_episodes_on_scenarios_the_planner_cannot_solve(what):
+    """The env still resets and plays, with finite numbers and an honest summary."""
+    sc = _impossible_scenarios()[what]
+    env = parallel_env(scenario=sc, family="dubins", max_steps=40, dt=1.0)
+    rng = np.random.default_rng(3)
+    for ep in range(2):
+        rec = play(env, seed=ep, rng=rng)
+        ref = rec["summary"]["reference"]
+        assert isinstance(ref["ok"], bool) and isinstance(ref["reason"], str)
+        if not ref["ok"]:
+            assert ref["reason"]
