@@ -37,6 +37,7 @@ from typing import Any
 
 import numpy as np
 from scipy.optimize import brentq
+from scipy.spatial import cKDTree
 
 from . import safety as _safety
 from .base import Family, Limits, NoPathError, Path
@@ -714,12 +715,16 @@ class _Coordinator:
 
     # -- the loop (algorithms 4.4 / 5.3) ----------------------------------------------------
 
-    def realize_all(self, T: float, it: int) -> tuple[float, list[int]]:
+    def realize_all(self, T: float, it: int,
+                    crowd: int | None = None) -> tuple[float, list[int] | None]:
         """Every UAV's path at length ``speed * T``; a UAV whose option cannot reach
-        it takes the next option (the other words, then spread waypoints). Returns
-        the common time (raised when a replanned UAV needs more) and the UAVs that
-        have no path at all."""
-        failed = []
+        it takes the next option (the team's common detour, the other words, then
+        spread waypoints). Returns the common time (raised when a replanned UAV
+        needs more) and the UAVs that have no path at all; or ``None`` for those
+        when more than ``crowd`` UAVs cannot keep their option (a crowd to send on
+        the common detour at once, before any is replanned alone)."""
+        failed: list[int] = []
+        pending = []
         for i, u in enumerate(self.u):
             L = u.speed * T
             if u.path is not None and self._within(u.path.length, L):
@@ -729,6 +734,12 @@ class _Coordinator:
                 continue
             except (NoPathError, ValueError):
                 u.path = None
+            pending.append(i)
+        if crowd is not None and len(pending) > crowd:
+            return T, None
+        for i in pending:
+            u = self.u[i]
+            L = u.speed * T
             if u.option != self.formation:
                 # the team's common detour first: translates of one another keep
                 # the fleet's spacing (see _grow); the safety test judges it next
@@ -749,6 +760,58 @@ class _Coordinator:
                 return newT, []
         return T, failed
 
+    def _formation_factor(self, T: float, rungs: int = 6) -> float:
+        """The smallest growth ``formation_growth ** k`` (k = 1 .. ``rungs``) at
+        which the team's common detour, predicted by its chords, keeps every pair
+        apart: each UAV's detour as the two chords start -> waypoint -> target of
+        length ``speed * T * factor`` (offset ``h = sqrt(L^2 - d^2) / 2``), sampled
+        at common times; pairs come from a KD-tree over (position, time index).
+        The fitted detours are a little closer to their chords than h (the turns
+        take some of the length), alike for neighbours, so the prediction needs
+        only a sampling margin: a quarter of the distance flown per sample (the
+        separation of near translates varies slowly). A cheap screen before any
+        family call, nothing more: the safety test decides. When no rung is clear,
+        the one with the fewest close pairs."""
+        g = self.cfg.formation_growth
+        dim = self.sc.dim
+        A = np.array([list(u.start)[:dim] for u in self.u], dtype=float)
+        B = np.array([list(u.goal)[:dim] for u in self.u], dtype=float)
+        Nrm = np.zeros_like(A)
+        Nrm[:, :2] = np.array([self._chord(u)[3] for u in self.u])
+        d = np.linalg.norm(B - A, axis=1)
+        v = np.array([u.speed for u in self.u])
+        R = np.array([u.radius for u in self.u])
+        dt = float(R.min()) / (4.0 * float(v.max()))
+        best = (math.inf, g)
+        for k in range(1, rungs + 1):
+            f = g ** k
+            L = v * T * f
+            h = 0.5 * np.sqrt(np.maximum(L * L - d * d, 0.0))
+            W = 0.5 * (A + B) + h[:, None] * Nrm
+            t = np.arange(int(math.ceil(T * f / dt)) + 1) * dt
+            s = v[:, None] * t[None, :]
+            half = 0.5 * L[:, None]
+            f1 = np.clip(s / half, 0.0, 1.0)[..., None]
+            f2 = np.clip((s - half) / half, 0.0, 1.0)[..., None]
+            P = A[:, None] + f1 * (W - A)[:, None] + f2 * (B - W)[:, None]   # (N, M, dim)
+            margin = 0.25 * float(v.max()) * dt
+            reach = 2.0 * float(R.max()) + margin
+            span = float(np.ptp(P.reshape(-1, dim), axis=0).max()) + 4.0 * reach
+            pts = np.concatenate([P, np.broadcast_to(
+                (np.arange(t.size) * span)[None, :, None], (len(self.u), t.size, 1))], axis=2)
+            pairs = cKDTree(pts.reshape(-1, dim + 1)).query_pairs(reach, output_type="ndarray")
+            if pairs.size == 0:
+                return f
+            i, j = pairs[:, 0] // t.size, pairs[:, 1] // t.size
+            dist = np.linalg.norm(pts.reshape(-1, dim + 1)[pairs[:, 0], :dim]
+                                  - pts.reshape(-1, dim + 1)[pairs[:, 1], :dim], axis=1)
+            close = (i != j) & (dist < R[i] + R[j] + margin)
+            if not np.any(close):
+                return f
+            n_close = np.unique(i[close] * len(self.u) + j[close]).size
+            best = min(best, (n_close, f))
+        return best[1]
+
     def _grow(self, T: float, it: int, reason: str, growths: int,
               formation: bool = True) -> float:
         """Step (vii) of algorithm 4.4: a longer common length for the whole team.
@@ -761,7 +824,10 @@ class _Coordinator:
         ``formation_growth`` (a detour needs some length beyond the reference to
         exist at all), later ones ``growth``."""
         self._reset_tried()
-        T *= self.cfg.formation_growth if growths == 0 else self.cfg.growth
+        if growths == 0:
+            T *= self._formation_factor(T) if formation else self.cfg.formation_growth
+        else:
+            T *= self.cfg.growth
         for u in self.u:
             if formation and not u.for_threat and u.option != self.formation:
                 u.option, u.path = self.formation, None
@@ -843,10 +909,17 @@ class _Coordinator:
         growths, rep, it, since = 0, None, 0, 0
         while it < cfg.max_iterations:
             it += 1
-            newT, failed = self.realize_all(T, it)
+            newT, failed = self.realize_all(
+                T, it, cfg.max_local if growths < min(1, cfg.max_growths) else None)
             if newT > T:
                 T = newT
                 continue  # a new reference: re-lengthen everyone first
+            if failed is None:
+                T = self._grow(T, it, "more than max_local UAVs cannot be lengthened by "
+                               "their own parameters", growths)
+                growths += 1
+                since = 0
+                continue
             if failed:
                 reason = f"no path of the common length for UAVs {failed}"
                 if growths >= cfg.max_growths:
