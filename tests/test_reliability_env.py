@@ -352,7 +352,11 @@ def test_soak_runs_and_reports():
     assert res["steps"] == 400 and res["episodes"] >= 1 and res["replans"] > 0
     for k in ("steps_per_s", "rss_start_mb", "rss_end_mb", "slope_mb_per_m_steps"):
         assert math.isfinite(res[k]), k
-    assert rss_bytes() > 1 << 20  # a Python process holds more than a megabyte
+    # the probe sees memory come and go: 64 MB touched show up in the RSS
+    before = rss_bytes()
+    block = np.ones(8 << 20)
+    assert rss_bytes() - before >= 48 << 20
+    del block
     assert "steps/s" in buf.getvalue()
 
 
