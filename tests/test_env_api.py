@@ -392,21 +392,24 @@ def test_replan_from_the_current_pose_reaches_the_target():
 
 
 def test_replay_of_a_plan_through_waypoints():
-    """Known threats make the planner route every UAV through a waypoint: encoded
+    """Known threats make the planner route UAVs through waypoints: encoded
     with the waypoint offsets, decoded and rebuilt from the start poses, the env
     reproduces the planner's arrival times with no intrusion or lost separation."""
     sc = generate(3, dim=2, seed=2, n_threats=3, safety_radius=0.5, sensor_radius=6.0)
     env = parallel_env(scenario=sc, initial_plan="shortest")
     env.reset(seed=0)
     pl = env.plan
-    assert pl.ok and all("waypoint" in p.params for p in pl.paths)
+    assert pl.ok and any("waypoint" in p.params for p in pl.paths)
     acts = {a: env.codec(a).encode(pl.paths[i].params, sc.uavs[i].start, sc.uavs[i].target)
             for i, a in enumerate(env.possible_agents)}
     *_, infos = env.step(acts)
     assert all(infos[a]["replanned"] for a in acts), infos
     for i, a in enumerate(env.possible_agents):
-        assert env.current_path(a).params["waypoint"] == pytest.approx(
-            pl.paths[i].params["waypoint"], abs=1e-9)
+        got, want = env.current_path(a), pl.paths[i]
+        assert ("waypoint" in got.params) == ("waypoint" in want.params)
+        if "waypoint" in want.params:
+            assert got.params["waypoint"] == pytest.approx(want.params["waypoint"], abs=1e-9)
+        assert got.length == pytest.approx(want.length, rel=1e-12)
     while env.agents:
         *_, infos = env.step({})
     summ = next(iter(infos.values()))["summary"]
