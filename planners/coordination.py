@@ -515,6 +515,20 @@ class _Coordinator:
             out = np.minimum(out, t.distance(pts).reshape(h.size, -1).min(axis=1))
         return out - u.radius
 
+    def _may_clear(self, u: _UAVState, opt: _Option, length: float) -> bool:
+        """False when the waypoint of ``opt`` puts its chords a safety radius deep
+        inside a known threat, so that no family call is spent on it: a fixed
+        offset as given, a fitted one at the offset where its chords would have
+        ``length`` (the fitted offset lies a little below it, hence 0.9)."""
+        if not self.known or opt.kind not in ("fit", "waypoint") or opt.vertical != 0.0:
+            return True
+        h = abs(opt.offset)
+        if opt.kind == "fit":
+            d = self._chord(u)[2]
+            h = max(self._fit_h0(u, opt), 0.9 * 0.5 * math.sqrt(max(length**2 - d * d, 0.0)))
+        return bool(self._clear_profile(u, np.array([math.copysign(h, opt.offset)]))[0]
+                    >= -u.radius)
+
     def _clearing_waypoints(self, u: _UAVState) -> list[_Option]:
         """Waypoints whose chords clear every known threat (thesis sec. 5.2: at
         least one safety radius clear), on both sides: per side and margin, the
@@ -669,8 +683,10 @@ class _Coordinator:
                 continue
             if budget <= 0:
                 break
-            budget -= 1
             u.tried.add(opt)
+            if not self._may_clear(u, opt, L):
+                continue
+            budget -= 1
             m = self.min_length(u, opt)
             if not math.isfinite(m):
                 continue
@@ -924,7 +940,7 @@ class _Coordinator:
                 reason = f"no path of the common length for UAVs {failed}"
                 if growths >= cfg.max_growths:
                     return self._result(T, False, reason, it, None)
-                T = self._grow(T, it, reason, growths)
+                T = self._grow(T, it, reason, growths, formation=growths == 0)
                 growths += 1
                 since = 0
                 continue
@@ -976,7 +992,9 @@ class _Coordinator:
                     return self._result(T, False, reason, it, rep)
                 # threats alone: more length lets detours reach farther, but moving
                 # the whole team onto its common detour would only meet new threats
-                T = self._grow(T, it, reason, growths, formation=bool(crowd))
+                # and a few UAVs in pairs keep their own fixes after the first growth
+                T = self._grow(T, it, reason, growths, formation=bool(crowd) and (
+                    growths == 0 or len(crowd) > cfg.max_local))
                 growths += 1
                 since = 0
         if all(u.path is not None and self._within(u.path.length, u.speed * T) for u in self.u):
