@@ -329,11 +329,15 @@ class _Coordinator:
             else:
                 raise NoPathError(f"no waypoint offset on side {side:+.0f} gives length "
                                   f"{length:.9g}")
-        for _ in range(8):  # a few bracket halvings when Brent lands on a jump
+        # |dm/dh| <= 2 for the chords and the turns' share varies slowly, so an
+        # offset to 1e-3 rtol * length meets the length check; on a jump of m (the
+        # best shape changes) Brent ends at the jump and a halving tries once more
+        xtol = max(1e-14 * b, 1e-3 * self.cfg.rtol * length)
+        for _ in range(3):
             try:
                 h = b if fb == 0.0 else brentq(
-                    lambda x: np.nan_to_num(m(x), nan=1.0), a, b, xtol=1e-14 * b,
-                    rtol=4 * np.finfo(float).eps, maxiter=200)
+                    lambda x: np.nan_to_num(m(x), nan=1.0), a, b, xtol=xtol,
+                    rtol=4 * np.finfo(float).eps, maxiter=100)
                 wp = waypoint_pose(u.start, u.goal, side * h, u.dim, 0.0)
                 leg2 = self._shortest(u, wp, u.goal)
                 p = via(self.fam, u.start, wp, u.goal, dict(leg2.params), u.limits)
