@@ -399,3 +399,34 @@ def test_episodes_on_scenarios_the_planner_cannot_solve(what):
         assert isinstance(ref["ok"], bool) and isinstance(ref["reason"], str)
         if not ref["ok"]:
             assert ref["reason"]
+
+
+# ------------------------------------------------------------ extreme configurations
+
+EXTREME_CONFIGS = [
+    dict(dt=100.0, max_steps=5), dict(dt=1e-3, max_steps=50),
+    dict(speed=1e3, dt=1.0, max_steps=20),
+    dict(kappa_max=50.0, safety_radius=0.01, sensor_radius=0.05, max_steps=30, dt=1.0),
+    dict(kappa_max=0.05, max_steps=30, dt=5.0),
+    dict(k_neighbours=0, m_threats=0, threats="mixed", max_steps=30, dt=1.0),
+    dict(n_uavs=1, threats="popup", n_threats=5, max_steps=30, dt=1.0),
+    dict(initial_plan="shortest", threats="mixed", max_steps=30, dt=1.0),
+    dict(w_arrival=1e12, w_timeout=1e12, max_steps=10), dict(max_steps=1),
+    pytest.param(dict(family="clothoid", dt=20.0, max_steps=10, action_mode="discrete"),
+                 marks=pytest.mark.slow),
+    pytest.param(dict(family="ph3d", dim=3, dt=50.0, max_steps=4), marks=pytest.mark.slow),
+    pytest.param(dict(family="airplane", dim=3, speed=100.0, max_steps=10),
+                 marks=pytest.mark.slow),
+]
+
+
+@pytest.mark.parametrize("cfg", EXTREME_CONFIGS)
+def test_extreme_configurations(cfg):
+    """Steps far longer and far shorter than the paths, huge speeds and weights,
+    tiny radii, no neighbours observed, one step per episode."""
+    env = parallel_env(**cfg)
+    rng = np.random.default_rng(0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        for ep in range(2):
+            play(env, seed=ep, rng=rng)
