@@ -430,3 +430,17 @@ def test_extreme_configurations(cfg):
         warnings.simplefilter("ignore")
         for ep in range(2):
             play(env, seed=ep, rng=rng)
+
+
+@pytest.mark.parametrize("what", list(_impossible_scenarios()))
+def test_planner_agent_on_scenarios_the_planner_cannot_solve(what):
+    from unison.agents import PlannerAgent, run_episode
+
+    env = parallel_env(scenario=_impossible_scenarios()[what], family="dubins", max_steps=60,
+                       dt=1.0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        r = run_episode(env, PlannerAgent(env), seed=0)
+    assert r["summary"] is not None and r["steps"] <= 60
+    assert all(math.isfinite(v) for v in r["returns"].values())
+    all_finite(r["summary"], "summary")
