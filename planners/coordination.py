@@ -40,7 +40,7 @@ from scipy.optimize import brentq
 from scipy.spatial import cKDTree
 
 from . import safety as _safety
-from .base import Family, Limits, NoPathError, Path
+from .base import Family, Limits, NoPathError, Path, PiecewisePath
 from .families import get_family
 from .waypoints import via, waypoint_pose
 
@@ -265,13 +265,11 @@ class _Coordinator:
         elif opt.kind == "fit":
             p = self._fit_waypoint(u, opt, length)
         else:
-            wp = waypoint_pose(u.start, u.goal, opt.offset, u.dim, opt.vertical)
-            leg2 = self._shortest(u, wp, u.goal)
-            leg1 = self._shortest(u, u.start, wp)
+            wp, leg1, leg2 = self._legs(u, opt.offset, opt.vertical)
             m = leg1.length + leg2.length
             self.family_calls += 1
             if self._within(m, length):
-                p = via(self.fam, u.start, wp, u.goal, dict(leg2.params), u.limits)
+                p = self._via_shortest(u, opt.offset, opt.vertical)
             elif length < m:
                 raise NoPathError(f"length {length:.9g} is below the {m:.9g} of the "
                                   "shortest path through the waypoint")
@@ -287,9 +285,33 @@ class _Coordinator:
 
     # -- one word, its parameters solved for a length (eq. 4.3.3) -----------------------
 
+    def _legs(self, u: _UAVState, offset: float, vertical: float):
+        """The waypoint and the two shortest legs through it, cached per offset: the
+        fit's bracket, Brent and the final path ask for the same offsets again."""
+        key = ("legs", float(offset), float(vertical))
+        hit = u.min_cache.get(key)
+        if hit is None:
+            wp = waypoint_pose(u.start, u.goal, offset, u.dim, vertical)
+            try:
+                hit = (wp, self._shortest(u, u.start, wp), self._shortest(u, wp, u.goal))
+            except (NoPathError, ValueError) as e:
+                hit = str(e)
+            u.min_cache[key] = hit
+        if isinstance(hit, str):
+            raise NoPathError(hit)
+        return hit
+
+    def _via_shortest(self, u: _UAVState, offset: float, vertical: float) -> Path:
+        """start -> waypoint -> target by the two shortest legs: :func:`via` with the
+        second leg's own parameters, from the cached legs."""
+        wp, leg1, leg2 = self._legs(u, offset, vertical)
+        params = dict(leg2.params)
+        params["waypoint"] = tuple(float(v) for v in wp)
+        return PiecewisePath([leg1, leg2], kind=self.fam.name, params=params)
+
     def _via_min(self, u: _UAVState, offset: float, vertical: float) -> float:
-        wp = waypoint_pose(u.start, u.goal, offset, u.dim, vertical)
-        return self._shortest(u, u.start, wp).length + self._shortest(u, wp, u.goal).length
+        _, leg1, leg2 = self._legs(u, offset, vertical)
+        return leg1.length + leg2.length
 
     def _fit_h0(self, u: _UAVState, opt: _Option) -> float:
         """The smallest offset a fitted waypoint may take: ``|opt.offset|`` (for a
@@ -338,9 +360,7 @@ class _Coordinator:
                 h = b if fb == 0.0 else brentq(
                     lambda x: np.nan_to_num(m(x), nan=1.0), a, b, xtol=xtol,
                     rtol=4 * np.finfo(float).eps, maxiter=100)
-                wp = waypoint_pose(u.start, u.goal, side * h, u.dim, 0.0)
-                leg2 = self._shortest(u, wp, u.goal)
-                p = via(self.fam, u.start, wp, u.goal, dict(leg2.params), u.limits)
+                p = self._via_shortest(u, side * h, 0.0)
             except (NoPathError, ValueError, RuntimeError):
                 break
             if self._within(p.length, length):
