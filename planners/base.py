@@ -269,9 +269,11 @@ class Path(ABC):
         a = np.atleast_1d(np.asarray(s, dtype=float))
         if a.ndim != 1:
             a = a.ravel()
-        if not np.all(np.isfinite(a)):
+        # one reduction for the finiteness test, ufuncs for the clip: np.clip's
+        # wrapper costs more than the work on the short arrays of a step
+        if not math.isfinite(float(np.add.reduce(a))) and not np.all(np.isfinite(a)):
             raise ValueError("s must contain only finite arc lengths")
-        return np.clip(a, 0.0, self.length)
+        return np.minimum(np.maximum(a, 0.0), self.length)
 
     def pose(self, s: Any) -> np.ndarray:
         """Poses at arc lengths ``s``: (n, 3) ``x, y, heading`` or (n, 5)
@@ -362,12 +364,25 @@ class PiecewisePath(Path):
         return np.clip(np.searchsorted(self._cum, s, side="right") - 1, 0, len(self.parts) - 1)
 
     def _eval(self, s: np.ndarray, what: str, width: int | None) -> np.ndarray:
-        idx = self._split(s)
         out = np.empty((s.size, width)) if width else np.empty(s.size)
+        cum = self._cum
+        if s.size > 1 and bool(np.all(s[1:] >= s[:-1])):
+            # Sorted queries (the common case: a grid along the path): each part owns
+            # one contiguous slice, found by a single searchsorted.
+            cuts = np.searchsorted(s, cum[1:-1], side="left")
+            lo = 0
+            for i, hi in enumerate((*cuts.tolist(), s.size)):
+                if hi > lo:
+                    part = self.parts[i]
+                    local = np.minimum(np.maximum(s[lo:hi] - cum[i], 0.0), part.length)
+                    out[lo:hi] = getattr(part, what)(local)
+                lo = hi
+            return out
+        idx = self._split(s)
         for i in np.unique(idx):
             m = idx == i
             part = self.parts[i]
-            local = np.clip(s[m] - self._cum[i], 0.0, part.length)
+            local = np.minimum(np.maximum(s[m] - cum[i], 0.0), part.length)
             out[m] = getattr(part, what)(local)
         return out
 

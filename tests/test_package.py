@@ -68,3 +68,18 @@ def test_wheel_contains_the_mapped_packages(tmp_path):
     for pkg in LAYERS:
         assert f"unison/{pkg}/__init__.py" in names
     assert not any(n.startswith("tests/") for n in names)
+
+
+def test_piecewise_sorted_and_unsorted_queries_agree():
+    # The sorted fast path of PiecewisePath must give what per-part masks give.
+    import numpy as np
+    from unison.planners import dubins
+
+    p = dubins.path((0, 0, 0), (6, 5, 2.0), "LSR", radius=1.3)
+    rng = np.random.default_rng(0)
+    # random arc lengths, the joints themselves, and values outside [0, length]
+    s = np.sort(np.concatenate([rng.uniform(-1, p.length + 1, 400), p._cum]))
+    perm = rng.permutation(s.size)
+    a, b = p.pose(s), p.pose(s[perm])
+    assert np.array_equal(a[perm], b)
+    assert np.array_equal(p.curvature(s)[perm], p.curvature(s[perm]))
