@@ -835,20 +835,27 @@ class _Coordinator:
             f2 = np.clip((s - half) / half, 0.0, 1.0)[..., None]
             P = A[:, None] + f1 * (W - A)[:, None] + f2 * (B - W)[:, None]   # (N, M, dim)
             margin = 0.25 * float(v.max()) * dt
-            reach = 2.0 * float(R.max()) + margin
-            span = float(np.ptp(P.reshape(-1, dim), axis=0).max()) + 4.0 * reach
-            pts = np.concatenate([P, np.broadcast_to(
-                (np.arange(t.size) * span)[None, :, None], (len(self.u), t.size, 1))], axis=2)
-            pairs = cKDTree(pts.reshape(-1, dim + 1)).query_pairs(reach, output_type="ndarray")
-            if pairs.size == 0:
+            # candidate pairs on every 8th sample: between those a UAV moves at most
+            # 4 v dt, so a pair closer than ``reach`` at any time is within
+            # ``reach + 8 vmax dt`` at the nearest of them
+            coarse = P[:, ::8]
+            reach = 2.0 * float(R.max()) + margin + 8.0 * float(v.max()) * dt
+            span = float(np.ptp(coarse.reshape(-1, dim), axis=0).max()) + 4.0 * reach
+            pts = np.concatenate([coarse, np.broadcast_to(
+                (np.arange(coarse.shape[1]) * span)[None, :, None],
+                (len(self.u), coarse.shape[1], 1))], axis=2).reshape(-1, dim + 1)
+            pairs = cKDTree(pts).query_pairs(reach, output_type="ndarray")
+            ij = np.unique(pairs // coarse.shape[1], axis=0) if pairs.size else pairs
+            ij = ij[ij[:, 0] != ij[:, 1]] if ij.size else ij
+            if ij.size == 0:
                 return f
-            i, j = pairs[:, 0] // t.size, pairs[:, 1] // t.size
-            dist = np.linalg.norm(pts.reshape(-1, dim + 1)[pairs[:, 0], :dim]
-                                  - pts.reshape(-1, dim + 1)[pairs[:, 1], :dim], axis=1)
-            close = (i != j) & (dist < R[i] + R[j] + margin)
-            if not np.any(close):
+            dist = np.empty(len(ij))
+            for c in range(0, len(ij), 2048):  # bounded memory: 2048 pairs x M samples
+                a, b = ij[c: c + 2048, 0], ij[c: c + 2048, 1]
+                dist[c: c + 2048] = np.linalg.norm(P[a] - P[b], axis=2).min(axis=1)
+            n_close = int(np.count_nonzero(dist < R[ij[:, 0]] + R[ij[:, 1]] + margin))
+            if n_close == 0:
                 return f
-            n_close = np.unique(i[close] * len(self.u) + j[close]).size
             best = min(best, (n_close, f))
         return best[1]
 
