@@ -775,8 +775,8 @@ class _Coordinator:
             except (NoPathError, ValueError):
                 u.path = None
             pending.append(i)
-        if crowd is not None and len(pending) > crowd:
-            return T, None
+            if crowd is not None and len(pending) > crowd:
+                return T, None  # the rest would take the common detour anyway
         for i in pending:
             u = self.u[i]
             L = u.speed * T
