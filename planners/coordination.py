@@ -14,11 +14,26 @@ and returns a :class:`Plan`. The method is the thesis's, made explicit:
    start and the target has the smaller area, at least one safety radius clear of
    the threat; a replanned path that must be longer than the reference becomes the
    new reference (every other path is re-lengthened); when no single UAV can be
-   replanned, the common length grows, i.e. every turn radius grows (step vii of
-   algorithm 4.4). A candidate is screened against the threats and the UAVs whose
-   bounding boxes meet its own (min-conflicts: the first with none, else the one
-   with the fewest if that improves on the current path);
+   replanned, or ``patience`` rounds leave conflicts, the common length grows for
+   the whole team (step vii of algorithm 4.4). A candidate is screened against the
+   threats (a Lipschitz bound on sampled distances) and the UAVs whose bounding
+   boxes meet its own (min-conflicts: the first with none, else the one with the
+   fewest if that improves on the current path); threat waypoints are placed where
+   the chords start -> waypoint -> target clear every known threat, and
+   candidates whose chords lie deep in a threat cost no family call;
 5. repeat from 3 until safe or ``max_iterations``.
+
+Crowds. A fleet flying one way (the generator's lattices) has chords that are
+near translates of one another and lengths that differ by a little: no turn
+radius lengthens an aligned UAV by that little, and a lone detour swings into
+its neighbours. When more than ``max_local`` UAVs cannot be lengthened by their
+own parameters, or more than ``max_local`` conflict in pairs, the team takes
+its *common detour*: every UAV not detouring around a threat takes a fitted
+waypoint on the left of its chord, at a common time grown by the smallest
+power of ``formation_growth`` at which those detours, predicted by their chords,
+keep every pair apart. Translated chords give translated detours, so the
+fleet's spacing is kept. Nothing is claimed from the prediction: the safety
+test decides, and local replanning continues from there.
 
 Unequal speeds (a generalization the thesis does not make): equal arrival *time*
 T means ``length_i = speed_i * T``; the reference is the UAV with the largest
