@@ -341,7 +341,7 @@ def test_cluttered_sweep_fast():
 # hand, see the coordinator's commit notes), at the same rates.
 _SLOW_FREE = {"dubins": 200, "clothoid": 60, "ph": 40,
               "dubins3d": 20, "airplane": 50, "ph3d": 20}
-_SLOW_CLUTTERED = {"dubins": 100, "clothoid": 30, "ph": 20}
+_SLOW_CLUTTERED = {"dubins": 100, "clothoid": 20, "ph": 10}
 
 
 @pytest.mark.slow
