@@ -336,11 +336,11 @@ def test_cluttered_sweep_fast():
 
 # The sweeps are 200 free-space scenarios per 2D family, 50 per 3D family
 # and 100 cluttered ones, at >= 95 % (free) and >= 90 % (cluttered) ok. Dubins and
-# the airplane run at those sizes; the costlier families run fewer seeds so that
-# the slow stage stays within its budget (the full-size figures are measured by
-# hand, see the coordinator's commit notes), at the same rates.
+# the 3D families run at those sizes; clothoid and PH run fewer seeds, at the same
+# rates, so that the slow stage stays within its budget (their full-size figures
+# were measured by hand).
 _SLOW_FREE = {"dubins": 200, "clothoid": 60, "ph": 40,
-              "dubins3d": 20, "airplane": 50, "ph3d": 20}
+              "dubins3d": 50, "airplane": 50, "ph3d": 50}
 _SLOW_CLUTTERED = {"dubins": 100, "clothoid": 20, "ph": 10}
 
 
