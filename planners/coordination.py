@@ -61,6 +61,8 @@ from .waypoints import via, waypoint_pose
 
 __all__ = ["Plan", "PlanConfig", "plan"]
 
+_MAX_SCREEN_SAMPLES = 2_000_000  # bound on the samples of one replanning screen
+
 
 # --------------------------------------------------------------------------- config / result
 
@@ -655,7 +657,8 @@ class _Coordinator:
         other counts (a screen: the safety module's exact test decides)."""
         if not self.known:
             return 0
-        s = np.linspace(0.0, p.length, max(int(math.ceil(8.0 * p.length / radius)), 1) + 1)
+        k = min(max(int(math.ceil(8.0 * p.length / radius)), 1), _MAX_SCREEN_SAMPLES // 20)
+        s = np.linspace(0.0, p.length, k + 1)
         h = float(s[1] - s[0])
         pos = p.positions(s)
         lo, hi = pos.min(axis=0) - radius - h, pos.max(axis=0) + radius + h
@@ -837,6 +840,9 @@ class _Coordinator:
         v = np.array([u.speed for u in self.u])
         R = np.array([u.radius for u in self.u])
         dt = float(R.min()) / (4.0 * float(v.max()))
+        # bounded work: at most _MAX_SCREEN_SAMPLES samples in all (the margin, a
+        # quarter step, grows with a coarser step)
+        dt = max(dt, T * g**rungs * len(self.u) / _MAX_SCREEN_SAMPLES)
         best = (math.inf, g)
         for k in range(1, rungs + 1):
             f = g ** k
