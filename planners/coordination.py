@@ -135,10 +135,13 @@ class Plan:
     otherwise ``reason`` says what still fails. ``report`` holds per-UAV params
     and lengths, per-pair separations and crossing figures, threat clearances,
     the replanning steps taken and the iteration count; ``safety`` is the final
-    :class:`~unison.planners.safety.SafetyReport`.
+    :class:`~unison.planners.safety.SafetyReport`. A UAV for which no path exists
+    (then ``ok`` is False) has ``None`` as its path, length and arrival time, and
+    the plan's ``length`` / ``arrival_time`` are those of the longest path that
+    exists (0.0 when none does): no figure is NaN.
     """
 
-    paths: tuple[Path, ...]
+    paths: tuple[Path | None, ...]
     family: str
     length: float
     arrival_time: float
@@ -146,8 +149,8 @@ class Plan:
     reason: str
     report: dict = field(repr=False)
     safety: Any = field(repr=False)
-    arrival_times: tuple[float, ...] = ()
-    lengths: tuple[float, ...] = ()
+    arrival_times: tuple[float | None, ...] = ()
+    lengths: tuple[float | None, ...] = ()
 
 
 # --------------------------------------------------------------------------- options
@@ -967,12 +970,17 @@ class _Coordinator:
             for u in self.u:
                 u.path = u.shortest
             T = max((u.path.length / u.speed for u in self.u if u.path is not None),
-                    default=math.nan)
+                    default=0.0)
             return self._result(T, False, why, 0, None)
         times = [self.min_length(u, u.option) / u.speed for u in self.u]
         if not all(math.isfinite(t) for t in times):
             bad = [i for i, t in enumerate(times) if not math.isfinite(t)]
-            return self._result(math.nan, False, f"no flyable path for UAVs {bad}", 0, None)
+            # the others' shortest paths are still reported, with the reason
+            for u in self.u:
+                u.path = u.shortest
+            T = max((u.path.length / u.speed for u in self.u if u.path is not None),
+                    default=0.0)
+            return self._result(T, False, f"no flyable path for UAVs {bad}", 0, None)
         T = max(times)  # eq. 4.3.2, in time
         growths, rep, it, since = 0, None, 0, 0
         while it < cfg.max_iterations:
@@ -1100,9 +1108,11 @@ class _Coordinator:
                     ok, reason = False, f"UAV {i}: length not equal to speed * T to rtol"
                 elif not p.is_flyable(u.limits):
                     ok, reason = False, f"UAV {i}: path not flyable"
-        lengths = tuple(p.length if p is not None else math.nan for p in paths)
-        times = tuple(L / u.speed for L, u in zip(lengths, self.u))
-        ref = int(np.nanargmax(times)) if any(np.isfinite(times)) else 0
+        # a UAV without a path (ok is then False) has no length: None, never NaN
+        lengths = tuple(p.length if p is not None else None for p in paths)
+        times = tuple(L / u.speed if L is not None else None for L, u in zip(lengths, self.u))
+        known = [(t, i) for i, t in enumerate(times) if t is not None]
+        ref = max(known)[1] if known else 0
         report = {
             "uavs": [{"params": dict(p.params) if p is not None else None,
                       "length": L, "arrival_time": t, "option": u.option.describe(),
@@ -1133,8 +1143,8 @@ class _Coordinator:
         if not all(p is not None for p in paths):
             ok = False
         return Plan(paths=paths, family=self.fam.name,
-                    length=lengths[ref] if paths and paths[ref] is not None else math.nan,
-                    arrival_time=float(T) if math.isfinite(T) else math.nan,
+                    length=lengths[ref] if paths and paths[ref] is not None else 0.0,
+                    arrival_time=float(T) if math.isfinite(T) else 0.0,
                     ok=bool(ok), reason=reason, report=report, safety=rep,
                     arrival_times=times, lengths=lengths)
 

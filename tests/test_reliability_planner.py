@@ -221,14 +221,17 @@ def test_goal_at_the_start_position_ph(family):
     run(sc, family)
 
 
-@pytest.mark.xfail(strict=True, reason="known: a failed plan reports NaN arrival_time and "
-                   "lengths when one UAV has no path (coordination._result)")
 def test_failed_plan_figures_are_finite():
+    # UAV 0 has no PH path (its target is at its start): the plan fails, says why,
+    # reports UAV 1's path, and no figure is NaN (a missing length is None).
     sc = Scenario((u2((0.0, 0.0, 0.0), (0.0, 0.0, 1.0)),
                    u2((0.0, 10.0, 0.0), (20.0, 10.0, 0.0))))
     p = run(sc, "ph")
-    assert p.ok or (math.isfinite(p.arrival_time)
-                    and all(math.isfinite(x) for x in p.lengths))
+    assert not p.ok and "UAVs [0]" in p.reason
+    assert p.paths[0] is None and p.lengths[0] is None and p.arrival_times[0] is None
+    assert p.paths[1] is not None and p.lengths[1] == pytest.approx(p.paths[1].length)
+    assert math.isfinite(p.arrival_time) and math.isfinite(p.length)
+    assert p.arrival_time == pytest.approx(p.paths[1].length / sc.uavs[1].speed)
 
 
 def test_tiny_and_huge_scales():
