@@ -153,6 +153,19 @@ def has_offset(path: CurvePath | None) -> bool:
                                  or all(hasattr(p, "offset") for p in _parts(path)))
 
 
+def draw_margins(ax, paths, scenario) -> None:
+    """Each UAV's safety region at its R_s: offset curves where the path has them
+    (PH, thesis Fig. 6.11), safety circles swept along it otherwise."""
+    for i, p in enumerate(paths):
+        if p is None:
+            continue
+        r = scenario.uavs[i].safety_radius
+        if has_offset(p):
+            draw_offset_rings(ax, p, r, f"C{i}")
+        else:
+            draw_safety_circles(ax, p, r, f"C{i}")
+
+
 def offset_points(path: CurvePath, d: float, s: np.ndarray) -> np.ndarray:
     """(n, 2) points of the offset curve at distance ``d`` (right positive),
     from the path's own ``offset`` or its parts'."""
@@ -542,14 +555,7 @@ def save_cluttered(out_dir, filename: str, scenario, family, flyable: Sequence,
         draw_threats(ax, scenario.threats)
         draw_paths(ax, paths)
         if margins:
-            for i, p in enumerate(paths):
-                if p is None:
-                    continue
-                r = scenario.uavs[i].safety_radius
-                if has_offset(p):
-                    draw_offset_rings(ax, p, r, f"C{i}")
-                else:
-                    draw_safety_circles(ax, p, r, f"C{i}")
+            draw_margins(ax, paths, scenario)
         draw_intrusions(ax, paths, scenario)
         if scenario.dim == 2:
             draw_poses(ax, scenario)
@@ -662,14 +668,7 @@ def fig_ph_offsets(out_dir: str | Path) -> Path:
     for ax, paths, title in ((ax_f, flyable, "flyable PH paths"),
                              (ax_e, *_shown(pl, flyable))):
         draw_paths(ax, paths)
-        for i, p in enumerate(paths):
-            if p is None:
-                continue
-            r = sc.uavs[i].safety_radius
-            if has_offset(p):
-                draw_offset_rings(ax, p, r, f"C{i}")
-            else:
-                draw_safety_circles(ax, p, r, f"C{i}")
+        draw_margins(ax, paths, sc)
         draw_poses(ax, sc)
         _finish_2d(ax, title + ", offsets and safety rings at R_s")
     fig.tight_layout()

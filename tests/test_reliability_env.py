@@ -17,27 +17,12 @@ import warnings
 
 import numpy as np
 import pytest
+from independent import threat_distance
 from unison.envs import parallel_env
-from unison.planners import Box, Circle, Cylinder, Rect
+from unison.planners import Circle
 
 FAMILIES = {"dubins": 2, "clothoid": 2, "ph": 2, "dubins3d": 3, "airplane": 3, "ph3d": 3}
 THREATS = ("none", "known", "popup", "mixed")
-
-
-def threat_distance(t, pts: np.ndarray) -> np.ndarray:
-    """Signed distance to a threat, from the geometry of each shape."""
-    if isinstance(t, Circle):
-        return np.hypot(pts[:, 0] - t.center[0], pts[:, 1] - t.center[1]) - t.radius
-    if isinstance(t, Cylinder):
-        radial = np.hypot(pts[:, 0] - t.center[0], pts[:, 1] - t.center[1]) - t.radius
-        vertical = np.maximum(t.z_lo - pts[:, 2], pts[:, 2] - t.z_hi)
-        out = np.hypot(np.maximum(radial, 0.0), np.maximum(vertical, 0.0))
-        return np.where((radial < 0) & (vertical < 0), np.maximum(radial, vertical), out)
-    assert isinstance(t, Rect | Box)
-    lo, hi = np.asarray(t.lo), np.asarray(t.hi)
-    q = np.maximum(lo - pts, pts - hi)
-    outside = np.linalg.norm(np.maximum(q, 0.0), axis=1)
-    return np.where(np.all(q < 0.0, axis=1), q.max(axis=1), outside)
 
 
 def all_finite(x, where="") -> None:

@@ -11,14 +11,13 @@ unbounded searches rather than a speed goal.
 
 from __future__ import annotations
 
-import contextlib
 import math
-import signal
 
 import numpy as np
 import pytest
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
+from independent import no_hang as _no_hang
 from unison.planners import FAMILIES_2D, FAMILIES_3D, Limits, NoPathError, get_family
 from unison.planners import ph as PH
 from unison.planners import ph3d as PH3
@@ -28,19 +27,8 @@ ALL = FAMILIES_2D + FAMILIES_3D
 HANG_S = 120  # far above any single call's cost; only an unbounded search reaches it
 
 
-@contextlib.contextmanager
 def no_hang(seconds: int = HANG_S):
-    """Fail (TimeoutError) instead of hanging when a call does not return."""
-    def boom(signum, frame):
-        raise TimeoutError(f"call did not return within {seconds} s")
-
-    old = signal.signal(signal.SIGALRM, boom)
-    signal.alarm(seconds)
-    try:
-        yield
-    finally:
-        signal.alarm(0)
-        signal.signal(signal.SIGALRM, old)
+    return _no_hang(seconds)
 
 
 def wrap(a):

@@ -9,14 +9,14 @@ grid, with the threats' distances computed here, not by the scenario module) or
 
 from __future__ import annotations
 
-import contextlib
 import math
-import signal
 
 import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+from independent import no_hang as _no_hang
+from independent import threat_distance
 from unison.planners import UAV, Box, Circle, Cylinder, Rect, Scenario, plan
 from unison.planners import scenarios as gen
 from unison.planners.coordination import PlanConfig
@@ -25,36 +25,11 @@ PI = math.pi
 HANG_S = 600  # a detector of unbounded loops, not a speed goal
 
 
-@contextlib.contextmanager
 def no_hang(seconds: int = HANG_S):
-    def boom(signum, frame):
-        raise TimeoutError(f"plan did not return within {seconds} s")
-
-    old = signal.signal(signal.SIGALRM, boom)
-    signal.alarm(seconds)
-    try:
-        yield
-    finally:
-        signal.alarm(0)
-        signal.signal(signal.SIGALRM, old)
+    return _no_hang(seconds)
 
 
 # ------------------------------------------------------ independent plan check
-
-def threat_distance(t, pts: np.ndarray) -> np.ndarray:
-    """Signed distance to a threat, written here from the geometry of each shape."""
-    if isinstance(t, Circle):
-        return np.hypot(pts[:, 0] - t.center[0], pts[:, 1] - t.center[1]) - t.radius
-    if isinstance(t, Cylinder):
-        radial = np.hypot(pts[:, 0] - t.center[0], pts[:, 1] - t.center[1]) - t.radius
-        vertical = np.maximum(t.z_lo - pts[:, 2], pts[:, 2] - t.z_hi)
-        out = np.hypot(np.maximum(radial, 0.0), np.maximum(vertical, 0.0))
-        return np.where((radial < 0) & (vertical < 0), np.maximum(radial, vertical), out)
-    lo, hi = np.asarray(t.lo), np.asarray(t.hi)  # Rect and Box
-    q = np.maximum(lo - pts, pts - hi)
-    outside = np.linalg.norm(np.maximum(q, 0.0), axis=1)
-    return np.where(np.all(q < 0.0, axis=1), q.max(axis=1), outside)
-
 
 def check_plan(sc: Scenario, p, n_time: int = 4001) -> None:
     """Accept ``p`` only if it is valid by the checks above, or honestly failed."""
