@@ -125,9 +125,9 @@ class World:
         s = ds * np.arange(m + 1)
         ends = k + m + 1 <= self.horizon  # arrives before the horizon
         # the end pose rides along in the same (for PH: arc-length inverting) call
-        poses = path.pose(np.append(s, length) if ends else s)
+        poses, kappa = path.sample(np.append(s, length) if ends else s)
         self.pose[k:k + m + 1, i] = poses[: m + 1]
-        self.kappa[k:k + m + 1, i] = path.curvature(s)
+        self.kappa[k:k + m + 1, i] = kappa[: m + 1]
         self.remaining[k:k + m + 1, i] = np.maximum(length - s, 0.0)
         if ends:
             # the UAV then stays at its end pose

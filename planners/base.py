@@ -104,6 +104,16 @@ class Pose2D:
         for f in ("x", "y", "heading"):
             object.__setattr__(self, f, check_finite(f"pose.{f}", getattr(self, f)))
 
+    @classmethod
+    def _trusted(cls, x: float, y: float, heading: float) -> Pose2D:
+        """A pose from floats the caller computed from validated ones (no checks:
+        curve constructors make several per path on the env's hot path)."""
+        p = object.__new__(cls)
+        object.__setattr__(p, "x", x)
+        object.__setattr__(p, "y", y)
+        object.__setattr__(p, "heading", heading)
+        return p
+
     def as_array(self) -> np.ndarray:
         return np.array([self.x, self.y, self.heading])
 
@@ -145,11 +155,16 @@ def as_pose2d(p: Any, name: str = "pose") -> Pose2D:
     if isinstance(p, Pose2D):
         return p
     try:
-        vals = [float(v) for v in p]
+        vals = p.tolist() if type(p) is np.ndarray else [float(v) for v in p]
     except (TypeError, ValueError):
         raise ValueError(f"{name} must be a Pose2D or (x, y, heading), got {p!r}") from None
     if len(vals) != 3:
         raise ValueError(f"{name} must have 3 components (x, y, heading), got {len(vals)}")
+    x, y, h = vals
+    # the common case (finite floats, e.g. a row of the env's pose table) skips
+    # the dataclass's per-field checks; anything else gets them and their message
+    if type(x) is float and type(y) is float and type(h) is float and math.isfinite(x + y + h):
+        return Pose2D._trusted(x, y, h)
     try:
         return Pose2D(*vals)
     except ValueError as e:
@@ -292,6 +307,15 @@ class Path(ABC):
         """Torsion at arc lengths ``s`` (identically 0 for planar paths)."""
         return self._torsion(self._clip(s))
 
+    def sample(self, s: Any) -> tuple[np.ndarray, np.ndarray]:
+        """``(pose(s), curvature(s))`` in one call: what a simulator tabulates when
+        a UAV takes a new path. Families whose two evaluations share work (PH:
+        inverting the arc length) do it once."""
+        return self._sample(self._clip(s))
+
+    def _sample(self, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        return self._pose(s), self._curvature(s)
+
     @property
     def max_curvature(self) -> float:
         """max |kappa| over the path (subclasses give it in closed form where they can)."""
@@ -341,7 +365,10 @@ class PiecewisePath(Path):
     """A path made of consecutive parts (arcs, lines, clothoids, sub-paths).
 
     Evaluation groups the query arc lengths by part, so the cost is one
-    vectorized call per part, not a Python loop per pose.
+    vectorized call per part, not a Python loop per pose. Parts that are
+    themselves piecewise are evaluated through their own parts (``_leaves``), so
+    a path through a waypoint costs one level of grouping, not two; ``parts``
+    keeps the structure the path was built from.
     """
 
     def __init__(self, parts: Sequence[Path], kind: str, params: dict | None = None):
@@ -352,38 +379,49 @@ class PiecewisePath(Path):
         self.dim = parts[0].dim
         self.kind = kind
         self.params = dict(params or {})
-        lengths = np.array([p.length for p in self.parts])
-        self._cum = np.concatenate([[0.0], np.cumsum(lengths)])
-        self._length = float(self._cum[-1])
+        total = 0.0
+        for p in self.parts:
+            total += p.length
+        self._length = float(total)
+        leaves: list[Path] = []
+        for p in self.parts:
+            leaves.extend(p._leaves if isinstance(p, PiecewisePath) else (p,))
+        self._leaves = tuple(leaves)
+        cum = [0.0]
+        for p in leaves:
+            cum.append(cum[-1] + p.length)
+        self._cum = np.array(cum)
 
     @property
     def length(self) -> float:
         return self._length
 
-    def _split(self, s: np.ndarray) -> np.ndarray:
-        return np.clip(np.searchsorted(self._cum, s, side="right") - 1, 0, len(self.parts) - 1)
+    def _pieces(self, s: np.ndarray):
+        """``(leaf, selection, local arc lengths)`` for every leaf that ``s`` visits;
+        the selection is a slice when ``s`` is sorted, a mask otherwise."""
+        cum, leaves = self._cum, self._leaves
+        if s.size == 1 or (s.size > 1 and bool(np.all(s[1:] >= s[:-1]))):
+            # Sorted queries (the common case: a grid along the path): each part owns
+            # one contiguous slice, found by a single searchsorted.
+            cuts = np.searchsorted(s, cum[1:-1], side="left").tolist()
+            lo = 0
+            for i, hi in enumerate((*cuts, s.size)):
+                if hi > lo:
+                    part = leaves[i]
+                    yield part, slice(lo, hi), np.minimum(np.maximum(s[lo:hi] - cum[i], 0.0),
+                                                          part.length)
+                lo = hi
+            return
+        idx = np.clip(np.searchsorted(cum, s, side="right") - 1, 0, len(leaves) - 1)
+        for i in np.unique(idx).tolist():
+            m = idx == i
+            part = leaves[i]
+            yield part, m, np.minimum(np.maximum(s[m] - cum[i], 0.0), part.length)
 
     def _eval(self, s: np.ndarray, what: str, width: int | None) -> np.ndarray:
         out = np.empty((s.size, width)) if width else np.empty(s.size)
-        cum = self._cum
-        if s.size > 1 and bool(np.all(s[1:] >= s[:-1])):
-            # Sorted queries (the common case: a grid along the path): each part owns
-            # one contiguous slice, found by a single searchsorted.
-            cuts = np.searchsorted(s, cum[1:-1], side="left")
-            lo = 0
-            for i, hi in enumerate((*cuts.tolist(), s.size)):
-                if hi > lo:
-                    part = self.parts[i]
-                    local = np.minimum(np.maximum(s[lo:hi] - cum[i], 0.0), part.length)
-                    out[lo:hi] = getattr(part, what)(local)
-                lo = hi
-            return out
-        idx = self._split(s)
-        for i in np.unique(idx):
-            m = idx == i
-            part = self.parts[i]
-            local = np.minimum(np.maximum(s[m] - cum[i], 0.0), part.length)
-            out[m] = getattr(part, what)(local)
+        for part, sel, local in self._pieces(s):
+            out[sel] = getattr(part, what)(local)
         return out
 
     def _pose(self, s):
@@ -394,6 +432,13 @@ class PiecewisePath(Path):
 
     def _torsion(self, s):
         return self._eval(s, "_torsion", None)
+
+    def _sample(self, s):
+        pose = np.empty((s.size, 3 if self.dim == 2 else 5))
+        kappa = np.empty(s.size)
+        for part, sel, local in self._pieces(s):
+            pose[sel], kappa[sel] = part._sample(local)
+        return pose, kappa
 
     @property
     def max_curvature(self) -> float:

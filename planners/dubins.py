@@ -80,6 +80,18 @@ class Line2D(Path):
         self._s = math.sin(self.start_pose.heading)
         self.params = {"length": length}
 
+    @classmethod
+    def _trusted(cls, start_pose: Pose2D, length: float) -> Line2D:
+        """The segment without input checks, for constructors that computed a
+        finite length >= 0 from a validated pose."""
+        seg = object.__new__(cls)
+        seg.start_pose = start_pose
+        seg._length = length
+        seg._c = math.cos(start_pose.heading)
+        seg._s = math.sin(start_pose.heading)
+        seg.params = {"length": length}
+        return seg
+
     @property
     def length(self) -> float:
         return self._length
@@ -102,7 +114,8 @@ class Line2D(Path):
     def end_pose(self) -> Pose2D:
         """Pose at the end, in closed form."""
         p = self.start_pose
-        return Pose2D(p.x + self._length * self._c, p.y + self._length * self._s, p.heading)
+        return Pose2D._trusted(p.x + self._length * self._c, p.y + self._length * self._s,
+                               p.heading)
 
 
 class Arc2D(Path):
@@ -124,6 +137,19 @@ class Arc2D(Path):
         self.angle = angle
         self._length = self.radius * angle
         self.params = {"radius": self.radius, "turn": self.turn, "angle": angle}
+
+    @classmethod
+    def _trusted(cls, start_pose: Pose2D, radius: float, turn: int, angle: float) -> Arc2D:
+        """The arc without input checks, for constructors that computed a radius
+        > 0, a turn of +-1 and a finite angle >= 0 from validated input."""
+        arc = object.__new__(cls)
+        arc.start_pose = start_pose
+        arc.radius = radius
+        arc.turn = turn
+        arc.angle = angle
+        arc._length = radius * angle
+        arc.params = {"radius": radius, "turn": turn, "angle": angle}
+        return arc
 
     @property
     def length(self) -> float:
@@ -161,8 +187,8 @@ class Arc2D(Path):
         p = self.start_pose
         mid = p.heading + self.turn * 0.5 * self.angle
         chord = 2.0 * self.radius * math.sin(0.5 * self.angle)
-        return Pose2D(p.x + chord * math.cos(mid), p.y + chord * math.sin(mid),
-                      p.heading + self.turn * self.angle)
+        return Pose2D._trusted(p.x + chord * math.cos(mid), p.y + chord * math.sin(mid),
+                               p.heading + self.turn * self.angle)
 
 
 # --------------------------------------------------------------------------- words
@@ -289,10 +315,13 @@ class DubinsPath(PiecewisePath):
     def __init__(self, start: Pose2D, word: str, segs, r0: float, r1: float):
         a0, mid, a1 = segs
         s0, s_mid, s1 = (_TURN.get(c, 0) for c in word)
-        first = Arc2D(start, r0, s0, a0)
+        # the word functions return finite angles >= 0 and lengths >= 0 for
+        # validated poses and radii, so the segments skip their own checks
+        first = Arc2D._trusted(start, r0, s0, a0)
         p1 = first.end_pose()
-        middle = Line2D(p1, mid) if word[1] == "S" else Arc2D(p1, r0, s_mid, mid)
-        last = Arc2D(middle.end_pose(), r1, s1, a1)
+        middle = (Line2D._trusted(p1, mid) if word[1] == "S"
+                  else Arc2D._trusted(p1, r0, s_mid, mid))
+        last = Arc2D._trusted(middle.end_pose(), r1, s1, a1)
         params = {"word": word, "radii": (r0, r1), "radius": r0 if r0 == r1 else None,
                   "segments": (first.length, middle.length, last.length)}
         super().__init__([first, middle, last], kind="dubins", params=params)

@@ -70,6 +70,15 @@ def _power(w0, w1, w2):
     return w0, 2.0 * (w1 - w0), w0 - 2.0 * w1 + w2
 
 
+def _horner(coef, t):
+    """sum_k coef[k] t^k for ascending coefficients (polyval without its input
+    checks, which cost more than the arithmetic on the arrays of a step)."""
+    out = coef[-1] * np.ones_like(t) if np.iscomplexobj(coef) else np.full_like(t, coef[-1])
+    for c in coef[-2::-1]:
+        out = out * t + c
+    return out
+
+
 def _eval_w(w0, w1, w2, t):
     """w(t) and w'(t), broadcasting the coefficients against ``t``."""
     u = 1.0 - t
@@ -373,28 +382,33 @@ class PHPath(Path):
         return a
 
     def param_of(self, s: Any) -> np.ndarray:
-        """Curve parameters t with s(t) = s: Newton's method on the monotone
-        quintic s(t), safeguarded by bisection, at most 60 iterations."""
-        s = self._clip(s)
+        """Curve parameters t with s(t) = s (Newton's method on the monotone
+        quintic s(t), safeguarded by bisection, at most 60 iterations)."""
+        return self._param_of(self._clip(s))
+
+    def _param_of(self, s: np.ndarray) -> np.ndarray:
         L = self._length
         if L <= 0.0:
             return np.zeros_like(s)
         t = s / L
         lo, hi = np.zeros_like(s), np.ones_like(s)
+        cs, cg = self._s, self._sig
         for _ in range(_NEWTON_ITERS):
-            f = np.polynomial.polynomial.polyval(t, self._s) - s
+            f = _horner(cs, t) - s
             lo = np.where(f <= 0.0, t, lo)
             hi = np.where(f >= 0.0, t, hi)
-            sig = np.polynomial.polynomial.polyval(t, self._sig)
-            step = f / sig
-            tn = t - step
-            out = ~((tn > lo) & (tn < hi))
-            tn = np.where(out, 0.5 * (lo + hi), tn)
+            tn = t - f / _horner(cg, t)
+            # A Newton step that lands on the bracket's end is a converged one (f
+            # was a rounding residue), not a reason to bisect: the strict test
+            # threw converged points back to the bracket's middle.
+            out = (tn < lo) | (tn > hi)
+            if out.any():
+                tn = np.where(out, 0.5 * (lo + hi), tn)
             done = np.max(np.abs(tn - t)) <= 1e-15
             t = tn
             if done:
                 break
-        return np.clip(t, 0.0, 1.0)
+        return np.minimum(np.maximum(t, 0.0), 1.0)
 
     # -- Path interface ----------------------------------------------------------------
 
@@ -403,14 +417,24 @@ class PHPath(Path):
         """Exact arc length (s0 + ... + s4) / 5."""
         return self._length
 
-    def _pose(self, s: np.ndarray) -> np.ndarray:
-        t = self.param_of(s)
-        z = self.p0 + np.polynomial.polynomial.polyval(t, self._r)
+    def _pose_t(self, t: np.ndarray) -> np.ndarray:
+        z = self.p0 + _horner(self._r, t)
         w, _ = _eval_w(self.w0, self.w1, self.w2, t)
-        return np.column_stack([z.real, z.imag, self._h0 + 2.0 * np.angle(w / self.w0)])
+        out = np.empty((t.size, 3))
+        out[:, 0] = z.real
+        out[:, 1] = z.imag
+        out[:, 2] = self._h0 + 2.0 * np.angle(w / self.w0)
+        return out
+
+    def _pose(self, s: np.ndarray) -> np.ndarray:
+        return self._pose_t(self._param_of(s))
 
     def _curvature(self, s: np.ndarray) -> np.ndarray:
-        return _kappa(self.w0, self.w1, self.w2, self.param_of(s))
+        return _kappa(self.w0, self.w1, self.w2, self._param_of(s))
+
+    def _sample(self, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        t = self._param_of(s)
+        return self._pose_t(t), _kappa(self.w0, self.w1, self.w2, t)
 
     @property
     def max_curvature(self) -> float:
