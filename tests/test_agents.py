@@ -73,9 +73,24 @@ def test_planner_in_discrete_mode(family):
     agent.reset(env, obs, infos)
     acts = agent.act(obs)
     assert all(env.action_space(a).contains(np.int64(v)) for a, v in acts.items())
-    r = run_episode(env, agent, seed=1)
-    assert r["summary"] is not None and np.isfinite(r["summary"]["spread"])
-    assert r["summary"]["intrusions"] <= r["summary"]["reference"]["intrusions"]
+    exercised = 0
+    for seed in range(7):
+        r = run_episode(env, agent, seed=seed)
+        s = r["summary"]
+        ref = s["reference"]["intrusions"]
+        if ref == 0:
+            continue
+        exercised += 1
+        # One pop-up threat in free space: the lattice holds a detour that clears
+        # it, so the baseline must fly clear of it, with a spread the lattice's
+        # coarse radii allow (the continuous baseline's is below 1e-6 s), and the
+        # trade must pay: a positive return is beating the unchanged plan.
+        assert sum(s["replans"]) > 0, (seed, s)
+        assert s["intrusions"] == 0 and s["collisions"] == 0, (seed, s)
+        assert s["arrived"] == 2 and s["spread"] < 1.0, (seed, s)
+        assert sum(s["returns"]) > 0.0, (seed, s["returns"])
+    # the reference flies into the pop-up on several of these seeds
+    assert exercised >= 3
 
 
 def test_random_agent_is_seeded_and_valid():
