@@ -7,6 +7,9 @@ process and one run, for 3 and 10 UAVs and every curve family:
 - ``mix``: each agent, each step, replans with probability ``replan_prob``
   (default 1 %) with a uniformly random action whose gate is open, and keeps
   otherwise;
+- ``random``: uniformly random actions from the action space (the gate is open
+  on about half of the agent-steps, and most of those replan through a
+  waypoint): the rate an untrained policy sees;
 
 then ``mpe2.simple_spread_v3`` (``N`` agents, ``max_cycles=25``, discrete
 actions) under the same loop. Actions are drawn beforehand from the action
@@ -27,39 +30,30 @@ import numpy as np
 from unison.envs import parallel_env
 from unison.planners.families import FAMILIES_2D, FAMILIES_3D
 
+from .actionmix import ActionMix
+
 __all__ = ["bench_env", "main"]
 
 
-def _rate(env, seeds: Sequence[int], seconds: float, replan_prob: float, rng) -> tuple:
-    """(env-steps/s, replans per step) of ``env`` over about ``seconds``."""
-    space = env.action_space(env.possible_agents[0])
-    pool = np.array([space.sample() for _ in range(256)], dtype=np.float32)
-    pool[:, 0] = 1.0
-    keep = np.full(space.shape, -1.0, dtype=np.float32)
-    draws = rng.random(1 << 16)
-    picks = rng.integers(0, len(pool), 1 << 16)
+def _rate(env, seeds: Sequence[int], seconds: float, replan_prob: float | None,
+          rng) -> tuple:
+    """(env-steps/s, replanning draws per step) of ``env`` over about ``seconds``;
+    ``replan_prob=None``: uniformly random actions."""
+    mix = ActionMix(env.action_space(env.possible_agents[0]), replan_prob, rng, bank=256)
     env.reset(seed=seeds[0])
-    steps = q = replans = 0
+    steps = 0
     n_resets = 1
     t0 = time.perf_counter()
     while True:
         if not env.agents:
             env.reset(seed=seeds[n_resets % len(seeds)])
             n_resets += 1
-        acts = {}
-        for a in env.agents:
-            q = (q + 1) & 0xFFFF
-            if draws[q] < replan_prob:
-                acts[a] = pool[picks[q]]
-                replans += 1
-            else:
-                acts[a] = keep
-        env.step(acts)
+        env.step(mix.actions(env.agents))
         steps += 1
         if steps % 64 == 0 and time.perf_counter() - t0 >= seconds:
             break
     dt = time.perf_counter() - t0
-    return steps / dt, replans / steps
+    return steps / dt, mix.replans / steps
 
 
 def _mpe_rate(n: int, seconds: float, rng) -> float:
@@ -96,7 +90,7 @@ def bench_env(sizes: Sequence[int] = (3, 10), families: Sequence[str] | None = N
         print(f"\n{n} UAVs (goal: {goal:g}x MPE; MPE re-measured next to each family, "
               "since the machine's load drifts)")
         print(f"  {'family':9s} {'MPE':>7s} {'keep':>8s} {'x MPE':>6s} {'mix':>8s} {'x MPE':>6s} "
-              f"{'replans/step':>12s} {'planning s':>10s}")
+              f"{'random':>8s} {'x MPE':>6s} {'mix replans/step':>16s} {'planning s':>10s}")
         for fam in families:
             dim = 2 if fam in FAMILIES_2D else 3
             env = parallel_env(n_uavs=n, dim=dim, family=fam)
@@ -108,12 +102,15 @@ def bench_env(sizes: Sequence[int] = (3, 10), families: Sequence[str] | None = N
             mpe_a = _mpe_rate(n, seconds / 2, rng)
             keep, _ = _rate(env, seeds, seconds, 0.0, rng)
             mix, rps = _rate(env, seeds, seconds, replan_prob, rng)
+            rand, _ = _rate(env, seeds, seconds, None, rng)
             mpe = 0.5 * (mpe_a + _mpe_rate(n, seconds / 2, rng))
-            out[(fam, n)] = {"mpe": mpe, "keep": keep, "mix": mix, "replans_per_step": rps,
-                             "plan_seconds": plan_s, "keep_ratio": keep / mpe,
-                             "mix_ratio": mix / mpe}
+            out[(fam, n)] = {"mpe": mpe, "keep": keep, "mix": mix, "random": rand,
+                             "replans_per_step": rps, "plan_seconds": plan_s,
+                             "keep_ratio": keep / mpe, "mix_ratio": mix / mpe,
+                             "random_ratio": rand / mpe}
             print(f"  {fam:9s} {mpe:7.0f} {keep:8.0f} {keep / mpe:6.1f} {mix:8.0f} "
-                  f"{mix / mpe:6.1f} {rps:12.3f} {plan_s:10.2f}", flush=True)
+                  f"{mix / mpe:6.1f} {rand:8.0f} {rand / mpe:6.1f} {rps:16.3f} "
+                  f"{plan_s:10.2f}", flush=True)
             env.close()
     return out
 

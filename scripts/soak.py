@@ -54,6 +54,8 @@ def soak(steps: int = 1_000_000, family: str = "dubins", n_uavs: int = 3,
     from unison.envs import parallel_env
     from unison.planners.families import FAMILIES_3D
 
+    from .actionmix import ActionMix
+
     for name, v, lo in (("steps", steps, 1), ("n_uavs", n_uavs, 1), ("max_steps", max_steps, 1),
                         ("pool", pool, 1), ("samples", samples, 2), ("seed", seed, 0)):
         if isinstance(v, bool) or not isinstance(v, int) or v < lo:
@@ -69,22 +71,11 @@ def soak(steps: int = 1_000_000, family: str = "dubins", n_uavs: int = 3,
                        plan_cache_size=max(pool, 1))
     space = env.action_space(env.possible_agents[0])
     space.seed(seed)
-    rng = np.random.default_rng(seed)
-    # actions drawn beforehand, so that the rate is the env's, not the sampler's
-    bank = np.array([space.sample() for _ in range(1024)], dtype=np.float32)
-    if bank.ndim == 2:
-        bank[:, 0] = 1.0
-        keep = np.full(space.shape, -1.0, dtype=np.float32)
-    else:
-        bank = np.where(bank == 0, 1, bank)
-        keep = 0
-    draws = rng.random(1 << 16)
-    picks = rng.integers(0, len(bank), 1 << 16)
+    mix = ActionMix(space, replan_prob, np.random.default_rng(seed))
 
     marks = set(np.linspace(warmup, warmup + steps, samples).astype(int).tolist())
     points: list[tuple[int, float, int]] = []
-    bad = episodes = replans = 0
-    q = 0
+    bad = episodes = 0
     env.reset(seed=seed)
     total = warmup + steps
     print(f"soak: {family} {dim}D, {n_uavs} UAVs, threats {threats}, max_steps {max_steps}, "
@@ -111,15 +102,7 @@ def soak(steps: int = 1_000_000, family: str = "dubins", n_uavs: int = 3,
             if not env.agents:
                 env.reset()
                 episodes += 1
-            acts = {}
-            for a in env.agents:
-                q = (q + 1) & 0xFFFF
-                if draws[q] < replan_prob:
-                    acts[a] = bank[picks[q]]
-                    replans += 1
-                else:
-                    acts[a] = keep
-            obs, rew, _, _, _ = env.step(acts)
+            obs, rew, _, _, _ = env.step(mix.actions(env.agents))
             for a, o in obs.items():
                 if not (math.isfinite(rew[a]) and np.isfinite(o).all()):
                     bad += 1
@@ -130,10 +113,10 @@ def soak(steps: int = 1_000_000, family: str = "dubins", n_uavs: int = 3,
     res = {"steps": steps, "seconds": el, "steps_per_s": steps / el if el > 0 else math.nan,
            "rss_start_mb": float(m[0]), "rss_end_mb": float(m[-1]),
            "rss_growth_mb": float(m[-1] - m[0]), "rss_max_mb": float(m.max()),
-           "slope_mb_per_m_steps": slope, "episodes": episodes, "replans": replans,
+           "slope_mb_per_m_steps": slope, "episodes": episodes, "replans": mix.replans,
            "non_finite": bad}
     print(f"\n{res['steps_per_s']:.0f} steps/s over {steps} steps ({episodes} episode ends, "
-          f"{replans} replans); RSS {res['rss_start_mb']:.2f} -> {res['rss_end_mb']:.2f} MB "
+          f"{mix.replans} replans); RSS {res['rss_start_mb']:.2f} -> {res['rss_end_mb']:.2f} MB "
           f"(growth {res['rss_growth_mb']:+.2f} MB, max {res['rss_max_mb']:.2f} MB, slope "
           f"{slope:+.3f} MB per million steps); non-finite observations/rewards: {bad}",
           file=out)

@@ -355,6 +355,38 @@ def test_soak_rejects_bad_arguments(kw, name):
         soak(**kw)
 
 
+@pytest.mark.parametrize("mode", ["continuous", "discrete"])
+def test_action_mix_draws_what_it_says(mode):
+    # The benchmark's action source: uniformly random actions, or a mix in which a
+    # fraction p of agent-steps replans (gate open / index > 0) and the rest keep.
+    from unison.scripts.actionmix import ActionMix
+
+    env = parallel_env(n_uavs=3, action_mode=mode)
+    space = env.action_space("uav_0")
+    agents = env.possible_agents
+    rand = ActionMix(space, None, np.random.default_rng(0), bank=512)
+    mix = ActionMix(space, 0.25, np.random.default_rng(0), bank=512)
+    acts = [rand.actions(agents) for _ in range(2000)]
+    acts_mix = [mix.actions(agents) for _ in range(2000)]
+    flat = [x for step in acts for x in step.values()]
+    flat_mix = [x for step in acts_mix for x in step.values()]
+    assert all(space.contains(x) for x in flat[:300] + flat_mix[:300])
+
+    def replans(x):
+        return x != 0 if mode == "discrete" else x[0] > 0.0
+
+    share = np.mean([replans(x) for x in flat])
+    share_mix = np.mean([replans(x) for x in flat_mix])
+    if mode == "continuous":
+        assert abs(share - 0.5) < 0.03       # the gate is uniform on [-1, 1]
+    else:
+        assert share > 0.95                  # keep is one index of many
+    assert abs(share_mix - 0.25) < 0.02
+    assert mix.replans == sum(replans(x) for x in flat_mix)
+    with pytest.raises(ValueError, match="replan_prob"):
+        ActionMix(space, 1.5, np.random.default_rng(0))
+
+
 # ------------------------------------------------------------ impossible scenarios
 
 def _impossible_scenarios():
