@@ -7,11 +7,10 @@ Dubins scenario drawn by the seeded generator ``planners.scenarios.generate``.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, fields, replace
 from typing import Any
 
-from unison.planners.base import check_finite, check_positive
+from unison.planners.base import check_finite, check_int, check_positive
 from unison.planners.families import FAMILIES_2D, FAMILIES_3D
 
 THREAT_MODES = ("none", "known", "popup", "mixed")
@@ -108,7 +107,7 @@ class EnvConfig:
                                  f"got {type(sc).__name__}")
             set_(self, "n_uavs", len(sc.uavs))
             set_(self, "dim", int(sc.dim))
-        set_(self, "n_uavs", _int("n_uavs", self.n_uavs, 1))
+        set_(self, "n_uavs", check_int("n_uavs", self.n_uavs, 1))
         if self.dim not in (2, 3) or isinstance(self.dim, bool):
             raise ValueError(f"dim must be 2 or 3, got {self.dim!r}")
         allowed = FAMILIES_2D if self.dim == 2 else FAMILIES_3D
@@ -125,13 +124,13 @@ class EnvConfig:
                              f"got {self.sensor_radius}")
         if self.threats not in THREAT_MODES:
             raise ValueError(f"threats must be one of {THREAT_MODES}, got {self.threats!r}")
-        set_(self, "n_threats", _int("n_threats", self.n_threats, 0))
+        set_(self, "n_threats", check_int("n_threats", self.n_threats, 0))
         if self.scenario is not None:
             set_(self, "n_threats", len(self.scenario.threats))
         if self.initial_plan not in INITIAL_PLANS:
             raise ValueError(f"initial_plan must be one of {INITIAL_PLANS}, "
                              f"got {self.initial_plan!r}")
-        set_(self, "max_steps", _int("max_steps", self.max_steps, 1))
+        set_(self, "max_steps", check_int("max_steps", self.max_steps, 1))
         if not isinstance(self.terminate_on_collision, bool):
             raise ValueError(f"terminate_on_collision must be a bool, "
                              f"got {self.terminate_on_collision!r}")
@@ -142,8 +141,8 @@ class EnvConfig:
         if not 0.0 < dz < 1.0:
             raise ValueError(f"waypoint_dead_zone must lie in (0, 1), got {dz!r}")
         set_(self, "waypoint_dead_zone", dz)
-        set_(self, "k_neighbours", _int("k_neighbours", self.k_neighbours, 0))
-        set_(self, "m_threats", _int("m_threats", self.m_threats, 0))
+        set_(self, "k_neighbours", check_int("k_neighbours", self.k_neighbours, 0))
+        set_(self, "m_threats", check_int("m_threats", self.m_threats, 0))
         for f in ("w_arrival", "w_separation", "w_intrusion", "w_timeout", "w_replan"):
             v = check_finite(f, getattr(self, f))
             if v < 0.0:
@@ -160,8 +159,8 @@ class EnvConfig:
         if w < 16 or h < 16:
             raise ValueError(f"render_size must be at least (16, 16), got {self.render_size!r}")
         set_(self, "render_size", (w, h))
-        set_(self, "plan_cache_size", _int("plan_cache_size", self.plan_cache_size, 0))
-        set_(self, "scenario_pool", _int("scenario_pool", self.scenario_pool, 0))
+        set_(self, "plan_cache_size", check_int("plan_cache_size", self.plan_cache_size, 0))
+        set_(self, "scenario_pool", check_int("scenario_pool", self.scenario_pool, 0))
 
     @property
     def popup_fraction(self) -> float:
@@ -192,15 +191,3 @@ class EnvConfig:
                 raise ValueError(f"config must be an EnvConfig, got {type(base).__name__}")
             return replace(base, **kwargs)
         return cls(**kwargs)
-
-
-def _int(name: str, value: Any, lo: int) -> int:
-    if isinstance(value, bool):
-        raise ValueError(f"{name} must be an integer >= {lo}, got {value!r}")
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be an integer >= {lo}, got {value!r}") from None
-    if not math.isfinite(v) or v != int(v) or v < lo:
-        raise ValueError(f"{name} must be an integer >= {lo}, got {value!r}")
-    return int(v)

@@ -50,6 +50,35 @@ def check_positive(name: str, value: Any) -> float:
     return v
 
 
+def check_int(name: str, value: Any, lo: int | None = None, hi: int | None = None) -> int:
+    """Return ``value`` as an int in ``[lo, hi]`` (either bound optional), or raise
+    ``ValueError`` naming ``name``. Integral floats (``3.0``, as JSON and command
+    lines give them) are accepted; bools are not."""
+    if lo is not None and hi is not None:
+        want = f"an integer in [{lo}, {hi}]"
+    elif lo is not None:
+        want = f"an integer >= {lo}"
+    elif hi is not None:
+        want = f"an integer <= {hi}"
+    else:
+        want = "an integer"
+    if isinstance(value, bool):
+        raise ValueError(f"{name} must be {want}, got {value!r}")
+    if isinstance(value, int | np.integer):
+        v = int(value)
+    else:
+        try:
+            f = float(value)
+        except (TypeError, ValueError):
+            raise ValueError(f"{name} must be {want}, got {value!r}") from None
+        if not (math.isfinite(f) and f == int(f)):
+            raise ValueError(f"{name} must be {want}, got {value!r}")
+        v = int(f)
+    if (lo is not None and v < lo) or (hi is not None and v > hi):
+        raise ValueError(f"{name} must be {want}, got {value!r}")
+    return v
+
+
 def check_array(name: str, value: Any, shape_tail: tuple[int, ...] | None = None) -> np.ndarray:
     """Return ``value`` as a finite float array; ``shape_tail`` fixes trailing dims."""
     try:

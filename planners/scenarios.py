@@ -36,16 +36,10 @@ import math
 import numpy as np
 from scipy.spatial import cKDTree
 
-from .base import check_finite, check_positive
+from .base import check_finite, check_int, check_positive
 from .scenario import UAV, Box, Circle, Cylinder, Rect, Scenario
 
 __all__ = ["NAMES", "generate", "named"]
-
-
-def _check_int(name: str, v, lo: int, hi: int) -> int:
-    if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or not lo <= v <= hi:
-        raise ValueError(f"{name} must be an integer in [{lo}, {hi}], got {v!r}")
-    return int(v)
 
 
 def _lattice(rng: np.random.Generator, idx: np.ndarray, rows: int, cell: float,
@@ -75,11 +69,11 @@ def generate(n_uavs: int, dim: int = 2, seed: int = 0, n_threats: int = 0,
              max_tries: int = 50, name: str = "") -> Scenario:
     """A random, solvable-in-principle scenario (layout and guarantees in the module
     docstring), identical for identical arguments."""
-    n = _check_int("n_uavs", n_uavs, 1, 100_000)
+    n = check_int("n_uavs", n_uavs, 1, 100_000)
     if dim not in (2, 3) or isinstance(dim, bool):
         raise ValueError(f"dim must be 2 or 3, got {dim!r}")
-    seed = _check_int("seed", seed, 0, 2**63 - 1)
-    n_thr = _check_int("n_threats", n_threats, 0, 10_000)
+    seed = check_int("seed", seed, 0, 2**63 - 1)
+    n_thr = check_int("n_threats", n_threats, 0, 10_000)
     pf = check_finite("popup_fraction", popup_fraction)
     if not 0.0 <= pf <= 1.0:
         raise ValueError(f"popup_fraction must lie in [0, 1], got {popup_fraction!r}")
@@ -99,7 +93,7 @@ def generate(n_uavs: int, dim: int = 2, seed: int = 0, n_threats: int = 0,
         raise ValueError(f"pairing must be 'parallel' or 'random', got {pairing!r}")
     clear = 3.0 * rs if threat_clearance is None else check_positive(
         "threat_clearance", threat_clearance)
-    tries = _check_int("max_tries", max_tries, 1, 10_000)
+    tries = check_int("max_tries", max_tries, 1, 10_000)
     if not isinstance(name, str):
         raise ValueError(f"name must be a string, got {name!r}")
 

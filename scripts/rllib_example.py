@@ -57,11 +57,11 @@ class RLlibSetup:
     num_cpus: int = 2
 
     def __post_init__(self) -> None:
+        from unison.planners.base import check_int
+
         for name, lo in (("iterations", 1), ("num_env_runners", 0), ("train_batch_size", 1),
                          ("minibatch_size", 1), ("num_epochs", 1), ("num_cpus", 1)):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, int) or v < lo:
-                raise ValueError(f"{name} must be an integer >= {lo}, got {v!r}")
+            object.__setattr__(self, name, check_int(name, getattr(self, name), lo))
         if self.minibatch_size > self.train_batch_size:
             raise ValueError(f"minibatch_size ({self.minibatch_size}) must be <= "
                              f"train_batch_size ({self.train_batch_size})")

@@ -52,19 +52,17 @@ def soak(steps: int = 1_000_000, family: str = "dubins", n_uavs: int = 3,
     memory sample. Bad arguments raise ``ValueError`` naming them.
     """
     from unison.envs import parallel_env
+    from unison.planners.base import check_int
     from unison.planners.families import FAMILIES_3D
 
     from .actionmix import ActionMix
 
-    for name, v, lo in (("steps", steps, 1), ("n_uavs", n_uavs, 1), ("max_steps", max_steps, 1),
-                        ("pool", pool, 1), ("samples", samples, 2), ("seed", seed, 0)):
-        if isinstance(v, bool) or not isinstance(v, int) or v < lo:
-            raise ValueError(f"{name} must be an integer >= {lo}, got {v!r}")
+    steps, n_uavs = check_int("steps", steps, 1), check_int("n_uavs", n_uavs, 1)
+    max_steps, pool = check_int("max_steps", max_steps, 1), check_int("pool", pool, 1)
+    samples, seed = check_int("samples", samples, 2), check_int("seed", seed, 0)
     if not (isinstance(replan_prob, float | int) and 0.0 <= replan_prob <= 1.0):
         raise ValueError(f"replan_prob must lie in [0, 1], got {replan_prob!r}")
-    warmup = min(steps // 10, 50_000) if warmup is None else warmup
-    if isinstance(warmup, bool) or not isinstance(warmup, int) or warmup < 0:
-        raise ValueError(f"warmup must be an integer >= 0, got {warmup!r}")
+    warmup = check_int("warmup", min(steps // 10, 50_000) if warmup is None else warmup, 0)
     dim = 3 if family in FAMILIES_3D else 2
     env = parallel_env(family=family, dim=dim, n_uavs=n_uavs, threats=threats,
                        max_steps=max_steps, dt=dt, scenario_pool=pool,

@@ -363,9 +363,11 @@ def test_action_mix_draws_what_it_says(mode):
 
     env = parallel_env(n_uavs=3, action_mode=mode)
     space = env.action_space("uav_0")
+    space.seed(0)
     agents = env.possible_agents
-    rand = ActionMix(space, None, np.random.default_rng(0), bank=512)
-    mix = ActionMix(space, 0.25, np.random.default_rng(0), bank=512)
+    # banks large enough that the gate share is within 0.03 of 1/2 by > 3.5 sigma
+    rand = ActionMix(space, None, np.random.default_rng(0), bank=4096)
+    mix = ActionMix(space, 0.25, np.random.default_rng(0), bank=4096)
     acts = [rand.actions(agents) for _ in range(2000)]
     acts_mix = [mix.actions(agents) for _ in range(2000)]
     flat = [x for step in acts for x in step.values()]
