@@ -6,6 +6,8 @@ import argparse
 from typing import Any
 
 FAMILIES_3D = ("dubins3d", "airplane", "ph3d")
+#: reward weights settable from the command line (EnvConfig fields of the same names)
+REWARD_WEIGHTS = ("w_arrival", "w_separation", "w_intrusion", "w_timeout", "w_replan")
 
 
 def add_env_arguments(p: argparse.ArgumentParser) -> None:
@@ -26,6 +28,9 @@ def add_env_arguments(p: argparse.ArgumentParser) -> None:
     g.add_argument("--scenario", default=None,
                    help="a scenario file (.toml/.json) or a named scenario; default: generated "
                         "from the seed")
+    for w in REWARD_WEIGHTS:
+        g.add_argument("--" + w.replace("_", "-"), type=float, default=None, metavar="W",
+                       help=f"reward weight {w} (default: the env's; see its docstring)")
 
 
 def env_config(args: argparse.Namespace) -> dict[str, Any]:
@@ -49,6 +54,9 @@ def env_config(args: argparse.Namespace) -> dict[str, Any]:
         cfg["scenario_pool"] = args.scenario_pool
     if getattr(args, "scenario", None):
         cfg["scenario"] = args.scenario
+    for w in REWARD_WEIGHTS:
+        if getattr(args, w, None) is not None:
+            cfg[w] = getattr(args, w)
     return cfg
 
 

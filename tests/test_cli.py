@@ -67,3 +67,20 @@ def test_render_writes_an_animated_gif(tmp_path):
     assert not list(tmp_path.glob(".*tmp*")), "temporary file left behind"
     bad = run_cli("render", "--out", str(tmp_path / "ep.avi"))
     assert bad.returncode == 2 and ".gif or .mp4" in bad.stderr and "Traceback" not in bad.stderr
+
+
+def test_reward_weights_from_the_command_line(tmp_path):
+    import argparse
+
+    from unison.envs import EnvConfig
+    from unison.scripts.envargs import REWARD_WEIGHTS, add_env_arguments, env_config
+
+    p = argparse.ArgumentParser()
+    add_env_arguments(p)
+    cfg = env_config(p.parse_args(["--w-replan", "0.05", "--w-timeout", "3"]))
+    assert cfg["w_replan"] == 0.05 and cfg["w_timeout"] == 3.0
+    assert not set(REWARD_WEIGHTS) - {f for f in EnvConfig.__dataclass_fields__}
+    # unset weights stay the env's defaults (absent from the saved config)
+    assert "w_arrival" not in env_config(p.parse_args([]))
+    bad = run_cli("render", "--w-intrusion", "-1", "--out", str(tmp_path / "x.gif"))
+    assert bad.returncode == 2 and "w_intrusion" in bad.stderr and "Traceback" not in bad.stderr
