@@ -439,6 +439,20 @@ def min_equal_time_separation(path_a: Path, path_b: Path,
     return _min_sep(a, b, 1.0, 1.0, step)
 
 
+def min_separation_at_equal_time(path_a: Path, path_b: Path, speed_a: float,
+                                 speed_b: float, step: float | None = None
+                                 ) -> tuple[float, float]:
+    """Minimum over time ``t`` of ``|r_a(speed_a t) - r_b(speed_b t)|`` (a common
+    departure; a UAV that has arrived stays at its end point) and the time where
+    it occurs: sampled at time step ``step`` (default: the longer flight time /
+    1000), then refined as in :func:`min_equal_time_separation`."""
+    a, b = _check_pair(path_a, path_b)
+    va = check_positive("speed_a", speed_a)
+    vb = check_positive("speed_b", speed_b)
+    step = _check_step(step) or _default_step(a.length / va, b.length / vb)
+    return _min_sep(a, b, va, vb, step)
+
+
 def min_distance(path_a: Path, path_b: Path,
                  step: float | None = None) -> tuple[float, float, float]:
     """Geometric minimum distance between two paths (thesis eq. 4.2.1) and the arc

@@ -175,6 +175,31 @@ def test_equal_time_arcs_against_independent_search():
     assert d == pytest.approx(ref.fun, abs=1e-9)
 
 
+def test_equal_time_with_speeds_closed_form_and_parking():
+    # a at speed 2 along y = 0, b at speed 1 along y = 3 from x = 6: at time t
+    # they are 6 - t apart in x, closest at t = 6 (distance 3); with b's path only
+    # 4 long it parks at x = 10 from t = 4 and a passes it at t = 5
+    a = line_between((0, 0), (40, 0))
+    b = line_between((6, 3), (30, 3))
+    d, t_at = S.min_separation_at_equal_time(a, b, 2.0, 1.0)
+    assert d == pytest.approx(3.0, abs=1e-9) and t_at == pytest.approx(6.0, abs=1e-6)
+    short = line_between((6, 3), (10, 3))
+    d, t_at = S.min_separation_at_equal_time(a, short, 2.0, 1.0)
+    assert d == pytest.approx(3.0, abs=1e-9) and t_at == pytest.approx(5.0, abs=1e-6)
+    # equal speeds: the equal-arc-length minimum, time and arc length alike
+    c = Arc((0, 0), 4.0, -math.pi / 2, 20.0)
+    line = line_between((-3, 6), (9, -2))
+    assert S.min_separation_at_equal_time(c, line, 1.0, 1.0) == pytest.approx(
+        S.min_equal_time_separation(c, line), abs=1e-9)
+    for bad in (0.0, -1.0, math.nan):
+        with pytest.raises(ValueError, match="speed_a"):
+            S.min_separation_at_equal_time(a, b, bad, 1.0)
+        with pytest.raises(ValueError, match="speed_b"):
+            S.min_separation_at_equal_time(a, b, 1.0, bad)
+    with pytest.raises(ValueError, match="path_a"):
+        S.min_separation_at_equal_time("a", b, 1.0, 1.0)
+
+
 # --------------------------------------------------------------------------- crossings
 
 
