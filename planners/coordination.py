@@ -13,7 +13,9 @@ and returns a :class:`Plan`. The method is the thesis's, made explicit:
    direction), then an intermediate waypoint on the side whose triangle with the
    start and the target has the smaller area, at least one safety radius clear of
    the threat; a replanned path that must be longer than the reference becomes the
-   new reference (every other path is re-lengthened); when no single UAV can be
+   new reference (every other path is re-lengthened); a UAV may also step aside,
+   trading its conflict with the partner for as many with UAVs still to be
+   replanned (two UAVs that must move together); when no single UAV can be
    replanned, or ``patience`` rounds leave conflicts, the common length grows for
    the whole team (step vii of algorithm 4.4). A candidate is screened against the
    threats (a Lipschitz bound on sampled distances) and the UAVs whose bounding
@@ -42,6 +44,14 @@ time (the safety module's ``speeds``).
 
 Pop-up threats (``known=False``) are not known to the planner: it plans around
 known threats only; the environment reveals the others in flight.
+
+What no plan can fix is reported before any planning: starts or targets closer
+than the safety radii, a start or target inside a threat, and, in the plane, two
+UAVs that depart (or arrive) together so close and converging that their turn
+limits cannot take them apart in time. The last is a proof, not a search: a
+bound on how far each UAV can move in every direction in a given time
+(:func:`_turn_integral`), and sharper for a family whose paths start and end at
+zero curvature with bounded sharpness (``sharpness_limited``, the clothoids).
 """
 
 from __future__ import annotations
@@ -53,6 +63,7 @@ from typing import Any
 import numpy as np
 from scipy.optimize import brentq
 from scipy.spatial import cKDTree
+from scipy.special import fresnel
 
 from . import safety as _safety
 from .base import Family, Limits, NoPathError, Path, PiecewisePath
@@ -62,6 +73,41 @@ from .waypoints import via, waypoint_pose
 __all__ = ["Plan", "PlanConfig", "plan"]
 
 _MAX_SCREEN_SAMPLES = 2_000_000  # bound on the samples of one replanning screen
+# bounded work of the turn-apart proof (_Coordinator._turn_apart), per pair
+_BOUND_TIMES = 48                # times at which the bound is tried
+_BOUND_DIRECTIONS = 720          # directions of its first maximization
+_BOUND_CELLS = 64                # cells searched again at most, per time
+_BOUND_SPLIT = 32                # sub-directions per cell searched again
+
+
+def _turn_integral(alpha, s, kappa, sigma) -> np.ndarray:
+    """``J(alpha, s) = int_0^s cos(max(alpha - g(u), 0)) du``, in closed form.
+
+    ``g(u)`` bounds how far the heading can turn in arc length ``u``: ``kappa u``
+    under a curvature bound alone (``sigma`` infinite); with a sharpness bound
+    ``sigma`` and zero curvature at the path's end (clothoid paths, thesis
+    eq. 2.3.1), ``sigma u^2 / 2`` up to ``u = kappa / sigma`` and ``kappa u -
+    kappa^2 / (2 sigma)`` beyond. A tangent within ``g(u)`` of its first direction
+    makes an angle of at least ``alpha - g(u)`` with a direction ``alpha`` away
+    from that one, so ``J`` bounds how far a UAV can advance in that direction
+    (the quadratic part by Fresnel integrals, as in eq. 2.3.7). All arguments
+    broadcast; ``alpha`` lies in [0, pi].
+    """
+    alpha, s, kappa, sigma = np.broadcast_arrays(*(np.asarray(x, dtype=float)
+                                                  for x in (alpha, s, kappa, sigma)))
+    lim = np.isfinite(sigma)
+    sg = np.where(lim, sigma, 1.0)
+    s1 = np.where(lim, kappa / sg, 0.0)
+    d1 = np.where(lim, 0.5 * kappa * kappa / sg, 0.0)
+    # where g reaches alpha: beyond, the tangent may point along the direction
+    s_star = np.where(lim & (alpha <= d1), np.sqrt(2.0 * np.maximum(alpha, 0.0) / sg),
+                      (alpha + d1) / kappa)
+    b = np.minimum(s, s_star)
+    fs, fc = fresnel(np.where(lim, np.minimum(b, s1), 0.0) * np.sqrt(sg / math.pi))
+    out = np.maximum(s - s_star, 0.0) + np.where(
+        lim, np.sqrt(math.pi / sg) * (np.cos(alpha) * fc + np.sin(alpha) * fs), 0.0)
+    g_b = np.where(b > s1, kappa * b - d1, d1)
+    return out + np.where(b > s1, (np.sin(alpha - d1) - np.sin(alpha - g_b)) / kappa, 0.0)
 
 
 # --------------------------------------------------------------------------- config / result
@@ -638,6 +684,10 @@ class _Coordinator:
         UAVs' current paths (only those whose boxes meet its box, plus ``partner``),
         a threat counting as more than any number of pair conflicts: threats are
         fixed, the other UAVs may still move."""
+        return self._conflicts_and_partner(i, p, partner)[0]
+
+    def _conflicts_and_partner(self, i: int, p: Path, partner: int | None) -> tuple[int, bool]:
+        """:meth:`_conflicts`, and whether ``partner`` is among them."""
         u = self.u[i]
         self.safety_checks += 1
         n_threat = self._threat_conflicts(p, u.radius)
@@ -650,8 +700,8 @@ class _Coordinator:
             olo, ohi = self._box(o.path, 0.0)
             if k == partner or (np.all(lo <= ohi) and np.all(olo <= hi)):
                 nbrs.append(k)
-        n_pair = self._pair_conflicts(i, p, nbrs) if nbrs else 0
-        return n_pair + len(self.u) * n_threat
+        hits = self._pair_conflicts(i, p, nbrs) if nbrs else []
+        return len(hits) + len(self.u) * n_threat, partner in hits
 
     def _threat_conflicts(self, p: Path, radius: float) -> int:
         """Known threats that may come within ``radius`` of ``p``: a threat's
@@ -688,12 +738,15 @@ class _Coordinator:
         self._pos[key] = (p, pos)
         return pos
 
-    def _pair_conflicts(self, i: int, p: Path, nbrs: list[int]) -> int:
-        """Neighbours whose equal-time separation from ``p`` may fall below the sum
-        of radii. Sampled on a common time grid of step dt; the separation is
+    def _pair_conflicts(self, i: int, p: Path, nbrs: list[int]) -> list[int]:
+        """Neighbours whose equal-time separation from ``p`` falls below the sum of
+        radii. Sampled on a common time grid of step dt; the separation is
         Lipschitz with constant v_i + v_k, so a sampled lower bound at least the
-        requirement proves a pair safe and anything else counts as a conflict
-        (a screen for replanning: the full test of the safety module decides)."""
+        requirement proves a pair safe and a sample below it proves a conflict.
+        In between, the refined minimum decides: a pair that clears by less than
+        (v_i + v_k) dt / 2 (sharpness-limited turns leave many plans that tight)
+        would otherwise be rejected although it is safe. Still a screen for
+        replanning: the full test of the safety module decides."""
         u = self.u[i]
         rmin = min([u.radius] + [self.u[k].radius for k in nbrs])
         vmax = max([u.speed] + [self.u[k].speed for k in nbrs])
@@ -702,14 +755,18 @@ class _Coordinator:
                                              for k in nbrs])
         kk = int(math.ceil(t_end / dt))
         own = p.positions(u.speed * dt * np.arange(kk + 1))
-        n = 0
+        hits = []
         for k in nbrs:
             o = self.u[k]
             d = np.linalg.norm(own - self._samples(o.path, o.speed, dt, kk), axis=1)
             lb = 0.5 * (d[1:] + d[:-1]) - 0.5 * (u.speed + o.speed) * dt
-            if (lb.min() if lb.size else d.min()) < u.radius + o.radius:
-                n += 1
-        return n
+            need = u.radius + o.radius
+            if (lb.min() if lb.size else d.min()) >= need:
+                continue
+            if d.min() < need or _safety.min_separation_at_equal_time(
+                    p, o.path, u.speed, o.speed, dt)[0] < need:
+                hits.append(k)
+        return hits
 
     def try_replan(self, i: int, cands: list[_Option], T: float, partner: int | None,
                    reason: str, it: int, threat: bool = False) -> float | None:
@@ -721,7 +778,7 @@ class _Coordinator:
         u = self.u[i]
         L = u.speed * T
         longer = []
-        best = None
+        best = aside = None
         budget = self.cfg.max_candidates
         for opt in cands:
             if opt in u.tried or opt == u.option:
@@ -742,18 +799,30 @@ class _Coordinator:
                 p = self.realize(u, opt, L)
             except (NoPathError, ValueError):
                 continue
-            n = self._conflicts(i, p, partner)
+            n, meets_partner = self._conflicts_and_partner(i, p, partner)
             if n == 0:
                 self._adopt(i, opt, p, reason, it, threat)
                 return T
             if best is None or n < best[0]:
                 best = (n, opt, p)
+            if partner is not None and not meets_partner and (aside is None or n < aside[0]):
+                aside = (n, opt, p)
         if best is not None:
             now = (self._conflicts(i, u.path, partner)
                    if u.path is not None and self._within(u.path.length, L) else math.inf)
             if best[0] < now:
                 self._adopt(i, best[1], best[2], reason + f"; {best[0]} conflicts left", it,
                             threat)
+                return T
+            if aside is not None and aside[0] <= now:
+                # A sideways step of min-conflicts: the conflict with the partner is
+                # gone and as many remain, with UAVs that get their own turn next
+                # round (two UAVs may have to move together, which no single move
+                # that must improve can find). The option left behind is tabu until
+                # the next growth, so no UAV steps back and forth.
+                u.tried.add(u.option)
+                self._adopt(i, aside[1], aside[2], reason + f"; moved aside, {aside[0]} "
+                            "conflicts with others left", it, threat)
                 return T
         for m, opt in sorted(longer, key=lambda x: x[0]):
             try:
@@ -926,7 +995,9 @@ class _Coordinator:
 
     def impossible(self) -> str:
         """What no plan can fix: at departure every UAV is at its start and at the
-        common arrival at its target, so those separations and clearances are fixed."""
+        common arrival at its target, so those separations and clearances are fixed;
+        in the plane, neither can two UAVs that their turn limits cannot take apart
+        in time after departure or before arrival (:meth:`_turn_apart`)."""
         dim = self.sc.dim
         radii = np.array([u.radius for u in self.u])
         need = radii[:, None] + radii[None, :]
@@ -952,7 +1023,113 @@ class _Coordinator:
                     if c < 0.0:
                         return (f"the {name} of UAV {i} is within its safety radius of "
                                 f"threat {k} (clearance {c:.6g})")
+        return self._turn_apart() if dim == 2 else ""
+
+    def _turn_apart(self) -> str:
+        """Two UAVs that depart (or arrive) together too close and converging: no
+        path their turn limits allow keeps them apart (a proof, not a search).
+
+        After time t, UAV i lies where ``m . r_i(t) <= m . r_i(0) + J_i(alpha_i(m),
+        v_i t)`` for every unit vector m (:func:`_turn_integral`), so the distance
+        of two UAVs at time t is at most ``max_m F(m)``, ``F = m . (r_i(0) - r_j(0))
+        + J_i + J_j``. Below the sum of their safety radii at any one time t before
+        either can arrive, no plan exists (the equal-time test, eq. 4.2.1, fails for
+        every pair of paths). Arrival is departure with time reversed: every UAV
+        reaches its target at the common time, along its reversed target heading.
+        ``F`` at one direction, that between the two straight flights, is a lower
+        bound of the maximum, and no less than the distance of the straight flights
+        (``J(alpha, s) >= s cos(alpha)``): those two rule out most pairs at once (all
+        pairs in one batch); for the others :meth:`_pair_apart` bounds the maximum."""
+        sharp = bool(getattr(self.fam, "sharpness_limited", False))
+        v = np.array([u.speed for u in self.u])
+        R = np.array([u.radius for u in self.u])
+        kap = np.array([u.limits.kappa_max for u in self.u])
+        sig = np.array([u.limits.sigma_max if sharp else math.inf for u in self.u])
+        A = np.array([list(u.start)[:3] for u in self.u], dtype=float)
+        B = np.array([list(u.goal)[:3] for u in self.u], dtype=float)
+        if len(self.u) < 2:
+            return ""
+        # no plan arrives before the slowest chord is flown: the times tried stay below
+        t_low = float(np.max(np.linalg.norm(B[:, :2] - A[:, :2], axis=1) / v))
+        # later than a few turns, UAVs can always turn apart
+        t_max = min(t_low, 4.0 * float(np.max(1.0 / kap + kap / sig)) / float(v.min()))
+        if not t_max > 0.0:
+            return ""
+        ts = t_max * np.arange(1, _BOUND_TIMES + 1) / _BOUND_TIMES
+        # farther apart than this, F along the line of the UAVs stays above the radii
+        reach = 2.0 * float(R.max()) + 2.0 * float(v.max()) * t_max
+        for name, P, H in (("after departure", A[:, :2], A[:, 2]),
+                           ("before arrival", B[:, :2], B[:, 2] + math.pi)):
+            E = np.column_stack([np.cos(H), np.sin(H)])
+            ij = cKDTree(P).query_pairs(reach, output_type="ndarray")
+            best = None
+            for c in range(0, len(ij), 4096):  # bounded memory: 4096 pairs x the times
+                I, J = ij[c: c + 4096, 0], ij[c: c + 4096, 1]
+                need = R[I] + R[J]
+                gap = (P[I] - P[J])[:, None, :] + ts[None, :, None] * (
+                    v[I, None] * E[I] - v[J, None] * E[J])[:, None, :]
+                norm = np.linalg.norm(gap, axis=2, keepdims=True)
+                close = np.flatnonzero(np.any(norm[:, :, 0] < need[:, None], axis=1))
+                if close.size == 0:
+                    continue
+                I, J, need, gap, norm = I[close], J[close], need[close], gap[close], norm[close]
+                m = np.where(norm > 1e-12, gap / np.maximum(norm, 1e-300), E[I][:, None, :])
+                low = self._apart_F(m, ts[None, :], P, E, v, kap, sig, I[:, None], J[:, None])
+                for k in np.flatnonzero(np.any(low < need[:, None], axis=1)):
+                    i, j = int(I[k]), int(J[k])
+                    found = self._pair_apart(i, j, P, E, v, kap, sig, float(need[k]), ts)
+                    if found is not None and (best is None or found[0] < best[0]):
+                        best = (found[0], found[1], i, j)
+            if best is not None:
+                bound, t, i, j = best
+                what = "curvature and sharpness" if sharp else "curvature"
+                return (f"no plan keeps UAVs {i} and {j} apart: at time {t:.3g} {name} "
+                        f"their {what} limits keep them at most {bound:.6g} apart, less "
+                        f"than the sum of their safety radii {R[i] + R[j]:.6g}")
         return ""
+
+    @staticmethod
+    def _apart_F(m, t, P, E, v, kap, sig, i, j) -> np.ndarray:
+        """``F`` of :meth:`_turn_apart` for directions ``m`` (..., 2) at times ``t``
+        of the pairs (i, j), all broadcast."""
+        ai = np.arccos(np.clip(np.sum(m * E[i], axis=-1), -1.0, 1.0))
+        aj = np.arccos(np.clip(-np.sum(m * E[j], axis=-1), -1.0, 1.0))
+        return (np.sum(m * (P[i] - P[j]), axis=-1)
+                + _turn_integral(ai, v[i] * t, kap[i], sig[i])
+                + _turn_integral(aj, v[j] * t, kap[j], sig[j]))
+
+    @classmethod
+    def _pair_apart(cls, i: int, j: int, P, E, v, kap, sig, need: float, ts):
+        """The least over the times ``ts`` of the bound of :meth:`_turn_apart` for
+        UAVs i, j, and its time, when it is below ``need``; else None.
+
+        ``F`` is Lipschitz in the direction's angle with constant ``|r_i(0) -
+        r_j(0)| + (v_i + v_j) t`` (``|dJ/dalpha| <= v t``), so its maximum over a
+        grid of directions plus that constant times half the grid step bounds its
+        maximum; the cells that could hold more than the grid's best are searched
+        again on a grid ``_BOUND_SPLIT`` times finer (at most ``_BOUND_CELLS``)."""
+        tol = 1e-9 * (1.0 + need)
+        half = math.pi / _BOUND_DIRECTIONS
+        phi = (np.arange(_BOUND_DIRECTIONS) + 0.5) * (2.0 * half)
+        m = np.column_stack([np.cos(phi), np.sin(phi)])
+        vals = cls._apart_F(m[None, :, :], ts[:, None], P, E, v, kap, sig, i, j)
+        lip = float(np.linalg.norm(P[i] - P[j])) + (v[i] + v[j]) * ts
+        off = ((np.arange(_BOUND_SPLIT) + 0.5) / _BOUND_SPLIT * 2.0 - 1.0) * half
+        best = None
+        for k in np.flatnonzero(vals.max(axis=1) < need - tol):
+            slack = lip[k] * half
+            top = float(vals[k].max())
+            cells = np.flatnonzero(vals[k] + slack > top + slack / _BOUND_SPLIT)
+            if cells.size > _BOUND_CELLS:
+                bound = top + slack
+            else:
+                sub = (phi[cells][:, None] + off[None, :]).ravel()
+                ms = np.column_stack([np.cos(sub), np.sin(sub)])
+                fine = cls._apart_F(ms, ts[k], P, E, v, kap, sig, i, j)
+                bound = max(top, float(fine.max(initial=-np.inf))) + slack / _BOUND_SPLIT
+            if bound < need - tol and (best is None or bound < best[0]):
+                best = (bound, float(ts[k]))
+        return best
 
     def run(self) -> Plan:
         cfg = self.cfg

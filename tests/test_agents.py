@@ -8,14 +8,20 @@ from unison.agents import PlannerAgent, RandomAgent, run_episode
 from unison.envs import parallel_env
 
 
-def _free_space_check(env, agent, seeds, min_ok_fraction=1.0):
+def _free_space_check(env, agent, seeds, min_ok_fraction=1.0, infeasible=()):
     """Every seed whose coordinated plan is ok: all arrive together at the plan's
-    time, with no lost separation. At least ``min_ok_fraction`` of the plans ok."""
+    time, with no lost separation. At least ``min_ok_fraction`` of the plans ok
+    among the seeds not in ``infeasible``; those must be reported as proven
+    infeasible by the planner."""
     n_ok = 0
     for seed in seeds:
         r = run_episode(env, agent, seed=seed)
         s = r["summary"]
         ref = s["reference"]
+        if seed in infeasible:
+            assert not ref["ok"] and ref["reason"].startswith("no plan keeps UAVs"), \
+                (seed, ref["reason"])
+            continue
         if not ref["ok"]:
             continue
         n_ok += 1
@@ -24,7 +30,8 @@ def _free_space_check(env, agent, seeds, min_ok_fraction=1.0):
         assert s["spread"] < 1e-6, (seed, s["eta"])
         assert max(abs(t - ref["arrival_time"]) for t in s["arrival_times"]) < 1e-6
         assert s["collisions"] == 0 and s["intrusions"] == 0, (seed, s)
-    assert n_ok >= min_ok_fraction * len(seeds), f"{n_ok} of {len(seeds)} plans ok"
+    n = len([s for s in seeds if s not in infeasible])
+    assert n_ok >= min_ok_fraction * n, f"{n_ok} of {n} plans ok"
 
 
 @pytest.mark.parametrize("family", ["dubins", "clothoid", "ph"])
@@ -37,8 +44,14 @@ def test_planner_baseline_free_space(family):
 @pytest.mark.parametrize("family", ["dubins", "clothoid", "ph"])
 def test_planner_baseline_free_space_50_seeds(family):
     env = parallel_env(n_uavs=3, family=family, threats="none")
-    # measured: dubins and ph 50/50 plans ok, clothoid 45/50 (see the coordinator)
-    _free_space_check(env, PlannerAgent(env), range(50), min_ok_fraction=0.9)
+    # Every plan ok: dubins and ph 50/50, clothoid 47/50. In clothoid seeds 11, 38
+    # and 44 two UAVs depart (38) or arrive (11, 44) 1.6-2.1 apart on converging
+    # headings; curvature that ramps from zero at sigma_max = 1 cannot turn them
+    # apart in time (the coordinator proves it: whatever they fly, they come within
+    # 0.955-0.993 of each other, their safety radii summing to 1): no plan exists.
+    infeasible = (11, 38, 44) if family == "clothoid" else ()
+    _free_space_check(env, PlannerAgent(env), range(50), min_ok_fraction=1.0,
+                      infeasible=infeasible)
 
 
 def test_planner_switches_from_shortest_to_the_plan():

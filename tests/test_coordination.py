@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import importlib
 import math
+import re
 import sys
 from pathlib import Path as FsPath
 
@@ -193,6 +194,115 @@ def test_impossible_scenario_is_reported_not_pretended():
     assert not p.ok
     assert p.reason
     assert not verify_plan(p, sc).ok
+
+
+# ------------------------------------------------------------ the env's clothoid scenarios
+
+
+def _env_plan(family: str, seed: int):
+    envs = pytest.importorskip("unison.envs")
+    env = envs.parallel_env(n_uavs=3, family=family, threats="none")
+    env.reset(seed=seed)
+    return env, env.scenario, env.plan
+
+
+@pytest.mark.parametrize("seed", [27, 48])
+def test_clothoid_free_space_seeds_once_failing_are_planned(seed):
+    # Seed 27 needs two UAVs to move together (one steps aside into a conflict
+    # that the other then resolves); seed 48's plan clears by 1e-3 only, which the
+    # replanning screen rejected until it refined such near misses.
+    _family_or_skip("clothoid")
+    agents = pytest.importorskip("unison.agents")
+    env, sc, p = _env_plan("clothoid", seed)
+    assert p.ok, p.reason
+    v = verify_plan(p, sc)
+    assert v.ok, str(v)
+    s = agents.run_episode(env, agents.PlannerAgent(env), seed=seed)["summary"]
+    assert s["reference"]["ok"]
+    assert s["arrived"] == 3
+    assert s["spread"] < 1e-6, s["arrival_times"]
+    assert max(abs(t - p.arrival_time) for t in s["arrival_times"]) < 1e-6
+    assert s["collisions"] == 0 and s["intrusions"] == 0, s
+
+
+def _turn_apart_best(sc, i: int, j: int, end: str, horizon: float = 4.0,
+                     dt: float = 2e-4) -> float:
+    """The largest least distance of UAVs i, j over ``horizon`` after departure
+    (``end="start"``) or before arrival (``"target"``, time reversed) among the four
+    manoeuvres that turn each UAV to one side at its limits from zero curvature:
+    curvature min(sigma s, kappa), integrated step by step (trapezoids)."""
+    tracks = []
+    t = np.arange(0.0, horizon + 0.5 * dt, dt)
+    for k in (i, j):
+        u = sc.uavs[k]
+        lim = u.limits
+        pose = np.array(list(u.start if end == "start" else u.target), float)
+        if end == "target":
+            pose[2] += math.pi
+        s = u.speed * t
+        kap = np.minimum(lim.sigma_max * s, lim.kappa_max)
+        turn = np.concatenate([[0.0], np.cumsum(0.5 * (kap[1:] + kap[:-1]) * np.diff(s))])
+        side = []
+        for sign in (1.0, -1.0):
+            th = pose[2] + sign * turn
+            c, sn = np.cos(th), np.sin(th)
+            x = pose[0] + np.concatenate([[0.0], np.cumsum(0.5 * (c[1:] + c[:-1]) * np.diff(s))])
+            y = pose[1] + np.concatenate([[0.0], np.cumsum(0.5 * (sn[1:] + sn[:-1]) * np.diff(s))])
+            side.append(np.column_stack([x, y]))
+        tracks.append(side)
+    return max(float(np.linalg.norm(a - b, axis=1).min()) for a in tracks[0] for b in tracks[1])
+
+
+@pytest.mark.parametrize("seed,end", [(11, "target"), (38, "start"), (44, "target")])
+def test_clothoid_scenarios_no_plan_can_fix_are_proven_so(seed, end):
+    # UAVs 0 and 2 start (or arrive) 1.6-2.1 apart on converging headings; with
+    # curvature ramping from zero at sigma_max = 1, even turning apart at the
+    # limits brings them within 0.95-0.99 of each other (safety radii sum 1):
+    # the plan is not ok, and says why at once instead of growing in vain.
+    _family_or_skip("clothoid")
+    _, sc, p = _env_plan("clothoid", seed)
+    assert not p.ok
+    when = "after departure" if end == "start" else "before arrival"
+    assert p.reason.startswith("no plan keeps UAVs 0 and 2 apart") and when in p.reason, \
+        p.reason
+    assert p.report["iterations"] == 0
+    bound = float(re.search(r"at most ([0-9.eE+-]+) apart", p.reason).group(1))
+    need = sc.uavs[0].safety_radius + sc.uavs[2].safety_radius
+    best = _turn_apart_best(sc, 0, 2, end)
+    # a proof is a bound: no manoeuvre does better than it, and it is not vacuous
+    assert best <= bound + 1e-6 and bound < need
+    assert bound - best < 0.01
+    # Dubins turns at once: the same scenario is plannable
+    _, sc_d, p_d = _env_plan("dubins", seed)
+    assert p_d.ok, p_d.reason
+
+
+def test_turn_integral_against_quadrature():
+    from scipy.integrate import quad
+    from unison.planners.coordination import _turn_integral
+
+    rng = np.random.default_rng(5)
+    for _ in range(300):
+        a, s, k = rng.uniform(0, math.pi), rng.uniform(0, 8), rng.uniform(0.2, 2)
+        sg = math.inf if rng.random() < 0.3 else rng.uniform(0.1, 3)
+        s1 = k / sg
+        d1 = 0.5 * k * s1
+
+        def g(x, k=k, sg=sg, s1=s1, d1=d1):
+            return k * x - d1 if x > s1 else 0.5 * sg * x * x
+
+        s_star = (a + d1) / k if a > d1 else math.sqrt(2 * a / sg)
+        pts = [x for x in (s1, s_star) if 0 < x < s] or None
+        ref = quad(lambda x, a=a, g=g: math.cos(max(a - g(x), 0.0)), 0, s, points=pts,
+                   epsabs=1e-13, epsrel=1e-13, limit=200)[0]
+        assert float(_turn_integral(a, s, k, sg)) == pytest.approx(ref, abs=1e-11)
+    # ahead, all of the distance; straight back with kappa = 1, -sin(s) while the
+    # turn lasts (s < pi), then nothing is lost any more: s - pi
+    assert float(_turn_integral(0.0, 3.0, 1.0, math.inf)) == pytest.approx(3.0, abs=1e-15)
+    assert float(_turn_integral(math.pi, 3.0, 1.0, math.inf)) == pytest.approx(
+        -math.sin(3.0), abs=1e-14)
+    assert float(_turn_integral(math.pi, 5.0, 1.0, math.inf)) == pytest.approx(
+        5.0 - math.pi, abs=1e-14)
 
 
 def test_params_follow_the_action_codec_contract():
