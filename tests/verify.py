@@ -29,6 +29,7 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
+from independent import threat_distance  # signed: negative inside, from the shapes' fields
 from scipy.optimize import minimize_scalar
 from unison.planners.waypoints import waypoint_pose
 
@@ -45,25 +46,6 @@ class Verdict:
 
 def _angle_diff(a, b):
     return np.abs((np.asarray(a) - np.asarray(b) + math.pi) % (2 * math.pi) - math.pi)
-
-
-def threat_distance(threat, pts: np.ndarray) -> np.ndarray:
-    """Unsigned distance from points to a threat region (0 inside), from its fields."""
-    name = type(threat).__name__
-    if name in ("Rect", "Box"):
-        lo, hi = np.asarray(threat.lo, float), np.asarray(threat.hi, float)
-        d = np.maximum(np.maximum(lo - pts, pts - hi), 0.0)
-        return np.linalg.norm(d, axis=1)
-    if name == "Circle":
-        c = np.asarray(threat.center, float)
-        return np.maximum(np.linalg.norm(pts[:, :2] - c, axis=1) - float(threat.radius), 0.0)
-    if name == "Cylinder":
-        c = np.asarray(threat.center, float)[:2]
-        dr = np.maximum(np.linalg.norm(pts[:, :2] - c, axis=1) - float(threat.radius), 0.0)
-        z = pts[:, 2]
-        dz = np.maximum(np.maximum(float(threat.z_lo) - z, z - float(threat.z_hi)), 0.0)
-        return np.hypot(dr, dz)
-    raise TypeError(f"unknown threat type {name}")
 
 
 def _refine_min(fun, t: np.ndarray, k: int) -> float:
