@@ -75,6 +75,15 @@ def _tangent_poses(p: np.ndarray, t: np.ndarray) -> np.ndarray:
     return np.column_stack([p, heading, climb])
 
 
+def _unit_arg(name: str, v) -> np.ndarray:
+    """``v`` (a finite non-zero 3-vector) normalized, or ``ValueError`` naming it."""
+    a = check_array(name, v, (3,)).reshape(3)
+    n = float(np.linalg.norm(a))
+    if n < 1e-12:
+        raise ValueError(f"{name} must be a non-zero 3-vector")
+    return a / n
+
+
 class Line3D(Path):
     """Straight segment from ``point`` along the unit ``direction``, ``length`` long."""
 
@@ -83,11 +92,7 @@ class Line3D(Path):
 
     def __init__(self, point, direction, length: float):
         self.point = check_array("point", point, (3,)).reshape(3)
-        d = check_array("direction", direction, (3,)).reshape(3)
-        nd = float(np.linalg.norm(d))
-        if nd < 1e-12:
-            raise ValueError("direction must be a non-zero 3-vector")
-        self.direction = d / nd
+        self.direction = _unit_arg("direction", direction)
         self._length = check_finite("length", length)
         if self._length < 0.0:
             raise ValueError(f"length must be >= 0, got {length!r}")
@@ -131,11 +136,7 @@ class Arc3D(Path):
     def __init__(self, centre, radius: float, axis, angle: float, start):
         self.centre = check_array("centre", centre, (3,)).reshape(3)
         self.radius = check_positive("radius", radius)
-        k = check_array("axis", axis, (3,)).reshape(3)
-        nk = float(np.linalg.norm(k))
-        if nk < 1e-12:
-            raise ValueError("axis must be a non-zero 3-vector")
-        self.axis = k / nk
+        self.axis = _unit_arg("axis", axis)
         self.angle = check_finite("angle", angle)
         if self.angle < 0.0:
             raise ValueError(f"angle must be >= 0, got {angle!r}")
