@@ -39,8 +39,6 @@ from __future__ import annotations
 
 import json
 import math
-import os
-import tempfile
 from dataclasses import dataclass, field, fields
 from pathlib import Path as FsPath
 from typing import Any
@@ -48,6 +46,7 @@ from typing import Any
 import numpy as np
 
 from .base import Limits, Pose2D, Pose3D, as_pose2d, as_pose3d, check_finite, check_positive
+from .files import atomic_write_bytes
 
 try:  # Python >= 3.11
     import tomllib as _toml
@@ -504,17 +503,7 @@ class Scenario:
             text = _dump_toml(self.to_dict())
         else:
             raise ValueError(f"path must end in .toml or .json, got {str(path)!r}")
-        fd, tmp = tempfile.mkstemp(dir=p.parent, prefix=f".{p.name}.", suffix=".tmp")
-        try:
-            with os.fdopen(fd, "w", encoding="utf-8") as f:
-                f.write(text)
-                f.flush()
-                os.fsync(f.fileno())
-            os.replace(tmp, p)
-        except BaseException:
-            FsPath(tmp).unlink(missing_ok=True)
-            raise
-        return p
+        return atomic_write_bytes(p, text.encode("utf-8"))
 
     @classmethod
     def load(cls, path: str | FsPath) -> Scenario:

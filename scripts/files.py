@@ -9,21 +9,9 @@ import tempfile
 from pathlib import Path
 from typing import Any
 
+from unison.planners.files import atomic_write_bytes
 
-def atomic_write_bytes(path: str | Path, data: bytes) -> Path:
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as f:
-            f.write(data)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path
+__all__ = ["atomic_save_model", "atomic_write_bytes", "atomic_write_json"]
 
 
 def atomic_write_json(path: str | Path, obj: Any) -> Path:
