@@ -284,11 +284,26 @@ def _nn_profile(a: Path, b: Path, step: float):
 
 def _approach_starts(profile, step: float, upto: float):
     """Starting points (s_a, s_b) for the closest approaches: one per basin of the
-    nearest-sample distance below ``upto``, and the global minimum's basin."""
+    nearest-sample distance below ``upto``, and the global minimum's basin; and
+    one per branch of b where two branches come near one stretch of a.
+
+    Where b passes a twice within a step or two of a's arc length (b doubling
+    back across a), the nearest-sample distance has a single basin there, and
+    its refinement finds one of the two approaches. The nearest sample of b then
+    jumps from one branch to the other between neighbouring samples of a (along
+    one branch it moves by about a step), so both sides of such a jump start a
+    refinement too (at most ``_MAX_CANDIDATES`` of them, the nearest first)."""
     sa, sb, q, j = profile
     k = _local_minima(q)
     # every point lies within step/2 of a sample on each path
     k = _basins(k[(q[k] <= upto) | (q[k] - step <= q.min())], q)
+    low = np.flatnonzero(q <= upto)
+    if low.size > 1:
+        jump = (np.diff(low) == 1) & (np.abs(np.diff(sb[j[low]])) > 3.0 * step)
+        extra = np.unique(np.concatenate([low[:-1][jump], low[1:][jump]]))
+        if extra.size > _MAX_CANDIDATES:
+            extra = extra[np.argsort(q[extra], kind="stable")[:_MAX_CANDIDATES]]
+        k = np.union1d(k, extra)
     return sa[k], sb[j[k]]
 
 

@@ -215,6 +215,24 @@ def test_crossings_hand_made():
     assert S.crossings(a, line_between((0, 1), (10, 2))) == []
 
 
+def test_crossings_of_a_path_doubling_back_within_a_step():
+    # a circle of radius hypot(0.15, 1) about (10.15, 1) dips below the x-axis
+    # between x = 10 and 10.3; an arc of it from the bottom, counter-clockwise,
+    # crosses the axis at x = 10.3 at once and at x = 10 a full turn later: two
+    # crossings 0.3 apart on the line but 6 apart on the arc, which one basin of
+    # the sampled distance at a coarse step used to merge into one
+    a = line_between((0, 0), (20, 0))
+    r = math.hypot(0.15, 1.0)
+    b = Arc((10.15, 1.0), r, -math.pi / 2, 6.3)
+    s_first = r * math.asin(0.15 / r)
+    want = [(10.0, r * (2 * math.pi - math.asin(0.15 / r))), (10.3, s_first)]
+    for step in (None, 0.2, 0.375, 0.5):
+        got = S.crossings(a, b, step=step)
+        assert np.allclose(got, want, atol=1e-9, rtol=0.0), (step, got)
+    (pr,) = S.check([a, b], 0.5, step=0.375).pairs
+    assert np.allclose(pr.crossings, want, atol=1e-9, rtol=0.0), pr.crossings
+
+
 def test_crossings_arc_line_two_points():
     # circle radius 2 about the origin, full turn from angle 0; the line y = 1
     arc = Arc((0, 0), 2.0, 0.0, 4 * math.pi)
