@@ -11,6 +11,9 @@ component                 meaning
                           and ``|finish_turn|`` exceed 2/3 with equal signs, the
                           middle segment is a turn (CCC word: LRL / RLR) if the
                           family has that word, otherwise a straight (CSC)
+``word``                  (families with other words, e.g. the ph3d free angles)
+                          ``[-1, 1]`` cut into ``len(words)`` equal bins, bin ``i``
+                          picks ``words[i]``; encoded at the bin's centre
 one per ``param_names``   log-uniform onto ``family.param_bounds(limits)``:
                           ``p = lo * (hi/lo) ** ((a + 1) / 2)`` (linear when lo <= 0)
 ``waypoint_offset``       ``|a| < dead_zone``: no waypoint; otherwise the waypoint
@@ -23,7 +26,8 @@ one per ``param_names``   log-uniform onto ``family.param_bounds(limits)``:
 ========================  ==========================================================
 
 So Dubins/clothoid 2D is ``[gate, start_turn, finish_turn, radius, waypoint_offset]``,
-PH 2D ``[gate, c0, c5, waypoint_offset]``, 3D adds ``waypoint_vertical``.
+PH 2D ``[gate, c0, c5, waypoint_offset]``, 3D adds ``waypoint_vertical``; spatial
+PH is ``[gate, word, m0, m5, waypoint_offset, waypoint_vertical]``.
 
 Discrete mode: ``Discrete(n)``, 0 = keep, and ``1 .. n-1`` a lattice of continuous
 actions (gate = 1) over every word x parameter level in ``LEVELS`` for each
