@@ -17,7 +17,11 @@ preimage roots are the principal square roots.
 
 ``flyable`` searches the scalings ``(m0, m5)`` for the shortest path meeting the
 curvature (and torsion, climb) bounds, as sec. 3.7.1 does by lengthening the end
-tangents; ``FAMILY`` is the hook for the coordinator and the env's action codec.
+tangents; when the default angles give none, it tries the other entries of a
+fixed table of free angles, :data:`PHI_WORDS`. ``FAMILY`` is the hook for the
+coordinator and the env's action codec: its words are that table's entries and
+its parameters ``m0, m5``, so every path it returns is rebuilt by ``build`` from
+``params["word"], params["m0"], params["m5"]``, i.e. by an env action.
 
 Quaternions are arrays ``(..., 4)`` ordered ``(w, x, y, z)``; vectors ``(..., 3)``.
 """
@@ -47,6 +51,7 @@ __all__ = [
     "COORD_MAX",
     "M_MIN",
     "M_RANGE",
+    "PHI_WORDS",
     "PH3DFamily",
     "PH3DPath",
     "flyable",
@@ -680,7 +685,13 @@ def _to_world(p0, c, q, A0, A1, A2, m0, m5, ph) -> PH3DPath:
     # the frame turns it by left multiplication (q A i A* q* = q (A i A*) q*).
     sc = math.sqrt(c)
     A = sc * qmul(q, np.stack([A0, A1, A2]))
-    params = {"m0": float(m0), "m5": float(m5), "phi": tuple(float(v) for v in ph)}
+    ph = tuple(float(v) for v in ph)
+    params = {"m0": float(m0), "m5": float(m5), "phi": ph}
+    # Angles off the table (only from the free functions) have no word: the
+    # codec then refuses to encode the path instead of replaying another one.
+    word = _WORD_OF.get(ph)
+    if word is not None:
+        params["word"] = word
     return PH3DPath(p0, A[0], A[1], A[2], params)
 
 
@@ -724,10 +735,33 @@ class _Problem:
 
 _SCREEN_T = np.linspace(0.0, 1.0, 64)
 
-# Free angles tried by ``flyable(..., search_phi=True)`` after the default fails. A
-# common shift of all three angles leaves the curve unchanged, so phi0 = 0; phi1 = pi
-# and phi2 = pi are the other planar branches (the four planar PH solutions).
-_PHI_SET = tuple((0.0, f1, k * math.pi / 4.0) for f1 in (0.0, math.pi) for k in range(8))
+#: The free angles ``(phi0, phi1, phi2)`` the family may use, by word, the default
+#: ``(0, 0, 0)`` first: ``"phi<a>/<b>"`` is ``phi1 = a``, ``phi2 = b`` degrees.
+#: ``flyable(..., search_phi=True)`` and :meth:`PH3DFamily.lengthen` search exactly
+#: these, in this order, so every family path has a word; the floats here are the
+#: ones its ``params["phi"]`` carries. A common shift of all three angles leaves
+#: the curve unchanged (curves.md), hence ``phi0 = 0``. The fallbacks turn the end
+#: preimages against each other (``phi2 = +-45, +-135`` degrees), then take the
+#: planar branch ``phi1 = phi2 = pi`` (a sign choice of the planar square roots).
+#: Why these five: they are the best five of the 15 other points of the grid
+#: ``phi1 in {0, pi}, phi2 = k pi/4``, searched exhaustively on 1400 random pose
+#: pairs (half in a 60^3 box with kappa_max = tau_max = 0.2, half drawn as by
+#: ``unison bench curves``); where the default failed they rescued 411 of the 431
+#: pairs the whole grid did. More words would crowd the coordinator's bounded
+#: candidate list (``PlanConfig.max_candidates``; each word is a candidate ahead
+#: of the waypoints) and the env's discrete lattice. In this order the fallback
+#: path was on average within 1 % of the shortest of the six (the planar branch
+#: first: 25 % longer).
+PHI_WORDS: dict[str, tuple[float, float, float]] = {
+    "phi0/0": (0.0, 0.0, 0.0),
+    "phi0/45": (0.0, 0.0, math.pi / 4.0),
+    "phi0/-45": (0.0, 0.0, -math.pi / 4.0),
+    "phi0/135": (0.0, 0.0, 3.0 * math.pi / 4.0),
+    "phi0/-135": (0.0, 0.0, -3.0 * math.pi / 4.0),
+    "phi180/180": (0.0, math.pi, math.pi),
+}
+_PHI_SET = tuple(PHI_WORDS.values())
+_WORD_OF = {v: w for w, v in PHI_WORDS.items()}
 
 
 def _search(prob: _Problem, ph, limits: Limits, lo: float, hi: float,
@@ -782,8 +816,10 @@ def flyable(start: Any, goal: Any, kappa_max: float, tau_max: float | None = Non
     A log-spaced ``n_grid x n_grid`` grid, then two finer 9 x 9 grids around the
     best point, are screened in one vectorized pass each; the shortest candidates
     that pass get the exact check (:meth:`PH3DPath.is_flyable`), at most 12. With
-    ``search_phi`` and no success at ``phi``, the same search runs over 16 other
-    free angles (``_PHI_SET``; the returned path's ``params["phi"]`` says which).
+    ``search_phi`` and no success at ``phi``, the same search runs over the other
+    free angles of :data:`PHI_WORDS`, in its order (the returned path's
+    ``params["phi"]`` says which, and ``params["word"]`` names it when the angles
+    are a table entry).
     Raises :class:`NoPathError` naming the searched range when nothing passes.
     """
     kappa_max = check_positive("kappa_max", kappa_max)
@@ -825,11 +861,14 @@ def flyable(start: Any, goal: Any, kappa_max: float, tau_max: float | None = Non
 
 class PH3DFamily(Family):
     """The spatial PH family as the coordinator and the env's action codec see it:
-    no words, parameters the tangent scalings ``m0, m5`` (thesis eq. 3.7.19)."""
+    words the free-angle choices of :data:`PHI_WORDS` (the default first),
+    parameters the tangent scalings ``m0, m5`` (thesis eq. 3.7.19). Every path
+    :meth:`shortest` and :meth:`lengthen` return carries its word, and :meth:`build`
+    with that word and its ``m0, m5`` makes the same path."""
 
     name = "ph3d"
     dim = 3
-    words: tuple[str, ...] = ()
+    words: tuple[str, ...] = tuple(PHI_WORDS)
     param_names = ("m0", "m5")
 
     def param_bounds(self, limits: Limits) -> dict[str, tuple[float, float]]:
@@ -839,19 +878,27 @@ class PH3DFamily(Family):
 
     def build(self, start, goal, params: dict, limits: Limits) -> PH3DPath:
         """:func:`hermite` with ``params["m0"], params["m5"]`` (default 1, as the planar
-        family) and, if present, ``params["phi"]``; other keys (e.g. ``"waypoint"``)
-        are ignored. The path is returned whether or not it is flyable."""
+        family) and the free angles of ``params["word"]``; without a word, those of
+        ``params["phi"]`` if present, else the default. A ``phi`` that contradicts
+        the word is a ``ValueError``; other keys (e.g. ``"waypoint"``) are ignored.
+        The path is returned whether or not it is flyable."""
         if not isinstance(params, dict):
             raise ValueError(f"params must be a dict with m0 and m5, got {params!r}")
-        return hermite(start, goal, params.get("m0", 1.0), params.get("m5", 1.0),
-                       params.get("phi", (0.0, 0.0, 0.0)))
+        phi = params.get("phi", _PHI_SET[0])
+        if "word" in params:
+            word = params["word"]
+            if word not in PHI_WORDS:
+                raise ValueError(f"params['word'] must be one of {self.words}, got {word!r}")
+            if "phi" in params and _check_phi(phi) != PHI_WORDS[word]:
+                raise ValueError(f"params['phi'] = {phi!r} contradicts params['word'] = "
+                                 f"{word!r}, whose angles are {PHI_WORDS[word]}")
+            phi = PHI_WORDS[word]
+        return hermite(start, goal, params.get("m0", 1.0), params.get("m5", 1.0), phi)
 
     def shortest(self, start, goal, limits: Limits) -> PH3DPath:
         """:func:`flyable` with the limits' curvature, torsion and climb bounds over
-        :meth:`param_bounds`; the default free angles first, the others only when
-        no path exists with them (so the result is usually expressible by ``m0, m5``
-        alone). A path with other free angles is flyable but the env's actions,
-        which carry ``m0, m5`` only, cannot rebuild it: ``params["phi"]`` tells."""
+        :meth:`param_bounds`; the default free angles first, the other words only
+        when no path exists with them, so ``params["word"]`` is usually the first."""
         lo, hi = self.param_bounds(limits)["m0"]
         return flyable(start, goal, limits.kappa_max, limits.tau_max, limits.climb_max,
                        m_range=(lo, hi), search_phi=True)
@@ -867,9 +914,8 @@ class PH3DFamily(Family):
         method solves the exact ``L = length`` on the brackets in order of their
         flyability margin (the larger of the two ends' ``kappa / kappa_max``,
         ``|tau| / tau_max``, climb ratios, smallest first) until a result passes the
-        exact check, at most 8 brackets; if none does, the same with the other free
-        angles of :func:`flyable`'s fallback, on 12 x 12 grids. :class:`NoPathError` when
-        nothing works."""
+        exact check, at most 8 brackets; if none does, the same with the other words'
+        free angles, on 12 x 12 grids. :class:`NoPathError` when nothing works."""
         length = check_positive("length", length)
         rtol = check_positive("rtol", rtol)
         base = self.shortest(start, goal, limits)

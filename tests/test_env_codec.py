@@ -28,7 +28,8 @@ def test_layouts_match_the_issue():
     assert codec("dubins3d").names == ("gate", "start_turn", "finish_turn", "radius",
                                        "waypoint_offset", "waypoint_vertical")
     assert codec("airplane").names == codec("dubins3d").names
-    assert codec("ph3d").names == ("gate", "m0", "m5", "waypoint_offset", "waypoint_vertical")
+    assert codec("ph3d").names == ("gate", "word", "m0", "m5", "waypoint_offset",
+                                   "waypoint_vertical")
 
 
 @pytest.mark.parametrize("name", ALL)

@@ -13,6 +13,7 @@ from __future__ import annotations
 import cmath
 import importlib
 import math
+from dataclasses import replace
 from fractions import Fraction
 
 import numpy as np
@@ -21,8 +22,11 @@ from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 from scipy.integrate import quad
 from scipy.optimize import minimize_scalar
+from unison.envs.actions import ActionCodec
 from unison.planners import Limits, NoPathError, get_family, ph3d
 from unison.planners.ph3d import FAMILY, PH3DPath, flyable, hermite
+from unison.planners.scenarios import generate, named
+from unison.planners.waypoints import via
 
 # --------------------------------------------------------------------------- references
 
@@ -656,8 +660,10 @@ def test_flyable_free_angle_search_is_a_fallback():
         rescued += 1
         k, tau, _ = dense_extrema(p, 4001)
         assert k <= 0.2 * (1 + 1e-6) and tau <= 0.2 * (1 + 1e-6)
-        q = FAMILY.build(a, b, p.params, Limits(kappa_max=0.2))
-        assert np.allclose(q.control_points, p.control_points)
+        assert p.params["word"] != FAMILY.words[0]
+        q = FAMILY.build(a, b, {k: p.params[k] for k in ("word", "m0", "m5")},
+                         Limits(kappa_max=0.2))
+        assert np.array_equal(q.control_points, p.control_points)
     assert rescued >= 1
 
 
@@ -670,7 +676,8 @@ A3, B3 = (0.0, 0.0, 0.0, 0.3, 0.05), (35.0, 25.0, 8.0, 1.9, -0.1)
 
 def test_family_attributes_and_registry():
     assert get_family("ph3d") is FAMILY
-    assert FAMILY.name == "ph3d" and FAMILY.dim == 3 and FAMILY.words == ()
+    assert FAMILY.name == "ph3d" and FAMILY.dim == 3
+    assert FAMILY.words == tuple(ph3d.PHI_WORDS) and FAMILY.words[0] == "phi0/0"
     assert FAMILY.param_names == ("m0", "m5")
     lim = Limits(kappa_max=0.2, scale_max=6.0)
     assert FAMILY.param_bounds(lim) == {"m0": (ph3d.M_MIN, 6.0), "m5": (ph3d.M_MIN, 6.0)}
@@ -688,6 +695,39 @@ def test_family_build_and_shortest():
     lo, hi = FAMILY.param_bounds(LIM)["m0"]
     assert lo <= s.params["m0"] <= hi and lo <= s.params["m5"] <= hi
     assert FAMILY.build(A3, B3, s.params, LIM).length == s.length
+    # Without a word: the default angles, the first word.
+    assert p.params["word"] == FAMILY.words[0] and p.params["phi"] == (0.0, 0.0, 0.0)
+
+
+def test_words_are_the_free_angles_the_search_uses():
+    # "phi<a>/<b>": phi0 = 0 (a common shift changes nothing), phi1 = a, phi2 = b deg.
+    names = ("phi0/0", "phi0/45", "phi0/-45", "phi0/135", "phi0/-135", "phi180/180")
+    assert FAMILY.words == names
+    want = {}
+    for w in names:
+        a, b = w[3:].split("/")
+        want[w] = (0.0, math.radians(float(a)), math.radians(float(b)))
+        assert np.allclose(ph3d.PHI_WORDS[w], want[w], rtol=0, atol=1e-15)
+    assert ph3d.PHI_WORDS["phi0/0"] == (0.0, 0.0, 0.0)
+    # The fallback searches of flyable and lengthen run over exactly the table.
+    assert ph3d._PHI_SET == tuple(ph3d.PHI_WORDS.values())
+    # Every word is its own curve on spatial data (no redundant word), and build
+    # with a word is hermite with its angles.
+    cps = []
+    for w in FAMILY.words:
+        p = FAMILY.build(A3, B3, {"word": w, "m0": 1.1, "m5": 0.9}, LIM)
+        q = hermite(A3, B3, 1.1, 0.9, phi=want[w])
+        assert np.allclose(p.control_points, q.control_points, rtol=0, atol=1e-12)
+        assert p.params["word"] == w and p.params["phi"] == ph3d.PHI_WORDS[w]
+        cps.append(p.control_points)
+    for i in range(len(cps)):
+        for j in range(i):
+            assert np.max(np.abs(cps[i] - cps[j])) > 1e-3
+    # A word and angles that contradict it are refused, angles alone still work.
+    with pytest.raises(ValueError, match="contradicts"):
+        FAMILY.build(A3, B3, {"word": "phi0/45", "phi": (0.0, 0.0, 0.0)}, LIM)
+    off = FAMILY.build(A3, B3, {"m0": 1.1, "m5": 0.9, "phi": (0.0, 0.3, 0.2)}, LIM)
+    assert "word" not in off.params
 
 
 @pytest.mark.parametrize("lim, factor", [(LIM, 1.0), (LIM, 1.03), (LIM, 1.08),
@@ -742,6 +782,8 @@ def test_family_lengthen_unreachable_raises():
     (lambda: PH3DPath([0, 0, 0], [1, 0, 0, 0], np.ones((2, 4)), [1, 0, 0, 0]), "A1"),
     (lambda: PH3DPath([[0, 0, 0]], [1, 0, 0, 0], [1, 0, 0, 0], [1, 0, 0, 0]), "p0"),
     (lambda: FAMILY.build(A3, B3, [1.0, 2.0], LIM), "params"),
+    (lambda: FAMILY.build(A3, B3, {"word": "LSL"}, LIM), "word"),
+    (lambda: FAMILY.build(A3, B3, {"word": "phi0/0", "phi": (0.0, 1.0)}, LIM), "phi"),
     (lambda: FAMILY.lengthen(A3, B3, -5.0, LIM), "length"),
 ])
 def test_bad_input_raises_valueerror_naming_the_argument(call, name):
@@ -814,28 +856,131 @@ def test_euler_rodrigues_frame_is_orthonormal_with_the_tangent_first(path):
     assert max(turn) < 0.5
 
 
-def test_family_paths_rebuild_from_their_scalings():
-    # The env's actions carry m0, m5 only: whatever the family returns must be what
-    # build() makes from those two numbers.
-    from unison.planners import Limits
+FALLBACK_LIM = Limits(kappa_max=0.2, tau_max=0.2)
 
-    lim = Limits(kappa_max=0.2, tau_max=0.2)
-    fam = ph3d.FAMILY
-    rng = np.random.default_rng(11)
-    checked = 0
-    for _ in range(12):
-        a = (0.0, 0.0, 0.0, rng.uniform(-np.pi, np.pi), 0.0)
-        b = (*rng.uniform(20, 40, 2), rng.uniform(-5, 5), rng.uniform(-np.pi, np.pi), 0.0)
+
+def rebuilt(start, goal, path, limits):
+    """``path`` made again from its word and scalings alone; a waypoint path as
+    ``planners.waypoints.via`` makes it, the first leg the family's shortest."""
+    keys = {k: path.params[k] for k in ("word", "m0", "m5")}
+    if "waypoint" not in path.params:
+        return FAMILY.build(start, goal, keys, limits)
+    return via(FAMILY, start, path.params["waypoint"], goal, keys, limits)
+
+
+def same_path(p, q, n=401, atol=1e-9):
+    assert abs(p.length - q.length) <= 1e-12 * p.length
+    s = np.linspace(0.0, p.length, n)
+    assert np.max(np.abs(q.positions(s) - p.positions(s))) <= atol
+
+
+def replayed(start, goal, path, limits):
+    """``path`` encoded as an env action, decoded and built by the env's codec."""
+    c = ActionCodec(FAMILY, limits, 3, waypoint_scale=1.5, vertical_scale=1.0)
+    a = c.encode(path.params, start, goal)
+    d = c.decode(a)
+    assert d.params["word"] == path.params["word"]
+    return c.build(start, goal, d)
+
+
+def check_family_paths_rebuild(n_pairs, seed, min_fallbacks):
+    """Shortest and lengthened paths of random pose pairs whose torsion bound often
+    needs the fallback angles: each is rebuilt exactly from ``word, m0, m5``, by
+    ``build`` and through the env's action codec."""
+    rng = np.random.default_rng(seed)
+    words = []
+    for _ in range(n_pairs):
+        a = (*rng.uniform(-30, 30, 3), rng.uniform(-3, 3), rng.uniform(-0.5, 0.5))
+        b = (*rng.uniform(-30, 30, 3), rng.uniform(-3, 3), rng.uniform(-0.5, 0.5))
+        paths = []
         try:
-            p = fam.shortest(a, b, lim)
-            q = fam.lengthen(a, b, 1.1 * p.length, lim)
-        except ph3d.NoPathError:
-            continue
-        for path in (p, q):
-            if tuple(path.params["phi"]) != (0.0, 0.0, 0.0):
-                continue  # a fallback free angle: documented as not expressible
-            again = fam.build(a, b, {"m0": path.params["m0"], "m5": path.params["m5"]}, lim)
-            assert abs(again.length - path.length) <= 1e-12 * path.length
-            assert np.allclose(again.pose(again.grid(50)), path.pose(path.grid(50)), atol=1e-9)
-        checked += 1
-    assert checked >= 4
+            paths.append(FAMILY.shortest(a, b, FALLBACK_LIM))
+            paths.append(FAMILY.lengthen(a, b, 1.1 * paths[0].length, FALLBACK_LIM))
+        except NoPathError:
+            pass
+        for p in paths:
+            assert p.params["word"] in FAMILY.words
+            assert p.params["phi"] == ph3d.PHI_WORDS[p.params["word"]]
+            q = rebuilt(a, b, p, FALLBACK_LIM)
+            assert np.array_equal(q.control_points, p.control_points)
+            same_path(p, q)
+            same_path(p, replayed(a, b, p, FALLBACK_LIM))
+            words.append(p.params["word"])
+    assert len(words) >= n_pairs
+    assert sum(w != FAMILY.words[0] for w in words) >= min_fallbacks
+    return words
+
+
+def test_family_paths_rebuild_from_their_word_and_scalings():
+    check_family_paths_rebuild(24, 11, 3)
+
+
+@pytest.mark.slow
+def test_family_paths_rebuild_from_their_word_and_scalings_many():
+    check_family_paths_rebuild(300, 12, 30)
+
+
+def in_reach(u, p) -> bool:
+    """Whether the env's actions reach ``p``'s waypoint offsets (``replayed``'s
+    waypoint_scale 1.5, vertical_scale 1 times the horizontal chord)."""
+    chord = math.hypot(u.target.x - u.start.x, u.target.y - u.start.y)
+    return (abs(p.params.get("waypoint_offset", 0.0)) <= 1.5 * chord
+            and abs(p.params.get("waypoint_vertical", 0.0)) <= chord)
+
+
+def check_plan_rebuilds(sc):
+    from unison.envs.arrival_env import _cached_plan
+
+    pl = _cached_plan(sc, "ph3d")
+    for u, p in zip(sc.uavs, pl.paths):
+        assert p is not None
+        same_path(p, rebuilt(u.start, u.target, p, u.limits), n=1001)
+        if in_reach(u, p):
+            same_path(p, replayed(u.start, u.target, p, u.limits), n=1001)
+    return pl
+
+
+def torsion_bounded(seed, n_threats=0):
+    """A generated 3D scenario with tau_max = kappa_max, whose plans use fallback
+    words, with and without waypoints."""
+    sc = generate(3, dim=3, seed=seed, n_threats=n_threats, safety_radius=0.5,
+                  sensor_radius=6.0, heading_spread=1.2, pairing="random")
+    return replace(sc, uavs=tuple(replace(u, tau_max=u.kappa_max) for u in sc.uavs))
+
+
+def test_thesis_plan_rebuilds_from_its_words():
+    # Its two paths go through waypoints and fly the word phi0/45 on the second leg,
+    # which m0, m5 alone could not express.
+    pl = check_plan_rebuilds(named("thesis-ph-3d"))
+    assert pl.ok
+
+
+def test_generated_plans_rebuild_from_their_words():
+    # A waypoint leg with a fallback word, the default elsewhere.
+    sc = torsion_bounded(5)
+    pl = check_plan_rebuilds(sc)
+    assert pl.ok and all(in_reach(u, p) for u, p in zip(sc.uavs, pl.paths))
+    check_plan_rebuilds(generate(3, dim=3, seed=1, safety_radius=0.5, sensor_radius=6.0))
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("seed, n_threats", [(0, 0), (3, 0), (4, 0), (7, 0), (3, 2), (7, 2)])
+def test_generated_plans_rebuild_from_their_words_many(seed, n_threats):
+    check_plan_rebuilds(torsion_bounded(seed, n_threats))
+
+
+def test_env_replays_the_thesis_plan_through_its_actions():
+    from unison.agents import PlannerAgent
+    from unison.agents.base import run_episode
+    from unison.envs import parallel_env
+
+    # Starting on the shortest paths, the planner's first actions switch every UAV
+    # to its planned path: the arrival is simultaneous only if the actions rebuild
+    # the plan exactly.
+    env = parallel_env(scenario=named("thesis-ph-3d"), family="ph3d", dim=3,
+                       initial_plan="shortest", max_steps=700)
+    r = run_episode(env, PlannerAgent(env), seed=0)
+    s = r["summary"]
+    assert env.plan.ok and s["arrived"] == 2
+    assert all(n >= 1 for n in s["replans"])
+    assert s["spread"] < 1e-6

@@ -197,7 +197,9 @@ def test_shortest_and_lengthen_degenerate_long(name, data):
 
 # ------------------------------------------------------------ radii at the bounds
 
-WORDED = [n for n in ALL if get_family(n).words]
+# The families picked by a word and a radius (ph3d's words are free angles, its
+# parameters tangent scalings: test_ph_build_rejects_bad_scalings covers it).
+WORDED = [n for n in ALL if get_family(n).words and "radius" in get_family(n).param_names]
 
 
 def _build_at_bounds(name: str, data) -> None:
