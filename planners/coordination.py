@@ -70,7 +70,7 @@ from .base import Family, Limits, NoPathError, Path, PiecewisePath
 from .families import get_family
 from .waypoints import via, waypoint_pose
 
-__all__ = ["Plan", "PlanConfig", "plan"]
+__all__ = ["Plan", "PlanConfig", "plan", "turn_apart_conflicts"]
 
 _MAX_SCREEN_SAMPLES = 2_000_000  # bound on the samples of one replanning screen
 # bounded work of the turn-apart proof (_Coordinator._turn_apart), per pair
@@ -1026,6 +1026,21 @@ class _Coordinator:
         return self._turn_apart() if dim == 2 else ""
 
     def _turn_apart(self) -> str:
+        """The reason :meth:`_turn_apart_pairs` gives, for the pair with the least
+        bound at the first end (departure, then arrival) that has any; '' if none."""
+        pairs = self._turn_apart_pairs()
+        if not pairs:
+            return ""
+        first = [p for p in pairs if p[4] == pairs[0][4]]
+        bound, t, i, j, name = min(first, key=lambda p: p[0])
+        sharp = bool(getattr(self.fam, "sharpness_limited", False))
+        what = "curvature and sharpness" if sharp else "curvature"
+        r = self.u[i].radius + self.u[j].radius
+        return (f"no plan keeps UAVs {i} and {j} apart: at time {t:.3g} {name} "
+                f"their {what} limits keep them at most {bound:.6g} apart, less "
+                f"than the sum of their safety radii {r:.6g}")
+
+    def _turn_apart_pairs(self) -> list[tuple[float, float, int, int, str]]:
         """Two UAVs that depart (or arrive) together too close and converging: no
         path their turn limits allow keeps them apart (a proof, not a search).
 
@@ -1039,7 +1054,9 @@ class _Coordinator:
         ``F`` at one direction, that between the two straight flights, is a lower
         bound of the maximum, and no less than the distance of the straight flights
         (``J(alpha, s) >= s cos(alpha)``): those two rule out most pairs at once (all
-        pairs in one batch); for the others :meth:`_pair_apart` bounds the maximum."""
+        pairs in one batch); for the others :meth:`_pair_apart` bounds the maximum.
+        Returns every pair proven so: ``(bound, time, i, j, "after departure" |
+        "before arrival")``."""
         sharp = bool(getattr(self.fam, "sharpness_limited", False))
         v = np.array([u.speed for u in self.u])
         R = np.array([u.radius for u in self.u])
@@ -1048,21 +1065,21 @@ class _Coordinator:
         A = np.array([list(u.start)[:3] for u in self.u], dtype=float)
         B = np.array([list(u.goal)[:3] for u in self.u], dtype=float)
         if len(self.u) < 2:
-            return ""
+            return []
         # no plan arrives before the slowest chord is flown: the times tried stay below
         t_low = float(np.max(np.linalg.norm(B[:, :2] - A[:, :2], axis=1) / v))
         # later than a few turns, UAVs can always turn apart
         t_max = min(t_low, 4.0 * float(np.max(1.0 / kap + kap / sig)) / float(v.min()))
         if not t_max > 0.0:
-            return ""
+            return []
         ts = t_max * np.arange(1, _BOUND_TIMES + 1) / _BOUND_TIMES
         # farther apart than this, F along the line of the UAVs stays above the radii
         reach = 2.0 * float(R.max()) + 2.0 * float(v.max()) * t_max
+        out: list[tuple[float, float, int, int, str]] = []
         for name, P, H in (("after departure", A[:, :2], A[:, 2]),
                            ("before arrival", B[:, :2], B[:, 2] + math.pi)):
             E = np.column_stack([np.cos(H), np.sin(H)])
             ij = cKDTree(P).query_pairs(reach, output_type="ndarray")
-            best = None
             for c in range(0, len(ij), 4096):  # bounded memory: 4096 pairs x the times
                 I, J = ij[c: c + 4096, 0], ij[c: c + 4096, 1]
                 need = R[I] + R[J]
@@ -1078,15 +1095,9 @@ class _Coordinator:
                 for k in np.flatnonzero(np.any(low < need[:, None], axis=1)):
                     i, j = int(I[k]), int(J[k])
                     found = self._pair_apart(i, j, P, E, v, kap, sig, float(need[k]), ts)
-                    if found is not None and (best is None or found[0] < best[0]):
-                        best = (found[0], found[1], i, j)
-            if best is not None:
-                bound, t, i, j = best
-                what = "curvature and sharpness" if sharp else "curvature"
-                return (f"no plan keeps UAVs {i} and {j} apart: at time {t:.3g} {name} "
-                        f"their {what} limits keep them at most {bound:.6g} apart, less "
-                        f"than the sum of their safety radii {R[i] + R[j]:.6g}")
-        return ""
+                    if found is not None:
+                        out.append((found[0], found[1], i, j, name))
+        return out
 
     @staticmethod
     def _apart_F(m, t, P, E, v, kap, sig, i, j) -> np.ndarray:
@@ -1324,6 +1335,19 @@ class _Coordinator:
                     arrival_time=float(T) if math.isfinite(T) else 0.0,
                     ok=bool(ok), reason=reason, report=report, safety=rep,
                     arrival_times=times, lengths=lengths)
+
+
+def turn_apart_conflicts(scenario, family: str | Family) -> list[tuple[int, int, str]]:
+    """The pairs ``(i, j, end)`` of a planar scenario that ``family``'s turn limits
+    provably cannot keep apart right after departure (``end="start"``) or just
+    before arrival (``"target"``): the proof :func:`plan` makes before planning,
+    listing every pair instead of stopping at the first. [] in 3D."""
+    fam = get_family(family) if isinstance(family, str) else family
+    if scenario.dim != 2:
+        return []
+    pairs = _Coordinator(scenario, fam, PlanConfig())._turn_apart_pairs()
+    return sorted({(i, j, "start" if name == "after departure" else "target")
+                   for _, _, i, j, name in pairs})
 
 
 def plan(scenario, family: str | Family, *, max_iterations: int | None = None,

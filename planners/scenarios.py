@@ -18,10 +18,18 @@ solvable in principle, deterministically from ``seed``:
   from every start and target and 2 R_s from each other; a ``popup_fraction``
   of them are pop-up (``known=False``).
 
+- in the plane (``turn_apart=True``, the default), no two UAVs depart or arrive
+  so close and converging that the coordinator proves no turn can take them
+  apart in time (:func:`~unison.planners.coordination.turn_apart_conflicts`)
+  for the most restricted planar family, the clothoids (curvature ramping up
+  from zero at ``sigma_max``): one heading of such a pair is redrawn, so a seed
+  gives the same scenario for every family. Without this, about 8 % of 3-UAV
+  draws at the env's defaults had no clothoid plan at all.
+
 Every property is checked after sampling; a failing draw is resampled at most
 ``max_tries`` times, then ``ValueError`` says which property could not be met.
 The cost is O(N log N) (lattice cells, a KD-tree for the checks), so
-``n_uavs=500`` takes milliseconds.
+``n_uavs=500`` takes milliseconds, plus about a second for the turn-apart proof.
 
 :func:`named` returns the fixed scenarios of :data:`NAMES`, mirroring the
 thesis's experiments (the thesis does not list the 2D poses; those below are
@@ -66,7 +74,7 @@ def generate(n_uavs: int, dim: int = 2, seed: int = 0, n_threats: int = 0,
              safety_radius: float = 1.5, sensor_radius: float = 20.0, speed: float = 1.0,
              *, spacing: float | None = None, heading_spread: float = math.pi / 4,
              pairing: str = "parallel", threat_clearance: float | None = None,
-             max_tries: int = 50, name: str = "") -> Scenario:
+             max_tries: int = 50, name: str = "", turn_apart: bool = True) -> Scenario:
     """A random, solvable-in-principle scenario (layout and guarantees in the module
     docstring), identical for identical arguments."""
     n = check_int("n_uavs", n_uavs, 1, 100_000)
@@ -96,6 +104,8 @@ def generate(n_uavs: int, dim: int = 2, seed: int = 0, n_threats: int = 0,
     tries = check_int("max_tries", max_tries, 1, 10_000)
     if not isinstance(name, str):
         raise ValueError(f"name must be a string, got {name!r}")
+    if not isinstance(turn_apart, bool):
+        raise ValueError(f"turn_apart must be a bool, got {turn_apart!r}")
 
     rng = np.random.default_rng(seed)
     r_min = 1.0 / k
@@ -132,6 +142,11 @@ def generate(n_uavs: int, dim: int = 2, seed: int = 0, n_threats: int = 0,
             continue  # cannot happen by construction; kept as the stated guarantee
         if np.min(np.linalg.norm(t_pts - s_pts, axis=1)) < min_st:
             continue
+        if turn_apart and dim == 2 and not _turn_apart_headings(
+                rng, s_pts, t_pts, h0, h1, az, hs, dict(speed=v, kappa_max=k,
+                                                        safety_radius=rs, sensor_radius=rr),
+                tries):
+            continue
         threats = _place_threats(rng, n_thr, dim, s_pts, t_pts, depth, gap, height, rs,
                                  half_max, clear, tries)
         if threats is None:
@@ -152,6 +167,27 @@ def generate(n_uavs: int, dim: int = 2, seed: int = 0, n_threats: int = 0,
     raise ValueError(f"could not place {n} UAVs and {n_thr} threats meeting the separation "
                      f"and clearance guarantees in {tries} tries; lower n_threats or "
                      f"threat_clearance")
+
+
+def _turn_apart_headings(rng, s_pts, t_pts, h0, h1, az, hs, uav_kw: dict,
+                         rounds: int) -> bool:
+    """Redraw, in place, the start (end) heading of one UAV of every pair that the
+    coordinator proves no clothoid turn can keep apart after departure (before
+    arrival), at most ``rounds`` times; False if pairs remain. Draws without such
+    pairs are left as they are (and use no random numbers)."""
+    from .coordination import turn_apart_conflicts  # it imports no scenario module
+
+    for _ in range(rounds):
+        uavs = tuple(UAV(tuple(map(float, (*s_pts[i], h0[i]))),
+                         tuple(map(float, (*t_pts[i], h1[i]))), **uav_kw)
+                     for i in range(len(s_pts)))
+        bad = turn_apart_conflicts(Scenario(uavs), "clothoid")
+        if not bad:
+            return True
+        for j, end in sorted({(j, end) for _, j, end in bad}):
+            h = h0 if end == "start" else h1
+            h[j] = az[j] + rng.uniform(-hs, hs)
+    return False
 
 
 def _with_known(t, known: bool):

@@ -44,14 +44,10 @@ def test_planner_baseline_free_space(family):
 @pytest.mark.parametrize("family", ["dubins", "clothoid", "ph"])
 def test_planner_baseline_free_space_50_seeds(family):
     env = parallel_env(n_uavs=3, family=family, threats="none")
-    # Every plan ok: dubins and ph 50/50, clothoid 47/50. In clothoid seeds 11, 38
-    # and 44 two UAVs depart (38) or arrive (11, 44) 1.6-2.1 apart on converging
-    # headings; curvature that ramps from zero at sigma_max = 1 cannot turn them
-    # apart in time (the coordinator proves it: whatever they fly, they come within
-    # 0.955-0.993 of each other, their safety radii summing to 1): no plan exists.
-    infeasible = (11, 38, 44) if family == "clothoid" else ()
-    _free_space_check(env, PlannerAgent(env), range(50), min_ok_fraction=1.0,
-                      infeasible=infeasible)
+    # Every plan ok. The generator redraws a heading where the coordinator proves
+    # that no clothoid turn keeps two UAVs apart (it used to leave 3 of these 50
+    # seeds without any clothoid plan; tests/test_coordination.py keeps them).
+    _free_space_check(env, PlannerAgent(env), range(50), min_ok_fraction=1.0)
 
 
 def test_planner_switches_from_shortest_to_the_plan():

@@ -18,7 +18,7 @@ import pytest
 
 sys.path.insert(0, str(FsPath(__file__).parent))
 
-from unison.planners import NoPathError  # noqa: E402
+from unison.planners import NoPathError, scenarios  # noqa: E402
 from unison.planners.base import Family  # noqa: E402
 from unison.planners.coordination import Plan, PlanConfig, plan  # noqa: E402
 from unison.planners.families import get_family  # noqa: E402
@@ -260,7 +260,21 @@ def test_clothoid_scenarios_no_plan_can_fix_are_proven_so(seed, end):
     # limits brings them within 0.95-0.99 of each other (safety radii sum 1):
     # the plan is not ok, and says why at once instead of growing in vain.
     _family_or_skip("clothoid")
-    _, sc, p = _env_plan("clothoid", seed)
+    from unison.planners.coordination import turn_apart_conflicts
+
+    # the env's scenario of this seed as generated before the generator learnt to
+    # redraw such headings (turn_apart=False keeps them)
+    env, fixed, _ = _env_plan("clothoid", seed)
+    c = env.config
+    kw = dict(kappa_max=c.kappa_max, safety_radius=c.safety_radius,
+              sensor_radius=c.sensor_radius, speed=c.speed)
+    sc_seed = env.scenario_seed
+    sc = scenarios.generate(3, seed=sc_seed, turn_apart=False, **kw)
+    assert turn_apart_conflicts(sc, "clothoid") == [(0, 2, end)]
+    assert turn_apart_conflicts(sc, "dubins") == []
+    assert fixed == scenarios.generate(3, seed=sc_seed, **kw)
+    assert fixed.uavs != sc.uavs and turn_apart_conflicts(fixed, "clothoid") == []
+    p = plan(sc, "clothoid")
     assert not p.ok
     when = "after departure" if end == "start" else "before arrival"
     assert p.reason.startswith("no plan keeps UAVs 0 and 2 apart") and when in p.reason, \
@@ -273,8 +287,11 @@ def test_clothoid_scenarios_no_plan_can_fix_are_proven_so(seed, end):
     assert best <= bound + 1e-6 and bound < need
     assert bound - best < 0.01
     # Dubins turns at once: the same scenario is plannable
-    _, sc_d, p_d = _env_plan("dubins", seed)
+    p_d = plan(sc, "dubins")
     assert p_d.ok, p_d.reason
+    # and the redrawn one is for clothoids
+    p_f = plan(fixed, "clothoid")
+    assert p_f.ok, p_f.reason
 
 
 def test_turn_integral_against_quadrature():

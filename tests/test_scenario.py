@@ -377,3 +377,27 @@ def test_example_files_match_named(name):
     j = SCEN_DIR / f"{name}.json"
     if j.exists():
         assert Scenario.load(j) == named(name)
+
+
+def test_generated_planar_scenarios_leave_no_pair_the_turn_limits_cannot_separate():
+    # The coordinator's proof for clothoids (the most restricted planar family)
+    # finds no such pair in generated scenarios; draws it finds none in are left as
+    # they were, and the ones it does are changed only in headings.
+    from unison.planners.coordination import turn_apart_conflicts
+
+    kw = dict(kappa_max=1.0, safety_radius=0.5, sensor_radius=6.0)
+    changed = 0
+    for seed in range(40):
+        sc = generate(3, seed=seed, **kw)
+        raw = generate(3, seed=seed, turn_apart=False, **kw)
+        assert turn_apart_conflicts(sc, "clothoid") == []
+        if turn_apart_conflicts(raw, "clothoid"):
+            changed += 1
+            for a, b in zip(sc.uavs, raw.uavs):
+                assert (a.start.x, a.start.y, a.target.x, a.target.y) == \
+                    (b.start.x, b.start.y, b.target.x, b.target.y)
+        else:
+            assert sc == raw
+    assert changed >= 1
+    with pytest.raises(ValueError, match="turn_apart"):
+        generate(3, turn_apart=1)
