@@ -66,7 +66,8 @@ class SimultaneousArrivalEnv(ParallelEnv):
     :class:`~unison.envs.actions.ActionCodec`:
     Dubins/clothoid 2D ``[gate, start_turn, finish_turn, radius, waypoint_offset]``,
     PH 2D ``[gate, c0, c5, waypoint_offset]``, 3D families add
-    ``waypoint_vertical`` (ph3d with ``m0, m5``). ``gate <= 0`` keeps the current
+    ``waypoint_vertical`` (ph3d: ``[gate, word, m0, m5, ...]``, its words the
+    free-angle choices of the quaternion preimage). ``gate <= 0`` keeps the current
     path; ``gate > 0`` replans from the current pose to the target. Radii and
     scalings are log-uniform on the family's ``param_bounds``; ``|waypoint_offset|
     < waypoint_dead_zone`` means no waypoint, beyond it the lateral offset grows
@@ -170,6 +171,7 @@ class SimultaneousArrivalEnv(ParallelEnv):
         self.plan = None
         self.world: World | None = None
         self.summary: dict | None = None
+        self._codecs: list[ActionCodec] | None = None
 
     # -- PettingZoo API -------------------------------------------------------------
 
@@ -534,19 +536,30 @@ class SimultaneousArrivalEnv(ParallelEnv):
 
     # -- helpers for scripted agents (the planner baseline) ---------------------------
 
+    def _agent_index(self, agent: str, what: str) -> int:
+        if self.world is None:
+            raise ValueError(f"call reset() before {what}()")
+        if agent not in self.agent_name_mapping:
+            raise ValueError(f"agent must be one of {self.possible_agents}, got {agent!r}")
+        return self.agent_name_mapping[agent]
+
     def codec(self, agent: str) -> ActionCodec:
         """The action codec of ``agent`` (its family and limits), to encode path
         parameters as this env's actions."""
-        return self._codecs[self.agent_name_mapping[agent]]
+        return self._codecs[self._agent_index(agent, "codec")]
 
     def current_pose(self, agent: str) -> np.ndarray:
         """``agent``'s pose now: (x, y, heading) or (x, y, z, heading, climb)."""
-        return self.world.current_pose(self.agent_name_mapping[agent])
+        i = self._agent_index(agent, "current_pose")
+        return self.world.current_pose(i)
 
     def current_path(self, agent: str) -> Path:
         """The path ``agent`` is flying, from the pose it had when it last replanned."""
-        return self.world.paths[self.agent_name_mapping[agent]]
+        i = self._agent_index(agent, "current_path")
+        return self.world.paths[i]
 
     def visible_threats(self) -> tuple:
         """The threats a policy may know of: the known ones and the revealed pop-ups."""
+        if self.world is None:
+            raise ValueError("call reset() before visible_threats()")
         return tuple(t for t, v in zip(self.scenario.threats, self.world.visible) if v)

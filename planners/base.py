@@ -489,8 +489,9 @@ class Family(ABC):
     """A curve family as the coordinator and the env's action codec see it.
 
     ``words`` are the discrete shapes an action may pick (e.g. ``("LSL", "LSR",
-    "RSL", "RSR")``; empty for PH); ``param_names`` the continuous parameters
-    (e.g. ``("radius",)`` or ``("c0", "c5")``). ``build`` makes the path for given
+    "RSL", "RSR")``, or the free-angle choices of spatial PH; empty for planar
+    PH); ``param_names`` the continuous parameters (e.g. ``("radius",)`` or
+    ``("c0", "c5")``). ``build`` makes the path for given
     parameters; ``shortest`` the shortest path the parameters can express;
     ``lengthen`` a path of a prescribed length. All raise :class:`NoPathError`
     when no such path exists and ``ValueError`` for bad input.

@@ -416,3 +416,15 @@ def test_replay_of_a_plan_through_waypoints():
     assert np.max(np.abs(np.array(summ["arrival_times"]) - pl.arrival_time)) < 1e-6
     assert summ["spread"] < 1e-6
     assert summ["collisions"] == 0 and summ["intrusions"] == 0
+
+
+def test_helpers_before_reset_and_for_unknown_agents_say_what_to_do():
+    env = parallel_env(n_uavs=2)
+    for call in (lambda: env.codec("uav_0"), lambda: env.current_pose("uav_0"),
+                 lambda: env.current_path("uav_0"), env.visible_threats):
+        with pytest.raises(ValueError, match="call reset"):
+            call()
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="agent must be one of"):
+        env.codec("uav_7")
+    assert env.codec("uav_1").names[0] == "gate"
