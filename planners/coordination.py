@@ -66,7 +66,7 @@ from scipy.spatial import cKDTree
 from scipy.special import fresnel
 
 from . import safety as _safety
-from .base import Family, Limits, NoPathError, Path, PiecewisePath
+from .base import Family, Limits, NoPathError, Path, PiecewisePath, check_int
 from .families import get_family
 from .waypoints import via, waypoint_pose
 
@@ -143,8 +143,9 @@ class PlanConfig:
     threat_margins: tuple[float, ...] = (0.0, 1.0, 2.5, 4.0, 6.0)
 
     def __post_init__(self) -> None:
-        if not isinstance(self.max_iterations, int) or self.max_iterations < 1:
-            raise ValueError(f"max_iterations must be an integer >= 1, got {self.max_iterations!r}")
+        for name, lo in (("max_iterations", 1), ("max_local", 0), ("max_candidates", 1),
+                         ("patience", 1), ("max_growths", 0), ("scan_points", 3)):
+            object.__setattr__(self, name, check_int(name, getattr(self, name), lo))
         if not (isinstance(self.rtol, float | int) and 0.0 < self.rtol <= 1e-3):
             raise ValueError(f"rtol must lie in (0, 1e-3], got {self.rtol!r}")
         if not (isinstance(self.growth, float | int) and 1.0 < self.growth <= 2.0):
@@ -152,17 +153,6 @@ class PlanConfig:
         if not (isinstance(self.formation_growth, float | int)
                 and 1.0 < self.formation_growth <= 2.0):
             raise ValueError(f"formation_growth must lie in (1, 2], got {self.formation_growth!r}")
-        if not isinstance(self.max_local, int) or self.max_local < 0:
-            raise ValueError(f"max_local must be an integer >= 0, got {self.max_local!r}")
-        if not isinstance(self.max_candidates, int) or self.max_candidates < 1:
-            raise ValueError(f"max_candidates must be an integer >= 1, got "
-                             f"{self.max_candidates!r}")
-        if not isinstance(self.patience, int) or self.patience < 1:
-            raise ValueError(f"patience must be an integer >= 1, got {self.patience!r}")
-        if not isinstance(self.max_growths, int) or self.max_growths < 0:
-            raise ValueError(f"max_growths must be an integer >= 0, got {self.max_growths!r}")
-        if not isinstance(self.scan_points, int) or self.scan_points < 3:
-            raise ValueError(f"scan_points must be an integer >= 3, got {self.scan_points!r}")
         if not self.waypoint_fractions or not all(0.0 < f < 1.0 for f in self.waypoint_fractions):
             raise ValueError("waypoint_fractions must be a non-empty tuple of numbers in (0, 1), "
                              f"got {self.waypoint_fractions!r}")
