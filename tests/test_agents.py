@@ -50,6 +50,13 @@ def test_planner_baseline_free_space_50_seeds(family):
     _free_space_check(env, PlannerAgent(env), range(50), min_ok_fraction=1.0)
 
 
+@pytest.mark.slow
+@pytest.mark.parametrize("family", ["dubins3d", "airplane", "ph3d"])
+def test_planner_baseline_free_space_3d(family):
+    env = parallel_env(n_uavs=3, dim=3, family=family, threats="none")
+    _free_space_check(env, PlannerAgent(env), range(10), min_ok_fraction=1.0)
+
+
 def test_planner_switches_from_shortest_to_the_plan():
     # Starting on each UAV's own shortest path, the first step's actions put every
     # UAV on the coordinated plan: arrival together, as in the planner's Plan.
