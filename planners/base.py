@@ -184,7 +184,7 @@ def as_pose2d(p: Any, name: str = "pose") -> Pose2D:
     if isinstance(p, Pose2D):
         return p
     try:
-        vals = p.tolist() if type(p) is np.ndarray else [float(v) for v in p]
+        vals = p.tolist() if type(p) is np.ndarray and p.ndim == 1 else [float(v) for v in p]
     except (TypeError, ValueError):
         raise ValueError(f"{name} must be a Pose2D or (x, y, heading), got {p!r}") from None
     if len(vals) != 3:
@@ -501,6 +501,10 @@ class Family(ABC):
     dim: int
     words: tuple[str, ...] = ()
     param_names: tuple[str, ...] = ()
+    #: True when every path (and every chain of paths through waypoints) starts and
+    #: ends at zero curvature with ``|dkappa/ds| <= limits.sigma_max`` (clothoids):
+    #: the coordinator's proof of what no plan can do then uses the sharpness bound.
+    sharpness_limited: bool = False
 
     @abstractmethod
     def param_bounds(self, limits: Limits) -> dict[str, tuple[float, float]]:

@@ -565,11 +565,7 @@ class ClothoidFamily(RadiusFamily):
     dim = 2
     words = WORDS
     grid_points = 257      # radii scanned per word by :meth:`lengthen`
-    # Every path (and every chain of them through waypoints) starts and ends at
-    # zero curvature with |dkappa/ds| <= limits.sigma_max: a UAV turns away no
-    # faster than that, which bounds what any plan can do at departure and arrival
-    # (the coordinator's feasibility test).
-    sharpness_limited = True
+    sharpness_limited = True  # see Family: CC turns start and end at zero curvature
 
     def build(self, start, goal, params: dict, limits: Limits) -> ClothoidPath:
         word, radius = self.word_and_radius(params, limits)

@@ -753,8 +753,8 @@ class _Coordinator:
             need = u.radius + o.radius
             if (lb.min() if lb.size else d.min()) >= need:
                 continue
-            if d.min() < need or _safety.min_separation_at_equal_time(
-                    p, o.path, u.speed, o.speed, dt)[0] < need:
+            if d.min() < need or _safety.min_equal_time_separation(
+                    p, o.path, dt, speed_a=u.speed, speed_b=o.speed)[0] < need:
                 hits.append(k)
         return hits
 
@@ -1023,7 +1023,7 @@ class _Coordinator:
             return ""
         first = [p for p in pairs if p[4] == pairs[0][4]]
         bound, t, i, j, name = min(first, key=lambda p: p[0])
-        sharp = bool(getattr(self.fam, "sharpness_limited", False))
+        sharp = bool(self.fam.sharpness_limited)
         what = "curvature and sharpness" if sharp else "curvature"
         r = self.u[i].radius + self.u[j].radius
         return (f"no plan keeps UAVs {i} and {j} apart: at time {t:.3g} {name} "
@@ -1047,7 +1047,7 @@ class _Coordinator:
         pairs in one batch); for the others :meth:`_pair_apart` bounds the maximum.
         Returns every pair proven so: ``(bound, time, i, j, "after departure" |
         "before arrival")``."""
-        sharp = bool(getattr(self.fam, "sharpness_limited", False))
+        sharp = bool(self.fam.sharpness_limited)
         v = np.array([u.speed for u in self.u])
         R = np.array([u.radius for u in self.u])
         kap = np.array([u.limits.kappa_max for u in self.u])

@@ -71,13 +71,16 @@ class Line2D(Path):
     kind = "line"
 
     def __init__(self, start_pose, length: float):
-        self.start_pose = as_pose2d(start_pose, "start_pose")
         length = check_finite("length", length)
         if length < 0.0:
             raise ValueError(f"length must be >= 0, got {length!r}")
+        self._fill(as_pose2d(start_pose, "start_pose"), length)
+
+    def _fill(self, start_pose: Pose2D, length: float) -> None:
+        self.start_pose = start_pose
         self._length = length
-        self._c = math.cos(self.start_pose.heading)
-        self._s = math.sin(self.start_pose.heading)
+        self._c = math.cos(start_pose.heading)
+        self._s = math.sin(start_pose.heading)
         self.params = {"length": length}
 
     @classmethod
@@ -85,11 +88,7 @@ class Line2D(Path):
         """The segment without input checks, for constructors that computed a
         finite length >= 0 from a validated pose."""
         seg = object.__new__(cls)
-        seg.start_pose = start_pose
-        seg._length = length
-        seg._c = math.cos(start_pose.heading)
-        seg._s = math.sin(start_pose.heading)
-        seg.params = {"length": length}
+        seg._fill(start_pose, length)
         return seg
 
     @property
@@ -126,29 +125,29 @@ class Arc2D(Path):
     kind = "arc"
 
     def __init__(self, start_pose, radius: float, turn: int, angle: float):
-        self.start_pose = as_pose2d(start_pose, "start_pose")
-        self.radius = check_positive("radius", radius)
+        pose = as_pose2d(start_pose, "start_pose")
+        radius = check_positive("radius", radius)
         if turn not in (1, -1):
             raise ValueError(f"turn must be +1 (left) or -1 (right), got {turn!r}")
-        self.turn = int(turn)
         angle = check_finite("angle", angle)
         if angle < 0.0:
             raise ValueError(f"angle must be >= 0, got {angle!r}")
+        self._fill(pose, radius, int(turn), angle)
+
+    def _fill(self, start_pose: Pose2D, radius: float, turn: int, angle: float) -> None:
+        self.start_pose = start_pose
+        self.radius = radius
+        self.turn = turn
         self.angle = angle
-        self._length = self.radius * angle
-        self.params = {"radius": self.radius, "turn": self.turn, "angle": angle}
+        self._length = radius * angle
+        self.params = {"radius": radius, "turn": turn, "angle": angle}
 
     @classmethod
     def _trusted(cls, start_pose: Pose2D, radius: float, turn: int, angle: float) -> Arc2D:
         """The arc without input checks, for constructors that computed a radius
         > 0, a turn of +-1 and a finite angle >= 0 from validated input."""
         arc = object.__new__(cls)
-        arc.start_pose = start_pose
-        arc.radius = radius
-        arc.turn = turn
-        arc.angle = angle
-        arc._length = radius * angle
-        arc.params = {"radius": radius, "turn": turn, "angle": angle}
+        arc._fill(start_pose, radius, turn, angle)
         return arc
 
     @property

@@ -490,16 +490,23 @@ class PH3DPath(Path):
 
     # -- the Path interface ------------------------------------------------------
 
-    def _pose(self, s: np.ndarray) -> np.ndarray:
-        t = self._t_of_s(s)
+    def _pose_t(self, t: np.ndarray) -> np.ndarray:
         pos = self._point(t)
         d = _horner(self._c1, t)
         heading = np.arctan2(d[:, 1], d[:, 0])
         climb = np.arctan2(d[:, 2], np.hypot(d[:, 0], d[:, 1]))
         return np.column_stack([pos, heading, climb])
 
+    def _pose(self, s: np.ndarray) -> np.ndarray:
+        return self._pose_t(self._t_of_s(s))
+
     def _curvature(self, s: np.ndarray) -> np.ndarray:
         return _shape(self._C, self._t_of_s(s))[0]
+
+    def _sample(self, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        # one arc-length inversion for both, as in the planar PH path
+        t = self._t_of_s(s)
+        return self._pose_t(t), _shape(self._C, t)[0]
 
     def _torsion(self, s: np.ndarray) -> np.ndarray:
         return _shape(self._C, self._t_of_s(s))[1]

@@ -443,24 +443,15 @@ def _newton_sep_multi(paths: Sequence[Path], ia: np.ndarray, ib: np.ndarray,
     return x, np.sqrt(2.0 * F)
 
 
-def min_equal_time_separation(path_a: Path, path_b: Path,
-                              step: float | None = None) -> tuple[float, float]:
-    """Minimum over ``s`` of :func:`equal_time_separation` and the arc length where
-    it occurs: sampled at ``step`` (default: the longer length / 1000), then the
-    candidate minima refined by Newton's method (golden section on long stretches
-    of equal distance)."""
-    a, b = _check_pair(path_a, path_b)
-    step = _check_step(step) or _default_step(a.length, b.length)
-    return _min_sep(a, b, 1.0, 1.0, step)
-
-
-def min_separation_at_equal_time(path_a: Path, path_b: Path, speed_a: float,
-                                 speed_b: float, step: float | None = None
-                                 ) -> tuple[float, float]:
+def min_equal_time_separation(path_a: Path, path_b: Path, step: float | None = None, *,
+                              speed_a: float = 1.0, speed_b: float = 1.0
+                              ) -> tuple[float, float]:
     """Minimum over time ``t`` of ``|r_a(speed_a t) - r_b(speed_b t)|`` (a common
-    departure; a UAV that has arrived stays at its end point) and the time where
-    it occurs: sampled at time step ``step`` (default: the longer flight time /
-    1000), then refined as in :func:`min_equal_time_separation`."""
+    departure; a UAV that has arrived stays at its end point) and the time where it
+    occurs; at the default unit speeds that is :func:`equal_time_separation`'s
+    minimum over the arc length ``s = t``. Sampled at time step ``step`` (default:
+    the longer flight time / 1000), then the candidate minima refined by Newton's
+    method (golden section on long stretches of equal distance)."""
     a, b = _check_pair(path_a, path_b)
     va = check_positive("speed_a", speed_a)
     vb = check_positive("speed_b", speed_b)

@@ -41,7 +41,7 @@ class ActionMix:
         self._draws = rng.random(1 << 16)
         self._picks = rng.integers(0, len(self.bank), 1 << 16)
         self._q = 0
-        self.replans = 0  # agent-steps given a replanning draw (not counted when random)
+        self.replans = 0  # agent-steps given a bank action (every one when random)
 
     def actions(self, agents) -> dict:
         """One action per agent in ``agents``."""

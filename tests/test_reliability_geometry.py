@@ -260,10 +260,12 @@ def test_ph_build_rejects_bad_scalings(name, scale):
 # ------------------------------------------------------------------ bad poses
 
 _BAD_POSES_2D = [(math.nan, 0.0, 0.0), (0.0, math.inf, 0.0), (0.0, 0.0, -math.inf),
-                 (0.0, 0.0), (0.0, 0.0, 0.0, 0.0, 0.0, 0.0), "pose", None, ("a", 0, 0)]
+                 (0.0, 0.0), (0.0, 0.0, 0.0, 0.0, 0.0, 0.0), "pose", None, ("a", 0, 0),
+                 # arrays, as the env passes its pose rows: 0-d, non-finite, too long
+                 np.array(5.0), np.array([0.0, math.nan, 0.0]), np.zeros(4)]
 _BAD_POSES_3D = [(math.nan, 0.0, 0.0, 0.0, 0.0), (0.0, 0.0, 0.0, 0.0, PI / 2),
                  (0.0, 0.0, 0.0, 0.0, -2.0), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0, 0.0, 0.0, 0.0),
-                 "pose", None]
+                 "pose", None, np.array(5.0), np.array([0.0, 0.0, math.inf, 0.0, 0.0])]
 
 
 @pytest.mark.parametrize("name", ALL)

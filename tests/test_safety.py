@@ -181,23 +181,24 @@ def test_equal_time_with_speeds_closed_form_and_parking():
     # 4 long it parks at x = 10 from t = 4 and a passes it at t = 5
     a = line_between((0, 0), (40, 0))
     b = line_between((6, 3), (30, 3))
-    d, t_at = S.min_separation_at_equal_time(a, b, 2.0, 1.0)
+    d, t_at = S.min_equal_time_separation(a, b, speed_a=2.0, speed_b=1.0)
     assert d == pytest.approx(3.0, abs=1e-9) and t_at == pytest.approx(6.0, abs=1e-6)
     short = line_between((6, 3), (10, 3))
-    d, t_at = S.min_separation_at_equal_time(a, short, 2.0, 1.0)
+    d, t_at = S.min_equal_time_separation(a, short, speed_a=2.0, speed_b=1.0)
     assert d == pytest.approx(3.0, abs=1e-9) and t_at == pytest.approx(5.0, abs=1e-6)
-    # equal speeds: the equal-arc-length minimum, time and arc length alike
+    # equal speeds v: the equal-arc-length minimum, reached at time s / v
     c = Arc((0, 0), 4.0, -math.pi / 2, 20.0)
     line = line_between((-3, 6), (9, -2))
-    assert S.min_separation_at_equal_time(c, line, 1.0, 1.0) == pytest.approx(
-        S.min_equal_time_separation(c, line), abs=1e-9)
+    d1, s1 = S.min_equal_time_separation(c, line)
+    d2, t2 = S.min_equal_time_separation(c, line, speed_a=2.0, speed_b=2.0)
+    assert d2 == pytest.approx(d1, abs=1e-9) and t2 == pytest.approx(0.5 * s1, abs=1e-6)
     for bad in (0.0, -1.0, math.nan):
         with pytest.raises(ValueError, match="speed_a"):
-            S.min_separation_at_equal_time(a, b, bad, 1.0)
+            S.min_equal_time_separation(a, b, speed_a=bad, speed_b=1.0)
         with pytest.raises(ValueError, match="speed_b"):
-            S.min_separation_at_equal_time(a, b, 1.0, bad)
+            S.min_equal_time_separation(a, b, speed_a=1.0, speed_b=bad)
     with pytest.raises(ValueError, match="path_a"):
-        S.min_separation_at_equal_time("a", b, 1.0, 1.0)
+        S.min_equal_time_separation("a", b, speed_a=1.0, speed_b=1.0)
 
 
 # --------------------------------------------------------------------------- crossings
