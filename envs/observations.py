@@ -34,6 +34,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from .kernels import observe_kernel
+
 BOUND = 10.0
 
 
@@ -121,72 +123,13 @@ class ObservationModel:
     def observe(self, world, k0: int, k1: int, distances: np.ndarray) -> np.ndarray:
         """Observations of all N UAVs at steps ``k0 .. k1 - 1``: (T, N, size) float32,
         from the world's tables, ``distances`` (T, N, N) and its visible threats."""
-        d, n = self.dim, self.n
-        pose = world.pose[k0:k1]
-        remaining = world.remaining[k0:k1]
-        kappa = world.kappa[k0:k1]
-        T = pose.shape[0]
-        t = (np.arange(k0, k1) * world.dt)[:, None]
-        out = np.zeros((T, n, self.size))
-        rel = pose[..., :d] - self.targets[:, :d]
-        x = self._tc * rel[..., 0] + self._ts * rel[..., 1]
-        y = -self._ts * rel[..., 0] + self._tc * rel[..., 1]
-        h = pose[..., d]
-        dh = h - self.targets[:, d]
-        # the arrival time of a kept path is fixed: t + remaining / v = arrival_time
-        eta = np.broadcast_to((world.arrival_time - self.t_ref) / self.t_ref, (T, n))
-        cols = [x / self.ws, y / self.ws]
-        if d == 3:
-            cols.append(rel[..., 2] / self.ws)
-        cols += [np.cos(dh), np.sin(dh)]
-        if d == 3:
-            cols.append(np.sin(pose[..., 4]))
-        cols += [remaining / self.l_ref, eta, kappa * self.r_min,
-                 np.broadcast_to(t / self.t_ref, (T, n))]
-        o = own_size(d)
-        out[..., :o] = np.stack(cols, axis=-1)
-        ch, sh = np.cos(h)[..., None], np.sin(h)[..., None]
-        sr = self.sr[:, None]
-        if self.k and n > 1:
-            masked = np.where(distances <= sr, distances, np.inf)
-            kk = min(self.k, n - 1)
-            idx = np.argsort(masked, axis=-1, kind="stable")[..., :kk]
-            present = np.isfinite(np.take_along_axis(masked, idx, axis=-1))
-            tt = np.arange(T)[:, None, None]
-            other = pose[tt, idx]
-            rp = other[..., :d] - pose[:, :, None, :d]
-            bx = ch * rp[..., 0] + sh * rp[..., 1]
-            by = -sh * rp[..., 0] + ch * rp[..., 1]
-            parts = [present, bx / sr, by / sr]
-            if d == 3:
-                parts.append(rp[..., 2] / sr)
-            dhj = other[..., d] - h[..., None]
-            parts += [np.cos(dhj), np.sin(dhj), eta[tt, idx]]
-            block = np.stack(parts, axis=-1) * present[..., None]
-            ns = neighbour_size(d)
-            out[..., o:o + kk * ns] = block.reshape(T, n, kk * ns)
-        base = o + self.k * neighbour_size(d)
-        visible = world.visible
-        if self.m and self.nt and visible.any():
-            clearance = world.clearance[k0:k1]
-            masked = np.where(visible & (clearance <= sr), clearance, np.inf)
-            mm = min(self.m, clearance.shape[-1])
-            idx = np.argsort(masked, axis=-1, kind="stable")[..., :mm]
-            dist = np.take_along_axis(masked, idx, axis=-1)
-            present = np.isfinite(dist)
-            rc = self.t_centre[idx] - pose[:, :, None, :d]
-            bx = ch * rc[..., 0] + sh * rc[..., 1]
-            by = -sh * rc[..., 0] + ch * rc[..., 1]
-            parts = [present, np.where(present, dist, 0.0) / sr, bx / sr, by / sr]
-            if d == 3:
-                parts.append(rc[..., 2] / sr)
-            half = self.t_half[idx] / sr[..., None]
-            parts += [half[..., j] for j in range(d)]
-            block = np.stack(parts, axis=-1) * present[..., None]
-            ts = threat_size(d)
-            out[..., base:base + mm * ts] = block.reshape(T, n, mm * ts)
-        np.clip(out, self.low, self.high, out=out)
-        return out.astype(np.float32)
+        times = np.arange(k0, k1) * world.dt
+        m_slots = self.m if self.nt else 0
+        return observe_kernel(world.pose[k0:k1], world.remaining[k0:k1], world.kappa[k0:k1],
+                              times, distances, world.clearance[k0:k1], world.visible,
+                              world.arrival_time, self.targets, self._tc, self._ts, self.ws,
+                              self.l_ref, self.t_ref, self.r_min, self.sr, self.k, m_slots,
+                              self.t_centre, self.t_half, self.low, self.high)
 
     def state(self, pose: np.ndarray, remaining: np.ndarray, kappa: np.ndarray, t: float,
               eta: np.ndarray, flying: np.ndarray, arrived: np.ndarray, known: np.ndarray,

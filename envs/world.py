@@ -28,6 +28,8 @@ from dataclasses import dataclass
 import numpy as np
 from unison.planners.base import Path
 
+from .kernels import window_kernel
+
 # a length within this relative margin of a whole number of steps arrives on that step
 _STEP_SNAP = 1e-9
 MAX_WINDOW = 64
@@ -177,26 +179,9 @@ class World:
         """Events of steps ``k0 .. min(k0 + length, horizon + 1) - 1`` with the current
         paths kept (does not change the world)."""
         k1 = min(k0 + max(int(length), 1), self.horizon + 1)
-        ks = np.arange(k0, k1)
-        pos = self.pose[k0:k1, :, : self.dim]
-        active = self.arrival_step[None, :] >= ks[:, None]
-        d = pair_distances(pos)
-        either = active[:, :, None] | active[:, None, :]
-        lost = (d < self.rsum) & either
-        lost_any = lost.any(axis=2) & active
-        dm = np.where(either, d, np.inf)
-        mind = dm.min(axis=(1, 2)) if self.n > 1 else np.full(len(ks), np.inf)
-        if self.threats:
-            clear = self.clearance[k0:k1]
-            intr = active & np.any(clear < self.radii[None, :, None], axis=2)
-            sensed = np.any((clear <= self.sensor_radii[None, :, None]) & active[:, :, None],
-                            axis=1)
-        else:
-            intr = np.zeros_like(active)
-            sensed = np.zeros((len(ks), 0), dtype=bool)
-        arrived = active & (self.arrival_step[None, :] <= ks[:, None])
-        pairs = lost[:, self._iu[0], self._iu[1]].sum(axis=1)
-        events = lost_any.any(axis=1) | intr.any(axis=1)
+        (active, d, lost, lost_any, pairs, mind, intr, sensed, arrived,
+         events) = window_kernel(self.pose[k0:k1, :, : self.dim], self.arrival_step, k0,
+                                 self.rsum, self.clearance[k0:k1], self.radii, self.sensor_radii)
         return Window(k0, k1, active, d, lost, lost_any, pairs, mind, intr, sensed, arrived,
                       events)
 

@@ -1,0 +1,192 @@
+"""Compiled per-step kernels of the simulator: the event window and the observation rows.
+
+Under a policy that replans often (an untrained one replans on about half of its
+agent-steps) the world's window of precomputed events is one or two steps long,
+and the NumPy versions of these two computations spent their time in the
+per-call overhead of some 60 small array operations. These loops do the same
+arithmetic once per element, compiled by numba (cached on disk after the first
+run). Layouts are those of :class:`unison.envs.world.Window` and
+:mod:`unison.envs.observations`.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+
+@njit(cache=True)
+def window_kernel(pos, arrival_step, k0, rsum, clearance, radii, sensor_radii):
+    """Events of steps ``k0 .. k0 + T - 1`` from positions ``pos`` (T, N, dim) and
+    threat clearances ``clearance`` (T, N, M); see :class:`Window` for the outputs."""
+    T, n, dim = pos.shape
+    m = clearance.shape[2]
+    active = np.empty((T, n), dtype=np.bool_)
+    dist = np.empty((T, n, n))
+    lost = np.zeros((T, n, n), dtype=np.bool_)
+    lost_any = np.zeros((T, n), dtype=np.bool_)
+    pairs = np.zeros(T, dtype=np.int64)
+    mind = np.full(T, np.inf)
+    intr = np.zeros((T, n), dtype=np.bool_)
+    sensed = np.zeros((T, m), dtype=np.bool_)
+    arrived = np.empty((T, n), dtype=np.bool_)
+    events = np.zeros(T, dtype=np.bool_)
+    for r in range(T):
+        k = k0 + r
+        for i in range(n):
+            active[r, i] = arrival_step[i] >= k
+            arrived[r, i] = active[r, i] and arrival_step[i] <= k
+            dist[r, i, i] = np.inf
+        for i in range(n):
+            for j in range(i + 1, n):
+                acc = 0.0
+                for c in range(dim):
+                    e = pos[r, i, c] - pos[r, j, c]
+                    acc += e * e
+                d = math.sqrt(acc)
+                dist[r, i, j] = d
+                dist[r, j, i] = d
+                if active[r, i] or active[r, j]:
+                    if d < mind[r]:
+                        mind[r] = d
+                    if d < rsum[i, j]:
+                        lost[r, i, j] = True
+                        lost[r, j, i] = True
+                        pairs[r] += 1
+                        lost_any[r, i] = lost_any[r, i] or active[r, i]
+                        lost_any[r, j] = lost_any[r, j] or active[r, j]
+        for i in range(n):
+            if not active[r, i]:
+                continue
+            for q in range(m):
+                cl = clearance[r, i, q]
+                if cl < radii[i]:
+                    intr[r, i] = True
+                if cl <= sensor_radii[i]:
+                    sensed[r, q] = True
+            events[r] = events[r] or lost_any[r, i] or intr[r, i]
+    return active, dist, lost, lost_any, pairs, mind, intr, sensed, arrived, events
+
+
+@njit(cache=True)
+def _nearest(values, limit, count, order):
+    """Write into ``order`` the indices of the ``count`` smallest ``values`` that are
+    <= ``limit`` (ties: lower index first, as a stable sort); return how many."""
+    taken = 0
+    nv = values.shape[0]
+    for slot in range(count):
+        best = -1
+        bv = np.inf
+        for q in range(nv):
+            v = values[q]
+            if v <= limit and v < bv:
+                used = False
+                for p in range(taken):
+                    if order[p] == q:
+                        used = True
+                        break
+                if not used:
+                    best, bv = q, v
+        if best < 0:
+            break
+        order[slot] = best
+        taken += 1
+    return taken
+
+
+@njit(cache=True)
+def observe_kernel(pose, remaining, kappa, times, dist, clearance, visible, arrival_time,
+                   targets, tcos, tsin, ws, l_ref, t_ref, r_min, sr, k_slots, m_slots,
+                   t_centre, t_half, low, high):
+    """Observation rows (T, N, size) float32; the layout of
+    :mod:`unison.envs.observations` (its module docstring documents every column)."""
+    T, n, _ = pose.shape
+    d = 2 if pose.shape[2] == 3 else 3
+    size = low.shape[0]
+    own = 8 if d == 2 else 10
+    ns = 1 + d + 2 + 1
+    ts = 2 + 2 * d
+    base = own + k_slots * ns
+    out = np.zeros((T, n, size), dtype=np.float32)
+    row = np.zeros(size)
+    kk = min(k_slots, n - 1)
+    mm = min(m_slots, clearance.shape[2])
+    nb = np.empty(max(kk, 1), dtype=np.int64)
+    tb = np.empty(max(mm, 1), dtype=np.int64)
+    cl = np.empty(clearance.shape[2])
+    any_visible = False
+    for q in range(visible.shape[0]):
+        any_visible = any_visible or visible[q]
+    for r in range(T):
+        for i in range(n):
+            row[:] = 0.0
+            rx = pose[r, i, 0] - targets[i, 0]
+            ry = pose[r, i, 1] - targets[i, 1]
+            h = pose[r, i, d]
+            dh = h - targets[i, d]
+            eta = (arrival_time[i] - t_ref) / t_ref
+            c = 0
+            row[c] = (tcos[i] * rx + tsin[i] * ry) / ws
+            row[c + 1] = (-tsin[i] * rx + tcos[i] * ry) / ws
+            c += 2
+            if d == 3:
+                row[c] = (pose[r, i, 2] - targets[i, 2]) / ws
+                c += 1
+            row[c] = math.cos(dh)
+            row[c + 1] = math.sin(dh)
+            c += 2
+            if d == 3:
+                row[c] = math.sin(pose[r, i, 4])
+                c += 1
+            row[c] = remaining[r, i] / l_ref
+            row[c + 1] = eta
+            row[c + 2] = kappa[r, i] * r_min[i]
+            row[c + 3] = times[r] / t_ref
+            ch, sh = math.cos(h), math.sin(h)
+            if kk > 0:
+                got = _nearest(dist[r, i], sr[i], kk, nb)
+                for slot in range(got):
+                    j = nb[slot]
+                    o = own + slot * ns
+                    px = pose[r, j, 0] - pose[r, i, 0]
+                    py = pose[r, j, 1] - pose[r, i, 1]
+                    row[o] = 1.0
+                    row[o + 1] = (ch * px + sh * py) / sr[i]
+                    row[o + 2] = (-sh * px + ch * py) / sr[i]
+                    o += 3
+                    if d == 3:
+                        row[o] = (pose[r, j, 2] - pose[r, i, 2]) / sr[i]
+                        o += 1
+                    dhj = pose[r, j, d] - h
+                    row[o] = math.cos(dhj)
+                    row[o + 1] = math.sin(dhj)
+                    row[o + 2] = (arrival_time[j] - t_ref) / t_ref
+            if mm > 0 and any_visible:
+                for q in range(cl.shape[0]):
+                    cl[q] = clearance[r, i, q] if visible[q] else np.inf
+                got = _nearest(cl, sr[i], mm, tb)
+                for slot in range(got):
+                    q = tb[slot]
+                    o = base + slot * ts
+                    cx = t_centre[q, 0] - pose[r, i, 0]
+                    cy = t_centre[q, 1] - pose[r, i, 1]
+                    row[o] = 1.0
+                    row[o + 1] = cl[q] / sr[i]
+                    row[o + 2] = (ch * cx + sh * cy) / sr[i]
+                    row[o + 3] = (-sh * cx + ch * cy) / sr[i]
+                    o += 4
+                    if d == 3:
+                        row[o] = (t_centre[q, 2] - pose[r, i, 2]) / sr[i]
+                        o += 1
+                    for e in range(d):
+                        row[o + e] = t_half[q, e] / sr[i]
+            for c in range(size):
+                v = row[c]
+                if v < low[c]:
+                    v = low[c]
+                elif v > high[c]:
+                    v = high[c]
+                out[r, i, c] = v
+    return out
