@@ -20,6 +20,8 @@ from typing import Any
 
 import numpy as np
 
+from .kernels import sample_chain
+
 TWO_PI = 2.0 * math.pi
 
 
@@ -447,6 +449,16 @@ class PiecewisePath(Path):
             part = leaves[i]
             yield part, m, np.minimum(np.maximum(s[m] - cum[i], 0.0), part.length)
 
+    def _chain_table(self) -> np.ndarray | None:
+        """The leaves as one table for the compiled sampler, when every leaf is a
+        planar line or arc (Dubins chains); None otherwise."""
+        d = self.__dict__
+        if "_chain" not in d:
+            rows = [getattr(p, "_chain_row", None) for p in self._leaves]
+            d["_chain"] = (np.array([r() for r in rows])
+                           if self.dim == 2 and all(r is not None for r in rows) else None)
+        return d["_chain"]
+
     def _eval(self, s: np.ndarray, what: str, width: int | None) -> np.ndarray:
         out = np.empty((s.size, width)) if width else np.empty(s.size)
         for part, sel, local in self._pieces(s):
@@ -454,15 +466,24 @@ class PiecewisePath(Path):
         return out
 
     def _pose(self, s):
+        table = self._chain_table()
+        if table is not None:
+            return sample_chain(table, self._cum, s)[0]
         return self._eval(s, "_pose", 3 if self.dim == 2 else 5)
 
     def _curvature(self, s):
+        table = self._chain_table()
+        if table is not None:
+            return sample_chain(table, self._cum, s)[1]
         return self._eval(s, "_curvature", None)
 
     def _torsion(self, s):
         return self._eval(s, "_torsion", None)
 
     def _sample(self, s):
+        table = self._chain_table()
+        if table is not None:
+            return sample_chain(table, self._cum, s)
         pose = np.empty((s.size, 3 if self.dim == 2 else 5))
         kappa = np.empty(s.size)
         for part, sel, local in self._pieces(s):

@@ -106,6 +106,11 @@ class Line2D(Path):
     def _curvature(self, s: np.ndarray) -> np.ndarray:
         return np.zeros_like(s)
 
+    def _chain_row(self) -> tuple:
+        """This segment as a row of :func:`~unison.planners.kernels.sample_chain`."""
+        p = self.start_pose
+        return (p.x, p.y, p.heading, 0.0, 0.0, self._length)
+
     @property
     def max_curvature(self) -> float:
         return 0.0
@@ -176,6 +181,11 @@ class Arc2D(Path):
 
     def _curvature(self, s: np.ndarray) -> np.ndarray:
         return np.full_like(s, self.turn / self.radius)
+
+    def _chain_row(self) -> tuple:
+        """This arc as a row of :func:`~unison.planners.kernels.sample_chain`."""
+        p = self.start_pose
+        return (p.x, p.y, p.heading, self.radius, float(self.turn), self._length)
 
     @property
     def max_curvature(self) -> float:

@@ -1,0 +1,53 @@
+"""Compiled evaluation of planar arc-and-line chains (Dubins paths and the paths
+through waypoints made of them).
+
+A chain is a table with one row per leaf, ``(x0, y0, heading0, radius, turn,
+length)`` (``radius = 0`` for a line), and the cumulative arc lengths at which the
+leaves start. Evaluating it in one compiled loop replaces a handful of small
+NumPy operations per leaf, the cost that dominated when the env samples a new
+path at every step point. The formulas are those of
+:class:`~unison.planners.dubins.Line2D` and :class:`~unison.planners.dubins.Arc2D`
+(an arc in chord form, exact to rounding for tiny angles).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+
+@njit(cache=True)
+def sample_chain(table, cum, s):
+    """Poses (n, 3) and signed curvatures (n,) of the chain at clipped arc lengths ``s``.
+
+    Arc length ``s`` belongs to the last leaf whose start is <= s (as
+    ``searchsorted(cum, s, "right") - 1``), its local arc length clipped to the leaf.
+    """
+    n_leaf = table.shape[0]
+    n = s.shape[0]
+    pose = np.empty((n, 3))
+    kappa = np.empty(n)
+    for q in range(n):
+        sq = s[q]
+        i = 0
+        while i + 1 < n_leaf and cum[i + 1] <= sq:
+            i += 1
+        x0, y0, h0, r, turn, length = (table[i, 0], table[i, 1], table[i, 2], table[i, 3],
+                                       table[i, 4], table[i, 5])
+        u = min(max(sq - cum[i], 0.0), length)
+        if r == 0.0:
+            pose[q, 0] = x0 + u * math.cos(h0)
+            pose[q, 1] = y0 + u * math.sin(h0)
+            pose[q, 2] = h0
+            kappa[q] = 0.0
+        else:
+            a = u / r
+            mid = h0 + turn * 0.5 * a
+            chord = 2.0 * r * math.sin(0.5 * a)
+            pose[q, 0] = x0 + chord * math.cos(mid)
+            pose[q, 1] = y0 + chord * math.sin(mid)
+            pose[q, 2] = h0 + turn * a
+            kappa[q] = turn / r
+    return pose, kappa
