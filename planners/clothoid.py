@@ -19,9 +19,11 @@ env's actions use CSC only.
 
 from __future__ import annotations
 
+import cmath
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
+from functools import lru_cache
 from typing import Any
 
 import numpy as np
@@ -39,6 +41,7 @@ from .base import (
     as_pose2d,
     check_finite,
     check_positive,
+    mod2pi,
     mod2pi_array,
 )
 
@@ -156,6 +159,54 @@ def _local_positions(s: np.ndarray, k0: float, sigma: float, length: float) -> n
 
 # --------------------------------------------------------------------------- one clothoid
 
+# Modes of a piece's position formula (see :func:`_local_positions`).
+_ARC, _FRESNEL, _GENERAL = 0, 1, 2
+
+
+def _fresnel_scalar(z: float) -> tuple[float, float]:
+    """(C(z), S(z)) as floats: scipy's ufunc on one number, without the array."""
+    s, c = fresnel(z)
+    return float(c), float(s)
+
+
+@lru_cache(maxsize=4096)
+def _fresnel_consts(k0: float, sigma: float, length: float) -> tuple:
+    """Per-piece constants of the completed-square form (thesis eq. 2.3.7) and the
+    piece's end in its start frame, or None where :func:`_local_positions` would not
+    use that form.
+
+    Cached: the turn-in / turn-out clothoids of every regular turn with the same
+    (kappa, sigma) are the same pieces, so the replans of one UAV keep hitting it.
+    Returns ``(pref_re, pref_im, offset, scale, F0_re, F0_im, conj_sign, end_x,
+    end_y)`` with position ``pref (F((s + offset) scale) - F0)``, conjugated when
+    ``conj_sign < 0``, F = C + i S.
+    """
+    a_len, b_len = abs(sigma) * length * length, abs(k0) * length
+    if a_len == 0.0:
+        return None
+    cond = min(math.sqrt(math.pi / a_len), b_len / a_len) + b_len * b_len / a_len
+    if cond > _COND_MAX:
+        return None
+    sgn = 1.0 if sigma > 0 else -1.0
+    ap, kp = abs(sigma), k0 * sgn
+    scale = math.sqrt(ap / math.pi)
+    off = kp / ap
+    pref = math.sqrt(math.pi / ap) * cmath.exp(-0.5j * kp * kp / ap)
+    f0c, f0s = _fresnel_scalar(off * scale)
+    f1c, f1s = _fresnel_scalar((length + off) * scale)
+    end = pref * complex(f1c - f0c, f1s - f0s)
+    return (pref.real, pref.imag, off, scale, f0c, f0s, sgn, end.real, sgn * end.imag)
+
+
+def _arc_end(k0: float, length: float) -> tuple[float, float]:
+    """End of an arc (line when k0 = 0) in its start frame: s e^{ib/2} sinc(b/2),
+    the closed form :func:`_local_positions` uses, b = k0 s."""
+    h = 0.5 * (k0 * length)
+    if h == 0.0:
+        return length, 0.0
+    sinc = math.sin(h) / h
+    return length * math.cos(h) * sinc, length * math.sin(h) * sinc
+
 
 class ClothoidSegment(Path):
     """A clothoid piece: curvature ``k0 + sigma s`` for ``s`` in ``[0, length]``.
@@ -169,27 +220,70 @@ class ClothoidSegment(Path):
     kind = "clothoid"
 
     def __init__(self, start_pose: Any, k0: float, sigma: float, length: float):
-        self.start_pose: Pose2D = as_pose2d(start_pose, "start_pose")
-        self.k0 = check_finite("k0", k0)
-        self.sigma = check_finite("sigma", sigma)
+        p = as_pose2d(start_pose, "start_pose")
+        k0 = check_finite("k0", k0)
+        sigma = check_finite("sigma", sigma)
         length = check_finite("length", length)
         if length < 0.0:
             raise ValueError(f"length must be >= 0, got {length!r}")
+        self._setup(p.x, p.y, p.heading, k0, sigma, length)
+
+    @classmethod
+    def _trusted(cls, x0: float, y0: float, th0: float, k0: float, sigma: float,
+                 length: float) -> ClothoidSegment:
+        """A piece from floats the path construction computed from validated ones."""
+        seg = object.__new__(cls)
+        seg._setup(x0, y0, th0, k0, sigma, length)
+        return seg
+
+    def _setup(self, x0, y0, th0, k0, sigma, length) -> None:
+        self.start_pose: Pose2D = Pose2D._trusted(x0, y0, th0)
+        self.k0 = k0
+        self.sigma = sigma
         self._length = length
-        self.params = {"k0": self.k0, "sigma": self.sigma, "length": length,
-                       "start": tuple(self.start_pose)}
+        self.params = {"k0": k0, "sigma": sigma, "length": length, "start": (x0, y0, th0)}
+        self._cos, self._sin = math.cos(th0), math.sin(th0)
+        if sigma == 0.0:
+            self._mode, self._fc = _ARC, None
+            ex, ey = _arc_end(k0, length)
+        else:
+            self._fc = _fresnel_consts(k0, sigma, length)
+            if self._fc is None:
+                self._mode = _GENERAL
+                w = complex(_local_positions(np.array([length]), k0, sigma, length)[0])
+                ex, ey = w.real, w.imag
+            else:
+                self._mode = _FRESNEL
+                ex, ey = self._fc[7], self._fc[8]
+        c, s = self._cos, self._sin
+        # the end the sampled pose at s = length gives, up to rounding: the next
+        # piece starts there
+        self._end = (x0 + (ex * c - ey * s), y0 + (ex * s + ey * c),
+                     th0 + k0 * length + 0.5 * sigma * length * length)
 
     @property
     def length(self) -> float:
         return self._length
 
+    def _local(self, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Positions at ``s`` in the start frame, as (x, y) arrays."""
+        if self._mode == _FRESNEL:
+            pr, pi, off, scale, f0c, f0s, sgn = self._fc[:7]
+            fs, fc = fresnel((s + off) * scale)
+            dc, ds = fc - f0c, fs - f0s
+            return pr * dc - pi * ds, sgn * (pr * ds + pi * dc)
+        if self._mode == _ARC:
+            return _arc_xy(s, self.k0 * s)
+        w = _local_positions(s, self.k0, self.sigma, self._length)
+        return w.real, w.imag
+
     def _pose(self, s: np.ndarray) -> np.ndarray:
         x0, y0, th0 = self.start_pose
-        w = _local_positions(s, self.k0, self.sigma, self._length) * complex(
-            math.cos(th0), math.sin(th0))
+        wx, wy = self._local(s)
+        c, n = self._cos, self._sin
         out = np.empty((s.size, 3))
-        out[:, 0] = x0 + w.real
-        out[:, 1] = y0 + w.imag
+        out[:, 0] = x0 + (wx * c - wy * n)
+        out[:, 1] = y0 + (wx * n + wy * c)
         out[:, 2] = th0 + self.k0 * s + 0.5 * self.sigma * s * s
         return out
 
@@ -203,7 +297,17 @@ class ClothoidSegment(Path):
 
     @property
     def end_pose(self) -> Pose2D:
-        return Pose2D(*self._pose(np.array([self._length]))[0])
+        return Pose2D._trusted(*self._end)
+
+
+def _arc_xy(s: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Arc (line for b = 0) positions s e^{ib/2} sinc(b/2) as (x, y), b = k0 s."""
+    h = 0.5 * b
+    zero = h == 0.0
+    sinc = np.sin(h) / np.where(zero, 1.0, h)
+    sinc[zero] = 1.0
+    r = s * sinc
+    return r * np.cos(h), r * np.sin(h)
 
 
 # --------------------------------------------------------------------------- CC circle
@@ -252,6 +356,20 @@ def cc_circle(kappa: float, sigma: float) -> CCCircle:
     return CCCircle(kappa, sigma, *(float(v) for v in vals))
 
 
+@lru_cache(maxsize=1024)
+def _cc_scalar(kappa: float, sigma: float) -> tuple[float, ...]:
+    """:func:`_cc_arrays` for one (kappa, sigma), in floats: (lc, dc, x, y, R, mu).
+
+    Cached: the env's shortest legs all use (kappa_max, sigma_max)."""
+    lc = kappa / sigma
+    dc = 0.5 * kappa * kappa / sigma
+    fc, fs = _fresnel_scalar(kappa / math.sqrt(math.pi * sigma))
+    scale = math.sqrt(math.pi / sigma)
+    x = scale * fc - math.sin(dc) / kappa
+    y = scale * fs + math.cos(dc) / kappa
+    return lc, dc, x, y, math.hypot(x, y), math.atan2(x, y)
+
+
 # --------------------------------------------------------------------------- turns
 
 
@@ -281,19 +399,49 @@ def _turn_lengths(delta: np.ndarray, kappa, lc, dc, x, radius, mu) -> tuple[np.n
     return np.where(ok, length, np.inf), ok
 
 
+def _d1_scalar(a: float) -> float:
+    """:func:`_d1` for one number."""
+    fc, fs = _fresnel_scalar(math.sqrt(2.0 * a / math.pi))
+    return math.cos(a) * fc + math.sin(a) * fs
+
+
+def _turn_length(delta: float, kappa: float, cc: tuple[float, ...]) -> float:
+    """:func:`_turn_lengths` for one turn (``cc`` from :func:`_cc_scalar`); inf
+    where the turn does not exist."""
+    lc, dc, x, _, radius, mu = cc
+    if delta >= 2.0 * dc:
+        return delta / kappa + lc
+    if delta == 0.0:
+        return 2.0 * x
+    if delta >= D1_ZERO:
+        return math.inf
+    d1 = _d1_scalar(0.5 * delta)
+    if not d1 > 0.0:
+        return math.inf
+    return 2.0 * radius * math.sin(0.5 * delta + mu) * math.sqrt(delta / math.pi) / d1
+
+
 def _turn(pose: Pose2D, turn: int, delta: float, cc: CCCircle) -> list[ClothoidSegment]:
     """The pieces of one CC turn (``turn`` +1 left, -1 right), chained from ``pose``."""
-    s, k, sig = turn, cc.kappa, cc.sigma
-    if delta >= 2.0 * cc.dc:
-        specs = [(0.0, s * sig, cc.lc), (s * k, 0.0, (delta - 2.0 * cc.dc) / k),
-                 (s * k, -s * sig, cc.lc)]
+    return _turn_pieces(pose.x, pose.y, pose.heading, turn, delta, cc.kappa, cc.sigma,
+                        (cc.lc, cc.dc, cc.x, cc.y, cc.radius, cc.mu))
+
+
+def _turn_pieces(x: float, y: float, th: float, turn: int, delta: float, k: float,
+                 sig: float, cc: tuple[float, ...]) -> list[ClothoidSegment]:
+    """:func:`_turn` from floats (``cc`` as :func:`_cc_scalar` gives it)."""
+    s = turn
+    lc, dc, _, _, radius, mu = cc
+    if delta >= 2.0 * dc:
+        specs = [(0.0, s * sig, lc), (s * k, 0.0, (delta - 2.0 * dc) / k),
+                 (s * k, -s * sig, lc)]
     elif delta > 0.0:
-        d1 = float(_d1(0.5 * delta))
+        d1 = _d1_scalar(0.5 * delta)
         if delta >= D1_ZERO or d1 <= 0.0:
             raise NoPathError(f"no CC turn of deflection {delta:.6g} rad exists for "
                               f"kappa^2/sigma = {k * k / sig:.6g}: a small turn needs "
                               f"delta < {D1_ZERO} (the first zero of D1)")
-        chord = 2.0 * cc.radius * math.sin(0.5 * delta + cc.mu)
+        chord = 2.0 * radius * math.sin(0.5 * delta + mu)
         sig_e = 4.0 * math.pi * d1 * d1 / (chord * chord)
         le = math.sqrt(delta / sig_e)
         k_peak = math.sqrt(delta * sig_e)
@@ -304,12 +452,12 @@ def _turn(pose: Pose2D, turn: int, delta: float, cc: CCCircle) -> list[ClothoidS
                               f"the curvature or sharpness bound")
         specs = [(0.0, s * sig_e, le), (s * k_peak, -s * sig_e, le)]
     else:
-        specs = [(0.0, 0.0, 2.0 * cc.x)]
+        specs = [(0.0, 0.0, 2.0 * cc[2])]
     pieces = []
     for k0, sg, ln in specs:
-        seg = ClothoidSegment(pose, k0, sg, ln)
+        seg = ClothoidSegment._trusted(x, y, th, k0, sg, ln)
         pieces.append(seg)
-        pose = seg.end_pose
+        x, y, th = seg._end
     return pieces
 
 
@@ -494,6 +642,51 @@ class ClothoidPath(PiecewisePath):
         super().__init__(parts, kind="clothoid", params=params)
 
 
+def _csc_scalar(p0: Pose2D, p1: Pose2D, word: str, kappa: float, sigma: float,
+                best: float = math.inf) -> tuple:
+    """:func:`_word_arrays` of a CSC word for one pose pair, in floats:
+    ``(length, ok, delta1, delta2, seg)``, length inf where the word does not exist.
+
+    The same formulas (curves.md, CSC words) without arrays: on one pose pair numpy's
+    per-call cost is most of the work. A word whose straight plus its turns' lower
+    bounds already exceeds ``best`` (relative margin 1e-12) is reported as inf
+    without evaluating the D1 of a small turn: :func:`shortest` would not take it.
+    """
+    _, s1, s2 = _WORD_FUNCS[word]
+    cc = _cc_scalar(kappa, sigma)
+    _, _, x, y, _, _ = cc
+    x0, y0, th0 = p0.x, p0.y, p0.heading
+    x1, y1, th1 = p1.x, p1.y, p1.heading
+    c0, n0 = math.cos(th0), math.sin(th0)
+    c1, n1 = math.cos(th1), math.sin(th1)
+    csx = x0 + c0 * x - n0 * s1 * y
+    csy = y0 + n0 * x + c0 * s1 * y
+    cfx = x1 - c1 * x - n1 * s2 * y
+    cfy = y1 - n1 * x + c1 * s2 * y
+    vx, vy = cfx - csx, cfy - csy
+    d, phi = math.hypot(vx, vy), math.atan2(vy, vx)
+    tol = 1e-11 * (1.0 + d)
+    if s1 == s2:
+        th, seg = phi, d - 2.0 * x
+        exists = seg >= -tol
+    else:
+        ratio = min(max(2.0 * y / max(d, 1e-300), -1.0), 1.0)
+        th = phi + s1 * math.asin(ratio)
+        seg = math.sqrt(max(d * d - 4.0 * y * y, 0.0)) - 2.0 * x
+        exists = d * d >= 4.0 * y * y - tol and seg >= -tol
+    seg = max(seg, 0.0)
+    delta1 = mod2pi(s1 * (th - th0))
+    delta2 = mod2pi(s2 * (th1 - th))
+    if not exists:
+        return math.inf, False, delta1, delta2, seg
+    if best < math.inf and seg > best * (1.0 + 1e-12):
+        return math.inf, True, delta1, delta2, seg
+    l1 = _turn_length(delta1, kappa, cc)
+    l2 = _turn_length(delta2, kappa, cc)
+    length = l1 + seg + l2
+    return length, length < math.inf, delta1, delta2, seg
+
+
 def path(start: Any, goal: Any, word: str, kappa: float, sigma: float) -> ClothoidPath:
     """The CC path of ``word`` from ``start`` to ``goal`` with max curvature ``kappa``
     and max sharpness ``sigma``; :class:`NoPathError` when that word does not exist."""
@@ -502,36 +695,45 @@ def path(start: Any, goal: Any, word: str, kappa: float, sigma: float) -> Clotho
     p1 = as_pose2d(goal, "goal")
     kappa = check_positive("kappa", kappa)
     sigma = check_positive("sigma", sigma)
+    return _build(p0, p1, word, kappa, sigma, _word_scalar(word, p0, p1, kappa, sigma))
+
+
+def _word_scalar(word: str, p0: Pose2D, p1: Pose2D, kappa: float, sigma: float,
+                 best: float = math.inf) -> tuple:
+    """``(length, ok, delta1, delta2, seg_or_delta3)`` of any word for one pose pair."""
+    if word not in CCC_WORDS:
+        return _csc_scalar(p0, p1, word, kappa, sigma, best)
     w = _word_arrays(word, p0.as_array()[None, :], p1.as_array()[None, :],
                      np.array([kappa]), np.array([sigma]))
-    return _build(p0, p1, word, kappa, sigma, w)
+    return (float(w["length"][0]), bool(w["ok"][0]), float(w["delta1"][0]),
+            float(w["delta2"][0]), float(w["delta3"][0]))
 
 
 def _build(p0: Pose2D, p1: Pose2D, word: str, kappa: float, sigma: float,
-           w: dict[str, np.ndarray]) -> ClothoidPath:
-    """The path of ``word`` from the scalar word data ``w`` of :func:`_word_arrays`."""
-    cc = cc_circle(kappa, sigma)
-    d1, d2 = float(w["delta1"][0]), float(w["delta2"][0])
-    if not bool(w["ok"][0]):
+           w: tuple) -> ClothoidPath:
+    """The path of ``word`` from the word data ``w`` of :func:`_word_scalar`."""
+    _, ok, d1, d2, extra = w
+    if not ok:
         raise NoPathError(f"word {word} does not exist from {tuple(p0)} to {tuple(p1)} with "
                           f"kappa = {kappa:.6g}, sigma = {sigma:.6g}: the CC circles are too "
                           f"close or a small turn would need D1 <= 0 "
                           f"(kappa^2/sigma = {kappa * kappa / sigma:.6g})")
+    cc = _cc_scalar(kappa, sigma)
     if word in CCC_WORDS:
-        s, d3 = TURN[word[0]], float(w["delta3"][0])
-        parts: list[Path] = _turn(p0, s, d1, cc)
-        parts += _turn(parts[-1].end_pose, -s, d2, cc)
-        parts += _turn(parts[-1].end_pose, s, d3, cc)
+        s, d3 = TURN[word[0]], extra
+        parts = _turn_pieces(p0.x, p0.y, p0.heading, s, d1, kappa, sigma, cc)
+        parts += _turn_pieces(*parts[-1]._end, -s, d2, kappa, sigma, cc)
+        parts += _turn_pieces(*parts[-1]._end, s, d3, kappa, sigma, cc)
         return ClothoidPath(parts, {"word": word, "kappa": kappa, "sigma": sigma,
                                     "radius": 1.0 / kappa, "deflections": (d1, d2, d3),
                                     "straight": 0.0})
     _, s1, s2 = _WORD_FUNCS[word]
-    seg = float(w["seg"][0])
-    parts = _turn(p0, s1, d1, cc)
-    pose = parts[-1].end_pose
-    line = ClothoidSegment(Pose2D(pose.x, pose.y, p0.heading + s1 * d1), 0.0, 0.0, seg)
+    seg = extra
+    parts = _turn_pieces(p0.x, p0.y, p0.heading, s1, d1, kappa, sigma, cc)
+    ex, ey, _ = parts[-1]._end
+    line = ClothoidSegment._trusted(ex, ey, p0.heading + s1 * d1, 0.0, 0.0, seg)
     parts.append(line)
-    parts += _turn(line.end_pose, s2, d2, cc)
+    parts += _turn_pieces(*line._end, s2, d2, kappa, sigma, cc)
     return ClothoidPath(parts, {"word": word, "kappa": kappa, "sigma": sigma,
                                 "radius": 1.0 / kappa, "deflections": (d1, d2),
                                 "straight": seg})
@@ -541,17 +743,21 @@ def shortest(start: Any, goal: Any, kappa_max: float, sigma_max: float,
              words: tuple[str, ...] = WORDS) -> ClothoidPath:
     """The shortest CC path over ``words`` (default the four CSC words; pass
     :data:`ALL_WORDS` to include LRL / RLR); :class:`NoPathError` if none exists."""
-    p0 = as_pose2d(start, "start").as_array()[None, :]
-    p1 = as_pose2d(goal, "goal").as_array()[None, :]
+    p0 = as_pose2d(start, "start")
+    p1 = as_pose2d(goal, "goal")
     kappa_max = check_positive("kappa_max", kappa_max)
     sigma_max = check_positive("sigma_max", sigma_max)
-    if isinstance(words, str) or not words:
-        raise ValueError(f"words must be a non-empty tuple of words, got {words!r}")
-    words = tuple(_check_word(w) for w in words)
-    k, s = np.array([kappa_max]), np.array([sigma_max])
-    data = {wd: _word_arrays(wd, p0, p1, k, s) for wd in words}
-    best = min(words, key=lambda wd: float(data[wd]["length"][0]))
-    return _build(Pose2D(*p0[0]), Pose2D(*p1[0]), best, kappa_max, sigma_max, data[best])
+    if words is not WORDS:
+        if isinstance(words, str) or not words:
+            raise ValueError(f"words must be a non-empty tuple of words, got {words!r}")
+        words = tuple(_check_word(w) for w in words)
+    # the first word of least length, as min() over the words would pick it
+    best_w, best = None, None
+    for wd in words:
+        w = _word_scalar(wd, p0, p1, kappa_max, sigma_max, best[0] if best else math.inf)
+        if best is None or w[0] < best[0]:
+            best_w, best = wd, w
+    return _build(p0, p1, best_w, kappa_max, sigma_max, best)
 
 
 # --------------------------------------------------------------------------- family
