@@ -437,6 +437,7 @@ class SimultaneousArrivalEnv(ParallelEnv):
         start_world = self._new_world()
         for i, p in enumerate(starts):
             start_world.set_path(i, p, 0)
+        start_world.fill(self.max_steps + 1)  # once here, not at every reset
         pts = np.array([[*u.start][: cfg.dim] for u in sc.uavs]
                        + [[*u.target][: cfg.dim] for u in sc.uavs])
         targets = np.array([np.array(list(u.target)) for u in sc.uavs])

@@ -83,6 +83,7 @@ class Renderer:
         ax, w, d = self.ax, env.world, self.dim
         ax.clear()
         k = w.k
+        w.fill(w.horizon + 1)  # the planned rows ahead of the last window
         sc = env.scenario
         for j, th in enumerate(sc.threats):
             if not (w.known[j] or w.visible[j]):

@@ -1,10 +1,12 @@
 """The simulator core: UAVs flying along generic :class:`~unison.planners.base.Path` objects.
 
 It knows paths, speeds, radii and threat regions, nothing of scenarios, families
-or actions. When a UAV gets a new path at step ``k`` the path is sampled once, in
-one vectorized ``path.pose`` call, at every future step point ``s_j = v dt j``
-(``j = 0 .. horizon - k``, clipped to the path's length, so an arrived UAV stays at
-its end pose); curvature and remaining length are tabulated at the same points.
+or actions. When a UAV gets a new path at step ``k`` the path is sampled, in
+vectorized ``path.sample`` calls as windows need the rows, at the step points
+``s_j = v dt j`` (``j = 0 .. horizon - k``, clipped to the path's length, so an
+arrived UAV stays at its end pose); curvature and remaining length are
+tabulated at the same points. Rows past the last window are filled on demand
+(:meth:`World.fill`).
 
 Everything a step reports (pairwise distances, lost separations, intrusions,
 sensed threats, arrivals) is computed ahead for a *window* of steps in one
@@ -104,6 +106,7 @@ class World:
         self.clearance = np.full((h, n, m), np.inf)
         self.paths: list[Path | None] = [None] * n
         self.path_step = np.zeros(n, dtype=int)
+        self.filled = np.zeros(n, dtype=np.int64)  # rows < filled[i] hold UAV i's path
         self.arrival_step = np.full(n, _NEVER, dtype=np.int64)
         self.arrival_time = np.full(n, np.inf)
         self.arrived = np.zeros(n, dtype=bool)
@@ -118,30 +121,17 @@ class World:
 
     def set_path(self, i: int, path: Path, k: int | None = None) -> None:
         """UAV ``i`` flies ``path`` from step ``k`` (default: now); its start should be
-        the UAV's pose at that step (callers build it from :meth:`current_pose`)."""
+        the UAV's pose at that step (callers build it from :meth:`current_pose`).
+
+        Rows from ``k`` on are sampled when a window (or :meth:`fill`) needs them:
+        a policy that replans again a step later pays for one row, not for the
+        path's whole length."""
         k = self.k if k is None else int(k)
-        ds = self.speeds[i] * self.dt
         length = float(path.length)
-        n_arr = max(int(math.ceil(length / ds - _STEP_SNAP)), 0)
-        m = min(n_arr, self.horizon - k)
-        s = ds * np.arange(m + 1)
-        ends = k + m + 1 <= self.horizon  # arrives before the horizon
-        # the end pose rides along in the same (for PH: arc-length inverting) call
-        poses, kappa = path.sample(np.append(s, length) if ends else s)
-        self.pose[k:k + m + 1, i] = poses[: m + 1]
-        self.kappa[k:k + m + 1, i] = kappa[: m + 1]
-        self.remaining[k:k + m + 1, i] = np.maximum(length - s, 0.0)
-        if ends:
-            # the UAV then stays at its end pose
-            self.pose[k + m + 1:, i] = poses[-1]
-            self.kappa[k + m + 1:, i] = 0.0
-            self.remaining[k + m + 1:, i] = 0.0
-        if self.threats:
-            pts = self.pose[k:, i, : self.dim]
-            for j, th in enumerate(self.threats):
-                self.clearance[k:, i, j] = th.distance(pts)
+        n_arr = max(int(math.ceil(length / (self.speeds[i] * self.dt) - _STEP_SNAP)), 0)
         self.paths[i] = path
         self.path_step[i] = k
+        self.filled[i] = k
         self.arrival_step[i] = k + n_arr
         self.arrival_time[i] = k * self.dt + length / self.speeds[i]
         if self.win is not None:
@@ -149,13 +139,47 @@ class World:
             self._wlen = max(1, min(MAX_WINDOW, 2 * used))
         self.win = None
 
+    def fill(self, k1: int) -> None:
+        """Make the tables valid for every UAV up to row ``k1 - 1`` (the horizon at most)."""
+        k1 = min(int(k1), self.horizon + 1)
+        for i in np.nonzero(self.filled < k1)[0].tolist():
+            self._fill(i, k1)
+
+    def _fill(self, i: int, hi: int) -> None:
+        """Rows ``filled[i] .. hi - 1`` of UAV ``i``: its path sampled at ``s_j = v dt j``
+        (``j`` steps since it took the path) up to its arrival row, then its end pose."""
+        lo, k, path = int(self.filled[i]), int(self.path_step[i]), self.paths[i]
+        length = float(path.length)
+        arr = int(self.arrival_step[i])
+        top = min(hi, arr + 1)  # rows on the path; the arrival row samples s >= length
+        s = self.speeds[i] * self.dt * np.arange(lo - k, max(top, lo) - k)
+        ends = hi > arr + 1
+        # the end pose rides along in the same (for PH: arc-length inverting) call
+        poses, kappa = path.sample(np.append(s, length) if ends else s)
+        m = top - lo
+        if m > 0:
+            self.pose[lo:top, i] = poses[:m]
+            self.kappa[lo:top, i] = kappa[:m]
+            self.remaining[lo:top, i] = np.maximum(length - s, 0.0)
+        if ends:
+            # the UAV then stays at its end pose
+            a = max(arr + 1, lo)
+            self.pose[a:hi, i] = poses[-1]
+            self.kappa[a:hi, i] = 0.0
+            self.remaining[a:hi, i] = 0.0
+        if self.threats:
+            pts = self.pose[lo:hi, i, : self.dim]
+            for q, th in enumerate(self.threats):
+                self.clearance[lo:hi, i, q] = th.distance(pts)
+        self.filled[i] = hi
+
     def clone(self) -> World:
         """An independent copy (tables copied, paths shared: paths are immutable), so
         that a reset restarts from tables sampled once."""
         c = object.__new__(World)
         c.__dict__.update(self.__dict__)
         for name in ("pose", "kappa", "remaining", "clearance", "visible", "path_step",
-                     "arrival_step", "arrival_time", "arrived"):
+                     "filled", "arrival_step", "arrival_time", "arrived"):
             setattr(c, name, getattr(self, name).copy())
         c.paths = list(self.paths)
         return c
@@ -179,6 +203,7 @@ class World:
         """Events of steps ``k0 .. min(k0 + length, horizon + 1) - 1`` with the current
         paths kept (does not change the world)."""
         k1 = min(k0 + max(int(length), 1), self.horizon + 1)
+        self.fill(k1)
         (active, d, lost, lost_any, pairs, mind, intr, sensed, arrived,
          events) = window_kernel(self.pose[k0:k1, :, : self.dim], self.arrival_step, k0,
                                  self.rsum, self.clearance[k0:k1], self.radii, self.sensor_radii)
