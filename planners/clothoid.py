@@ -23,10 +23,11 @@ import cmath
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
-from functools import lru_cache
+from functools import cached_property, lru_cache
 from typing import Any
 
 import numpy as np
+from numba import njit
 from scipy.optimize import brentq
 from scipy.special import fresnel
 
@@ -198,14 +199,9 @@ def _fresnel_consts(k0: float, sigma: float, length: float) -> tuple:
     return (pref.real, pref.imag, off, scale, f0c, f0s, sgn, end.real, sgn * end.imag)
 
 
-def _arc_end(k0: float, length: float) -> tuple[float, float]:
-    """End of an arc (line when k0 = 0) in its start frame: s e^{ib/2} sinc(b/2),
-    the closed form :func:`_local_positions` uses, b = k0 s."""
-    h = 0.5 * (k0 * length)
-    if h == 0.0:
-        return length, 0.0
-    sinc = math.sin(h) / h
-    return length * math.cos(h) * sinc, length * math.sin(h) * sinc
+#: Fresnel-constant columns of a piece in closed form (arc, line) or the general
+#: regime: unused by the samplers, which branch on the mode.
+_ARC_ROW = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0)
 
 
 class ClothoidSegment(Path):
@@ -237,29 +233,45 @@ class ClothoidSegment(Path):
         return seg
 
     def _setup(self, x0, y0, th0, k0, sigma, length) -> None:
-        self.start_pose: Pose2D = Pose2D._trusted(x0, y0, th0)
+        # start_pose and params are made on first use: a path builds seven pieces
+        # per word and most are only ever sampled through the path's table
+        self._start = (x0, y0, th0)
         self.k0 = k0
         self.sigma = sigma
         self._length = length
-        self.params = {"k0": k0, "sigma": sigma, "length": length, "start": (x0, y0, th0)}
-        self._cos, self._sin = math.cos(th0), math.sin(th0)
+        self._cos = c = math.cos(th0)
+        self._sin = s = math.sin(th0)
         if sigma == 0.0:
-            self._mode, self._fc = _ARC, None
-            ex, ey = _arc_end(k0, length)
+            self._mode, fc = _ARC, _ARC_ROW
+            h = 0.5 * (k0 * length)  # the closed form of _arc_xy at s = length
+            if h == 0.0:
+                ex, ey = length, 0.0
+            else:
+                r = length * (math.sin(h) / h)
+                ex, ey = r * math.cos(h), r * math.sin(h)
         else:
-            self._fc = _fresnel_consts(k0, sigma, length)
-            if self._fc is None:
-                self._mode = _GENERAL
+            fc = _fresnel_consts(k0, sigma, length)
+            if fc is None:
+                self._mode, fc = _GENERAL, _ARC_ROW
                 w = complex(_local_positions(np.array([length]), k0, sigma, length)[0])
                 ex, ey = w.real, w.imag
             else:
                 self._mode = _FRESNEL
-                ex, ey = self._fc[7], self._fc[8]
-        c, s = self._cos, self._sin
+                ex, ey = fc[7], fc[8]
+        self._fc = fc
         # the end the sampled pose at s = length gives, up to rounding: the next
         # piece starts there
         self._end = (x0 + (ex * c - ey * s), y0 + (ex * s + ey * c),
                      th0 + k0 * length + 0.5 * sigma * length * length)
+
+    @cached_property
+    def start_pose(self) -> Pose2D:
+        return Pose2D._trusted(*self._start)
+
+    @cached_property
+    def params(self) -> dict:
+        return {"k0": self.k0, "sigma": self.sigma, "length": self._length,
+                "start": self._start}
 
     @property
     def length(self) -> float:
@@ -278,7 +290,7 @@ class ClothoidSegment(Path):
         return w.real, w.imag
 
     def _pose(self, s: np.ndarray) -> np.ndarray:
-        x0, y0, th0 = self.start_pose
+        x0, y0, th0 = self._start
         wx, wy = self._local(s)
         c, n = self._cos, self._sin
         out = np.empty((s.size, 3))
@@ -633,58 +645,213 @@ def shortest_lengths(starts: Any, goals: Any, kappa: Any, sigma: Any) -> np.ndar
 # --------------------------------------------------------------------------- paths
 
 
+# Columns of a piece's row in the table the compiled samplers read.
+_X0, _Y0, _TH0, _COS, _SIN, _K0, _SG, _LEN, _MODE = range(9)
+_PR, _PI, _OFF, _SCALE, _F0C, _F0S, _SGN = range(9, 16)
+
+
+@njit(cache=True)
+def _leaf_local(cum, n_leaf, sq):
+    """Leaf of arc length ``sq`` (the last whose start is <= sq, as the generic
+    ``searchsorted(cum, s, "right") - 1`` of :class:`PiecewisePath`)."""
+    i = 0
+    while i + 1 < n_leaf and cum[i + 1] <= sq:
+        i += 1
+    return i
+
+
+@njit(cache=True)
+def _fresnel_args(tab, cum, s):
+    """Fresnel arguments ``(u + offset) scale`` of every query in a completed-square
+    piece (thesis eq. 2.3.7), 0 for the others: one scipy call then serves the whole
+    path."""
+    n_leaf = tab.shape[0]
+    z = np.zeros(s.shape[0])
+    for q in range(s.shape[0]):
+        i = _leaf_local(cum, n_leaf, s[q])
+        if tab[i, _MODE] == 1.0:
+            u = min(max(s[q] - cum[i], 0.0), tab[i, _LEN])
+            z[q] = (u + tab[i, _OFF]) * tab[i, _SCALE]
+    return z
+
+
+@njit(cache=True)
+def _sample_pieces(tab, cum, s, fs, fc):
+    """Poses (n, 3) and curvatures (n,) at clipped arc lengths ``s``, from the Fresnel
+    values ``fs``, ``fc`` at :func:`_fresnel_args`. The formulas are
+    :meth:`ClothoidSegment._pose`'s; queries in a piece of the general regime are
+    left for the caller (their rows are NaN)."""
+    n_leaf = tab.shape[0]
+    n = s.shape[0]
+    pose = np.empty((n, 3))
+    kappa = np.empty(n)
+    for q in range(n):
+        i = _leaf_local(cum, n_leaf, s[q])
+        u = min(max(s[q] - cum[i], 0.0), tab[i, _LEN])
+        k0, sg = tab[i, _K0], tab[i, _SG]
+        kappa[q] = k0 + sg * u
+        pose[q, 2] = tab[i, _TH0] + k0 * u + 0.5 * sg * u * u
+        mode = tab[i, _MODE]
+        if mode == 1.0:
+            dc, ds = fc[q] - tab[i, _F0C], fs[q] - tab[i, _F0S]
+            pr, pi = tab[i, _PR], tab[i, _PI]
+            wx = pr * dc - pi * ds
+            wy = tab[i, _SGN] * (pr * ds + pi * dc)
+        elif mode == 0.0:
+            h = 0.5 * (k0 * u)
+            if h == 0.0:
+                wx, wy = u, 0.0
+            else:
+                r = u * (math.sin(h) / h)
+                wx, wy = r * math.cos(h), r * math.sin(h)
+        else:
+            wx, wy = math.nan, math.nan
+        c, sn = tab[i, _COS], tab[i, _SIN]
+        pose[q, 0] = tab[i, _X0] + (wx * c - wy * sn)
+        pose[q, 1] = tab[i, _Y0] + (wx * sn + wy * c)
+    return pose, kappa
+
+
 class ClothoidPath(PiecewisePath):
     """A CC path: turn, straight, turn, each turn clothoid-arc-clothoid (regular) or
     clothoid-clothoid of reduced sharpness (small). ``params``: ``word``, ``kappa``,
-    ``sigma``, ``radius`` (= 1 / kappa), ``deflections`` and ``straight``."""
+    ``sigma``, ``radius`` (= 1 / kappa), ``deflections`` and ``straight``.
+
+    Sampling evaluates all pieces in one pass (one compiled loop and one Fresnel
+    call per query array) instead of a few numpy calls per piece, the cost that
+    dominated when the env tabulates a new path. To keep that pass when the path is
+    a leg of a path through a waypoint, the path presents itself as its only leaf
+    (``parts`` still holds the pieces).
+    """
 
     def __init__(self, parts, params: dict):
         super().__init__(parts, kind="clothoid", params=params)
+        self._segs = self._leaves
+        self._tab = self._max_k = None
+        self._leaves = (self,)
+
+    def _table(self) -> np.ndarray:
+        if self._tab is None:
+            segs = self._segs
+            rows = []
+            for p in segs:
+                rows += p._start
+                rows += (p._cos, p._sin, p.k0, p.sigma, p._length, float(p._mode))
+                rows += p._fc[:7]
+            self._tab = np.array(rows).reshape(len(segs), 16)
+            self._general = any(p._mode == _GENERAL for p in segs)
+        return self._tab
+
+    @property
+    def max_curvature(self) -> float:
+        mk = self._max_k
+        if mk is None:
+            mk = self._max_k = max(p.max_curvature for p in self._segs)
+        return mk
+
+    def _sample(self, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        tab = self._table()
+        s = np.ascontiguousarray(s)
+        fs, fc = fresnel(_fresnel_args(tab, self._cum, s))
+        pose, kappa = _sample_pieces(tab, self._cum, s, fs, fc)
+        if self._general:
+            # pieces outside both closed forms (never in a CC path built here, but a
+            # reduced sharpness may underflow): their own evaluation
+            cum, n = self._cum, len(self._segs)
+            idx = np.minimum(np.maximum(np.searchsorted(cum, s, side="right") - 1, 0), n - 1)
+            for i in np.unique(idx).tolist():
+                seg = self._segs[i]
+                if seg._mode == _GENERAL:
+                    m = idx == i
+                    pose[m] = seg._pose(np.minimum(np.maximum(s[m] - cum[i], 0.0), seg.length))
+        return pose, kappa
+
+    def _pose(self, s: np.ndarray) -> np.ndarray:
+        return self._sample(s)[0]
+
+    def _curvature(self, s: np.ndarray) -> np.ndarray:
+        cum, tab = self._cum, self._table()
+        idx = np.minimum(np.maximum(np.searchsorted(cum, s, side="right") - 1, 0),
+                         tab.shape[0] - 1)
+        u = np.minimum(np.maximum(s - cum[idx], 0.0), tab[idx, _LEN])
+        return tab[idx, _K0] + tab[idx, _SG] * u
+
+    def _torsion(self, s: np.ndarray) -> np.ndarray:
+        return np.zeros_like(s)
 
 
-def _csc_scalar(p0: Pose2D, p1: Pose2D, word: str, kappa: float, sigma: float,
-                best: float = math.inf) -> tuple:
+def _csc_scalar(p0: Pose2D, p1: Pose2D, word: str, kappa: float, sigma: float) -> tuple:
     """:func:`_word_arrays` of a CSC word for one pose pair, in floats:
     ``(length, ok, delta1, delta2, seg)``, length inf where the word does not exist.
 
     The same formulas (curves.md, CSC words) without arrays: on one pose pair numpy's
-    per-call cost is most of the work. A word whose straight plus its turns' lower
-    bounds already exceeds ``best`` (relative margin 1e-12) is reported as inf
-    without evaluating the D1 of a small turn: :func:`shortest` would not take it.
+    per-call cost is most of the work."""
+    return _csc_words(p0, p1, kappa, sigma, (word,))[1]
+
+
+def _csc_words(p0: Pose2D, p1: Pose2D, kappa: float, sigma: float,
+               words: tuple[str, ...]) -> tuple[str, tuple]:
+    """The first shortest of the CSC ``words`` for one pose pair and its
+    :func:`_csc_scalar` data (the first word when none exists).
+
+    The start and finish CC circle centres are computed once for both turn
+    directions. A word whose lower bound (straight plus regular turns exactly,
+    small turns by their chord 2 R sin(delta/2 + mu), which no curve between the
+    turn's ends undercuts) exceeds the best length so far is not evaluated further:
+    only a small turn needs a Fresnel evaluation of D1.
     """
-    _, s1, s2 = _WORD_FUNCS[word]
     cc = _cc_scalar(kappa, sigma)
-    _, _, x, y, _, _ = cc
+    _, dc, x, y, radius, mu = cc
     x0, y0, th0 = p0.x, p0.y, p0.heading
     x1, y1, th1 = p1.x, p1.y, p1.heading
     c0, n0 = math.cos(th0), math.sin(th0)
     c1, n1 = math.cos(th1), math.sin(th1)
-    csx = x0 + c0 * x - n0 * s1 * y
-    csy = y0 + n0 * x + c0 * s1 * y
-    cfx = x1 - c1 * x - n1 * s2 * y
-    cfy = y1 - n1 * x + c1 * s2 * y
-    vx, vy = cfx - csx, cfy - csy
-    d, phi = math.hypot(vx, vy), math.atan2(vy, vx)
-    tol = 1e-11 * (1.0 + d)
-    if s1 == s2:
-        th, seg = phi, d - 2.0 * x
-        exists = seg >= -tol
-    else:
-        ratio = min(max(2.0 * y / max(d, 1e-300), -1.0), 1.0)
-        th = phi + s1 * math.asin(ratio)
-        seg = math.sqrt(max(d * d - 4.0 * y * y, 0.0)) - 2.0 * x
-        exists = d * d >= 4.0 * y * y - tol and seg >= -tol
-    seg = max(seg, 0.0)
-    delta1 = mod2pi(s1 * (th - th0))
-    delta2 = mod2pi(s2 * (th1 - th))
-    if not exists:
-        return math.inf, False, delta1, delta2, seg
-    if best < math.inf and seg > best * (1.0 + 1e-12):
-        return math.inf, True, delta1, delta2, seg
-    l1 = _turn_length(delta1, kappa, cc)
-    l2 = _turn_length(delta2, kappa, cc)
-    length = l1 + seg + l2
-    return length, length < math.inf, delta1, delta2, seg
+    # Cs = ps + Rot(th_s) (x, s1 y), Cf = pf + Rot(th_f) (-x, s2 y)  (curves.md)
+    sx, sy, sdx, sdy = x0 + c0 * x, y0 + n0 * x, n0 * y, c0 * y
+    fx, fy, fdx, fdy = x1 - c1 * x, y1 - n1 * x, n1 * y, c1 * y
+    two_dc = 2.0 * dc
+    best_w, best = words[0], None
+    for word in words:
+        _, s1, s2 = _WORD_FUNCS[word]
+        if s1 > 0:
+            csx, csy = sx - sdx, sy + sdy
+        else:
+            csx, csy = sx + sdx, sy - sdy
+        if s2 > 0:
+            cfx, cfy = fx - fdx, fy + fdy
+        else:
+            cfx, cfy = fx + fdx, fy - fdy
+        vx, vy = cfx - csx, cfy - csy
+        d, phi = math.hypot(vx, vy), math.atan2(vy, vx)
+        tol = 1e-11 * (1.0 + d)
+        if s1 == s2:
+            th, seg = phi, d - 2.0 * x
+            exists = seg >= -tol
+        else:
+            ratio = min(max(2.0 * y / max(d, 1e-300), -1.0), 1.0)
+            th = phi + s1 * math.asin(ratio)
+            seg = math.sqrt(max(d * d - 4.0 * y * y, 0.0)) - 2.0 * x
+            exists = d * d >= 4.0 * y * y - tol and seg >= -tol
+        seg = max(seg, 0.0)
+        delta1 = mod2pi(s1 * (th - th0))
+        delta2 = mod2pi(s2 * (th1 - th))
+        if not exists:
+            data = (math.inf, False, delta1, delta2, seg)
+        else:
+            small1 = 0.0 < delta1 < two_dc
+            small2 = 0.0 < delta2 < two_dc
+            if (small1 or small2) and best is not None and best[0] < math.inf:
+                lb = seg
+                for dl, small in ((delta1, small1), (delta2, small2)):
+                    lb += (2.0 * radius * math.sin(0.5 * dl + mu) if small
+                           else _turn_length(dl, kappa, cc))
+                if lb > best[0] * (1.0 + 1e-9):
+                    continue
+            length = _turn_length(delta1, kappa, cc) + seg + _turn_length(delta2, kappa, cc)
+            data = (length, length < math.inf, delta1, delta2, seg)
+        if best is None or data[0] < best[0]:
+            best_w, best = word, data
+    return best_w, best
 
 
 def path(start: Any, goal: Any, word: str, kappa: float, sigma: float) -> ClothoidPath:
@@ -698,11 +865,10 @@ def path(start: Any, goal: Any, word: str, kappa: float, sigma: float) -> Clotho
     return _build(p0, p1, word, kappa, sigma, _word_scalar(word, p0, p1, kappa, sigma))
 
 
-def _word_scalar(word: str, p0: Pose2D, p1: Pose2D, kappa: float, sigma: float,
-                 best: float = math.inf) -> tuple:
+def _word_scalar(word: str, p0: Pose2D, p1: Pose2D, kappa: float, sigma: float) -> tuple:
     """``(length, ok, delta1, delta2, seg_or_delta3)`` of any word for one pose pair."""
     if word not in CCC_WORDS:
-        return _csc_scalar(p0, p1, word, kappa, sigma, best)
+        return _csc_scalar(p0, p1, word, kappa, sigma)
     w = _word_arrays(word, p0.as_array()[None, :], p1.as_array()[None, :],
                      np.array([kappa]), np.array([sigma]))
     return (float(w["length"][0]), bool(w["ok"][0]), float(w["delta1"][0]),
@@ -751,12 +917,15 @@ def shortest(start: Any, goal: Any, kappa_max: float, sigma_max: float,
         if isinstance(words, str) or not words:
             raise ValueError(f"words must be a non-empty tuple of words, got {words!r}")
         words = tuple(_check_word(w) for w in words)
-    # the first word of least length, as min() over the words would pick it
-    best_w, best = None, None
-    for wd in words:
-        w = _word_scalar(wd, p0, p1, kappa_max, sigma_max, best[0] if best else math.inf)
-        if best is None or w[0] < best[0]:
-            best_w, best = wd, w
+    # the first word of least length, as min() over the words picks it
+    if any(w in CCC_WORDS for w in words):
+        best_w, best = None, None
+        for wd in words:
+            w = _word_scalar(wd, p0, p1, kappa_max, sigma_max)
+            if best is None or w[0] < best[0]:
+                best_w, best = wd, w
+    else:
+        best_w, best = _csc_words(p0, p1, kappa_max, sigma_max, words)
     return _build(p0, p1, best_w, kappa_max, sigma_max, best)
 
 
