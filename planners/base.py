@@ -449,14 +449,29 @@ class PiecewisePath(Path):
             part = leaves[i]
             yield part, m, np.minimum(np.maximum(s[m] - cum[i], 0.0), part.length)
 
-    def _chain_table(self) -> np.ndarray | None:
-        """The leaves as one table for the compiled sampler, when every leaf is a
-        planar line or arc (Dubins chains); None otherwise."""
+    def _chain_table(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """``(table, cum)`` of the compiled chain sampler when every leaf is a planar
+        line, arc or Dubins chain; None otherwise."""
         d = self.__dict__
         if "_chain" not in d:
-            rows = [getattr(p, "_chain_row", None) for p in self._leaves]
-            d["_chain"] = (np.array([r() for r in rows])
-                           if self.dim == 2 and all(r is not None for r in rows) else None)
+            tabs = []
+            for p in self._leaves:
+                own = p.__dict__.get("_chain")
+                if own is not None:
+                    tabs.append(own[0])
+                elif hasattr(p, "_chain_row"):
+                    tabs.append(np.array([p._chain_row()]))
+                else:
+                    tabs = None
+                    break
+            if self.dim != 2 or not tabs:
+                d["_chain"] = None
+            else:
+                table = np.concatenate(tabs) if len(tabs) > 1 else tabs[0]
+                cum = [0.0]
+                for length in table[:, 5].tolist():
+                    cum.append(cum[-1] + length)
+                d["_chain"] = (table, np.array(cum))
         return d["_chain"]
 
     def _eval(self, s: np.ndarray, what: str, width: int | None) -> np.ndarray:
@@ -466,24 +481,24 @@ class PiecewisePath(Path):
         return out
 
     def _pose(self, s):
-        table = self._chain_table()
-        if table is not None:
-            return sample_chain(table, self._cum, s)[0]
+        chain = self._chain_table()
+        if chain is not None:
+            return sample_chain(chain[0], chain[1], s)[0]
         return self._eval(s, "_pose", 3 if self.dim == 2 else 5)
 
     def _curvature(self, s):
-        table = self._chain_table()
-        if table is not None:
-            return sample_chain(table, self._cum, s)[1]
+        chain = self._chain_table()
+        if chain is not None:
+            return sample_chain(chain[0], chain[1], s)[1]
         return self._eval(s, "_curvature", None)
 
     def _torsion(self, s):
         return self._eval(s, "_torsion", None)
 
     def _sample(self, s):
-        table = self._chain_table()
-        if table is not None:
-            return sample_chain(table, self._cum, s)
+        chain = self._chain_table()
+        if chain is not None:
+            return sample_chain(chain[0], chain[1], s)
         pose = np.empty((s.size, 3 if self.dim == 2 else 5))
         kappa = np.empty(s.size)
         for part, sel, local in self._pieces(s):

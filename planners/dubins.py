@@ -319,22 +319,72 @@ class DubinsPath(PiecewisePath):
 
     ``params``: ``word``, ``radii`` (start, finish), ``radius`` (the common radius,
     None when they differ) and ``segments`` (the three segment lengths).
+
+    The path is built as the table of its segments (start pose, radius, turn,
+    length), evaluated by the compiled chain sampler; the :class:`Arc2D` /
+    :class:`Line2D` objects of ``parts`` are made only when asked for. As a leg of
+    a path through a waypoint it is its own leaf, so the whole path stays one
+    table.
     """
 
     def __init__(self, start: Pose2D, word: str, segs, r0: float, r1: float):
         a0, mid, a1 = segs
         s0, s_mid, s1 = (_TURN.get(c, 0) for c in word)
-        # the word functions return finite angles >= 0 and lengths >= 0 for
-        # validated poses and radii, so the segments skip their own checks
-        first = Arc2D._trusted(start, r0, s0, a0)
-        p1 = first.end_pose()
-        middle = (Line2D._trusted(p1, mid) if word[1] == "S"
-                  else Arc2D._trusted(p1, r0, s_mid, mid))
-        last = Arc2D._trusted(middle.end_pose(), r1, s1, a1)
-        params = {"word": word, "radii": (r0, r1), "radius": r0 if r0 == r1 else None,
-                  "segments": (first.length, middle.length, last.length)}
-        super().__init__([first, middle, last], kind="dubins", params=params)
-        self.word = word
+        straight = word[1] == "S"
+        # segment end poses in closed form, the formulas of Arc2D / Line2D.end_pose
+        x, y, h = start.x, start.y, start.heading
+        rows = [(x, y, h, r0, float(s0), r0 * a0)]
+        x, y, h = _arc_end(x, y, h, r0, s0, a0)
+        if straight:
+            rows.append((x, y, h, 0.0, 0.0, mid))
+            x, y = x + mid * math.cos(h), y + mid * math.sin(h)
+        else:
+            rows.append((x, y, h, r0, float(s_mid), r0 * mid))
+            x, y, h = _arc_end(x, y, h, r0, s_mid, mid)
+        rows.append((x, y, h, r1, float(s1), r1 * a1))
+        lengths = (rows[0][5], rows[1][5], rows[2][5])
+        angles = (a0, mid, a1)
+        keep = [q for q in range(3) if rows[q][5] > 0.0] or [0]
+        kept = [rows[q] for q in keep]
+        self._angles = [angles[q] for q in keep]
+        self.dim, self.kind, self.word = 2, "dubins", word
+        self.params = {"word": word, "radii": (r0, r1), "radius": r0 if r0 == r1 else None,
+                       "segments": lengths}
+        self._rows = kept
+        total = 0.0
+        cum = [0.0]
+        for r in kept:
+            total += r[5]
+            cum.append(total)
+        self._length = total
+        self._cum = np.array(cum)
+        self._chain = (np.array(kept), self._cum)
+        self._leaves = (self,)
+        self._start = start
+
+    @property
+    def parts(self) -> tuple[Path, ...]:
+        """The non-empty segments as :class:`Arc2D` / :class:`Line2D` objects."""
+        d = self.__dict__
+        if "_parts" not in d:
+            out = []
+            for (x, y, h, r, turn, length), angle in zip(self._rows, self._angles):
+                pose = Pose2D._trusted(x, y, h)
+                out.append(Line2D._trusted(pose, length) if r == 0.0
+                           else Arc2D._trusted(pose, r, int(turn), angle))
+            d["_parts"] = tuple(out)
+        return d["_parts"]
+
+    @property
+    def max_curvature(self) -> float:
+        return max((1.0 / r[3] for r in self._rows if r[3] > 0.0), default=0.0)
+
+
+def _arc_end(x: float, y: float, h: float, r: float, turn: int, angle: float) -> tuple:
+    """End of an arc in the chord form of :meth:`Arc2D.end_pose`."""
+    m = h + turn * 0.5 * angle
+    chord = 2.0 * r * math.sin(0.5 * angle)
+    return x + chord * math.cos(m), y + chord * math.sin(m), h + turn * angle
 
 
 def _check_word(word) -> str:
