@@ -40,6 +40,7 @@ from .base import (
     Limits,
     NoPathError,
     Path,
+    Pose3D,
     as_pose3d,
     check_array,
     check_finite,
@@ -245,44 +246,138 @@ def _derivs_pow(h: np.ndarray) -> np.ndarray:
     return out
 
 
-def _shape(C: np.ndarray, t: np.ndarray):
-    """Curvature, torsion, sin(climb) and the hodograph at ``t`` from coefficients ``C``.
+def _shape_rows(D: np.ndarray, S, tau: bool = True):
+    """Curvature, torsion (None unless ``tau``), sin(climb) and the speed from the rows
+    ``D[0:9]`` = ``r', r'', r'''`` (components first: ``(9, ...)``); ``S`` is the
+    largest Bernstein coefficient norm of ``r', r'', r'''`` (scalar or broadcast).
 
     Curvature ``|r' x r''| / |r'|^3``, torsion ``(r' x r'') . r''' / |r' x r''|^2``
     (thesis eq. A.2.1-A.2.2). Where double precision cannot determine the torsion
     to ``1e-6 / |r'|`` nor to 1e-6 of its value (a straight piece, an inflection, a
     planar curve) it is reported as 0; see the comment below for the rounding model.
     """
-    D = _horner(C, t)
-    x1, y1, z1, x2, y2, z2, x3, y3, z3 = (D[..., k] for k in range(9))
+    x1, y1, z1, x2, y2, z2 = D[0], D[1], D[2], D[3], D[4], D[5]
     cx = y1 * z2 - z1 * y2
     cy = z1 * x2 - x1 * z2
     cz = x1 * y2 - y1 * x2
     cr2 = cx * cx + cy * cy + cz * cz
     sp2 = x1 * x1 + y1 * y1 + z1 * z1
     sp = np.sqrt(sp2)
-    # Torsion is taken as determined where the rounding of its numerator, about
-    # eps S^3 with S the largest Bernstein coefficient of r', r'', r''' (rounding
-    # of the coefficients, not only of this evaluation: data planar in a tilted
-    # plane give a curve planar only to ~eps), moves it by less than 1e-6 / |r'|
-    # (|r'| is the length scale, t spanning [0, 1]) or by less than 1e-6 of its
-    # value (with r' x r'' itself accurate to 1e-6). Elsewhere (a straight piece,
-    # an inflection, a planar curve) it is 0.
-    Bc = np.einsum("kj,...jc->...kc", _POW_TO_B4, C)
-    S = np.sqrt(np.max(np.sum(Bc.reshape(Bc.shape[:-1] + (3, 3)) ** 2, axis=-1),
-                       axis=(-2, -1)))[..., None]
-    num = cx * x3 + cy * y3 + cz * z3
-    noise = _EPS * S * S
-    ok = ((cr2 > 1e6 * noise * S * sp)
-          | ((np.abs(num) > 1e6 * noise * S) & (cr2 > 4e12 * noise * noise)))
     with np.errstate(divide="ignore", invalid="ignore"):
         kappa = np.sqrt(cr2) / (sp2 * sp)
-        tau = np.where(ok, num / np.where(ok, cr2, 1.0), 0.0)
         sin_climb = z1 / sp
-    return kappa, tau, sin_climb, D[..., 0:3]
+        if not tau:
+            return kappa, None, sin_climb, sp
+        # Torsion is taken as determined where the rounding of its numerator, about
+        # eps S^3 with S the largest Bernstein coefficient of r', r'', r''' (rounding
+        # of the coefficients, not only of this evaluation: data planar in a tilted
+        # plane give a curve planar only to ~eps), moves it by less than 1e-6 / |r'|
+        # (|r'| is the length scale, t spanning [0, 1]) or by less than 1e-6 of its
+        # value (with r' x r'' itself accurate to 1e-6). Elsewhere (a straight piece,
+        # an inflection, a planar curve) it is 0.
+        num = cx * D[6] + cy * D[7] + cz * D[8]
+        noise = _EPS * S * S
+        ok = ((cr2 > 1e6 * noise * S * sp)
+              | ((np.abs(num) > 1e6 * noise * S) & (cr2 > 4e12 * noise * noise)))
+        torsion = np.where(ok, num / np.where(ok, cr2, 1.0), 0.0)
+    return kappa, torsion, sin_climb, sp
+
+
+def _coef_norm(C: np.ndarray) -> np.ndarray:
+    """``S`` of :func:`_shape_rows` from power coefficients ``C`` (``(..., 5, 9)``): the
+    largest norm of the degree-4 Bernstein coefficients of ``r', r'', r'''``."""
+    Bc = np.einsum("kj,...jc->...kc", _POW_TO_B4, C)
+    return np.sqrt(np.max(np.sum(Bc.reshape(Bc.shape[:-1] + (3, 3)) ** 2, axis=-1),
+                          axis=(-2, -1)))
+
+
+def _pow_rows(t: np.ndarray) -> np.ndarray:
+    """``(5, n)`` rows ``t**j``, ``j < 5`` (the product order of :func:`_powers`)."""
+    P = np.empty((5, t.size))
+    P[0] = 1.0
+    P[1] = t
+    np.multiply(t, t, out=P[2])
+    np.multiply(P[2], t, out=P[3])
+    np.multiply(P[3], t, out=P[4])
+    return P
+
+
+def _bern_rows(t: np.ndarray) -> np.ndarray:
+    """``(3, n, 5)``: values of ``r', r'', r'''`` at ``t`` from the Bernstein coefficients
+    ``h`` of ``r'`` (the power-basis derivatives of :func:`_derivs_pow` folded in)."""
+    P = _pow_rows(t).T
+    P1 = np.zeros_like(P)
+    P2 = np.zeros_like(P)
+    P1[:, 1:] = P[:, :4] * np.arange(1, 5)
+    P2[:, 2:] = P[:, :3] * (np.arange(2, 5) * np.arange(1, 4))
+    return np.stack([P @ _B4_TO_POW, P1 @ _B4_TO_POW, P2 @ _B4_TO_POW])
+
+
+def _bern_norm_rows() -> np.ndarray:
+    """``(15, 5)``: the Bernstein coefficients :func:`_coef_norm` measures, as a linear
+    map of ``h`` (``r'``: h itself; ``r'', r'''``: their power coefficients re-expanded
+    in the degree-4 basis)."""
+    D1 = np.diag(np.arange(1.0, 5.0), 1)  # power coefficients of the derivative
+    return np.concatenate([np.eye(5), _POW_TO_B4 @ D1 @ _B4_TO_POW,
+                           _POW_TO_B4 @ D1 @ D1 @ _B4_TO_POW])
+
 
 
 # --------------------------------------------------------------------------- Hermite core
+
+
+# The scalar forms below serve one path (a few floats): math on tuples costs a few
+# microseconds where the array forms cost tens in numpy's per-call overhead. They
+# are the array formulas term by term, in the same order.
+
+
+def _pre_s(x: float, y: float, z: float, phi: float = 0.0) -> tuple:
+    """:func:`preimage` of one vector ``(x, y, z)``, as a tuple ``(w, x, y, z)``."""
+    r = math.hypot(y, z)
+    n = math.hypot(x, r)
+    big = n + abs(x)
+    small = r * (r / big) if big > 0.0 else 0.0
+    one_plus, one_minus = (big, small) if x >= 0.0 else (small, big)
+    cy, cz = (y / r, z / r) if r > 0.0 else (1.0, 0.0)
+    v = math.sqrt(0.5 * one_plus)
+    c = math.sqrt(0.5 * one_minus)
+    a1, a2, a3 = v, c * cy, c * cz
+    if phi != 0.0:
+        # A(d, 0) (cos phi + i sin phi), the product of qmul with a0 = 0
+        co, si = math.cos(phi), math.sin(phi)
+        return (-a1 * si, a1 * co, a2 * co + a3 * si, a3 * co - a2 * si)
+    return (0.0, a1, a2, a3)
+
+
+def _qiq_s(a, b) -> tuple:
+    """:func:`qiq` of two quaternion tuples (symmetric in ``a, b``)."""
+    a0, a1, a2, a3 = a
+    b0, b1, b2, b3 = b
+    return (a0 * b0 + a1 * b1 - a2 * b2 - a3 * b3,
+            a0 * b3 + a3 * b0 + a1 * b2 + a2 * b1,
+            a1 * b3 + a3 * b1 - a0 * b2 - a2 * b0)
+
+
+def _qmul_s(a, b) -> tuple:
+    """:func:`qmul` of two quaternion tuples."""
+    a0, a1, a2, a3 = a
+    b0, b1, b2, b3 = b
+    return (a0 * b0 - a1 * b1 - a2 * b2 - a3 * b3,
+            a0 * b1 + a1 * b0 + a2 * b3 - a3 * b2,
+            a0 * b2 - a1 * b3 + a2 * b0 + a3 * b1,
+            a0 * b3 + a1 * b2 - a2 * b1 + a3 * b0)
+
+
+def _dot4(a, b) -> float:
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2] + a[3] * b[3]
+
+
+def _rotmat_s(q) -> tuple:
+    """:func:`_rotmat` of one quaternion tuple, rows as tuples."""
+    w, x, y, z = q
+    return ((1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)),
+            (2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)),
+            (2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)))
 
 
 def _frame(chord: np.ndarray) -> np.ndarray:
@@ -291,44 +386,150 @@ def _frame(chord: np.ndarray) -> np.ndarray:
     return qmul(preimage(chord), np.array([0.0, -1.0, 0.0, 0.0]))
 
 
-def _hermite_frame(t0: np.ndarray, t1: np.ndarray, m0: np.ndarray, m5: np.ndarray,
-                   phi: tuple[float, float, float]):
-    """Preimages ``(K, 4)`` for unit chord ``(1, 0, 0)`` and unit end tangents
-    ``t0, t1`` (frame coordinates), scalings ``m0, m5`` (``(K,)``).
+def _hermite_s(t0, t1, m0: float, m5: float, phi) -> tuple:
+    """Preimages ``A0, A1, A2`` (tuples) for unit chord ``(1, 0, 0)`` and unit end
+    tangents ``t0, t1`` (frame coordinates), scalings ``m0, m5``.
 
     Farouki, al-Kandari & Sakkalis 2002: ``A0 = A(d0, phi0)``, ``A2 = A(d1, phi2)``,
     ``alpha = 120 (p5 - p0) - 15 (d0 + d1) + 5 (A0 i A2* + A2 i A0*)``,
     ``A1 = -3/4 (A0 + A2) + 1/4 A(alpha, phi1)``.
     """
-    d0 = m0[:, None] * t0
-    d1 = m5[:, None] * t1
-    A0 = preimage(d0, phi[0])
-    A2 = preimage(d1, phi[2])
-    alpha = -15.0 * (d0 + d1) + 10.0 * qiq(A0, A2)
-    alpha[:, 0] += 120.0
-    A1 = -0.75 * (A0 + A2) + 0.25 * preimage(alpha, phi[1])
+    d0 = (m0 * t0[0], m0 * t0[1], m0 * t0[2])
+    d1 = (m5 * t1[0], m5 * t1[1], m5 * t1[2])
+    A0 = _pre_s(d0[0], d0[1], d0[2], phi[0])
+    A2 = _pre_s(d1[0], d1[1], d1[2], phi[2])
+    w = _qiq_s(A0, A2)
+    B = _pre_s(-15.0 * (d0[0] + d1[0]) + 10.0 * w[0] + 120.0,
+               -15.0 * (d0[1] + d1[1]) + 10.0 * w[1],
+               -15.0 * (d0[2] + d1[2]) + 10.0 * w[2], phi[1])
+    A1 = tuple(-0.75 * (A0[k] + A2[k]) + 0.25 * B[k] for k in range(4))
     return A0, A1, A2
 
 
+def _pose_vals(p: Any, name: str) -> tuple:
+    """``(x, y, z, heading, climb)`` of a pose; arrays and tuples of five finite floats
+    (the env's and the waypoints') skip :class:`Pose3D`'s checks, anything else gets
+    them and their messages."""
+    if isinstance(p, Pose3D):
+        return (p.x, p.y, p.z, p.heading, p.climb)
+    vals = None
+    if type(p) is np.ndarray and p.shape == (5,) and p.dtype == np.float64:
+        vals = p.tolist()
+    elif type(p) is tuple and len(p) == 5 and all(type(v) is float for v in p):
+        vals = p
+    if vals is not None and math.isfinite(sum(vals)) and abs(vals[4]) < math.pi / 2:
+        return tuple(vals)
+    a = as_pose3d(p, name)
+    return (a.x, a.y, a.z, a.heading, a.climb)
+
+
 def _data(start, goal):
-    a = as_pose3d(start, "start")
-    b = as_pose3d(goal, "goal")
-    p0 = np.array([a.x, a.y, a.z])
-    p5 = np.array([b.x, b.y, b.z])
-    for name, p in (("start", p0), ("goal", p5)):
-        if np.max(np.abs(p)) > COORD_MAX:
+    """Chord frame of a start/goal pair: ``p0, p5, c, q, R, t0, t1`` (tuples; ``R``
+    the rotation of ``q`` by rows, ``t0, t1`` the unit end tangents in the frame)."""
+    a = _pose_vals(start, "start")
+    b = _pose_vals(goal, "goal")
+    p0, p5 = a[:3], b[:3]
+    m_a = max(abs(p0[0]), abs(p0[1]), abs(p0[2]))
+    m_b = max(abs(p5[0]), abs(p5[1]), abs(p5[2]))
+    for name, p, m in (("start", p0, m_a), ("goal", p5, m_b)):
+        if m > COORD_MAX:
             raise ValueError(f"{name} position must lie within {COORD_MAX:g} of the origin "
-                             f"in each coordinate, got {tuple(p)}")
-    chord = p5 - p0
-    c = float(np.linalg.norm(chord))
-    if not c > 1e-12 * max(1.0, float(np.max(np.abs(p0))), float(np.max(np.abs(p5)))):
+                             f"in each coordinate, got {tuple(np.array(p))}")
+    chord = (p5[0] - p0[0], p5[1] - p0[1], p5[2] - p0[2])
+    c = math.sqrt(chord[0] * chord[0] + chord[1] * chord[1] + chord[2] * chord[2])
+    if not c > 1e-12 * max(1.0, m_a, m_b):
         raise NoPathError("start and goal positions coincide: a PH quintic needs a "
                           "non-zero chord p5 - p0")
-    q = _frame(chord / c)
-    R = _rotmat(q)
-    t0 = R.T @ a.tangent()
-    t1 = R.T @ b.tangent()
-    return p0, p5, c, q, t0, t1
+    q = _qmul_s(_pre_s(chord[0] / c, chord[1] / c, chord[2] / c), (0.0, -1.0, 0.0, 0.0))
+    R = _rotmat_s(q)
+
+    def to_frame(h: float, g: float) -> tuple:
+        cg = math.cos(g)
+        v = (cg * math.cos(h), cg * math.sin(h), math.sin(g))
+        return tuple(R[0][j] * v[0] + R[1][j] * v[1] + R[2][j] * v[2] for j in range(3))
+
+    return p0, p5, c, q, R, to_frame(a[3], a[4]), to_frame(b[3], b[4])
+
+
+def _qiq_mat(a) -> np.ndarray:
+    """``(4, 3)`` matrix ``Q`` with ``qiq(a, b) = b @ Q`` (qiq is bilinear)."""
+    a0, a1, a2, a3 = a
+    return np.array([[a0, a3, -a2], [a1, a2, a3], [-a2, a1, -a0], [-a3, a0, a1]])
+
+
+def _pre_v(x: np.ndarray, y: np.ndarray, z: np.ndarray, phi: float) -> np.ndarray:
+    """:func:`preimage` of the vectors ``(x, y, z)`` (arrays ``(K,)``), ``(K, 4)``."""
+    r = np.hypot(y, z)
+    big = np.hypot(x, r)
+    big += np.abs(x)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        small = np.where(big > 0.0, r * (r / big), 0.0)
+    pos = x >= 0.0
+    rp = r > 0.0
+    safe_r = np.where(rp, r, 1.0)
+    c = np.sqrt(0.5 * np.where(pos, small, big))
+    out = np.empty((x.size, 4))
+    out[:, 0] = 0.0
+    out[:, 1] = np.sqrt(0.5 * np.where(pos, big, small))
+    out[:, 2] = c * np.where(rp, y / safe_r, 1.0)
+    out[:, 3] = c * np.where(rp, z / safe_r, 0.0)
+    if phi != 0.0:
+        co, si = math.cos(phi), math.sin(phi)
+        a1, a2, a3 = out[:, 1].copy(), out[:, 2].copy(), out[:, 3].copy()
+        out[:, 0] = -a1 * si
+        out[:, 1] = a1 * co
+        out[:, 2] = a2 * co + a3 * si
+        out[:, 3] = a3 * co - a2 * si
+    return out
+
+
+def _batch_h(t0, t1, m0: np.ndarray, m5: np.ndarray, phi):
+    """Bernstein coefficients ``(5, 3, K)`` of the frame hodographs for scalings
+    ``m0, m5`` (``(K,)``) and their lengths ``(K,)`` (chord 1): :func:`_hermite_s` and
+    the hodograph (thesis eq. 3.6.5) for many scalings in one pass.
+
+    With fixed angles ``A0 = sqrt(m0) a0``, ``A2 = sqrt(m5) a2`` for the unit
+    preimages ``a0 = A(t0, phi0)``, ``a2 = A(t1, phi2)`` (the preimage scales with the
+    square root of its vector), so only ``A(alpha, phi1)`` is evaluated per scaling
+    and every product but ``A1 i A1*`` is a scaled constant or linear in ``A1``.
+    ``phi`` may also hold one angle triple per scaling (arrays).
+    """
+    if np.ndim(phi[0]) != 0 or np.ndim(phi[1]) != 0 or np.ndim(phi[2]) != 0:
+        t0a, t1a = np.array(t0), np.array(t1)
+        A0 = preimage(m0[:, None] * t0a, phi[0])
+        A2 = preimage(m5[:, None] * t1a, phi[2])
+        alpha = -15.0 * (m0[:, None] * t0a + m5[:, None] * t1a) + 10.0 * qiq(A0, A2)
+        alpha[:, 0] += 120.0
+        A1 = -0.75 * (A0 + A2) + 0.25 * preimage(alpha, phi[1])
+        h, sig = _hodograph_bernstein(A0, A1, A2)
+        return np.ascontiguousarray(np.moveaxis(h, 0, -1)), sig.sum(axis=-1) / 5.0
+    a0 = _pre_s(t0[0], t0[1], t0[2], phi[0])
+    a2 = _pre_s(t1[0], t1[1], t1[2], phi[2])
+    u00, u02, u22 = _qiq_s(a0, a0), _qiq_s(a0, a2), _qiq_s(a2, a2)
+    s0, s5 = np.sqrt(m0), np.sqrt(m5)
+    s05 = s0 * s5
+    A1 = _pre_v(-15.0 * (m0 * t0[0] + m5 * t1[0]) + 10.0 * (s05 * u02[0]) + 120.0,
+                -15.0 * (m0 * t0[1] + m5 * t1[1]) + 10.0 * (s05 * u02[1]),
+                -15.0 * (m0 * t0[2] + m5 * t1[2]) + 10.0 * (s05 * u02[2]), phi[1])
+    A1 *= 0.25
+    A1 -= np.multiply.outer(0.75 * s0, a0)
+    A1 -= np.multiply.outer(0.75 * s5, a2)
+    lin = (A1 @ np.concatenate([_qiq_mat(a0), _qiq_mat(a2),
+                                np.array([a0, a2]).T], axis=1)).T  # (8, K)
+    w, x, y, z = A1.T
+    K = m0.size
+    h = np.empty((5, 3, K))
+    np.multiply.outer(u00, m0, out=h[0])
+    np.multiply(lin[0:3], s0, out=h[1])
+    h[2, 0] = (s05 * u02[0] + 2.0 * (w * w + x * x - y * y - z * z)) / 3.0
+    h[2, 1] = (s05 * u02[1] + 4.0 * (w * z + x * y)) / 3.0
+    h[2, 2] = (s05 * u02[2] + 4.0 * (x * z - w * y)) / 3.0
+    np.multiply(lin[3:6], s5, out=h[3])
+    np.multiply.outer(u22, m5, out=h[4])
+    flen = (m0 * _dot4(a0, a0) + s0 * lin[6]
+            + (s05 * _dot4(a0, a2) + 2.0 * np.einsum("ij,ij->i", A1, A1)) / 3.0
+            + s5 * lin[7] + m5 * _dot4(a2, a2)) / 5.0
+    return h, flen
 
 
 def _scaling(name: str, value: Any) -> float:
@@ -383,45 +584,75 @@ class PH3DPath(Path):
     kind = "ph3d"
 
     def __init__(self, p0: Any, A0: Any, A1: Any, A2: Any, params: dict | None = None):
-        self.p0 = check_array("p0", p0, (3,))
-        if self.p0.shape != (3,):
-            raise ValueError(f"p0 must have shape (3,), got {self.p0.shape}")
+        p0 = check_array("p0", p0, (3,))
+        if p0.shape != (3,):
+            raise ValueError(f"p0 must have shape (3,), got {p0.shape}")
         A = [check_array(n, v, (4,)) for n, v in (("A0", A0), ("A1", A1), ("A2", A2))]
         for n, a in zip(("A0", "A1", "A2"), A):
             if a.shape != (4,):
                 raise ValueError(f"{n} must be a quaternion of shape (4,), got {a.shape}")
-        self.A = np.stack(A)
+        self._setup(tuple(p0.tolist()), tuple(tuple(a.tolist()) for a in A), params)
+
+    @classmethod
+    def _trusted(cls, p0: tuple, A: tuple, params: dict) -> PH3DPath:
+        """A path from floats the family computed from validated input (no checks)."""
+        self = object.__new__(cls)
+        self._setup(p0, A, params)
+        return self
+
+    def _setup(self, p0: tuple, A: tuple, params: dict | None) -> None:
+        self.p0 = np.array(p0)
+        self.A = np.array(A)
         self.params = dict(params or {})
-        h, sig = _hodograph_bernstein(self.A[0], self.A[1], self.A[2])
+        A0, A1, A2 = A
+        # Bernstein coefficients of r' and |r'| (thesis eq. 3.6.5): Pjk = vec(Aj i Ak*).
+        P02, P11 = _qiq_s(A0, A2), _qiq_s(A1, A1)
+        h = np.array([_qiq_s(A0, A0), _qiq_s(A0, A1),
+                      [(P02[k] + 2.0 * P11[k]) / 3.0 for k in range(3)],
+                      _qiq_s(A1, A2), _qiq_s(A2, A2)])
+        sig = [_dot4(A0, A0), _dot4(A0, A1), (_dot4(A0, A2) + 2.0 * _dot4(A1, A1)) / 3.0,
+               _dot4(A1, A2), _dot4(A2, A2)]
         self._h = h
-        self._sig = sig
-        self._C = _derivs_pow(h)
-        self._c1 = self._C[:, 0:3]
+        self._sig = np.array(sig)
+        C = _derivs_pow(h)
+        self._C = C
+        self._c1 = C[:, 0:3]
+        # Rows r', r'', r''' and the position's integrated power coefficients, for
+        # one product with the powers of t (components first: contiguous rows).
+        self._M = np.concatenate([C.T, (C[:, 0:3] / np.arange(1, 6, dtype=float)[:, None]).T])
+        self._S = float(_coef_norm(C))
         # s(t): Bernstein coefficients (1/5) cumulative sums of sigma_k (degree 5).
-        s_bern = np.concatenate([[0.0], np.cumsum(sig)]) / 5.0
-        self._length = float(s_bern[-1])
-        self._sig_pow = _B4_TO_POW @ sig
-        self._s_pow = np.concatenate([[0.0], self._sig_pow / np.arange(1, 6)])
-        if not (np.isfinite(self._length) and self._length > 0.0):
+        self._length = (((sig[0] + sig[1]) + sig[2]) + sig[3] + sig[4]) / 5.0
+        sp = _B4_TO_POW @ self._sig
+        self._sig_pow = sp
+        self._sp = tuple(sp.tolist())
+        self._s_pow = np.concatenate([[0.0], sp / np.arange(1, 6)])
+        self._spw = tuple(self._s_pow.tolist())
+        if not (math.isfinite(self._length) and self._length > 0.0):
             raise NoPathError("the preimage A(t) is zero: the path has no length")
         self._check_regular()
-        # Table for Newton's starting guesses: s on a uniform t grid.
-        self._t_tab = np.linspace(0.0, 1.0, 65)
-        self._s_tab = np.polynomial.polynomial.polyval(self._t_tab, self._s_pow)
-        self._s_tab[0], self._s_tab[-1] = 0.0, self._length
 
     def _check_regular(self) -> None:
         # sigma >= 0 is a degree-4 polynomial; its minimum lies at an end or at a
         # real root of sigma' in (0, 1).
+        c0, c1, c2, c3, c4 = self._sp
+        tol = _CUSP_RTOL * self._length
         der = self._sig_pow[1:] * np.arange(1, 5)
         roots = np.roots(der[::-1]) if np.any(der != 0.0) else np.array([])
         cand = [0.0, 1.0] + [float(r.real) for r in roots
                              if abs(r.imag) <= 1e-9 and 0.0 < r.real < 1.0]
-        vals = np.polynomial.polynomial.polyval(np.array(cand), self._sig_pow)
+        vals = [(((c4 * t + c3) * t + c2) * t + c1) * t + c0 for t in cand]
         i = int(np.argmin(vals))
-        if vals[i] <= _CUSP_RTOL * self._length:
+        if vals[i] <= tol:
             raise NoPathError(f"the hodograph vanishes at t = {cand[i]:.6g}: the PH curve "
                               f"has a cusp there (no tangent), try other scalings")
+
+    @cached_property
+    def _tab(self) -> tuple[np.ndarray, np.ndarray]:
+        """Newton's starting table: s on a uniform t grid (65 points)."""
+        s_tab = _poly(self._spw, _T_TAB)
+        s_tab[0], s_tab[-1] = 0.0, self._length
+        return _T_TAB, s_tab
 
     # -- geometry in the curve parameter t ---------------------------------------
 
@@ -458,70 +689,101 @@ class PH3DPath(Path):
         """Curve parameter ``t`` of arc lengths ``s`` (clipped to ``[0, length]``)."""
         return self._t_of_s(self._clip(s))
 
+    def _rows(self, t: np.ndarray, pos: bool = False) -> np.ndarray:
+        """``r', r'', r'''`` at ``t`` as rows ``(9, n)``, with ``pos`` also the
+        positions (rows 9-11)."""
+        P = _pow_rows(t)
+        if not pos:
+            return self._M[:9] @ P
+        D = self._M @ P
+        D[9:] *= t
+        D[9:] += self.p0[:, None]
+        return D
+
     def _point(self, t: np.ndarray) -> np.ndarray:
         # Integrate the power-basis hodograph term by term.
-        c = self._c1 / np.arange(1, 6, dtype=float)[:, None]
-        return self.p0 + _horner(c, t) * t[:, None]
+        return self._rows(t, pos=True)[9:].T
+
+    def _shape_t(self, t: np.ndarray, tau: bool = True):
+        return _shape_rows(self._rows(t), self._S, tau)
 
     def _t_of_s(self, s: np.ndarray) -> np.ndarray:
         """Safeguarded Newton on ``s(t) = s``: Newton steps inside the bracket from the
         table, bisection when a step leaves it; at most 30 iterations."""
-        j = np.clip(np.searchsorted(self._s_tab, s, side="right") - 1, 0, 63)
-        lo = self._t_tab[j].copy()
-        hi = self._t_tab[j + 1].copy()
-        s_lo, s_hi = self._s_tab[j], self._s_tab[j + 1]
-        w = s_hi - s_lo
+        t_tab, s_tab = self._tab
+        j = np.searchsorted(s_tab, s, side="right") - 1
+        np.clip(j, 0, 63, out=j)
+        lo = t_tab[j]
+        hi = t_tab[j + 1]
+        s_lo = s_tab[j]
+        w = s_tab[j + 1] - s_lo
         with np.errstate(divide="ignore", invalid="ignore"):
             frac = np.where(w > 0.0, (s - s_lo) / np.where(w > 0.0, w, 1.0), 0.0)
         t = lo + frac * (hi - lo)
         tol = 1e-14 * self._length
+        spw, sp = self._spw, self._sp
         for _ in range(30):
-            f = np.polynomial.polynomial.polyval(t, self._s_pow) - s
-            if np.all(np.abs(f) <= tol):
+            f = _poly(spw, t) - s
+            af = np.abs(f)
+            if af.max() <= tol:
                 break
             lo = np.where(f < 0.0, t, lo)
             hi = np.where(f > 0.0, t, hi)
-            d = np.polynomial.polynomial.polyval(t, self._sig_pow)
             with np.errstate(divide="ignore", invalid="ignore"):
-                tn = t - f / d
+                tn = t - f / _poly(sp, t)
             bad = ~((tn >= lo) & (tn <= hi))
-            t = np.where(np.abs(f) <= tol, t, np.where(bad, 0.5 * (lo + hi), tn))
-        return np.clip(t, 0.0, 1.0)
+            t = np.where(af <= tol, t, np.where(bad, 0.5 * (lo + hi), tn))
+        return np.minimum(np.maximum(t, 0.0), 1.0)
 
     # -- the Path interface ------------------------------------------------------
 
+    def _pose_rows(self, D: np.ndarray) -> np.ndarray:
+        out = np.empty((D.shape[1], 5))
+        x1, y1 = D[0], D[1]
+        out[:, 0:3] = D[9:12].T
+        out[:, 3] = np.arctan2(y1, x1)
+        out[:, 4] = np.arctan2(D[2], np.hypot(x1, y1))
+        return out
+
     def _pose_t(self, t: np.ndarray) -> np.ndarray:
-        pos = self._point(t)
-        d = _horner(self._c1, t)
-        heading = np.arctan2(d[:, 1], d[:, 0])
-        climb = np.arctan2(d[:, 2], np.hypot(d[:, 0], d[:, 1]))
-        return np.column_stack([pos, heading, climb])
+        return self._pose_rows(self._rows(t, pos=True))
 
     def _pose(self, s: np.ndarray) -> np.ndarray:
         return self._pose_t(self._t_of_s(s))
 
     def _curvature(self, s: np.ndarray) -> np.ndarray:
-        return _shape(self._C, self._t_of_s(s))[0]
+        return self._shape_t(self._t_of_s(s), tau=False)[0]
 
     def _sample(self, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        # one arc-length inversion for both, as in the planar PH path
-        t = self._t_of_s(s)
-        return self._pose_t(t), _shape(self._C, t)[0]
+        # one arc-length inversion and one evaluation for both
+        D = self._rows(self._t_of_s(s), pos=True)
+        return self._pose_rows(D), _shape_rows(D, self._S, False)[0]
 
     def _torsion(self, s: np.ndarray) -> np.ndarray:
-        return _shape(self._C, self._t_of_s(s))[1]
+        return self._shape_t(self._t_of_s(s))[1]
 
     def curvature_t(self, t: Any) -> np.ndarray:
         """Curvature at curve parameters ``t``."""
-        return _shape(self._C, check_array("t", t).ravel())[0]
+        return self._shape_t(check_array("t", t).ravel(), tau=False)[0]
 
     def torsion_t(self, t: Any) -> np.ndarray:
         """Torsion at curve parameters ``t`` (0 where ``r' x r''`` vanishes)."""
-        return _shape(self._C, check_array("t", t).ravel())[1]
+        return self._shape_t(check_array("t", t).ravel())[1]
+
+    def _values(self, t: np.ndarray, which: tuple[int, ...]) -> list[np.ndarray]:
+        """Curvature (0), |torsion| (1), |sin climb| (2) at ``t``, those in ``which``."""
+        k, tau, sc, _ = self._shape_t(t, tau=1 in which)
+        return [k if q == 0 else (np.abs(tau) if q == 1 else np.abs(sc)) for q in which]
 
     @cached_property
-    def _maxima(self) -> tuple[float, float, float]:
-        """(max curvature, max |torsion|, max |climb|) over the path.
+    def _grid_values(self) -> np.ndarray:
+        """Curvature, |torsion|, |sin climb| ``(3, 1025)`` at the uniform parameters."""
+        k, tau, sc, _ = _shape_rows(self._M[:9] @ _GRID_POW, self._S)
+        return np.stack([k, np.abs(tau), np.abs(sc)])
+
+    def _refined_max(self, which: tuple[int, ...]) -> list[float]:
+        """The largest values of the quantities ``which`` (see :meth:`_values`) over
+        the path.
 
         Sampled at 1025 parameters; each local maximum is then refined by four
         parabolic (Newton on the sampled derivative) steps on stencils of
@@ -529,36 +791,48 @@ class PH3DPath(Path):
         ``[0, 1]`` and falling back to the best stencil point when the parabola is
         not concave. The result is the largest value actually evaluated, so it never
         exceeds the true maximum and falls short of it by a fourth-order term.
-        Torsion peaks narrower than the samples (near almost-inflections) are found
-        separately (:meth:`_torsion_spikes`).
+        Each quantity's refinement is independent of the others', so they are
+        computed only when asked for (curvature alone in the common check).
         """
-        C = self._C
-
-        def values(t):
-            k, tau, sc, _ = _shape(C, t)
-            return np.stack([k, np.abs(tau), np.abs(sc)])
-
-        n = 1025
-        tg = np.linspace(0.0, 1.0, n)
-        vg = values(tg)
-        best = vg.max(axis=1)
+        n = _GRID_T.size
+        if which == (0,) and "_grid_values" not in self.__dict__:
+            # the common check: curvature alone, no torsion arithmetic at all
+            vg = _shape_rows(self._M[:9] @ _GRID_POW, self._S, False)[0][None, :]
+        else:
+            vg = self._grid_values[list(which)]
+        nq = len(which)
+        best = vg.max(axis=1).tolist()
         # Local maxima of each quantity (ends included); a plateau counts once.
-        pad = np.concatenate([np.full((3, 1), -np.inf), vg, np.full((3, 1), -np.inf)], 1)
+        pad = np.full((nq, n + 2), -np.inf)
+        pad[:, 1:-1] = vg
         qi, ti = np.nonzero((vg > pad[:, :-2]) & (vg >= pad[:, 2:]))
-        t = tg[ti]
+        t = _GRID_T[ti]
         f0 = vg[qi, ti]
-        idx = np.arange(qi.size)
+        m = t.size
+        sel = [qi == q for q in range(nq)] if nq > 1 else None
+
+        def values(tt: np.ndarray) -> np.ndarray:
+            v = self._values(tt, which)
+            if nq == 1:
+                return v[0]
+            reps = tt.size // m
+            return np.stack(v)[np.tile(qi, reps), np.arange(tt.size)]
+
+        def update(f: np.ndarray) -> None:
+            if nq == 1:
+                best[0] = max(best[0], float(f.max()))
+                return
+            for q in range(nq):
+                if sel[q].any():
+                    best[q] = max(best[q], float(f[sel[q]].max()))
+
         h = 1.0 / (n - 1)
         for _ in range(4):
             tm, tp = np.maximum(t - h, 0.0), np.minimum(t + h, 1.0)
-            vals = values(np.concatenate([tm, tp]))[np.concatenate([qi, qi]),
-                                                    np.concatenate([idx, idx + idx.size])]
-            fm, fp = vals[: idx.size], vals[idx.size:]
-            best_here = np.maximum(np.maximum(fm, fp), f0)
-            for q in range(3):
-                m = qi == q
-                if np.any(m):
-                    best[q] = max(best[q], float(np.max(best_here[m])))
+            vals = values(np.concatenate([tm, tp]))
+            fm, fp = vals[:m], vals[m:]
+            fmp = np.maximum(fm, fp)
+            update(np.maximum(fmp, f0))
             # Vertex of the parabola through (tm, fm), (t, f0), (tp, fp).
             hm, hp = t - tm, tp - t
             with np.errstate(divide="ignore", invalid="ignore"):
@@ -569,23 +843,34 @@ class PH3DPath(Path):
                 step = -slope / curv
             good = np.isfinite(step) & (curv < 0.0) & (np.abs(step) <= 2.0 * h)
             pick = np.where(fm >= fp, tm, tp)
-            fall = np.where(np.maximum(fm, fp) > f0, pick, t)
-            t = np.clip(np.where(good, t + step, fall), 0.0, 1.0)
-            f0 = values(t)[qi, idx]
-            for q in range(3):
-                m = qi == q
-                if np.any(m):
-                    best[q] = max(best[q], float(np.max(f0[m])))
+            fall = np.where(fmp > f0, pick, t)
+            t = np.minimum(np.maximum(np.where(good, t + step, fall), 0.0), 1.0)
+            f0 = values(t)
+            update(f0)
             h /= 8.0
-        self._kg = vg[0]
-        climb = math.asin(min(1.0, float(best[2])))
-        return float(best[0]), float(best[1]), climb
+        return best
+
+    @cached_property
+    def _max_kappa(self) -> float:
+        return float(self._refined_max((0,))[0])
+
+    @cached_property
+    def _max_tau_climb(self) -> tuple[float, float]:
+        tau, sc = self._refined_max((1, 2))
+        return float(tau), math.asin(min(1.0, float(sc)))
+
+    @cached_property
+    def _maxima(self) -> tuple[float, float, float]:
+        """(max curvature, max |torsion|, max |climb|) over the path (see
+        :meth:`_refined_max`). Torsion peaks narrower than the samples (near
+        almost-inflections) are found separately (:meth:`_torsion_spikes`)."""
+        return (self._max_kappa,) + self._max_tau_climb
 
     @cached_property
     def _spike(self) -> float:
         # Only when torsion is asked for: is_flyable checks curvature first.
-        kg = self._maxima and self._kg
-        return self._torsion_spikes(np.linspace(0.0, 1.0, kg.size), kg)
+        kg = self._grid_values[0]
+        return self._torsion_spikes(_GRID_T, kg)
 
     def _torsion_spikes(self, tg: np.ndarray, kg: np.ndarray) -> float:
         """Largest |torsion| near the interior curvature minima of the samples.
@@ -596,10 +881,9 @@ class PH3DPath(Path):
         curvature (bracket 2/1024 shrunk to ~1e-9), then |torsion| is maximized by 40
         more on ``t0 +- 4 w``.
         """
-        C = self._C
         def width(t):
-            D = _horner(C, t)
-            r1, r2, r3 = D[:, 0:3], D[:, 3:6], D[:, 6:9]
+            D = self._rows(t)
+            r1, r2, r3 = D[0:3].T, D[3:6].T, D[6:9].T
             return (np.linalg.norm(np.cross(r1, r2), axis=1)
                     / np.maximum(np.linalg.norm(np.cross(r1, r3), axis=1), 1e-300))
 
@@ -609,24 +893,25 @@ class PH3DPath(Path):
         inner = inner[width(tg[inner]) < 4.0 * h] if inner.size else inner
         if inner.size == 0:
             return 0.0
-        t0 = _golden(lambda t: -_shape(C, t)[0], tg[inner - 1], tg[inner + 1], 30)
+        t0 = _golden(lambda t: -self._shape_t(t, tau=False)[0], tg[inner - 1],
+                     tg[inner + 1], 30)
         w = np.clip(width(t0), 1e-15, h)
         lo, hi = np.clip(t0 - 4 * w, 0.0, 1.0), np.clip(t0 + 4 * w, 0.0, 1.0)
-        t1 = _golden(lambda t: np.abs(_shape(C, t)[1]), lo, hi, 40)
+        t1 = _golden(lambda t: np.abs(self._shape_t(t)[1]), lo, hi, 40)
         cand = np.concatenate([t0, t1])
-        return float(np.max(np.abs(_shape(C, cand)[1])))
+        return float(np.max(np.abs(self._shape_t(cand)[1])))
 
     @property
     def max_curvature(self) -> float:
-        return self._maxima[0]
+        return self._max_kappa
 
     @property
     def max_torsion(self) -> float:
-        return max(self._maxima[1], self._spike)
+        return max(self._max_tau_climb[0], self._spike)
 
     @property
     def max_climb(self) -> float:
-        return self._maxima[2]
+        return self._max_tau_climb[1]
 
     def frame(self, s: Any) -> np.ndarray:
         """Euler-Rodrigues frame ``(n, 3, 3)`` (rows: tangent, e2, e3) at arc lengths ``s``.
@@ -682,16 +967,16 @@ def hermite(start: Any, goal: Any, m0: float = 1.0, m5: float = 1.0,
     m0 = _scaling("m0", m0)
     m5 = _scaling("m5", m5)
     ph = _check_phi(phi)
-    p0, _, c, q, t0, t1 = _data(start, goal)
-    A0, A1, A2 = _hermite_frame(t0, t1, np.array([m0]), np.array([m5]), ph)
-    return _to_world(p0, c, q, A0[0], A1[0], A2[0], m0, m5, ph)
+    p0, _, c, q, _, t0, t1 = _data(start, goal)
+    A0, A1, A2 = _hermite_s(t0, t1, m0, m5, ph)
+    return _to_world(p0, c, q, A0, A1, A2, m0, m5, ph)
 
 
 def _to_world(p0, c, q, A0, A1, A2, m0, m5, ph) -> PH3DPath:
     # The hodograph scales with the chord, so the preimage with its square root;
     # the frame turns it by left multiplication (q A i A* q* = q (A i A*) q*).
     sc = math.sqrt(c)
-    A = sc * qmul(q, np.stack([A0, A1, A2]))
+    A = tuple(tuple(sc * v for v in _qmul_s(q, a)) for a in (A0, A1, A2))
     ph = tuple(float(v) for v in ph)
     params = {"m0": float(m0), "m5": float(m5), "phi": ph}
     # Angles off the table (only from the free functions) have no word: the
@@ -699,7 +984,58 @@ def _to_world(p0, c, q, A0, A1, A2, m0, m5, ph) -> PH3DPath:
     word = _WORD_OF.get(ph)
     if word is not None:
         params["word"] = word
-    return PH3DPath(p0, A[0], A[1], A[2], params)
+    return PH3DPath._trusted(tuple(float(v) for v in p0), A, params)
+
+
+_SCREEN_T = np.linspace(0.0, 1.0, 64)
+#: r', r'', r''' at the screen's parameters from the Bernstein coefficients of r'.
+_SCREEN_E = _bern_rows(_SCREEN_T)
+#: Every ninth screen parameter, ends included: the first stage of the lazy screen.
+_SCREEN_E8 = np.ascontiguousarray(_SCREEN_E[:, ::9])
+_NORM_ROWS = _bern_norm_rows()
+_T_TAB = np.linspace(0.0, 1.0, 65)
+_GRID_T = np.linspace(0.0, 1.0, 1025)
+_GRID_POW = _pow_rows(_GRID_T)
+
+
+def _poly(c: tuple, t: np.ndarray) -> np.ndarray:
+    """Power-basis polynomial (constant first) at ``t``: Horner in the order of
+    ``numpy.polynomial.polynomial.polyval``."""
+    r = t * c[-1]
+    for a in c[-2:0:-1]:
+        r += a
+        r *= t
+    r += c[0]
+    return r
+
+
+def _screen_ratio(h: np.ndarray, flen: np.ndarray, c: float, R, limits: Limits,
+                  E: np.ndarray) -> np.ndarray:
+    """Flyability ratios of frame hodographs ``h`` (``(5, 3, K)`` Bernstein) sampled at
+    the parameters of ``E`` (see :meth:`_Problem.screen`); ``flen`` their frame
+    lengths."""
+    K = h.shape[-1]
+    n = E.shape[1]
+    hf = h.reshape(5, 3 * K)
+    D = (E.reshape(-1, 5) @ hf).reshape(3, n, 3, K)
+    rows = [D[d, :, k] for d in range(3) for k in range(3)]
+    tau = limits.tau_max is not None
+    S = None
+    if tau:
+        Nb = (_NORM_ROWS @ hf).reshape(15, 3, K)
+        S = np.sqrt(np.max(np.sum(Nb * Nb, axis=1), axis=0))
+    kappa, torsion, _, sp = _shape_rows(rows, S, tau)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        # Curvature and torsion scale as 1/chord (the frame curve has unit chord).
+        ratio = kappa.max(axis=0) / (limits.kappa_max * c)
+        if tau:
+            ratio = np.maximum(ratio, np.abs(torsion).max(axis=0) / (limits.tau_max * c))
+        if limits.climb_max is not None:
+            r2 = R[2]
+            vz = np.abs(rows[0] * r2[0] + rows[1] * r2[1] + rows[2] * r2[2]) / sp
+            ratio = np.maximum(ratio, vz.max(axis=0) / math.sin(limits.climb_max))
+    bad = ~(sp.min(axis=0) > 1e-9 * flen) | ~np.isfinite(ratio)
+    return np.where(bad, np.inf, ratio)
 
 
 class _Problem:
@@ -707,40 +1043,71 @@ class _Problem:
 
     def __init__(self, start: Any, goal: Any):
         self.start, self.goal = start, goal
-        self.p0, _, self.c, self.q, self.t0, self.t1 = _data(start, goal)
-        self.R = _rotmat(self.q)
+        self.p0, _, self.c, self.q, self.R, self.t0, self.t1 = _data(start, goal)
 
     def screen(self, m0: np.ndarray, m5: np.ndarray, ph, limits: Limits):
         """Lengths and flyability ratios for scalings ``m0, m5`` (``(K,)``) in one
         vectorized pass. The ratio is the largest of ``kappa / kappa_max``, ``|tau| /
         tau_max`` and ``sin|climb| / sin climb_max`` sampled at 64 parameters (so it
         can only underestimate; the exact check must follow), ``inf`` at a cusp."""
-        A0, A1, A2 = _hermite_frame(self.t0, self.t1, m0, m5, ph)
-        h, sig = _hodograph_bernstein(A0, A1, A2)
-        length = np.sum(sig, axis=-1) / 5.0
-        kappa, tau, _, d1 = _shape(_derivs_pow(h), _SCREEN_T)
-        speed = np.sqrt(np.sum(d1 * d1, axis=-1))
-        with np.errstate(invalid="ignore", divide="ignore"):
-            # Curvature and torsion scale as 1/chord (the frame curve has unit chord).
-            ratio = kappa.max(axis=1) / (limits.kappa_max * self.c)
-            if limits.tau_max is not None:
-                ratio = np.maximum(ratio, np.abs(tau).max(axis=1) / (limits.tau_max * self.c))
-            if limits.climb_max is not None:
-                vz = np.abs(d1 @ self.R[2]) / speed
-                ratio = np.maximum(ratio, vz.max(axis=1) / math.sin(limits.climb_max))
-        bad = ~(speed.min(axis=1) > 1e-9 * length) | ~np.isfinite(ratio)
-        return length * self.c, np.where(bad, np.inf, ratio)
+        h, flen = _batch_h(self.t0, self.t1, m0, m5, ph)
+        return flen * self.c, _screen_ratio(h, flen, self.c, self.R, limits, _SCREEN_E)
 
     def length(self, m0: float, m5: float, ph) -> float:
-        A0, A1, A2 = _hermite_frame(self.t0, self.t1, np.array([m0]), np.array([m5]), ph)
-        return float(np.sum(_hodograph_bernstein(A0, A1, A2)[1]) / 5.0 * self.c)
+        A0, A1, A2 = _hermite_s(self.t0, self.t1, m0, m5, ph)
+        sig = (_dot4(A0, A0), _dot4(A0, A1), (_dot4(A0, A2) + 2.0 * _dot4(A1, A1)) / 3.0,
+               _dot4(A1, A2), _dot4(A2, A2))
+        return (((sig[0] + sig[1]) + sig[2]) + sig[3] + sig[4]) / 5.0 * self.c
 
     def path(self, m0: float, m5: float, ph) -> PH3DPath:
-        A0, A1, A2 = _hermite_frame(self.t0, self.t1, np.array([m0]), np.array([m5]), ph)
-        return _to_world(self.p0, self.c, self.q, A0[0], A1[0], A2[0], m0, m5, ph)
+        A0, A1, A2 = _hermite_s(self.t0, self.t1, m0, m5, ph)
+        return _to_world(self.p0, self.c, self.q, A0, A1, A2, m0, m5, ph)
 
 
-_SCREEN_T = np.linspace(0.0, 1.0, 64)
+class _Grid:
+    """Scalings ``(m0, m5)`` for one choice of the free angles: the lengths of all,
+    the screen's verdicts (ratio <= 1) only where asked for. Most of a grid is never
+    asked: the search needs the shortest passing point, and short tangents usually
+    fail; so verdicts come in chunks, shortest first, each chunk first sampled at 8
+    of the screen's 64 parameters (a point failing there fails the screen)."""
+
+    CHUNK = 32
+
+    def __init__(self, prob: _Problem, m0: np.ndarray, m5: np.ndarray, ph, limits: Limits):
+        self.prob, self.limits = prob, limits
+        self.m0, self.m5 = m0, m5
+        self.h, self.flen = _batch_h(prob.t0, prob.t1, m0, m5, ph)
+        self.L = self.flen * prob.c
+        self.ok = np.zeros(m0.size, dtype=bool)
+        self.done = np.zeros(m0.size, dtype=bool)
+
+    def screen(self, idx: np.ndarray) -> None:
+        """Verdicts for the grid points ``idx`` (not yet screened)."""
+        prob, limits = self.prob, self.limits
+        h, flen = self.h[..., idx], self.flen[idx]
+        ok = _screen_ratio(h, flen, prob.c, prob.R, limits, _SCREEN_E8) <= 1.0
+        if ok.any():
+            sub = np.flatnonzero(ok)
+            ok[sub] = _screen_ratio(h[..., sub], flen[sub], prob.c, prob.R, limits,
+                                    _SCREEN_E) <= 1.0
+        self.ok[idx] = ok
+        self.done[idx] = True
+
+    def best(self) -> int | None:
+        """Index of the shortest passing point (the lowest index among equals, as
+        ``argmin``), or None when none passes."""
+        order = np.argsort(self.L, kind="stable")
+        for lo in range(0, order.size, self.CHUNK):
+            chunk = order[lo:lo + self.CHUNK]
+            todo = chunk[~self.done[chunk]]
+            if todo.size:
+                self.screen(todo)
+            hit = np.flatnonzero(self.ok[chunk])
+            if hit.size:
+                return int(chunk[hit[0]])
+        return None
+
+
 
 #: The free angles ``(phi0, phi1, phi2)`` the family may use, by word, the default
 #: ``(0, 0, 0)`` first: ``"phi<a>/<b>"`` is ``phi1 = a``, ``phi2 = b`` degrees.
@@ -774,40 +1141,54 @@ _WORD_OF = {v: w for w, v in PHI_WORDS.items()}
 def _search(prob: _Problem, ph, limits: Limits, lo: float, hi: float,
             n_grid: int) -> PH3DPath | None:
     """Shortest flyable path over a log grid of ``(m0, m5)`` in ``[lo, hi]^2`` refined
-    twice around its best point; at most 12 candidates get the exact check."""
+    twice around its best point; at most 12 candidates get the exact check.
+
+    The screen's verdicts are asked for lazily (:class:`_Grid`), in the order the
+    search consumes them, so the result is that of screening every point."""
     llo, lhi = math.log(lo), math.log(hi)
     lg = np.linspace(llo, lhi, n_grid)
     g0, g5 = np.meshgrid(lg, lg, indexing="ij")
-    ms0, ms5 = np.exp(g0.ravel()), np.exp(g5.ravel())
-    L, ratio = prob.screen(ms0, ms5, ph, limits)
-    ok = ratio <= 1.0
-    all_m0, all_m5, all_L, all_ok = [ms0], [ms5], [L], [ok]
+    grids = [_Grid(prob, np.exp(g0.ravel()), np.exp(g5.ravel()), ph, limits)]
     step = lg[1] - lg[0]
     for _ in range(2):
-        if not np.any(ok) or step == 0.0:
+        if step == 0.0:
             break
-        i = int(np.argmin(np.where(ok, all_L[-1], np.inf)))
-        c0, c5 = math.log(ms0[i]), math.log(ms5[i])
+        i = grids[-1].best()
+        if i is None:
+            break
+        c0, c5 = math.log(grids[-1].m0[i]), math.log(grids[-1].m5[i])
         f0 = np.clip(np.linspace(c0 - step, c0 + step, 9), llo, lhi)
         f5 = np.clip(np.linspace(c5 - step, c5 + step, 9), llo, lhi)
         g0, g5 = np.meshgrid(f0, f5, indexing="ij")
-        ms0, ms5 = np.exp(g0.ravel()), np.exp(g5.ravel())
-        L, ratio = prob.screen(ms0, ms5, ph, limits)
-        ok = ratio <= 1.0
-        all_m0.append(ms0)
-        all_m5.append(ms5)
-        all_L.append(L)
-        all_ok.append(ok)
+        grids.append(_Grid(prob, np.exp(g0.ravel()), np.exp(g5.ravel()), ph, limits))
         step /= 4.0
-    m0a, m5a = np.concatenate(all_m0), np.concatenate(all_m5)
-    La, oka = np.concatenate(all_L), np.concatenate(all_ok)
-    for i in [i for i in np.argsort(La, kind="stable") if oka[i]][:12]:
-        try:
-            path = prob.path(float(m0a[i]), float(m5a[i]), ph)
-        except NoPathError:
-            continue
-        if path.is_flyable(limits):
-            return path
+    # All points, shortest first (stable: grid order among equal lengths).
+    La = np.concatenate([g.L for g in grids])
+    which = np.concatenate([np.full(g.L.size, k) for k, g in enumerate(grids)])
+    local = np.concatenate([np.arange(g.L.size) for g in grids])
+    order = np.argsort(La, kind="stable")
+    tried = 0
+    chunk = _Grid.CHUNK
+    for start in range(0, order.size, chunk):
+        sel = order[start:start + chunk]
+        for k, g in enumerate(grids):
+            idx = local[sel[which[sel] == k]]
+            idx = idx[~g.done[idx]]
+            if idx.size:
+                g.screen(idx)
+        for j in sel.tolist():
+            g, i = grids[which[j]], local[j]
+            if not g.ok[i]:
+                continue
+            tried += 1
+            try:
+                path = prob.path(float(g.m0[i]), float(g.m5[i]), ph)
+            except NoPathError:
+                path = None
+            if path is not None and path.is_flyable(limits):
+                return path
+            if tried == 12:
+                return None
     return None
 
 
