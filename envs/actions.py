@@ -264,9 +264,8 @@ class ActionCodec:
         or None when ``decoded`` has no waypoint."""
         if decoded.waypoint is None:
             return None
-        s = as_pose(start, self.dim, "start").as_array()
-        g = as_pose(goal, self.dim, "goal").as_array()
-        chord = self._chord(s, g)
+        s, g = as_pose(start, self.dim, "start"), as_pose(goal, self.dim, "goal")
+        chord = self._chord((s.x, s.y), (g.x, g.y))
         ao, av = decoded.waypoint
         off = self._unit_to_offset(ao, self.waypoint_scale * chord)
         ver = self._unit_to_offset(av, self.vertical_scale * chord) if self.dim == 3 else 0.0
@@ -278,6 +277,8 @@ class ActionCodec:
         Raises ``NoPathError`` when the family has no such path."""
         if decoded.keep or decoded.params is None:
             raise ValueError("decoded must be a replan, not keep")
+        # validated once here: the family functions take poses through unchecked
+        start, goal = as_pose(start, self.dim, "start"), as_pose(goal, self.dim, "goal")
         offs = self.waypoint_offsets(decoded, start, goal)
         if offs is None:
             return self.family.build(start, goal, dict(decoded.params), self.limits)

@@ -451,27 +451,23 @@ class PiecewisePath(Path):
 
     def _chain_table(self) -> tuple[np.ndarray, np.ndarray] | None:
         """``(table, cum)`` of the compiled chain sampler when every leaf is a planar
-        line, arc or Dubins chain; None otherwise."""
+        line, arc or Dubins chain (leaves with ``_chain_rows``); None otherwise."""
         d = self.__dict__
         if "_chain" not in d:
-            tabs = []
-            for p in self._leaves:
-                own = p.__dict__.get("_chain")
-                if own is not None:
-                    tabs.append(own[0])
-                elif hasattr(p, "_chain_row"):
-                    tabs.append(np.array([p._chain_row()]))
-                else:
-                    tabs = None
+            rows: list | None = [] if self.dim == 2 else None
+            for p in self._leaves if rows is not None else ():
+                f = getattr(p, "_chain_rows", None)
+                if f is None:
+                    rows = None
                     break
-            if self.dim != 2 or not tabs:
-                d["_chain"] = None
-            else:
-                table = np.concatenate(tabs) if len(tabs) > 1 else tabs[0]
+                rows.extend(f())
+            if rows:
                 cum = [0.0]
-                for length in table[:, 5].tolist():
-                    cum.append(cum[-1] + length)
-                d["_chain"] = (table, np.array(cum))
+                for r in rows:
+                    cum.append(cum[-1] + r[5])
+                d["_chain"] = (np.array(rows), np.array(cum))
+            else:
+                d["_chain"] = None
         return d["_chain"]
 
     def _eval(self, s: np.ndarray, what: str, width: int | None) -> np.ndarray:

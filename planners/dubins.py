@@ -106,10 +106,10 @@ class Line2D(Path):
     def _curvature(self, s: np.ndarray) -> np.ndarray:
         return np.zeros_like(s)
 
-    def _chain_row(self) -> tuple:
+    def _chain_rows(self) -> list[tuple]:
         """This segment as a row of :func:`~unison.planners.kernels.sample_chain`."""
         p = self.start_pose
-        return (p.x, p.y, p.heading, 0.0, 0.0, self._length)
+        return [(p.x, p.y, p.heading, 0.0, 0.0, self._length)]
 
     @property
     def max_curvature(self) -> float:
@@ -182,10 +182,10 @@ class Arc2D(Path):
     def _curvature(self, s: np.ndarray) -> np.ndarray:
         return np.full_like(s, self.turn / self.radius)
 
-    def _chain_row(self) -> tuple:
+    def _chain_rows(self) -> list[tuple]:
         """This arc as a row of :func:`~unison.planners.kernels.sample_chain`."""
         p = self.start_pose
-        return (p.x, p.y, p.heading, self.radius, float(self.turn), self._length)
+        return [(p.x, p.y, p.heading, self.radius, float(self.turn), self._length)]
 
     @property
     def max_curvature(self) -> float:
@@ -352,15 +352,18 @@ class DubinsPath(PiecewisePath):
                        "segments": lengths}
         self._rows = kept
         total = 0.0
-        cum = [0.0]
         for r in kept:
             total += r[5]
-            cum.append(total)
         self._length = total
-        self._cum = np.array(cum)
-        self._chain = (np.array(kept), self._cum)
         self._leaves = (self,)
-        self._start = start
+
+    def _chain_rows(self) -> list[tuple]:
+        return self._rows
+
+    @property
+    def _cum(self) -> np.ndarray:
+        """Arc lengths at which the segments start, and the total."""
+        return self._chain_table()[1]
 
     @property
     def parts(self) -> tuple[Path, ...]:

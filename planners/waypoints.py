@@ -14,7 +14,17 @@ import math
 
 import numpy as np
 
-from .base import Family, Limits, NoPathError, Path, PiecewisePath, as_pose, check_finite
+from .base import (
+    Family,
+    Limits,
+    NoPathError,
+    Path,
+    PiecewisePath,
+    Pose2D,
+    Pose3D,
+    as_pose,
+    check_finite,
+)
 
 
 def waypoint_pose(start, goal, offset: float, dim: int = 2, vertical: float = 0.0) -> tuple:
@@ -22,17 +32,22 @@ def waypoint_pose(start, goal, offset: float, dim: int = 2, vertical: float = 0.
     ``vertical`` above it in 3D), heading along the chord."""
     offset = check_finite("offset", offset)
     vertical = check_finite("vertical", vertical)
-    a = as_pose(start, dim, "start").as_array()
-    b = as_pose(goal, dim, "goal").as_array()
-    chord = b[:2] - a[:2]
-    d = math.hypot(chord[0], chord[1])
-    heading = math.atan2(chord[1], chord[0]) if d > 1e-12 else float(a[2])
+    a, b = as_pose(start, dim, "start"), as_pose(goal, dim, "goal")
+    return tuple(_waypoint(a, b, offset, vertical))
+
+
+def _waypoint(a: Pose2D | Pose3D, b: Pose2D | Pose3D, offset: float,
+              vertical: float) -> Pose2D | Pose3D:
+    """:func:`waypoint_pose` for validated poses and finite offsets."""
+    cx, cy = b.x - a.x, b.y - a.y
+    d = math.hypot(cx, cy)
+    heading = math.atan2(cy, cx) if d > 1e-12 else float(a.heading)
     nx, ny = -math.sin(heading), math.cos(heading)
-    x = 0.5 * (a[0] + b[0]) + offset * nx
-    y = 0.5 * (a[1] + b[1]) + offset * ny
-    if dim == 2:
-        return (x, y, heading)
-    return (x, y, 0.5 * (a[2] + b[2]) + vertical, heading, 0.0)
+    x = 0.5 * (a.x + b.x) + offset * nx
+    y = 0.5 * (a.y + b.y) + offset * ny
+    if isinstance(a, Pose2D):
+        return Pose2D._trusted(x, y, heading)
+    return Pose3D(x, y, 0.5 * (a.z + b.z) + vertical, heading, 0.0)
 
 
 def triangle_area(p, q, r) -> float:
@@ -59,5 +74,5 @@ def via(family: Family, start, waypoint, goal, params: dict | None, limits: Limi
     else:
         leg2 = family.build(waypoint, goal, params or {}, limits)
     p = dict(leg2.params)
-    p["waypoint"] = tuple(float(v) for v in as_pose(waypoint, family.dim).as_array())
+    p["waypoint"] = tuple(as_pose(waypoint, family.dim))
     return PiecewisePath([leg1, leg2], kind=family.name, params=p)
