@@ -411,8 +411,10 @@ def _turn_lengths(delta: np.ndarray, kappa, lc, dc, x, radius, mu) -> tuple[np.n
     return np.where(ok, length, np.inf), ok
 
 
+@lru_cache(maxsize=256)
 def _d1_scalar(a: float) -> float:
-    """:func:`_d1` for one number."""
+    """:func:`_d1` for one number. Cached: the word evaluation and the construction
+    of the small turn it chose ask for the same value."""
     fc, fs = _fresnel_scalar(math.sqrt(2.0 * a / math.pi))
     return math.cos(a) * fc + math.sin(a) * fs
 
@@ -725,8 +727,22 @@ class ClothoidPath(PiecewisePath):
     """
 
     def __init__(self, parts, params: dict):
-        super().__init__(parts, kind="clothoid", params=params)
-        self._segs = self._leaves
+        # PiecewisePath.__init__'s fields for parts known to be ClothoidSegments (a
+        # third of a build's cost otherwise; tests/test_speed_clothoid.py checks
+        # that the two agree)
+        segs = [p for p in parts if p._length > 0.0] or list(parts[:1])
+        if not segs:
+            raise ValueError("parts must contain at least one path")
+        self.parts = self._segs = tuple(segs)
+        self.dim = 2
+        self.kind = "clothoid"
+        self.params = dict(params or {})
+        total, cum = 0.0, [0.0]
+        for p in segs:
+            total += p._length
+            cum.append(total)
+        self._length = total
+        self._cum = np.array(cum)
         self._tab = self._max_k = None
         self._leaves = (self,)
 
@@ -744,9 +760,13 @@ class ClothoidPath(PiecewisePath):
 
     @property
     def max_curvature(self) -> float:
+        """Exact, as each piece's: |kappa| is linear along a piece."""
         mk = self._max_k
         if mk is None:
-            mk = self._max_k = max(p.max_curvature for p in self._segs)
+            mk = 0.0
+            for p in self._segs:
+                mk = max(mk, abs(p.k0), abs(p.k0 + p.sigma * p._length))
+            self._max_k = mk
         return mk
 
     def _sample(self, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -918,7 +938,7 @@ def shortest(start: Any, goal: Any, kappa_max: float, sigma_max: float,
             raise ValueError(f"words must be a non-empty tuple of words, got {words!r}")
         words = tuple(_check_word(w) for w in words)
     # the first word of least length, as min() over the words picks it
-    if any(w in CCC_WORDS for w in words):
+    if words is not WORDS and any(w in CCC_WORDS for w in words):
         best_w, best = None, None
         for wd in words:
             w = _word_scalar(wd, p0, p1, kappa_max, sigma_max)
