@@ -33,6 +33,7 @@ from functools import cached_property
 from typing import Any
 
 import numpy as np
+from numba import njit
 from scipy.optimize import brentq
 
 from .base import (
@@ -192,24 +193,6 @@ def preimage(d: np.ndarray, phi: float | np.ndarray = 0.0) -> np.ndarray:
 
 
 # --------------------------------------------------------------------------- polynomials
-
-
-def _hodograph_bernstein(A0, A1, A2):
-    """Bernstein coefficients ``(..., 5, 3)`` of ``r'`` and ``(..., 5)`` of ``|r'|``.
-
-    ``h = (P00, P01, (P02 + 2 P11)/3, P12, P22)`` with ``Pjk = vec(Aj i Ak*)``;
-    ``sigma`` the same with the 4-vector dot product (thesis eq. 3.6.5d).
-    """
-    P00, P01, P02 = qiq(A0, A0), qiq(A0, A1), qiq(A0, A2)
-    P11, P12, P22 = qiq(A1, A1), qiq(A1, A2), qiq(A2, A2)
-    h = np.stack([P00, P01, (P02 + 2.0 * P11) / 3.0, P12, P22], axis=-2)
-
-    def dot(a, b):
-        return np.sum(a * b, axis=-1)
-
-    sig = np.stack([dot(A0, A0), dot(A0, A1), (dot(A0, A2) + 2.0 * dot(A1, A1)) / 3.0,
-                    dot(A1, A2), dot(A2, A2)], axis=-1)
-    return h, sig
 
 
 def _horner(coef: np.ndarray, t: np.ndarray) -> np.ndarray:
@@ -380,12 +363,6 @@ def _rotmat_s(q) -> tuple:
             (2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)))
 
 
-def _frame(chord: np.ndarray) -> np.ndarray:
-    """Unit quaternion taking +x to the unit chord (the least rotation; about z when
-    the chord is horizontal, so planar data stay exactly planar)."""
-    return qmul(preimage(chord), np.array([0.0, -1.0, 0.0, 0.0]))
-
-
 def _hermite_s(t0, t1, m0: float, m5: float, phi) -> tuple:
     """Preimages ``A0, A1, A2`` (tuples) for unit chord ``(1, 0, 0)`` and unit end
     tangents ``t0, t1`` (frame coordinates), scalings ``m0, m5``.
@@ -451,87 +428,6 @@ def _data(start, goal):
     return p0, p5, c, q, R, to_frame(a[3], a[4]), to_frame(b[3], b[4])
 
 
-def _qiq_mat(a) -> np.ndarray:
-    """``(4, 3)`` matrix ``Q`` with ``qiq(a, b) = b @ Q`` (qiq is bilinear)."""
-    a0, a1, a2, a3 = a
-    return np.array([[a0, a3, -a2], [a1, a2, a3], [-a2, a1, -a0], [-a3, a0, a1]])
-
-
-def _pre_v(x: np.ndarray, y: np.ndarray, z: np.ndarray, phi: float) -> np.ndarray:
-    """:func:`preimage` of the vectors ``(x, y, z)`` (arrays ``(K,)``), ``(K, 4)``."""
-    r = np.hypot(y, z)
-    big = np.hypot(x, r)
-    big += np.abs(x)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        small = np.where(big > 0.0, r * (r / big), 0.0)
-    pos = x >= 0.0
-    rp = r > 0.0
-    safe_r = np.where(rp, r, 1.0)
-    c = np.sqrt(0.5 * np.where(pos, small, big))
-    out = np.empty((x.size, 4))
-    out[:, 0] = 0.0
-    out[:, 1] = np.sqrt(0.5 * np.where(pos, big, small))
-    out[:, 2] = c * np.where(rp, y / safe_r, 1.0)
-    out[:, 3] = c * np.where(rp, z / safe_r, 0.0)
-    if phi != 0.0:
-        co, si = math.cos(phi), math.sin(phi)
-        a1, a2, a3 = out[:, 1].copy(), out[:, 2].copy(), out[:, 3].copy()
-        out[:, 0] = -a1 * si
-        out[:, 1] = a1 * co
-        out[:, 2] = a2 * co + a3 * si
-        out[:, 3] = a3 * co - a2 * si
-    return out
-
-
-def _batch_h(t0, t1, m0: np.ndarray, m5: np.ndarray, phi):
-    """Bernstein coefficients ``(5, 3, K)`` of the frame hodographs for scalings
-    ``m0, m5`` (``(K,)``) and their lengths ``(K,)`` (chord 1): :func:`_hermite_s` and
-    the hodograph (thesis eq. 3.6.5) for many scalings in one pass.
-
-    With fixed angles ``A0 = sqrt(m0) a0``, ``A2 = sqrt(m5) a2`` for the unit
-    preimages ``a0 = A(t0, phi0)``, ``a2 = A(t1, phi2)`` (the preimage scales with the
-    square root of its vector), so only ``A(alpha, phi1)`` is evaluated per scaling
-    and every product but ``A1 i A1*`` is a scaled constant or linear in ``A1``.
-    ``phi`` may also hold one angle triple per scaling (arrays).
-    """
-    if np.ndim(phi[0]) != 0 or np.ndim(phi[1]) != 0 or np.ndim(phi[2]) != 0:
-        t0a, t1a = np.array(t0), np.array(t1)
-        A0 = preimage(m0[:, None] * t0a, phi[0])
-        A2 = preimage(m5[:, None] * t1a, phi[2])
-        alpha = -15.0 * (m0[:, None] * t0a + m5[:, None] * t1a) + 10.0 * qiq(A0, A2)
-        alpha[:, 0] += 120.0
-        A1 = -0.75 * (A0 + A2) + 0.25 * preimage(alpha, phi[1])
-        h, sig = _hodograph_bernstein(A0, A1, A2)
-        return np.ascontiguousarray(np.moveaxis(h, 0, -1)), sig.sum(axis=-1) / 5.0
-    a0 = _pre_s(t0[0], t0[1], t0[2], phi[0])
-    a2 = _pre_s(t1[0], t1[1], t1[2], phi[2])
-    u00, u02, u22 = _qiq_s(a0, a0), _qiq_s(a0, a2), _qiq_s(a2, a2)
-    s0, s5 = np.sqrt(m0), np.sqrt(m5)
-    s05 = s0 * s5
-    A1 = _pre_v(-15.0 * (m0 * t0[0] + m5 * t1[0]) + 10.0 * (s05 * u02[0]) + 120.0,
-                -15.0 * (m0 * t0[1] + m5 * t1[1]) + 10.0 * (s05 * u02[1]),
-                -15.0 * (m0 * t0[2] + m5 * t1[2]) + 10.0 * (s05 * u02[2]), phi[1])
-    A1 *= 0.25
-    A1 -= np.multiply.outer(0.75 * s0, a0)
-    A1 -= np.multiply.outer(0.75 * s5, a2)
-    lin = (A1 @ np.concatenate([_qiq_mat(a0), _qiq_mat(a2),
-                                np.array([a0, a2]).T], axis=1)).T  # (8, K)
-    w, x, y, z = A1.T
-    K = m0.size
-    h = np.empty((5, 3, K))
-    np.multiply.outer(u00, m0, out=h[0])
-    np.multiply(lin[0:3], s0, out=h[1])
-    h[2, 0] = (s05 * u02[0] + 2.0 * (w * w + x * x - y * y - z * z)) / 3.0
-    h[2, 1] = (s05 * u02[1] + 4.0 * (w * z + x * y)) / 3.0
-    h[2, 2] = (s05 * u02[2] + 4.0 * (x * z - w * y)) / 3.0
-    np.multiply(lin[3:6], s5, out=h[3])
-    np.multiply.outer(u22, m5, out=h[4])
-    flen = (m0 * _dot4(a0, a0) + s0 * lin[6]
-            + (s05 * _dot4(a0, a2) + 2.0 * np.einsum("ij,ij->i", A1, A1)) / 3.0
-            + s5 * lin[7] + m5 * _dot4(a2, a2)) / 5.0
-    return h, flen
-
-
 def _scaling(name: str, value: Any) -> float:
     v = check_positive(name, value)
     if not M_RANGE[0] <= v <= M_RANGE[1]:
@@ -566,6 +462,282 @@ def _golden(f, a: np.ndarray, b: np.ndarray, iters: int) -> np.ndarray:
         x1, x2 = np.where(left, xn, x2), np.where(left, x1, xn)
         f1, f2 = np.where(left, fn, f2), np.where(left, f1, fn)
     return np.where(f1 >= f2, x1, x2)
+
+
+# --------------------------------------------------------------------------- compiled kernels
+# The scalar formulas of this module, compiled (numba, cached on disk): the scaling
+# search screens hundreds of candidate curves per call, and every path is checked
+# and sampled at hundreds of parameters, where numpy's per-call overhead on the
+# small arrays dominated. Each loop body is the array code's arithmetic, per element.
+
+
+@njit(cache=True, error_model="numpy")
+def _pre_nb(x, y, z, phi):
+    """:func:`_pre_s`, compiled."""
+    r = math.hypot(y, z)
+    n = math.hypot(x, r)
+    big = n + abs(x)
+    small = r * (r / big) if big > 0.0 else 0.0
+    if x >= 0.0:
+        one_plus, one_minus = big, small
+    else:
+        one_plus, one_minus = small, big
+    if r > 0.0:
+        cy, cz = y / r, z / r
+    else:
+        cy, cz = 1.0, 0.0
+    v = math.sqrt(0.5 * one_plus)
+    c = math.sqrt(0.5 * one_minus)
+    a1, a2, a3 = v, c * cy, c * cz
+    if phi != 0.0:
+        co, si = math.cos(phi), math.sin(phi)
+        return -a1 * si, a1 * co, a2 * co + a3 * si, a3 * co - a2 * si
+    return 0.0, a1, a2, a3
+
+
+@njit(cache=True, error_model="numpy")
+def _qiq_nb(a, b):
+    return (a[0] * b[0] + a[1] * b[1] - a[2] * b[2] - a[3] * b[3],
+            a[0] * b[3] + a[3] * b[0] + a[1] * b[2] + a[2] * b[1],
+            a[1] * b[3] + a[3] * b[1] - a[0] * b[2] - a[2] * b[0])
+
+
+@njit(cache=True, error_model="numpy")
+def _dot_nb(a, b):
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2] + a[3] * b[3]
+
+
+@njit(cache=True, error_model="numpy")
+def _screen_nb(t0, t1, phi, m0, m5, E, order, NR, R2, c, kmax, tmax, smax, full):
+    """Frame lengths and screen ratios (:meth:`_Problem.screen`) of the candidates
+    ``m0, m5`` (``(K,)``) with free angles ``phi`` (``(K, 3)``): :func:`_hermite_s`, the
+    hodograph (thesis eq. 3.6.5) and :func:`_shape_rows` at the parameters of ``E``
+    (``(3, n, 5)``: r', r'', r''' from the Bernstein coefficients of r'), visited in
+    ``order``. ``tmax``, ``smax`` (``sin climb_max``) <= 0 mean unbounded. Without
+    ``full`` a candidate's visit stops at its first parameter with ratio > 1 (the
+    ratio returned then is only known to exceed 1)."""
+    K = m0.shape[0]
+    n = E.shape[1]
+    flen = np.empty(K)
+    ratio = np.empty(K)
+    h = np.empty((5, 3))
+    kc = kmax * c
+    tc = tmax * c
+    for k in range(K):
+        a, b = m0[k], m5[k]
+        d0x, d0y, d0z = a * t0[0], a * t0[1], a * t0[2]
+        d1x, d1y, d1z = b * t1[0], b * t1[1], b * t1[2]
+        A0 = _pre_nb(d0x, d0y, d0z, phi[k, 0])
+        A2 = _pre_nb(d1x, d1y, d1z, phi[k, 2])
+        w = _qiq_nb(A0, A2)
+        B = _pre_nb(-15.0 * (d0x + d1x) + 10.0 * w[0] + 120.0,
+                    -15.0 * (d0y + d1y) + 10.0 * w[1],
+                    -15.0 * (d0z + d1z) + 10.0 * w[2], phi[k, 1])
+        A1 = (-0.75 * (A0[0] + A2[0]) + 0.25 * B[0], -0.75 * (A0[1] + A2[1]) + 0.25 * B[1],
+              -0.75 * (A0[2] + A2[2]) + 0.25 * B[2], -0.75 * (A0[3] + A2[3]) + 0.25 * B[3])
+        P00, P01, P11 = _qiq_nb(A0, A0), _qiq_nb(A0, A1), _qiq_nb(A1, A1)
+        P12, P22 = _qiq_nb(A1, A2), _qiq_nb(A2, A2)
+        for j in range(3):
+            h[0, j] = P00[j]
+            h[1, j] = P01[j]
+            h[2, j] = (w[j] + 2.0 * P11[j]) / 3.0
+            h[3, j] = P12[j]
+            h[4, j] = P22[j]
+        fl = (_dot_nb(A0, A0) + _dot_nb(A0, A1)
+              + (_dot_nb(A0, A2) + 2.0 * _dot_nb(A1, A1)) / 3.0
+              + _dot_nb(A1, A2) + _dot_nb(A2, A2)) / 5.0
+        flen[k] = fl
+        S = 0.0
+        if tmax > 0.0:
+            s2 = 0.0
+            for r in range(NR.shape[0]):
+                q2 = 0.0
+                for j in range(3):
+                    v = (NR[r, 0] * h[0, j] + NR[r, 1] * h[1, j] + NR[r, 2] * h[2, j]
+                         + NR[r, 3] * h[3, j] + NR[r, 4] * h[4, j])
+                    q2 += v * v
+                s2 = max(s2, q2)
+            S = math.sqrt(s2)
+        noise = _EPS * S * S
+        best = 0.0
+        bad = False
+        for ii in range(n):
+            i = order[ii]
+            D = np.empty(9)
+            for d in range(3):
+                e0, e1, e2, e3, e4 = E[d, i, 0], E[d, i, 1], E[d, i, 2], E[d, i, 3], E[d, i, 4]
+                for j in range(3):
+                    D[3 * d + j] = (e0 * h[0, j] + e1 * h[1, j] + e2 * h[2, j]
+                                    + e3 * h[3, j] + e4 * h[4, j])
+            x1, y1, z1, x2, y2, z2 = D[0], D[1], D[2], D[3], D[4], D[5]
+            cx = y1 * z2 - z1 * y2
+            cy = z1 * x2 - x1 * z2
+            cz = x1 * y2 - y1 * x2
+            cr2 = cx * cx + cy * cy + cz * cz
+            sp2 = x1 * x1 + y1 * y1 + z1 * z1
+            sp = math.sqrt(sp2)
+            if not sp > 1e-9 * fl:
+                bad = True
+            r = (math.sqrt(cr2) / (sp2 * sp)) / kc
+            if tmax > 0.0:
+                num = cx * D[6] + cy * D[7] + cz * D[8]
+                ok = ((cr2 > 1e6 * noise * S * sp)
+                      or ((abs(num) > 1e6 * noise * S) and (cr2 > 4e12 * noise * noise)))
+                tau = num / cr2 if ok else 0.0
+                r = max(r, abs(tau) / tc) if r == r else r
+            if smax > 0.0:
+                vz = abs(x1 * R2[0] + y1 * R2[1] + z1 * R2[2]) / sp
+                r = max(r, vz / smax) if r == r else r
+            if not r == r:
+                bad = True
+            elif r > best:
+                best = r
+            if bad or (not full and best > 1.0):
+                break
+        ratio[k] = np.inf if (bad or not math.isfinite(best)) else best
+    return flen, ratio
+
+
+@njit(cache=True, error_model="numpy")
+def _eval_nb(M, t, D):
+    """Rows of ``M`` (power coefficients, ``(m, 5)``) at ``t`` into ``D`` (``(m,)``),
+    the powers formed as :func:`_pow_rows` does."""
+    t2 = t * t
+    t3 = t2 * t
+    t4 = t3 * t
+    for r in range(M.shape[0]):
+        D[r] = M[r, 0] + M[r, 1] * t + M[r, 2] * t2 + M[r, 3] * t3 + M[r, 4] * t4
+
+
+@njit(cache=True, error_model="numpy")
+def _quantity_nb(M, S, q, t, D):
+    """Curvature (q = 0), |torsion| (1) or |sin climb| (2) at ``t`` (:func:`_shape_rows`)."""
+    _eval_nb(M, t, D)
+    x1, y1, z1 = D[0], D[1], D[2]
+    sp2 = x1 * x1 + y1 * y1 + z1 * z1
+    sp = math.sqrt(sp2)
+    if q == 2:
+        return abs(z1 / sp)
+    x2, y2, z2 = D[3], D[4], D[5]
+    cx = y1 * z2 - z1 * y2
+    cy = z1 * x2 - x1 * z2
+    cz = x1 * y2 - y1 * x2
+    cr2 = cx * cx + cy * cy + cz * cz
+    if q == 0:
+        return math.sqrt(cr2) / (sp2 * sp)
+    num = cx * D[6] + cy * D[7] + cz * D[8]
+    noise = _EPS * S * S
+    ok = ((cr2 > 1e6 * noise * S * sp)
+          or ((abs(num) > 1e6 * noise * S) and (cr2 > 4e12 * noise * noise)))
+    return abs(num / cr2) if ok else 0.0
+
+
+@njit(cache=True, error_model="numpy")
+def _refined_max_nb(M, S, tg, q):
+    """:meth:`PH3DPath._refined_max` of one quantity, per local maximum of the samples
+    ``tg`` (each refinement is independent of the others)."""
+    n = tg.shape[0]
+    D = np.empty(9)
+    v = np.empty(n)
+    for i in range(n):
+        v[i] = _quantity_nb(M, S, q, tg[i], D)
+    best = v[0]
+    for i in range(1, n):
+        if v[i] > best:
+            best = v[i]
+    for i in range(n):
+        left = v[i - 1] if i > 0 else -np.inf
+        right = v[i + 1] if i + 1 < n else -np.inf
+        if not (v[i] > left and v[i] >= right):
+            continue
+        t = tg[i]
+        f0 = v[i]
+        h = 1.0 / (n - 1)
+        for _ in range(4):
+            tm, tp = max(t - h, 0.0), min(t + h, 1.0)
+            fm = _quantity_nb(M, S, q, tm, D)
+            fp = _quantity_nb(M, S, q, tp, D)
+            fmp = max(fm, fp)
+            best = max(best, max(fmp, f0))
+            # Vertex of the parabola through (tm, fm), (t, f0), (tp, fp).
+            hm, hp = t - tm, tp - t
+            sm = (f0 - fm) / hm
+            sp = (fp - f0) / hp
+            curv = (sp - sm) / (0.5 * (hm + hp))
+            slope = 0.5 * (sm + sp) - 0.25 * curv * (hp - hm)
+            step = -slope / curv
+            if math.isfinite(step) and curv < 0.0 and abs(step) <= 2.0 * h:
+                t = t + step
+            elif fmp > f0:
+                t = tm if fm >= fp else tp
+            t = min(max(t, 0.0), 1.0)
+            f0 = _quantity_nb(M, S, q, t, D)
+            best = max(best, f0)
+            h /= 8.0
+    return best
+
+
+@njit(cache=True, error_model="numpy")
+def _t_of_s_nb(spw, sp, t_tab, s_tab, s, tol):
+    """:meth:`PH3DPath._t_of_s` per arc length (a point's iterate stops changing once
+    it has converged, so the per-point loop is the array loop)."""
+    n = s.shape[0]
+    out = np.empty(n)
+    m = s_tab.shape[0]
+    for q in range(n):
+        sq = s[q]
+        # searchsorted(s_tab, sq, "right") - 1, clipped to [0, m - 2]
+        lo_i, hi_i = 0, m
+        while lo_i < hi_i:
+            mid = (lo_i + hi_i) // 2
+            if s_tab[mid] <= sq:
+                lo_i = mid + 1
+            else:
+                hi_i = mid
+        j = min(max(lo_i - 1, 0), m - 2)
+        lo, hi = t_tab[j], t_tab[j + 1]
+        w = s_tab[j + 1] - s_tab[j]
+        frac = (sq - s_tab[j]) / w if w > 0.0 else 0.0
+        t = lo + frac * (hi - lo)
+        for _ in range(30):
+            f = ((((spw[5] * t + spw[4]) * t + spw[3]) * t + spw[2]) * t + spw[1]) * t + spw[0]
+            f -= sq
+            if abs(f) <= tol:
+                break
+            if f < 0.0:
+                lo = t
+            if f > 0.0:
+                hi = t
+            d = (((sp[4] * t + sp[3]) * t + sp[2]) * t + sp[1]) * t + sp[0]
+            tn = t - f / d
+            t = tn if (tn >= lo and tn <= hi) else 0.5 * (lo + hi)
+        out[q] = min(max(t, 0.0), 1.0)
+    return out
+
+
+@njit(cache=True, error_model="numpy")
+def _pose_kappa_nb(M, p0, t):
+    """Poses ``(n, 5)`` and curvatures at parameters ``t`` from the rows of ``M``
+    (:attr:`PH3DPath._M`: r', r'', r''', integrated r')."""
+    n = t.shape[0]
+    pose = np.empty((n, 5))
+    kappa = np.empty(n)
+    D = np.empty(12)
+    for q in range(n):
+        tq = t[q]
+        _eval_nb(M, tq, D)
+        x1, y1, z1, x2, y2, z2 = D[0], D[1], D[2], D[3], D[4], D[5]
+        pose[q, 0] = D[9] * tq + p0[0]
+        pose[q, 1] = D[10] * tq + p0[1]
+        pose[q, 2] = D[11] * tq + p0[2]
+        pose[q, 3] = math.atan2(y1, x1)
+        pose[q, 4] = math.atan2(z1, math.hypot(x1, y1))
+        cx = y1 * z2 - z1 * y2
+        cy = z1 * x2 - x1 * z2
+        cz = x1 * y2 - y1 * x2
+        sp2 = x1 * x1 + y1 * y1 + z1 * z1
+        kappa[q] = math.sqrt(cx * cx + cy * cy + cz * cz) / (sp2 * math.sqrt(sp2))
+    return pose, kappa
 
 
 # --------------------------------------------------------------------------- the path
@@ -711,53 +883,22 @@ class PH3DPath(Path):
         """Safeguarded Newton on ``s(t) = s``: Newton steps inside the bracket from the
         table, bisection when a step leaves it; at most 30 iterations."""
         t_tab, s_tab = self._tab
-        j = np.searchsorted(s_tab, s, side="right") - 1
-        np.clip(j, 0, 63, out=j)
-        lo = t_tab[j]
-        hi = t_tab[j + 1]
-        s_lo = s_tab[j]
-        w = s_tab[j + 1] - s_lo
-        with np.errstate(divide="ignore", invalid="ignore"):
-            frac = np.where(w > 0.0, (s - s_lo) / np.where(w > 0.0, w, 1.0), 0.0)
-        t = lo + frac * (hi - lo)
-        tol = 1e-14 * self._length
-        spw, sp = self._spw, self._sp
-        for _ in range(30):
-            f = _poly(spw, t) - s
-            af = np.abs(f)
-            if af.max() <= tol:
-                break
-            lo = np.where(f < 0.0, t, lo)
-            hi = np.where(f > 0.0, t, hi)
-            with np.errstate(divide="ignore", invalid="ignore"):
-                tn = t - f / _poly(sp, t)
-            bad = ~((tn >= lo) & (tn <= hi))
-            t = np.where(af <= tol, t, np.where(bad, 0.5 * (lo + hi), tn))
-        return np.minimum(np.maximum(t, 0.0), 1.0)
+        return _t_of_s_nb(self._s_pow, self._sig_pow, t_tab, s_tab, s, 1e-14 * self._length)
 
     # -- the Path interface ------------------------------------------------------
 
-    def _pose_rows(self, D: np.ndarray) -> np.ndarray:
-        out = np.empty((D.shape[1], 5))
-        x1, y1 = D[0], D[1]
-        out[:, 0:3] = D[9:12].T
-        out[:, 3] = np.arctan2(y1, x1)
-        out[:, 4] = np.arctan2(D[2], np.hypot(x1, y1))
-        return out
-
     def _pose_t(self, t: np.ndarray) -> np.ndarray:
-        return self._pose_rows(self._rows(t, pos=True))
+        return _pose_kappa_nb(self._M, self.p0, t)[0]
 
     def _pose(self, s: np.ndarray) -> np.ndarray:
         return self._pose_t(self._t_of_s(s))
 
     def _curvature(self, s: np.ndarray) -> np.ndarray:
-        return self._shape_t(self._t_of_s(s), tau=False)[0]
+        return _pose_kappa_nb(self._M, self.p0, self._t_of_s(s))[1]
 
     def _sample(self, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         # one arc-length inversion and one evaluation for both
-        D = self._rows(self._t_of_s(s), pos=True)
-        return self._pose_rows(D), _shape_rows(D, self._S, False)[0]
+        return _pose_kappa_nb(self._M, self.p0, self._t_of_s(s))
 
     def _torsion(self, s: np.ndarray) -> np.ndarray:
         return self._shape_t(self._t_of_s(s))[1]
@@ -770,20 +911,9 @@ class PH3DPath(Path):
         """Torsion at curve parameters ``t`` (0 where ``r' x r''`` vanishes)."""
         return self._shape_t(check_array("t", t).ravel())[1]
 
-    def _values(self, t: np.ndarray, which: tuple[int, ...]) -> list[np.ndarray]:
-        """Curvature (0), |torsion| (1), |sin climb| (2) at ``t``, those in ``which``."""
-        k, tau, sc, _ = self._shape_t(t, tau=1 in which)
-        return [k if q == 0 else (np.abs(tau) if q == 1 else np.abs(sc)) for q in which]
-
-    @cached_property
-    def _grid_values(self) -> np.ndarray:
-        """Curvature, |torsion|, |sin climb| ``(3, 1025)`` at the uniform parameters."""
-        k, tau, sc, _ = _shape_rows(self._M[:9] @ _GRID_POW, self._S)
-        return np.stack([k, np.abs(tau), np.abs(sc)])
-
-    def _refined_max(self, which: tuple[int, ...]) -> list[float]:
-        """The largest values of the quantities ``which`` (see :meth:`_values`) over
-        the path.
+    def _refined_max(self, q: int) -> float:
+        """The largest curvature (``q = 0``), |torsion| (1) or |sin climb| (2) over the
+        path.
 
         Sampled at 1025 parameters; each local maximum is then refined by four
         parabolic (Newton on the sampled derivative) steps on stencils of
@@ -791,73 +921,18 @@ class PH3DPath(Path):
         ``[0, 1]`` and falling back to the best stencil point when the parabola is
         not concave. The result is the largest value actually evaluated, so it never
         exceeds the true maximum and falls short of it by a fourth-order term.
-        Each quantity's refinement is independent of the others', so they are
-        computed only when asked for (curvature alone in the common check).
+        Each quantity is refined on its own (:func:`_refined_max_nb`), only when
+        asked for: the common check needs curvature alone.
         """
-        n = _GRID_T.size
-        if which == (0,) and "_grid_values" not in self.__dict__:
-            # the common check: curvature alone, no torsion arithmetic at all
-            vg = _shape_rows(self._M[:9] @ _GRID_POW, self._S, False)[0][None, :]
-        else:
-            vg = self._grid_values[list(which)]
-        nq = len(which)
-        best = vg.max(axis=1).tolist()
-        # Local maxima of each quantity (ends included); a plateau counts once.
-        pad = np.full((nq, n + 2), -np.inf)
-        pad[:, 1:-1] = vg
-        qi, ti = np.nonzero((vg > pad[:, :-2]) & (vg >= pad[:, 2:]))
-        t = _GRID_T[ti]
-        f0 = vg[qi, ti]
-        m = t.size
-        sel = [qi == q for q in range(nq)] if nq > 1 else None
-
-        def values(tt: np.ndarray) -> np.ndarray:
-            v = self._values(tt, which)
-            if nq == 1:
-                return v[0]
-            reps = tt.size // m
-            return np.stack(v)[np.tile(qi, reps), np.arange(tt.size)]
-
-        def update(f: np.ndarray) -> None:
-            if nq == 1:
-                best[0] = max(best[0], float(f.max()))
-                return
-            for q in range(nq):
-                if sel[q].any():
-                    best[q] = max(best[q], float(f[sel[q]].max()))
-
-        h = 1.0 / (n - 1)
-        for _ in range(4):
-            tm, tp = np.maximum(t - h, 0.0), np.minimum(t + h, 1.0)
-            vals = values(np.concatenate([tm, tp]))
-            fm, fp = vals[:m], vals[m:]
-            fmp = np.maximum(fm, fp)
-            update(np.maximum(fmp, f0))
-            # Vertex of the parabola through (tm, fm), (t, f0), (tp, fp).
-            hm, hp = t - tm, tp - t
-            with np.errstate(divide="ignore", invalid="ignore"):
-                sm = (f0 - fm) / hm
-                sp = (fp - f0) / hp
-                curv = (sp - sm) / (0.5 * (hm + hp))
-                slope = 0.5 * (sm + sp) - 0.25 * curv * (hp - hm)
-                step = -slope / curv
-            good = np.isfinite(step) & (curv < 0.0) & (np.abs(step) <= 2.0 * h)
-            pick = np.where(fm >= fp, tm, tp)
-            fall = np.where(fmp > f0, pick, t)
-            t = np.minimum(np.maximum(np.where(good, t + step, fall), 0.0), 1.0)
-            f0 = values(t)
-            update(f0)
-            h /= 8.0
-        return best
+        return float(_refined_max_nb(self._M, self._S, _GRID_T, q))
 
     @cached_property
     def _max_kappa(self) -> float:
-        return float(self._refined_max((0,))[0])
+        return self._refined_max(0)
 
     @cached_property
     def _max_tau_climb(self) -> tuple[float, float]:
-        tau, sc = self._refined_max((1, 2))
-        return float(tau), math.asin(min(1.0, float(sc)))
+        return self._refined_max(1), math.asin(min(1.0, self._refined_max(2)))
 
     @cached_property
     def _maxima(self) -> tuple[float, float, float]:
@@ -869,8 +944,7 @@ class PH3DPath(Path):
     @cached_property
     def _spike(self) -> float:
         # Only when torsion is asked for: is_flyable checks curvature first.
-        kg = self._grid_values[0]
-        return self._torsion_spikes(_GRID_T, kg)
+        return self._torsion_spikes(_GRID_T, self._shape_t(_GRID_T, tau=False)[0])
 
     def _torsion_spikes(self, tg: np.ndarray, kg: np.ndarray) -> float:
         """Largest |torsion| near the interior curvature minima of the samples.
@@ -990,12 +1064,13 @@ def _to_world(p0, c, q, A0, A1, A2, m0, m5, ph) -> PH3DPath:
 _SCREEN_T = np.linspace(0.0, 1.0, 64)
 #: r', r'', r''' at the screen's parameters from the Bernstein coefficients of r'.
 _SCREEN_E = _bern_rows(_SCREEN_T)
-#: Every ninth screen parameter, ends included: the first stage of the lazy screen.
-_SCREEN_E8 = np.ascontiguousarray(_SCREEN_E[:, ::9])
+_SCREEN_E = np.ascontiguousarray(_SCREEN_E)
+#: The screen's visiting order: the ends, every ninth parameter, then the rest.
+_SCREEN_ORDER = np.array([0, 63] + list(range(9, 63, 9))
+                         + [i for i in range(1, 63) if i % 9], dtype=np.int64)
 _NORM_ROWS = _bern_norm_rows()
 _T_TAB = np.linspace(0.0, 1.0, 65)
 _GRID_T = np.linspace(0.0, 1.0, 1025)
-_GRID_POW = _pow_rows(_GRID_T)
 
 
 def _poly(c: tuple, t: np.ndarray) -> np.ndarray:
@@ -1009,49 +1084,34 @@ def _poly(c: tuple, t: np.ndarray) -> np.ndarray:
     return r
 
 
-def _screen_ratio(h: np.ndarray, flen: np.ndarray, c: float, R, limits: Limits,
-                  E: np.ndarray) -> np.ndarray:
-    """Flyability ratios of frame hodographs ``h`` (``(5, 3, K)`` Bernstein) sampled at
-    the parameters of ``E`` (see :meth:`_Problem.screen`); ``flen`` their frame
-    lengths."""
-    K = h.shape[-1]
-    n = E.shape[1]
-    hf = h.reshape(5, 3 * K)
-    D = (E.reshape(-1, 5) @ hf).reshape(3, n, 3, K)
-    rows = [D[d, :, k] for d in range(3) for k in range(3)]
-    tau = limits.tau_max is not None
-    S = None
-    if tau:
-        Nb = (_NORM_ROWS @ hf).reshape(15, 3, K)
-        S = np.sqrt(np.max(np.sum(Nb * Nb, axis=1), axis=0))
-    kappa, torsion, _, sp = _shape_rows(rows, S, tau)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        # Curvature and torsion scale as 1/chord (the frame curve has unit chord).
-        ratio = kappa.max(axis=0) / (limits.kappa_max * c)
-        if tau:
-            ratio = np.maximum(ratio, np.abs(torsion).max(axis=0) / (limits.tau_max * c))
-        if limits.climb_max is not None:
-            r2 = R[2]
-            vz = np.abs(rows[0] * r2[0] + rows[1] * r2[1] + rows[2] * r2[2]) / sp
-            ratio = np.maximum(ratio, vz.max(axis=0) / math.sin(limits.climb_max))
-    bad = ~(sp.min(axis=0) > 1e-9 * flen) | ~np.isfinite(ratio)
-    return np.where(bad, np.inf, ratio)
-
-
 class _Problem:
     """One start/goal pair prepared for many scalings: chord frame, unit tangents."""
 
     def __init__(self, start: Any, goal: Any):
         self.start, self.goal = start, goal
         self.p0, _, self.c, self.q, self.R, self.t0, self.t1 = _data(start, goal)
+        self._t0a, self._t1a, self._R2 = np.array(self.t0), np.array(self.t1), np.array(self.R[2])
 
-    def screen(self, m0: np.ndarray, m5: np.ndarray, ph, limits: Limits):
+    def screen(self, m0: np.ndarray, m5: np.ndarray, ph, limits: Limits,
+               full: bool = True):
         """Lengths and flyability ratios for scalings ``m0, m5`` (``(K,)``) in one
-        vectorized pass. The ratio is the largest of ``kappa / kappa_max``, ``|tau| /
+        compiled pass. The ratio is the largest of ``kappa / kappa_max``, ``|tau| /
         tau_max`` and ``sin|climb| / sin climb_max`` sampled at 64 parameters (so it
-        can only underestimate; the exact check must follow), ``inf`` at a cusp."""
-        h, flen = _batch_h(self.t0, self.t1, m0, m5, ph)
-        return flen * self.c, _screen_ratio(h, flen, self.c, self.R, limits, _SCREEN_E)
+        can only underestimate; the exact check must follow), ``inf`` at a cusp.
+        Without ``full``, only whether it is <= 1 is exact: a candidate's sampling
+        stops at its first parameter over the bounds (the ends, then every ninth
+        parameter, first: where short or long tangents fail)."""
+        K = m0.size
+        phi = np.empty((K, 3))
+        for j in range(3):
+            phi[:, j] = ph[j]
+        tmax = -1.0 if limits.tau_max is None else float(limits.tau_max)
+        smax = -1.0 if limits.climb_max is None else math.sin(limits.climb_max)
+        flen, ratio = _screen_nb(self._t0a, self._t1a, phi, np.ascontiguousarray(m0, float),
+                                 np.ascontiguousarray(m5, float), _SCREEN_E, _SCREEN_ORDER,
+                                 _NORM_ROWS, self._R2, self.c, float(limits.kappa_max),
+                                 tmax, smax, full)
+        return flen * self.c, ratio
 
     def length(self, m0: float, m5: float, ph) -> float:
         A0, A1, A2 = _hermite_s(self.t0, self.t1, m0, m5, ph)
@@ -1062,51 +1122,6 @@ class _Problem:
     def path(self, m0: float, m5: float, ph) -> PH3DPath:
         A0, A1, A2 = _hermite_s(self.t0, self.t1, m0, m5, ph)
         return _to_world(self.p0, self.c, self.q, A0, A1, A2, m0, m5, ph)
-
-
-class _Grid:
-    """Scalings ``(m0, m5)`` for one choice of the free angles: the lengths of all,
-    the screen's verdicts (ratio <= 1) only where asked for. Most of a grid is never
-    asked: the search needs the shortest passing point, and short tangents usually
-    fail; so verdicts come in chunks, shortest first, each chunk first sampled at 8
-    of the screen's 64 parameters (a point failing there fails the screen)."""
-
-    CHUNK = 32
-
-    def __init__(self, prob: _Problem, m0: np.ndarray, m5: np.ndarray, ph, limits: Limits):
-        self.prob, self.limits = prob, limits
-        self.m0, self.m5 = m0, m5
-        self.h, self.flen = _batch_h(prob.t0, prob.t1, m0, m5, ph)
-        self.L = self.flen * prob.c
-        self.ok = np.zeros(m0.size, dtype=bool)
-        self.done = np.zeros(m0.size, dtype=bool)
-
-    def screen(self, idx: np.ndarray) -> None:
-        """Verdicts for the grid points ``idx`` (not yet screened)."""
-        prob, limits = self.prob, self.limits
-        h, flen = self.h[..., idx], self.flen[idx]
-        ok = _screen_ratio(h, flen, prob.c, prob.R, limits, _SCREEN_E8) <= 1.0
-        if ok.any():
-            sub = np.flatnonzero(ok)
-            ok[sub] = _screen_ratio(h[..., sub], flen[sub], prob.c, prob.R, limits,
-                                    _SCREEN_E) <= 1.0
-        self.ok[idx] = ok
-        self.done[idx] = True
-
-    def best(self) -> int | None:
-        """Index of the shortest passing point (the lowest index among equals, as
-        ``argmin``), or None when none passes."""
-        order = np.argsort(self.L, kind="stable")
-        for lo in range(0, order.size, self.CHUNK):
-            chunk = order[lo:lo + self.CHUNK]
-            todo = chunk[~self.done[chunk]]
-            if todo.size:
-                self.screen(todo)
-            hit = np.flatnonzero(self.ok[chunk])
-            if hit.size:
-                return int(chunk[hit[0]])
-        return None
-
 
 
 #: The free angles ``(phi0, phi1, phi2)`` the family may use, by word, the default
@@ -1141,54 +1156,42 @@ _WORD_OF = {v: w for w, v in PHI_WORDS.items()}
 def _search(prob: _Problem, ph, limits: Limits, lo: float, hi: float,
             n_grid: int) -> PH3DPath | None:
     """Shortest flyable path over a log grid of ``(m0, m5)`` in ``[lo, hi]^2`` refined
-    twice around its best point; at most 12 candidates get the exact check.
-
-    The screen's verdicts are asked for lazily (:class:`_Grid`), in the order the
-    search consumes them, so the result is that of screening every point."""
+    twice around its best point; at most 12 candidates get the exact check."""
     llo, lhi = math.log(lo), math.log(hi)
     lg = np.linspace(llo, lhi, n_grid)
     g0, g5 = np.meshgrid(lg, lg, indexing="ij")
-    grids = [_Grid(prob, np.exp(g0.ravel()), np.exp(g5.ravel()), ph, limits)]
+    ms0, ms5 = np.exp(g0.ravel()), np.exp(g5.ravel())
+    # Only the verdicts (ratio <= 1) are used: the screen may stop early.
+    L, ratio = prob.screen(ms0, ms5, ph, limits, full=False)
+    ok = ratio <= 1.0
+    all_m0, all_m5, all_L, all_ok = [ms0], [ms5], [L], [ok]
     step = lg[1] - lg[0]
     for _ in range(2):
-        if step == 0.0:
+        if not np.any(ok) or step == 0.0:
             break
-        i = grids[-1].best()
-        if i is None:
-            break
-        c0, c5 = math.log(grids[-1].m0[i]), math.log(grids[-1].m5[i])
+        i = int(np.argmin(np.where(ok, all_L[-1], np.inf)))
+        c0, c5 = math.log(ms0[i]), math.log(ms5[i])
         f0 = np.clip(np.linspace(c0 - step, c0 + step, 9), llo, lhi)
         f5 = np.clip(np.linspace(c5 - step, c5 + step, 9), llo, lhi)
         g0, g5 = np.meshgrid(f0, f5, indexing="ij")
-        grids.append(_Grid(prob, np.exp(g0.ravel()), np.exp(g5.ravel()), ph, limits))
+        ms0, ms5 = np.exp(g0.ravel()), np.exp(g5.ravel())
+        L, ratio = prob.screen(ms0, ms5, ph, limits, full=False)
+        ok = ratio <= 1.0
+        all_m0.append(ms0)
+        all_m5.append(ms5)
+        all_L.append(L)
+        all_ok.append(ok)
         step /= 4.0
-    # All points, shortest first (stable: grid order among equal lengths).
-    La = np.concatenate([g.L for g in grids])
-    which = np.concatenate([np.full(g.L.size, k) for k, g in enumerate(grids)])
-    local = np.concatenate([np.arange(g.L.size) for g in grids])
+    m0a, m5a = np.concatenate(all_m0), np.concatenate(all_m5)
+    La, oka = np.concatenate(all_L), np.concatenate(all_ok)
     order = np.argsort(La, kind="stable")
-    tried = 0
-    chunk = _Grid.CHUNK
-    for start in range(0, order.size, chunk):
-        sel = order[start:start + chunk]
-        for k, g in enumerate(grids):
-            idx = local[sel[which[sel] == k]]
-            idx = idx[~g.done[idx]]
-            if idx.size:
-                g.screen(idx)
-        for j in sel.tolist():
-            g, i = grids[which[j]], local[j]
-            if not g.ok[i]:
-                continue
-            tried += 1
-            try:
-                path = prob.path(float(g.m0[i]), float(g.m5[i]), ph)
-            except NoPathError:
-                path = None
-            if path is not None and path.is_flyable(limits):
-                return path
-            if tried == 12:
-                return None
+    for i in order[oka[order]][:12].tolist():
+        try:
+            path = prob.path(float(m0a[i]), float(m5a[i]), ph)
+        except NoPathError:
+            continue
+        if path.is_flyable(limits):
+            return path
     return None
 
 
