@@ -20,8 +20,10 @@ the goal heading modulo 2 pi.
 from __future__ import annotations
 
 import math
+from collections import namedtuple
 
 import numpy as np
+from numba import njit
 from scipy.optimize import brentq
 
 from .base import (
@@ -203,23 +205,22 @@ class Arc2D(Path):
 # --------------------------------------------------------------------------- words
 
 
-class _Goal:
-    """The goal seen from the start frame (start at the origin, heading 0)."""
-
-    __slots__ = ("x", "y", "phi", "sphi", "omc")
-
-    def __init__(self, start: Pose2D, goal: Pose2D):
-        c, s = math.cos(start.heading), math.sin(start.heading)
-        dx, dy = goal.x - start.x, goal.y - start.y
-        self.x = c * dx + s * dy
-        self.y = c * dy - s * dx
-        self.phi = goal.heading - start.heading
-        self.sphi = math.sin(self.phi)
-        # 1 - cos(phi) in the half-angle form: no cancellation for small phi, so a
-        # goal 1e-12 beside the start keeps its offset.
-        self.omc = 2.0 * math.sin(0.5 * self.phi) ** 2
+_GoalFrame = namedtuple("_GoalFrame", "x y phi sphi omc")
 
 
+def _Goal(start: Pose2D, goal: Pose2D) -> _GoalFrame:
+    """The goal seen from the start frame (start at the origin, heading 0): a named
+    tuple, so that the compiled word functions take it as it is."""
+    c, s = math.cos(start.heading), math.sin(start.heading)
+    dx, dy = goal.x - start.x, goal.y - start.y
+    phi = goal.heading - start.heading
+    # 1 - cos(phi) in the half-angle form: no cancellation for small phi, so a
+    # goal 1e-12 beside the start keeps its offset.
+    return _GoalFrame(c * dx + s * dy, c * dy - s * dx, phi, math.sin(phi),
+                      2.0 * math.sin(0.5 * phi) ** 2)
+
+
+@njit(cache=True)
 def _arc_angle(a: float) -> float:
     """``a`` mod 2 pi in [0, 2 pi), an angle within 1e-12 below 2 pi taken as 0.
 
@@ -234,7 +235,8 @@ def _arc_angle(a: float) -> float:
     return max(a - f * TWO_PI, 0.0)
 
 
-def _csc(g: _Goal, s0: int, s1: int, r0: float, r1: float):
+@njit(cache=True)
+def _csc(g: _GoalFrame, s0: int, s1: int, r0: float, r1: float):
     """Segments ``(a0, l, a1)`` of a CSC word, or None (thesis eqs. 2.1.13-2.1.23).
 
     Centres c = p + s r (-sin th, cos th); v = c1 - c0 = l u + k n with u the line
@@ -259,7 +261,8 @@ def _csc(g: _Goal, s0: int, s1: int, r0: float, r1: float):
     return _arc_angle(s0 * h), ll, _arc_angle(s1 * (g.phi - h))
 
 
-def _ccc(g: _Goal, s0: int, r: float):
+@njit(cache=True)
+def _ccc(g: _GoalFrame, s0: int, r: float):
     """Segments ``(a0, middle angle, a1)`` of a CCC word, or None.
 
     Both outer circles turn ``s0``; the middle one, tangent to both, sits at 2 r
@@ -278,31 +281,66 @@ def _ccc(g: _Goal, s0: int, r: float):
     return a0, TWO_PI - 2.0 * q, a1
 
 
+@njit(cache=True)
 def _lsl(g, r0, r1):
     return _csc(g, 1, 1, r0, r1)
 
 
+@njit(cache=True)
 def _lsr(g, r0, r1):
     return _csc(g, 1, -1, r0, r1)
 
 
+@njit(cache=True)
 def _rsl(g, r0, r1):
     return _csc(g, -1, 1, r0, r1)
 
 
+@njit(cache=True)
 def _rsr(g, r0, r1):
     return _csc(g, -1, -1, r0, r1)
 
 
+@njit(cache=True)
 def _rlr(g, r0, r1):
     return _ccc(g, -1, r0)
 
 
+@njit(cache=True)
 def _lrl(g, r0, r1):
     return _ccc(g, 1, r0)
 
 
 _WORD_FN = {"LSL": _lsl, "LSR": _lsr, "RSL": _rsl, "RSR": _rsr, "RLR": _rlr, "LRL": _lrl}
+
+
+@njit(cache=True)
+def _best_word(g: _GoalFrame, r: float, n_words: int):
+    """The shortest of the first ``n_words`` of :data:`WORDS` at radius ``r``:
+    ``(index, segments)``, index -1 when none exists. The loop of
+    :func:`_shortest_of`, compiled: one call instead of one per word."""
+    best, best_len = -1, math.inf
+    segs_best = (0.0, 0.0, 0.0)
+    for w in range(n_words):
+        if w == 0:
+            segs = _lsl(g, r, r)
+        elif w == 1:
+            segs = _lsr(g, r, r)
+        elif w == 2:
+            segs = _rsl(g, r, r)
+        elif w == 3:
+            segs = _rsr(g, r, r)
+        elif w == 4:
+            segs = _rlr(g, r, r)
+        else:
+            segs = _lrl(g, r, r)
+        if segs is not None:
+            a0, mid, a1 = segs
+            # _seg_length's sum, in its order
+            length = r * a0 + (mid if w < 4 else r * mid) + r * a1
+            if length < best_len:
+                best, best_len, segs_best = w, length, (a0, mid, a1)
+    return best, segs_best
 
 
 def _seg_length(word: str, segs, r0: float, r1: float) -> float:
@@ -448,16 +486,22 @@ def _shortest_of(start, goal, radius, words) -> DubinsPath:
     s, g = as_pose2d(start, "start"), as_pose2d(goal, "goal")
     r = check_positive("radius", radius)
     gg = _Goal(s, g)
-    best, best_len = None, math.inf
-    for w in words:
-        segs = _WORD_FN[w](gg, r, r)
-        if segs is not None:
-            L = _seg_length(w, segs, r, r)
-            if L < best_len:
-                best, best_len = (w, segs), L
-    if best is None:  # cannot happen for LSL/RSR at equal radii, kept as a guard
-        raise NoPathError(f"no Dubins word among {words} exists")
-    return DubinsPath(s, best[0], best[1], r, r)
+    if words == WORDS[: len(words)]:  # the compiled loop covers prefixes of WORDS
+        w, segs = _best_word(gg, r, len(words))
+        if w >= 0:
+            return DubinsPath(s, WORDS[w], segs, r, r)
+    else:
+        best, best_len = None, math.inf
+        for w in words:
+            segs = _WORD_FN[w](gg, r, r)
+            if segs is not None:
+                L = _seg_length(w, segs, r, r)
+                if L < best_len:
+                    best, best_len = (w, segs), L
+        if best is not None:
+            return DubinsPath(s, best[0], best[1], r, r)
+    # cannot happen for LSL/RSR at equal radii, kept as a guard
+    raise NoPathError(f"no Dubins word among {words} exists")
 
 
 def shortest(start, goal, radius: float) -> DubinsPath:
@@ -617,7 +661,7 @@ def word_lengths(start, goal, word: str, radii) -> tuple[np.ndarray, np.ndarray,
     return _word_lengths(_Goal(s, g), word, r)
 
 
-def _word_lengths(gg: _Goal, word: str, r: np.ndarray):
+def _word_lengths(gg: _GoalFrame, word: str, r: np.ndarray):
     s0, s1 = _TURN[word[0]], _TURN[word[2]]
     k = (s1 - s0) * r
     vx = gg.x - s1 * r * gg.sphi
@@ -635,7 +679,7 @@ def _word_lengths(gg: _Goal, word: str, r: np.ndarray):
     return L, a0, a1
 
 
-def _breaks(gg: _Goal, word: str, lo: float, hi: float) -> np.ndarray:
+def _breaks(gg: _GoalFrame, word: str, lo: float, hi: float) -> np.ndarray:
     """Radii in (lo, hi) that split L(r) of a CSC word into continuous pieces.
 
     Besides the tangency radii (:func:`_existence_bounds`), L jumps by 2 pi r
@@ -673,7 +717,7 @@ def _breaks(gg: _Goal, word: str, lo: float, hi: float) -> np.ndarray:
     return out[(out > lo) & (out < hi)]
 
 
-def _existence_bounds(gg: _Goal, word: str, lo: float, hi: float) -> np.ndarray:
+def _existence_bounds(gg: _GoalFrame, word: str, lo: float, hi: float) -> np.ndarray:
     """Common radii in [lo, hi] where a CSC word starts or stops existing.
 
     With one radius r, D^2 - k^2 = A r^2 + B r + C is a quadratic in r (the
@@ -757,7 +801,7 @@ class DubinsFamily(RadiusFamily):
         return path(s, g, best[1], radius=best[0])
 
 
-def _brackets(gg: _Goal, word: str, radii: np.ndarray, target: float, rtol: float) -> list:
+def _brackets(gg: _GoalFrame, word: str, radii: np.ndarray, target: float, rtol: float) -> list:
     """Intervals ``(a, b)`` of common radius over which ``word`` exists, L(r) is
     continuous and L - target changes sign; ``(r, r)`` where a grid radius
     already has the length to ``rtol`` (the target is often L(r_min) itself).
@@ -779,7 +823,7 @@ def _brackets(gg: _Goal, word: str, radii: np.ndarray, target: float, rtol: floa
     return out
 
 
-def _solve(gg: _Goal, word: str, a: float, b: float, target: float,
+def _solve(gg: _GoalFrame, word: str, a: float, b: float, target: float,
            rtol: float) -> float | None:
     """Radius in [a, b] where ``word`` has length ``target`` (Brent), or None when
     the bracket holds no root (the word vanishes inside, or L jumps)."""
