@@ -242,7 +242,9 @@ class ActionCodec:
             return NON_FINITE
         if a[0] <= 0.0:
             return KEEP
-        a = np.clip(a.astype(float), -1.0, 1.0)
+        # scalars from here on: a handful of components, where numpy's per-call cost
+        # would dominate
+        a = [min(max(x, -1.0), 1.0) for x in a.tolist()]
         i = 1
         params: dict = {}
         word, used = self._units_to_word(a[i:])
@@ -250,10 +252,10 @@ class ActionCodec:
             params["word"] = word
         i += used
         for n in self.param_names:
-            params[n] = self._unit_to_param(n, float(a[i]))
+            params[n] = self._unit_to_param(n, a[i])
             i += 1
-        ao = float(a[i])
-        av = float(a[i + 1]) if self.dim == 3 else 0.0
+        ao = a[i]
+        av = a[i + 1] if self.dim == 3 else 0.0
         dz = self.dead_zone
         if abs(ao) < dz and abs(av) < dz:
             return Decoded(keep=False, params=params)

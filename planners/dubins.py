@@ -49,6 +49,8 @@ WORDS = ("LSL", "LSR", "RSL", "RSR", "RLR", "LRL")
 CSC_WORDS = ("LSL", "LSR", "RSL", "RSR")
 CCC_WORDS = ("RLR", "LRL")
 _TURN = {"L": 1, "R": -1}
+# (first, middle, last) turn of each word as floats, 0 for the straight
+_WORD_TURNS = {w: tuple(float(_TURN.get(c, 0)) for c in w) for w in WORDS}
 
 # A centre distance below _SNAP_D * (r0 + r1) leaves the tangent direction to
 # rounding noise (goal on the start circle); the line is then taken along the
@@ -367,32 +369,36 @@ class DubinsPath(PiecewisePath):
 
     def __init__(self, start: Pose2D, word: str, segs, r0: float, r1: float):
         a0, mid, a1 = segs
-        s0, s_mid, s1 = (_TURN.get(c, 0) for c in word)
-        straight = word[1] == "S"
+        s0, s_mid, s1 = _WORD_TURNS[word]
         # segment end poses in closed form, the formulas of Arc2D / Line2D.end_pose
         x, y, h = start.x, start.y, start.heading
-        rows = [(x, y, h, r0, float(s0), r0 * a0)]
+        rows = [(x, y, h, r0, s0, r0 * a0)]
         x, y, h = _arc_end(x, y, h, r0, s0, a0)
-        if straight:
+        if s_mid == 0.0:
             rows.append((x, y, h, 0.0, 0.0, mid))
             x, y = x + mid * math.cos(h), y + mid * math.sin(h)
         else:
-            rows.append((x, y, h, r0, float(s_mid), r0 * mid))
+            rows.append((x, y, h, r0, s_mid, r0 * mid))
             x, y, h = _arc_end(x, y, h, r0, s_mid, mid)
-        rows.append((x, y, h, r1, float(s1), r1 * a1))
+        rows.append((x, y, h, r1, s1, r1 * a1))
         lengths = (rows[0][5], rows[1][5], rows[2][5])
-        angles = (a0, mid, a1)
-        keep = [q for q in range(3) if rows[q][5] > 0.0] or [0]
-        kept = [rows[q] for q in keep]
-        self._angles = [angles[q] for q in keep]
         self.dim, self.kind, self.word = 2, "dubins", word
         self.params = {"word": word, "radii": (r0, r1), "radius": r0 if r0 == r1 else None,
                        "segments": lengths}
-        self._rows = kept
+        if lengths[0] > 0.0 and lengths[1] > 0.0 and lengths[2] > 0.0:
+            self._rows, self._angles = rows, segs
+        else:  # the non-empty segments (the first if all are empty)
+            keep = [q for q in range(3) if lengths[q] > 0.0] or [0]
+            self._rows = [rows[q] for q in keep]
+            self._angles = [segs[q] for q in keep]
         total = 0.0
-        for r in kept:
+        kmax = 0.0
+        for r in self._rows:
             total += r[5]
+            if r[3] > 0.0 and 1.0 / r[3] > kmax:
+                kmax = 1.0 / r[3]
         self._length = total
+        self._kmax = kmax
         self._leaves = (self,)
 
     def _chain_rows(self) -> list[tuple]:
@@ -412,13 +418,13 @@ class DubinsPath(PiecewisePath):
             for (x, y, h, r, turn, length), angle in zip(self._rows, self._angles):
                 pose = Pose2D._trusted(x, y, h)
                 out.append(Line2D._trusted(pose, length) if r == 0.0
-                           else Arc2D._trusted(pose, r, int(turn), angle))
+                           else Arc2D._trusted(pose, r, int(turn), float(angle)))
             d["_parts"] = tuple(out)
         return d["_parts"]
 
     @property
     def max_curvature(self) -> float:
-        return max((1.0 / r[3] for r in self._rows if r[3] > 0.0), default=0.0)
+        return self._kmax
 
 
 def _arc_end(x: float, y: float, h: float, r: float, turn: int, angle: float) -> tuple:
