@@ -508,6 +508,112 @@ def _dot_nb(a, b):
 
 
 @njit(cache=True, error_model="numpy")
+def _sigma_above_nb(sig, thr):
+    """True when the degree-4 Bernstein polynomial ``sig`` exceeds ``thr`` on all of
+    ``[0, 1]``, proved by its coefficients (a convex combination of them bounds it
+    below) on halves found by de Casteljau subdivision, at most 10 levels deep;
+    False when not proved (a value at or below ``thr``, or too deep)."""
+    stack = np.empty((64, 5))
+    depth = np.empty(64, dtype=np.int64)
+    stack[0] = sig
+    depth[0] = 0
+    top = 1
+    while top > 0:
+        top -= 1
+        b = stack[top].copy()
+        d = depth[top]
+        lo = b[0]
+        for k in range(1, 5):
+            if b[k] < lo:
+                lo = b[k]
+        if lo > thr:
+            continue
+        if b[0] <= thr or b[4] <= thr or d >= 10 or top + 2 > 64:
+            return False
+        # de Casteljau at 1/2: left half's coefficients on the left edge of the
+        # triangle, right half's on the right.
+        left = np.empty(5)
+        right = np.empty(5)
+        for j in range(5):
+            left[j] = b[0]
+            right[4 - j] = b[4 - j]
+            for k in range(4 - j):
+                b[k] = 0.5 * (b[k] + b[k + 1])
+        stack[top] = left
+        depth[top] = d + 1
+        stack[top + 1] = right
+        depth[top + 1] = d + 1
+        top += 2
+    return True
+
+
+@njit(cache=True, error_model="numpy")
+def _setup_nb(A):
+    """One path's coefficients from its preimage ``A`` (``(3, 4)``): Bernstein ``h``
+    of r' and ``sigma`` of |r'| (thesis eq. 3.6.5, ``Pjk = vec(Aj i Ak*)``), the power
+    coefficients ``C`` (``(5, 9)``: the first three derivatives side by side, as
+    :func:`_derivs_pow`), the evaluation rows ``M`` (``(12, 5)``: ``C`` transposed,
+    then the integrated hodograph), the torsion noise scale ``S`` (:func:`_coef_norm`),
+    the power coefficients of sigma and of s(t), and the length."""
+    A0, A1, A2 = A[0], A[1], A[2]
+    h = np.empty((5, 3))
+    P00, P01, P02 = _qiq_nb(A0, A0), _qiq_nb(A0, A1), _qiq_nb(A0, A2)
+    P11, P12, P22 = _qiq_nb(A1, A1), _qiq_nb(A1, A2), _qiq_nb(A2, A2)
+    for j in range(3):
+        h[0, j] = P00[j]
+        h[1, j] = P01[j]
+        h[2, j] = (P02[j] + 2.0 * P11[j]) / 3.0
+        h[3, j] = P12[j]
+        h[4, j] = P22[j]
+    sig = np.empty(5)
+    sig[0] = _dot_nb(A0, A0)
+    sig[1] = _dot_nb(A0, A1)
+    sig[2] = (_dot_nb(A0, A2) + 2.0 * _dot_nb(A1, A1)) / 3.0
+    sig[3] = _dot_nb(A1, A2)
+    sig[4] = _dot_nb(A2, A2)
+    B = _B4_TO_POW
+    C = np.zeros((5, 9))
+    for k in range(5):
+        for j in range(3):
+            C[k, j] = (B[k, 0] * h[0, j] + B[k, 1] * h[1, j] + B[k, 2] * h[2, j]
+                       + B[k, 3] * h[3, j] + B[k, 4] * h[4, j])
+    for k in range(4):
+        for j in range(3):
+            C[k, 3 + j] = C[k + 1, j] * (k + 1.0)
+    for k in range(3):
+        for j in range(3):
+            C[k, 6 + j] = C[k + 1, 3 + j] * (k + 1.0)
+    M = np.empty((12, 5))
+    for r in range(9):
+        for k in range(5):
+            M[r, k] = C[k, r]
+    for j in range(3):
+        for k in range(5):
+            M[9 + j, k] = C[k, j] / (k + 1.0)
+    W = _POW_TO_B4
+    s2 = 0.0
+    for k in range(5):
+        for g in range(3):
+            q2 = 0.0
+            for j in range(3):
+                c = 3 * g + j
+                v = (W[k, 0] * C[0, c] + W[k, 1] * C[1, c] + W[k, 2] * C[2, c]
+                     + W[k, 3] * C[3, c] + W[k, 4] * C[4, c])
+                q2 += v * v
+            s2 = max(s2, q2)
+    sp = np.empty(5)
+    spw = np.empty(6)
+    spw[0] = 0.0
+    for k in range(5):
+        sp[k] = (B[k, 0] * sig[0] + B[k, 1] * sig[1] + B[k, 2] * sig[2]
+                 + B[k, 3] * sig[3] + B[k, 4] * sig[4])
+        spw[k + 1] = sp[k] / (k + 1.0)
+    # s(t): Bernstein coefficients (1/5) cumulative sums of sigma_k (degree 5).
+    length = ((((sig[0] + sig[1]) + sig[2]) + sig[3]) + sig[4]) / 5.0
+    return h, sig, C, M, math.sqrt(s2), sp, spw, length
+
+
+@njit(cache=True, error_model="numpy")
 def _screen_nb(t0, t1, phi, m0, m5, E, order, NR, R2, c, kmax, tmax, smax, full):
     """Frame lengths and screen ratios (:meth:`_Problem.screen`) of the candidates
     ``m0, m5`` (``(K,)``) with free angles ``phi`` (``(K, 3)``): :func:`_hermite_s`, the
@@ -521,6 +627,7 @@ def _screen_nb(t0, t1, phi, m0, m5, E, order, NR, R2, c, kmax, tmax, smax, full)
     flen = np.empty(K)
     ratio = np.empty(K)
     h = np.empty((5, 3))
+    D = np.empty(9)
     kc = kmax * c
     tc = tmax * c
     for k in range(K):
@@ -563,7 +670,6 @@ def _screen_nb(t0, t1, phi, m0, m5, E, order, NR, R2, c, kmax, tmax, smax, full)
         bad = False
         for ii in range(n):
             i = order[ii]
-            D = np.empty(9)
             for d in range(3):
                 e0, e1, e2, e3, e4 = E[d, i, 0], E[d, i, 1], E[d, i, 2], E[d, i, 3], E[d, i, 4]
                 for j in range(3):
@@ -776,30 +882,20 @@ class PH3DPath(Path):
         self.p0 = np.array(p0)
         self.A = np.array(A)
         self.params = dict(params or {})
-        A0, A1, A2 = A
-        # Bernstein coefficients of r' and |r'| (thesis eq. 3.6.5): Pjk = vec(Aj i Ak*).
-        P02, P11 = _qiq_s(A0, A2), _qiq_s(A1, A1)
-        h = np.array([_qiq_s(A0, A0), _qiq_s(A0, A1),
-                      [(P02[k] + 2.0 * P11[k]) / 3.0 for k in range(3)],
-                      _qiq_s(A1, A2), _qiq_s(A2, A2)])
-        sig = [_dot4(A0, A0), _dot4(A0, A1), (_dot4(A0, A2) + 2.0 * _dot4(A1, A1)) / 3.0,
-               _dot4(A1, A2), _dot4(A2, A2)]
+        h, sig, C, M, S, sp, spw, length = _setup_nb(self.A)
         self._h = h
-        self._sig = np.array(sig)
-        C = _derivs_pow(h)
+        self._sig = sig
         self._C = C
         self._c1 = C[:, 0:3]
-        # Rows r', r'', r''' and the position's integrated power coefficients, for
-        # one product with the powers of t (components first: contiguous rows).
-        self._M = np.concatenate([C.T, (C[:, 0:3] / np.arange(1, 6, dtype=float)[:, None]).T])
-        self._S = float(_coef_norm(C))
-        # s(t): Bernstein coefficients (1/5) cumulative sums of sigma_k (degree 5).
-        self._length = (((sig[0] + sig[1]) + sig[2]) + sig[3] + sig[4]) / 5.0
-        sp = _B4_TO_POW @ self._sig
+        # Rows of the three derivatives and the integrated hodograph, for
+        # the compiled evaluations and one product with the powers of t.
+        self._M = M
+        self._S = S
+        self._length = length
         self._sig_pow = sp
+        self._s_pow = spw
         self._sp = tuple(sp.tolist())
-        self._s_pow = np.concatenate([[0.0], sp / np.arange(1, 6)])
-        self._spw = tuple(self._s_pow.tolist())
+        self._spw = tuple(spw.tolist())
         if not (math.isfinite(self._length) and self._length > 0.0):
             raise NoPathError("the preimage A(t) is zero: the path has no length")
         self._check_regular()
@@ -809,6 +905,12 @@ class PH3DPath(Path):
         # real root of sigma' in (0, 1).
         c0, c1, c2, c3, c4 = self._sp
         tol = _CUSP_RTOL * self._length
+        # Cheap proof first (Bernstein bounds of sigma on subdivided halves): beyond
+        # the tolerance plus the rounding of the values below, the roots would pass.
+        slack = _EPS * (16.0 * (abs(c0) + abs(c1) + abs(c2) + abs(c3) + abs(c4))
+                        + 64.0 * float(np.max(np.abs(self._sig))))
+        if _sigma_above_nb(self._sig, tol + slack):
+            return
         der = self._sig_pow[1:] * np.arange(1, 5)
         roots = np.roots(der[::-1]) if np.any(der != 0.0) else np.array([])
         cand = [0.0, 1.0] + [float(r.real) for r in roots
