@@ -35,6 +35,7 @@ from .kernels import window_kernel
 # a length within this relative margin of a whole number of steps arrives on that step
 _STEP_SNAP = 1e-9
 MAX_WINDOW = 64
+FILL_AHEAD = 16
 _NEVER = np.iinfo(np.int64).max // 4
 
 
@@ -146,16 +147,20 @@ class World:
             self._fill(i, k1)
 
     def _fill(self, i: int, hi: int) -> None:
-        """Rows ``filled[i] .. hi - 1`` of UAV ``i``: its path sampled at ``s_j = v dt j``
-        (``j`` steps since it took the path) up to its arrival row, then its end pose."""
+        """Rows ``filled[i] ..`` at least ``hi - 1`` of UAV ``i``: its path sampled at
+        ``s_j = v dt j`` (``j`` steps since it took the path) up to its arrival row,
+        then its end pose. At least ``FILL_AHEAD`` rows are filled at once: the cost
+        of a call hardly depends on its rows, and a kept path needs them next."""
         lo, k, path = int(self.filled[i]), int(self.path_step[i]), self.paths[i]
+        hi = max(hi, min(lo + FILL_AHEAD, self.horizon + 1))
         length = float(path.length)
         arr = int(self.arrival_step[i])
         top = min(hi, arr + 1)  # rows on the path; the arrival row samples s >= length
         s = self.speeds[i] * self.dt * np.arange(lo - k, max(top, lo) - k)
         ends = hi > arr + 1
-        # the end pose rides along in the same (for PH: arc-length inverting) call
-        poses, kappa = path.sample(np.append(s, length) if ends else s)
+        # the end pose rides along in the same (for PH: arc-length inverting) call;
+        # s >= 0 is finite by construction, so only the clip at the end remains
+        poses, kappa = path._sample(np.minimum(np.append(s, length) if ends else s, length))
         m = top - lo
         if m > 0:
             self.pose[lo:top, i] = poses[:m]
