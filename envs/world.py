@@ -39,7 +39,7 @@ FILL_AHEAD = 16
 _NEVER = np.iinfo(np.int64).max // 4
 
 
-@dataclass(frozen=True)
+@dataclass(slots=True)  # not frozen: a frozen init costs microseconds on every replan
 class Window:
     """Steps ``k0 .. k1 - 1`` computed ahead (row ``j`` is step ``k0 + j``).
 
