@@ -87,33 +87,6 @@ def _eval_w(w0, w1, w2, t):
     return w, dw
 
 
-def _near_roots(w0, w1, w2) -> np.ndarray:
-    """clip(Re r, 0, 1) for both roots r of w (stacked on a new first axis): where
-    |w| is smallest on [0, 1] when a root is near it. Cancellation-free roots."""
-    c, b, a = _power(w0, w1, w2)
-    disc = np.sqrt(b * b - 4.0 * a * c)
-    q = -0.5 * np.where((np.conj(b) * disc).real < 0.0, b - disc, b + disc)
-    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        roots = np.stack([q / a, c / q])
-    return np.clip(np.where(np.isfinite(roots), roots.real, 0.0), 0.0, 1.0)
-
-
-def _cusp(w0, w1, w2, troots=None) -> np.ndarray:
-    """True where w(t) vanishes (relative to its coefficients) for some t in [0, 1].
-
-    A zero of the preimage is a cusp of the curve: zero speed, unbounded curvature.
-    Near a complex root r, |w| on the real axis is smallest near Re r, so testing
-    |w| at clip(Re r, 0, 1) (``troots``, from :func:`_near_roots`) and at the ends
-    catches exact and near zeros alike.
-    """
-    if troots is None:
-        troots = _near_roots(w0, w1, w2)
-    c, b, a = _power(w0, w1, w2)
-    tol = _CUSP_TOL * (np.abs(w0) + np.abs(w1) + np.abs(w2))
-    bad = np.any(np.abs(c + troots * (b + troots * a)) <= tol, axis=0)
-    return bad | (np.abs(w0) <= tol) | (np.abs(w2) <= tol) | ~(tol > 0.0)
-
-
 def _speed_bernstein(w0, w1, w2):
     """Bernstein coefficients s0..s4 of sigma(t) = |w(t)|^2 (curves.md, Farouki)."""
     s0 = np.abs(w0) ** 2
@@ -129,23 +102,34 @@ def _length(w0, w1, w2):
     return sum(_speed_bernstein(w0, w1, w2)) / 5.0
 
 
-def _candidates(d0, d1):
+def _candidates(d0, d1) -> np.ndarray:
     """The four Hermite preimages in the canonical frame (p0 = 0, p5 = 1).
 
     w0 = sqrt(d0), w2 = +-sqrt(d1), w1 = -3/4 (w0 + w2) +- 1/4 sqrt(120 - 15 (d0 + d1)
     + 10 w0 w2) (Farouki & Neff 1995; curves.md). ``d0, d1``: complex arrays (n,);
-    returns three (n, 4) arrays, columns (+,+), (+,-), (-,+), (-,-).
+    returns W, (n, 4, 3) complex: candidates (+,+), (+,-), (-,+), (-,-), then the
+    Bernstein coefficients w0, w1, w2 (one array, so that one matrix product
+    gives the node values of all of them).
     """
+    n = d0.shape[0]
     w0 = np.sqrt(d0)
     r = np.sqrt(d1)
-    w2 = r[:, None] * _SIGN2
-    q = np.sqrt((120.0 - 15.0 * (d0 + d1))[:, None] + (10.0 * w0 * r)[:, None] * _SIGN2)
-    w0 = np.repeat(w0[:, None], 4, axis=1)
-    return w0, -0.75 * (w0 + w2) + 0.25 * _SIGN1 * q, w2
+    W = np.empty((n, 4, 3), dtype=complex)
+    W[:, :, 0] = w0[:, None]
+    w2 = W[:, :, 2]
+    np.multiply(r[:, None], _SIGN2, out=w2)
+    # the two signs of w2 need one square root each: (+,+), (+,-) share q+ and
+    # (-,+), (-,-) share q- (the same operations as on all four columns, so the
+    # same bits: the search's ties between equal lengths depend on them)
+    q = np.sqrt((120.0 - 15.0 * (d0 + d1))[:, None] + (10.0 * w0 * r)[:, None] * _SIGN_Q)
+    W[:, :, 1] = -0.75 * (W[:, :, 0] + w2) + _QUARTER1 * q[:, _Q_COL]
+    return W
 
 
 _SIGN2 = np.array([1.0, 1.0, -1.0, -1.0])
-_SIGN1 = np.array([1.0, -1.0, 1.0, -1.0])
+_SIGN_Q = np.array([1.0, -1.0])
+_Q_COL = np.array([0, 0, 1, 1])
+_QUARTER1 = 0.25 * np.array([1.0, -1.0, 1.0, -1.0])
 
 
 def _basis(t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -155,118 +139,324 @@ def _basis(t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
             np.stack([-2.0 * u, 2.0 * (u - t), 2.0 * t]))
 
 
-_S_B = _basis(_T_SAMPLE)
-_GL_B = _basis(_GL_T)
+def _node_matrix(t: np.ndarray) -> np.ndarray:
+    """Real (4 m, 6) matrix taking a preimage as interleaved reals (Re w0, Im w0,
+    Re w1, Im w1, Re w2, Im w2) to the rows [Re w; Im w; Re w'; Im w'] at the m
+    nodes ``t``: one matrix product per batch, each quantity a contiguous block."""
+    B, dB = _basis(t)
+    m = t.size
+    M = np.zeros((4 * m, 6))
+    M[0:m, 0::2] = B.T
+    M[m:2 * m, 1::2] = B.T
+    M[2 * m:3 * m, 0::2] = dB.T
+    M[3 * m:4 * m, 1::2] = dB.T
+    return M
 
 
-def _num_sig(w0, w1, w2, basis):
-    """N = Im(conj(w) w') and sigma = |w|^2 at the basis's nodes, as real matrix
-    products (one row per preimage, one column per node)."""
-    B, dB = basis
-    W = np.concatenate([w0.reshape(-1, 1), w1.reshape(-1, 1), w2.reshape(-1, 1)], axis=1)
-    wr, wi, dr, di = W.real @ B, W.imag @ B, W.real @ dB, W.imag @ dB
+_S_M = _node_matrix(_T_SAMPLE)
+_GL_M = _node_matrix(_GL_T)
+_N_GL = _GL_T.size
+
+
+def _num_sig(W: np.ndarray, M: np.ndarray, m: int):
+    """N = Im(conj(w) w') and sigma = |w|^2 at the m nodes of ``M`` for the
+    preimages W (k, 3) complex (or any shape ending in 3): (m, k) arrays, one
+    column per preimage."""
+    P = M @ W.view(np.float64).reshape(-1, 6).T
+    wr, wi, dr, di = P[:m], P[m:2 * m], P[2 * m:3 * m], P[3 * m:]
     return wr * di - wi * dr, wr * wr + wi * wi
 
 
-def _select(d0, d1):
-    """The preimage of least bending energy among the four, per row.
+def _cusps(W: np.ndarray):
+    """True where w(t) vanishes (relative to its coefficients) for some t in [0, 1],
+    for preimages W (k, 3); also :func:`_near_roots` (2, k) and the power
+    coefficients (k, 3), which the curvature estimate reuses.
+
+    A zero of the preimage is a cusp of the curve: zero speed, unbounded curvature.
+    Near a complex root r, |w| on the real axis is smallest near Re r, so testing
+    |w| at clip(Re r, 0, 1) and at the ends catches exact and near zeros alike.
+    Call under ``np.errstate(all="ignore")``.
+    """
+    cba = W @ _POWER
+    c, b, a = cba[:, 0], cba[:, 1], cba[:, 2]
+    t = np.empty((4, W.shape[0]))
+    t[:2] = _near_roots(c, b, a)
+    t[2] = 0.0
+    t[3] = 1.0
+    tol = _CUSP_TOL * np.abs(W).sum(axis=1)
+    bad = (np.abs(c + t * (b + t * a)) <= tol).any(axis=0)
+    if not tol.min() > 0.0:
+        bad |= ~(tol > 0.0)
+    return bad, t[:2], cba
+
+
+#: W @ _POWER: the power coefficients (c, b, a) of :func:`_power`.
+_POWER = np.array([[1.0, -2.0, 1.0], [0.0, 2.0, -2.0], [0.0, 0.0, 1.0]], dtype=complex)
+
+
+class _Batch:
+    """The least-bending-energy preimage for each of n Hermite data (thesis sec.
+    2.4, appendix B), with its curvature maximum estimated lazily.
 
     E = int kappa^2 ds = int 4 N^2 / sigma^3 dt (N = Im(conj(w) w')) by 10-node
     Gauss-Legendre quadrature; candidates with a cusp are rejected; ties in
-    energy (collinear data: all four have E = 0) go to the shortest. Returns w0,
-    w1, w2, index, ok (False where all four were rejected) and, for the selected
-    ones, :func:`_near_roots` (for :func:`_max_kappa`) and the length. Call under
-    ``np.errstate(all="ignore")``: rejected candidates may divide by zero.
+    energy (collinear data: all four have E = 0) go to the shortest. Only the
+    least-energy candidate is tested for a cusp, which decides as the test of all
+    four does unless it has one or another candidate ties with it; those rows
+    take the full rule. Fields: w (n, 3) complex, idx, ok (False where all four
+    were rejected), length (inf where not ok).
+
+    The curvature estimate (:func:`_refine`: 33 samples, then a local
+    refinement) is what the search spends most on, and it only decides
+    ``kmax <= threshold`` for points that could win, so :meth:`first_feasible`
+    computes the 33-sample maximum (a lower bound of the estimate) for the rows
+    asked about and refines only those that pass it, shortest first.
     """
-    w0, w1, w2 = _candidates(d0, d1)
-    n = w0.shape[0]
-    num, sig = _num_sig(w0, w1, w2, _GL_B)
-    e = ((num * num / (sig * sig * sig)) @ _GL_W).reshape(n, 4)
-    tr = _near_roots(w0, w1, w2)
-    e[_cusp(w0, w1, w2, tr) | ~np.isfinite(e)] = np.inf
-    emin = np.min(e, axis=1, keepdims=True)
-    ok = emin[:, 0] < np.inf
-    lengths = _length(w0, w1, w2)
-    idx = np.argmin(np.where(e <= emin * (1.0 + 1e-9) + 1e-12, lengths, np.inf), axis=1)
-    rows = np.arange(n)
-    return (w0[rows, idx], w1[rows, idx], w2[rows, idx], idx, ok, tr[:, rows, idx],
-            lengths[rows, idx])
+
+    def __init__(self, d0, d1):
+        W = _candidates(d0, d1)
+        n = W.shape[0]
+        rows = np.arange(n)
+        with np.errstate(all="ignore"):
+            num, sig = _num_sig(W, _GL_M, _N_GL)
+            e = (_GL_W @ ((num * num) / (sig * sig * sig))).reshape(n, 4)
+            if not math.isfinite(float(e.sum())):
+                e[~np.isfinite(e)] = np.inf
+            idx = e.argmin(axis=1)
+            emin = e[rows, idx]
+            ties = (e <= (emin * (1.0 + 1e-9) + 1e-12)[:, None]).sum(axis=1)
+            w = W[rows, idx]
+            cusp, tr, cba = _cusps(w)
+            full = np.flatnonzero(cusp | (ties != 1) | ~(emin < np.inf))
+            ok = np.ones(n, dtype=bool)
+            if full.size:
+                # the rule on all four candidates (tie-break by length)
+                Wf = W[full]
+                bad, trf, cbaf = _cusps(Wf.reshape(-1, 3))
+                ef = e[full]
+                ef[bad.reshape(-1, 4)] = np.inf
+                efmin = ef.min(axis=1, keepdims=True)
+                ok[full] = efmin[:, 0] < np.inf
+                lf = _length(Wf[:, :, 0], Wf[:, :, 1], Wf[:, :, 2])
+                sel = np.where(ef <= efmin * (1.0 + 1e-9) + 1e-12, lf, np.inf)
+                k = sel.argmin(axis=1)
+                idx[full] = k
+                w[full] = Wf[np.arange(full.size), k]
+                pick = 4 * np.arange(full.size) + k
+                tr[:, full] = trf[:, pick]
+                cba[full] = cbaf[pick]
+            # the closed form, as bit-exact as the preimages: the search breaks
+            # ties between tracks that meet on its order
+            length = _length(w[:, 0], w[:, 1], w[:, 2])
+        self.n = n
+        self.ok = ok
+        self.idx = idx
+        self.w = w
+        self.tr = tr
+        self.cba = cba
+        self.length = np.where(ok, length, np.inf)
+        self.kc = np.full(n, np.nan)   # 33-sample max |kappa|
+        self.est = np.full(n, np.nan)  # the search's estimate (kc refined)
+        self._k = np.empty((n, _N_SAMPLE))
+
+    def coarse(self, rows: np.ndarray) -> None:
+        """The 33-sample |kappa| for ``rows`` (ok rows only)."""
+        rows = rows[np.isnan(self.kc[rows])]
+        if rows.size == 0:
+            return
+        with np.errstate(all="ignore"):
+            num, sig = _num_sig(self.w[rows], _S_M, _N_SAMPLE)
+            k = np.abs(2.0 * num / (sig * sig))
+        if not math.isfinite(float(k.sum())):
+            k[~np.isfinite(k)] = np.inf
+        self._k[rows] = k.T
+        self.kc[rows] = k.max(axis=0)
+
+    def refine(self, rows: np.ndarray) -> None:
+        rows = rows[np.isnan(self.est[rows])]
+        if rows.size == 0:
+            return
+        self.coarse(rows)
+        with np.errstate(all="ignore"):
+            self.est[rows] = _refine(self.cba[rows], self.tr[:, rows], self._k[rows],
+                                     self.kc[rows])
+
+    def kmax(self) -> np.ndarray:
+        """The estimate for every row (inf where not ok)."""
+        rows = np.flatnonzero(self.ok)
+        self.refine(rows)
+        return np.where(self.ok, self.est, np.inf)
+
+    def first_feasible(self, groups: list[np.ndarray], thr: float) -> list[int]:
+        """For each group of ok rows sorted by (length, index), the first whose
+        estimate is <= thr, or -1: the argmin of ``where(kmax <= thr, length,
+        inf)`` over the group, without estimating rows that cannot be it."""
+        if not groups:
+            return []
+        self.coarse(np.concatenate(groups))
+        groups = [g[self.kc[g] <= thr] for g in groups]
+        res = [-1] * len(groups)
+        pos = [0] * len(groups)
+        size = 2
+        while True:
+            want = [g[pos[i]:pos[i] + size] for i, g in enumerate(groups)
+                    if res[i] < 0 and pos[i] < g.size]
+            if not want:
+                return res
+            self.refine(np.concatenate(want))
+            for i, g in enumerate(groups):
+                if res[i] < 0 and pos[i] < g.size:
+                    seg = g[pos[i]:pos[i] + size]
+                    hit = np.flatnonzero(self.est[seg] <= thr)
+                    if hit.size:
+                        res[i] = int(seg[hit[0]])
+                    pos[i] += size
+            size *= 2
+
+    def least_kmax(self) -> float:
+        """min over ok rows of the estimate (refining in order of the 33-sample
+        maximum, its lower bound, until no row left can be smaller)."""
+        rows = np.flatnonzero(self.ok)
+        if rows.size == 0:
+            return math.inf
+        self.coarse(rows)
+        rows = rows[np.argsort(self.kc[rows], kind="stable")]
+        best = math.inf
+        pos, size = 0, 4
+        while pos < rows.size and self.kc[rows[pos]] < best:
+            seg = rows[pos:pos + size]
+            self.refine(seg)
+            best = min(best, float(self.est[seg].min()))
+            pos += size
+            size *= 2
+        return best
+
+
+def _near_roots(c, b, a) -> np.ndarray:
+    """clip(Re r, 0, 1) for both roots r of w = c + b t + a t^2 (stacked on a new
+    first axis): where |w| is smallest on [0, 1] when a root is near it.
+    Cancellation-free roots. Call under ``np.errstate(all="ignore")``."""
+    disc = np.sqrt(b * b - 4.0 * a * c)
+    q = -0.5 * np.where((b.conj() * disc).real < 0.0, b - disc, b + disc)
+    roots = np.stack([q / a, c / q])
+    tr = np.where(np.isfinite(roots), roots.real, 0.0)
+    return np.minimum(np.maximum(tr, 0.0), 1.0, out=tr)
+
+
+def _cusp(w0, w1, w2) -> bool:
+    """:func:`_cusps` for one preimage."""
+    with np.errstate(all="ignore"):
+        bad, _, _ = _cusps(np.array([[w0, w1, w2]], dtype=complex))
+    return bool(bad[0])
 
 
 def _kappa(w0, w1, w2, t):
     """kappa(t) = 2 Im(conj(w) w') / |w|^4 (thesis eq. B.0.8 in complex form)."""
     c, b, a = _power(w0, w1, w2)
-    w = c + t * (b + t * a)
+    return _kappa_cba(c, b, a, t)
+
+
+def _kappa_cba(c, b, a, t):
+    """:func:`_kappa` from the power coefficients."""
+    ta = t * a
+    v = b + ta
+    w = c + t * v
     sig = w.real * w.real + w.imag * w.imag
-    return 2.0 * (np.conj(w) * (b + 2.0 * t * a)).imag / (sig * sig)
+    # w' = b + 2 t a = v + t a
+    return 2.0 * (np.conj(w) * (v + ta)).imag / (sig * sig)
 
 
 _FINE = np.linspace(-1.0, 1.0, 9)
+_H = _T_SAMPLE[1]
 
 
-def _max_kappa(w0, w1, w2, troots):
-    """max |kappa| per row, the search's cheap estimate: 33 samples, 9 more across
-    the two intervals beside each of the two largest local maxima, the vertices of
-    parabolas through the largest of those and their neighbours, and |kappa|
-    where |w| is smallest (a peak narrower than the samples). Relative error
-    <= ~1e-6 on random Hermite data, against the exact root-based maximum. Call
-    under ``np.errstate(all="ignore")``."""
-    num, sig = _num_sig(w0, w1, w2, _S_B)
-    k = np.abs(2.0 * num / (sig * sig))
-    k[~np.isfinite(k)] = np.inf
-    n = k.shape[0]
-    rows = np.arange(n)
+def _refine(cba, tr, k, kc):
+    """The search's max |kappa| estimate for preimages with power coefficients
+    ``cba`` (m, 3), :func:`_near_roots` ``tr`` (2, m), 33-sample |kappa| ``k``
+    (m, 33) and its row maxima ``kc``: 9 more samples across the two intervals
+    beside each of the two largest local maxima, the vertices of parabolas
+    through the largest of those and their neighbours, and |kappa| where |w| is
+    smallest (a peak narrower than the samples). Relative error <= ~1e-6 on
+    random Hermite data, against the exact root-based maximum. Call under
+    ``np.errstate(all="ignore")``."""
+    m = k.shape[0]
+    rows = np.arange(m)
+    # the non-strict local maxima of the samples
     peak = k.copy()
     peak[:, 1:][k[:, 1:] < k[:, :-1]] = -1.0
     peak[:, :-1][k[:, :-1] < k[:, 1:]] = -1.0
-    j1 = np.argmax(peak, axis=1)
+    j1 = peak.argmax(axis=1)
     peak[rows, j1] = -1.0
-    j = np.minimum(np.maximum(np.concatenate([j1, np.argmax(peak, axis=1)]), 1),
-                   _N_SAMPLE - 2)
-    h = _T_SAMPLE[1]
-    r2 = np.concatenate([rows, rows])
-    t = _T_SAMPLE[j][:, None] + h * _FINE
-    kf = np.abs(_kappa(w0[r2, None], w1[r2, None], w2[r2, None], t))
-    kf[~np.isfinite(kf)] = np.inf
-    i = np.minimum(np.maximum(np.argmax(kf, axis=1), 1), _FINE.size - 2)
-    r = np.arange(2 * n)
-    km, k0, kp = kf[r, i - 1], kf[r, i], kf[r, i + 1]
+    j = np.concatenate([j1, peak.argmax(axis=1)])
+    j = np.minimum(np.maximum(j, 1), _N_SAMPLE - 2)
+    # the fine samples, and in an eleventh column the near roots (they need no
+    # refinement: one evaluation of kappa for both)
+    t = np.empty((2 * m, _FINE.size + 1))
+    t[:, :-1] = _T_SAMPLE[j][:, None] + _H * _FINE
+    t[:, -1] = tr.ravel()
+    c2 = np.concatenate([cba, cba])
+    kf = np.abs(_kappa_cba(c2[:, 0:1], c2[:, 1:2], c2[:, 2:3], t))
+    if not math.isfinite(float(kf.sum())):
+        kf[~np.isfinite(kf)] = np.inf
+    n1 = _FINE.size + 1
+    i = np.minimum(np.maximum(kf[:, :-1].argmax(axis=1), 1), _FINE.size - 2)
+    at = np.arange(0, 2 * m * n1, n1) + i
+    km, k0, kp = kf.take(at - 1), kf.take(at), kf.take(at + 1)
     den = km - 2.0 * k0 + kp
     off = 0.5 * (km - kp) / den
     off[~(den < 0.0) | ~np.isfinite(off)] = 0.0
-    tv = t[r, i] + np.minimum(np.maximum(off, -1.0), 1.0) * h * (_FINE[1] - _FINE[0])
-    tt = np.concatenate([np.minimum(np.maximum(tv, 0.0), 1.0), troots.ravel()])
-    r4 = np.concatenate([r2, r2])
-    kr = np.abs(_kappa(w0[r4], w1[r4], w2[r4], tt))
-    kr[~np.isfinite(kr)] = np.inf
-    best = np.maximum(np.max(k, axis=1), np.max(kf, axis=1).reshape(2, n).max(axis=0))
-    return np.maximum(best, kr.reshape(4, n).max(axis=0))
+    tv = t.take(at) + np.minimum(np.maximum(off, -1.0), 1.0) * (_H * (_FINE[1] - _FINE[0]))
+    tv = np.minimum(np.maximum(tv, 0.0), 1.0)
+    kv = np.abs(_kappa_cba(c2[:, 0], c2[:, 1], c2[:, 2], tv))
+    kv[~np.isfinite(kv)] = np.inf
+    best = np.maximum(kf.max(axis=1), kv)
+    return np.maximum(kc, np.maximum(best[:m], best[m:]))
+
+
+class _Tangents:
+    """The Hermite data of a start and goal in the canonical frame: chord
+    (complex) and the unit end tangents, so that the end derivatives of any
+    scalings are d0 = c0 e^{i(theta0 - phi)}, d1 = c5 e^{i(theta5 - phi)}."""
+
+    __slots__ = ("p0", "chord", "u0", "u1")
+
+    def __init__(self, start, goal):
+        p0 = complex(start.x, start.y)
+        p5 = complex(goal.x, goal.y)
+        chord = p5 - p0
+        size = max(abs(p0), abs(p5))
+        if not abs(chord) > max(1e-12 * size, 1e-150):
+            raise NoPathError("start and goal positions coincide: a PH path needs a chord "
+                              f"(|p5 - p0| = {abs(chord):.3g})")
+        phi = cmath.phase(chord)
+        self.p0, self.chord = p0, chord
+        self.u0 = np.exp(1j * (start.heading - phi))
+        self.u1 = np.exp(1j * (goal.heading - phi))
+
+    def batch(self, c0, c5) -> _Batch:
+        return _Batch(np.atleast_1d(np.asarray(c0, dtype=float) * self.u0),
+                      np.atleast_1d(np.asarray(c5, dtype=float) * self.u1))
 
 
 def _canonical_tangents(start, goal, c0, c5):
     """Chord (complex), and end derivatives d0, d1 in the canonical frame."""
-    p0 = complex(start.x, start.y)
-    p5 = complex(goal.x, goal.y)
-    chord = p5 - p0
-    size = max(abs(p0), abs(p5))
-    if not abs(chord) > max(1e-12 * size, 1e-150):
-        raise NoPathError("start and goal positions coincide: a PH path needs a chord "
-                          f"(|p5 - p0| = {abs(chord):.3g})")
-    phi = cmath.phase(chord)
-    d0 = np.asarray(c0, dtype=float) * np.exp(1j * (start.heading - phi))
-    d1 = np.asarray(c5, dtype=float) * np.exp(1j * (goal.heading - phi))
-    return p0, chord, np.atleast_1d(d0), np.atleast_1d(d1)
+    tg = _Tangents(start, goal)
+    return (tg.p0, tg.chord, np.atleast_1d(np.asarray(c0, dtype=float) * tg.u0),
+            np.atleast_1d(np.asarray(c5, dtype=float) * tg.u1))
 
 
-def _evaluate(start, goal, c0, c5):
-    """Batch evaluation in the canonical frame: (w0, w1, w2, idx, ok, length, kmax)
-    for arrays of scalings (lengths and curvatures in chord units)."""
-    _, _, d0, d1 = _canonical_tangents(start, goal, c0, c5)
-    with np.errstate(all="ignore"):
-        w0, w1, w2, idx, ok, tr, length = _select(d0, d1)
-        length = np.where(ok, length, np.inf)
-        kmax = np.where(ok, _max_kappa(w0, w1, w2, tr), np.inf)
-    return w0, w1, w2, idx, ok, length, kmax
+def _evaluate(start, goal, c0, c5, thr: float | None = None):
+    """Batch evaluation in the canonical frame: (length, kmax) for arrays of
+    scalings (chord units). With ``thr``, kmax is only exact enough to decide
+    ``kmax <= thr`` (rows above it by their 33-sample maximum keep that)."""
+    bt = _Tangents(start, goal).batch(c0, c5)
+    if thr is None:
+        return bt.length, bt.kmax()
+    rows = np.flatnonzero(bt.ok)
+    bt.coarse(rows)
+    bt.refine(rows[bt.kc[rows] <= thr])
+    kmax = np.where(np.isnan(bt.est), bt.kc, bt.est)
+    return bt.length, np.where(bt.ok, kmax, np.inf)
 
 
 # --------------------------------------------------------------------------- the path
@@ -300,7 +490,7 @@ class PHPath(Path):
                 raise ValueError(f"{name} must be finite, got {v!r}")
             vals[name] = z
         self.p0, self.w0, self.w1, self.w2 = (vals[k] for k in ("p0", "w0", "w1", "w2"))
-        if check and bool(_cusp(np.array(self.w0), np.array(self.w1), np.array(self.w2))):
+        if check and _cusp(self.w0, self.w1, self.w2):
             raise ValueError("w0, w1, w2: the preimage w(t) vanishes on [0, 1] "
                              "(a cusp, unbounded curvature)")
         h0 = 2.0 * cmath.phase(self.w0)
@@ -500,13 +690,13 @@ def hermite(start, goal, c0: float = 1.0, c5: float = 1.0) -> PHPath:
     goal = as_pose2d(goal, "goal")
     c0 = _scaling("c0", c0)
     c5 = _scaling("c5", c5)
-    p0, chord, d0, d1 = _canonical_tangents(start, goal, c0, c5)
-    with np.errstate(all="ignore"):
-        w0, w1, w2, idx, ok, *_ = _select(d0, d1)
-    if not ok[0]:
+    tg = _Tangents(start, goal)
+    bt = tg.batch(c0, c5)
+    if not bt.ok[0]:
         raise NoPathError(f"every Hermite PH solution for c0={c0:g}, c5={c5:g} has a cusp")
-    return _world(start, p0, chord, w0[0], w1[0], w2[0],
-                  {"c0": c0, "c5": c5, "solution": int(idx[0])})
+    w0, w1, w2 = bt.w[0].tolist()
+    return _world(start, tg.p0, tg.chord, w0, w1, w2,
+                  {"c0": c0, "c5": c5, "solution": int(bt.idx[0])})
 
 
 def _bounds(c_lo: float, c_hi: float) -> tuple[float, float]:
@@ -525,63 +715,74 @@ def _search(start, goal, K: float, lo: float, hi: float, grid: int, rounds: int)
     and, in the same batch, about the best one not next to it: the feasible set
     can have two pockets, and a second track costs little since evaluation is
     vectorized. Returns ((c0, c5, w0, w1, w2, solution) or None, least max
-    curvature seen)."""
+    curvature seen).
+
+    Every step takes the argmin of ``where(kmax <= K (1 - margin), length, inf)``
+    over a batch; :meth:`_Batch.first_feasible` finds it estimating the curvature
+    of the few shortest candidates only (in a zoom, only of points shorter than
+    the track's best, the only ones that can move it)."""
     a, b = math.log(lo), math.log(hi)
+    tg = _Tangents(start, goal)
+    thr = K * (1.0 - _K_MARGIN)
 
     def run(u0, u5):
-        u0, u5 = np.clip(u0, a, b), np.clip(u5, a, b)
-        w0, w1, w2, idx, ok, length, kmax = _evaluate(start, goal, np.exp(u0), np.exp(u5))
-        score = np.where(kmax <= K * (1.0 - _K_MARGIN), length, np.inf)
-        return u0, u5, score, (w0, w1, w2, idx), float(np.min(kmax))
+        u0 = np.minimum(np.maximum(u0, a), b)
+        u5 = np.minimum(np.maximum(u5, a), b)
+        return u0, u5, tg.batch(np.exp(u0), np.exp(u5))
+
+    def by_length(bt, rows):
+        return rows[np.argsort(bt.length[rows], kind="stable")]
 
     g = np.linspace(a, b, grid)
     U0, U5 = np.meshgrid(g, g, indexing="ij")
-    u0, u5, score, _, kmin = run(U0.ravel(), U5.ravel())
-    if not np.any(score < np.inf):
+    u0, u5, bt = run(U0.ravel(), U5.ravel())
+    cand = by_length(bt, np.flatnonzero(bt.ok))
+    (i,) = bt.first_feasible([cand], thr)
+    if i < 0:
         g = np.linspace(a, b, 2 * grid)
         U0, U5 = np.meshgrid(g, g, indexing="ij")
-        u0, u5, score, _, kmin = run(U0.ravel(), U5.ravel())
-    if not np.any(score < np.inf):
-        return None, kmin
+        u0, u5, bt = run(U0.ravel(), U5.ravel())
+        cand = by_length(bt, np.flatnonzero(bt.ok))
+        (i,) = bt.first_feasible([cand], thr)
+    if i < 0:
+        return None, bt.least_kmax()
     n = g.size
-    i = int(np.argmin(score))
-    cells = np.arange(n * n)
-    far = (np.abs(cells // n - i // n) > 1) | (np.abs(cells % n - i % n) > 1)
-    j = int(np.argmin(np.where(far, score, np.inf)))
-    tracks = [(u0[i], u5[i], score[i])]
-    if score[j] < np.inf:
-        tracks.append((u0[j], u5[j], score[j]))
+    far = (np.abs(cand // n - i // n) > 1) | (np.abs(cand % n - i % n) > 1)
+    (j,) = bt.first_feasible([cand[far]], thr)
+    # a track: (u0, u5, score, batch, row)
+    tracks = [(u0[i], u5[i], bt.length[i], bt, i)]
+    if j >= 0:
+        tracks.append((u0[j], u5[j], bt.length[j], bt, j))
     steps = [g[1] - g[0]] * len(tracks)
     off = np.linspace(-1.0, 1.0, 7)
     O0, O5 = (x.ravel() for x in np.meshgrid(off, off, indexing="ij"))
     edge = (np.abs(O0) == 1.0) | (np.abs(O5) == 1.0)
     m = O0.size
-    found = None
     for _ in range(rounds + _EXTRA_ROUNDS):
-        v0, v5, sc, ws, _ = run(np.concatenate([t[0] + s * O0 for t, s in zip(tracks, steps)]),
-                                np.concatenate([t[1] + s * O5 for t, s in zip(tracks, steps)]))
-        found = (v0, v5, sc, ws)
+        v0, v5, bw = run(np.concatenate([t[0] + s * O0 for t, s in zip(tracks, steps)]),
+                         np.concatenate([t[1] + s * O5 for t, s in zip(tracks, steps)]))
+        # Only points shorter than a track's best can move it.
+        groups = []
         for k in range(len(tracks)):
-            q = int(np.argmin(sc[k * m:(k + 1) * m]))
+            rows = np.arange(k * m, (k + 1) * m)
+            groups.append(by_length(bw, rows[bw.length[rows] < tracks[k][2]]))
+        hits = bw.first_feasible(groups, thr)
+        for k, q in enumerate(hits):
             # The window holds its centre, so a track never gets worse. A best
             # point on the window's edge means the optimum lies further out
             # (typically along the curvature bound): move without shrinking.
-            if sc[k * m + q] < tracks[k][2]:
-                tracks[k] = (v0[k * m + q], v5[k * m + q], sc[k * m + q])
-                if edge[q]:
+            if q >= 0:
+                tracks[k] = (v0[q], v5[q], bw.length[q], bw, q)
+                if edge[q - k * m]:
                     continue
             steps[k] /= 4.0
         kbest = min(range(len(tracks)), key=lambda k: tracks[k][2])
         if steps[kbest] <= (g[1] - g[0]) * 0.25**rounds:
             break
     k = min(range(len(tracks)), key=lambda k: tracks[k][2])
-    bu0, bu5 = tracks[k][0], tracks[k][1]
-    if found is None:
-        *_, (w0, w1, w2, idx), _ = run(np.array([bu0]), np.array([bu5]))
-        return (math.exp(bu0), math.exp(bu5), w0[0], w1[0], w2[0], int(idx[0])), kmin
-    v0, v5, sc, (w0, w1, w2, idx) = found
-    q = int(np.argmin(np.where((v0 == bu0) & (v5 == bu5), sc, np.inf)))
-    return (math.exp(v0[q]), math.exp(v5[q]), w0[q], w1[q], w2[q], int(idx[q])), kmin
+    bu0, bu5, _, bb, q = tracks[k]
+    w0, w1, w2 = bb.w[q]
+    return (math.exp(bu0), math.exp(bu5), w0, w1, w2, int(bb.idx[q])), math.inf
 
 
 def flyable(start, goal, kappa_max: float, c_lo: float = C_LO, c_hi: float = 4.0,
@@ -707,7 +908,7 @@ class PHFamily(Family):
         x = np.linspace(0.0, 1.0, _RAY_POINTS)
         U0 = np.clip(u0 + np.outer(tmax * du, x), a, b)
         U5 = np.clip(u5 + np.outer(tmax * dv, x), a, b)
-        *_, lens, kmax = _evaluate(start, goal, np.exp(U0.ravel()), np.exp(U5.ravel()))
+        lens, kmax = _evaluate(start, goal, np.exp(U0.ravel()), np.exp(U5.ravel()), K)
         lens = (lens * D).reshape(U0.shape)
         feas = (kmax <= K).reshape(U0.shape)
         feas[:, 0] = True
@@ -728,7 +929,7 @@ class PHFamily(Family):
         # neighbours of a 24 x 24 grid over the whole box.
         g = np.linspace(a, b, _LENGTHEN_GRID)
         G0, G5 = np.meshgrid(g, g, indexing="ij")
-        *_, gl, gk = _evaluate(start, goal, np.exp(G0.ravel()), np.exp(G5.ravel()))
+        gl, gk = _evaluate(start, goal, np.exp(G0.ravel()), np.exp(G5.ravel()), K)
         gl = (gl * D).reshape(G0.shape)
         gf = (gk <= K).reshape(G0.shape)
         reach = max(reach, float(np.max(np.where(gf, gl, -np.inf))))
