@@ -67,15 +67,6 @@ class Window:
     events: np.ndarray
 
 
-def pair_distances(pos: np.ndarray) -> np.ndarray:
-    """(..., N, dim) positions -> (..., N, N) distances with inf on the diagonal."""
-    diff = pos[..., :, None, :] - pos[..., None, :, :]
-    d = np.sqrt(np.einsum("...ijk,...ijk->...ij", diff, diff))
-    n = pos.shape[-2]
-    d[..., np.arange(n), np.arange(n)] = np.inf
-    return d
-
-
 class World:
     """Kinematics of ``n`` UAVs over ``horizon`` steps of ``dt``.
 

@@ -7,7 +7,7 @@ import math
 
 import numpy as np
 import pytest
-from unison.envs.world import World, pair_distances
+from unison.envs.world import World
 from unison.planners.base import Path
 from unison.planners.scenario import Circle
 
@@ -50,11 +50,15 @@ class Arc(Path):
         return np.full_like(s, 1.0 / self.r)
 
 
-def test_pair_distances_hand_case():
-    d = pair_distances(np.array([[0.0, 0.0], [3.0, 4.0], [0.0, 1.0]]))
-    assert d[0, 1] == 5.0 and d[1, 0] == 5.0 and d[0, 2] == 1.0
-    assert d[1, 2] == pytest.approx(math.hypot(3, 3))
-    assert np.all(np.isinf(np.diag(d)))
+def test_window_distances_hand_case():
+    w = World(2, 0.1, 10, [1.0, 1.0, 1.0], [0.1] * 3, [1.0] * 3)
+    for i, (x, y) in enumerate([(0.0, 0.0), (3.0, 4.0), (0.0, 1.0)]):
+        w.set_path(i, Line(x, y, 0.0, 5.0), 0)  # all three fly along +x
+    d = w.window(0, 3).distances
+    for row in d:
+        assert row[0, 1] == 5.0 and row[1, 0] == 5.0 and row[0, 2] == 1.0
+        assert row[1, 2] == pytest.approx(math.hypot(3, 3))
+        assert np.all(np.isinf(np.diag(row)))
 
 
 def test_kinematics_follow_the_closed_form_and_arrive_exactly():
