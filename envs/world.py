@@ -30,7 +30,7 @@ from dataclasses import dataclass
 import numpy as np
 from unison.planners.base import Path
 
-from .kernels import window_kernel
+from .kernels import step_points, window_kernel, write_rows
 
 # a length within this relative margin of a whole number of steps arrives on that step
 _STEP_SNAP = 1e-9
@@ -147,22 +147,12 @@ class World:
         length = float(path.length)
         arr = int(self.arrival_step[i])
         top = min(hi, arr + 1)  # rows on the path; the arrival row samples s >= length
-        s = self.speeds[i] * self.dt * np.arange(lo - k, max(top, lo) - k)
-        ends = hi > arr + 1
         # the end pose rides along in the same (for PH: arc-length inverting) call;
-        # s >= 0 is finite by construction, so only the clip at the end remains
-        poses, kappa = path._sample(np.minimum(np.append(s, length) if ends else s, length))
-        m = top - lo
-        if m > 0:
-            self.pose[lo:top, i] = poses[:m]
-            self.kappa[lo:top, i] = kappa[:m]
-            self.remaining[lo:top, i] = np.maximum(length - s, 0.0)
-        if ends:
-            # the UAV then stays at its end pose
-            a = max(arr + 1, lo)
-            self.pose[a:hi, i] = poses[-1]
-            self.kappa[a:hi, i] = 0.0
-            self.remaining[a:hi, i] = 0.0
+        # the arc lengths are finite and clipped by construction
+        s = step_points(lo - k, top - k, self.speeds[i] * self.dt, length, hi > arr + 1)
+        poses, kappa = path._sample(s)
+        write_rows(self.pose, self.kappa, self.remaining, i, lo, top, hi, length, s, poses,
+                   kappa)
         if self.threats:
             pts = self.pose[lo:hi, i, : self.dim]
             for q, th in enumerate(self.threats):
