@@ -25,7 +25,6 @@ def window_kernel(pos, arrival_step, k0, rsum, clearance, radii, sensor_radii):
     m = clearance.shape[2]
     active = np.empty((T, n), dtype=np.bool_)
     dist = np.empty((T, n, n))
-    lost = np.zeros((T, n, n), dtype=np.bool_)
     lost_any = np.zeros((T, n), dtype=np.bool_)
     pairs = np.zeros(T, dtype=np.int64)
     mind = np.full(T, np.inf)
@@ -52,8 +51,6 @@ def window_kernel(pos, arrival_step, k0, rsum, clearance, radii, sensor_radii):
                     if d < mind[r]:
                         mind[r] = d
                     if d < rsum[i, j]:
-                        lost[r, i, j] = True
-                        lost[r, j, i] = True
                         pairs[r] += 1
                         lost_any[r, i] = lost_any[r, i] or active[r, i]
                         lost_any[r, j] = lost_any[r, j] or active[r, j]
@@ -67,7 +64,7 @@ def window_kernel(pos, arrival_step, k0, rsum, clearance, radii, sensor_radii):
                 if cl <= sensor_radii[i]:
                     sensed[r, q] = True
             events[r] = events[r] or lost_any[r, i] or intr[r, i]
-    return active, dist, lost, lost_any, pairs, mind, intr, sensed, arrived, events
+    return active, dist, lost_any, pairs, mind, intr, sensed, arrived, events
 
 
 @njit(cache=True)

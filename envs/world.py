@@ -45,8 +45,8 @@ class Window:
 
     A row describes the move from step ``k - 1`` to ``k``: ``active`` (W, N) the
     UAVs flying at its start, ``distances`` (W, N, N) pairwise distances at step k
-    (inf on the diagonal), ``lost`` (W, N, N) pairs closer than ``R_k + R_l`` with
-    one of the two flying, ``lost_any`` (W, N) UAV i in such a pair and flying,
+    (inf on the diagonal), ``lost_any`` (W, N) UAV i closer than ``R_i + R_l`` to
+    some UAV l, one of the two flying, and i flying,
     ``pairs_lost`` (W,), ``min_distance`` (W,) over pairs with one flying,
     ``intruding`` (W, N) a flying UAV's safety circle meets a threat, ``sensed``
     (W, n_threats) a flying UAV's sensor reaches the threat, ``arrived`` (W, N)
@@ -57,7 +57,6 @@ class Window:
     k1: int
     active: np.ndarray
     distances: np.ndarray
-    lost: np.ndarray
     lost_any: np.ndarray
     pairs_lost: np.ndarray
     min_distance: np.ndarray
@@ -190,10 +189,10 @@ class World:
         paths kept (does not change the world)."""
         k1 = min(k0 + max(int(length), 1), self.horizon + 1)
         self.fill(k1)
-        (active, d, lost, lost_any, pairs, mind, intr, sensed, arrived,
+        (active, d, lost_any, pairs, mind, intr, sensed, arrived,
          events) = window_kernel(self.pose[k0:k1, :, : self.dim], self.arrival_step, k0,
                                  self.rsum, self.clearance[k0:k1], self.radii, self.sensor_radii)
-        return Window(k0, k1, active, d, lost, lost_any, pairs, mind, intr, sensed, arrived,
+        return Window(k0, k1, active, d, lost_any, pairs, mind, intr, sensed, arrived,
                       events)
 
     def _reveal(self, sensed: np.ndarray | None) -> np.ndarray | None:
