@@ -614,22 +614,13 @@ def _setup_nb(A):
 
 
 @njit(cache=True, error_model="numpy")
-def _screen_nb(t0, t1, phi, m0, m5, E, order, NR, R2, c, kmax, tmax, smax, full):
-    """Frame lengths and screen ratios (:meth:`_Problem.screen`) of the candidates
-    ``m0, m5`` (``(K,)``) with free angles ``phi`` (``(K, 3)``): :func:`_hermite_s`, the
-    hodograph (thesis eq. 3.6.5) and :func:`_shape_rows` at the parameters of ``E``
-    (``(3, n, 5)``: r', r'', r''' from the Bernstein coefficients of r'), visited in
-    ``order``. ``tmax``, ``smax`` (``sin climb_max``) <= 0 mean unbounded. Without
-    ``full`` a candidate's visit stops at its first parameter with ratio > 1 (the
-    ratio returned then is only known to exceed 1)."""
+def _cands_nb(t0, t1, phi, m0, m5):
+    """Bernstein coefficients ``(K, 5, 3)`` of the frame hodographs of the candidates
+    ``m0, m5`` (``(K,)``) with free angles ``phi`` (``(K, 3)``), and their frame
+    lengths: :func:`_hermite_s` and the hodograph (thesis eq. 3.6.5) per candidate."""
     K = m0.shape[0]
-    n = E.shape[1]
+    H = np.empty((K, 5, 3))
     flen = np.empty(K)
-    ratio = np.empty(K)
-    h = np.empty((5, 3))
-    D = np.empty(9)
-    kc = kmax * c
-    tc = tmax * c
     for k in range(K):
         a, b = m0[k], m5[k]
         d0x, d0y, d0z = a * t0[0], a * t0[1], a * t0[2]
@@ -645,63 +636,102 @@ def _screen_nb(t0, t1, phi, m0, m5, E, order, NR, R2, c, kmax, tmax, smax, full)
         P00, P01, P11 = _qiq_nb(A0, A0), _qiq_nb(A0, A1), _qiq_nb(A1, A1)
         P12, P22 = _qiq_nb(A1, A2), _qiq_nb(A2, A2)
         for j in range(3):
-            h[0, j] = P00[j]
-            h[1, j] = P01[j]
-            h[2, j] = (w[j] + 2.0 * P11[j]) / 3.0
-            h[3, j] = P12[j]
-            h[4, j] = P22[j]
-        fl = (_dot_nb(A0, A0) + _dot_nb(A0, A1)
-              + (_dot_nb(A0, A2) + 2.0 * _dot_nb(A1, A1)) / 3.0
-              + _dot_nb(A1, A2) + _dot_nb(A2, A2)) / 5.0
-        flen[k] = fl
-        S = 0.0
-        if tmax > 0.0:
-            s2 = 0.0
-            for r in range(NR.shape[0]):
-                q2 = 0.0
-                for j in range(3):
-                    v = (NR[r, 0] * h[0, j] + NR[r, 1] * h[1, j] + NR[r, 2] * h[2, j]
-                         + NR[r, 3] * h[3, j] + NR[r, 4] * h[4, j])
-                    q2 += v * v
-                s2 = max(s2, q2)
-            S = math.sqrt(s2)
-        noise = _EPS * S * S
-        best = 0.0
-        bad = False
-        for ii in range(n):
-            i = order[ii]
-            for d in range(3):
-                e0, e1, e2, e3, e4 = E[d, i, 0], E[d, i, 1], E[d, i, 2], E[d, i, 3], E[d, i, 4]
-                for j in range(3):
-                    D[3 * d + j] = (e0 * h[0, j] + e1 * h[1, j] + e2 * h[2, j]
-                                    + e3 * h[3, j] + e4 * h[4, j])
-            x1, y1, z1, x2, y2, z2 = D[0], D[1], D[2], D[3], D[4], D[5]
-            cx = y1 * z2 - z1 * y2
-            cy = z1 * x2 - x1 * z2
-            cz = x1 * y2 - y1 * x2
-            cr2 = cx * cx + cy * cy + cz * cz
-            sp2 = x1 * x1 + y1 * y1 + z1 * z1
-            sp = math.sqrt(sp2)
-            if not sp > 1e-9 * fl:
-                bad = True
-            r = (math.sqrt(cr2) / (sp2 * sp)) / kc
-            if tmax > 0.0:
-                num = cx * D[6] + cy * D[7] + cz * D[8]
-                ok = ((cr2 > 1e6 * noise * S * sp)
-                      or ((abs(num) > 1e6 * noise * S) and (cr2 > 4e12 * noise * noise)))
-                tau = num / cr2 if ok else 0.0
-                r = max(r, abs(tau) / tc) if r == r else r
-            if smax > 0.0:
-                vz = abs(x1 * R2[0] + y1 * R2[1] + z1 * R2[2]) / sp
-                r = max(r, vz / smax) if r == r else r
-            if not r == r:
-                bad = True
-            elif r > best:
-                best = r
-            if bad or (not full and best > 1.0):
-                break
-        ratio[k] = np.inf if (bad or not math.isfinite(best)) else best
+            H[k, 0, j] = P00[j]
+            H[k, 1, j] = P01[j]
+            H[k, 2, j] = (w[j] + 2.0 * P11[j]) / 3.0
+            H[k, 3, j] = P12[j]
+            H[k, 4, j] = P22[j]
+        flen[k] = (_dot_nb(A0, A0) + _dot_nb(A0, A1)
+                   + (_dot_nb(A0, A2) + 2.0 * _dot_nb(A1, A1)) / 3.0
+                   + _dot_nb(A1, A2) + _dot_nb(A2, A2)) / 5.0
+    return H, flen
+
+
+@njit(cache=True, error_model="numpy")
+def _ratio_nb(h, fl, E, order, NR, R2, kc, tc, smax, full):
+    """Screen ratio (:meth:`_Problem.screen`) of one frame hodograph ``h`` (``(5, 3)``
+    Bernstein, frame length ``fl``): :func:`_shape_rows` at the parameters of ``E``
+    (``(3, n, 5)``: r', r'', r''' from ``h``), visited in ``order``. ``kc``, ``tc``:
+    the curvature and torsion bounds times the chord (``tc <= 0``: none); ``smax``:
+    sin climb_max (``<= 0``: none). Without ``full`` the visit stops at the first
+    parameter with ratio > 1 (the ratio returned then only exceeds 1)."""
+    n = E.shape[1]
+    tau = tc > 0.0
+    S = 0.0
+    if tau:
+        s2 = 0.0
+        for r in range(NR.shape[0]):
+            q2 = 0.0
+            for j in range(3):
+                v = (NR[r, 0] * h[0, j] + NR[r, 1] * h[1, j] + NR[r, 2] * h[2, j]
+                     + NR[r, 3] * h[3, j] + NR[r, 4] * h[4, j])
+                q2 += v * v
+            s2 = max(s2, q2)
+        S = math.sqrt(s2)
+    noise = _EPS * S * S
+    D = np.empty(9)
+    best = 0.0
+    for ii in range(n):
+        i = order[ii]
+        for d in range(3):
+            e0, e1, e2, e3, e4 = E[d, i, 0], E[d, i, 1], E[d, i, 2], E[d, i, 3], E[d, i, 4]
+            for j in range(3):
+                D[3 * d + j] = (e0 * h[0, j] + e1 * h[1, j] + e2 * h[2, j]
+                                + e3 * h[3, j] + e4 * h[4, j])
+        x1, y1, z1, x2, y2, z2 = D[0], D[1], D[2], D[3], D[4], D[5]
+        cx = y1 * z2 - z1 * y2
+        cy = z1 * x2 - x1 * z2
+        cz = x1 * y2 - y1 * x2
+        cr2 = cx * cx + cy * cy + cz * cz
+        sp2 = x1 * x1 + y1 * y1 + z1 * z1
+        sp = math.sqrt(sp2)
+        if not sp > 1e-9 * fl:
+            return np.inf
+        r = (math.sqrt(cr2) / (sp2 * sp)) / kc
+        if tau:
+            num = cx * D[6] + cy * D[7] + cz * D[8]
+            ok = ((cr2 > 1e6 * noise * S * sp)
+                  or ((abs(num) > 1e6 * noise * S) and (cr2 > 4e12 * noise * noise)))
+            t = abs(num / cr2) / tc if ok else 0.0
+            if t > r or not t == t:
+                r = t
+        if smax > 0.0:
+            z = abs(x1 * R2[0] + y1 * R2[1] + z1 * R2[2]) / sp / smax
+            if z > r or not z == z:
+                r = z
+        if not r == r:
+            return np.inf
+        if r > best:
+            best = r
+            if not full and best > 1.0:
+                return best
+    return best if math.isfinite(best) else np.inf
+
+
+@njit(cache=True, error_model="numpy")
+def _screen_nb(t0, t1, phi, m0, m5, E, order, NR, R2, kc, tc, smax):
+    """Frame lengths and screen ratios of the candidates (:func:`_cands_nb`,
+    :func:`_ratio_nb`, full)."""
+    H, flen = _cands_nb(t0, t1, phi, m0, m5)
+    ratio = np.empty(m0.shape[0])
+    for k in range(m0.shape[0]):
+        ratio[k] = _ratio_nb(H[k], flen[k], E, order, NR, R2, kc, tc, smax, True)
     return flen, ratio
+
+
+@njit(cache=True, error_model="numpy")
+def _next_ok_nb(H, flen, ranked, pos, done, ok, E, order, NR, R2, kc, tc, smax):
+    """The first position ``>= pos`` in ``ranked`` (candidate indices, shortest first)
+    whose candidate passes the screen (ratio <= 1), or -1; verdicts are computed
+    only for the candidates visited and kept in ``done``, ``ok``."""
+    for p in range(pos, ranked.shape[0]):
+        k = ranked[p]
+        if not done[k]:
+            ok[k] = _ratio_nb(H[k], flen[k], E, order, NR, R2, kc, tc, smax, False) <= 1.0
+            done[k] = True
+        if ok[k]:
+            return p
+    return -1
 
 
 @njit(cache=True, error_model="numpy")
@@ -1194,25 +1224,33 @@ class _Problem:
         self.p0, _, self.c, self.q, self.R, self.t0, self.t1 = _data(start, goal)
         self._t0a, self._t1a, self._R2 = np.array(self.t0), np.array(self.t1), np.array(self.R[2])
 
-    def screen(self, m0: np.ndarray, m5: np.ndarray, ph, limits: Limits,
-               full: bool = True):
+    def bounds(self, limits: Limits) -> tuple:
+        """The screen's bound arguments: curvature and torsion bounds times the chord
+        (the frame curve has unit chord; torsion <= 0: none), sin climb_max (<= 0:
+        none)."""
+        tc = -1.0 if limits.tau_max is None else float(limits.tau_max) * self.c
+        smax = -1.0 if limits.climb_max is None else math.sin(limits.climb_max)
+        return float(limits.kappa_max) * self.c, tc, smax
+
+    def candidates(self, m0: np.ndarray, m5: np.ndarray, ph):
+        """Frame hodographs ``(K, 5, 3)`` and lengths ``(K,)`` of scalings ``m0, m5``."""
+        phi = np.empty((m0.size, 3))
+        for j in range(3):
+            phi[:, j] = ph[j]
+        return _cands_nb(self._t0a, self._t1a, phi, np.ascontiguousarray(m0, float),
+                         np.ascontiguousarray(m5, float))
+
+    def screen(self, m0: np.ndarray, m5: np.ndarray, ph, limits: Limits):
         """Lengths and flyability ratios for scalings ``m0, m5`` (``(K,)``) in one
         compiled pass. The ratio is the largest of ``kappa / kappa_max``, ``|tau| /
         tau_max`` and ``sin|climb| / sin climb_max`` sampled at 64 parameters (so it
-        can only underestimate; the exact check must follow), ``inf`` at a cusp.
-        Without ``full``, only whether it is <= 1 is exact: a candidate's sampling
-        stops at its first parameter over the bounds (the ends, then every ninth
-        parameter, first: where short or long tangents fail)."""
-        K = m0.size
-        phi = np.empty((K, 3))
+        can only underestimate; the exact check must follow), ``inf`` at a cusp."""
+        phi = np.empty((m0.size, 3))
         for j in range(3):
             phi[:, j] = ph[j]
-        tmax = -1.0 if limits.tau_max is None else float(limits.tau_max)
-        smax = -1.0 if limits.climb_max is None else math.sin(limits.climb_max)
         flen, ratio = _screen_nb(self._t0a, self._t1a, phi, np.ascontiguousarray(m0, float),
                                  np.ascontiguousarray(m5, float), _SCREEN_E, _SCREEN_ORDER,
-                                 _NORM_ROWS, self._R2, self.c, float(limits.kappa_max),
-                                 tmax, smax, full)
+                                 _NORM_ROWS, self._R2, *self.bounds(limits))
         return flen * self.c, ratio
 
     def length(self, m0: float, m5: float, ph) -> float:
@@ -1255,41 +1293,90 @@ _PHI_SET = tuple(PHI_WORDS.values())
 _WORD_OF = {v: w for w, v in PHI_WORDS.items()}
 
 
+_AR9 = np.arange(9.0)
+_GRID_CACHE: dict = {}
+
+
+def _grid1(lo: float, hi: float, n: int):
+    """The search's first grid (log scalings; ``np.meshgrid`` order), cached: the
+    env asks for the same bounds at every replan."""
+    key = (lo, hi, n)
+    g = _GRID_CACHE.get(key)
+    if g is None:
+        llo, lhi = math.log(lo), math.log(hi)
+        lg = np.linspace(llo, lhi, n)
+        g = (np.exp(np.repeat(lg, n)), np.exp(np.tile(lg, n)), float(lg[1] - lg[0]))
+        if len(_GRID_CACHE) > 64:
+            _GRID_CACHE.clear()
+        _GRID_CACHE[key] = g
+    return g
+
+
+def _around(c: float, step: float, llo: float, lhi: float) -> np.ndarray:
+    """``clip(linspace(c - step, c + step, 9), llo, lhi)`` with numpy's linspace
+    arithmetic, without its per-call overhead."""
+    a, b = c - step, c + step
+    y = _AR9 * ((b - a) / 8.0)
+    y += a
+    y[-1] = b
+    return np.minimum(np.maximum(y, llo), lhi)
+
+
 def _search(prob: _Problem, ph, limits: Limits, lo: float, hi: float,
             n_grid: int) -> PH3DPath | None:
     """Shortest flyable path over a log grid of ``(m0, m5)`` in ``[lo, hi]^2`` refined
-    twice around its best point; at most 12 candidates get the exact check."""
+    twice around its best point; at most 12 candidates get the exact check.
+
+    The screen's verdicts (ratio <= 1) are computed only where the search reads them
+    (:func:`_next_ok_nb`): the shortest passing point of a grid, then candidates
+    shortest first until one passes the exact check. Short tangents mostly fail, so
+    most of a grid is never screened; the result is that of screening it all."""
     llo, lhi = math.log(lo), math.log(hi)
-    lg = np.linspace(llo, lhi, n_grid)
-    g0, g5 = np.meshgrid(lg, lg, indexing="ij")
-    ms0, ms5 = np.exp(g0.ravel()), np.exp(g5.ravel())
-    # Only the verdicts (ratio <= 1) are used: the screen may stop early.
-    L, ratio = prob.screen(ms0, ms5, ph, limits, full=False)
-    ok = ratio <= 1.0
-    all_m0, all_m5, all_L, all_ok = [ms0], [ms5], [L], [ok]
-    step = lg[1] - lg[0]
-    for _ in range(2):
-        if not np.any(ok) or step == 0.0:
+    ms0, ms5, step = _grid1(lo, hi, n_grid)
+    bounds = (_SCREEN_E, _SCREEN_ORDER, _NORM_ROWS, prob._R2) + prob.bounds(limits)
+    grids = []
+
+    def add(m0: np.ndarray, m5: np.ndarray) -> int:
+        H, flen = prob.candidates(m0, m5, ph)
+        # world lengths, as the screen reports them: ties resolve as argmin's
+        ranked = np.argsort(flen * prob.c, kind="stable")
+        done = np.zeros(m0.size, dtype=np.bool_)
+        ok = np.zeros(m0.size, dtype=np.bool_)
+        grids.append((m0, m5, H, flen, done, ok))
+        p = _next_ok_nb(H, flen, ranked, 0, done, ok, *bounds)
+        return -1 if p < 0 else int(ranked[p])
+
+    i = add(ms0, ms5)
+    for it in range(2):
+        if i < 0 or step == 0.0:
             break
-        i = int(np.argmin(np.where(ok, all_L[-1], np.inf)))
         c0, c5 = math.log(ms0[i]), math.log(ms5[i])
-        f0 = np.clip(np.linspace(c0 - step, c0 + step, 9), llo, lhi)
-        f5 = np.clip(np.linspace(c5 - step, c5 + step, 9), llo, lhi)
-        g0, g5 = np.meshgrid(f0, f5, indexing="ij")
-        ms0, ms5 = np.exp(g0.ravel()), np.exp(g5.ravel())
-        L, ratio = prob.screen(ms0, ms5, ph, limits, full=False)
-        ok = ratio <= 1.0
-        all_m0.append(ms0)
-        all_m5.append(ms5)
-        all_L.append(L)
-        all_ok.append(ok)
+        f0, f5 = _around(c0, step, llo, lhi), _around(c5, step, llo, lhi)
+        ms0, ms5 = np.exp(np.repeat(f0, 9)), np.exp(np.tile(f5, 9))
+        if it == 1:
+            # the last grid is only read by the final walk
+            H, flen = prob.candidates(ms0, ms5, ph)
+            grids.append((ms0, ms5, H, flen, np.zeros(ms0.size, dtype=np.bool_),
+                          np.zeros(ms0.size, dtype=np.bool_)))
+        else:
+            i = add(ms0, ms5)
         step /= 4.0
-    m0a, m5a = np.concatenate(all_m0), np.concatenate(all_m5)
-    La, oka = np.concatenate(all_L), np.concatenate(all_ok)
-    order = np.argsort(La, kind="stable")
-    for i in order[oka[order]][:12].tolist():
+    m0a = np.concatenate([g[0] for g in grids])
+    m5a = np.concatenate([g[1] for g in grids])
+    H = np.concatenate([g[2] for g in grids])
+    flen = np.concatenate([g[3] for g in grids])
+    done = np.concatenate([g[4] for g in grids])
+    ok = np.concatenate([g[5] for g in grids])
+    ranked = np.argsort(flen * prob.c, kind="stable")
+    p = 0
+    for _ in range(12):
+        p = _next_ok_nb(H, flen, ranked, p, done, ok, *bounds)
+        if p < 0:
+            return None
+        k = int(ranked[p])
+        p += 1
         try:
-            path = prob.path(float(m0a[i]), float(m5a[i]), ph)
+            path = prob.path(float(m0a[k]), float(m5a[k]), ph)
         except NoPathError:
             continue
         if path.is_flyable(limits):
