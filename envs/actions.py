@@ -236,15 +236,15 @@ class ActionCodec:
             if a.size != self.size:
                 raise ValueError(f"action must have {self.size} components {self.names}, "
                                  f"got shape {np.shape(action)}")
-        # a float64 sum is finite exactly when every component is (float32 inputs
-        # cannot overflow it), one reduction instead of isfinite + all
-        if not math.isfinite(a.sum(dtype=np.float64)):
-            return NON_FINITE
-        if a[0] <= 0.0:
-            return KEEP
         # scalars from here on: a handful of components, where numpy's per-call cost
-        # would dominate
-        a = [min(max(x, -1.0), 1.0) for x in a.tolist()]
+        # would dominate. A float sum is finite exactly when every component is
+        # (float32 inputs cannot overflow it).
+        v = a.tolist()
+        if not math.isfinite(sum(v)):
+            return NON_FINITE
+        if v[0] <= 0.0:
+            return KEEP
+        a = [min(max(x, -1.0), 1.0) for x in v]
         i = 1
         params: dict = {}
         word, used = self._units_to_word(a[i:])
