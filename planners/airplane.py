@@ -40,6 +40,7 @@ from .base import (
     NoPathError,
     Path,
     PiecewisePath,
+    Pose2D,
     Pose3D,
     RadiusFamily,
     as_pose3d,
@@ -177,8 +178,21 @@ def _bracket_roots(f, xs: np.ndarray, vs: np.ndarray, scale: float):
             yield x
 
 
+def _goal_2d(a2, b2):
+    """The goal frame of :func:`dubins.lengths` for two horizontal poses of floats
+    already validated (the scans below evaluate thousands of them)."""
+    return dubins._Goal(Pose2D._trusted(*a2), Pose2D._trusted(*b2))
+
+
+def _word_len(gg, word: str, r: float) -> float:
+    """``dubins.lengths(a2, b2, r)[word]`` for the goal frame ``gg``: one word, the
+    same arithmetic (inf where it does not exist)."""
+    segs = dubins._WORD_FN[word](gg, r, r)
+    return math.inf if segs is None else dubins._seg_length(word, segs, r, r)
+
+
 def _len_2d(a2, b2, word: str, r: float) -> float:
-    L = dubins.lengths(a2, b2, r)[word]
+    L = _word_len(_goal_2d(a2, b2), word, r)
     if not math.isfinite(L):
         raise NoPathError(f"word {word} does not exist")
     return L
@@ -193,9 +207,10 @@ def _pre_turn(a2, b2, r: float, target: float, words, first: str):
     # along the same path until its arc wraps (a jump, no root).
     for side in (("R", "L") if first == "L" else ("L", "R")):
         d = _TURN[side]
-        table = [dubins.lengths(_arc_end(a2, d, r, be), b2, r) for be in betas]
+        goals = [_goal_2d(_arc_end(a2, d, r, be), b2) for be in betas]
         for w in words:
-            vals = np.array([r * be + t[w] - target for be, t in zip(betas, table)])
+            vals = np.array([r * be + _word_len(gg, w, r) - target
+                             for be, gg in zip(betas, goals)])
 
             def h(beta, d=d, w=w):
                 return r * beta + _len_2d(_arc_end(a2, d, r, beta), b2, w, r) - target
@@ -217,7 +232,8 @@ def _helix_turns(a2, b2, word: str, r: float, target: float, k: int):
     if r_hi <= r:
         return None
     xs = np.geomspace(r, r_hi, _N_SCAN + 1)
-    vs = np.array([dubins.lengths(a2, b2, R)[word] + TWO_PI * k * R - target for R in xs])
+    gg = _goal_2d(a2, b2)
+    vs = np.array([_word_len(gg, word, R) + TWO_PI * k * R - target for R in xs])
     for R in _bracket_roots(f, xs, vs, target):
         p = dubins.path(a2, b2, word, radius=R)
         loop = [(a2[0], a2[1], a2[2], _TURN[word[0]] / R, TWO_PI * k * R)] if k else []
