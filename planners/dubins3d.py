@@ -24,6 +24,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 from scipy.optimize import brentq
 
 from . import dubins
@@ -62,6 +63,11 @@ def _cross(a, b) -> np.ndarray:
                      a[0] * b[1] - a[1] * b[0]], dtype=float)
 
 
+def _cross3(a, b) -> tuple:
+    """Cross product of two 3-tuples."""
+    return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
+
+
 def _det3(a, b, c) -> float:
     """det[a, b, c] = a . (b x c)."""
     return float(a[0] * (b[1] * c[2] - b[2] * c[1]) + a[1] * (b[2] * c[0] - b[0] * c[2])
@@ -97,6 +103,18 @@ class Line3D(Path):
         if self._length < 0.0:
             raise ValueError(f"length must be >= 0, got {length!r}")
         self.params = {}
+
+    @classmethod
+    def _trusted(cls, point: tuple, direction: tuple, length: float) -> Line3D:
+        """A line from floats the family computed from validated ones (no checks);
+        ``direction`` is normalized as the constructor does."""
+        self = object.__new__(cls)
+        self.point = np.array(point)
+        n = math.sqrt(direction[0] ** 2 + direction[1] ** 2 + direction[2] ** 2)
+        self.direction = np.array(direction) / n
+        self._length = length
+        self.params = {}
+        return self
 
     @property
     def length(self) -> float:
@@ -162,6 +180,36 @@ class Arc3D(Path):
         t = _unit(t - (t @ k) * k)
         r = check_positive("radius", radius)
         return cls(p + r * _cross(k, t), r, k, angle, p)
+
+    @classmethod
+    def _trusted_from_pose(cls, p: tuple, t: tuple, r: float, axis: tuple,
+                           angle: float) -> Arc3D:
+        """:meth:`from_pose` on floats the family computed from validated ones: the
+        same steps in scalar arithmetic, without the checks."""
+        na = math.sqrt(axis[0] ** 2 + axis[1] ** 2 + axis[2] ** 2)
+        k = (axis[0] / na, axis[1] / na, axis[2] / na)
+        tk = t[0] * k[0] + t[1] * k[1] + t[2] * k[2]
+        t = (t[0] - tk * k[0], t[1] - tk * k[1], t[2] - tk * k[2])
+        nt = math.sqrt(t[0] ** 2 + t[1] ** 2 + t[2] ** 2)
+        t = (t[0] / nt, t[1] / nt, t[2] / nt)
+        kt = _cross3(k, t)
+        c = (p[0] + r * kt[0], p[1] + r * kt[1], p[2] + r * kt[2])
+        nk = math.sqrt(k[0] ** 2 + k[1] ** 2 + k[2] ** 2)
+        k = (k[0] / nk, k[1] / nk, k[2] / nk)
+        u = (p[0] - c[0], p[1] - c[1], p[2] - c[2])
+        uk = u[0] * k[0] + u[1] * k[1] + u[2] * k[2]
+        u = (u[0] - uk * k[0], u[1] - uk * k[1], u[2] - uk * k[2])
+        nu = math.sqrt(u[0] ** 2 + u[1] ** 2 + u[2] ** 2)
+        u = (u[0] / nu, u[1] / nu, u[2] / nu)
+        self = object.__new__(cls)
+        self.centre = np.array(c)
+        self.radius = r
+        self.axis = np.array(k)
+        self.angle = angle
+        self.u = np.array(u)
+        self.w = np.array(_cross3(k, u))
+        self.params = {}
+        return self
 
     @property
     def length(self) -> float:
@@ -300,33 +348,142 @@ def _planes(start: Pose3D, goal: Pose3D, r: float) -> list[tuple[tuple[int, int]
 class Dubins3DPath(PiecewisePath):
     """Initial :class:`Arc3D` then the 2D word rebuilt from :class:`Line3D` and
     :class:`Arc3D` parts; ``params``: word, radius/radii, initial_angle, normal,
-    plane_normal, branch, max_climb."""
+    plane_normal, branch, max_climb.
+
+    Sampled by one compiled loop over a table of its parts (the formulas of
+    :meth:`Arc3D._pose` and :meth:`Line3D._pose`), and its own leaf, so a path
+    through a waypoint costs one call per leg instead of a few numpy calls per part.
+    """
+
+    def __init__(self, parts, kind: str, params: dict | None = None):
+        super().__init__(parts, kind, params)
+        rows = []
+        for p in self._leaves:
+            if type(p) is Arc3D:
+                rows.append((1.0, *p.centre, *p.u, *p.w, p.radius, p.length))
+            elif type(p) is Line3D:
+                rows.append((0.0, *p.point, *p.direction, 0.0, 0.0, 0.0, 0.0, p.length))
+            else:
+                return
+        self._table = np.array(rows)
+        self._tcum = self._cum
+        self._leaves = (self,)
+
+    def _pose(self, s):
+        if "_table" not in self.__dict__:
+            return super()._pose(s)
+        return _sample_chain3d(self._table, self._tcum, s)[0]
+
+    def _curvature(self, s):
+        if "_table" not in self.__dict__:
+            return super()._curvature(s)
+        return _sample_chain3d(self._table, self._tcum, s)[1]
+
+    def _sample(self, s):
+        if "_table" not in self.__dict__:
+            return super()._sample(s)
+        return _sample_chain3d(self._table, self._tcum, s)
+
+    def _torsion(self, s):
+        return np.zeros_like(s)
+
+
+@njit(cache=True)
+def _sample_chain3d(table, cum, s):
+    """Poses ``(n, 5)`` and curvatures of a chain of lines and arcs at clipped arc
+    lengths ``s``: rows ``(kind, x, y, z, a, b, c, wx, wy, wz, radius, length)``,
+    ``kind`` 0 a line (point, direction), 1 an arc (centre, u, w, radius). The leaf
+    of ``s`` is the last whose start is <= s, its local arc length clipped to it
+    (as :meth:`PiecewisePath._pieces`)."""
+    n_leaf = table.shape[0]
+    n = s.shape[0]
+    pose = np.empty((n, 5))
+    kappa = np.empty(n)
+    for q in range(n):
+        sq = s[q]
+        i = 0
+        while i + 1 < n_leaf and cum[i + 1] <= sq:
+            i += 1
+        u = min(max(sq - cum[i], 0.0), table[i, 11])
+        if table[i, 0] == 0.0:
+            tx, ty, tz = table[i, 4], table[i, 5], table[i, 6]
+            pose[q, 0] = table[i, 1] + u * tx
+            pose[q, 1] = table[i, 2] + u * ty
+            pose[q, 2] = table[i, 3] + u * tz
+            kappa[q] = 0.0
+        else:
+            r = table[i, 10]
+            th = u / r
+            c, sn = math.cos(th), math.sin(th)
+            pose[q, 0] = table[i, 1] + r * (c * table[i, 4] + sn * table[i, 7])
+            pose[q, 1] = table[i, 2] + r * (c * table[i, 5] + sn * table[i, 8])
+            pose[q, 2] = table[i, 3] + r * (c * table[i, 6] + sn * table[i, 9])
+            tx = -sn * table[i, 4] + c * table[i, 7]
+            ty = -sn * table[i, 5] + c * table[i, 8]
+            tz = -sn * table[i, 6] + c * table[i, 9]
+            kappa[q] = 1.0 / r
+        pose[q, 3] = math.atan2(ty, tx)
+        pose[q, 4] = math.asin(min(max(tz, -1.0), 1.0))
+    return pose, kappa
+
+
+def _segments_2d(p2d) -> list[tuple[float, float, float, float, float]]:
+    """(x, y, heading, signed curvature, length) of each part of a 2D Dubins path:
+    its segment table where it has one, else read through the Path interface
+    (start pose and curvature of each part; the same numbers)."""
+    rows = getattr(p2d, "_chain_rows", None)
+    if rows is not None:
+        return [(x, y, h, (turn / r if r > 0.0 else 0.0), length)
+                for x, y, h, r, turn, length in rows()]
+    out = []
+    for part in getattr(p2d, "parts", (p2d,)):
+        x, y, h = part.pose(0.0)[0]
+        out.append((float(x), float(y), float(h), float(part.curvature(0.0)[0]), part.length))
+    return out
+
+
+def _length_3d(r0: float, angle: float, segs) -> float:
+    """The length :func:`_build` gives (its parts' lengths summed in order)."""
+    total = r0 * angle if angle > 0.0 else 0.0
+    for _, _, _, k, length in segs:
+        if k == 0.0:
+            total += length
+        else:
+            rad = 1.0 / abs(k)
+            total += rad * (length / rad)
+    return total
 
 
 def _build(start: Pose3D, goal: Pose3D, word: str, radii: tuple[float, float],
-           key: tuple[int, int], pl: _Plane) -> Dubins3DPath:
-    p2d = dubins.path(pl.start2d, (0.0, 0.0, 0.0), word, radii=radii)
+           key: tuple[int, int], pl: _Plane, p2d=None, segs=None) -> Dubins3DPath:
+    if p2d is None:
+        p2d = dubins.path(pl.start2d, (0.0, 0.0, 0.0), word, radii=radii)
+    if segs is None:
+        segs = _segments_2d(p2d)
     r0 = radii[0]
-    ps, pf = start.as_array()[:3], goal.as_array()[:3]
-    ts = start.tangent()
+    ps = (start.x, start.y, start.z)
+    pf = (goal.x, goal.y, goal.z)
+    ts = tuple(start.tangent().tolist())
     parts: list[Path] = []
     if pl.angle > 0.0:
-        parts.append(Arc3D.from_pose(ps, ts, r0, _cross(ts, pl.normal), pl.angle))
-    # The 2D parts through the Path interface only: start pose and signed curvature.
-    for part in getattr(p2d, "parts", (p2d,)):
-        x, y, h = part.pose(0.0)[0]
-        point = pf + x * pl.e1 + y * pl.e2
-        tangent = math.cos(h) * pl.e1 + math.sin(h) * pl.e2
-        k = float(part.curvature(0.0)[0])
+        parts.append(Arc3D._trusted_from_pose(ps, ts, r0, _cross3(ts, pl.normal.tolist()),
+                                              pl.angle))
+    e1, e2, N = pl.e1.tolist(), pl.e2.tolist(), pl.plane_normal.tolist()
+    for x, y, h, k, length in segs:
+        point = tuple(pf[j] + x * e1[j] + y * e2[j] for j in range(3))
+        ch, sh = math.cos(h), math.sin(h)
+        tangent = tuple(ch * e1[j] + sh * e2[j] for j in range(3))
         if k == 0.0:
-            parts.append(Line3D(point, tangent, part.length))
+            parts.append(Line3D._trusted(point, tangent, length))
         else:
             rad = 1.0 / abs(k)
-            parts.append(Arc3D.from_pose(point, tangent, rad, math.copysign(1.0, k)
-                                         * pl.plane_normal, part.length / rad))
+            sg = math.copysign(1.0, k)
+            parts.append(Arc3D._trusted_from_pose(point, tangent, rad,
+                                                  (sg * N[0], sg * N[1], sg * N[2]),
+                                                  length / rad))
     params = {"word": word, "radius": r0, "radii": tuple(radii),
               "initial_angle": pl.angle, "normal": tuple(pl.normal.tolist()),
-              "plane_normal": tuple(pl.plane_normal.tolist()), "branch": key,
+              "plane_normal": tuple(N), "branch": key,
               "length_2d": p2d.length}
     path_ = Dubins3DPath(parts, kind="dubins3d", params=params)
     path_.params["max_climb"] = path_.max_climb
@@ -366,20 +523,24 @@ def path(start, goal, word: str, radius: float | None = None,
     a, b = as_pose3d(start, "start"), as_pose3d(goal, "goal")
     _check_word(word, tuple(dubins.WORDS))
     rr = _radii(radius, radii)
-    best: Dubins3DPath | None = None
+    best = None
     for key, pl in _planes(a, b, rr[0]):
         if branch is not None and key != tuple(branch):
             continue
         try:
-            p = _build(a, b, word, rr, key, pl)
+            p2d = dubins.path(pl.start2d, (0.0, 0.0, 0.0), word, radii=rr)
         except NoPathError:
             continue
-        if best is None or p.length < best.length:
-            best = p
+        # the length the built path will have (its parts' sum), without building it
+        segs = _segments_2d(p2d)
+        L = _length_3d(rr[0], pl.angle, segs)
+        if best is None or L < best[0]:
+            best = (L, key, pl, p2d, segs)
+    if best is not None:
+        return _build(a, b, word, rr, best[1], best[2], best[3], best[4])
     if best is None:
         where = f"branch {branch}" if branch is not None else "any initial-arc candidate"
         raise NoPathError(f"word {word} has no 3D Dubins path with radii {rr} for {where}")
-    return best
 
 
 def shortest(start, goal, radius: float,
