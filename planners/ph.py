@@ -56,6 +56,8 @@ _T_SAMPLE = np.linspace(0.0, 1.0, _N_SAMPLE)
 # Relative size of |w| under which the preimage counts as vanishing (a cusp).
 _CUSP_TOL = 1e-8
 _NEWTON_ITERS = 60
+# Knots of the arc-length inversion's starting interpolation.
+_T_KNOT = np.linspace(0.0, 1.0, 65)
 # Relative margin the search keeps below the curvature bound, so that the sampled
 # maximum's error (~1e-6 relative) does not push the exact maximum over it.
 _K_MARGIN = 1e-4
@@ -100,6 +102,20 @@ def _speed_bernstein(w0, w1, w2):
 def _length(w0, w1, w2):
     """Exact arc length S = (s0 + ... + s4) / 5."""
     return sum(_speed_bernstein(w0, w1, w2)) / 5.0
+
+
+_PI = np.array([0, 0, 1])
+_PJ = np.array([1, 2, 2])
+
+
+def _lengths(W: np.ndarray) -> np.ndarray:
+    """:func:`_length` for preimages W (k, 3), by the same elementwise operations
+    (so the same bits) in fewer calls."""
+    A = np.abs(W)
+    A *= A
+    P = (W[:, _PI] * np.conj(W[:, _PJ])).real
+    s2 = (2.0 * A[:, 1] + P[:, 1]) / 3.0
+    return ((((A[:, 0] + P[:, 0]) + s2) + P[:, 2]) + A[:, 2]) / 5.0
 
 
 def _candidates(d0, d1) -> np.ndarray:
@@ -223,11 +239,12 @@ class _Batch:
             if not math.isfinite(float(e.sum())):
                 e[~np.isfinite(e)] = np.inf
             idx = e.argmin(axis=1)
-            emin = e[rows, idx]
+            emin = e.min(axis=1)
+            # (all four infinite counts as a tie)
             ties = (e <= (emin * (1.0 + 1e-9) + 1e-12)[:, None]).sum(axis=1)
             w = W[rows, idx]
             cusp, tr, cba = _cusps(w)
-            full = np.flatnonzero(cusp | (ties != 1) | ~(emin < np.inf))
+            full = np.flatnonzero(cusp | (ties != 1))
             ok = np.ones(n, dtype=bool)
             if full.size:
                 # the rule on all four candidates (tie-break by length)
@@ -237,7 +254,7 @@ class _Batch:
                 ef[bad.reshape(-1, 4)] = np.inf
                 efmin = ef.min(axis=1, keepdims=True)
                 ok[full] = efmin[:, 0] < np.inf
-                lf = _length(Wf[:, :, 0], Wf[:, :, 1], Wf[:, :, 2])
+                lf = _lengths(Wf.reshape(-1, 3)).reshape(-1, 4)
                 sel = np.where(ef <= efmin * (1.0 + 1e-9) + 1e-12, lf, np.inf)
                 k = sel.argmin(axis=1)
                 idx[full] = k
@@ -247,14 +264,14 @@ class _Batch:
                 cba[full] = cbaf[pick]
             # the closed form, as bit-exact as the preimages: the search breaks
             # ties between tracks that meet on its order
-            length = _length(w[:, 0], w[:, 1], w[:, 2])
+            length = _lengths(w)
         self.n = n
         self.ok = ok
         self.idx = idx
         self.w = w
         self.tr = tr
         self.cba = cba
-        self.length = np.where(ok, length, np.inf)
+        self.length = np.where(ok, length, np.inf) if full.size else length
         self.kc = np.full(n, np.nan)   # 33-sample max |kappa|
         self.est = np.full(n, np.nan)  # the search's estimate (kc refined)
         self._k = np.empty((n, _N_SAMPLE))
@@ -290,28 +307,16 @@ class _Batch:
     def first_feasible(self, groups: list[np.ndarray], thr: float) -> list[int]:
         """For each group of ok rows sorted by (length, index), the first whose
         estimate is <= thr, or -1: the argmin of ``where(kmax <= thr, length,
-        inf)`` over the group, without estimating rows that cannot be it."""
-        if not groups:
-            return []
-        self.coarse(np.concatenate(groups))
-        groups = [g[self.kc[g] <= thr] for g in groups]
-        res = [-1] * len(groups)
-        pos = [0] * len(groups)
-        size = 2
-        while True:
-            want = [g[pos[i]:pos[i] + size] for i, g in enumerate(groups)
-                    if res[i] < 0 and pos[i] < g.size]
-            if not want:
-                return res
-            self.refine(np.concatenate(want))
-            for i, g in enumerate(groups):
-                if res[i] < 0 and pos[i] < g.size:
-                    seg = g[pos[i]:pos[i] + size]
-                    hit = np.flatnonzero(self.est[seg] <= thr)
-                    if hit.size:
-                        res[i] = int(seg[hit[0]])
-                    pos[i] += size
-            size *= 2
+        inf)`` over the group, estimating only rows whose 33-sample maximum
+        passes (one call for all: numpy's cost is per call, not per row)."""
+        rows = np.concatenate(groups) if len(groups) > 1 else groups[0]
+        self.coarse(rows)
+        self.refine(rows[self.kc[rows] <= thr])
+        res = []
+        for g in groups:
+            hit = np.flatnonzero(self.est[g] <= thr)
+            res.append(int(g[hit[0]]) if hit.size else -1)
+        return res
 
     def least_kmax(self) -> float:
         """min over ok rows of the estimate (refining in order of the 33-sample
@@ -364,6 +369,19 @@ def _kappa_cba(c, b, a, t):
     sig = w.real * w.real + w.imag * w.imag
     # w' = b + 2 t a = v + t a
     return 2.0 * (np.conj(w) * (v + ta)).imag / (sig * sig)
+
+
+def _kappa_scalar(c: complex, b: complex, a: complex, t: float) -> float:
+    """:func:`_kappa_cba` at one parameter, in Python arithmetic (nan as inf)."""
+    ta = t * a
+    v = b + ta
+    w = c + t * v
+    d = v + ta
+    s = w.real * w.real + w.imag * w.imag
+    if not s > 0.0:
+        return math.inf
+    k = 2.0 * (w.real * d.imag - w.imag * d.real) / (s * s)
+    return k if math.isfinite(k) else math.inf
 
 
 _FINE = np.linspace(-1.0, 1.0, 9)
@@ -501,23 +519,36 @@ class PHPath(Path):
                                  f"got {heading0!r}")
             h0 = heading0
         self._h0 = h0
-        c, b, a = _power(self.w0, self.w1, self.w2)
+        # Scalar Python arithmetic throughout: numpy's per-call cost exceeds the
+        # work on five coefficients (paths are built on every replan).
+        w0, w1, w2 = self.w0, self.w1, self.w2
+        c, b, a = _power(w0, w1, w2)
         self._wc = (c, b, a)
+        cc = c.conjugate()
         # sigma(t) and s(t) in the power basis (ascending), for Newton's inversion.
-        self._sig = np.array([abs(c) ** 2, 2 * (np.conj(c) * b).real,
-                              abs(b) ** 2 + 2 * (np.conj(c) * a).real,
-                              2 * (np.conj(b) * a).real, abs(a) ** 2])
-        self._s = np.concatenate([[0.0], self._sig / np.arange(1, 6)])
+        ac, ab, aa = abs(c), abs(b), abs(a)
+        sig = [ac * ac, 2 * (cc * b).real, ab * ab + 2 * (cc * a).real,
+               2 * (b.conjugate() * a).real, aa * aa]
+        self._sig = np.array(sig)
+        self._s = np.array([0.0, sig[0], sig[1] / 2, sig[2] / 3, sig[3] / 4, sig[4] / 5])
         # r(t) - p0 = int w^2: ascending complex coefficients.
-        sq = np.array([c * c, 2 * b * c, b * b + 2 * a * c, 2 * a * b, a * a])
-        self._r = np.concatenate([[0.0], sq / np.arange(1, 6)])
-        self._length = float(_length(self.w0, self.w1, self.w2))
-        chord = abs(self.control_points[5, 0] - self.p0.real
-                    + 1j * (self.control_points[5, 1] - self.p0.imag))
-        self.params = {"c0": abs(self.w0) ** 2 / chord if chord > 0 else math.inf,
-                       "c5": abs(self.w2) ** 2 / chord if chord > 0 else math.inf}
-        self.params.update(params or {})
+        self._r = np.array([0.0, c * c, (2 * b * c) / 2, (b * b + 2 * a * c) / 3,
+                            (2 * a * b) / 4, (a * a) / 5])
+        # the exact length (s0 + ... + s4) / 5 in Bernstein form (as _length)
+        a0, a1, a2 = abs(w0), abs(w1), abs(w2)
+        self._length = (a0 * a0 + (w0 * w1.conjugate()).real
+                        + (2.0 * (a1 * a1) + (w0 * w2.conjugate()).real) / 3.0
+                        + (w1 * w2.conjugate()).real + a2 * a2) / 5.0
+        self.params = dict(params) if params else {}
+        if "c0" not in self.params or "c5" not in self.params:
+            chord = abs(w0 * w0 / 5 + w0 * w1 / 5 + (2 * w1 * w1 + w0 * w2) / 15
+                        + w1 * w2 / 5 + w2 * w2 / 5)
+            own = {"c0": a0 * a0 / chord if chord > 0 else math.inf,
+                   "c5": a2 * a2 / chord if chord > 0 else math.inf}
+            own.update(self.params)
+            self.params = own
         self._kmax: float | None = None
+        self._knots: tuple | None = None
 
     # -- Bezier form ---------------------------------------------------------------
 
@@ -580,9 +611,18 @@ class PHPath(Path):
         L = self._length
         if L <= 0.0:
             return np.zeros_like(s)
-        t = s / L
-        lo, hi = np.zeros_like(s), np.ones_like(s)
+        if self._knots is None:
+            # s(t) at uniform knots: its inverse, interpolated linearly, starts
+            # Newton within ~1e-4 of the root (two or three steps instead of
+            # five to seven from s / L) and brackets it between two knots
+            self._knots = (_horner(self._s, _T_KNOT), _T_KNOT)
+        sk, tk = self._knots
+        t = np.interp(s, sk, tk)
+        j = np.minimum(np.searchsorted(sk, s, side="right"), _T_KNOT.size - 1)
+        lo, hi = tk[j - 1], tk[j]
         cs, cg = self._s, self._sig
+        # f below this is rounding of s(t) itself (|s| <= L): stop there too
+        ftol = 4e-16 * L
         for _ in range(_NEWTON_ITERS):
             f = _horner(cs, t) - s
             lo = np.where(f <= 0.0, t, lo)
@@ -594,7 +634,7 @@ class PHPath(Path):
             out = (tn < lo) | (tn > hi)
             if out.any():
                 tn = np.where(out, 0.5 * (lo + hi), tn)
-            done = np.max(np.abs(tn - t)) <= 1e-15
+            done = np.abs(tn - t).max() <= 1e-15 or np.abs(f).max() <= ftol
             t = tn
             if done:
                 break
@@ -633,21 +673,39 @@ class PHPath(Path):
         65 samples as a guard against roots lost to rounding."""
         if self._kmax is None:
             c, b, a = self._wc
-            n = np.array([(np.conj(c) * b).imag, 2 * (np.conj(c) * a).imag,
-                          (np.conj(b) * a).imag])
-            sig = self._sig
-            g = (np.convolve(n[1:] * [1.0, 2.0], sig)
-                 - 2.0 * np.convolve(n, sig[1:] * [1.0, 2.0, 3.0, 4.0]))
-            ts = [_T_SAMPLE]
-            scale = float(np.max(np.abs(g)))
+            cc = c.conjugate()
+            n0, n1, n2 = (cc * b).imag, 2 * (cc * a).imag, (b.conjugate() * a).imag
+            s0, s1, s2, s3, s4 = self._sig.tolist()
+            # g = N' sigma - 2 N sigma', ascending (N' = n1 + 2 n2 t,
+            # sigma' = s1 + 2 s2 t + 3 s3 t^2 + 4 s4 t^3), in scalar arithmetic
+            m1, m2 = n1, 2.0 * n2
+            p1, p2, p3, p4 = s1, 2.0 * s2, 3.0 * s3, 4.0 * s4
+            g = [m1 * s0 - 2.0 * (n0 * p1),
+                 (m1 * s1 + m2 * s0) - 2.0 * (n0 * p2 + n1 * p1),
+                 (m1 * s2 + m2 * s1) - 2.0 * (n0 * p3 + n1 * p2 + n2 * p1),
+                 (m1 * s3 + m2 * s2) - 2.0 * (n0 * p4 + n1 * p3 + n2 * p2),
+                 (m1 * s4 + m2 * s3) - 2.0 * (n1 * p4 + n2 * p3),
+                 m2 * s4 - 2.0 * (n2 * p4)]
+            k = np.abs(_kappa_cba(c, b, a, _T_SAMPLE))
+            kmax = float(k.max())
+            scale = max(abs(x) for x in g)
             if scale > 0.0:
-                g = np.trim_zeros(np.where(np.abs(g) > 1e-14 * scale, g, 0.0), "b")
-                if g.size > 1:
-                    r = np.roots(g[::-1])
-                    ts.append(r.real[(np.abs(r.imag) <= 1e-6) & (r.real >= 0.0)
-                                     & (r.real <= 1.0)])
-            k = np.abs(_kappa(self.w0, self.w1, self.w2, np.concatenate(ts)))
-            self._kmax = float(np.max(k))
+                g = [x if abs(x) > 1e-14 * scale else 0.0 for x in g]
+                while g and g[-1] == 0.0:
+                    g.pop()
+                lead = 0
+                while lead < len(g) and g[lead] == 0.0:
+                    lead += 1   # roots at t = 0: a sample already
+                g = g[lead:]
+                if len(g) > 1:
+                    # np.roots without its wrappers: eigenvalues of the companion
+                    deg = len(g) - 1
+                    comp = np.eye(deg, k=-1)
+                    comp[0, :] = [-x / g[-1] for x in g[-2::-1]]
+                    for r in np.linalg.eigvals(comp).tolist():
+                        if abs(r.imag) <= 1e-6 and 0.0 <= r.real <= 1.0:
+                            kmax = max(kmax, abs(_kappa_scalar(c, b, a, r.real)))
+            self._kmax = kmax if not math.isnan(kmax) else math.inf
         return self._kmax
 
     def offset(self, d: float, s: Any) -> np.ndarray:
@@ -754,26 +812,27 @@ def _search(start, goal, K: float, lo: float, hi: float, grid: int, rounds: int)
     if j >= 0:
         tracks.append((u0[j], u5[j], bt.length[j], bt, j))
     steps = [g[1] - g[0]] * len(tracks)
-    off = np.linspace(-1.0, 1.0, 7)
-    O0, O5 = (x.ravel() for x in np.meshgrid(off, off, indexing="ij"))
-    edge = (np.abs(O0) == 1.0) | (np.abs(O5) == 1.0)
-    m = O0.size
+    m = _WINDOW.shape[1]
     for _ in range(rounds + _EXTRA_ROUNDS):
-        v0, v5, bw = run(np.concatenate([t[0] + s * O0 for t, s in zip(tracks, steps)]),
-                         np.concatenate([t[1] + s * O5 for t, s in zip(tracks, steps)]))
+        # the windows (tracks, u0/u5, m): centre + step * offset, clipped to the box
+        nt = len(tracks)
+        V = (np.array([t[:2] for t in tracks])[:, :, None]
+             + np.array(steps)[:, None, None] * _WINDOW)
+        V = np.minimum(np.maximum(V, a), b)
+        E = np.exp(V)
+        bw = tg.batch(E[:, 0].ravel(), E[:, 1].ravel())
         # Only points shorter than a track's best can move it.
-        groups = []
-        for k in range(len(tracks)):
-            rows = np.arange(k * m, (k + 1) * m)
-            groups.append(by_length(bw, rows[bw.length[rows] < tracks[k][2]]))
+        short = bw.length.reshape(nt, m) < np.array([t[2] for t in tracks])[:, None]
+        groups = [by_length(bw, np.flatnonzero(short[k]) + k * m) for k in range(nt)]
         hits = bw.first_feasible(groups, thr)
         for k, q in enumerate(hits):
             # The window holds its centre, so a track never gets worse. A best
             # point on the window's edge means the optimum lies further out
             # (typically along the curvature bound): move without shrinking.
             if q >= 0:
-                tracks[k] = (v0[q], v5[q], bw.length[q], bw, q)
-                if edge[q - k * m]:
+                o = q - k * m
+                tracks[k] = (V[k, 0, o], V[k, 1, o], bw.length[q], bw, q)
+                if _EDGE[o]:
                     continue
             steps[k] /= 4.0
         kbest = min(range(len(tracks)), key=lambda k: tracks[k][2])
@@ -973,6 +1032,10 @@ class PHFamily(Family):
 
 
 _EXTRA_ROUNDS = 4
+# The zoom's 7 x 7 window: offsets (u0 row, u5 row) in steps, and its edge.
+_WINDOW = np.array([x.ravel() for x in np.meshgrid(np.linspace(-1.0, 1.0, 7),
+                                                    np.linspace(-1.0, 1.0, 7), indexing="ij")])
+_EDGE = (np.abs(_WINDOW[0]) == 1.0) | (np.abs(_WINDOW[1]) == 1.0)
 _N_RAYS = 16
 _RAY_POINTS = 33
 _MAX_BRACKETS = 12
