@@ -34,6 +34,7 @@ from .base import (
     NoPathError,
     Path,
     PiecewisePath,
+    Pose2D,
     Pose3D,
     RadiusFamily,
     as_pose3d,
@@ -564,12 +565,18 @@ def _length_table(planes: dict, r: float, words) -> dict[tuple, float]:
     """{(branch, word): length} of the words that exist, from the 2D lengths alone
     (thesis eq. 3.5.1), without building the paths."""
     out = {}
+    r = check_positive("radius", r)
     for key, pl in planes.items():
-        ls = dubins.lengths(pl.start2d, (0.0, 0.0, 0.0), r)
+        # dubins.lengths for the words asked for only, on a start already validated
+        gg = dubins._Goal(Pose2D._trusted(*pl.start2d), _ORIGIN_2D)
         for w in words:
-            if math.isfinite(ls[w]):
-                out[(key, w)] = r * pl.angle + ls[w]
+            segs = dubins._WORD_FN[w](gg, r, r)
+            if segs is not None:
+                out[(key, w)] = r * pl.angle + dubins._seg_length(w, segs, r, r)
     return out
+
+
+_ORIGIN_2D = Pose2D._trusted(0.0, 0.0, 0.0)
 
 
 # --------------------------------------------------------------------------- family
