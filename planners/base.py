@@ -555,6 +555,17 @@ class Family(ABC):
                  rtol: float = 1e-9) -> Path:
         """A flyable path of length ``length`` (relative tolerance ``rtol``)."""
 
+    def build_via(self, start, waypoint, goal, params: dict, limits: Limits) -> Path:
+        """``start -> waypoint`` by :meth:`shortest`, then ``waypoint -> goal`` by
+        :meth:`build` with ``params``: one path whose ``parts`` are the two legs and
+        whose ``params`` are the second leg's plus ``waypoint``. Families may
+        override it with a faster construction of the same path."""
+        leg1 = self.shortest(start, waypoint, limits)
+        leg2 = self.build(waypoint, goal, params, limits)
+        p = dict(leg2.params)
+        p["waypoint"] = tuple(as_pose(waypoint, self.dim))
+        return PiecewisePath([leg1, leg2], kind=self.name, params=p)
+
 
 class RadiusFamily(Family):
     """A family whose paths are picked by a word and one turn radius (Dubins,

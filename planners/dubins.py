@@ -41,8 +41,8 @@ from .base import (
 )
 
 __all__ = [
-    "WORDS", "CSC_WORDS", "CCC_WORDS", "Line2D", "Arc2D", "DubinsPath", "DubinsFamily",
-    "FAMILY", "path", "shortest", "lengths", "shortest_lengths", "word_lengths",
+    "WORDS", "CSC_WORDS", "CCC_WORDS", "Line2D", "Arc2D", "DubinsPath", "DubinsViaPath",
+    "DubinsFamily", "FAMILY", "path", "shortest", "lengths", "shortest_lengths", "word_lengths",
 ]
 
 WORDS = ("LSL", "LSR", "RSL", "RSR", "RLR", "LRL")
@@ -213,13 +213,18 @@ _GoalFrame = namedtuple("_GoalFrame", "x y phi sphi omc")
 def _Goal(start: Pose2D, goal: Pose2D) -> _GoalFrame:
     """The goal seen from the start frame (start at the origin, heading 0): a named
     tuple, so that the compiled word functions take it as it is."""
-    c, s = math.cos(start.heading), math.sin(start.heading)
-    dx, dy = goal.x - start.x, goal.y - start.y
-    phi = goal.heading - start.heading
+    return _frame(start.x, start.y, start.heading, goal.x, goal.y, goal.heading)
+
+
+@njit(cache=True)
+def _frame(sx: float, sy: float, sh: float, gx: float, gy: float, gh: float) -> _GoalFrame:
+    c, s = math.cos(sh), math.sin(sh)
+    dx, dy = gx - sx, gy - sy
+    phi = gh - sh
     # 1 - cos(phi) in the half-angle form: no cancellation for small phi, so a
     # goal 1e-12 beside the start keeps its offset.
-    return _GoalFrame(c * dx + s * dy, c * dy - s * dx, phi, math.sin(phi),
-                      2.0 * math.sin(0.5 * phi) ** 2)
+    h = math.sin(0.5 * phi)
+    return _GoalFrame(c * dx + s * dy, c * dy - s * dx, phi, math.sin(phi), 2.0 * (h * h))
 
 
 @njit(cache=True)
@@ -317,6 +322,22 @@ _WORD_FN = {"LSL": _lsl, "LSR": _lsr, "RSL": _rsl, "RSR": _rsr, "RLR": _rlr, "LR
 
 
 @njit(cache=True)
+def _word(g: _GoalFrame, w: int, r0: float, r1: float):
+    """Segments of word ``WORDS[w]``, or None: the table of word functions, indexed."""
+    if w == 0:
+        return _lsl(g, r0, r1)
+    if w == 1:
+        return _lsr(g, r0, r1)
+    if w == 2:
+        return _rsl(g, r0, r1)
+    if w == 3:
+        return _rsr(g, r0, r1)
+    if w == 4:
+        return _rlr(g, r0, r1)
+    return _lrl(g, r0, r1)
+
+
+@njit(cache=True)
 def _best_word(g: _GoalFrame, r: float, n_words: int):
     """The shortest of the first ``n_words`` of :data:`WORDS` at radius ``r``:
     ``(index, segments)``, index -1 when none exists. The loop of
@@ -324,18 +345,7 @@ def _best_word(g: _GoalFrame, r: float, n_words: int):
     best, best_len = -1, math.inf
     segs_best = (0.0, 0.0, 0.0)
     for w in range(n_words):
-        if w == 0:
-            segs = _lsl(g, r, r)
-        elif w == 1:
-            segs = _lsr(g, r, r)
-        elif w == 2:
-            segs = _rsl(g, r, r)
-        elif w == 3:
-            segs = _rsr(g, r, r)
-        elif w == 4:
-            segs = _rlr(g, r, r)
-        else:
-            segs = _lrl(g, r, r)
+        segs = _word(g, w, r, r)
         if segs is not None:
             a0, mid, a1 = segs
             # _seg_length's sum, in its order
@@ -343,6 +353,18 @@ def _best_word(g: _GoalFrame, r: float, n_words: int):
             if length < best_len:
                 best, best_len, segs_best = w, length, (a0, mid, a1)
     return best, segs_best
+
+
+@njit(cache=True)
+def _via_words(sx, sy, sh, wx, wy, wh, gx, gy, gh, r_first, n_words, w2, r2):
+    """Both legs of a path through a waypoint in one call: the shortest of the first
+    ``n_words`` words at ``r_first`` to the waypoint, then word ``w2`` at ``r2``:
+    ``(first word index or -1, its segments, second exists, its segments)``."""
+    first, segs1 = _best_word(_frame(sx, sy, sh, wx, wy, wh), r_first, n_words)
+    segs2 = _word(_frame(wx, wy, wh, gx, gy, gh), w2, r2, r2)
+    if segs2 is None:
+        return first, segs1, False, (0.0, 0.0, 0.0)
+    return first, segs1, True, segs2
 
 
 def _seg_length(word: str, segs, r0: float, r1: float) -> float:
@@ -368,37 +390,11 @@ class DubinsPath(PiecewisePath):
     """
 
     def __init__(self, start: Pose2D, word: str, segs, r0: float, r1: float):
-        a0, mid, a1 = segs
-        s0, s_mid, s1 = _WORD_TURNS[word]
-        # segment end poses in closed form, the formulas of Arc2D / Line2D.end_pose
-        x, y, h = start.x, start.y, start.heading
-        rows = [(x, y, h, r0, s0, r0 * a0)]
-        x, y, h = _arc_end(x, y, h, r0, s0, a0)
-        if s_mid == 0.0:
-            rows.append((x, y, h, 0.0, 0.0, mid))
-            x, y = x + mid * math.cos(h), y + mid * math.sin(h)
-        else:
-            rows.append((x, y, h, r0, s_mid, r0 * mid))
-            x, y, h = _arc_end(x, y, h, r0, s_mid, mid)
-        rows.append((x, y, h, r1, s1, r1 * a1))
-        lengths = (rows[0][5], rows[1][5], rows[2][5])
         self.dim, self.kind, self.word = 2, "dubins", word
+        self._rows, self._angles, lengths, self._length, self._kmax = _segment_rows(
+            start.x, start.y, start.heading, word, segs, r0, r1)
         self.params = {"word": word, "radii": (r0, r1), "radius": r0 if r0 == r1 else None,
                        "segments": lengths}
-        if lengths[0] > 0.0 and lengths[1] > 0.0 and lengths[2] > 0.0:
-            self._rows, self._angles = rows, segs
-        else:  # the non-empty segments (the first if all are empty)
-            keep = [q for q in range(3) if lengths[q] > 0.0] or [0]
-            self._rows = [rows[q] for q in keep]
-            self._angles = [segs[q] for q in keep]
-        total = 0.0
-        kmax = 0.0
-        for r in self._rows:
-            total += r[5]
-            if r[3] > 0.0 and 1.0 / r[3] > kmax:
-                kmax = 1.0 / r[3]
-        self._length = total
-        self._kmax = kmax
         self._leaves = (self,)
 
     def _chain_rows(self) -> list[tuple]:
@@ -427,11 +423,96 @@ class DubinsPath(PiecewisePath):
         return self._kmax
 
 
+class DubinsViaPath(PiecewisePath):
+    """``start -> waypoint -> goal`` as two Dubins legs (what
+    :meth:`DubinsFamily.build_via` returns): ``parts`` are the two
+    :class:`DubinsPath` legs (made when first read), ``params`` the second leg's
+    plus ``waypoint``. Built from the legs' segment rows, it is one chain for the
+    compiled sampler, as the generic two-part path of those legs would be."""
+
+    def __init__(self, start: Pose2D, waypoint: Pose2D, leg1: tuple, leg2: tuple):
+        self.dim, self.kind = 2, "dubins"
+        legs = []
+        for pose, (word, segs, r) in ((start, leg1), (waypoint, leg2)):
+            rows, angles, lengths, total, kmax = _segment_rows(
+                pose.x, pose.y, pose.heading, word, segs, r, r)
+            legs.append((pose, word, segs, r, rows, lengths, total, kmax))
+        # the parts a PiecewisePath keeps: the non-empty legs (the first if both are empty)
+        self._kept = [leg for leg in legs if leg[6] > 0.0] or legs[:1]
+        w2, r2, lengths2 = legs[1][1], legs[1][3], legs[1][5]
+        self.params = {"word": w2, "radii": (r2, r2), "radius": r2, "segments": lengths2,
+                       "waypoint": (waypoint.x, waypoint.y, waypoint.heading)}
+        rows: list = []
+        total = 0.0
+        kmax = 0.0
+        for leg in self._kept:
+            rows += leg[4]
+            total += leg[6]
+            kmax = max(kmax, leg[7])
+        self._rows, self._length, self._kmax = rows, total, kmax
+        self._leaves = (self,)
+
+    def _chain_rows(self) -> list[tuple]:
+        return self._rows
+
+    @property
+    def parts(self) -> tuple[Path, ...]:
+        """The non-empty legs as :class:`DubinsPath` objects."""
+        d = self.__dict__
+        if "_parts" not in d:
+            d["_parts"] = tuple(DubinsPath(pose, word, segs, r, r)
+                                for pose, word, segs, r, *_ in self._kept)
+        return d["_parts"]
+
+    @property
+    def _cum(self) -> np.ndarray:
+        """Arc lengths at which the legs start, and the total."""
+        cum = [0.0]
+        for leg in self._kept:
+            cum.append(cum[-1] + leg[6])
+        return np.array(cum)
+
+    @property
+    def max_curvature(self) -> float:
+        return self._kmax
+
+
 def _arc_end(x: float, y: float, h: float, r: float, turn: int, angle: float) -> tuple:
     """End of an arc in the chord form of :meth:`Arc2D.end_pose`."""
     m = h + turn * 0.5 * angle
     chord = 2.0 * r * math.sin(0.5 * angle)
     return x + chord * math.cos(m), y + chord * math.sin(m), h + turn * angle
+
+
+def _segment_rows(x: float, y: float, h: float, word: str, segs, r0: float, r1: float):
+    """The segments of ``word`` from pose ``(x, y, h)`` as rows of the chain sampler:
+    ``(rows, angles, lengths, total, kappa_max)``, rows and angles of the non-empty
+    segments only (the first if all are empty), lengths of all three."""
+    a0, mid, a1 = segs
+    s0, s_mid, s1 = _WORD_TURNS[word]
+    # segment end poses in closed form, the formulas of Arc2D / Line2D.end_pose
+    rows = [(x, y, h, r0, s0, r0 * a0)]
+    x, y, h = _arc_end(x, y, h, r0, s0, a0)
+    if s_mid == 0.0:
+        rows.append((x, y, h, 0.0, 0.0, mid))
+        x, y = x + mid * math.cos(h), y + mid * math.sin(h)
+    else:
+        rows.append((x, y, h, r0, s_mid, r0 * mid))
+        x, y, h = _arc_end(x, y, h, r0, s_mid, mid)
+    rows.append((x, y, h, r1, s1, r1 * a1))
+    lengths = (rows[0][5], rows[1][5], rows[2][5])
+    angles = segs
+    if not (lengths[0] > 0.0 and lengths[1] > 0.0 and lengths[2] > 0.0):
+        keep = [q for q in range(3) if lengths[q] > 0.0] or [0]
+        rows = [rows[q] for q in keep]
+        angles = [segs[q] for q in keep]
+    total = 0.0
+    kmax = 0.0
+    for r in rows:
+        total += r[5]
+        if r[3] > 0.0 and 1.0 / r[3] > kmax:
+            kmax = 1.0 / r[3]
+    return rows, angles, lengths, total, kmax
 
 
 def _check_word(word) -> str:
@@ -469,11 +550,15 @@ def path(start, goal, word: str, radius: float | None = None,
     r0, r1 = _radii(word, radius, radii)
     segs = _WORD_FN[word](_Goal(s, g), r0, r1)
     if segs is None:
-        why = ("the turning circles are nested or overlapping" if word in CSC_WORDS
-               else "the turning circles are more than 4 radii apart")
-        raise NoPathError(f"Dubins word {word} does not exist for radii ({r0:.6g}, {r1:.6g}):"
-                          f" {why}")
+        raise _missing(word, r0, r1)
     return DubinsPath(s, word, segs, r0, r1)
+
+
+def _missing(word: str, r0: float, r1: float) -> NoPathError:
+    why = ("the turning circles are nested or overlapping" if word in CSC_WORDS
+           else "the turning circles are more than 4 radii apart")
+    return NoPathError(f"Dubins word {word} does not exist for radii ({r0:.6g}, {r1:.6g}):"
+                       f" {why}")
 
 
 def lengths(start, goal, radius: float) -> dict[str, float]:
@@ -506,8 +591,12 @@ def _shortest_of(start, goal, radius, words) -> DubinsPath:
                     best, best_len = (w, segs), L
         if best is not None:
             return DubinsPath(s, best[0], best[1], r, r)
+    raise _no_word(words)
+
+
+def _no_word(words) -> NoPathError:
     # cannot happen for LSL/RSR at equal radii, kept as a guard
-    raise NoPathError(f"no Dubins word among {words} exists")
+    return NoPathError(f"no Dubins word among {words} exists")
 
 
 def shortest(start, goal, radius: float) -> DubinsPath:
@@ -768,6 +857,22 @@ class DubinsFamily(RadiusFamily):
     def shortest(self, start, goal, limits: Limits) -> DubinsPath:
         """The shortest CSC path at r_min."""
         return _shortest_of(start, goal, limits.r_min, self.words)
+
+    def build_via(self, start, waypoint, goal, params: dict, limits: Limits) -> DubinsViaPath:
+        """:meth:`Family.build_via`, both legs' words in one compiled call (the env's
+        replans through a waypoint)."""
+        s, w = as_pose2d(start, "start"), as_pose2d(waypoint, "waypoint")
+        g = as_pose2d(goal, "goal")
+        word, r = self.word_and_radius(params, limits)
+        r0 = limits.r_min
+        first, segs1, ok, segs2 = _via_words(s.x, s.y, s.heading, w.x, w.y, w.heading,
+                                             g.x, g.y, g.heading, r0, len(self.words),
+                                             WORDS.index(word), r)
+        if first < 0:
+            raise _no_word(self.words)
+        if not ok:
+            raise _missing(word, r, r)
+        return DubinsViaPath(s, w, (WORDS[first], segs1, r0), (word, segs2, r))
 
     def lengthen(self, start, goal, length: float, limits: Limits,
                  rtol: float = 1e-9) -> DubinsPath:

@@ -64,15 +64,14 @@ def via(family: Family, start, waypoint, goal, params: dict | None, limits: Limi
     """Path ``start -> waypoint -> goal``: the first leg the family's shortest, the
     second built from ``params`` or, when ``length`` is given, lengthened so that
     the whole path has that length. Raises :class:`NoPathError` if a leg fails."""
+    if length is None:
+        return family.build_via(start, waypoint, goal, params or {}, limits)
     leg1 = family.shortest(start, waypoint, limits)
-    if length is not None:
-        rest = float(length) - leg1.length
-        if rest <= 0.0:
-            raise NoPathError(f"the first leg to the waypoint is already {leg1.length:.6g} "
-                              f"long, more than the requested length {length:.6g}")
-        leg2 = family.lengthen(waypoint, goal, rest, limits)
-    else:
-        leg2 = family.build(waypoint, goal, params or {}, limits)
+    rest = float(length) - leg1.length
+    if rest <= 0.0:
+        raise NoPathError(f"the first leg to the waypoint is already {leg1.length:.6g} "
+                          f"long, more than the requested length {length:.6g}")
+    leg2 = family.lengthen(waypoint, goal, rest, limits)
     p = dict(leg2.params)
     p["waypoint"] = tuple(as_pose(waypoint, family.dim))
     return PiecewisePath([leg1, leg2], kind=family.name, params=p)

@@ -4,6 +4,7 @@ hand-computed cases and an independent Shkel & Lumelsky implementation."""
 from __future__ import annotations
 
 import math
+import re
 
 import numpy as np
 import pytest
@@ -561,3 +562,32 @@ def test_bench_curves_smoke():
     assert main(args) == 0  # curves is the default
     with pytest.raises(SystemExit):
         main(["no_such_bench"])
+
+
+def test_build_via_is_the_generic_two_leg_path():
+    """The compiled two-leg construction gives, bit for bit, the path (or the error)
+    of the generic ``Family.build_via``: shortest to the waypoint, then the word."""
+    fam, lim = D.FAMILY, Limits(kappa_max=1.0)
+    rng = np.random.default_rng(7)
+    paths = 0
+    for _ in range(400):
+        a, w, g = (tuple(rng.uniform(-5, 5, 3)) for _ in range(3))
+        if rng.random() < 0.1:
+            w = a  # an empty first leg
+        params = {"word": D.CSC_WORDS[rng.integers(4)], "radius": float(rng.uniform(1, 5))}
+        try:
+            ref = Family.build_via(fam, a, w, g, params, lim)
+        except NoPathError as e:
+            with pytest.raises(NoPathError, match=re.escape(str(e))):
+                fam.build_via(a, w, g, params, lim)
+            continue
+        got = fam.build_via(a, w, g, params, lim)
+        s = np.linspace(-1.0, ref.length + 1.0, 41)
+        assert got.params == ref.params and got.length == ref.length
+        assert got.max_curvature == ref.max_curvature and got.kind == ref.kind
+        assert np.array_equal(got.sample(s)[0], ref.sample(s)[0])
+        assert np.array_equal(got.curvature(s), ref.curvature(s))
+        assert [p.params for p in got.parts] == [p.params for p in ref.parts]
+        assert np.array_equal(got._cum, ref._cum)
+        paths += 1
+    assert paths > 200
