@@ -266,7 +266,11 @@ class ActionCodec:
         or None when ``decoded`` has no waypoint."""
         if decoded.waypoint is None:
             return None
-        s, g = as_pose(start, self.dim, "start"), as_pose(goal, self.dim, "goal")
+        return self._offsets(decoded, as_pose(start, self.dim, "start"),
+                             as_pose(goal, self.dim, "goal"))
+
+    def _offsets(self, decoded: Decoded, s, g) -> tuple[float, float]:
+        """:meth:`waypoint_offsets` of a waypoint action, for validated poses."""
         chord = self._chord((s.x, s.y), (g.x, g.y))
         ao, av = decoded.waypoint
         off = self._unit_to_offset(ao, self.waypoint_scale * chord)
@@ -281,9 +285,9 @@ class ActionCodec:
             raise ValueError("decoded must be a replan, not keep")
         # validated once here: the family functions take poses through unchecked
         start, goal = as_pose(start, self.dim, "start"), as_pose(goal, self.dim, "goal")
-        offs = self.waypoint_offsets(decoded, start, goal)
-        if offs is None:
+        if decoded.waypoint is None:
             return self.family.build(start, goal, dict(decoded.params), self.limits)
+        offs = self._offsets(decoded, start, goal)
         wp = waypoint_pose(start, goal, offs[0], self.dim, offs[1])
         path = via(self.family, start, wp, goal, dict(decoded.params), self.limits)
         path.params["waypoint_offset"] = offs[0]
