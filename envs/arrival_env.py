@@ -455,24 +455,34 @@ class SimultaneousArrivalEnv(ParallelEnv):
 
     def _to_replan(self, live: list[str], actions: dict) -> list[str]:
         """The agents whose action is not a plain keep (replans, and non-finite or
-        malformed actions, which :meth:`_replan` reports), found with a few array
-        operations over all agents instead of a decode per agent."""
-        acts = [actions.get(a) for a in live]
-        if any(x is None for x in acts):
-            return [a for a, x in zip(live, acts) if x is not None]
-        try:
-            arr = np.asarray(acts, dtype=float)
-        except (TypeError, ValueError):
-            return live
+        malformed actions, which :meth:`_replan` reports). A well-formed continuous
+        action is read as floats here, not decoded; agents without an action keep."""
         if self._discrete:
+            acts = [actions.get(a) for a in live]
+            if any(x is None for x in acts):
+                return [a for a, x in zip(live, acts) if x is not None]
+            try:
+                arr = np.asarray(acts, dtype=float)
+            except (TypeError, ValueError):
+                return live
             if arr.shape != (len(live),):
                 return live
             return [live[i] for i in np.nonzero(arr != 0.0)[0]]
-        if arr.shape != (len(live), self._codec_template.size):
-            return live
-        tot = arr.sum(axis=1)
-        go = ~np.isfinite(tot) | (arr[:, 0] > 0.0)
-        return [live[i] for i in np.nonzero(go)[0]]
+        shape = (self._codec_template.size,)
+        out = []
+        for a in live:
+            x = actions.get(a)
+            if x is None:
+                continue
+            if type(x) is np.ndarray and x.shape == shape and x.dtype.kind == "f":
+                v = x.tolist()
+                # gate open, or a non-finite component (the float sum is finite
+                # exactly when every component is)
+                if v[0] > 0.0 or not math.isfinite(sum(v)):
+                    out.append(a)
+            else:
+                out.append(a)  # decoded (and any fault reported) by _replan
+        return out
 
     def _replan(self, i: int, action, replanned: np.ndarray) -> str:
         """Apply agent ``i``'s action; return an error string ('' when fine)."""
