@@ -45,6 +45,7 @@ from .base import (
     mod2pi,
     mod2pi_array,
 )
+from .kernels import leaf_index
 
 WORDS: tuple[str, ...] = ("LSL", "LSR", "RSL", "RSR")
 CCC_WORDS: tuple[str, ...] = ("LRL", "RLR")
@@ -243,12 +244,7 @@ class ClothoidSegment(Path):
         self._sin = s = math.sin(th0)
         if sigma == 0.0:
             self._mode, fc = _ARC, _ARC_ROW
-            h = 0.5 * (k0 * length)  # the closed form of _arc_xy at s = length
-            if h == 0.0:
-                ex, ey = length, 0.0
-            else:
-                r = length * (math.sin(h) / h)
-                ex, ey = r * math.cos(h), r * math.sin(h)
+            ex, ey = _arc_chord(k0, length)
         else:
             fc = _fresnel_consts(k0, sigma, length)
             if fc is None:
@@ -653,13 +649,15 @@ _PR, _PI, _OFF, _SCALE, _F0C, _F0S, _SGN = range(9, 16)
 
 
 @njit(cache=True)
-def _leaf_local(cum, n_leaf, sq):
-    """Leaf of arc length ``sq`` (the last whose start is <= sq, as the generic
-    ``searchsorted(cum, s, "right") - 1`` of :class:`PiecewisePath`)."""
-    i = 0
-    while i + 1 < n_leaf and cum[i + 1] <= sq:
-        i += 1
-    return i
+def _arc_chord(k0, u):
+    """Position after arc length ``u`` on an arc of curvature ``k0`` from the origin
+    along +x: the chord ``u sin(h) / h`` at angle ``h = k0 u / 2`` (the closed form
+    of ``_arc_xy``, exact to rounding for tiny angles)."""
+    h = 0.5 * (k0 * u)
+    if h == 0.0:
+        return u, 0.0
+    r = u * (math.sin(h) / h)
+    return r * math.cos(h), r * math.sin(h)
 
 
 @njit(cache=True)
@@ -670,7 +668,7 @@ def _fresnel_args(tab, cum, s):
     n_leaf = tab.shape[0]
     z = np.zeros(s.shape[0])
     for q in range(s.shape[0]):
-        i = _leaf_local(cum, n_leaf, s[q])
+        i = leaf_index(cum, n_leaf, s[q])
         if tab[i, _MODE] == 1.0:
             u = min(max(s[q] - cum[i], 0.0), tab[i, _LEN])
             z[q] = (u + tab[i, _OFF]) * tab[i, _SCALE]
@@ -688,7 +686,7 @@ def _sample_pieces(tab, cum, s, fs, fc):
     pose = np.empty((n, 3))
     kappa = np.empty(n)
     for q in range(n):
-        i = _leaf_local(cum, n_leaf, s[q])
+        i = leaf_index(cum, n_leaf, s[q])
         u = min(max(s[q] - cum[i], 0.0), tab[i, _LEN])
         k0, sg = tab[i, _K0], tab[i, _SG]
         kappa[q] = k0 + sg * u
@@ -700,12 +698,7 @@ def _sample_pieces(tab, cum, s, fs, fc):
             wx = pr * dc - pi * ds
             wy = tab[i, _SGN] * (pr * ds + pi * dc)
         elif mode == 0.0:
-            h = 0.5 * (k0 * u)
-            if h == 0.0:
-                wx, wy = u, 0.0
-            else:
-                r = u * (math.sin(h) / h)
-                wx, wy = r * math.cos(h), r * math.sin(h)
+            wx, wy = _arc_chord(k0, u)
         else:
             wx, wy = math.nan, math.nan
         c, sn = tab[i, _COS], tab[i, _SIN]

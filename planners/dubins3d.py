@@ -43,6 +43,7 @@ from .base import (
     check_positive,
     mod2pi,
 )
+from .kernels import leaf_index
 
 CSC_WORDS: tuple[str, ...] = ("LSL", "RSR", "LSR", "RSL")
 
@@ -402,9 +403,7 @@ def _sample_chain3d(table, cum, s):
     kappa = np.empty(n)
     for q in range(n):
         sq = s[q]
-        i = 0
-        while i + 1 < n_leaf and cum[i + 1] <= sq:
-            i += 1
+        i = leaf_index(cum, n_leaf, sq)
         u = min(max(sq - cum[i], 0.0), table[i, 11])
         if table[i, 0] == 0.0:
             tx, ty, tz = table[i, 4], table[i, 5], table[i, 6]

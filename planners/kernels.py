@@ -19,11 +19,22 @@ from numba import njit
 
 
 @njit(cache=True)
+def leaf_index(cum, n_leaf, sq):
+    """Leaf of arc length ``sq`` in a chain of ``n_leaf`` leaves starting at ``cum``:
+    the last whose start is <= sq, as ``searchsorted(cum, s, "right") - 1`` clipped
+    to the leaves (the rule of :class:`~unison.planners.base.PiecewisePath`)."""
+    i = 0
+    while i + 1 < n_leaf and cum[i + 1] <= sq:
+        i += 1
+    return i
+
+
+@njit(cache=True)
 def sample_chain(table, cum, s):
     """Poses (n, 3) and signed curvatures (n,) of the chain at clipped arc lengths ``s``.
 
-    Arc length ``s`` belongs to the last leaf whose start is <= s (as
-    ``searchsorted(cum, s, "right") - 1``), its local arc length clipped to the leaf.
+    Arc length ``s`` belongs to its :func:`leaf_index`, its local arc length clipped
+    to the leaf.
     """
     n_leaf = table.shape[0]
     n = s.shape[0]
@@ -31,9 +42,7 @@ def sample_chain(table, cum, s):
     kappa = np.empty(n)
     for q in range(n):
         sq = s[q]
-        i = 0
-        while i + 1 < n_leaf and cum[i + 1] <= sq:
-            i += 1
+        i = leaf_index(cum, n_leaf, sq)
         x0, y0, h0, r, turn, length = (table[i, 0], table[i, 1], table[i, 2], table[i, 3],
                                        table[i, 4], table[i, 5])
         u = min(max(sq - cum[i], 0.0), length)
