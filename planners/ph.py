@@ -75,9 +75,10 @@ def _power(w0, w1, w2):
 def _horner(coef, t):
     """sum_k coef[k] t^k for ascending coefficients (polyval without its input
     checks, which cost more than the arithmetic on the arrays of a step)."""
-    out = coef[-1] * np.ones_like(t) if np.iscomplexobj(coef) else np.full_like(t, coef[-1])
-    for c in coef[-2::-1]:
-        out = out * t + c
+    out = t * coef[-1] + coef[-2]
+    for c in coef[-3::-1]:
+        out *= t
+        out += c
     return out
 
 
@@ -235,16 +236,19 @@ class _Batch:
         rows = np.arange(n)
         with np.errstate(all="ignore"):
             num, sig = _num_sig(W, _GL_M, _N_GL)
-            e = (_GL_W @ ((num * num) / (sig * sig * sig))).reshape(n, 4)
+            num /= sig
+            num *= num
+            num /= sig
+            e = (_GL_W @ num).reshape(n, 4)   # sum of GL weights x N^2 / sigma^3
             if not math.isfinite(float(e.sum())):
                 e[~np.isfinite(e)] = np.inf
             idx = e.argmin(axis=1)
-            emin = e.min(axis=1)
-            # (all four infinite counts as a tie)
-            ties = (e <= (emin * (1.0 + 1e-9) + 1e-12)[:, None]).sum(axis=1)
+            es = np.sort(e, axis=1)
+            # another candidate within the tie tolerance (all four infinite too)
+            tie = es[:, 1] <= es[:, 0] * (1.0 + 1e-9) + 1e-12
             w = W[rows, idx]
             cusp, tr, cba = _cusps(w)
-            full = np.flatnonzero(cusp | (ties != 1))
+            full = np.flatnonzero(cusp | tie)
             ok = np.ones(n, dtype=bool)
             if full.size:
                 # the rule on all four candidates (tie-break by length)
@@ -272,13 +276,16 @@ class _Batch:
         self.tr = tr
         self.cba = cba
         self.length = np.where(ok, length, np.inf) if full.size else length
-        self.kc = np.full(n, np.nan)   # 33-sample max |kappa|
-        self.est = np.full(n, np.nan)  # the search's estimate (kc refined)
+        # the 33-sample max |kappa|, and the search's estimate (kc refined)
+        self.kc, self.est = np.full((2, n), np.nan)
         self._k = np.empty((n, _N_SAMPLE))
+        self._seen = self._refined = False  # (then rows may be done already)
 
     def coarse(self, rows: np.ndarray) -> None:
-        """The 33-sample |kappa| for ``rows`` (ok rows only)."""
-        rows = rows[np.isnan(self.kc[rows])]
+        """The 33-sample |kappa| for ok ``rows`` not yet sampled."""
+        if self._seen:
+            rows = rows[np.isnan(self.kc[rows])]
+        self._seen = True
         if rows.size == 0:
             return
         with np.errstate(all="ignore"):
@@ -290,10 +297,12 @@ class _Batch:
         self.kc[rows] = k.max(axis=0)
 
     def refine(self, rows: np.ndarray) -> None:
-        rows = rows[np.isnan(self.est[rows])]
+        """The estimate for sampled ``rows`` not yet refined."""
+        if self._refined:
+            rows = rows[np.isnan(self.est[rows])]
+        self._refined = True
         if rows.size == 0:
             return
-        self.coarse(rows)
         with np.errstate(all="ignore"):
             self.est[rows] = _refine(self.cba[rows], self.tr[:, rows], self._k[rows],
                                      self.kc[rows])
@@ -301,6 +310,7 @@ class _Batch:
     def kmax(self) -> np.ndarray:
         """The estimate for every row (inf where not ok)."""
         rows = np.flatnonzero(self.ok)
+        self.coarse(rows)
         self.refine(rows)
         return np.where(self.ok, self.est, np.inf)
 
@@ -386,6 +396,9 @@ def _kappa_scalar(c: complex, b: complex, a: complex, t: float) -> float:
 
 _FINE = np.linspace(-1.0, 1.0, 9)
 _H = _T_SAMPLE[1]
+_H_FINE = _H * (_FINE[1] - _FINE[0])
+_HF = _H * _FINE
+_NEIGH = np.array([-1, 0, 1])[:, None]
 
 
 def _refine(cba, tr, k, kc):
@@ -410,20 +423,25 @@ def _refine(cba, tr, k, kc):
     # the fine samples, and in an eleventh column the near roots (they need no
     # refinement: one evaluation of kappa for both)
     t = np.empty((2 * m, _FINE.size + 1))
-    t[:, :-1] = _T_SAMPLE[j][:, None] + _H * _FINE
+    t[:, :-1] = _T_SAMPLE[j][:, None] + _HF
     t[:, -1] = tr.ravel()
     c2 = np.concatenate([cba, cba])
     kf = np.abs(_kappa_cba(c2[:, 0:1], c2[:, 1:2], c2[:, 2:3], t))
-    if not math.isfinite(float(kf.sum())):
+    finite = math.isfinite(float(kf.sum()))
+    if not finite:
         kf[~np.isfinite(kf)] = np.inf
     n1 = _FINE.size + 1
     i = np.minimum(np.maximum(kf[:, :-1].argmax(axis=1), 1), _FINE.size - 2)
     at = np.arange(0, 2 * m * n1, n1) + i
-    km, k0, kp = kf.take(at - 1), kf.take(at), kf.take(at + 1)
+    km, k0, kp = kf.take(at + _NEIGH)
     den = km - 2.0 * k0 + kp
-    off = 0.5 * (km - kp) / den
-    off[~(den < 0.0) | ~np.isfinite(off)] = 0.0
-    tv = t.take(at) + np.minimum(np.maximum(off, -1.0), 1.0) * (_H * (_FINE[1] - _FINE[0]))
+    if finite:
+        # den < 0 then keeps the vertex offset finite
+        off = np.where(den < 0.0, 0.5 * (km - kp) / den, 0.0)
+    else:
+        off = 0.5 * (km - kp) / den
+        off[~(den < 0.0) | ~np.isfinite(off)] = 0.0
+    tv = t.take(at) + np.minimum(np.maximum(off, -1.0), 1.0) * _H_FINE
     tv = np.minimum(np.maximum(tv, 0.0), 1.0)
     kv = np.abs(_kappa_cba(c2[:, 0], c2[:, 1], c2[:, 2], tv))
     kv[~np.isfinite(kv)] = np.inf
@@ -452,8 +470,10 @@ class _Tangents:
         self.u1 = np.exp(1j * (goal.heading - phi))
 
     def batch(self, c0, c5) -> _Batch:
-        return _Batch(np.atleast_1d(np.asarray(c0, dtype=float) * self.u0),
-                      np.atleast_1d(np.asarray(c5, dtype=float) * self.u1))
+        if type(c0) is not np.ndarray or type(c5) is not np.ndarray or c0.ndim != 1:
+            c0 = np.atleast_1d(np.asarray(c0, dtype=float)).ravel()
+            c5 = np.atleast_1d(np.asarray(c5, dtype=float)).ravel()
+        return _Batch(c0 * self.u0, c5 * self.u1)
 
 
 def _canonical_tangents(start, goal, c0, c5):
@@ -621,8 +641,10 @@ class PHPath(Path):
         j = np.minimum(np.searchsorted(sk, s, side="right"), _T_KNOT.size - 1)
         lo, hi = tk[j - 1], tk[j]
         cs, cg = self._s, self._sig
-        # f below this is rounding of s(t) itself (|s| <= L): stop there too
-        ftol = 4e-16 * L
+        # |f| below this is the rounding of s(t) (Horner's residue reaches ~2e-15 L,
+        # e.g. s(1) against the closed-form L): stop there too, or points that
+        # rounding throws out of their bracket bisect until the iteration cap
+        ftol = 1e-14 * L
         for _ in range(_NEWTON_ITERS):
             f = _horner(cs, t) - s
             lo = np.where(f <= 0.0, t, lo)
@@ -647,24 +669,35 @@ class PHPath(Path):
         """Exact arc length (s0 + ... + s4) / 5."""
         return self._length
 
-    def _pose_t(self, t: np.ndarray) -> np.ndarray:
-        z = self.p0 + _horner(self._r, t)
-        w, _ = _eval_w(self.w0, self.w1, self.w2, t)
+    def _pose_t(self, t: np.ndarray, kappa: bool = False):
+        """Poses at parameters t and, with ``kappa``, the curvature from the same
+        w(t) (eq. B.0.8; heading0 + 2 arg(w conj(w0)), the argument of w / w0)."""
+        c, b, a = self._wc
+        ta = t * a
+        v = b + ta
+        w = c + t * v
+        z = _horner(self._r, t)
         out = np.empty((t.size, 3))
         out[:, 0] = z.real
+        out[:, 0] += self.p0.real
         out[:, 1] = z.imag
-        out[:, 2] = self._h0 + 2.0 * np.angle(w / self.w0)
-        return out
+        out[:, 1] += self.p0.imag
+        out[:, 2] = self._h0 + 2.0 * np.angle(w * self.w0.conjugate())
+        if not kappa:
+            return out
+        sig = w.real * w.real + w.imag * w.imag
+        # w' = b + 2 t a = v + t a
+        return out, 2.0 * (np.conj(w) * (v + ta)).imag / (sig * sig)
 
     def _pose(self, s: np.ndarray) -> np.ndarray:
         return self._pose_t(self._param_of(s))
 
     def _curvature(self, s: np.ndarray) -> np.ndarray:
-        return _kappa(self.w0, self.w1, self.w2, self._param_of(s))
+        c, b, a = self._wc
+        return _kappa_cba(c, b, a, self._param_of(s))
 
     def _sample(self, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        t = self._param_of(s)
-        return self._pose_t(t), _kappa(self.w0, self.w1, self.w2, t)
+        return self._pose_t(self._param_of(s), kappa=True)
 
     @property
     def max_curvature(self) -> float:
@@ -765,7 +798,8 @@ def _bounds(c_lo: float, c_hi: float) -> tuple[float, float]:
     return c_lo, c_hi
 
 
-def _search(start, goal, K: float, lo: float, hi: float, grid: int, rounds: int):
+def _search(start, goal, K: float, lo: float, hi: float, grid: int, rounds: int,
+            tg: _Tangents | None = None):
     """Shortest (c0, c5) with sampled max curvature <= K (chord units).
 
     A ``grid`` x ``grid`` log-spaced scan (a 2x denser one if nothing was
@@ -780,26 +814,20 @@ def _search(start, goal, K: float, lo: float, hi: float, grid: int, rounds: int)
     of the few shortest candidates only (in a zoom, only of points shorter than
     the track's best, the only ones that can move it)."""
     a, b = math.log(lo), math.log(hi)
-    tg = _Tangents(start, goal)
+    if tg is None:
+        tg = _Tangents(start, goal)
     thr = K * (1.0 - _K_MARGIN)
-
-    def run(u0, u5):
-        u0 = np.minimum(np.maximum(u0, a), b)
-        u5 = np.minimum(np.maximum(u5, a), b)
-        return u0, u5, tg.batch(np.exp(u0), np.exp(u5))
 
     def by_length(bt, rows):
         return rows[np.argsort(bt.length[rows], kind="stable")]
 
-    g = np.linspace(a, b, grid)
-    U0, U5 = np.meshgrid(g, g, indexing="ij")
-    u0, u5, bt = run(U0.ravel(), U5.ravel())
+    g, u0, u5, c0, c5 = _grid(a, b, grid)
+    bt = tg.batch(c0, c5)
     cand = by_length(bt, np.flatnonzero(bt.ok))
     (i,) = bt.first_feasible([cand], thr)
     if i < 0:
-        g = np.linspace(a, b, 2 * grid)
-        U0, U5 = np.meshgrid(g, g, indexing="ij")
-        u0, u5, bt = run(U0.ravel(), U5.ravel())
+        g, u0, u5, c0, c5 = _grid(a, b, 2 * grid)
+        bt = tg.batch(c0, c5)
         cand = by_length(bt, np.flatnonzero(bt.ok))
         (i,) = bt.first_feasible([cand], thr)
     if i < 0:
@@ -821,9 +849,13 @@ def _search(start, goal, K: float, lo: float, hi: float, grid: int, rounds: int)
         V = np.minimum(np.maximum(V, a), b)
         E = np.exp(V)
         bw = tg.batch(E[:, 0].ravel(), E[:, 1].ravel())
-        # Only points shorter than a track's best can move it.
-        short = bw.length.reshape(nt, m) < np.array([t[2] for t in tracks])[:, None]
-        groups = [by_length(bw, np.flatnonzero(short[k]) + k * m) for k in range(nt)]
+        # Only points shorter than a track's best can move it: each track's,
+        # by (length, index), are the first of a stable sort with the others inf.
+        Lw = bw.length.reshape(nt, m)
+        short = Lw < np.array([t[2] for t in tracks])[:, None]
+        order = np.argsort(np.where(short, Lw, np.inf), axis=1, kind="stable")
+        count = short.sum(axis=1).tolist()
+        groups = [order[k, :count[k]] + k * m for k in range(nt)]
         hits = bw.first_feasible(groups, thr)
         for k, q in enumerate(hits):
             # The window holds its centre, so a track never gets worse. A best
@@ -842,6 +874,28 @@ def _search(start, goal, K: float, lo: float, hi: float, grid: int, rounds: int)
     bu0, bu5, _, bb, q = tracks[k]
     w0, w1, w2 = bb.w[q]
     return (math.exp(bu0), math.exp(bu5), w0, w1, w2, int(bb.idx[q])), math.inf
+
+
+_GRIDS: dict = {}
+
+
+def _grid(a: float, b: float, n: int):
+    """The search's first scan, log-spaced over [a, b]^2: (g, u0, u5, exp u0,
+    exp u5), computed once per box (the same few boxes recur: the limits')."""
+    key = (a, b, n)
+    got = _GRIDS.get(key)
+    if got is None:
+        g = np.linspace(a, b, n)
+        U0, U5 = np.meshgrid(g, g, indexing="ij")
+        u0 = np.minimum(np.maximum(U0.ravel(), a), b)
+        u5 = np.minimum(np.maximum(U5.ravel(), a), b)
+        got = (g, u0, u5, np.exp(u0), np.exp(u5))
+        for x in got:
+            x.flags.writeable = False
+        if len(_GRIDS) >= 64:
+            _GRIDS.clear()
+        _GRIDS[key] = got
+    return got
 
 
 def flyable(start, goal, kappa_max: float, c_lo: float = C_LO, c_hi: float = 4.0,
@@ -868,11 +922,12 @@ def flyable(start, goal, kappa_max: float, c_lo: float = C_LO, c_hi: float = 4.0
     rounds = int(rounds)
     if not 0 <= rounds <= 20:
         raise ValueError(f"rounds must lie in [0, 20], got {rounds!r}")
-    p0, chord, _, _ = _canonical_tangents(start, goal, 1.0, 1.0)
+    tg = _Tangents(start, goal)
+    p0, chord = tg.p0, tg.chord
     D = abs(chord)
     margin = 1.0
     for _ in range(4):
-        best, kmin = _search(start, goal, kappa_max * D * margin, lo, hi, grid, rounds)
+        best, kmin = _search(start, goal, kappa_max * D * margin, lo, hi, grid, rounds, tg)
         if best is None:
             raise NoPathError(
                 f"no PH path from {tuple(start)} to {tuple(goal)} has max curvature <= "
