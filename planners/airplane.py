@@ -31,6 +31,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numba import njit
 from scipy.optimize import brentq
 
 from . import dubins
@@ -191,6 +192,44 @@ def _word_len(gg, word: str, r: float) -> float:
     return math.inf if segs is None else dubins._seg_length(word, segs, r, r)
 
 
+@njit(cache=True)
+def _scan_len(g, w: int, r: float) -> float:
+    """:func:`_word_len` in compiled scans (word index ``w`` of ``dubins.WORDS``)."""
+    segs = dubins._word(g, w, r, r)
+    if segs is None:
+        return math.inf
+    a0, mid, a1 = segs
+    # dubins._seg_length's sum, in its order
+    return r * a0 + (mid if w < 4 else r * mid) + r * a1
+
+
+@njit(cache=True)
+def _pre_turn_scan(ax, ay, ah, bx, by, bh, d, r, w, target, betas):
+    """``r beta + L(word after a turn d of angle beta) - target`` over ``betas``: the
+    scan of :func:`_pre_turn` in one compiled call (the arithmetic of
+    :func:`_arc_end` and :func:`_word_len`)."""
+    out = np.empty(betas.size)
+    for q in range(betas.size):
+        be = betas[q]
+        h1 = ah + d * be
+        x = ax - d * r * math.sin(ah) + d * r * math.sin(h1)
+        y = ay + d * r * math.cos(ah) - d * r * math.cos(h1)
+        out[q] = r * be + _scan_len(dubins._frame(x, y, h1, bx, by, bh), w, r) - target
+    return out
+
+
+@njit(cache=True)
+def _helix_scan(ax, ay, ah, bx, by, bh, w, k, target, radii):
+    """``L(word at R) + 2 pi k R - target`` over ``radii``: the scan of
+    :func:`_helix_turns` in one compiled call."""
+    g = dubins._frame(ax, ay, ah, bx, by, bh)
+    out = np.empty(radii.size)
+    for q in range(radii.size):
+        R = radii[q]
+        out[q] = _scan_len(g, w, R) + TWO_PI * k * R - target
+    return out
+
+
 def _len_2d(a2, b2, word: str, r: float) -> float:
     L = _word_len(_goal_2d(a2, b2), word, r)
     if not math.isfinite(L):
@@ -207,10 +246,8 @@ def _pre_turn(a2, b2, r: float, target: float, words, first: str):
     # along the same path until its arc wraps (a jump, no root).
     for side in (("R", "L") if first == "L" else ("L", "R")):
         d = _TURN[side]
-        goals = [_goal_2d(_arc_end(a2, d, r, be), b2) for be in betas]
         for w in words:
-            vals = np.array([r * be + _word_len(gg, w, r) - target
-                             for be, gg in zip(betas, goals)])
+            vals = _pre_turn_scan(*a2, *b2, d, r, dubins.WORDS.index(w), target, betas)
 
             def h(beta, d=d, w=w):
                 return r * beta + _len_2d(_arc_end(a2, d, r, beta), b2, w, r) - target
@@ -232,8 +269,7 @@ def _helix_turns(a2, b2, word: str, r: float, target: float, k: int):
     if r_hi <= r:
         return None
     xs = np.geomspace(r, r_hi, _N_SCAN + 1)
-    gg = _goal_2d(a2, b2)
-    vs = np.array([_word_len(gg, word, R) + TWO_PI * k * R - target for R in xs])
+    vs = _helix_scan(*a2, *b2, dubins.WORDS.index(word), float(k), target, xs)
     for R in _bracket_roots(f, xs, vs, target):
         p = dubins.path(a2, b2, word, radius=R)
         loop = [(a2[0], a2[1], a2[2], _TURN[word[0]] / R, TWO_PI * k * R)] if k else []
