@@ -49,7 +49,7 @@ from .base import (
     check_finite,
     check_positive,
 )
-from .dubins3d import CSC_WORDS, Line3D
+from .dubins3d import CSC_WORDS, Line3D, _segments_2d
 
 DEFAULT_MAX_CLIMB = math.radians(30.0)
 """Climb limit used when none is given (``Limits.climb_max is None``)."""
@@ -133,15 +133,8 @@ class AirplanePath(PiecewisePath):
 
 
 def _segments(p2d: Path) -> list[tuple[float, float, float, float, float]]:
-    """(x, y, heading, signed curvature, length) of each part of a 2D path, read
-    through the Path interface."""
-    out = []
-    for part in getattr(p2d, "parts", (p2d,)):
-        if part.length <= 0.0:
-            continue
-        x, y, h = part.pose(0.0)[0]
-        out.append((float(x), float(y), float(h), float(part.curvature(0.0)[0]), part.length))
-    return out
+    """(x, y, heading, signed curvature, length) of each non-empty part of a 2D path."""
+    return [seg for seg in _segments_2d(p2d) if seg[4] > 0.0]
 
 
 def _arc_end(pose, turn: float, r: float, angle: float) -> tuple[float, float, float]:
