@@ -156,12 +156,13 @@ def _bracket_roots(f, xs: np.ndarray, vs: np.ndarray, scale: float):
     """Roots of f from its values ``vs`` on the grid ``xs``: brentq on each sign
     change, keeping those where f really vanishes (a sign change at a wrap jump is
     no root). ``f`` may raise NoPathError where the word ceases to exist."""
-    for i in range(xs.size - 1):
-        v0, v1 = vs[i], vs[i + 1]
-        # Compare signs, not the product: the product of two tiny values underflows
-        # to 0 and would look like a sign change.
-        if not (np.isfinite(v0) and np.isfinite(v1)) or np.sign(v0) * np.sign(v1) > 0.0:
-            continue
+    # Compare signs, not the product: the product of two tiny values underflows to 0
+    # and would look like a sign change. The intervals are screened in one pass.
+    sg = np.sign(vs)
+    fin = np.isfinite(vs)
+    cand = np.flatnonzero(fin[:-1] & fin[1:] & (sg[:-1] * sg[1:] <= 0.0))
+    for i in cand.tolist():
+        v0 = vs[i]
         try:
             x = xs[i] if v0 == 0.0 else brentq(f, xs[i], xs[i + 1], xtol=1e-15 * xs[i + 1],
                                                rtol=4 * np.finfo(float).eps, maxiter=200)
