@@ -449,6 +449,78 @@ def _refine(cba, tr, k, kc):
     return np.maximum(kc, np.maximum(best[:m], best[m:]))
 
 
+def _near_roots_scalar(c: complex, b: complex, a: complex) -> tuple[float, float]:
+    """:func:`_near_roots` for one quadratic, in Python arithmetic."""
+    disc = cmath.sqrt(b * b - 4.0 * a * c)
+    q = -0.5 * (b - disc if (b.conjugate() * disc).real < 0.0 else b + disc)
+    out = []
+    for num, den in ((q, a), (c, q)):
+        try:
+            r = num / den
+        except ZeroDivisionError:
+            r = complex(math.inf, 0.0)
+        x = r.real if math.isfinite(r.real) and math.isfinite(r.imag) else 0.0
+        out.append(min(max(x, 0.0), 1.0))
+    return out[0], out[1]
+
+
+def _cusp_scalar(w0: complex, w1: complex, w2: complex) -> bool:
+    """:func:`_cusps` for one preimage, in Python arithmetic."""
+    c, b, a = _power(w0, w1, w2)
+    tol = _CUSP_TOL * (abs(w0) + abs(w1) + abs(w2))
+    if not tol > 0.0:
+        return True
+    for t in (*_near_roots_scalar(c, b, a), 0.0, 1.0):
+        if abs(c + t * (b + t * a)) <= tol:
+            return True
+    return False
+
+
+def _length_scalar(w0: complex, w1: complex, w2: complex) -> float:
+    """:func:`_length` in Python arithmetic (the same operations)."""
+    a0, a1, a2 = abs(w0), abs(w1), abs(w2)
+    return (a0 * a0 + (w0 * w1.conjugate()).real
+            + (2.0 * (a1 * a1) + (w0 * w2.conjugate()).real) / 3.0
+            + (w1 * w2.conjugate()).real + a2 * a2) / 5.0
+
+
+def _select_one(d0: complex, d1: complex):
+    """:class:`_Batch`'s selection for one Hermite problem: (w0, w1, w2, index)
+    or None when every candidate has a cusp. The preimages by the operations of
+    :func:`_candidates` (numpy's complex square root), the energies by one small
+    matrix product, the rest in Python arithmetic: numpy's per-call cost is most
+    of a one-row batch."""
+    w0 = complex(np.sqrt(d0))
+    r = complex(np.sqrt(d1))
+    base = 120.0 - 15.0 * (d0 + d1)
+    cross = 10.0 * w0 * r
+    qp = complex(np.sqrt(base + cross))
+    qm = complex(np.sqrt(base - cross))
+    sp, sm = -0.75 * (w0 + r), -0.75 * (w0 + -r)
+    W = [(w0, sp + 0.25 * qp, r), (w0, sp + -0.25 * qp, r),
+         (w0, sm + 0.25 * qm, -r), (w0, sm + -0.25 * qm, -r)]
+    with np.errstate(all="ignore"):
+        num, sig = _num_sig(np.array(W), _GL_M, _N_GL)
+        num /= sig
+        num *= num
+        num /= sig
+        e = (_GL_W @ num).tolist()
+    e = [x if math.isfinite(x) else math.inf for x in e]
+    k = min(range(4), key=e.__getitem__)
+    emin = e[k]
+    tie = sum(x <= emin * (1.0 + 1e-9) + 1e-12 for x in e) > 1
+    if not tie and not _cusp_scalar(*W[k]):
+        return (*W[k], k)
+    # the rule on all four candidates (tie-break by length)
+    e = [math.inf if _cusp_scalar(*W[j]) else e[j] for j in range(4)]
+    emin = min(e)
+    if emin == math.inf:
+        return None
+    ties = [j for j in range(4) if e[j] <= emin * (1.0 + 1e-9) + 1e-12]
+    k = min(ties, key=lambda j: _length_scalar(*W[j]))
+    return (*W[k], k)
+
+
 class _Tangents:
     """The Hermite data of a start and goal in the canonical frame: chord
     (complex) and the unit end tangents, so that the end derivatives of any
@@ -782,12 +854,12 @@ def hermite(start, goal, c0: float = 1.0, c5: float = 1.0) -> PHPath:
     c0 = _scaling("c0", c0)
     c5 = _scaling("c5", c5)
     tg = _Tangents(start, goal)
-    bt = tg.batch(c0, c5)
-    if not bt.ok[0]:
+    sel = _select_one(c0 * tg.u0, c5 * tg.u1)
+    if sel is None:
         raise NoPathError(f"every Hermite PH solution for c0={c0:g}, c5={c5:g} has a cusp")
-    w0, w1, w2 = bt.w[0].tolist()
+    w0, w1, w2, idx = sel
     return _world(start, tg.p0, tg.chord, w0, w1, w2,
-                  {"c0": c0, "c5": c5, "solution": int(bt.idx[0])})
+                  {"c0": c0, "c5": c5, "solution": idx})
 
 
 def _bounds(c_lo: float, c_hi: float) -> tuple[float, float]:
