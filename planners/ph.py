@@ -317,16 +317,52 @@ class _Batch:
     def first_feasible(self, groups: list[np.ndarray], thr: float) -> list[int]:
         """For each group of ok rows sorted by (length, index), the first whose
         estimate is <= thr, or -1: the argmin of ``where(kmax <= thr, length,
-        inf)`` over the group, estimating only rows whose 33-sample maximum
-        passes (one call for all: numpy's cost is per call, not per row)."""
+        inf)`` over the group.
+
+        Only rows whose 33-sample maximum passes can be it. The first of those
+        usually is (93 % of the search's steps): the estimate never exceeds the
+        exact maximum (it samples |kappa|), so an exact maximum <= thr settles
+        it without the estimate. Otherwise the group's candidates are refined,
+        the first four, then the rest (one call for all groups: numpy's cost is
+        per call, not per row)."""
         rows = np.concatenate(groups) if len(groups) > 1 else groups[0]
         self.coarse(rows)
-        self.refine(rows[self.kc[rows] <= thr])
-        res = []
-        for g in groups:
-            hit = np.flatnonzero(self.est[g] <= thr)
-            res.append(int(g[hit[0]]) if hit.size else -1)
+        res = [-1] * len(groups)
+        todo = []
+        for i, g in enumerate(groups):
+            g = g[self.kc[g] <= thr]
+            if g.size == 0:
+                continue
+            q = int(g[0])
+            if not math.isnan(self.est[q]):
+                ok = self.est[q] <= thr
+            else:
+                kx = self._exact(q)
+                ok = kx * (1.0 + 1e-12) <= thr
+            if ok:
+                res[i] = q
+            else:
+                todo.append((i, g))
+        for part in (slice(0, 4), slice(4, None)):
+            todo = [(i, g) for i, g in todo if g[part].size]
+            if not todo:
+                break
+            self.refine(np.concatenate([g[part] for _, g in todo]))
+            left = []
+            for i, g in todo:
+                seg = g[part]
+                hit = np.flatnonzero(self.est[seg] <= thr)
+                if hit.size:
+                    res[i] = int(seg[hit[0]])
+                else:
+                    left.append((i, g))
+            todo = left
         return res
+
+    def _exact(self, q: int) -> float:
+        """max |kappa| of row q, exact (:func:`_exact_max`), inf if not certain."""
+        c, b, a = self.cba[q].tolist()
+        return _exact_max(c, b, a, float(self.kc[q]))
 
     def least_kmax(self) -> float:
         """min over ok rows of the estimate (refining in order of the 33-sample
@@ -519,6 +555,47 @@ def _select_one(d0: complex, d1: complex):
     ties = [j for j in range(4) if e[j] <= emin * (1.0 + 1e-9) + 1e-12]
     k = min(ties, key=lambda j: _length_scalar(*W[j]))
     return (*W[k], k)
+
+
+def _exact_max(c: complex, b: complex, a: complex, ks: float) -> float:
+    """max |kappa| over [0, 1] of w = c + b t + a t^2, given ``ks``, its maximum
+    over samples that include both ends: the larger of ``ks`` and |kappa| at the
+    real roots in [0, 1] of N' sigma - 2 N sigma' (as :attr:`PHPath.max_curvature`).
+    inf where the roots are not certain to be all found (a degree drop, or a
+    root near [0, 1] neither clearly real nor clearly complex): callers then
+    fall back on sampling."""
+    cc = c.conjugate()
+    n0, n1, n2 = (cc * b).imag, 2 * (cc * a).imag, (b.conjugate() * a).imag
+    ac, ab, aa = abs(c), abs(b), abs(a)
+    s0, s1, s2 = ac * ac, 2 * (cc * b).real, ab * ab + 2 * (cc * a).real
+    s3, s4 = 2 * (b.conjugate() * a).real, aa * aa
+    m1, m2 = n1, 2.0 * n2
+    p1, p2, p3, p4 = s1, 2.0 * s2, 3.0 * s3, 4.0 * s4
+    g = [m1 * s0 - 2.0 * (n0 * p1),
+         (m1 * s1 + m2 * s0) - 2.0 * (n0 * p2 + n1 * p1),
+         (m1 * s2 + m2 * s1) - 2.0 * (n0 * p3 + n1 * p2 + n2 * p1),
+         (m1 * s3 + m2 * s2) - 2.0 * (n0 * p4 + n1 * p3 + n2 * p2),
+         (m1 * s4 + m2 * s3) - 2.0 * (n1 * p4 + n2 * p3),
+         m2 * s4 - 2.0 * (n2 * p4)]
+    scale = max(abs(x) for x in g)
+    if not (scale > 0.0 and math.isfinite(scale)) or abs(g[5]) <= 1e-8 * scale:
+        return math.inf
+    comp = np.eye(5, k=-1)
+    comp[0, :] = [-x / g[5] for x in g[4::-1]]
+    best = ks
+    for r in np.linalg.eigvals(comp).tolist():
+        if isinstance(r, complex):
+            x, y = r.real, abs(r.imag)
+        else:
+            x, y = r, 0.0
+        if not -0.05 <= x <= 1.05:
+            continue
+        if y == 0.0:
+            if 0.0 <= x <= 1.0:
+                best = max(best, abs(_kappa_scalar(c, b, a, x)))
+        elif y < 1e-3:
+            return math.inf
+    return best
 
 
 class _Tangents:
