@@ -329,16 +329,20 @@ class _Batch:
         self.coarse(rows)
         res = [-1] * len(groups)
         todo = []
+        heads = []
         for i, g in enumerate(groups):
             g = g[self.kc[g] <= thr]
-            if g.size == 0:
-                continue
+            if g.size:
+                heads.append((i, g))
+        fresh = [int(g[0]) for _, g in heads if math.isnan(self.est[g[0]])]
+        exact = dict(zip(fresh, _exact_max_rows(self.cba[fresh].tolist(),
+                                                self.kc[fresh].tolist()))) if fresh else {}
+        for i, g in heads:
             q = int(g[0])
-            if not math.isnan(self.est[q]):
-                ok = self.est[q] <= thr
+            if q in exact:
+                ok = exact[q] * (1.0 + 1e-12) <= thr
             else:
-                kx = self._exact(q)
-                ok = kx * (1.0 + 1e-12) <= thr
+                ok = self.est[q] <= thr
             if ok:
                 res[i] = q
             else:
@@ -359,10 +363,6 @@ class _Batch:
             todo = left
         return res
 
-    def _exact(self, q: int) -> float:
-        """max |kappa| of row q, exact (:func:`_exact_max`), inf if not certain."""
-        c, b, a = self.cba[q].tolist()
-        return _exact_max(c, b, a, float(self.kc[q]))
 
     def least_kmax(self) -> float:
         """min over ok rows of the estimate (refining in order of the 33-sample
@@ -557,45 +557,62 @@ def _select_one(d0: complex, d1: complex):
     return (*W[k], k)
 
 
-def _exact_max(c: complex, b: complex, a: complex, ks: float) -> float:
-    """max |kappa| over [0, 1] of w = c + b t + a t^2, given ``ks``, its maximum
-    over samples that include both ends: the larger of ``ks`` and |kappa| at the
-    real roots in [0, 1] of N' sigma - 2 N sigma' (as :attr:`PHPath.max_curvature`).
-    inf where the roots are not certain to be all found (a degree drop, or a
-    root near [0, 1] neither clearly real nor clearly complex): callers then
-    fall back on sampling."""
-    cc = c.conjugate()
-    n0, n1, n2 = (cc * b).imag, 2 * (cc * a).imag, (b.conjugate() * a).imag
-    ac, ab, aa = abs(c), abs(b), abs(a)
-    s0, s1, s2 = ac * ac, 2 * (cc * b).real, ab * ab + 2 * (cc * a).real
-    s3, s4 = 2 * (b.conjugate() * a).real, aa * aa
-    m1, m2 = n1, 2.0 * n2
-    p1, p2, p3, p4 = s1, 2.0 * s2, 3.0 * s3, 4.0 * s4
-    g = [m1 * s0 - 2.0 * (n0 * p1),
-         (m1 * s1 + m2 * s0) - 2.0 * (n0 * p2 + n1 * p1),
-         (m1 * s2 + m2 * s1) - 2.0 * (n0 * p3 + n1 * p2 + n2 * p1),
-         (m1 * s3 + m2 * s2) - 2.0 * (n0 * p4 + n1 * p3 + n2 * p2),
-         (m1 * s4 + m2 * s3) - 2.0 * (n1 * p4 + n2 * p3),
-         m2 * s4 - 2.0 * (n2 * p4)]
-    scale = max(abs(x) for x in g)
-    if not (scale > 0.0 and math.isfinite(scale)) or abs(g[5]) <= 1e-8 * scale:
-        return math.inf
-    comp = np.eye(5, k=-1)
-    comp[0, :] = [-x / g[5] for x in g[4::-1]]
-    best = ks
-    for r in np.linalg.eigvals(comp).tolist():
-        if isinstance(r, complex):
-            x, y = r.real, abs(r.imag)
-        else:
-            x, y = r, 0.0
-        if not -0.05 <= x <= 1.05:
+def _exact_max_rows(cba: list, ks: list) -> list[float]:
+    """max |kappa| over [0, 1] of w = c + b t + a t^2 for rows (c, b, a) of
+    ``cba``, given ``ks``, their maxima over samples that include both ends:
+    the larger of ``ks`` and |kappa| at the real roots in [0, 1] of
+    N' sigma - 2 N sigma' (as :attr:`PHPath.max_curvature`; one eigenvalue
+    call for all rows). inf where the roots are not certain to be all found (a
+    degree drop, or a root by [0, 1] neither clearly real nor clearly
+    complex): callers then fall back on sampling."""
+    out = [math.inf] * len(ks)
+    comps, which = [], []
+    for i, (c, b, a) in enumerate(cba):
+        cc = c.conjugate()
+        n0, n1, n2 = (cc * b).imag, 2 * (cc * a).imag, (b.conjugate() * a).imag
+        ac, ab, aa = abs(c), abs(b), abs(a)
+        s0, s1, s2 = ac * ac, 2 * (cc * b).real, ab * ab + 2 * (cc * a).real
+        s3, s4 = 2 * (b.conjugate() * a).real, aa * aa
+        m1, m2 = n1, 2.0 * n2
+        p1, p2, p3, p4 = s1, 2.0 * s2, 3.0 * s3, 4.0 * s4
+        g = [m1 * s0 - 2.0 * (n0 * p1),
+             (m1 * s1 + m2 * s0) - 2.0 * (n0 * p2 + n1 * p1),
+             (m1 * s2 + m2 * s1) - 2.0 * (n0 * p3 + n1 * p2 + n2 * p1),
+             (m1 * s3 + m2 * s2) - 2.0 * (n0 * p4 + n1 * p3 + n2 * p2),
+             (m1 * s4 + m2 * s3) - 2.0 * (n1 * p4 + n2 * p3),
+             m2 * s4 - 2.0 * (n2 * p4)]
+        scale = max(abs(x) for x in g)
+        if not (scale > 0.0 and math.isfinite(scale)) or abs(g[5]) <= 1e-8 * scale:
             continue
-        if y == 0.0:
-            if 0.0 <= x <= 1.0:
-                best = max(best, abs(_kappa_scalar(c, b, a, x)))
-        elif y < 1e-3:
-            return math.inf
-    return best
+        comps.append([-x / g[5] for x in g[4::-1]])
+        which.append(i)
+    if not comps:
+        return out
+    C = np.zeros((len(comps), 5, 5))
+    C[:, 0, :] = comps
+    C[:, _SUB5[0], _SUB5[1]] = 1.0
+    for i, roots in zip(which, np.linalg.eigvals(C).tolist()):
+        c, b, a = cba[i]
+        best = ks[i]
+        for r in roots:
+            if isinstance(r, complex):
+                x, y = r.real, abs(r.imag)
+            else:
+                x, y = r, 0.0
+            if not -0.05 <= x <= 1.05:
+                continue
+            if y == 0.0:
+                if 0.0 <= x <= 1.0:
+                    best = max(best, abs(_kappa_scalar(c, b, a, x)))
+            elif y < 1e-3:
+                best = math.inf
+                break
+        out[i] = best
+    return out
+
+
+# the subdiagonal of a 5 x 5 companion matrix
+_SUB5 = (np.arange(1, 5), np.arange(4))
 
 
 class _Tangents:
