@@ -168,3 +168,31 @@ def test_window_matches_step_by_step():
         assert win.min_distance[j] == full.min_distance[r]
     with pytest.raises(ValueError, match="horizon"):
         w.step()
+
+
+def test_rows_filled_on_demand_are_the_path_at_every_step_point():
+    """Replanning at random steps (rows are then sampled only as windows need them),
+    every row from a UAV's last replan on is its path at ``s = v dt j`` clipped to
+    the path, then the end pose at rest: checked row by row against the paths'
+    own arc-length evaluation (``pose`` / ``curvature``, not the fill)."""
+    rng = np.random.default_rng(11)
+    dt, horizon, speeds = 0.1, 120, [1.0, 1.7]
+    w = World(2, dt, horizon, speeds, [0.1, 0.1], [1.0, 1.0])
+    for i in range(2):
+        w.set_path(i, Arc(2.0 + i, 4.0 + 3 * i), 0)
+    w.start()
+    for _ in range(90):
+        for i in range(2):
+            if rng.random() < 0.3:
+                x, y, th = w.current_pose(i)
+                w.set_path(i, Line(x, y, th, float(rng.uniform(0.0, 3.0))))
+        w.step()
+    w.fill(horizon + 1)
+    for i in range(2):
+        p, k0 = w.paths[i], int(w.path_step[i])
+        for k in range(k0, horizon + 1):
+            s = min(speeds[i] * dt * (k - k0), p.length)
+            at_rest = k > w.arrival_step[i]
+            assert w.pose[k, i] == pytest.approx(p.pose(s)[0], abs=1e-12)
+            assert w.kappa[k, i] == (0.0 if at_rest else p.curvature(s)[0])
+            assert w.remaining[k, i] == pytest.approx(p.length - s, abs=1e-12)
