@@ -1,0 +1,121 @@
+"""The planar PH search's shortcuts decide as the plain computations they replace.
+
+The search (planners/ph.py) tests cusps on the least-energy candidate only,
+estimates the curvature of the few points that can win, and settles a step by
+the exact curvature maximum where that suffices. These tests hold each
+shortcut to the direct computation on random and degenerate Hermite data.
+"""
+
+import math
+
+import numpy as np
+import pytest
+from unison.planners import ph
+from unison.planners.base import Limits, as_pose2d
+
+
+def _data(rng, n):
+    """Random Hermite data in the canonical frame, a tenth of them collinear
+    (energy ties: every candidate has E = 0)."""
+    a0 = rng.uniform(-math.pi, math.pi, n)
+    a1 = rng.uniform(-math.pi, math.pi, n)
+    flat = rng.random(n) < 0.1
+    a0[flat] = 0.0
+    a1[flat] = 0.0
+    c0 = np.exp(rng.uniform(math.log(0.05), math.log(8.0), n))
+    c5 = np.exp(rng.uniform(math.log(0.05), math.log(8.0), n))
+    return c0 * np.exp(1j * a0), c5 * np.exp(1j * a1)
+
+
+def _reference_selection(d0, d1):
+    """The rule on all four candidates: cusps and non-finite energies rejected,
+    least energy, ties (1e-9 relative, 1e-12 absolute) to the shortest."""
+    W = ph._candidates(d0, d1)
+    n = W.shape[0]
+    with np.errstate(all="ignore"):
+        num, sig = ph._num_sig(W, ph._GL_M, ph._N_GL)
+        e = (ph._GL_W @ (num * num / (sig * sig * sig))).reshape(n, 4)
+        bad, _, _ = ph._cusps(W.reshape(-1, 3))
+    e[bad.reshape(n, 4) | ~np.isfinite(e)] = np.inf
+    emin = e.min(axis=1, keepdims=True)
+    lengths = ph._length(W[:, :, 0], W[:, :, 1], W[:, :, 2])
+    idx = np.argmin(np.where(e <= emin * (1.0 + 1e-9) + 1e-12, lengths, np.inf), axis=1)
+    return idx, emin[:, 0] < np.inf, lengths[np.arange(n), idx]
+
+
+def test_batch_selection_matches_the_rule_on_all_four():
+    rng = np.random.default_rng(11)
+    d0, d1 = _data(rng, 3000)
+    idx, ok, length = _reference_selection(d0, d1)
+    bt = ph._Batch(d0, d1)
+    assert np.array_equal(bt.ok, ok)
+    assert np.array_equal(bt.idx[ok], idx[ok])
+    # the closed-form lengths are the same bits: the search's ties depend on them
+    assert np.array_equal(bt.length[ok], length[ok])
+
+
+def test_exact_cusp_is_rejected_in_a_batch():
+    # p5 - p0 = 1/5 with d0 = d1 = 1 (in chord units: scaled): one solution has a
+    # cusp at t = 1/2 (the reliability test's case), never the one selected
+    start, goal = as_pose2d((0.0, 0.0, 0.0)), as_pose2d((0.2, 0.0, 0.0))
+    tg = ph._Tangents(start, goal)
+    bt = tg.batch(np.array([5.0, 1.0, 2.0]), np.array([5.0, 1.0, 0.5]))
+    for q in np.flatnonzero(bt.ok):
+        assert not ph._cusp(*bt.w[q])
+
+
+def test_first_feasible_is_the_argmin_of_the_feasible_lengths():
+    rng = np.random.default_rng(5)
+    for _ in range(40):
+        start = as_pose2d((0.0, 0.0, rng.uniform(-3, 3)))
+        ang = rng.uniform(-math.pi, math.pi)
+        D = rng.uniform(1.0, 20.0)
+        goal = as_pose2d((D * math.cos(ang), D * math.sin(ang), rng.uniform(-3, 3)))
+        u = rng.uniform(math.log(0.25), math.log(4.0), (2, 98))
+        tg = ph._Tangents(start, goal)
+        full = tg.batch(np.exp(u[0]), np.exp(u[1]))
+        kmax = full.kmax()
+        thr = float(np.quantile(kmax[np.isfinite(kmax)], rng.uniform(0.1, 0.9)))
+        lazy = tg.batch(np.exp(u[0]), np.exp(u[1]))
+        groups = []
+        for k in range(2):
+            rows = np.flatnonzero(lazy.ok[k * 49:(k + 1) * 49]) + k * 49
+            groups.append(rows[np.argsort(lazy.length[rows], kind="stable")])
+        got = lazy.first_feasible(groups, thr)
+        for g, q in zip(groups, got):
+            score = np.where(kmax[g] <= thr, full.length[g], np.inf)
+            want = int(g[np.argmin(score)]) if np.any(score < np.inf) else -1
+            assert q == want
+
+
+def test_exact_maximum_bounds_the_estimate():
+    rng = np.random.default_rng(7)
+    d0, d1 = _data(rng, 600)
+    bt = ph._Batch(d0, d1)
+    rows = np.flatnonzero(bt.ok)
+    est = bt.kmax()[rows]
+    exact = np.array(ph._exact_max_rows(bt.cba[rows].tolist(), bt.kc[rows].tolist()))
+    sure = np.isfinite(exact)
+    assert sure.mean() > 0.9
+    assert np.all(est[sure] <= exact[sure] * (1.0 + 1e-12))
+    # and it is the path's own exact maximum
+    for q in rows[sure][:50]:
+        w0, w1, w2 = bt.w[q]
+        p = ph.PHPath(0.0, w0, w1, w2, check=False)
+        (x,) = ph._exact_max_rows([bt.cba[q].tolist()], [float(bt.kc[q])])
+        assert x == pytest.approx(p.max_curvature, rel=1e-9)
+
+
+def test_arc_length_inversion_is_tight_everywhere():
+    rng = np.random.default_rng(3)
+    lim = Limits(kappa_max=0.5)
+    for _ in range(20):
+        goal = (rng.uniform(5, 30), rng.uniform(-10, 10), rng.uniform(-3, 3))
+        try:
+            p = ph.FAMILY.shortest((0.0, 0.0, rng.uniform(-3, 3)), goal, lim)
+        except ph.NoPathError:
+            continue
+        s = np.concatenate([np.linspace(0.0, p.length, 301), [p.length, 0.0]])
+        t = p.param_of(s)
+        assert np.all((t >= 0.0) & (t <= 1.0))
+        assert np.max(np.abs(p.arc_length(t) - s)) <= 1e-12 * p.length
