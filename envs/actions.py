@@ -46,7 +46,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from unison.planners.base import Family, Limits, Path, as_pose
-from unison.planners.waypoints import via, waypoint_pose
+from unison.planners.waypoints import waypoint_pose
 
 CCC_THRESHOLD = 2.0 / 3.0
 # where encode() puts a CSC / CCC word inside its decoding zone (zone centres)
@@ -277,10 +277,12 @@ class ActionCodec:
         ver = self._unit_to_offset(av, self.vertical_scale * chord) if self.dim == 3 else 0.0
         return off, ver
 
-    def build(self, start, goal, decoded: Decoded) -> Path:
+    def build(self, start, goal, decoded: Decoded, flyable_only: bool = False) -> Path:
         """The path a (non-keep) decoded action asks for, from ``start`` to ``goal``.
 
-        Raises ``NoPathError`` when the family has no such path."""
+        Raises ``NoPathError`` when the family has no such path, and, with
+        ``flyable_only``, when the leg from a waypoint is not flyable (found before
+        the first leg is searched for: the env refuses unflyable paths anyway)."""
         if decoded.keep or decoded.params is None:
             raise ValueError("decoded must be a replan, not keep")
         # validated once here: the family functions take poses through unchecked
@@ -289,7 +291,8 @@ class ActionCodec:
             return self.family.build(start, goal, dict(decoded.params), self.limits)
         offs = self._offsets(decoded, start, goal)
         wp = waypoint_pose(start, goal, offs[0], self.dim, offs[1])
-        path = via(self.family, start, wp, goal, dict(decoded.params), self.limits)
+        path = self.family.build_via(start, wp, goal, dict(decoded.params), self.limits,
+                                     flyable_only)
         path.params["waypoint_offset"] = offs[0]
         if self.dim == 3:
             path.params["waypoint_vertical"] = offs[1]

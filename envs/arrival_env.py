@@ -498,7 +498,7 @@ class SimultaneousArrivalEnv(ParallelEnv):
         cur = w.current_pose(i)
         goal = self._targets[i]
         try:
-            path = codec.build(cur, goal, dec)
+            path = codec.build(cur, goal, dec, flyable_only=True)
         except (NoPathError, ValueError) as e:
             return f"no path for the decoded parameters, kept the current path: {e}"
         if not path.is_flyable(codec.limits):

@@ -555,13 +555,21 @@ class Family(ABC):
                  rtol: float = 1e-9) -> Path:
         """A flyable path of length ``length`` (relative tolerance ``rtol``)."""
 
-    def build_via(self, start, waypoint, goal, params: dict, limits: Limits) -> Path:
+    def build_via(self, start, waypoint, goal, params: dict, limits: Limits,
+                  flyable_only: bool = False) -> Path:
         """``start -> waypoint`` by :meth:`shortest`, then ``waypoint -> goal`` by
         :meth:`build` with ``params``: one path whose ``parts`` are the two legs and
         whose ``params`` are the second leg's plus ``waypoint``. Families may
-        override it with a faster construction of the same path."""
-        leg1 = self.shortest(start, waypoint, limits)
+        override it with a faster construction of the same path.
+
+        ``flyable_only``: raise :class:`NoPathError` when the second leg is not
+        flyable, before the first leg's search is paid for (the first leg, the
+        family's shortest flyable path, always is)."""
         leg2 = self.build(waypoint, goal, params, limits)
+        if flyable_only and not leg2.is_flyable(limits):
+            raise NoPathError(f"the leg from the waypoint is not flyable (max curvature "
+                              f"{leg2.max_curvature:.6g} > kappa_max {limits.kappa_max:.6g})")
+        leg1 = self.shortest(start, waypoint, limits)
         p = dict(leg2.params)
         p["waypoint"] = tuple(as_pose(waypoint, self.dim))
         return PiecewisePath([leg1, leg2], kind=self.name, params=p)

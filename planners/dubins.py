@@ -858,9 +858,10 @@ class DubinsFamily(RadiusFamily):
         """The shortest CSC path at r_min."""
         return _shortest_of(start, goal, limits.r_min, self.words)
 
-    def build_via(self, start, waypoint, goal, params: dict, limits: Limits) -> DubinsViaPath:
+    def build_via(self, start, waypoint, goal, params: dict, limits: Limits,
+                  flyable_only: bool = False) -> DubinsViaPath:
         """:meth:`Family.build_via`, both legs' words in one compiled call (the env's
-        replans through a waypoint)."""
+        replans through a waypoint); every leg at a radius >= r_min is flyable."""
         s, w = as_pose2d(start, "start"), as_pose2d(waypoint, "waypoint")
         g = as_pose2d(goal, "goal")
         word, r = self.word_and_radius(params, limits)
@@ -868,10 +869,10 @@ class DubinsFamily(RadiusFamily):
         first, segs1, ok, segs2 = _via_words(s.x, s.y, s.heading, w.x, w.y, w.heading,
                                              g.x, g.y, g.heading, r0, len(self.words),
                                              WORDS.index(word), r)
+        if not ok:  # the second leg first, as Family.build_via builds it
+            raise _missing(word, r, r)
         if first < 0:
             raise _no_word(self.words)
-        if not ok:
-            raise _missing(word, r, r)
         return DubinsViaPath(s, w, (WORDS[first], segs1, r0), (word, segs2, r))
 
     def lengthen(self, start, goal, length: float, limits: Limits,

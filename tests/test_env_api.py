@@ -353,7 +353,7 @@ def test_failed_replan_keeps_the_path_and_reports(monkeypatch):
     codec = env.codec("uav_0")
     before = env.current_path("uav_0")
 
-    def no_path(start, goal, decoded):
+    def no_path(start, goal, decoded, **kwargs):
         raise NoPathError("LSR does not exist here")
 
     monkeypatch.setattr(codec, "build", no_path)
@@ -368,7 +368,7 @@ def test_failed_replan_keeps_the_path_and_reports(monkeypatch):
         def is_flyable(self, limits):
             return False
 
-    monkeypatch.setattr(codec, "build", lambda s, g, d: Unflyable())
+    monkeypatch.setattr(codec, "build", lambda s, g, d, **kwargs: Unflyable())
     *_, infos = env.step({"uav_0": go})
     assert "not flyable" in infos["uav_0"]["replan_error"]
     assert env.current_path("uav_0") is before

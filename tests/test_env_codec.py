@@ -6,8 +6,9 @@ import math
 
 import numpy as np
 import pytest
+from unison.envs import parallel_env
 from unison.envs.actions import ActionCodec
-from unison.planners.base import Limits
+from unison.planners.base import Limits, NoPathError
 from unison.planners.families import FAMILIES_2D, FAMILIES_3D, get_family
 from unison.planners.waypoints import waypoint_pose
 
@@ -168,3 +169,33 @@ def test_planner_params_are_expressible(name):
         assert q.length == pytest.approx(p.length, rel=1e-9)
         s = np.linspace(0.0, p.length, 101)
         assert np.max(np.abs(q.positions(s) - p.positions(s))) < 1e-6
+
+
+@pytest.mark.parametrize("family", ["ph", "clothoid", "dubins"])
+def test_flyable_only_refuses_exactly_the_unflyable_waypoint_paths(family):
+    """``flyable_only`` raises for a waypoint action exactly when the path built
+    without it is not flyable, and otherwise returns the same path."""
+    env = parallel_env(n_uavs=2, family=family)
+    env.reset(seed=0)
+    codec = env.codec("uav_0")
+    cur, goal = env.current_pose("uav_0"), env.scenario.uavs[0].target
+    rng = np.random.default_rng(2)
+    refused = kept = 0
+    for _ in range(60):
+        a = rng.uniform(-1, 1, codec.size)
+        a[0], a[-1] = 1.0, rng.choice([-1, 1]) * rng.uniform(0.2, 1.0)  # a waypoint
+        dec = codec.decode(a)
+        try:
+            full = codec.build(cur, goal, dec)
+        except NoPathError:
+            continue
+        if full.is_flyable(codec.limits):
+            fast = codec.build(cur, goal, dec, flyable_only=True)
+            assert fast.params == full.params and fast.length == full.length
+            kept += 1
+        else:
+            with pytest.raises(NoPathError, match="not flyable"):
+                codec.build(cur, goal, dec, flyable_only=True)
+            refused += 1
+    # radius families are flyable at every radius in their bounds; PH scalings are not
+    assert kept > 0 and (refused > 0 or family != "ph")
