@@ -51,6 +51,7 @@ CCC_WORDS = ("RLR", "LRL")
 _TURN = {"L": 1, "R": -1}
 # (first, middle, last) turn of each word as floats, 0 for the straight
 _WORD_TURNS = {w: tuple(float(_TURN.get(c, 0)) for c in w) for w in WORDS}
+_TURN_TABLE = np.array([_WORD_TURNS[w] for w in WORDS])  # the same, indexed as WORDS
 
 # A centre distance below _SNAP_D * (r0 + r1) leaves the tangent direction to
 # rounding noise (goal on the start circle); the line is then taken along the
@@ -356,15 +357,48 @@ def _best_word(g: _GoalFrame, r: float, n_words: int):
 
 
 @njit(cache=True)
-def _via_words(sx, sy, sh, wx, wy, wh, gx, gy, gh, r_first, n_words, w2, r2):
-    """Both legs of a path through a waypoint in one call: the shortest of the first
-    ``n_words`` words at ``r_first`` to the waypoint, then word ``w2`` at ``r2``:
-    ``(first word index or -1, its segments, second exists, its segments)``."""
+def _via_chain(sx, sy, sh, wx, wy, wh, gx, gy, gh, r_first, n_words, w2, r2):
+    """A path through a waypoint in one call: the shortest of the first ``n_words``
+    words at ``r_first`` to the waypoint, then word ``w2`` at ``r2``. Returns ``(first
+    word index or -1, its segments, second exists, its segments, chain table, its
+    cumulative arc lengths, leg lengths, kappa_max)``; the table holds the non-empty
+    segments of the non-empty legs (the first if all are empty), as the generic
+    two-part path of the two :class:`DubinsPath` legs would."""
     first, segs1 = _best_word(_frame(sx, sy, sh, wx, wy, wh), r_first, n_words)
     segs2 = _word(_frame(wx, wy, wh, gx, gy, gh), w2, r2, r2)
-    if segs2 is None:
-        return first, segs1, False, (0.0, 0.0, 0.0)
-    return first, segs1, True, segs2
+    ok = segs2 is not None
+    if not ok:
+        segs2 = (0.0, 0.0, 0.0)
+    t1, t2 = _TURN_TABLE[max(first, 0)], _TURN_TABLE[w2]
+    a0, m0, e0 = segs1
+    b0, m1, e1 = segs2
+    rows1 = _word_rows(sx, sy, sh, t1[0], t1[1], t1[2], a0, m0, e0, r_first, r_first)
+    rows2 = _word_rows(wx, wy, wh, t2[0], t2[1], t2[2], b0, m1, e1, r2, r2)
+    k1, k2 = _kept_rows(rows1), _kept_rows(rows2)
+    len1, len2 = 0.0, 0.0
+    for q in k1:
+        len1 += rows1[q, 5]
+    for q in k2:
+        len2 += rows2[q, 5]
+    use2 = len2 > 0.0
+    use1 = len1 > 0.0 or not use2
+    table = np.empty(((len(k1) if use1 else 0) + (len(k2) if use2 else 0), 6))
+    cum = np.empty(table.shape[0] + 1)
+    cum[0] = 0.0
+    kmax = 0.0
+    n = 0
+    for leg in range(2):
+        if (leg == 0 and not use1) or (leg == 1 and not use2):
+            continue
+        rows, keep = (rows1, k1) if leg == 0 else (rows2, k2)
+        for q in keep:
+            table[n] = rows[q]
+            cum[n + 1] = cum[n] + rows[q, 5]
+            if rows[q, 3] > 0.0 and 1.0 / rows[q, 3] > kmax:
+                kmax = 1.0 / rows[q, 3]
+            n += 1
+    lengths2 = (rows2[0, 5], rows2[1, 5], rows2[2, 5])
+    return first, segs1, ok, segs2, table, cum, (len1, len2), (use1, use2), kmax, lengths2
 
 
 def _seg_length(word: str, segs, r0: float, r1: float) -> float:
@@ -427,33 +461,28 @@ class DubinsViaPath(PiecewisePath):
     """``start -> waypoint -> goal`` as two Dubins legs (what
     :meth:`DubinsFamily.build_via` returns): ``parts`` are the two
     :class:`DubinsPath` legs (made when first read), ``params`` the second leg's
-    plus ``waypoint``. Built from the legs' segment rows, it is one chain for the
-    compiled sampler, as the generic two-part path of those legs would be."""
+    plus ``waypoint``. Its chain table comes from the compiled construction; it is
+    the one the generic two-part path of those legs would sample."""
 
-    def __init__(self, start: Pose2D, waypoint: Pose2D, leg1: tuple, leg2: tuple):
+    def __init__(self, start: Pose2D, waypoint: Pose2D, legs: tuple, built: tuple):
+        # legs: ((word, segments, radius) of each leg); built: what _via_chain gives
+        table, cum, lengths, used, kmax, lengths2 = built
         self.dim, self.kind = 2, "dubins"
-        legs = []
-        for pose, (word, segs, r) in ((start, leg1), (waypoint, leg2)):
-            rows, angles, lengths, total, kmax = _segment_rows(
-                pose.x, pose.y, pose.heading, word, segs, r, r)
-            legs.append((pose, word, segs, r, rows, lengths, total, kmax))
-        # the parts a PiecewisePath keeps: the non-empty legs (the first if both are empty)
-        self._kept = [leg for leg in legs if leg[6] > 0.0] or legs[:1]
-        w2, r2, lengths2 = legs[1][1], legs[1][3], legs[1][5]
-        self.params = {"word": w2, "radii": (r2, r2), "radius": r2, "segments": lengths2,
+        w2, _, r2 = legs[1]
+        self.params = {"word": w2, "radii": (r2, r2), "radius": r2,
+                       "segments": tuple(lengths2),
                        "waypoint": (waypoint.x, waypoint.y, waypoint.heading)}
-        rows: list = []
+        self._kept = [(pose, leg, length) for pose, leg, length, u
+                      in zip((start, waypoint), legs, lengths, used) if u]
         total = 0.0
-        kmax = 0.0
-        for leg in self._kept:
-            rows += leg[4]
-            total += leg[6]
-            kmax = max(kmax, leg[7])
-        self._rows, self._length, self._kmax = rows, total, kmax
+        for *_, length in self._kept:
+            total += length
+        self._length, self._kmax = total, kmax
+        self._chain = (table, cum)
         self._leaves = (self,)
 
-    def _chain_rows(self) -> list[tuple]:
-        return self._rows
+    def _chain_rows(self) -> list:
+        return self._chain[0].tolist()
 
     @property
     def parts(self) -> tuple[Path, ...]:
@@ -461,15 +490,15 @@ class DubinsViaPath(PiecewisePath):
         d = self.__dict__
         if "_parts" not in d:
             d["_parts"] = tuple(DubinsPath(pose, word, segs, r, r)
-                                for pose, word, segs, r, *_ in self._kept)
+                                for pose, (word, segs, r), _ in self._kept)
         return d["_parts"]
 
     @property
     def _cum(self) -> np.ndarray:
         """Arc lengths at which the legs start, and the total."""
         cum = [0.0]
-        for leg in self._kept:
-            cum.append(cum[-1] + leg[6])
+        for *_, length in self._kept:
+            cum.append(cum[-1] + length)
         return np.array(cum)
 
     @property
@@ -477,29 +506,11 @@ class DubinsViaPath(PiecewisePath):
         return self._kmax
 
 
-def _arc_end(x: float, y: float, h: float, r: float, turn: int, angle: float) -> tuple:
-    """End of an arc in the chord form of :meth:`Arc2D.end_pose`."""
-    m = h + turn * 0.5 * angle
-    chord = 2.0 * r * math.sin(0.5 * angle)
-    return x + chord * math.cos(m), y + chord * math.sin(m), h + turn * angle
-
-
 def _segment_rows(x: float, y: float, h: float, word: str, segs, r0: float, r1: float):
     """The segments of ``word`` from pose ``(x, y, h)`` as rows of the chain sampler:
     ``(rows, angles, lengths, total, kappa_max)``, rows and angles of the non-empty
     segments only (the first if all are empty), lengths of all three."""
-    a0, mid, a1 = segs
-    s0, s_mid, s1 = _WORD_TURNS[word]
-    # segment end poses in closed form, the formulas of Arc2D / Line2D.end_pose
-    rows = [(x, y, h, r0, s0, r0 * a0)]
-    x, y, h = _arc_end(x, y, h, r0, s0, a0)
-    if s_mid == 0.0:
-        rows.append((x, y, h, 0.0, 0.0, mid))
-        x, y = x + mid * math.cos(h), y + mid * math.sin(h)
-    else:
-        rows.append((x, y, h, r0, s_mid, r0 * mid))
-        x, y, h = _arc_end(x, y, h, r0, s_mid, mid)
-    rows.append((x, y, h, r1, s1, r1 * a1))
+    rows = _word_rows(x, y, h, *_WORD_TURNS[word], *segs, r0, r1).tolist()
     lengths = (rows[0][5], rows[1][5], rows[2][5])
     angles = segs
     if not (lengths[0] > 0.0 and lengths[1] > 0.0 and lengths[2] > 0.0):
@@ -513,6 +524,41 @@ def _segment_rows(x: float, y: float, h: float, word: str, segs, r0: float, r1: 
         if r[3] > 0.0 and 1.0 / r[3] > kmax:
             kmax = 1.0 / r[3]
     return rows, angles, lengths, total, kmax
+
+
+@njit(cache=True)
+def _word_rows(x, y, h, s0, s_mid, s1, a0, mid, a1, r0, r1):
+    """The three segments of a word from pose ``(x, y, h)``, one row each ``(x0, y0,
+    heading0, radius (0: line), turn, length)``; end poses in closed form, the
+    formulas of :meth:`Arc2D.end_pose` (chord form) and :meth:`Line2D.end_pose`."""
+    rows = np.empty((3, 6))
+    rows[0, 0], rows[0, 1], rows[0, 2] = x, y, h
+    rows[0, 3], rows[0, 4], rows[0, 5] = r0, s0, r0 * a0
+    m = h + s0 * 0.5 * a0
+    c = 2.0 * r0 * math.sin(0.5 * a0)
+    x, y, h = x + c * math.cos(m), y + c * math.sin(m), h + s0 * a0
+    rows[1, 0], rows[1, 1], rows[1, 2] = x, y, h
+    if s_mid == 0.0:
+        rows[1, 3], rows[1, 4], rows[1, 5] = 0.0, 0.0, mid
+        x, y = x + mid * math.cos(h), y + mid * math.sin(h)
+    else:
+        rows[1, 3], rows[1, 4], rows[1, 5] = r0, s_mid, r0 * mid
+        m = h + s_mid * 0.5 * mid
+        c = 2.0 * r0 * math.sin(0.5 * mid)
+        x, y, h = x + c * math.cos(m), y + c * math.sin(m), h + s_mid * mid
+    rows[2, 0], rows[2, 1], rows[2, 2] = x, y, h
+    rows[2, 3], rows[2, 4], rows[2, 5] = r1, s1, r1 * a1
+    return rows
+
+
+@njit(cache=True)
+def _kept_rows(rows):
+    """Indices of the non-empty rows (the first if all are empty), as
+    :class:`PiecewisePath` keeps its parts."""
+    keep = [q for q in range(rows.shape[0]) if rows[q, 5] > 0.0]
+    if len(keep) == 0:
+        keep = [0]
+    return keep
 
 
 def _check_word(word) -> str:
@@ -866,14 +912,14 @@ class DubinsFamily(RadiusFamily):
         g = as_pose2d(goal, "goal")
         word, r = self.word_and_radius(params, limits)
         r0 = limits.r_min
-        first, segs1, ok, segs2 = _via_words(s.x, s.y, s.heading, w.x, w.y, w.heading,
-                                             g.x, g.y, g.heading, r0, len(self.words),
-                                             WORDS.index(word), r)
+        first, segs1, ok, segs2, *built = _via_chain(
+            s.x, s.y, s.heading, w.x, w.y, w.heading, g.x, g.y, g.heading, r0,
+            len(self.words), WORDS.index(word), r)
         if not ok:  # the second leg first, as Family.build_via builds it
             raise _missing(word, r, r)
         if first < 0:
             raise _no_word(self.words)
-        return DubinsViaPath(s, w, (WORDS[first], segs1, r0), (word, segs2, r))
+        return DubinsViaPath(s, w, ((WORDS[first], segs1, r0), (word, segs2, r)), built)
 
     def lengthen(self, start, goal, length: float, limits: Limits,
                  rtol: float = 1e-9) -> DubinsPath:
