@@ -214,18 +214,27 @@ _GoalFrame = namedtuple("_GoalFrame", "x y phi sphi omc")
 def _Goal(start: Pose2D, goal: Pose2D) -> _GoalFrame:
     """The goal seen from the start frame (start at the origin, heading 0): a named
     tuple, so that the compiled word functions take it as it is."""
-    return _frame(start.x, start.y, start.heading, goal.x, goal.y, goal.heading)
+    # a plain tuple crosses from compiled code to Python cheaply, a named one does not
+    return _GoalFrame(*_frame_values(start.x, start.y, start.heading,
+                                     goal.x, goal.y, goal.heading))
 
 
 @njit(cache=True)
-def _frame(sx: float, sy: float, sh: float, gx: float, gy: float, gh: float) -> _GoalFrame:
+def _frame_values(sx: float, sy: float, sh: float, gx: float, gy: float, gh: float):
+    """The fields of :class:`_GoalFrame` for start ``(sx, sy, sh)`` and goal ``(gx, gy, gh)``."""
     c, s = math.cos(sh), math.sin(sh)
     dx, dy = gx - sx, gy - sy
     phi = gh - sh
     # 1 - cos(phi) in the half-angle form: no cancellation for small phi, so a
     # goal 1e-12 beside the start keeps its offset.
     h = math.sin(0.5 * phi)
-    return _GoalFrame(c * dx + s * dy, c * dy - s * dx, phi, math.sin(phi), 2.0 * (h * h))
+    return c * dx + s * dy, c * dy - s * dx, phi, math.sin(phi), 2.0 * (h * h)
+
+
+@njit(cache=True)
+def _frame(sx: float, sy: float, sh: float, gx: float, gy: float, gh: float) -> _GoalFrame:
+    x, y, phi, sphi, omc = _frame_values(sx, sy, sh, gx, gy, gh)
+    return _GoalFrame(x, y, phi, sphi, omc)
 
 
 @njit(cache=True)
@@ -469,15 +478,18 @@ class DubinsViaPath(PiecewisePath):
         table, cum, lengths, used, kmax, lengths2 = built
         self.dim, self.kind = 2, "dubins"
         w2, _, r2 = legs[1]
-        self.params = {"word": w2, "radii": (r2, r2), "radius": r2,
-                       "segments": tuple(lengths2),
+        self.params = {"word": w2, "radii": (r2, r2), "radius": r2, "segments": lengths2,
                        "waypoint": (waypoint.x, waypoint.y, waypoint.heading)}
-        self._kept = [(pose, leg, length) for pose, leg, length, u
-                      in zip((start, waypoint), legs, lengths, used) if u]
-        total = 0.0
-        for *_, length in self._kept:
-            total += length
-        self._length, self._kmax = total, kmax
+        if used[0] and used[1]:
+            self._kept = ((start, legs[0], lengths[0]), (waypoint, legs[1], lengths[1]))
+            self._length = 0.0 + lengths[0] + lengths[1]  # PiecewisePath's sum
+        elif used[0]:
+            self._kept = ((start, legs[0], lengths[0]),)
+            self._length = 0.0 + lengths[0]
+        else:
+            self._kept = ((waypoint, legs[1], lengths[1]),)
+            self._length = 0.0 + lengths[1]
+        self._kmax = kmax
         self._chain = (table, cum)
         self._leaves = (self,)
 
