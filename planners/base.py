@@ -347,6 +347,11 @@ class Path(ABC):
     def _sample(self, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         return self._pose(s), self._curvature(s)
 
+    def _chain_table(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """``(table, cum)`` for :func:`~unison.planners.kernels.sample_chain` when the
+        path is a planar chain of lines and arcs, else None (the default)."""
+        return None
+
     @property
     def max_curvature(self) -> float:
         """max |kappa| over the path (subclasses give it in closed form where they can)."""

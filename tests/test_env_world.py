@@ -170,11 +170,15 @@ def test_window_matches_step_by_step():
         w.step()
 
 
-def test_rows_filled_on_demand_are_the_path_at_every_step_point():
+@pytest.mark.parametrize("kind", ["generic", "chain"])
+def test_rows_filled_on_demand_are_the_path_at_every_step_point(kind):
     """Replanning at random steps (rows are then sampled only as windows need them),
     every row from a UAV's last replan on is its path at ``s = v dt j`` clipped to
     the path, then the end pose at rest: checked row by row against the paths'
-    own arc-length evaluation (``pose`` / ``curvature``, not the fill)."""
+    own arc-length evaluation (``pose`` / ``curvature``, not the fill). ``chain``:
+    Dubins paths, which the world samples through the compiled chain sampler."""
+    from unison.planners import dubins
+
     rng = np.random.default_rng(11)
     dt, horizon, speeds = 0.1, 120, [1.0, 1.7]
     w = World(2, dt, horizon, speeds, [0.1, 0.1], [1.0, 1.0])
@@ -185,7 +189,11 @@ def test_rows_filled_on_demand_are_the_path_at_every_step_point():
         for i in range(2):
             if rng.random() < 0.3:
                 x, y, th = w.current_pose(i)
-                w.set_path(i, Line(x, y, th, float(rng.uniform(0.0, 3.0))))
+                if kind == "generic":
+                    w.set_path(i, Line(x, y, th, float(rng.uniform(0.0, 3.0))))
+                else:
+                    goal = (x + rng.uniform(-3, 3), y + rng.uniform(-3, 3), rng.uniform(-3, 3))
+                    w.set_path(i, dubins.shortest((x, y, th), goal, 0.7))
         w.step()
     w.fill(horizon + 1)
     for i in range(2):
