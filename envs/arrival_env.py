@@ -10,7 +10,7 @@ import numpy as np
 from gymnasium import spaces
 from gymnasium.utils import seeding
 from pettingzoo import ParallelEnv
-from unison.planners.base import Limits, NoPathError, Path
+from unison.planners.base import Limits, NoPathError, Path, as_pose
 from unison.planners.families import get_family
 
 from .actions import ActionCodec, Decoded
@@ -241,7 +241,7 @@ class SimultaneousArrivalEnv(ParallelEnv):
         w.start()
         self._codecs = entry["codecs"]
         self._obs_model.configure(*entry["obs_args"])
-        self._targets = entry["targets"]
+        self._targets = entry["target_poses"]
         self.agents = [a for i, a in enumerate(self.possible_agents) if not w.arrived[i]]
         self._cost = np.zeros(n)
         self._replans = np.zeros(n, dtype=int)
@@ -441,12 +441,14 @@ class SimultaneousArrivalEnv(ParallelEnv):
         pts = np.array([[*u.start][: cfg.dim] for u in sc.uavs]
                        + [[*u.target][: cfg.dim] for u in sc.uavs])
         targets = np.array([np.array(list(u.target)) for u in sc.uavs])
+        target_poses = [as_pose(u.target, cfg.dim, "target") for u in sc.uavs]
         ws = max(float(np.max(np.hypot(*(targets[:, :2] - pts[: cfg.n_uavs, :2]).T))), 1.0)
         boxes = np.array([np.array(t.aabb()) for t in sc.threats]).reshape(-1, 2, cfg.dim)
         entry = {"scenario": sc, "plan": plan, "plan_ok": plan_ok, "t_ref": t_ref,
                  "l_ref": l_ref, "start_world": start_world, "plan_paths": list(plan_paths),
                  "ref_cost": ref_cost, "reference": ref_fig, "codecs": codecs,
-                 "targets": targets, "centre": pts.mean(axis=0), "world_scale": ws,
+                 "targets": targets, "target_poses": target_poses,
+                 "centre": pts.mean(axis=0), "world_scale": ws,
                  "boxes": boxes}
         entry["obs_args"] = (targets, entry["centre"], ws, l_ref, t_ref, speeds,
                              np.array([u.limits.r_min for u in sc.uavs]),
@@ -496,7 +498,7 @@ class SimultaneousArrivalEnv(ParallelEnv):
             return dec.error
         w = self.world
         cur = w.current_pose(i)
-        goal = self._targets[i]
+        goal = self._targets[i]  # a pose object: validated once, at _prepare
         try:
             path = codec.build(cur, goal, dec, flyable_only=True)
         except (NoPathError, ValueError) as e:
