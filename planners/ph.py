@@ -211,6 +211,13 @@ def _cusps(W: np.ndarray):
 _POWER = np.array([[1.0, -2.0, 1.0], [0.0, 2.0, -2.0], [0.0, 0.0, 1.0]], dtype=complex)
 
 
+
+def _pending(rows: np.ndarray, values: np.ndarray, seen: bool) -> np.ndarray:
+    """``rows`` whose ``values`` are not computed yet (nan); all of them before the
+    first computation (``seen`` False), when the array is still empty."""
+    return rows[np.isnan(values[rows])] if seen else rows
+
+
 class _Batch:
     """The least-bending-energy preimage for each of n Hermite data (thesis sec.
     2.4, appendix B), with its curvature maximum estimated lazily.
@@ -283,9 +290,7 @@ class _Batch:
 
     def coarse(self, rows: np.ndarray) -> None:
         """The 33-sample |kappa| for ok ``rows`` not yet sampled."""
-        if self._seen:
-            rows = rows[np.isnan(self.kc[rows])]
-        self._seen = True
+        rows, self._seen = _pending(rows, self.kc, self._seen), True
         if rows.size == 0:
             return
         with np.errstate(all="ignore"):
@@ -298,9 +303,7 @@ class _Batch:
 
     def refine(self, rows: np.ndarray) -> None:
         """The estimate for sampled ``rows`` not yet refined."""
-        if self._refined:
-            rows = rows[np.isnan(self.est[rows])]
-        self._refined = True
+        rows, self._refined = _pending(rows, self.est, self._refined), True
         if rows.size == 0:
             return
         with np.errstate(all="ignore"):
@@ -557,6 +560,20 @@ def _select_one(d0: complex, d1: complex):
     return (*W[k], k)
 
 
+def _kappa_stationary(n0, n1, n2, s0, s1, s2, s3, s4) -> list[float]:
+    """Ascending coefficients of g = N' sigma - 2 N sigma' (N = n0 + n1 t + n2 t^2,
+    sigma = s0 + .. + s4 t^4), whose roots are where |kappa| = |N| / sigma^2 is
+    stationary; scalar arithmetic."""
+    m1, m2 = n1, 2.0 * n2
+    p1, p2, p3, p4 = s1, 2.0 * s2, 3.0 * s3, 4.0 * s4
+    return [m1 * s0 - 2.0 * (n0 * p1),
+            (m1 * s1 + m2 * s0) - 2.0 * (n0 * p2 + n1 * p1),
+            (m1 * s2 + m2 * s1) - 2.0 * (n0 * p3 + n1 * p2 + n2 * p1),
+            (m1 * s3 + m2 * s2) - 2.0 * (n0 * p4 + n1 * p3 + n2 * p2),
+            (m1 * s4 + m2 * s3) - 2.0 * (n1 * p4 + n2 * p3),
+            m2 * s4 - 2.0 * (n2 * p4)]
+
+
 def _exact_max_rows(cba: list, ks: list) -> list[float]:
     """max |kappa| over [0, 1] of w = c + b t + a t^2 for rows (c, b, a) of
     ``cba``, given ``ks``, their maxima over samples that include both ends:
@@ -573,14 +590,7 @@ def _exact_max_rows(cba: list, ks: list) -> list[float]:
         ac, ab, aa = abs(c), abs(b), abs(a)
         s0, s1, s2 = ac * ac, 2 * (cc * b).real, ab * ab + 2 * (cc * a).real
         s3, s4 = 2 * (b.conjugate() * a).real, aa * aa
-        m1, m2 = n1, 2.0 * n2
-        p1, p2, p3, p4 = s1, 2.0 * s2, 3.0 * s3, 4.0 * s4
-        g = [m1 * s0 - 2.0 * (n0 * p1),
-             (m1 * s1 + m2 * s0) - 2.0 * (n0 * p2 + n1 * p1),
-             (m1 * s2 + m2 * s1) - 2.0 * (n0 * p3 + n1 * p2 + n2 * p1),
-             (m1 * s3 + m2 * s2) - 2.0 * (n0 * p4 + n1 * p3 + n2 * p2),
-             (m1 * s4 + m2 * s3) - 2.0 * (n1 * p4 + n2 * p3),
-             m2 * s4 - 2.0 * (n2 * p4)]
+        g = _kappa_stationary(n0, n1, n2, s0, s1, s2, s3, s4)
         scale = max(abs(x) for x in g)
         if not (scale > 0.0 and math.isfinite(scale)) or abs(g[5]) <= 1e-8 * scale:
             continue
@@ -875,16 +885,7 @@ class PHPath(Path):
             cc = c.conjugate()
             n0, n1, n2 = (cc * b).imag, 2 * (cc * a).imag, (b.conjugate() * a).imag
             s0, s1, s2, s3, s4 = self._sig.tolist()
-            # g = N' sigma - 2 N sigma', ascending (N' = n1 + 2 n2 t,
-            # sigma' = s1 + 2 s2 t + 3 s3 t^2 + 4 s4 t^3), in scalar arithmetic
-            m1, m2 = n1, 2.0 * n2
-            p1, p2, p3, p4 = s1, 2.0 * s2, 3.0 * s3, 4.0 * s4
-            g = [m1 * s0 - 2.0 * (n0 * p1),
-                 (m1 * s1 + m2 * s0) - 2.0 * (n0 * p2 + n1 * p1),
-                 (m1 * s2 + m2 * s1) - 2.0 * (n0 * p3 + n1 * p2 + n2 * p1),
-                 (m1 * s3 + m2 * s2) - 2.0 * (n0 * p4 + n1 * p3 + n2 * p2),
-                 (m1 * s4 + m2 * s3) - 2.0 * (n1 * p4 + n2 * p3),
-                 m2 * s4 - 2.0 * (n2 * p4)]
+            g = _kappa_stationary(n0, n1, n2, s0, s1, s2, s3, s4)
             k = np.abs(_kappa_cba(c, b, a, _T_SAMPLE))
             kmax = float(k.max())
             scale = max(abs(x) for x in g)
