@@ -46,7 +46,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from unison.planners.base import Family, Limits, Path, as_pose
-from unison.planners.waypoints import waypoint_pose
+from unison.planners.waypoints import waypoint_at
 
 CCC_THRESHOLD = 2.0 / 3.0
 # where encode() puts a CSC / CCC word inside its decoding zone (zone centres)
@@ -290,7 +290,7 @@ class ActionCodec:
         if decoded.waypoint is None:
             return self.family.build(start, goal, dict(decoded.params), self.limits)
         offs = self._offsets(decoded, start, goal)
-        wp = waypoint_pose(start, goal, offs[0], self.dim, offs[1])
+        wp = waypoint_at(start, goal, offs[0], self.dim, offs[1])
         path = self.family.build_via(start, wp, goal, dict(decoded.params), self.limits,
                                      flyable_only)
         path.params["waypoint_offset"] = offs[0]

@@ -29,16 +29,23 @@ from .base import (
 
 def waypoint_pose(start, goal, offset: float, dim: int = 2, vertical: float = 0.0) -> tuple:
     """Pose of the waypoint ``offset`` to the left of the chord midpoint (and
-    ``vertical`` above it in 3D), heading along the chord."""
+    ``vertical`` above it in 3D), heading along the chord, as a tuple."""
+    return tuple(waypoint_at(start, goal, offset, dim, vertical))
+
+
+def waypoint_at(start, goal, offset: float, dim: int = 2,
+                vertical: float = 0.0) -> Pose2D | Pose3D:
+    """:func:`waypoint_pose` as a pose object (what the families take without
+    converting it again)."""
     offset = check_finite("offset", offset)
     vertical = check_finite("vertical", vertical)
     a, b = as_pose(start, dim, "start"), as_pose(goal, dim, "goal")
-    return tuple(_waypoint(a, b, offset, vertical))
+    return _waypoint(a, b, offset, vertical)
 
 
 def _waypoint(a: Pose2D | Pose3D, b: Pose2D | Pose3D, offset: float,
               vertical: float) -> Pose2D | Pose3D:
-    """:func:`waypoint_pose` for validated poses and finite offsets."""
+    """:func:`waypoint_at` for validated poses and finite offsets."""
     cx, cy = b.x - a.x, b.y - a.y
     d = math.hypot(cx, cy)
     heading = math.atan2(cy, cx) if d > 1e-12 else float(a.heading)
