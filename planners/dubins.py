@@ -370,7 +370,8 @@ def _via_chain(sx, sy, sh, wx, wy, wh, gx, gy, gh, r_first, n_words, w2, r2):
     """A path through a waypoint in one call: the shortest of the first ``n_words``
     words at ``r_first`` to the waypoint, then word ``w2`` at ``r2``. Returns ``(first
     word index or -1, its segments, second exists, its segments, chain table, its
-    cumulative arc lengths, leg lengths, kappa_max)``; the table holds the non-empty
+    cumulative arc lengths, leg lengths, kappa_max)``, the scalars packed in one
+    array (see the return); the table holds the non-empty
     segments of the non-empty legs (the first if all are empty), as the generic
     two-part path of the two :class:`DubinsPath` legs would."""
     first, segs1 = _best_word(_frame(sx, sy, sh, wx, wy, wh), r_first, n_words)
@@ -406,8 +407,11 @@ def _via_chain(sx, sy, sh, wx, wy, wh, gx, gy, gh, r_first, n_words, w2, r2):
             if rows[q, 3] > 0.0 and 1.0 / rows[q, 3] > kmax:
                 kmax = 1.0 / rows[q, 3]
             n += 1
-    lengths2 = (rows2[0, 5], rows2[1, 5], rows2[2, 5])
-    return first, segs1, ok, segs2, table, cum, (len1, len2), (use1, use2), kmax, lengths2
+    # the scalars in one array: boxing it costs less than a nest of tuples
+    info = np.array([float(first), 1.0 if ok else 0.0, a0, m0, e0, b0, m1, e1, len1, len2,
+                     1.0 if use1 else 0.0, 1.0 if use2 else 0.0, kmax,
+                     rows2[0, 5], rows2[1, 5], rows2[2, 5]])
+    return table, cum, info
 
 
 def _seg_length(word: str, segs, r0: float, r1: float) -> float:
@@ -924,14 +928,18 @@ class DubinsFamily(RadiusFamily):
         g = as_pose2d(goal, "goal")
         word, r = self.word_and_radius(params, limits)
         r0 = limits.r_min
-        first, segs1, ok, segs2, *built = _via_chain(
-            s.x, s.y, s.heading, w.x, w.y, w.heading, g.x, g.y, g.heading, r0,
-            len(self.words), WORDS.index(word), r)
+        table, cum, info = _via_chain(s.x, s.y, s.heading, w.x, w.y, w.heading,
+                                      g.x, g.y, g.heading, r0, len(self.words),
+                                      WORDS.index(word), r)
+        (first, ok, a0, m0, e0, b0, m1, e1, len1, len2, use1, use2, kmax,
+         l0, l1, l2) = info.tolist()
         if not ok:  # the second leg first, as Family.build_via builds it
             raise _missing(word, r, r)
         if first < 0:
             raise _no_word(self.words)
-        return DubinsViaPath(s, w, ((WORDS[first], segs1, r0), (word, segs2, r)), built)
+        legs = ((WORDS[int(first)], (a0, m0, e0), r0), (word, (b0, m1, e1), r))
+        return DubinsViaPath(s, w, legs, (table, cum, (len1, len2), (use1 > 0.0, use2 > 0.0),
+                                          kmax, (l0, l1, l2)))
 
     def lengthen(self, start, goal, length: float, limits: Limits,
                  rtol: float = 1e-9) -> DubinsPath:
