@@ -1,11 +1,12 @@
-"""Compiled per-step kernels of the simulator: the event window and the observation rows.
+"""Compiled per-step kernels of the simulator: the event window, the observation
+rows, and the writing of a new path's rows into the world's tables.
 
 Under a policy that replans often (an untrained one replans on about half of its
 agent-steps) the world's window of precomputed events is one or two steps long,
-and the NumPy versions of these two computations spent their time in the
-per-call overhead of some 60 small array operations. These loops do the same
-arithmetic once per element, compiled by numba (cached on disk after the first
-run). Layouts are those of :class:`unison.envs.world.Window` and
+and the NumPy versions of these computations spent their time in the per-call
+overhead of some 60 small array operations. These loops do the same arithmetic
+once per element, compiled by numba (cached on disk after the first run).
+Layouts are those of :class:`unison.envs.world.Window` and
 :mod:`unison.envs.observations`.
 """
 
