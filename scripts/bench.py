@@ -164,7 +164,7 @@ def _run_env(args):
     from unison.scripts.bench_env import bench_env
 
     kw = {"families": args.families} if args.families else {}
-    return bench_env(seed=args.seed, **kw)
+    return bench_env(seed=args.seed, repeats=args.repeats, **kw)
 
 
 #: name -> function(parsed args)

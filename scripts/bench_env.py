@@ -17,7 +17,8 @@ spaces for both, so that neither rate includes sampling. Episodes reset
 whenever they end; resets cycle through ``n_scenarios`` generated scenarios
 whose plans are computed once in an untimed warm-up (their planning time is
 printed separately: it is the planner's cost, not the simulator's). Goals: at
-least 5x MPE's rate with 3 UAVs and 10x with 10 UAVs.
+least 5x MPE's rate with 3 UAVs and 10x with 10 UAVs. ``--repeats R`` prints
+medians over R rounds (``unison bench env`` uses its ``--repeats``, default 3).
 """
 
 from __future__ import annotations
@@ -28,6 +29,7 @@ from collections.abc import Sequence
 
 import numpy as np
 from unison.envs import parallel_env
+from unison.planners.base import check_int
 from unison.planners.families import FAMILIES_2D, FAMILIES_3D
 
 from .actionmix import ActionMix
@@ -77,14 +79,19 @@ def _mpe_rate(n: int, seconds: float, rng) -> float:
 
 def bench_env(sizes: Sequence[int] = (3, 10), families: Sequence[str] | None = None,
               seconds: float = 2.0, replan_prob: float = 0.01, n_scenarios: int = 2,
-              seed: int = 0) -> dict:
-    """Run the benchmark, print a table and return ``{(family, n): figures}`` plus
-    ``{("mpe", n): rate}``."""
+              seed: int = 0, repeats: int = 1) -> dict:
+    """Run the benchmark, print a table and return ``{(family, n): figures}``.
+
+    With ``repeats`` > 1 each figure is the median over that many rounds (MPE,
+    keep, mix, random, MPE again), which steadies the ratios on a machine whose
+    speed drifts."""
+    repeats = check_int("repeats", repeats, 1)
     families = list(families or (FAMILIES_2D + FAMILIES_3D))
     rng = np.random.default_rng(seed)
     out: dict = {}
     print(f"env-steps/s; mix = {replan_prob:.1%} of agent-steps replan with a random "
-          f"action, the rest keep; {seconds:g} s per figure")
+          f"action, the rest keep; {seconds:g} s per figure"
+          + (f", medians of {repeats} rounds" if repeats > 1 else ""))
     for n in sizes:
         goal = 5.0 if n <= 3 else 10.0
         print(f"\n{n} UAVs (goal: {goal:g}x MPE; MPE re-measured next to each family, "
@@ -99,17 +106,24 @@ def bench_env(sizes: Sequence[int] = (3, 10), families: Sequence[str] | None = N
             for s in seeds:  # warm-up: plan every scenario once (cached afterwards)
                 env.reset(seed=s)
             plan_s = (time.perf_counter() - t0) / len(seeds)
-            mpe_a = _mpe_rate(n, seconds / 2, rng)
-            keep, _ = _rate(env, seeds, seconds, 0.0, rng)
-            mix, rps = _rate(env, seeds, seconds, replan_prob, rng)
-            rand, _ = _rate(env, seeds, seconds, None, rng)
-            mpe = 0.5 * (mpe_a + _mpe_rate(n, seconds / 2, rng))
+            rounds = []
+            for _ in range(repeats):
+                mpe_a = _mpe_rate(n, seconds / 2, rng)
+                keep, _ = _rate(env, seeds, seconds, 0.0, rng)
+                mix, rps = _rate(env, seeds, seconds, replan_prob, rng)
+                rand, _ = _rate(env, seeds, seconds, None, rng)
+                mpe = 0.5 * (mpe_a + _mpe_rate(n, seconds / 2, rng))
+                rounds.append((mpe, keep, mix, rand, rps))
+            mpe, keep, mix, rand, rps = (float(np.median(col)) for col in zip(*rounds))
+            # ratios as medians of the rounds' ratios: each round's MPE is its own
+            ratio = {k: float(np.median([r[c] / r[0] for r in rounds]))
+                     for k, c in (("keep", 1), ("mix", 2), ("random", 3))}
             out[(fam, n)] = {"mpe": mpe, "keep": keep, "mix": mix, "random": rand,
                              "replans_per_step": rps, "plan_seconds": plan_s,
-                             "keep_ratio": keep / mpe, "mix_ratio": mix / mpe,
-                             "random_ratio": rand / mpe}
-            print(f"  {fam:9s} {mpe:7.0f} {keep:8.0f} {keep / mpe:6.1f} {mix:8.0f} "
-                  f"{mix / mpe:6.1f} {rand:8.0f} {rand / mpe:6.1f} {rps:16.3f} "
+                             "keep_ratio": ratio["keep"], "mix_ratio": ratio["mix"],
+                             "random_ratio": ratio["random"], "rounds": rounds}
+            print(f"  {fam:9s} {mpe:7.0f} {keep:8.0f} {ratio['keep']:6.1f} {mix:8.0f} "
+                  f"{ratio['mix']:6.1f} {rand:8.0f} {ratio['random']:6.1f} {rps:16.3f} "
                   f"{plan_s:10.2f}", flush=True)
             env.close()
     return out
@@ -124,8 +138,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("--replan-prob", type=float, default=0.01)
     p.add_argument("--scenarios", type=int, default=2)
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--repeats", type=int, default=1)
     a = p.parse_args(argv)
-    bench_env(a.sizes, a.families, a.seconds, a.replan_prob, a.scenarios, a.seed)
+    bench_env(a.sizes, a.families, a.seconds, a.replan_prob, a.scenarios, a.seed, a.repeats)
     return 0
 
 

@@ -1,0 +1,24 @@
+"""The env benchmark: argument checks, and (with mpe2 installed) a tiny run whose
+figures are the medians of its rounds."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from unison.scripts.bench_env import bench_env
+
+
+def test_bench_env_refuses_a_bad_repeat_count():
+    with pytest.raises(ValueError, match="repeats"):
+        bench_env(sizes=(2,), families=("dubins",), seconds=0.01, repeats=0)
+
+
+def test_bench_env_reports_medians_of_its_rounds(capsys):
+    pytest.importorskip("mpe2.simple_spread_v3")
+    out = bench_env(sizes=(2,), families=("dubins",), seconds=0.05, repeats=3)
+    fig = out[("dubins", 2)]
+    rounds = fig["rounds"]
+    assert len(rounds) == 3 and all(r[0] > 0 and r[3] > 0 for r in rounds)
+    assert fig["random_ratio"] == pytest.approx(np.median([r[3] / r[0] for r in rounds]))
+    assert fig["keep"] == pytest.approx(np.median([r[1] for r in rounds]))
+    assert "medians of 3 rounds" in capsys.readouterr().out
