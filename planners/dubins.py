@@ -382,35 +382,29 @@ def _via_chain(sx, sy, sh, wx, wy, wh, gx, gy, gh, r_first, n_words, w2, r2):
     t1, t2 = _TURN_TABLE[max(first, 0)], _TURN_TABLE[w2]
     a0, m0, e0 = segs1
     b0, m1, e1 = segs2
-    rows1 = _word_rows(sx, sy, sh, t1[0], t1[1], t1[2], a0, m0, e0, r_first, r_first)
-    rows2 = _word_rows(wx, wy, wh, t2[0], t2[1], t2[2], b0, m1, e1, r2, r2)
-    k1, k2 = _kept_rows(rows1), _kept_rows(rows2)
-    len1, len2 = 0.0, 0.0
-    for q in k1:
-        len1 += rows1[q, 5]
-    for q in k2:
-        len2 += rows2[q, 5]
+    tab1, cum1, _, info1 = _leg_chain(sx, sy, sh, t1[0], t1[1], t1[2], a0, m0, e0,
+                                      r_first, r_first)
+    tab2, cum2, _, info2 = _leg_chain(wx, wy, wh, t2[0], t2[1], t2[2], b0, m1, e1, r2, r2)
+    len1, len2 = info1[0], info2[0]
+    # the legs a PiecewisePath keeps: the non-empty ones (the first if both are empty)
     use2 = len2 > 0.0
     use1 = len1 > 0.0 or not use2
-    table = np.empty(((len(k1) if use1 else 0) + (len(k2) if use2 else 0), 6))
-    cum = np.empty(table.shape[0] + 1)
-    cum[0] = 0.0
-    kmax = 0.0
-    n = 0
-    for leg in range(2):
-        if (leg == 0 and not use1) or (leg == 1 and not use2):
-            continue
-        rows, keep = (rows1, k1) if leg == 0 else (rows2, k2)
-        for q in keep:
-            table[n] = rows[q]
-            cum[n + 1] = cum[n] + rows[q, 5]
-            if rows[q, 3] > 0.0 and 1.0 / rows[q, 3] > kmax:
-                kmax = 1.0 / rows[q, 3]
-            n += 1
+    if use1 and use2:
+        table = np.concatenate((tab1, tab2))
+        # one running sum over all rows, as PiecewisePath._chain_table adds them
+        cum = np.empty(table.shape[0] + 1)
+        cum[0] = 0.0
+        for n in range(table.shape[0]):
+            cum[n + 1] = cum[n] + table[n, 5]
+        kmax = max(info1[1], info2[1])
+    elif use1:
+        table, cum, kmax = tab1, cum1, info1[1]
+    else:
+        table, cum, kmax = tab2, cum2, info2[1]
     # the scalars in one array: boxing it costs less than a nest of tuples
     info = np.array([float(first), 1.0 if ok else 0.0, a0, m0, e0, b0, m1, e1, len1, len2,
                      1.0 if use1 else 0.0, 1.0 if use2 else 0.0, kmax,
-                     rows2[0, 5], rows2[1, 5], rows2[2, 5]])
+                     info2[2], info2[3], info2[4]])
     return table, cum, info
 
 
@@ -438,19 +432,21 @@ class DubinsPath(PiecewisePath):
 
     def __init__(self, start: Pose2D, word: str, segs, r0: float, r1: float):
         self.dim, self.kind, self.word = 2, "dubins", word
-        self._rows, self._angles, lengths, self._length, self._kmax = _segment_rows(
-            start.x, start.y, start.heading, word, segs, r0, r1)
+        table, cum, angles, info = _leg_chain(start.x, start.y, start.heading,
+                                              *_WORD_TURNS[word], *segs, r0, r1)
+        self._length, self._kmax, l0, l1, l2 = info.tolist()
         self.params = {"word": word, "radii": (r0, r1), "radius": r0 if r0 == r1 else None,
-                       "segments": lengths}
+                       "segments": (l0, l1, l2)}
+        self._chain, self._angles = (table, cum), angles
         self._leaves = (self,)
 
-    def _chain_rows(self) -> list[tuple]:
-        return self._rows
+    def _chain_rows(self) -> list:
+        return self._chain[0].tolist()
 
     @property
     def _cum(self) -> np.ndarray:
         """Arc lengths at which the segments start, and the total."""
-        return self._chain_table()[1]
+        return self._chain[1]
 
     @property
     def parts(self) -> tuple[Path, ...]:
@@ -458,7 +454,8 @@ class DubinsPath(PiecewisePath):
         d = self.__dict__
         if "_parts" not in d:
             out = []
-            for (x, y, h, r, turn, length), angle in zip(self._rows, self._angles):
+            for (x, y, h, r, turn, length), angle in zip(self._chain[0].tolist(),
+                                                          self._angles.tolist()):
                 pose = Pose2D._trusted(x, y, h)
                 out.append(Line2D._trusted(pose, length) if r == 0.0
                            else Arc2D._trusted(pose, r, int(turn), float(angle)))
@@ -522,26 +519,6 @@ class DubinsViaPath(PiecewisePath):
         return self._kmax
 
 
-def _segment_rows(x: float, y: float, h: float, word: str, segs, r0: float, r1: float):
-    """The segments of ``word`` from pose ``(x, y, h)`` as rows of the chain sampler:
-    ``(rows, angles, lengths, total, kappa_max)``, rows and angles of the non-empty
-    segments only (the first if all are empty), lengths of all three."""
-    rows = _word_rows(x, y, h, *_WORD_TURNS[word], *segs, r0, r1).tolist()
-    lengths = (rows[0][5], rows[1][5], rows[2][5])
-    angles = segs
-    if not (lengths[0] > 0.0 and lengths[1] > 0.0 and lengths[2] > 0.0):
-        keep = [q for q in range(3) if lengths[q] > 0.0] or [0]
-        rows = [rows[q] for q in keep]
-        angles = [segs[q] for q in keep]
-    total = 0.0
-    kmax = 0.0
-    for r in rows:
-        total += r[5]
-        if r[3] > 0.0 and 1.0 / r[3] > kmax:
-            kmax = 1.0 / r[3]
-    return rows, angles, lengths, total, kmax
-
-
 @njit(cache=True)
 def _word_rows(x, y, h, s0, s_mid, s1, a0, mid, a1, r0, r1):
     """The three segments of a word from pose ``(x, y, h)``, one row each ``(x0, y0,
@@ -568,13 +545,29 @@ def _word_rows(x, y, h, s0, s_mid, s1, a0, mid, a1, r0, r1):
 
 
 @njit(cache=True)
-def _kept_rows(rows):
-    """Indices of the non-empty rows (the first if all are empty), as
-    :class:`PiecewisePath` keeps its parts."""
-    keep = [q for q in range(rows.shape[0]) if rows[q, 5] > 0.0]
+def _leg_chain(x, y, h, s0, s_mid, s1, a0, mid, a1, r0, r1):
+    """One word from pose ``(x, y, h)`` as a chain: ``(table, cum, angles, info)``
+    with the rows and swept angles of its non-empty segments only (the first if all
+    are empty: what :class:`PiecewisePath` keeps of its parts), their cumulative arc
+    lengths, and ``info = (length, kappa_max, three segment lengths)``."""
+    rows = _word_rows(x, y, h, s0, s_mid, s1, a0, mid, a1, r0, r1)
+    segs = (a0, mid, a1)
+    keep = [q for q in range(3) if rows[q, 5] > 0.0]
     if len(keep) == 0:
         keep = [0]
-    return keep
+    table = np.empty((len(keep), 6))
+    angles = np.empty(len(keep))
+    cum = np.empty(len(keep) + 1)
+    cum[0] = 0.0
+    kmax = 0.0
+    for n in range(len(keep)):
+        q = keep[n]
+        table[n] = rows[q]
+        angles[n] = segs[q]
+        cum[n + 1] = cum[n] + rows[q, 5]
+        if rows[q, 3] > 0.0 and 1.0 / rows[q, 3] > kmax:
+            kmax = 1.0 / rows[q, 3]
+    return table, cum, angles, np.array([cum[-1], kmax, rows[0, 5], rows[1, 5], rows[2, 5]])
 
 
 def _check_word(word) -> str:
