@@ -574,10 +574,15 @@ class Family(ABC):
         if flyable_only and not leg2.is_flyable(limits):
             raise NoPathError(f"the leg from the waypoint is not flyable (max curvature "
                               f"{leg2.max_curvature:.6g} > kappa_max {limits.kappa_max:.6g})")
-        leg1 = self.shortest(start, waypoint, limits)
-        p = dict(leg2.params)
-        p["waypoint"] = tuple(as_pose(waypoint, self.dim))
-        return PiecewisePath([leg1, leg2], kind=self.name, params=p)
+        return two_legs(self, self.shortest(start, waypoint, limits), leg2, waypoint)
+
+
+def two_legs(family: Family, leg1: Path, leg2: Path, waypoint) -> PiecewisePath:
+    """The path through ``waypoint`` made of two legs: ``parts`` the legs, ``params``
+    the second leg's plus ``waypoint`` (the pose as a tuple)."""
+    p = dict(leg2.params)
+    p["waypoint"] = tuple(as_pose(waypoint, family.dim))
+    return PiecewisePath([leg1, leg2], kind=family.name, params=p)
 
 
 class RadiusFamily(Family):

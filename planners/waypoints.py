@@ -14,17 +14,7 @@ import math
 
 import numpy as np
 
-from .base import (
-    Family,
-    Limits,
-    NoPathError,
-    Path,
-    PiecewisePath,
-    Pose2D,
-    Pose3D,
-    as_pose,
-    check_finite,
-)
+from .base import Family, Limits, NoPathError, Path, as_pose, check_finite, two_legs
 
 
 def waypoint_pose(start, goal, offset: float, dim: int = 2, vertical: float = 0.0) -> tuple:
@@ -33,28 +23,21 @@ def waypoint_pose(start, goal, offset: float, dim: int = 2, vertical: float = 0.
     return tuple(waypoint_at(start, goal, offset, dim, vertical))
 
 
-def waypoint_at(start, goal, offset: float, dim: int = 2,
-                vertical: float = 0.0) -> Pose2D | Pose3D:
-    """:func:`waypoint_pose` as a pose object (what the families take without
-    converting it again)."""
+def waypoint_at(start, goal, offset: float, dim: int = 2, vertical: float = 0.0):
+    """:func:`waypoint_pose` as a pose object, a ``Pose2D`` or ``Pose3D`` by ``dim``
+    (what the families take without converting it again)."""
     offset = check_finite("offset", offset)
     vertical = check_finite("vertical", vertical)
     a, b = as_pose(start, dim, "start"), as_pose(goal, dim, "goal")
-    return _waypoint(a, b, offset, vertical)
-
-
-def _waypoint(a: Pose2D | Pose3D, b: Pose2D | Pose3D, offset: float,
-              vertical: float) -> Pose2D | Pose3D:
-    """:func:`waypoint_at` for validated poses and finite offsets."""
     cx, cy = b.x - a.x, b.y - a.y
     d = math.hypot(cx, cy)
     heading = math.atan2(cy, cx) if d > 1e-12 else float(a.heading)
     nx, ny = -math.sin(heading), math.cos(heading)
     x = 0.5 * (a.x + b.x) + offset * nx
     y = 0.5 * (a.y + b.y) + offset * ny
-    if isinstance(a, Pose2D):
-        return Pose2D._trusted(x, y, heading)
-    return Pose3D(x, y, 0.5 * (a.z + b.z) + vertical, heading, 0.0)
+    if dim == 2:
+        return as_pose((x, y, heading), 2)
+    return as_pose((x, y, 0.5 * (a.z + b.z) + vertical, heading, 0.0), 3)
 
 
 def triangle_area(p, q, r) -> float:
@@ -78,7 +61,4 @@ def via(family: Family, start, waypoint, goal, params: dict | None, limits: Limi
     if rest <= 0.0:
         raise NoPathError(f"the first leg to the waypoint is already {leg1.length:.6g} "
                           f"long, more than the requested length {length:.6g}")
-    leg2 = family.lengthen(waypoint, goal, rest, limits)
-    p = dict(leg2.params)
-    p["waypoint"] = tuple(as_pose(waypoint, family.dim))
-    return PiecewisePath([leg1, leg2], kind=family.name, params=p)
+    return two_legs(family, leg1, family.lengthen(waypoint, goal, rest, limits), waypoint)
