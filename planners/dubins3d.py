@@ -358,33 +358,26 @@ class Dubins3DPath(PiecewisePath):
     """
 
     def __init__(self, parts, kind: str, params: dict | None = None):
+        # parts: the Arc3D / Line3D objects of _build; _cum stays their start arc
+        # lengths (the table's), the path being its own only leaf
         super().__init__(parts, kind, params)
         rows = []
         for p in self._leaves:
             if type(p) is Arc3D:
                 rows.append((1.0, *p.centre, *p.u, *p.w, p.radius, p.length))
-            elif type(p) is Line3D:
-                rows.append((0.0, *p.point, *p.direction, 0.0, 0.0, 0.0, 0.0, p.length))
             else:
-                return
+                rows.append((0.0, *p.point, *p.direction, 0.0, 0.0, 0.0, 0.0, p.length))
         self._table = np.array(rows)
-        self._tcum = self._cum
         self._leaves = (self,)
 
     def _pose(self, s):
-        if "_table" not in self.__dict__:
-            return super()._pose(s)
-        return _sample_chain3d(self._table, self._tcum, s)[0]
+        return _sample_chain3d(self._table, self._cum, s)[0]
 
     def _curvature(self, s):
-        if "_table" not in self.__dict__:
-            return super()._curvature(s)
-        return _sample_chain3d(self._table, self._tcum, s)[1]
+        return _sample_chain3d(self._table, self._cum, s)[1]
 
     def _sample(self, s):
-        if "_table" not in self.__dict__:
-            return super()._sample(s)
-        return _sample_chain3d(self._table, self._tcum, s)
+        return _sample_chain3d(self._table, self._cum, s)
 
     def _torsion(self, s):
         return np.zeros_like(s)
@@ -428,18 +421,10 @@ def _sample_chain3d(table, cum, s):
 
 
 def _segments_2d(p2d) -> list[tuple[float, float, float, float, float]]:
-    """(x, y, heading, signed curvature, length) of each part of a 2D Dubins path:
-    its segment table where it has one, else read through the Path interface
-    (start pose and curvature of each part; the same numbers)."""
-    rows = getattr(p2d, "_chain_rows", None)
-    if rows is not None:
-        return [(x, y, h, (turn / r if r > 0.0 else 0.0), length)
-                for x, y, h, r, turn, length in rows()]
-    out = []
-    for part in getattr(p2d, "parts", (p2d,)):
-        x, y, h = part.pose(0.0)[0]
-        out.append((float(x), float(y), float(h), float(part.curvature(0.0)[0]), part.length))
-    return out
+    """(x, y, heading, signed curvature, length) of each part of a 2D Dubins path
+    (every caller's comes from :func:`dubins.path`), read from its segment table."""
+    return [(x, y, h, (turn / r if r > 0.0 else 0.0), length)
+            for x, y, h, r, turn, length in p2d._chain_rows()]
 
 
 def _length_3d(r0: float, angle: float, segs) -> float:
@@ -536,11 +521,10 @@ def path(start, goal, word: str, radius: float | None = None,
         L = _length_3d(rr[0], pl.angle, segs)
         if best is None or L < best[0]:
             best = (L, key, pl, p2d, segs)
-    if best is not None:
-        return _build(a, b, word, rr, best[1], best[2], best[3], best[4])
     if best is None:
         where = f"branch {branch}" if branch is not None else "any initial-arc candidate"
         raise NoPathError(f"word {word} has no 3D Dubins path with radii {rr} for {where}")
+    return _build(a, b, word, rr, *best[1:])
 
 
 def shortest(start, goal, radius: float,
