@@ -49,7 +49,7 @@ from .base import (
     check_finite,
     check_positive,
 )
-from .dubins3d import CSC_WORDS, Line3D, _segments_2d
+from .dubins3d import CSC_WORDS, Line3D, _segments_2d, _word_len
 
 DEFAULT_MAX_CLIMB = math.radians(30.0)
 """Climb limit used when none is given (``Limits.climb_max is None``)."""
@@ -177,13 +177,6 @@ def _goal_2d(a2, b2):
     """The goal frame of :func:`dubins.lengths` for two horizontal poses of floats
     already validated (the scans below evaluate thousands of them)."""
     return dubins._Goal(Pose2D._trusted(*a2), Pose2D._trusted(*b2))
-
-
-def _word_len(gg, word: str, r: float) -> float:
-    """``dubins.lengths(a2, b2, r)[word]`` for the goal frame ``gg``: one word, the
-    same arithmetic (inf where it does not exist)."""
-    segs = dubins._WORD_FN[word](gg, r, r)
-    return math.inf if segs is None else dubins._seg_length(word, segs, r, r)
 
 
 @njit(cache=True)

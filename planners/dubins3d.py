@@ -553,13 +553,20 @@ def _length_table(planes: dict, r: float, words) -> dict[tuple, float]:
         # dubins.lengths for the words asked for only, on a start already validated
         gg = dubins._Goal(Pose2D._trusted(*pl.start2d), _ORIGIN_2D)
         for w in words:
-            segs = dubins._WORD_FN[w](gg, r, r)
-            if segs is not None:
-                out[(key, w)] = r * pl.angle + dubins._seg_length(w, segs, r, r)
+            L = _word_len(gg, w, r)
+            if L < math.inf:
+                out[(key, w)] = r * pl.angle + L
     return out
 
 
 _ORIGIN_2D = Pose2D._trusted(0.0, 0.0, 0.0)
+
+
+def _word_len(gg, word: str, r: float) -> float:
+    """``dubins.lengths(start, goal, r)[word]`` for the goal frame ``gg`` (of
+    ``dubins._Goal``): one word, the same arithmetic (inf where it does not exist)."""
+    segs = dubins._WORD_FN[word](gg, r, r)
+    return math.inf if segs is None else dubins._seg_length(word, segs, r, r)
 
 
 # --------------------------------------------------------------------------- family
