@@ -196,37 +196,15 @@ def preimage(d: np.ndarray, phi: float | np.ndarray = 0.0) -> np.ndarray:
 
 
 def _horner(coef: np.ndarray, t: np.ndarray) -> np.ndarray:
-    """Evaluate power-basis coefficients ``coef`` (``(..., k, c)``, constant first) at
-    ``t`` (``(n,)``): ``(..., n, c)``, as one matrix product with the powers of ``t``."""
-    return _eval_pow(coef, _powers(t, coef.shape[-2]))
-
-
-def _eval_pow(coef: np.ndarray, T: np.ndarray) -> np.ndarray:
-    k = coef.shape[-2]
-    if coef.ndim == 2:
-        return T[:, :k] @ coef
-    # Stack the batch into one product: (n, k) @ (k, K * c).
-    flat = np.moveaxis(coef, -2, 0).reshape(k, -1)
-    out = (T[:, :k] @ flat).reshape((T.shape[0],) + coef.shape[:-2] + coef.shape[-1:])
-    return np.moveaxis(out, 0, -2)
+    """Evaluate power-basis coefficients ``coef`` (``(k, c)``, constant first) at ``t``
+    (``(n,)``): ``(n, c)``, as one matrix product with the powers of ``t``."""
+    return _powers(t, coef.shape[0]) @ coef
 
 
 def _powers(t: np.ndarray, k: int) -> np.ndarray:
     """``(n, k)`` matrix of ``t**j``, ``j < k``."""
     return np.cumprod(np.concatenate([np.ones((t.size, 1)),
                                       np.repeat(t[:, None], k - 1, axis=1)], axis=1), axis=1)
-
-
-def _derivs_pow(h: np.ndarray) -> np.ndarray:
-    """Power-basis coefficients ``(..., 5, 9)`` of the first three derivatives side by
-    side (columns 0-2, 3-5, 6-8; missing high powers zero), from the Bernstein ``h``."""
-    c1 = np.einsum("kj,...jc->...kc", _B4_TO_POW, h)
-    out = np.zeros(h.shape[:-2] + (5, 9))
-    out[..., :, 0:3] = c1
-    k = np.arange(1, 5, dtype=float)[:, None]
-    out[..., :4, 3:6] = c1[..., 1:, :] * k
-    out[..., :3, 6:9] = out[..., 1:4, 3:6] * k[:3]
-    return out
 
 
 def _shape_rows(D: np.ndarray, S, tau: bool = True):
@@ -266,14 +244,6 @@ def _shape_rows(D: np.ndarray, S, tau: bool = True):
     return kappa, torsion, sin_climb, sp
 
 
-def _coef_norm(C: np.ndarray) -> np.ndarray:
-    """``S`` of :func:`_shape_rows` from power coefficients ``C`` (``(..., 5, 9)``): the
-    largest norm of the degree-4 Bernstein coefficients of ``r', r'', r'''``."""
-    Bc = np.einsum("kj,...jc->...kc", _POW_TO_B4, C)
-    return np.sqrt(np.max(np.sum(Bc.reshape(Bc.shape[:-1] + (3, 3)) ** 2, axis=-1),
-                          axis=(-2, -1)))
-
-
 def _pow_rows(t: np.ndarray) -> np.ndarray:
     """``(5, n)`` rows ``t**j``, ``j < 5`` (the product order of :func:`_powers`)."""
     P = np.empty((5, t.size))
@@ -287,7 +257,7 @@ def _pow_rows(t: np.ndarray) -> np.ndarray:
 
 def _bern_rows(t: np.ndarray) -> np.ndarray:
     """``(3, n, 5)``: values of ``r', r'', r'''`` at ``t`` from the Bernstein coefficients
-    ``h`` of ``r'`` (the power-basis derivatives of :func:`_derivs_pow` folded in)."""
+    ``h`` of ``r'`` (the power-basis derivatives folded in)."""
     P = _pow_rows(t).T
     P1 = np.zeros_like(P)
     P2 = np.zeros_like(P)
@@ -297,9 +267,9 @@ def _bern_rows(t: np.ndarray) -> np.ndarray:
 
 
 def _bern_norm_rows() -> np.ndarray:
-    """``(15, 5)``: the Bernstein coefficients :func:`_coef_norm` measures, as a linear
-    map of ``h`` (``r'``: h itself; ``r'', r'''``: their power coefficients re-expanded
-    in the degree-4 basis)."""
+    """``(15, 5)``: the degree-4 Bernstein coefficients of ``r', r'', r'''`` whose largest
+    norm is ``S`` of :func:`_shape_rows`, as a linear map of ``h`` (``r'``: h itself;
+    ``r'', r'''``: their power coefficients re-expanded in the degree-4 basis)."""
     D1 = np.diag(np.arange(1.0, 5.0), 1)  # power coefficients of the derivative
     return np.concatenate([np.eye(5), _POW_TO_B4 @ D1 @ _B4_TO_POW,
                            _POW_TO_B4 @ D1 @ D1 @ _B4_TO_POW])
@@ -551,10 +521,11 @@ def _sigma_above_nb(sig, thr):
 def _setup_nb(A):
     """One path's coefficients from its preimage ``A`` (``(3, 4)``): Bernstein ``h``
     of r' and ``sigma`` of |r'| (thesis eq. 3.6.5, ``Pjk = vec(Aj i Ak*)``), the power
-    coefficients ``C`` (``(5, 9)``: the first three derivatives side by side, as
-    :func:`_derivs_pow`), the evaluation rows ``M`` (``(12, 5)``: ``C`` transposed,
-    then the integrated hodograph), the torsion noise scale ``S`` (:func:`_coef_norm`),
-    the power coefficients of sigma and of s(t), and the length."""
+    coefficients ``C`` (``(5, 9)``: the first three derivatives side by side, missing
+    high powers zero), the evaluation rows ``M`` (``(12, 5)``: ``C`` transposed,
+    then the integrated hodograph), the torsion noise scale ``S`` of :func:`_shape_rows`
+    (the largest norm of the degree-4 Bernstein coefficients of r', r'', r'''), the
+    power coefficients of sigma and of s(t), and the length."""
     A0, A1, A2 = A[0], A[1], A[2]
     h = np.empty((5, 3))
     P00, P01, P02 = _qiq_nb(A0, A0), _qiq_nb(A0, A1), _qiq_nb(A0, A2)
@@ -915,7 +886,6 @@ class PH3DPath(Path):
         h, sig, C, M, S, sp, spw, length = _setup_nb(self.A)
         self._h = h
         self._sig = sig
-        self._C = C
         self._c1 = C[:, 0:3]
         # Rows of the three derivatives and the integrated hodograph, for
         # the compiled evaluations and one product with the powers of t.
@@ -1067,13 +1037,6 @@ class PH3DPath(Path):
         return self._refined_max(1), math.asin(min(1.0, self._refined_max(2)))
 
     @cached_property
-    def _maxima(self) -> tuple[float, float, float]:
-        """(max curvature, max |torsion|, max |climb|) over the path (see
-        :meth:`_refined_max`). Torsion peaks narrower than the samples (near
-        almost-inflections) are found separately (:meth:`_torsion_spikes`)."""
-        return (self._max_kappa,) + self._max_tau_climb
-
-    @cached_property
     def _spike(self) -> float:
         # Only when torsion is asked for: is_flyable checks curvature first.
         return self._torsion_spikes(_GRID_T, self._shape_t(_GRID_T, tau=False)[0])
@@ -1220,37 +1183,38 @@ class _Problem:
     """One start/goal pair prepared for many scalings: chord frame, unit tangents."""
 
     def __init__(self, start: Any, goal: Any):
-        self.start, self.goal = start, goal
-        self.p0, _, self.c, self.q, self.R, self.t0, self.t1 = _data(start, goal)
-        self._t0a, self._t1a, self._R2 = np.array(self.t0), np.array(self.t1), np.array(self.R[2])
+        self.p0, _, self.c, self.q, R, self.t0, self.t1 = _data(start, goal)
+        self._t0a, self._t1a, self._R2 = np.array(self.t0), np.array(self.t1), np.array(R[2])
 
     def bounds(self, limits: Limits) -> tuple:
-        """The screen's bound arguments: curvature and torsion bounds times the chord
-        (the frame curve has unit chord; torsion <= 0: none), sin climb_max (<= 0:
-        none)."""
+        """The screen's arguments after the candidates' (:func:`_ratio_nb`): sample
+        rows, their order, the norm rows, the frame's world z row, then curvature and
+        torsion bounds times the chord (the frame curve has unit chord; torsion <= 0:
+        none), sin climb_max (<= 0: none)."""
         tc = -1.0 if limits.tau_max is None else float(limits.tau_max) * self.c
         smax = -1.0 if limits.climb_max is None else math.sin(limits.climb_max)
-        return float(limits.kappa_max) * self.c, tc, smax
+        return (_SCREEN_E, _SCREEN_ORDER, _NORM_ROWS, self._R2,
+                float(limits.kappa_max) * self.c, tc, smax)
 
-    def candidates(self, m0: np.ndarray, m5: np.ndarray, ph):
-        """Frame hodographs ``(K, 5, 3)`` and lengths ``(K,)`` of scalings ``m0, m5``."""
+    def _cand_args(self, m0: np.ndarray, m5: np.ndarray, ph) -> tuple:
+        """:func:`_cands_nb`'s arguments: the end tangents, the free angles ``ph``
+        (scalars or ``(K,)`` arrays) as rows ``(K, 3)``, the scalings."""
         phi = np.empty((m0.size, 3))
         for j in range(3):
             phi[:, j] = ph[j]
-        return _cands_nb(self._t0a, self._t1a, phi, np.ascontiguousarray(m0, float),
-                         np.ascontiguousarray(m5, float))
+        return (self._t0a, self._t1a, phi, np.ascontiguousarray(m0, float),
+                np.ascontiguousarray(m5, float))
+
+    def candidates(self, m0: np.ndarray, m5: np.ndarray, ph):
+        """Frame hodographs ``(K, 5, 3)`` and lengths ``(K,)`` of scalings ``m0, m5``."""
+        return _cands_nb(*self._cand_args(m0, m5, ph))
 
     def screen(self, m0: np.ndarray, m5: np.ndarray, ph, limits: Limits):
         """Lengths and flyability ratios for scalings ``m0, m5`` (``(K,)``) in one
         compiled pass. The ratio is the largest of ``kappa / kappa_max``, ``|tau| /
         tau_max`` and ``sin|climb| / sin climb_max`` sampled at 64 parameters (so it
         can only underestimate; the exact check must follow), ``inf`` at a cusp."""
-        phi = np.empty((m0.size, 3))
-        for j in range(3):
-            phi[:, j] = ph[j]
-        flen, ratio = _screen_nb(self._t0a, self._t1a, phi, np.ascontiguousarray(m0, float),
-                                 np.ascontiguousarray(m5, float), _SCREEN_E, _SCREEN_ORDER,
-                                 _NORM_ROWS, self._R2, *self.bounds(limits))
+        flen, ratio = _screen_nb(*self._cand_args(m0, m5, ph), *self.bounds(limits))
         return flen * self.c, ratio
 
     def length(self, m0: float, m5: float, ph) -> float:
@@ -1333,7 +1297,7 @@ def _search(prob: _Problem, ph, limits: Limits, lo: float, hi: float,
     most of a grid is never screened; the result is that of screening it all."""
     llo, lhi = math.log(lo), math.log(hi)
     ms0, ms5, step = _grid1(lo, hi, n_grid)
-    bounds = (_SCREEN_E, _SCREEN_ORDER, _NORM_ROWS, prob._R2) + prob.bounds(limits)
+    bounds = prob.bounds(limits)
     grids = []
 
     def add(m0: np.ndarray, m5: np.ndarray) -> int:
