@@ -268,8 +268,11 @@ class SimultaneousArrivalEnv(ParallelEnv):
         n = cfg.n_uavs
         replanned = np.zeros(n, dtype=bool)
         infos: dict[str, dict] = {a: {} for a in live}
-        for a in self._to_replan(live, actions):
-            err = self._replan(idx[a], actions[a], replanned)
+        for a in live:
+            act = actions.get(a)
+            if act is None:  # an agent without an action keeps its path
+                continue
+            err = self._replan(idx[a], act, replanned)
             if err:
                 infos[a]["replan_error"] = err
         win, j, revealed = w.step()
@@ -455,39 +458,9 @@ class SimultaneousArrivalEnv(ParallelEnv):
                              np.array([u.sensor_radius for u in sc.uavs]), boxes)
         return entry
 
-    def _to_replan(self, live: list[str], actions: dict) -> list[str]:
-        """The agents whose action is not a plain keep (replans, and non-finite or
-        malformed actions, which :meth:`_replan` reports). A well-formed continuous
-        action is read as floats here, not decoded; agents without an action keep."""
-        if self._discrete:
-            acts = [actions.get(a) for a in live]
-            if any(x is None for x in acts):
-                return [a for a, x in zip(live, acts) if x is not None]
-            try:
-                arr = np.asarray(acts, dtype=float)
-            except (TypeError, ValueError):
-                return live
-            if arr.shape != (len(live),):
-                return live
-            return [live[i] for i in np.nonzero(arr != 0.0)[0]]
-        shape = (self._codec_template.size,)
-        out = []
-        for a in live:
-            x = actions.get(a)
-            if x is None:
-                continue
-            if type(x) is np.ndarray and x.shape == shape and x.dtype.kind == "f":
-                v = x.tolist()
-                # gate open, or a non-finite component (the float sum is finite
-                # exactly when every component is)
-                if v[0] > 0.0 or not math.isfinite(sum(v)):
-                    out.append(a)
-            else:
-                out.append(a)  # decoded (and any fault reported) by _replan
-        return out
-
     def _replan(self, i: int, action, replanned: np.ndarray) -> str:
-        """Apply agent ``i``'s action; return an error string ('' when fine)."""
+        """Apply agent ``i``'s action; return an error string ('' when fine). A keep
+        costs one decode (which reads the gate and the finiteness as floats)."""
         codec = self._codecs[i]
         if self._discrete:
             if action == 0 and not isinstance(action, bool | float):
