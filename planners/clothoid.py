@@ -707,6 +707,11 @@ def _sample_pieces(tab, cum, s, fs, fc):
     return pose, kappa
 
 
+def _leaf_indices(cum: np.ndarray, n_leaf: int, s: np.ndarray) -> np.ndarray:
+    """:func:`leaf_index` of every ``s``, vectorized (PiecewisePath's rule)."""
+    return np.minimum(np.maximum(np.searchsorted(cum, s, side="right") - 1, 0), n_leaf - 1)
+
+
 class ClothoidPath(PiecewisePath):
     """A CC path: turn, straight, turn, each turn clothoid-arc-clothoid (regular) or
     clothoid-clothoid of reduced sharpness (small). ``params``: ``word``, ``kappa``,
@@ -726,7 +731,7 @@ class ClothoidPath(PiecewisePath):
         segs = [p for p in parts if p._length > 0.0] or list(parts[:1])
         if not segs:
             raise ValueError("parts must contain at least one path")
-        self.parts = self._segs = tuple(segs)
+        self.parts = tuple(segs)
         self.dim = 2
         self.kind = "clothoid"
         self.params = dict(params or {})
@@ -741,7 +746,7 @@ class ClothoidPath(PiecewisePath):
 
     def _table(self) -> np.ndarray:
         if self._tab is None:
-            segs = self._segs
+            segs = self.parts
             rows = []
             for p in segs:
                 rows += p._start
@@ -757,7 +762,7 @@ class ClothoidPath(PiecewisePath):
         mk = self._max_k
         if mk is None:
             mk = 0.0
-            for p in self._segs:
+            for p in self.parts:
                 mk = max(mk, abs(p.k0), abs(p.k0 + p.sigma * p._length))
             self._max_k = mk
         return mk
@@ -770,10 +775,10 @@ class ClothoidPath(PiecewisePath):
         if self._general:
             # pieces outside both closed forms (never in a CC path built here, but a
             # reduced sharpness may underflow): their own evaluation
-            cum, n = self._cum, len(self._segs)
-            idx = np.minimum(np.maximum(np.searchsorted(cum, s, side="right") - 1, 0), n - 1)
+            cum = self._cum
+            idx = _leaf_indices(cum, tab.shape[0], s)
             for i in np.unique(idx).tolist():
-                seg = self._segs[i]
+                seg = self.parts[i]
                 if seg._mode == _GENERAL:
                     m = idx == i
                     pose[m] = seg._pose(np.minimum(np.maximum(s[m] - cum[i], 0.0), seg.length))
@@ -784,8 +789,7 @@ class ClothoidPath(PiecewisePath):
 
     def _curvature(self, s: np.ndarray) -> np.ndarray:
         cum, tab = self._cum, self._table()
-        idx = np.minimum(np.maximum(np.searchsorted(cum, s, side="right") - 1, 0),
-                         tab.shape[0] - 1)
+        idx = _leaf_indices(cum, tab.shape[0], s)
         u = np.minimum(np.maximum(s - cum[idx], 0.0), tab[idx, _LEN])
         return tab[idx, _K0] + tab[idx, _SG] * u
 

@@ -33,12 +33,12 @@ def _paths(k=1.0, sig=0.7, n=40, seed=0, words=C.ALL_WORDS):
 def test_constructor_matches_piecewise_path():
     for p in _paths(n=10):
         ref = PiecewisePath(p.parts, kind="clothoid", params=p.params)
-        mine = {k: v for k, v in vars(p).items() if k not in ("_segs", "_tab", "_max_k")}
+        mine = {k: v for k, v in vars(p).items() if k not in ("_tab", "_max_k")}
         theirs = {k: v for k, v in vars(ref).items() if k != "_chain"}
         assert mine.keys() == theirs.keys()
         for k, v in theirs.items():
             if k == "_leaves":
-                assert v == p._segs and mine[k] == (p,)
+                assert v == p.parts and mine[k] == (p,)
             elif k == "_cum":
                 assert np.array_equal(v, mine[k])
             else:
