@@ -128,6 +128,36 @@ def test_arcs_and_lines_match_pyclothoids():
             np.testing.assert_allclose(got, want, atol=1e-10)
 
 
+def test_chains_of_arcs_and_lines_match_pyclothoids():
+    """A PiecewisePath of primitives is sampled by the compiled chain sampler, over
+    sorted and unsorted arc lengths: each pose against pyclothoids on its segment."""
+    from unison.planners.base import PiecewisePath
+
+    pc = pytest.importorskip("pyclothoids")
+    rng = np.random.default_rng(1)
+    for _ in range(20):
+        pose, parts, refs = (rng.uniform(-5, 5), rng.uniform(-5, 5), rng.uniform(-PI, PI)), [], []
+        for _ in range(int(rng.integers(1, 6))):
+            if rng.random() < 0.5:
+                r, turn = rng.uniform(0.2, 5), int(rng.choice([1, -1]))
+                part, k0 = D.Arc2D(pose, r, turn, rng.uniform(0, 2 * PI)), turn / r
+            else:
+                part, k0 = D.Line2D(pose, rng.uniform(0, 5)), 0.0
+            parts.append(part)
+            refs.append((pc.Clothoid.StandardParams(*pose, k0, 0.0, part.length), k0))
+            pose = tuple(part.end_pose())
+        path = PiecewisePath(parts, kind="chain")
+        assert path._chain_table() is not None  # the compiled sampler is what runs
+        s = rng.permutation(np.linspace(0.0, path.length, 41))
+        got, kappa = path.sample(s)
+        starts = np.concatenate([[0.0], np.cumsum([p.length for p in parts])])
+        for v, g, k in zip(s, got, kappa):
+            i = min(int(np.searchsorted(starts, v, side="right")) - 1, len(parts) - 1)
+            (ref, k0), u = refs[i], v - starts[i]
+            assert g == pytest.approx([ref.X(u), ref.Y(u), ref.Theta(u)], abs=1e-9)
+            assert k == pytest.approx(k0, abs=1e-12)
+
+
 @pytest.mark.parametrize("bad", [
     dict(start_pose=(0, 0, math.nan), radius=1.0, turn=1, angle=1.0),
     dict(start_pose=(0, 0, 0), radius=0.0, turn=1, angle=1.0),
