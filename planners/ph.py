@@ -211,7 +211,6 @@ def _cusps(W: np.ndarray):
 _POWER = np.array([[1.0, -2.0, 1.0], [0.0, 2.0, -2.0], [0.0, 0.0, 1.0]], dtype=complex)
 
 
-
 def _pending(rows: np.ndarray, values: np.ndarray, seen: bool) -> np.ndarray:
     """``rows`` whose ``values`` are not computed yet (nan); all of them before the
     first computation (``seen`` False), when the array is still empty."""
@@ -276,7 +275,6 @@ class _Batch:
             # the closed form, as bit-exact as the preimages: the search breaks
             # ties between tracks that meet on its order
             length = _lengths(w)
-        self.n = n
         self.ok = ok
         self.idx = idx
         self.w = w
@@ -365,7 +363,6 @@ class _Batch:
                     left.append((i, g))
             todo = left
         return res
-
 
     def least_kmax(self) -> float:
         """min over ok rows of the estimate (refining in order of the 33-sample
@@ -652,20 +649,11 @@ class _Tangents:
         return _Batch(c0 * self.u0, c5 * self.u1)
 
 
-def _canonical_tangents(start, goal, c0, c5):
-    """Chord (complex), and end derivatives d0, d1 in the canonical frame."""
-    tg = _Tangents(start, goal)
-    return (tg.p0, tg.chord, np.atleast_1d(np.asarray(c0, dtype=float) * tg.u0),
-            np.atleast_1d(np.asarray(c5, dtype=float) * tg.u1))
-
-
-def _evaluate(start, goal, c0, c5, thr: float | None = None):
+def _evaluate(tg: _Tangents, c0, c5, thr: float):
     """Batch evaluation in the canonical frame: (length, kmax) for arrays of
-    scalings (chord units). With ``thr``, kmax is only exact enough to decide
-    ``kmax <= thr`` (rows above it by their 33-sample maximum keep that)."""
-    bt = _Tangents(start, goal).batch(c0, c5)
-    if thr is None:
-        return bt.length, bt.kmax()
+    scalings (chord units), kmax only exact enough to decide ``kmax <= thr``
+    (rows above it by their 33-sample maximum keep that)."""
+    bt = tg.batch(c0, c5)
     rows = np.flatnonzero(bt.ok)
     bt.coarse(rows)
     bt.refine(rows[bt.kc[rows] <= thr])
@@ -731,10 +719,8 @@ class PHPath(Path):
         self._r = np.array([0.0, c * c, (2 * b * c) / 2, (b * b + 2 * a * c) / 3,
                             (2 * a * b) / 4, (a * a) / 5])
         # the exact length (s0 + ... + s4) / 5 in Bernstein form (as _length)
-        a0, a1, a2 = abs(w0), abs(w1), abs(w2)
-        self._length = (a0 * a0 + (w0 * w1.conjugate()).real
-                        + (2.0 * (a1 * a1) + (w0 * w2.conjugate()).real) / 3.0
-                        + (w1 * w2.conjugate()).real + a2 * a2) / 5.0
+        self._length = _length_scalar(w0, w1, w2)
+        a0, a2 = abs(w0), abs(w2)
         self.params = dict(params) if params else {}
         if "c0" not in self.params or "c5" not in self.params:
             chord = abs(w0 * w0 / 5 + w0 * w1 / 5 + (2 * w1 * w1 + w0 * w2) / 15
@@ -965,8 +951,7 @@ def _bounds(c_lo: float, c_hi: float) -> tuple[float, float]:
     return c_lo, c_hi
 
 
-def _search(start, goal, K: float, lo: float, hi: float, grid: int, rounds: int,
-            tg: _Tangents | None = None):
+def _search(tg: _Tangents, K: float, lo: float, hi: float, grid: int, rounds: int):
     """Shortest (c0, c5) with sampled max curvature <= K (chord units).
 
     A ``grid`` x ``grid`` log-spaced scan (a 2x denser one if nothing was
@@ -981,8 +966,6 @@ def _search(start, goal, K: float, lo: float, hi: float, grid: int, rounds: int,
     of the few shortest candidates only (in a zoom, only of points shorter than
     the track's best, the only ones that can move it)."""
     a, b = math.log(lo), math.log(hi)
-    if tg is None:
-        tg = _Tangents(start, goal)
     thr = K * (1.0 - _K_MARGIN)
 
     def by_length(bt, rows):
@@ -1094,7 +1077,7 @@ def flyable(start, goal, kappa_max: float, c_lo: float = C_LO, c_hi: float = 4.0
     D = abs(chord)
     margin = 1.0
     for _ in range(4):
-        best, kmin = _search(start, goal, kappa_max * D * margin, lo, hi, grid, rounds, tg)
+        best, kmin = _search(tg, kappa_max * D * margin, lo, hi, grid, rounds)
         if best is None:
             raise NoPathError(
                 f"no PH path from {tuple(start)} to {tuple(goal)} has max curvature <= "
@@ -1173,8 +1156,8 @@ class PHFamily(Family):
         lo, hi = self.param_bounds(limits)["c0"]
         a, b = math.log(lo), math.log(hi)
         u0, u5 = math.log(base.params["c0"]), math.log(base.params["c5"])
-        _, chord, _, _ = _canonical_tangents(start, goal, 1.0, 1.0)
-        D = abs(chord)
+        tg = _Tangents(start, goal)
+        D = abs(tg.chord)
         K = limits.kappa_max * D * (1.0 - _K_MARGIN)
         # Rays from the optimum in 16 directions of log-scaling space, each to the
         # box's edge: at the optimum the longer side and the flyable side coincide
@@ -1189,7 +1172,7 @@ class PHFamily(Family):
         x = np.linspace(0.0, 1.0, _RAY_POINTS)
         U0 = np.clip(u0 + np.outer(tmax * du, x), a, b)
         U5 = np.clip(u5 + np.outer(tmax * dv, x), a, b)
-        lens, kmax = _evaluate(start, goal, np.exp(U0.ravel()), np.exp(U5.ravel()), K)
+        lens, kmax = _evaluate(tg, np.exp(U0.ravel()), np.exp(U5.ravel()), K)
         lens = (lens * D).reshape(U0.shape)
         feas = (kmax <= K).reshape(U0.shape)
         feas[:, 0] = True
@@ -1210,7 +1193,7 @@ class PHFamily(Family):
         # neighbours of a 24 x 24 grid over the whole box.
         g = np.linspace(a, b, _LENGTHEN_GRID)
         G0, G5 = np.meshgrid(g, g, indexing="ij")
-        gl, gk = _evaluate(start, goal, np.exp(G0.ravel()), np.exp(G5.ravel()), K)
+        gl, gk = _evaluate(tg, np.exp(G0.ravel()), np.exp(G5.ravel()), K)
         gl = (gl * D).reshape(G0.shape)
         gf = (gk <= K).reshape(G0.shape)
         reach = max(reach, float(np.max(np.where(gf, gl, -np.inf))))
