@@ -32,7 +32,6 @@ from scipy.optimize import brentq
 from scipy.special import fresnel
 
 from .base import (
-    TWO_PI,
     Limits,
     NoPathError,
     Path,
@@ -130,38 +129,30 @@ def _unit_integral(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 _COND_MAX = 500.0     # completed square over a whole segment while its error stays ~1e-13 L
 
 
-def _local_positions(s: np.ndarray, k0: float, sigma: float, length: float) -> np.ndarray:
-    """Positions x + i y at arc lengths ``s`` of a clothoid from the origin, heading 0,
-    curvature ``k0 + sigma s``, of total length ``length``.
-
-    An arc or line (sigma = 0) is closed form, s e^{ib/2} sinc(b/2) with b = k0 s. A
-    clothoid whose completed-square form is well conditioned over its whole length
-    (absolute error ~ eps L (min(sqrt(pi/|a|), |b|/|a|) + b^2/|a|) for a = sigma L^2,
-    b = k0 L; true of every piece of a CC path) uses Fresnel integrals alone, the
-    cheap path; anything else goes through :func:`_unit_integral`'s regimes.
-    """
-    b = k0 * s
-    if sigma == 0.0:
-        return s * np.exp(0.5j * b) * np.sinc(b / TWO_PI)
+def _square_well_conditioned(k0: float, sigma: float, length: float) -> bool:
+    """Whether a clothoid piece (curvature ``k0 + sigma s``, ``sigma != 0``) may use
+    the completed-square form, Fresnel integrals alone, over its whole length: its
+    absolute error is ~ eps L (min(sqrt(pi/|a|), |b|/|a|) + b^2/|a|) for
+    a = sigma L^2, b = k0 L, kept below :data:`_COND_MAX` (true of every piece of a
+    CC path)."""
     a_len, b_len = abs(sigma) * length * length, abs(k0) * length
     if a_len == 0.0:
-        return s * _unit_integral(sigma * s * s, b)
+        return False
     cond = min(math.sqrt(math.pi / a_len), b_len / a_len) + b_len * b_len / a_len
-    a = sigma * s * s
-    if cond > _COND_MAX:
-        return s * _unit_integral(a, b)
-    sgn = 1.0 if sigma > 0 else -1.0
-    ap, kp = abs(sigma), k0 * sgn
-    scale = math.sqrt(ap / math.pi)
-    z0 = kp / ap * scale
-    val = math.sqrt(math.pi / ap) * np.exp(-0.5j * kp * kp / ap) * (
-        _fresnel_ce((s + kp / ap) * scale) - _fresnel_ce(np.array(z0)))
-    return val if sgn > 0 else np.conj(val)
+    return not cond > _COND_MAX
+
+
+def _general_positions(s: np.ndarray, k0: float, sigma: float) -> np.ndarray:
+    """Positions x + i y at arc lengths ``s`` of a clothoid from the origin, heading 0,
+    curvature ``k0 + sigma s``, through :func:`_unit_integral`'s regimes: the pieces
+    outside both closed forms (arc / line, and the completed square where
+    :func:`_square_well_conditioned`)."""
+    return s * _unit_integral(sigma * s * s, k0 * s)
 
 
 # --------------------------------------------------------------------------- one clothoid
 
-# Modes of a piece's position formula (see :func:`_local_positions`).
+# Modes of a piece's position formula: arc / line, completed square, general.
 _ARC, _FRESNEL, _GENERAL = 0, 1, 2
 
 
@@ -174,8 +165,8 @@ def _fresnel_scalar(z: float) -> tuple[float, float]:
 @lru_cache(maxsize=4096)
 def _fresnel_consts(k0: float, sigma: float, length: float) -> tuple:
     """Per-piece constants of the completed-square form (thesis eq. 2.3.7) and the
-    piece's end in its start frame, or None where :func:`_local_positions` would not
-    use that form.
+    piece's end in its start frame, or None where the form is not
+    :func:`_square_well_conditioned`.
 
     Cached: the turn-in / turn-out clothoids of every regular turn with the same
     (kappa, sigma) are the same pieces, so the replans of one UAV keep hitting it.
@@ -183,11 +174,7 @@ def _fresnel_consts(k0: float, sigma: float, length: float) -> tuple:
     end_y)`` with position ``pref (F((s + offset) scale) - F0)``, conjugated when
     ``conj_sign < 0``, F = C + i S.
     """
-    a_len, b_len = abs(sigma) * length * length, abs(k0) * length
-    if a_len == 0.0:
-        return None
-    cond = min(math.sqrt(math.pi / a_len), b_len / a_len) + b_len * b_len / a_len
-    if cond > _COND_MAX:
+    if not _square_well_conditioned(k0, sigma, length):
         return None
     sgn = 1.0 if sigma > 0 else -1.0
     ap, kp = abs(sigma), k0 * sgn
@@ -249,7 +236,7 @@ class ClothoidSegment(Path):
             fc = _fresnel_consts(k0, sigma, length)
             if fc is None:
                 self._mode, fc = _GENERAL, _ARC_ROW
-                w = complex(_local_positions(np.array([length]), k0, sigma, length)[0])
+                w = complex(_general_positions(np.array([length]), k0, sigma)[0])
                 ex, ey = w.real, w.imag
             else:
                 self._mode = _FRESNEL
@@ -282,7 +269,7 @@ class ClothoidSegment(Path):
             return pr * dc - pi * ds, sgn * (pr * ds + pi * dc)
         if self._mode == _ARC:
             return _arc_xy(s, self.k0 * s)
-        w = _local_positions(s, self.k0, self.sigma, self._length)
+        w = _general_positions(s, self.k0, self.sigma)
         return w.real, w.imag
 
     def _pose(self, s: np.ndarray) -> np.ndarray:
