@@ -72,6 +72,10 @@ def test_general_regime_piece_inside_a_path():
     ref = PiecewisePath([seg0, seg1], kind="clothoid")
     assert np.max(np.abs(p.pose(s) - ref.pose(s))) < 1e-12
     assert np.all(np.isfinite(p.pose(s)))
+    # unsorted queries, and the curvature of both pieces
+    su = np.random.default_rng(0).permutation(s)
+    assert np.max(np.abs(p.pose(su) - ref.pose(su))) < 1e-12
+    assert np.max(np.abs(p.curvature(su) - ref.curvature(su))) <= 1e-14
 
 
 def test_scalar_words_match_vectorized_lengths():
@@ -79,11 +83,17 @@ def test_scalar_words_match_vectorized_lengths():
     for k, sig in ((1.0, 1.0), (0.5, 0.1), (2.0, 10.0), (0.2, 5.0)):
         for w in C.WORDS:
             ref = C.lengths(a, b, w, k, sig)
-            got = np.array([C._csc_scalar(C.Pose2D(*p0), C.Pose2D(*p1), w, k, sig)[0]
-                            for p0, p1 in zip(a, b)])
+            data = [C._csc_scalar(C.Pose2D(*p0), C.Pose2D(*p1), w, k, sig)
+                    for p0, p1 in zip(a, b)]
+            got = np.array([d[0] for d in data])
             assert np.array_equal(np.isinf(ref), np.isinf(got))
             fin = np.isfinite(ref)
             assert np.allclose(got[fin], ref[fin], rtol=1e-12, atol=0)
+            # the rest of the word data, which the path construction reads
+            wa = C._word_arrays(w, a, b, np.array(k), np.array(sig))
+            assert np.array_equal(np.array([d[1] for d in data]), wa["ok"])
+            for j, key in ((2, "delta1"), (3, "delta2"), (4, "seg")):
+                assert np.allclose([d[j] for d in data], wa[key], rtol=1e-12, atol=1e-12), key
         best = C.shortest_lengths(a, b, k, sig)
         for p0, p1, L in zip(a, b, best):
             if math.isfinite(L):
