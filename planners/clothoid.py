@@ -44,7 +44,7 @@ from .base import (
     mod2pi,
     mod2pi_array,
 )
-from .kernels import leaf_index
+from .kernels import leaf_local
 
 WORDS: tuple[str, ...] = ("LSL", "LSR", "RSL", "RSR")
 CCC_WORDS: tuple[str, ...] = ("LRL", "RLR")
@@ -652,12 +652,10 @@ def _fresnel_args(tab, cum, s):
     """Fresnel arguments ``(u + offset) scale`` of every query in a completed-square
     piece (thesis eq. 2.3.7), 0 for the others: one scipy call then serves the whole
     path."""
-    n_leaf = tab.shape[0]
     z = np.zeros(s.shape[0])
     for q in range(s.shape[0]):
-        i = leaf_index(cum, n_leaf, s[q])
+        i, u = leaf_local(cum, tab, _LEN, s[q])
         if tab[i, _MODE] == 1.0:
-            u = min(max(s[q] - cum[i], 0.0), tab[i, _LEN])
             z[q] = (u + tab[i, _OFF]) * tab[i, _SCALE]
     return z
 
@@ -668,13 +666,11 @@ def _sample_pieces(tab, cum, s, fs, fc):
     values ``fs``, ``fc`` at :func:`_fresnel_args`. The formulas are
     :meth:`ClothoidSegment._pose`'s; queries in a piece of the general regime are
     left for the caller (their rows are NaN)."""
-    n_leaf = tab.shape[0]
     n = s.shape[0]
     pose = np.empty((n, 3))
     kappa = np.empty(n)
     for q in range(n):
-        i = leaf_index(cum, n_leaf, s[q])
-        u = min(max(s[q] - cum[i], 0.0), tab[i, _LEN])
+        i, u = leaf_local(cum, tab, _LEN, s[q])
         k0, sg = tab[i, _K0], tab[i, _SG]
         kappa[q] = k0 + sg * u
         pose[q, 2] = tab[i, _TH0] + k0 * u + 0.5 * sg * u * u
@@ -695,7 +691,8 @@ def _sample_pieces(tab, cum, s, fs, fc):
 
 
 def _leaf_indices(cum: np.ndarray, n_leaf: int, s: np.ndarray) -> np.ndarray:
-    """:func:`leaf_index` of every ``s``, vectorized (PiecewisePath's rule)."""
+    """The leaf of every ``s``, vectorized: the rule of
+    :func:`~unison.planners.kernels.leaf_local` and of PiecewisePath."""
     return np.minimum(np.maximum(np.searchsorted(cum, s, side="right") - 1, 0), n_leaf - 1)
 
 

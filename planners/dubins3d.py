@@ -43,7 +43,7 @@ from .base import (
     check_positive,
     mod2pi,
 )
-from .kernels import leaf_index
+from .kernels import leaf_local
 
 CSC_WORDS: tuple[str, ...] = ("LSL", "RSR", "LSR", "RSL")
 
@@ -390,14 +390,12 @@ def _sample_chain3d(table, cum, s):
     ``kind`` 0 a line (point, direction), 1 an arc (centre, u, w, radius). The leaf
     of ``s`` is the last whose start is <= s, its local arc length clipped to it
     (as :meth:`PiecewisePath._pieces`)."""
-    n_leaf = table.shape[0]
     n = s.shape[0]
     pose = np.empty((n, 5))
     kappa = np.empty(n)
     for q in range(n):
         sq = s[q]
-        i = leaf_index(cum, n_leaf, sq)
-        u = min(max(sq - cum[i], 0.0), table[i, 11])
+        i, u = leaf_local(cum, table, 11, sq)
         if table[i, 0] == 0.0:
             tx, ty, tz = table[i, 4], table[i, 5], table[i, 6]
             pose[q, 0] = table[i, 1] + u * tx

@@ -19,33 +19,31 @@ from numba import njit
 
 
 @njit(cache=True)
-def leaf_index(cum, n_leaf, sq):
-    """Leaf of arc length ``sq`` in a chain of ``n_leaf`` leaves starting at ``cum``:
-    the last whose start is <= sq, as ``searchsorted(cum, s, "right") - 1`` clipped
-    to the leaves (the rule of :class:`~unison.planners.base.PiecewisePath`)."""
+def leaf_local(cum, table, col, sq):
+    """``(leaf, local arc length)`` of arc length ``sq`` in a chain whose leaves start
+    at ``cum`` and have their lengths in column ``col`` of ``table``: the last leaf
+    whose start is <= sq, as ``searchsorted(cum, s, "right") - 1`` clipped to the
+    leaves (the rule of :class:`~unison.planners.base.PiecewisePath`), and ``sq``
+    from that start, clipped to the leaf."""
+    n_leaf = table.shape[0]
     i = 0
     while i + 1 < n_leaf and cum[i + 1] <= sq:
         i += 1
-    return i
+    return i, min(max(sq - cum[i], 0.0), table[i, col])
 
 
 @njit(cache=True)
 def sample_chain(table, cum, s):
     """Poses (n, 3) and signed curvatures (n,) of the chain at clipped arc lengths ``s``.
 
-    Arc length ``s`` belongs to its :func:`leaf_index`, its local arc length clipped
-    to the leaf.
+    Arc length ``s`` belongs to its :func:`leaf_local`.
     """
-    n_leaf = table.shape[0]
     n = s.shape[0]
     pose = np.empty((n, 3))
     kappa = np.empty(n)
     for q in range(n):
-        sq = s[q]
-        i = leaf_index(cum, n_leaf, sq)
-        x0, y0, h0, r, turn, length = (table[i, 0], table[i, 1], table[i, 2], table[i, 3],
-                                       table[i, 4], table[i, 5])
-        u = min(max(sq - cum[i], 0.0), length)
+        i, u = leaf_local(cum, table, 5, s[q])
+        x0, y0, h0, r, turn = table[i, 0], table[i, 1], table[i, 2], table[i, 3], table[i, 4]
         if r == 0.0:
             pose[q, 0] = x0 + u * math.cos(h0)
             pose[q, 1] = y0 + u * math.sin(h0)
