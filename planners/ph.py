@@ -529,7 +529,10 @@ def _select_one(d0: complex, d1: complex):
     w0 = complex(np.sqrt(d0))
     r = complex(np.sqrt(d1))
     base = 120.0 - 15.0 * (d0 + d1)
-    cross = 10.0 * w0 * r
+    # numpy's array product of complex numbers, as in :func:`_candidates`: Python's
+    # (and numpy's scalar one) rounds differently in the last bit
+    v = np.array([10.0 * w0, r])
+    cross = complex(np.multiply(v[:1], v[1:])[0])
     qp = complex(np.sqrt(base + cross))
     qm = complex(np.sqrt(base - cross))
     sp, sm = -0.75 * (w0 + r), -0.75 * (w0 + -r)

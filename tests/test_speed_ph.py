@@ -54,12 +54,50 @@ def test_batch_selection_matches_the_rule_on_all_four():
     assert np.array_equal(bt.length[ok], length[ok])
 
 
+def test_one_row_selection_is_the_batch_selection():
+    # hermite's scalar path must give the search's preimages bit for bit, so
+    # that building a path from the scalings the search returned reproduces it
+    rng = np.random.default_rng(11)
+    d0, d1 = _data(rng, 3000)
+    bt = ph._Batch(d0, d1)
+    for i in range(d0.size):
+        sel = ph._select_one(complex(d0[i]), complex(d1[i]))
+        if sel is None:
+            assert not bt.ok[i]
+            continue
+        assert bt.ok[i]
+        assert sel[3] == bt.idx[i]
+        assert np.array_equal(np.array(sel[:3]), bt.w[i])
+
+
+def test_hermite_rebuilds_the_flyable_path():
+    rng = np.random.default_rng(2)
+    lim = Limits(kappa_max=0.3)
+    for _ in range(20):
+        start = (0.0, 0.0, rng.uniform(-3, 3))
+        goal = (rng.uniform(-30, 30), rng.uniform(-30, 30), rng.uniform(-3, 3))
+        try:
+            p = ph.FAMILY.shortest(start, goal, lim)
+        except ph.NoPathError:
+            continue
+        q = ph.FAMILY.build(start, goal, p.params, lim)
+        # the same solution; the preimage to rounding only (params hold exp of the
+        # search's log scalings by math.exp, the batch took numpy's)
+        assert q.params["solution"] == p.params["solution"]
+        for a, b in zip(q.preimage, p.preimage):
+            assert abs(a - b) <= 1e-12 * abs(b)
+
+
 def test_exact_cusp_is_rejected_in_a_batch():
     # p5 - p0 = 1/5 with d0 = d1 = 1 (in chord units: scaled): one solution has a
     # cusp at t = 1/2 (the reliability test's case), never the one selected
     start, goal = as_pose2d((0.0, 0.0, 0.0)), as_pose2d((0.2, 0.0, 0.0))
     tg = ph._Tangents(start, goal)
     bt = tg.batch(np.array([5.0, 1.0, 2.0]), np.array([5.0, 1.0, 0.5]))
+    # c0 = c5 = 1 (d0 = d1 = 1) has cusp candidates: the test is not vacuous
+    W = ph._candidates(np.array([1.0 + 0j]), np.array([1.0 + 0j]))[0]
+    assert any(ph._cusp(*w) for w in W)
+    assert bt.ok.all()
     for q in np.flatnonzero(bt.ok):
         assert not ph._cusp(*bt.w[q])
 
@@ -86,6 +124,11 @@ def test_first_feasible_is_the_argmin_of_the_feasible_lengths():
             score = np.where(kmax[g] <= thr, full.length[g], np.inf)
             want = int(g[np.argmin(score)]) if np.any(score < np.inf) else -1
             assert q == want
+        # no feasible row, and every row feasible (the first of each group)
+        for t, want in ((0.5 * float(kmax[np.isfinite(kmax)].min()), [-1, -1]),
+                        (2.0 * float(kmax[np.isfinite(kmax)].max()),
+                         [int(g[0]) if g.size else -1 for g in groups])):
+            assert tg.batch(np.exp(u[0]), np.exp(u[1])).first_feasible(groups, t) == want
 
 
 def test_exact_maximum_bounds_the_estimate():
@@ -98,6 +141,8 @@ def test_exact_maximum_bounds_the_estimate():
     sure = np.isfinite(exact)
     assert sure.mean() > 0.9
     assert np.all(est[sure] <= exact[sure] * (1.0 + 1e-12))
+    # and falls short of it by less than the search's margin below the bound
+    assert np.all(est[sure] >= exact[sure] * (1.0 - ph._K_MARGIN))
     # and it is the path's own exact maximum
     for q in rows[sure][:50]:
         w0, w1, w2 = bt.w[q]
