@@ -619,6 +619,27 @@ def _cands_nb(t0, t1, phi, m0, m5):
 
 
 @njit(cache=True, error_model="numpy")
+def _cross_nb(x1, y1, z1, x2, y2, z2):
+    """``r' x r''`` and its squared norm, as :func:`_shape_rows` forms them."""
+    cx = y1 * z2 - z1 * y2
+    cy = z1 * x2 - x1 * z2
+    cz = x1 * y2 - y1 * x2
+    return cx, cy, cz, cx * cx + cy * cy + cz * cz
+
+
+@njit(cache=True, error_model="numpy")
+def _abs_tau_nb(cx, cy, cz, cr2, sp, x3, y3, z3, S):
+    """|torsion| from ``r' x r''`` (:func:`_cross_nb`), ``|r'|`` and the third
+    derivative, 0 where :func:`_shape_rows` counts it undetermined (``S`` its
+    noise scale)."""
+    num = cx * x3 + cy * y3 + cz * z3
+    noise = _EPS * S * S
+    ok = ((cr2 > 1e6 * noise * S * sp)
+          or ((abs(num) > 1e6 * noise * S) and (cr2 > 4e12 * noise * noise)))
+    return abs(num / cr2) if ok else 0.0
+
+
+@njit(cache=True, error_model="numpy")
 def _ratio_nb(h, fl, E, order, NR, R2, kc, tc, smax, full):
     """Screen ratio (:meth:`_Problem.screen`) of one frame hodograph ``h`` (``(5, 3)``
     Bernstein, frame length ``fl``): :func:`_shape_rows` at the parameters of ``E``
@@ -639,7 +660,6 @@ def _ratio_nb(h, fl, E, order, NR, R2, kc, tc, smax, full):
                 q2 += v * v
             s2 = max(s2, q2)
         S = math.sqrt(s2)
-    noise = _EPS * S * S
     D = np.empty(9)
     best = 0.0
     for ii in range(n):
@@ -649,21 +669,15 @@ def _ratio_nb(h, fl, E, order, NR, R2, kc, tc, smax, full):
             for j in range(3):
                 D[3 * d + j] = (e0 * h[0, j] + e1 * h[1, j] + e2 * h[2, j]
                                 + e3 * h[3, j] + e4 * h[4, j])
-        x1, y1, z1, x2, y2, z2 = D[0], D[1], D[2], D[3], D[4], D[5]
-        cx = y1 * z2 - z1 * y2
-        cy = z1 * x2 - x1 * z2
-        cz = x1 * y2 - y1 * x2
-        cr2 = cx * cx + cy * cy + cz * cz
+        x1, y1, z1 = D[0], D[1], D[2]
+        cx, cy, cz, cr2 = _cross_nb(x1, y1, z1, D[3], D[4], D[5])
         sp2 = x1 * x1 + y1 * y1 + z1 * z1
         sp = math.sqrt(sp2)
         if not sp > 1e-9 * fl:
             return np.inf
         r = (math.sqrt(cr2) / (sp2 * sp)) / kc
         if tau:
-            num = cx * D[6] + cy * D[7] + cz * D[8]
-            ok = ((cr2 > 1e6 * noise * S * sp)
-                  or ((abs(num) > 1e6 * noise * S) and (cr2 > 4e12 * noise * noise)))
-            t = abs(num / cr2) / tc if ok else 0.0
+            t = _abs_tau_nb(cx, cy, cz, cr2, sp, D[6], D[7], D[8], S) / tc
             if t > r or not t == t:
                 r = t
         if smax > 0.0:
@@ -725,18 +739,10 @@ def _quantity_nb(M, S, q, t, D):
     sp = math.sqrt(sp2)
     if q == 2:
         return abs(z1 / sp)
-    x2, y2, z2 = D[3], D[4], D[5]
-    cx = y1 * z2 - z1 * y2
-    cy = z1 * x2 - x1 * z2
-    cz = x1 * y2 - y1 * x2
-    cr2 = cx * cx + cy * cy + cz * cz
+    cx, cy, cz, cr2 = _cross_nb(x1, y1, z1, D[3], D[4], D[5])
     if q == 0:
         return math.sqrt(cr2) / (sp2 * sp)
-    num = cx * D[6] + cy * D[7] + cz * D[8]
-    noise = _EPS * S * S
-    ok = ((cr2 > 1e6 * noise * S * sp)
-          or ((abs(num) > 1e6 * noise * S) and (cr2 > 4e12 * noise * noise)))
-    return abs(num / cr2) if ok else 0.0
+    return _abs_tau_nb(cx, cy, cz, cr2, sp, D[6], D[7], D[8], S)
 
 
 @njit(cache=True, error_model="numpy")
@@ -833,17 +839,15 @@ def _pose_kappa_nb(M, p0, t):
     for q in range(n):
         tq = t[q]
         _eval_nb(M, tq, D)
-        x1, y1, z1, x2, y2, z2 = D[0], D[1], D[2], D[3], D[4], D[5]
+        x1, y1, z1 = D[0], D[1], D[2]
         pose[q, 0] = D[9] * tq + p0[0]
         pose[q, 1] = D[10] * tq + p0[1]
         pose[q, 2] = D[11] * tq + p0[2]
         pose[q, 3] = math.atan2(y1, x1)
         pose[q, 4] = math.atan2(z1, math.hypot(x1, y1))
-        cx = y1 * z2 - z1 * y2
-        cy = z1 * x2 - x1 * z2
-        cz = x1 * y2 - y1 * x2
+        cr2 = _cross_nb(x1, y1, z1, D[3], D[4], D[5])[3]
         sp2 = x1 * x1 + y1 * y1 + z1 * z1
-        kappa[q] = math.sqrt(cx * cx + cy * cy + cz * cz) / (sp2 * math.sqrt(sp2))
+        kappa[q] = math.sqrt(cr2) / (sp2 * math.sqrt(sp2))
     return pose, kappa
 
 
