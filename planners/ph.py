@@ -212,8 +212,8 @@ _POWER = np.array([[1.0, -2.0, 1.0], [0.0, 2.0, -2.0], [0.0, 0.0, 1.0]], dtype=c
 
 
 def _pending(rows: np.ndarray, values: np.ndarray, seen: bool) -> np.ndarray:
-    """``rows`` whose ``values`` are not computed yet (nan); all of them before the
-    first computation (``seen`` False), when the array is still empty."""
+    """``rows`` whose ``values`` are not computed yet (nan); before the first
+    computation (``seen`` False) all of them, without the test."""
     return rows[np.isnan(values[rows])] if seen else rows
 
 

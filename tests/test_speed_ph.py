@@ -70,6 +70,18 @@ def test_one_row_selection_is_the_batch_selection():
         assert np.array_equal(np.array(sel[:3]), bt.w[i])
 
 
+def test_scalar_cusp_test_is_the_batch_one():
+    # the one-row selection decides cusps in Python arithmetic, the batch in numpy
+    d0, d1 = _data(np.random.default_rng(13), 2000)
+    d0 = np.concatenate([d0, [1.0 + 0j]])
+    d1 = np.concatenate([d1, [1.0 + 0j]])
+    W = ph._candidates(d0, d1).reshape(-1, 3)
+    with np.errstate(all="ignore"):
+        bad, _, _ = ph._cusps(W)
+    assert bad.any() and not bad.all()
+    assert [ph._cusp_scalar(*map(complex, w)) for w in W] == bad.tolist()
+
+
 def test_hermite_rebuilds_the_flyable_path():
     rng = np.random.default_rng(2)
     lim = Limits(kappa_max=0.3)
