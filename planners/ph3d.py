@@ -746,14 +746,48 @@ def _quantity_nb(M, S, q, t, D):
 
 
 @njit(cache=True, error_model="numpy")
+def _kappa_rows_nb(M, tg, v):
+    """Curvatures at the parameters ``tg`` into ``v``: :func:`_quantity_nb` with
+    ``q = 0``, the same operations in the same order, but only the rows of r' and
+    r'' and in a loop without calls or stores between samples, which the compiler
+    vectorizes (the 1025 samples of every exact check were most of a replan)."""
+    a0, a1, a2, a3, a4 = M[0, 0], M[0, 1], M[0, 2], M[0, 3], M[0, 4]
+    b0, b1, b2, b3, b4 = M[1, 0], M[1, 1], M[1, 2], M[1, 3], M[1, 4]
+    c0, c1, c2, c3, c4 = M[2, 0], M[2, 1], M[2, 2], M[2, 3], M[2, 4]
+    d0, d1, d2, d3, d4 = M[3, 0], M[3, 1], M[3, 2], M[3, 3], M[3, 4]
+    e0, e1, e2, e3, e4 = M[4, 0], M[4, 1], M[4, 2], M[4, 3], M[4, 4]
+    f0, f1, f2, f3, f4 = M[5, 0], M[5, 1], M[5, 2], M[5, 3], M[5, 4]
+    for i in range(tg.shape[0]):
+        t = tg[i]
+        t2 = t * t
+        t3 = t2 * t
+        t4 = t3 * t
+        x1 = a0 + a1 * t + a2 * t2 + a3 * t3 + a4 * t4
+        y1 = b0 + b1 * t + b2 * t2 + b3 * t3 + b4 * t4
+        z1 = c0 + c1 * t + c2 * t2 + c3 * t3 + c4 * t4
+        x2 = d0 + d1 * t + d2 * t2 + d3 * t3 + d4 * t4
+        y2 = e0 + e1 * t + e2 * t2 + e3 * t3 + e4 * t4
+        z2 = f0 + f1 * t + f2 * t2 + f3 * t3 + f4 * t4
+        cx = y1 * z2 - z1 * y2
+        cy = z1 * x2 - x1 * z2
+        cz = x1 * y2 - y1 * x2
+        cr2 = cx * cx + cy * cy + cz * cz
+        sp2 = x1 * x1 + y1 * y1 + z1 * z1
+        v[i] = math.sqrt(cr2) / (sp2 * math.sqrt(sp2))
+
+
+@njit(cache=True, error_model="numpy")
 def _refined_max_nb(M, S, tg, q):
     """:meth:`PH3DPath._refined_max` of one quantity, per local maximum of the samples
     ``tg`` (each refinement is independent of the others)."""
     n = tg.shape[0]
-    D = np.empty(9)
+    D = np.empty(M.shape[0])
     v = np.empty(n)
-    for i in range(n):
-        v[i] = _quantity_nb(M, S, q, tg[i], D)
+    if q == 0:
+        _kappa_rows_nb(M, tg, v)
+    else:
+        for i in range(n):
+            v[i] = _quantity_nb(M, S, q, tg[i], D)
     best = v[0]
     for i in range(1, n):
         if v[i] > best:
