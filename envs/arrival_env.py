@@ -16,7 +16,7 @@ from unison.planners.families import get_family
 from .actions import ActionCodec, Decoded
 from .config import EnvConfig
 from .observations import ObservationModel, state_size
-from .rewards import final_cost, reference_costs, step_penalty
+from .rewards import final_cost, reference_costs
 from .world import World
 
 # Plans shared by every env of the process (vectorized copies of one env, a test
@@ -243,7 +243,7 @@ class SimultaneousArrivalEnv(ParallelEnv):
         self._obs_model.configure(*entry["obs_args"])
         self._targets = entry["target_poses"]
         self.agents = [a for i, a in enumerate(self.possible_agents) if not w.arrived[i]]
-        self._cost = np.zeros(n)
+        self._cost = [0.0] * n  # per UAV, a list: the step adds to it element-wise
         self._replans = np.zeros(n, dtype=int)
         self._collisions = 0
         self._intrusions = 0
@@ -264,71 +264,73 @@ class SimultaneousArrivalEnv(ParallelEnv):
             raise ValueError(f"actions must be a dict agent -> action, "
                              f"got {type(actions).__name__}")
         cfg, w, idx = self.config, self.world, self.agent_name_mapping
-        live = list(self.agents)
+        live = self.agents  # replaced, not mutated, at the end of the step
         n = cfg.n_uavs
-        replanned = np.zeros(n, dtype=bool)
-        infos: dict[str, dict] = {a: {} for a in live}
+        # per-UAV values as Python lists: with a handful of UAVs, list arithmetic
+        # is several times cheaper than the equivalent small NumPy calls
+        replanned = [False] * n
+        errors: dict[str, str] = {}
         for a in live:
             act = actions.get(a)
             if act is None:  # an agent without an action keeps its path
                 continue
             err = self._replan(idx[a], act, replanned)
             if err:
-                infos[a]["replan_error"] = err
+                errors[a] = err
         win, j, revealed = w.step()
         k = w.k
-        active = win.active[j]
+        lost_l = win.lost_any[j].tolist()
+        intr_l = win.intruding[j].tolist()
+        arr_l = win.arrived[j].tolist()
         lost_pairs = 0
-        if win.events[j] or replanned.any():
-            lost_i = win.lost_any[j]
-            pen = step_penalty(cfg, lost_i, win.intruding[j], replanned)
-            self._cost += pen
+        cost = self._cost
+        if win.events[j] or True in replanned:
+            ws, wi, wr = cfg.w_separation, cfg.w_intrusion, cfg.w_replan
+            rew_l = []
+            for i in range(n):  # rewards.step_penalty, element by element
+                pen = ws * lost_l[i] + wi * intr_l[i] + wr * replanned[i]
+                cost[i] += pen
+                rew_l.append(-pen)
             lost_pairs = int(win.pairs_lost[j])
             self._collisions += lost_pairs
-            self._intrusions += int(win.intruding[j].sum())
-            rewards_arr = -pen
+            self._intrusions += sum(intr_l)
         else:
-            lost_i = win.lost_any[j]
-            rewards_arr = np.zeros(n)
-        self._min_sep = min(self._min_sep, float(win.min_distance[j]))
-        arrived_now = win.arrived[j]
-        done_all = bool(w.arrived.all())
+            rew_l = [0.0] * n
+        mind = float(win.min_distance[j])
+        if mind < self._min_sep:
+            self._min_sep = mind
         collided = cfg.terminate_on_collision and lost_pairs > 0
-        trunc_all = k >= self.max_steps and not done_all
-        if collided or trunc_all:
-            ending = active
-        else:
-            ending = arrived_now
-        if ending.any():
+        trunc_all = k >= self.max_steps and not w.arrived.all()
+        ending = win.active[j].tolist() if collided or trunc_all else arr_l
+        if True in ending:
             times = np.where(w.arrived, w.arrival_time, w.t + w.remaining[k] / w.speeds)
-            fc = final_cost(cfg, w.arrived, times, self.t_ref)
-            self._cost[ending] += fc[ending]
-            rewards_arr = rewards_arr + np.where(ending, self._entry["ref_cost"] - fc, 0.0)
-            self._ended |= ending
+            fc = final_cost(cfg, w.arrived, times, self.t_ref).tolist()
+            ref = self._entry["ref_cost"].tolist()
+            for i in range(n):
+                if ending[i]:
+                    cost[i] += fc[i]
+                    rew_l[i] = rew_l[i] + (ref[i] - fc[i])
+                    self._ended[i] = True
+                else:
+                    rew_l[i] = rew_l[i] + 0.0  # as the array sum made a -0.0 of it
         obs = self._observe(win, j)
-        rew_l = rewards_arr.tolist()
-        arr_l = arrived_now.tolist()
         eta_l = w.arrival_time.tolist()
-        lost_l = lost_i.tolist()
-        intr_l = win.intruding[j].tolist()
-        rep_l = replanned.tolist()
         # at the horizon every live agent is truncated (an arrival in that step is
         # terminated too), so all-agents checks of wrappers see one flag
         trunc = bool(trunc_all and not collided)
-        observations, rewards, terms, truncs = {}, {}, {}, {}
+        observations, rewards, terms, truncs, infos = {}, {}, {}, {}, {}
         for a in live:
             i = idx[a]
             observations[a] = obs[i]
             rewards[a] = rew_l[i]
             terms[a] = arr_l[i] or collided
             truncs[a] = trunc
-            info = infos[a]
-            info["eta"] = eta_l[i]
-            info["lost_separation"] = lost_l[i]
-            info["intrusion"] = intr_l[i]
-            info["replanned"] = rep_l[i]
+            info = infos[a] = {"eta": eta_l[i], "lost_separation": lost_l[i],
+                               "intrusion": intr_l[i], "replanned": replanned[i]}
             if arr_l[i]:
                 info["arrival_time"] = eta_l[i]
+            if errors and a in errors:
+                info["replan_error"] = errors[a]
         if revealed is not None:
             rev = [int(m) for m in np.nonzero(revealed)[0]]
             for a in live:
@@ -458,7 +460,7 @@ class SimultaneousArrivalEnv(ParallelEnv):
                              np.array([u.sensor_radius for u in sc.uavs]), boxes)
         return entry
 
-    def _replan(self, i: int, action, replanned: np.ndarray) -> str:
+    def _replan(self, i: int, action, replanned: list) -> str:
         """Apply agent ``i``'s action; return an error string ('' when fine). A keep
         costs one decode (which reads the gate and the finiteness as floats)."""
         codec = self._codecs[i]
@@ -501,7 +503,7 @@ class SimultaneousArrivalEnv(ParallelEnv):
         # a UAV still flying counts with its estimated arrival time (now + remaining / v)
         est = np.where(arr, w.arrival_time, w.t + w.remaining[w.k] / w.speeds)
         flown = w.speeds * np.where(arr, w.arrival_time, w.t)
-        ret = self._entry["ref_cost"] - self._cost
+        ret = self._entry["ref_cost"] - np.array(self._cost)
         return {
             "arrival_times": times,
             "eta": [float(t) for t in est],
@@ -514,7 +516,7 @@ class SimultaneousArrivalEnv(ParallelEnv):
             "replans": [int(x) for x in self._replans],
             "steps": int(w.k),
             "revealed_threats": [int(j) for j in np.nonzero(w.visible & ~w.known)[0]],
-            "cost": [float(c) for c in self._cost],
+            "cost": list(self._cost),
             "returns": [float(r) for r in ret],
             "reference_arrival_time": self.t_ref,
             "reference": dict(self._entry["reference"]),

@@ -20,31 +20,45 @@ from unison.planners.kernels import sample_chain
 
 
 @njit(cache=True)
-def window_kernel(pos, arrival_step, k0, rsum, clearance, radii, sensor_radii):
-    """Events of steps ``k0 .. k0 + T - 1`` from positions ``pos`` (T, N, dim) and
-    threat clearances ``clearance`` (T, N, M); see :class:`Window` for the outputs."""
-    T, n, dim = pos.shape
+def window_kernel(pose, clearance, k0, k1, dim, arrival_step, rsum, radii, sensor_radii):
+    """Events of steps ``k0 .. k1 - 1`` from the world's tables ``pose`` (H, N, pd)
+    and ``clearance`` (H, N, M), in new arrays; see :class:`Window` for the outputs."""
+    T, n, m = k1 - k0, pose.shape[1], clearance.shape[2]
+    out = (np.empty((T, n), dtype=np.bool_), np.empty((T, n, n)),
+           np.empty((T, n), dtype=np.bool_), np.empty(T, dtype=np.int64), np.empty(T),
+           np.empty((T, n), dtype=np.bool_), np.empty((T, m), dtype=np.bool_),
+           np.empty((T, n), dtype=np.bool_), np.empty(T, dtype=np.bool_))
+    window_rows(pose, clearance, k0, k1, dim, arrival_step, rsum, radii, sensor_radii,
+                out[0], out[1], out[2], out[3], out[4], out[5], out[6], out[7], out[8])
+    return out
+
+
+@njit(cache=True)
+def window_rows(pose, clearance, k0, k1, dim, arrival_step, rsum, radii, sensor_radii,
+                active, dist, lost_any, pairs, mind, intr, sensed, arrived, events):
+    """:func:`window_kernel` into given arrays (rows ``0 .. k1 - k0 - 1`` are written,
+    later rows left alone): the env's step windows reuse the world's buffers, since
+    making and returning nine arrays costs more than the loop for a row or two."""
+    n = pose.shape[1]
     m = clearance.shape[2]
-    active = np.empty((T, n), dtype=np.bool_)
-    dist = np.empty((T, n, n))
-    lost_any = np.zeros((T, n), dtype=np.bool_)
-    pairs = np.zeros(T, dtype=np.int64)
-    mind = np.full(T, np.inf)
-    intr = np.zeros((T, n), dtype=np.bool_)
-    sensed = np.zeros((T, m), dtype=np.bool_)
-    arrived = np.empty((T, n), dtype=np.bool_)
-    events = np.zeros(T, dtype=np.bool_)
-    for r in range(T):
+    for r in range(k1 - k0):
         k = k0 + r
+        pairs[r] = 0
+        mind[r] = np.inf
+        events[r] = False
+        for q in range(m):
+            sensed[r, q] = False
         for i in range(n):
             active[r, i] = arrival_step[i] >= k
             arrived[r, i] = active[r, i] and arrival_step[i] <= k
+            lost_any[r, i] = False
+            intr[r, i] = False
             dist[r, i, i] = np.inf
         for i in range(n):
             for j in range(i + 1, n):
                 acc = 0.0
                 for c in range(dim):
-                    e = pos[r, i, c] - pos[r, j, c]
+                    e = pose[k, i, c] - pose[k, j, c]
                     acc += e * e
                 d = math.sqrt(acc)
                 dist[r, i, j] = d
@@ -60,13 +74,12 @@ def window_kernel(pos, arrival_step, k0, rsum, clearance, radii, sensor_radii):
             if not active[r, i]:
                 continue
             for q in range(m):
-                cl = clearance[r, i, q]
+                cl = clearance[k, i, q]
                 if cl < radii[i]:
                     intr[r, i] = True
                 if cl <= sensor_radii[i]:
                     sensed[r, q] = True
             events[r] = events[r] or lost_any[r, i] or intr[r, i]
-    return active, dist, lost_any, pairs, mind, intr, sensed, arrived, events
 
 
 @njit(cache=True)
@@ -96,12 +109,14 @@ def _nearest(values, limit, count, order):
 
 
 @njit(cache=True)
-def observe_kernel(pose, remaining, kappa, times, dist, clearance, visible, arrival_time,
-                   targets, tcos, tsin, ws, l_ref, t_ref, r_min, sr, k_slots, m_slots,
-                   t_centre, t_half, low, high):
-    """Observation rows (T, N, size) float32; the layout of
-    :mod:`unison.envs.observations` (its module docstring documents every column)."""
-    T, n, _ = pose.shape
+def observe_kernel(pose, remaining, kappa, k0, k1, dt, dist, clearance, visible,
+                   arrival_time, targets, tcos, tsin, ws, l_ref, t_ref, r_min, sr, k_slots,
+                   m_slots, t_centre, t_half, low, high):
+    """Observation rows (T, N, size) float32 of steps ``k0 .. k1 - 1`` (T = k1 - k0),
+    from the world's tables (row ``k`` is step ``k``) and ``dist`` (row ``r`` is step
+    ``k0 + r``); the layout of :mod:`unison.envs.observations` (its module docstring
+    documents every column)."""
+    T, n = k1 - k0, pose.shape[1]
     d = 2 if pose.shape[2] == 3 else 3
     size = low.shape[0]
     own = 8 if d == 2 else 10
@@ -119,11 +134,12 @@ def observe_kernel(pose, remaining, kappa, times, dist, clearance, visible, arri
     for q in range(visible.shape[0]):
         any_visible = any_visible or visible[q]
     for r in range(T):
+        k = k0 + r
         for i in range(n):
             row[:] = 0.0
-            rx = pose[r, i, 0] - targets[i, 0]
-            ry = pose[r, i, 1] - targets[i, 1]
-            h = pose[r, i, d]
+            rx = pose[k, i, 0] - targets[i, 0]
+            ry = pose[k, i, 1] - targets[i, 1]
+            h = pose[k, i, d]
             dh = h - targets[i, d]
             eta = (arrival_time[i] - t_ref) / t_ref
             c = 0
@@ -131,53 +147,53 @@ def observe_kernel(pose, remaining, kappa, times, dist, clearance, visible, arri
             row[c + 1] = (-tsin[i] * rx + tcos[i] * ry) / ws
             c += 2
             if d == 3:
-                row[c] = (pose[r, i, 2] - targets[i, 2]) / ws
+                row[c] = (pose[k, i, 2] - targets[i, 2]) / ws
                 c += 1
             row[c] = math.cos(dh)
             row[c + 1] = math.sin(dh)
             c += 2
             if d == 3:
-                row[c] = math.sin(pose[r, i, 4])
+                row[c] = math.sin(pose[k, i, 4])
                 c += 1
-            row[c] = remaining[r, i] / l_ref
+            row[c] = remaining[k, i] / l_ref
             row[c + 1] = eta
-            row[c + 2] = kappa[r, i] * r_min[i]
-            row[c + 3] = times[r] / t_ref
+            row[c + 2] = kappa[k, i] * r_min[i]
+            row[c + 3] = k * dt / t_ref
             ch, sh = math.cos(h), math.sin(h)
             if kk > 0:
                 got = _nearest(dist[r, i], sr[i], kk, nb)
                 for slot in range(got):
                     j = nb[slot]
                     o = own + slot * ns
-                    px = pose[r, j, 0] - pose[r, i, 0]
-                    py = pose[r, j, 1] - pose[r, i, 1]
+                    px = pose[k, j, 0] - pose[k, i, 0]
+                    py = pose[k, j, 1] - pose[k, i, 1]
                     row[o] = 1.0
                     row[o + 1] = (ch * px + sh * py) / sr[i]
                     row[o + 2] = (-sh * px + ch * py) / sr[i]
                     o += 3
                     if d == 3:
-                        row[o] = (pose[r, j, 2] - pose[r, i, 2]) / sr[i]
+                        row[o] = (pose[k, j, 2] - pose[k, i, 2]) / sr[i]
                         o += 1
-                    dhj = pose[r, j, d] - h
+                    dhj = pose[k, j, d] - h
                     row[o] = math.cos(dhj)
                     row[o + 1] = math.sin(dhj)
                     row[o + 2] = (arrival_time[j] - t_ref) / t_ref
             if mm > 0 and any_visible:
                 for q in range(cl.shape[0]):
-                    cl[q] = clearance[r, i, q] if visible[q] else np.inf
+                    cl[q] = clearance[k, i, q] if visible[q] else np.inf
                 got = _nearest(cl, sr[i], mm, tb)
                 for slot in range(got):
                     q = tb[slot]
                     o = base + slot * ts
-                    cx = t_centre[q, 0] - pose[r, i, 0]
-                    cy = t_centre[q, 1] - pose[r, i, 1]
+                    cx = t_centre[q, 0] - pose[k, i, 0]
+                    cy = t_centre[q, 1] - pose[k, i, 1]
                     row[o] = 1.0
                     row[o + 1] = cl[q] / sr[i]
                     row[o + 2] = (ch * cx + sh * cy) / sr[i]
                     row[o + 3] = (-sh * cx + ch * cy) / sr[i]
                     o += 4
                     if d == 3:
-                        row[o] = (t_centre[q, 2] - pose[r, i, 2]) / sr[i]
+                        row[o] = (t_centre[q, 2] - pose[k, i, 2]) / sr[i]
                         o += 1
                     for e in range(d):
                         row[o + e] = t_half[q, e] / sr[i]

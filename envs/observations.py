@@ -122,11 +122,11 @@ class ObservationModel:
 
     def observe(self, world, k0: int, k1: int, distances: np.ndarray) -> np.ndarray:
         """Observations of all N UAVs at steps ``k0 .. k1 - 1``: (T, N, size) float32,
-        from the world's tables, ``distances`` (T, N, N) and its visible threats."""
-        times = np.arange(k0, k1) * world.dt
+        from the world's tables, ``distances`` (at least T rows, N, N; row ``r`` is step
+        ``k0 + r``) and its visible threats."""
         m_slots = self.m if self.nt else 0
-        return observe_kernel(world.pose[k0:k1], world.remaining[k0:k1], world.kappa[k0:k1],
-                              times, distances, world.clearance[k0:k1], world.visible,
+        return observe_kernel(world.pose, world.remaining, world.kappa, k0, k1, world.dt,
+                              distances, world.clearance, world.visible,
                               world.arrival_time, self.targets, self._tc, self._ts, self.ws,
                               self.l_ref, self.t_ref, self.r_min, self.sr, self.k, m_slots,
                               self.t_centre, self.t_half, self.low, self.high)

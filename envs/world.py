@@ -30,7 +30,7 @@ from dataclasses import dataclass
 import numpy as np
 from unison.planners.base import Path
 
-from .kernels import fill_chain_rows, step_points, window_kernel, write_rows
+from .kernels import fill_chain_rows, step_points, window_kernel, window_rows, write_rows
 
 # a length within this relative margin of a whole number of steps arrives on that step
 _STEP_SNAP = 1e-9
@@ -51,6 +51,9 @@ class Window:
     ``intruding`` (W, N) a flying UAV's safety circle meets a threat, ``sensed``
     (W, n_threats) a flying UAV's sensor reaches the threat, ``arrived`` (W, N)
     arrived during the step, ``events`` (W,) any lost separation or intrusion.
+
+    ``W`` is ``k1 - k0`` for :meth:`World.window`; the windows of :meth:`World.step`
+    share the world's buffers of ``MAX_WINDOW`` rows, past ``k1 - k0`` stale.
     """
 
     k0: int
@@ -103,6 +106,7 @@ class World:
         self.arrived = np.zeros(n, dtype=bool)
         self.k = 0
         self.win: Window | None = None
+        self._bufs: tuple | None = None  # the step windows' arrays, see _step_window
         self._wlen = 16
         self._iu = np.triu_indices(n, 1)
 
@@ -133,8 +137,9 @@ class World:
     def fill(self, k1: int) -> None:
         """Make the tables valid for every UAV up to row ``k1 - 1`` (the horizon at most)."""
         k1 = min(int(k1), self.horizon + 1)
-        for i in np.nonzero(self.filled < k1)[0].tolist():
-            self._fill(i, k1)
+        for i, f in enumerate(self.filled.tolist()):
+            if f < k1:
+                self._fill(i, k1)
 
     def _fill(self, i: int, hi: int) -> None:
         """Rows ``filled[i] ..`` at least ``hi - 1`` of UAV ``i``: its path sampled at
@@ -173,13 +178,14 @@ class World:
                      "filled", "arrival_step", "arrival_time", "arrived"):
             setattr(c, name, getattr(self, name).copy())
         c.paths = list(self.paths)
+        c._bufs = None  # a copy steps on its own: it must not write into our windows
         return c
 
     def start(self) -> None:
         """Call once every UAV has its path at step 0."""
         self.k = 0
         self.arrived[:] = self.arrival_step <= 0
-        self.win = self.window(0, self._wlen)
+        self.win = self._step_window(0, self._wlen)
         self._reveal(self.win.sensed[0] if self.threats else None)
 
     def current_pose(self, i: int) -> np.ndarray:
@@ -192,14 +198,31 @@ class World:
 
     def window(self, k0: int, length: int) -> Window:
         """Events of steps ``k0 .. min(k0 + length, horizon + 1) - 1`` with the current
-        paths kept (does not change the world)."""
+        paths kept (does not change the world), in new arrays."""
         k1 = min(k0 + max(int(length), 1), self.horizon + 1)
         self.fill(k1)
-        (active, d, lost_any, pairs, mind, intr, sensed, arrived,
-         events) = window_kernel(self.pose[k0:k1, :, : self.dim], self.arrival_step, k0,
-                                 self.rsum, self.clearance[k0:k1], self.radii, self.sensor_radii)
-        return Window(k0, k1, active, d, lost_any, pairs, mind, intr, sensed, arrived,
-                      events)
+        return Window(k0, k1, *window_kernel(self.pose, self.clearance, k0, k1, self.dim,
+                                             self.arrival_step, self.rsum, self.radii,
+                                             self.sensor_radii))
+
+    def _step_window(self, k0: int, length: int) -> Window:
+        """:meth:`window` for :meth:`step`, written into arrays the world keeps and
+        reuses (``MAX_WINDOW`` rows, of which the first ``k1 - k0`` are this window's):
+        a step window is valid until the next one is made, which a policy that
+        replans every step does every step."""
+        k1 = min(k0 + max(min(int(length), MAX_WINDOW), 1), self.horizon + 1)
+        self.fill(k1)
+        b = self._bufs
+        if b is None:
+            n, m, W = self.n, len(self.threats), MAX_WINDOW
+            b = self._bufs = (np.empty((W, n), dtype=bool), np.empty((W, n, n)),
+                              np.empty((W, n), dtype=bool), np.empty(W, dtype=np.int64),
+                              np.empty(W), np.empty((W, n), dtype=bool),
+                              np.empty((W, m), dtype=bool), np.empty((W, n), dtype=bool),
+                              np.empty(W, dtype=bool))
+        window_rows(self.pose, self.clearance, k0, k1, self.dim, self.arrival_step,
+                    self.rsum, self.radii, self.sensor_radii, *b)
+        return Window(k0, k1, *b)
 
     def _reveal(self, sensed: np.ndarray | None) -> np.ndarray | None:
         if sensed is None:
@@ -222,7 +245,7 @@ class World:
         if win is None or k >= win.k1:
             if win is not None:
                 self._wlen = min(MAX_WINDOW, 2 * self._wlen)
-            win = self.win = self.window(k, self._wlen)
+            win = self.win = self._step_window(k, self._wlen)
         j = k - win.k0
         self.arrived |= win.arrived[j]
         revealed = self._reveal(win.sensed[j]) if self.threats else None
