@@ -24,6 +24,10 @@ import math
 from typing import Any
 
 import numpy as np
+from llvmlite import ir as llvm_ir
+from numba import njit
+from numba.core import types
+from numba.extending import intrinsic
 from scipy.optimize import brentq
 
 from .base import (
@@ -1080,7 +1084,7 @@ def flyable(start, goal, kappa_max: float, c_lo: float = C_LO, c_hi: float = 4.0
     D = abs(chord)
     margin = 1.0
     for _ in range(4):
-        best, kmin = _search(tg, kappa_max * D * margin, lo, hi, grid, rounds)
+        best, kmin = _search_nb(tg, kappa_max * D * margin, lo, hi, grid, rounds)
         if best is None:
             raise NoPathError(
                 f"no PH path from {tuple(start)} to {tuple(goal)} has max curvature <= "
@@ -1248,6 +1252,416 @@ _N_RAYS = 16
 _RAY_POINTS = 33
 _MAX_BRACKETS = 12
 _LENGTHEN_GRID = 24
+
+
+# --------------------------------------------------------------------------- compiled search
+#
+# The search of :func:`_search` in compiled loops: the same candidates, selection,
+# curvature samples, estimate and steps, one row at a time. The preimages and
+# lengths repeat numpy's operations bit for bit (its complex product and modulus
+# each fuse one multiply-add, :func:`_cmul` and :func:`_cabs`), since the search
+# breaks ties between equal lengths on them and the winning row's preimage is the
+# path. Energies and curvature samples only enter comparisons with tolerances or
+# the bound, so they may differ from numpy's matrix products in the last bits.
+# Window scalings are exponentiated by numpy between the compiled steps: its
+# vectorized exp rounds differently from libm's for a few percent of inputs.
+
+
+@intrinsic
+def _fma(typingctx, x, y, z):
+    """x y + z rounded once (LLVM's fma, as numpy's SIMD loops use it)."""
+    sig = types.float64(types.float64, types.float64, types.float64)
+
+    def codegen(context, builder, signature, args):
+        f64 = llvm_ir.DoubleType()
+        fn = builder.module.declare_intrinsic("llvm.fma", [f64],
+                                              llvm_ir.FunctionType(f64, [f64, f64, f64]))
+        return builder.call(fn, args)
+
+    return sig, codegen
+
+
+@njit(cache=True)
+def _cmul(a, b):
+    """numpy's complex array product: each part one fused multiply-add."""
+    return complex(_fma(a.real, b.real, -(a.imag * b.imag)),
+                   _fma(a.real, b.imag, a.imag * b.real))
+
+
+@njit(cache=True)
+def _cabs(z):
+    """numpy's complex modulus: the larger part times sqrt(1 + ratio^2), fused."""
+    x, y = abs(z.real), abs(z.imag)
+    if math.isinf(x) or math.isinf(y):
+        return math.inf
+    if math.isnan(x) or math.isnan(y):
+        return math.nan
+    big, small = max(x, y), min(x, y)
+    if big == 0.0:
+        return 0.0
+    r = small / big
+    return big * math.sqrt(_fma(r, r, 1.0))
+
+
+def _node_basis(t):
+    B, dB = _basis(t)
+    return np.ascontiguousarray(B.T), np.ascontiguousarray(dB.T)
+
+
+_GL_B, _GL_DB = _node_basis(_GL_T)
+_S_B, _S_DB = _node_basis(_T_SAMPLE)
+_WIN_EDGE = _EDGE.copy()
+
+
+@njit(cache=True)
+def _nb_energy(w0, w1, w2):
+    """Bending energy sum GL_w N^2 / sigma^3 of one preimage (as :class:`_Batch`)."""
+    e = 0.0
+    for q in range(_GL_B.shape[0]):
+        b0, b1, b2 = _GL_B[q, 0], _GL_B[q, 1], _GL_B[q, 2]
+        d0, d1, d2 = _GL_DB[q, 0], _GL_DB[q, 1], _GL_DB[q, 2]
+        wr = b0 * w0.real + b1 * w1.real + b2 * w2.real
+        wi = b0 * w0.imag + b1 * w1.imag + b2 * w2.imag
+        dr = d0 * w0.real + d1 * w1.real + d2 * w2.real
+        di = d0 * w0.imag + d1 * w1.imag + d2 * w2.imag
+        sig = wr * wr + wi * wi
+        x = (wr * di - wi * dr) / sig
+        e += _GL_W[q] * (x * x / sig)
+    return e if math.isfinite(e) else math.inf
+
+
+@njit(cache=True)
+def _nb_length(w0, w1, w2):
+    """:func:`_lengths` of one preimage, the same bits."""
+    a0, a1, a2 = _cabs(w0), _cabs(w1), _cabs(w2)
+    p0 = _cmul(w0, w1.conjugate()).real
+    p1 = _cmul(w0, w2.conjugate()).real
+    p2 = _cmul(w1, w2.conjugate()).real
+    s2 = (2.0 * (a1 * a1) + p1) / 3.0
+    return (((((a0 * a0) + p0) + s2) + p2) + a2 * a2) / 5.0
+
+
+@njit(cache=True)
+def _nb_cusp(w0, w1, w2, out):
+    """:func:`_cusps` for one preimage: True on a cusp; writes c, b, a and the two
+    near roots into ``out`` (5 complex)."""
+    c = w0
+    b = 2.0 * (w1 - w0)
+    a = (w0 - 2.0 * w1) + w2
+    disc = np.sqrt(_cmul(b, b) - _cmul(_cmul(complex(4.0, 0.0), a), c))
+    if (_cmul(b.conjugate(), disc)).real < 0.0:
+        q = -0.5 * (b - disc)
+    else:
+        q = -0.5 * (b + disc)
+    out[0], out[1], out[2] = c, b, a
+    bad = False
+    tol = _CUSP_TOL * ((_cabs(w0) + _cabs(w1)) + _cabs(w2))
+    if not tol > 0.0:
+        bad = True
+    for j in range(4):
+        if j < 2:
+            r = q / a if j == 0 else c / q
+            x = r.real if (math.isfinite(r.real) and math.isfinite(r.imag)) else 0.0
+            t = min(max(x, 0.0), 1.0)
+            out[3 + j] = t
+        else:
+            t = float(j - 2)
+        if _cabs(c + t * (b + t * a)) <= tol:
+            bad = True
+    return bad
+
+
+@njit(cache=True)
+def _nb_select(d0, d1, W, cba, C, e):
+    """:class:`_Batch`'s selection for one Hermite problem: writes the preimage
+    into ``W`` (3,) and :func:`_nb_cusp`'s data into ``cba`` (5,); returns (index,
+    ok, length). ``C`` (4, 3) complex and ``e`` (4,): scratch."""
+    w0 = np.sqrt(d0)
+    r = np.sqrt(d1)
+    base = complex(120.0, 0.0) - _cmul(complex(15.0, 0.0), d0 + d1)
+    cross = _cmul(_cmul(complex(10.0, 0.0), w0), r)
+    qp = np.sqrt(base + _cmul(cross, complex(1.0, 0.0)))
+    qm = np.sqrt(base + _cmul(cross, complex(-1.0, 0.0)))
+    for k in range(4):
+        w2 = _cmul(r, complex(1.0 if k < 2 else -1.0, 0.0))
+        q = qp if k < 2 else qm
+        C[k, 0] = w0
+        C[k, 1] = (_cmul(complex(-0.75, 0.0), w0 + w2)
+                   + _cmul(complex(0.25 if k % 2 == 0 else -0.25, 0.0), q))
+        C[k, 2] = w2
+    for k in range(4):
+        e[k] = _nb_energy(C[k, 0], C[k, 1], C[k, 2])
+    k = 0
+    for j in range(1, 4):
+        if e[j] < e[k]:
+            k = j
+    e1 = math.inf   # the second smallest
+    for j in range(4):
+        if j != k and e[j] < e1:
+            e1 = e[j]
+    tie = e1 <= e[k] * (1.0 + 1e-9) + 1e-12
+    ok = True
+    if tie or _nb_cusp(C[k, 0], C[k, 1], C[k, 2], cba):
+        # the rule on all four candidates (tie-break by length)
+        emin = math.inf
+        for j in range(4):
+            if _nb_cusp(C[j, 0], C[j, 1], C[j, 2], cba):
+                e[j] = math.inf
+            emin = min(emin, e[j])
+        ok = emin < math.inf
+        best = math.inf
+        k = -1
+        for j in range(4):
+            if e[j] <= emin * (1.0 + 1e-9) + 1e-12:
+                lj = _nb_length(C[j, 0], C[j, 1], C[j, 2])
+                if k < 0 or lj < best:
+                    k, best = j, lj
+        _nb_cusp(C[k, 0], C[k, 1], C[k, 2], cba)
+    W[0], W[1], W[2] = C[k, 0], C[k, 1], C[k, 2]
+    length = _nb_length(C[k, 0], C[k, 1], C[k, 2]) if ok else math.inf
+    return k, ok, length
+
+
+@njit(cache=True)
+def _nb_kappa(c, b, a, t):
+    """|:func:`_kappa_cba`| at one parameter (inf where not finite)."""
+    tc = complex(t, 0.0)
+    ta = _cmul(tc, a)
+    v = b + ta
+    w = c + _cmul(tc, v)
+    sig = w.real * w.real + w.imag * w.imag
+    k = abs(2.0 * _cmul(w.conjugate(), v + ta).imag / (sig * sig))
+    return k if math.isfinite(k) else math.inf
+
+
+@njit(cache=True)
+def _nb_coarse(W, ks):
+    """The 33-sample |kappa| of preimage ``W`` into ``ks``; returns its maximum."""
+    w0, w1, w2 = W[0], W[1], W[2]
+    kc = 0.0
+    for q in range(_S_B.shape[0]):
+        b0, b1, b2 = _S_B[q, 0], _S_B[q, 1], _S_B[q, 2]
+        d0, d1, d2 = _S_DB[q, 0], _S_DB[q, 1], _S_DB[q, 2]
+        wr = b0 * w0.real + b1 * w1.real + b2 * w2.real
+        wi = b0 * w0.imag + b1 * w1.imag + b2 * w2.imag
+        dr = d0 * w0.real + d1 * w1.real + d2 * w2.real
+        di = d0 * w0.imag + d1 * w1.imag + d2 * w2.imag
+        sig = wr * wr + wi * wi
+        k = abs(2.0 * (wr * di - wi * dr) / (sig * sig))
+        if not math.isfinite(k):
+            k = math.inf
+        ks[q] = k
+        kc = max(kc, k)
+    return kc
+
+
+@njit(cache=True)
+def _nb_refine(cba, ks, kc):
+    """:func:`_refine` for one preimage (``cba``: :func:`_nb_cusp`'s data, ``ks``
+    its 33 samples, ``kc`` their maximum)."""
+    m = ks.shape[0]
+    peak = ks.copy()
+    for j in range(1, m):
+        if ks[j] < ks[j - 1]:
+            peak[j] = -1.0
+    for j in range(m - 1):
+        if ks[j] < ks[j + 1]:
+            peak[j] = -1.0
+    j1 = np.argmax(peak)
+    peak[j1] = -1.0
+    j2 = np.argmax(peak)
+    c, b, a = cba[0], cba[1], cba[2]
+    nf = _HF.shape[0]
+    t = np.empty(nf + 1)
+    kf = np.empty(nf + 1)
+    est = kc
+    for side in range(2):
+        jj = min(max(j1 if side == 0 else j2, 1), m - 2)
+        for q in range(nf):
+            t[q] = _T_SAMPLE[jj] + _HF[q]
+        t[nf] = cba[3 + side].real
+        for q in range(nf + 1):
+            kf[q] = _nb_kappa(c, b, a, t[q])
+        i = min(max(np.argmax(kf[:nf]), 1), nf - 2)
+        km, k0, kp = kf[i - 1], kf[i], kf[i + 1]
+        den = km - 2.0 * k0 + kp
+        off = 0.0
+        if den < 0.0:
+            off = 0.5 * (km - kp) / den
+            if not math.isfinite(off):
+                off = 0.0
+        tv = t[i] + min(max(off, -1.0), 1.0) * _H_FINE
+        tv = min(max(tv, 0.0), 1.0)
+        best = max(kf.max(), _nb_kappa(c, b, a, tv))
+        est = max(est, best)
+    return est
+
+
+@njit(cache=True)
+def _nb_batch(c0, c5, u0, u1):
+    """The selection of every row (scalings ``c0, c5``, unit tangents ``u0, u1``):
+    (W (n, 3), cusp data (n, 5), index, ok, length)."""
+    n = c0.shape[0]
+    W = np.empty((n, 3), dtype=np.complex128)
+    cba = np.empty((n, 5), dtype=np.complex128)
+    idx = np.empty(n, dtype=np.int64)
+    ok = np.empty(n, dtype=np.bool_)
+    length = np.empty(n)
+    C = np.empty((4, 3), dtype=np.complex128)
+    e = np.empty(4)
+    for i in range(n):
+        d0 = _cmul(complex(c0[i], 0.0), u0)
+        d1 = _cmul(complex(c5[i], 0.0), u1)
+        idx[i], ok[i], length[i] = _nb_select(d0, d1, W[i], cba[i], C, e)
+    return W, cba, idx, ok, length
+
+
+@njit(cache=True)
+def _nb_first(rows, W, cba, kc, est, ks, thr):
+    """The first of ``rows`` (sorted by length, index) whose estimate is <= thr, or
+    -1 (:meth:`_Batch.first_feasible`; ``kc``, ``est`` nan until computed)."""
+    for r in rows:
+        if math.isnan(kc[r]):
+            kc[r] = _nb_coarse(W[r], ks[r])
+        if not kc[r] <= thr:
+            continue
+        if math.isnan(est[r]):
+            est[r] = _nb_refine(cba[r], ks[r], kc[r])
+        if est[r] <= thr:
+            return r
+    return -1
+
+
+@njit(cache=True)
+def _nb_scan(c0, c5, u0, u1, thr):
+    """A first scan: (row of the shortest feasible point or -1, the ok rows by
+    (length, index), W, idx, length, least estimate when none is feasible)."""
+    W, cba, idx, ok, length = _nb_batch(c0, c5, u0, u1)
+    n = c0.shape[0]
+    kc = np.full(n, np.nan)
+    est = np.full(n, np.nan)
+    ks = np.empty((n, _S_B.shape[0]))
+    rows = np.flatnonzero(ok)
+    cand = rows[np.argsort(length[rows], kind="mergesort")]
+    i = _nb_first(cand, W, cba, kc, est, ks, thr)
+    least = math.inf
+    if i < 0:
+        for r in rows:
+            if math.isnan(kc[r]):
+                kc[r] = _nb_coarse(W[r], ks[r])
+            if kc[r] < least:
+                if math.isnan(est[r]):
+                    est[r] = _nb_refine(cba[r], ks[r], kc[r])
+                least = min(least, est[r])
+    return i, cand, W, idx, length, kc, est, ks, cba, least
+
+
+@njit(cache=True)
+def _nb_windows(st, a, b):
+    """The zoom windows (tracks, u0/u5, 49) about the tracks of state ``st``."""
+    nt = int(st[0])
+    m = _WINDOW.shape[1]
+    V = np.empty((nt, 2, m))
+    for k in range(nt):
+        for o in range(m):
+            for d in range(2):
+                v = st[1 + 5 * k + d] + st[4 + 5 * k] * _WINDOW[d, o]
+                V[k, d, o] = min(max(v, a), b)
+    return V
+
+
+@njit(cache=True)
+def _nb_search_start(u0, u1, thr, a, b, g1, g2):
+    """The scans of :func:`_search`: returns (state, W of the tracks, windows);
+    state = [tracks, (u0, u5, length, step, solution) per track, least estimate],
+    no tracks when nothing was feasible. ``g1, g2``: :func:`_grid` of each scan."""
+    st = np.zeros(12)
+    Wt = np.zeros((2, 3), dtype=np.complex128)
+    for g in (g1, g2):
+        gu, u0s, u5s, c0s, c5s = g
+        i, cand, W, idx, length, kc, est, ks, cba, least = _nb_scan(c0s, c5s, u0, u1, thr)
+        if i >= 0:
+            break
+    if i < 0:
+        st[11] = least
+        return st, Wt, np.empty((0, 2, _WINDOW.shape[1]))
+    n = gu.shape[0]
+    step = gu[1] - gu[0]
+    far = np.empty(cand.shape[0], dtype=np.bool_)
+    for p in range(cand.shape[0]):
+        far[p] = abs(cand[p] // n - i // n) > 1 or abs(cand[p] % n - i % n) > 1
+    j = _nb_first(cand[far], W, cba, kc, est, ks, thr)
+    nt = 0
+    for r in (i, j):
+        if r >= 0:
+            o = 1 + 5 * nt
+            st[o], st[o + 1], st[o + 2], st[o + 3], st[o + 4] = (
+                u0s[r], u5s[r], length[r], step, idx[r])
+            Wt[nt] = W[r]
+            nt += 1
+    st[0] = nt
+    return st, Wt, _nb_windows(st, a, b)
+
+
+@njit(cache=True)
+def _nb_search_round(E, V, st, Wt, u0, u1, thr, a, b, stop):
+    """One zoom of :func:`_search` on the windows ``V`` (scalings ``E = exp V``):
+    updates the tracks in ``st, Wt``; returns (finished, the next windows)."""
+    nt = int(st[0])
+    m = _WINDOW.shape[1]
+    c0 = E[:, 0, :].copy().ravel()
+    c5 = E[:, 1, :].copy().ravel()
+    W, cba, idx, ok, length = _nb_batch(c0, c5, u0, u1)
+    n = c0.shape[0]
+    kc = np.full(n, np.nan)
+    est = np.full(n, np.nan)
+    ks = np.empty((n, _S_B.shape[0]))
+    for k in range(nt):
+        # only points shorter than the track's best can move it
+        best = st[3 + 5 * k]
+        cnt = 0
+        short = np.empty(m, dtype=np.int64)
+        for o in range(m):
+            if length[k * m + o] < best:
+                short[cnt] = k * m + o
+                cnt += 1
+        short = short[:cnt]
+        rows = short[np.argsort(length[short], kind="mergesort")]
+        q = _nb_first(rows, W, cba, kc, est, ks, thr)
+        if q >= 0:
+            o = q - k * m
+            s = 1 + 5 * k
+            st[s], st[s + 1], st[s + 2], st[s + 4] = V[k, 0, o], V[k, 1, o], length[q], idx[q]
+            Wt[k] = W[q]
+            if _WIN_EDGE[o]:
+                continue
+        st[4 + 5 * k] /= 4.0
+    kb = 0
+    for k in range(1, nt):
+        if st[3 + 5 * k] < st[3 + 5 * kb]:
+            kb = k
+    return st[4 + 5 * kb] <= stop, _nb_windows(st, a, b)
+
+
+def _search_nb(tg: _Tangents, K: float, lo: float, hi: float, grid: int, rounds: int):
+    """:func:`_search` by the compiled steps above (the same result)."""
+    a, b = math.log(lo), math.log(hi)
+    thr = K * (1.0 - _K_MARGIN)
+    u0, u1 = complex(tg.u0), complex(tg.u1)
+    g1 = _grid(a, b, grid)
+    st, Wt, V = _nb_search_start(u0, u1, thr, a, b, g1, _grid(a, b, 2 * grid))
+    nt = int(st[0])
+    if nt == 0:
+        return None, float(st[11])
+    stop = st[4] * 0.25**rounds   # the first step is the scan's grid spacing
+    for _ in range(rounds + _EXTRA_ROUNDS):
+        done, V = _nb_search_round(np.exp(V), V, st, Wt, u0, u1, thr, a, b, stop)
+        if done:
+            break
+    k = 1 if nt == 2 and st[8] < st[3] else 0
+    s = 1 + 5 * k
+    w0, w1, w2 = Wt[k].tolist()
+    return (math.exp(st[s]), math.exp(st[s + 1]), w0, w1, w2, int(st[s + 4])), math.inf
 
 
 FAMILY = PHFamily()
