@@ -24,7 +24,10 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from llvmlite import ir
 from numba import njit
+from numba.core import cgutils, types
+from numba.extending import intrinsic
 from scipy.optimize import brentq
 
 from . import dubins
@@ -112,7 +115,8 @@ class Line3D(Path):
         ``direction`` is normalized as the constructor does."""
         self = object.__new__(cls)
         self.point = np.array(point)
-        n = math.sqrt(direction[0] ** 2 + direction[1] ** 2 + direction[2] ** 2)
+        n = math.sqrt(direction[0] * direction[0] + direction[1] * direction[1]
+                      + direction[2] * direction[2])
         self.direction = np.array(direction) / n
         self._length = length
         self.params = {}
@@ -188,20 +192,20 @@ class Arc3D(Path):
                            angle: float) -> Arc3D:
         """:meth:`from_pose` on floats the family computed from validated ones: the
         same steps in scalar arithmetic, without the checks."""
-        na = math.sqrt(axis[0] ** 2 + axis[1] ** 2 + axis[2] ** 2)
+        na = math.sqrt(axis[0] * axis[0] + axis[1] * axis[1] + axis[2] * axis[2])
         k = (axis[0] / na, axis[1] / na, axis[2] / na)
         tk = t[0] * k[0] + t[1] * k[1] + t[2] * k[2]
         t = (t[0] - tk * k[0], t[1] - tk * k[1], t[2] - tk * k[2])
-        nt = math.sqrt(t[0] ** 2 + t[1] ** 2 + t[2] ** 2)
+        nt = math.sqrt(t[0] * t[0] + t[1] * t[1] + t[2] * t[2])
         t = (t[0] / nt, t[1] / nt, t[2] / nt)
         kt = _cross3(k, t)
         c = (p[0] + r * kt[0], p[1] + r * kt[1], p[2] + r * kt[2])
-        nk = math.sqrt(k[0] ** 2 + k[1] ** 2 + k[2] ** 2)
+        nk = math.sqrt(k[0] * k[0] + k[1] * k[1] + k[2] * k[2])
         k = (k[0] / nk, k[1] / nk, k[2] / nk)
         u = (p[0] - c[0], p[1] - c[1], p[2] - c[2])
         uk = u[0] * k[0] + u[1] * k[1] + u[2] * k[2]
         u = (u[0] - uk * k[0], u[1] - uk * k[1], u[2] - uk * k[2])
-        nu = math.sqrt(u[0] ** 2 + u[1] ** 2 + u[2] ** 2)
+        nu = math.sqrt(u[0] * u[0] + u[1] * u[1] + u[2] * u[2])
         u = (u[0] / nu, u[1] / nu, u[2] / nu)
         self = object.__new__(cls)
         self.centre = np.array(c)
@@ -352,23 +356,61 @@ class Dubins3DPath(PiecewisePath):
     :class:`Arc3D` parts; ``params``: word, radius/radii, initial_angle, normal,
     plane_normal, branch, max_climb.
 
-    Sampled by one compiled loop over a table of its parts (the formulas of
-    :meth:`Arc3D._pose` and :meth:`Line3D._pose`), and its own leaf, so a path
-    through a waypoint costs one call per leg instead of a few numpy calls per part.
+    Held as a table of its parts, one row ``(kind, x, y, z, a, b, c, wx, wy, wz,
+    radius, length, kx, ky, kz, angle)`` each (an arc: centre, u, w, radius, length,
+    axis, angle; a line: point, direction, length), sampled by one compiled loop
+    (the formulas of :meth:`Arc3D._pose` and :meth:`Line3D._pose`); it is its own
+    leaf, and its :class:`Arc3D` / :class:`Line3D` ``parts`` are made when read.
     """
 
-    def __init__(self, parts, kind: str, params: dict | None = None):
-        # parts: the Arc3D / Line3D objects of _build; _cum stays their start arc
-        # lengths (the table's), the path being its own only leaf
-        super().__init__(parts, kind, params)
-        rows = []
-        for p in self._leaves:
-            if type(p) is Arc3D:
-                rows.append((1.0, *p.centre, *p.u, *p.w, p.radius, p.length))
-            else:
-                rows.append((0.0, *p.point, *p.direction, 0.0, 0.0, 0.0, 0.0, p.length))
-        self._table = np.array(rows)
+    dim = 3
+    kind = "dubins3d"
+
+    def __init__(self, table: np.ndarray, cum: np.ndarray, length: float, kmax: float,
+                 climb: float, params: dict):
+        # what the compiled construction returns: the table of the non-empty parts
+        # (the first if all are empty), their start arc lengths and total, and the
+        # maxima of curvature and climb over them
+        self._table, self._cum, self._length = table, cum, length
+        self._kmax, self._climb = kmax, climb
+        self.params = params
         self._leaves = (self,)
+
+    @classmethod
+    def _from_parts(cls, parts, params: dict) -> Dubins3DPath:
+        """The path :class:`PiecewisePath` makes of ``parts`` (the Python construction,
+        :func:`_build`, which the tests compare the compiled one with)."""
+        pw = PiecewisePath(parts, "dubins3d", params)
+        rows = []
+        for p in pw.parts:
+            if type(p) is Arc3D:
+                rows.append((1.0, *p.centre, *p.u, *p.w, p.radius, p.length, *p.axis, p.angle))
+            else:
+                rows.append((0.0, *p.point, *p.direction, 0.0, 0.0, 0.0, 0.0, p.length,
+                             0.0, 0.0, 0.0, 0.0))
+        self = cls(np.array(rows), pw._cum, pw.length, pw.max_curvature, pw.max_climb,
+                   pw.params)
+        self.__dict__["_parts"] = pw.parts
+        return self
+
+    @property
+    def parts(self) -> tuple[Path, ...]:
+        d = self.__dict__
+        if "_parts" not in d:
+            d["_parts"] = tuple(_part_of_row(row) for row in self._table.tolist())
+        return d["_parts"]
+
+    @property
+    def max_curvature(self) -> float:
+        return self._kmax
+
+    @property
+    def max_torsion(self) -> float:
+        return 0.0
+
+    @property
+    def max_climb(self) -> float:
+        return self._climb
 
     def _pose(self, s):
         return _sample_chain3d(self._table, self._cum, s)[0]
@@ -383,38 +425,134 @@ class Dubins3DPath(PiecewisePath):
         return np.zeros_like(s)
 
 
+def _part_of_row(row: list) -> Path:
+    """The :class:`Arc3D` or :class:`Line3D` of a table row (the fields
+    :meth:`Arc3D._trusted_from_pose` / :meth:`Line3D._trusted` set)."""
+    if row[0] == 1.0:
+        p = object.__new__(Arc3D)
+        p.centre, p.radius, p.axis = np.array(row[1:4]), row[10], np.array(row[12:15])
+        p.angle, p.u, p.w = row[15], np.array(row[4:7]), np.array(row[7:10])
+    else:
+        p = object.__new__(Line3D)
+        p.point, p.direction, p._length = np.array(row[1:4]), np.array(row[4:7]), row[11]
+    p.params = {}
+    return p
+
+
+class Dubins3DViaPath(PiecewisePath):
+    """``start -> waypoint -> goal`` as two :class:`Dubins3DPath` legs (what
+    :meth:`Dubins3DFamily.build_via` returns, the path :func:`base.two_legs` makes of
+    them): ``parts`` the non-empty legs, ``params`` the second leg's plus
+    ``waypoint``. Sampled in one compiled call that picks the leg and then the
+    part as the generic two-level path does."""
+
+    dim = 3
+    kind = "dubins3d"
+
+    def __init__(self, legs: tuple, params: dict):
+        self._legs = legs
+        total = 0.0
+        for p in legs:
+            total += p._length
+        self._length = total
+        self.params = params
+        self._leaves = (self,)
+
+    @property
+    def parts(self) -> tuple[Path, ...]:
+        return self._legs
+
+    @property
+    def _cum(self) -> np.ndarray:
+        """Arc lengths at which the legs start, and the total."""
+        cum = [0.0]
+        for p in self._legs:
+            cum.append(cum[-1] + p._length)
+        return np.array(cum)
+
+    @property
+    def max_curvature(self) -> float:
+        return max(p._kmax for p in self._legs)
+
+    @property
+    def max_torsion(self) -> float:
+        return 0.0
+
+    @property
+    def max_climb(self) -> float:
+        return max(p._climb for p in self._legs)
+
+    def _sample(self, s):
+        a = self._legs[0]
+        b = self._legs[-1]
+        return _sample_legs3d(a._table, a._cum, a._length, b._table, b._cum, b._length,
+                              len(self._legs), s)
+
+    def _pose(self, s):
+        return self._sample(s)[0]
+
+    def _curvature(self, s):
+        return self._sample(s)[1]
+
+    def _torsion(self, s):
+        return np.zeros_like(s)
+
+
+@njit(cache=True)
+def _chain3d_row(table, cum, sq, pose, kappa, q):
+    """Pose and curvature at arc length ``sq`` of a part table into row ``q``: the
+    leaf of ``sq`` is the last whose start is <= sq, its local arc length clipped to
+    it (as :meth:`PiecewisePath._pieces`)."""
+    i, u = leaf_local(cum, table, 11, sq)
+    if table[i, 0] == 0.0:
+        tx, ty, tz = table[i, 4], table[i, 5], table[i, 6]
+        pose[q, 0] = table[i, 1] + u * tx
+        pose[q, 1] = table[i, 2] + u * ty
+        pose[q, 2] = table[i, 3] + u * tz
+        kappa[q] = 0.0
+    else:
+        r = table[i, 10]
+        th = u / r
+        c, sn = math.cos(th), math.sin(th)
+        pose[q, 0] = table[i, 1] + r * (c * table[i, 4] + sn * table[i, 7])
+        pose[q, 1] = table[i, 2] + r * (c * table[i, 5] + sn * table[i, 8])
+        pose[q, 2] = table[i, 3] + r * (c * table[i, 6] + sn * table[i, 9])
+        tx = -sn * table[i, 4] + c * table[i, 7]
+        ty = -sn * table[i, 5] + c * table[i, 8]
+        tz = -sn * table[i, 6] + c * table[i, 9]
+        kappa[q] = 1.0 / r
+    pose[q, 3] = math.atan2(ty, tx)
+    pose[q, 4] = math.asin(min(max(tz, -1.0), 1.0))
+
+
 @njit(cache=True)
 def _sample_chain3d(table, cum, s):
-    """Poses ``(n, 5)`` and curvatures of a chain of lines and arcs at clipped arc
-    lengths ``s``: rows ``(kind, x, y, z, a, b, c, wx, wy, wz, radius, length)``,
-    ``kind`` 0 a line (point, direction), 1 an arc (centre, u, w, radius). The leaf
-    of ``s`` is the last whose start is <= s, its local arc length clipped to it
-    (as :meth:`PiecewisePath._pieces`)."""
+    """Poses ``(n, 5)`` and curvatures of a part table (see :class:`Dubins3DPath`)
+    at clipped arc lengths ``s``: kind 0 a line (point, direction), 1 an arc
+    (centre, u, w, radius)."""
     n = s.shape[0]
     pose = np.empty((n, 5))
     kappa = np.empty(n)
     for q in range(n):
+        _chain3d_row(table, cum, s[q], pose, kappa, q)
+    return pose, kappa
+
+
+@njit(cache=True)
+def _sample_legs3d(t1, c1, l1, t2, c2, l2, n_legs, s):
+    """:func:`_sample_chain3d` of a path of ``n_legs`` (1 or 2) legs: the leg of ``s``
+    the last that starts at or before it, ``s`` from its start clipped to its length
+    (:meth:`PiecewisePath._pieces` on the legs), then the part in that leg."""
+    n = s.shape[0]
+    pose = np.empty((n, 5))
+    kappa = np.empty(n)
+    start2 = 0.0 + l1
+    for q in range(n):
         sq = s[q]
-        i, u = leaf_local(cum, table, 11, sq)
-        if table[i, 0] == 0.0:
-            tx, ty, tz = table[i, 4], table[i, 5], table[i, 6]
-            pose[q, 0] = table[i, 1] + u * tx
-            pose[q, 1] = table[i, 2] + u * ty
-            pose[q, 2] = table[i, 3] + u * tz
-            kappa[q] = 0.0
+        if n_legs == 2 and start2 <= sq:
+            _chain3d_row(t2, c2, min(max(sq - start2, 0.0), l2), pose, kappa, q)
         else:
-            r = table[i, 10]
-            th = u / r
-            c, sn = math.cos(th), math.sin(th)
-            pose[q, 0] = table[i, 1] + r * (c * table[i, 4] + sn * table[i, 7])
-            pose[q, 1] = table[i, 2] + r * (c * table[i, 5] + sn * table[i, 8])
-            pose[q, 2] = table[i, 3] + r * (c * table[i, 6] + sn * table[i, 9])
-            tx = -sn * table[i, 4] + c * table[i, 7]
-            ty = -sn * table[i, 5] + c * table[i, 8]
-            tz = -sn * table[i, 6] + c * table[i, 9]
-            kappa[q] = 1.0 / r
-        pose[q, 3] = math.atan2(ty, tx)
-        pose[q, 4] = math.asin(min(max(tz, -1.0), 1.0))
+            _chain3d_row(t1, c1, min(max(sq - 0.0, 0.0), l1), pose, kappa, q)
     return pose, kappa
 
 
@@ -468,7 +606,7 @@ def _build(start: Pose3D, goal: Pose3D, word: str, radii: tuple[float, float],
               "initial_angle": pl.angle, "normal": tuple(pl.normal.tolist()),
               "plane_normal": tuple(N), "branch": key,
               "length_2d": p2d.length}
-    path_ = Dubins3DPath(parts, kind="dubins3d", params=params)
+    path_ = Dubins3DPath._from_parts(parts, params)
     path_.params["max_climb"] = path_.max_climb
     return path_
 
@@ -506,6 +644,69 @@ def path(start, goal, word: str, radius: float | None = None,
     a, b = as_pose3d(start, "start"), as_pose3d(goal, "goal")
     _check_word(word, tuple(dubins.WORDS))
     rr = _radii(radius, radii)
+    if branch is None:
+        bs = bi = 0.0
+    else:
+        bs, bi = tuple(branch)
+        # a sign other than +-1 names no candidate (0 would mean "any" below)
+        bs, bi = (float(bs), float(bi)) if bs in (1, -1) else (math.nan, math.nan)
+    w = dubins.WORDS.index(word)
+    if w >= 4 and rr[0] != rr[1]:
+        dubins._radii(word, None, rr)  # its ValueError, as the 2D word would raise
+    got = _path_nb(np.array(tuple(a)), np.array(tuple(b)), w, rr[0], rr[1], bs, bi)
+    if got[2][0] == 0.0:
+        where = f"branch {branch}" if branch is not None else "any initial-arc candidate"
+        raise NoPathError(f"word {word} has no 3D Dubins path with radii {rr} for {where}")
+    return _from_kernel(got, rr)
+
+
+def shortest(start, goal, radius: float,
+             words: tuple[str, ...] | None = None) -> Dubins3DPath:
+    """The shortest 3D Dubins path over every initial-arc candidate and every
+    word in ``words`` (default: all of ``dubins.WORDS``)."""
+    words = tuple(dubins.WORDS) if words is None else tuple(words)
+    for w in words:
+        _check_word(w, tuple(dubins.WORDS))
+    a, b = as_pose3d(start, "start"), as_pose3d(goal, "goal")
+    r = check_positive("radius", radius)
+    got = _shortest_nb(np.array(tuple(a)), np.array(tuple(b)), r, _word_indices(words))
+    if got[2][0] == 0.0:
+        raise NoPathError(f"no 3D Dubins path of words {words} with radius {r}")
+    return _from_kernel(got, (r, r))
+
+
+_WORD_INDICES: dict[tuple, np.ndarray] = {}
+
+
+def _word_indices(words: tuple[str, ...]) -> np.ndarray:
+    """Indices in ``dubins.WORDS`` of validated ``words``, cached per tuple."""
+    got = _WORD_INDICES.get(words)
+    if got is None:
+        got = _WORD_INDICES[words] = np.array([dubins.WORDS.index(w) for w in words],
+                                              dtype=np.int64)
+    return got
+
+
+def _from_kernel(got, radii: tuple[float, float]) -> Dubins3DPath:
+    """The :class:`Dubins3DPath` of a compiled construction's ``(table, cum, info)``,
+    with the params :func:`_build` gives."""
+    table, cum, info = got
+    (_, w, bs, bi, angle, n0, n1, n2, N0, N1, N2, l2d, length, kmax,
+     climb, _) = info.tolist()
+    params = {"word": dubins.WORDS[int(w)], "radius": radii[0], "radii": tuple(radii),
+              "initial_angle": angle, "normal": (n0, n1, n2), "plane_normal": (N0, N1, N2),
+              "branch": (int(bs), int(bi)), "length_2d": l2d, "max_climb": climb}
+    return Dubins3DPath(table, cum, length, kmax, climb, params)
+
+
+def _path_py(start, goal, word: str, radius: float | None = None,
+         radii: tuple[float, float] | None = None,
+         branch: tuple[int, int] | None = None) -> Dubins3DPath:
+    """:func:`path` by the Python construction (:func:`_planes`, :func:`_build`):
+    the reference the compiled one is tested against."""
+    a, b = as_pose3d(start, "start"), as_pose3d(goal, "goal")
+    _check_word(word, tuple(dubins.WORDS))
+    rr = _radii(radius, radii)
     best = None
     for key, pl in _planes(a, b, rr[0]):
         if branch is not None and key != tuple(branch):
@@ -525,10 +726,9 @@ def path(start, goal, word: str, radius: float | None = None,
     return _build(a, b, word, rr, *best[1:])
 
 
-def shortest(start, goal, radius: float,
+def _shortest_py(start, goal, radius: float,
              words: tuple[str, ...] | None = None) -> Dubins3DPath:
-    """The shortest 3D Dubins path over every initial-arc candidate and every
-    word in ``words`` (default: all of ``dubins.WORDS``)."""
+    """:func:`shortest` by the Python construction (the tests' reference)."""
     words = tuple(dubins.WORDS) if words is None else tuple(words)
     for w in words:
         _check_word(w, tuple(dubins.WORDS))
@@ -567,6 +767,401 @@ def _word_len(gg, word: str, r: float) -> float:
     return math.inf if segs is None else dubins._seg_length(word, segs, r, r)
 
 
+# --------------------------------------------------------------------------- compiled
+
+
+# The compiled construction below repeats the Python one (_planes, _build) operation
+# for operation, so that it gives the same floats: numpy's dot and norm of
+# 3-vectors go through BLAS, which on this kind of CPU sums with fused
+# multiply-adds (_dot), and math.hypot is CPython's correctly rounded one (_hypot).
+
+
+@intrinsic
+def _fma(typingctx, a, b, c):
+    """``a * b + c`` rounded once (LLVM's fma)."""
+    sig = types.float64(types.float64, types.float64, types.float64)
+
+    def codegen(context, builder, signature, args):
+        fnty = ir.FunctionType(ir.DoubleType(), [ir.DoubleType()] * 3)
+        fn = cgutils.get_or_insert_function(builder.module, fnty, "llvm.fma.f64")
+        return builder.call(fn, args)
+
+    return sig, codegen
+
+
+@njit(cache=True)
+def _dot(a, b):
+    """``a @ b`` of two 3-vectors as numpy computes it (BLAS ddot, fused)."""
+    return _fma(a[2], b[2], _fma(a[1], b[1], a[0] * b[0]))
+
+
+@njit(cache=True)
+def _norm(a):
+    """``np.linalg.norm`` of a 3-vector: ``sqrt(a @ a)``."""
+    return math.sqrt(_dot(a, a))
+
+
+@njit(cache=True)
+def _two_prod(x, y):
+    z = x * y
+    return z, _fma(x, y, -z)
+
+
+@njit(cache=True)
+def _hypot(x, y):
+    """CPython's ``math.hypot(x, y)`` (its vector_norm: a scaled, compensated sum of
+    squares and one Newton correction), for finite x, y."""
+    x, y = abs(x), abs(y)
+    mx = max(x, y)
+    if mx == 0.0:
+        return mx
+    e = math.frexp(mx)[1]
+    if e < -1023:  # subnormal: scale up first, as CPython does
+        return 2.2250738585072014e-308 * _hypot(x / 2.2250738585072014e-308,
+                                                y / 2.2250738585072014e-308)
+    scale = math.ldexp(1.0, -e)
+    csum, frac1, frac2 = 1.0, 0.0, 0.0
+    for v in (x, y):
+        v *= scale
+        hi, lo = _two_prod(v, v)
+        s = csum + hi
+        frac1 += lo
+        frac2 += hi - (s - csum)
+        csum = s
+    h = math.sqrt(csum - 1.0 + (frac1 + frac2))
+    hi, lo = _two_prod(-h, h)
+    s = csum + hi
+    frac1 += lo
+    frac2 += hi - (s - csum)
+    csum = s
+    v = csum - 1.0 + (frac1 + frac2)
+    h += v / (2.0 * h)
+    return h / scale
+
+
+@njit(cache=True)
+def _cross_nb(a, b):
+    out = np.empty(3)
+    out[0] = a[1] * b[2] - a[2] * b[1]
+    out[1] = a[2] * b[0] - a[0] * b[2]
+    out[2] = a[0] * b[1] - a[1] * b[0]
+    return out
+
+
+@njit(cache=True)
+def _det3_nb(a, b, c):
+    return (a[0] * (b[1] * c[2] - b[2] * c[1]) + a[1] * (b[2] * c[0] - b[0] * c[2])
+            + a[2] * (b[0] * c[1] - b[1] * c[0]))
+
+
+@njit(cache=True)
+def _mod2pi_nb(a):
+    """:func:`base.mod2pi` with its default snap (fmod is exact: any implementation
+    gives the same remainder)."""
+    r = np.fmod(a, TWO_PI)
+    if r < 0.0:
+        r += TWO_PI
+    if r < 1e-12 or TWO_PI - r < 1e-12:
+        return 0.0
+    return r
+
+
+@njit(cache=True)
+def _least_rotation_normal_nb(ps, ts, pf, tf):
+    """:func:`_least_rotation_normal`; ``(n, False)`` stands for None."""
+    dd = ps - pf
+    scale = max(1.0, _norm(dd))
+    N0 = _cross_nb(tf, dd)
+    if _norm(N0) <= _EPS * scale:
+        N0 = _cross_nb(tf, ts)
+        if _norm(N0) <= _EPS:
+            return N0, False
+    N0 = N0 / _norm(N0)
+    s = _dot(ts, N0)
+    perp = N0 - s * ts
+    if _norm(perp) <= 1e-9:
+        perp = tf - _dot(tf, ts) * ts
+    sgn = -1.0 if s > 0.0 else 1.0
+    return sgn * (perp / _norm(perp)), True
+
+
+@njit(cache=True)
+def _initial_roots_nb(ps, ts, pf, tf, n, r):
+    """:func:`_initial_roots`: ``(count, first, second)``, the roots sorted."""
+    d0 = ps - pf
+    A = _det3_nb(d0, ts, tf)
+    B = _det3_nb(d0, n, tf)
+    C = r * _det3_nb(ts, n, tf)
+    rho = _hypot(A - C, B)
+    scale = max(1.0, _norm(d0), r)
+    if rho <= _EPS * scale:
+        return (1, 0.0, 0.0) if abs(C) <= _EPS * scale else (0, 0.0, 0.0)
+    q = -C / rho
+    if abs(q) > 1.0 + 1e-12:
+        return 0, 0.0, 0.0
+    phi = math.atan2(B, A - C)
+    w = math.acos(max(-1.0, min(1.0, q)))
+    a0, a1 = _mod2pi_nb(phi + w), _mod2pi_nb(phi - w)
+    if a0 == a1:
+        return 1, a0, 0.0
+    return 2, min(a0, a1), max(a0, a1)
+
+
+@njit(cache=True)
+def _plane_nb(row, ps, ts, pf, tf, n, a, r, sgn, idx):
+    """:func:`_plane` into ``row``: ``(sign of n, root index, a, n, e1, e2, N, start2d)``."""
+    p1 = ps + r * math.sin(a) * ts + r * (1.0 - math.cos(a)) * n
+    t1 = math.cos(a) * ts + math.sin(a) * n
+    t1 = t1 / _norm(t1)
+    d = p1 - pf
+    Ls = _norm(d) + TWO_PI * r
+    m = np.empty((3, 3))
+    m[0] = d
+    m[1] = Ls * t1
+    m[2] = Ls * tf
+    _, sv, vt = np.linalg.svd(m)
+    N = vt[2].copy()
+    if sv[1] <= 1e-12 * sv[0]:
+        u = vt[0].copy()
+        zp = np.empty(3)
+        zp[0], zp[1], zp[2] = 0.0 - u[2] * u[0], 0.0 - u[2] * u[1], 1.0 - u[2] * u[2]
+        if _norm(zp) > 1e-9:
+            N = zp / _norm(zp)
+        else:
+            ex = np.zeros(3)
+            ex[0] = 1.0
+            N = _cross_nb(u, ex)
+    if N[2] < 0.0 or (N[2] == 0.0 and (N[1] < 0.0 or (N[1] == 0.0 and N[0] < 0.0))):
+        N = -N
+    e1 = tf - _dot(tf, N) * N
+    e1 = e1 / _norm(e1)
+    e2 = _cross_nb(N, e1)
+    row[0], row[1], row[2] = sgn, idx, a
+    row[3:6] = n
+    row[6:9] = e1
+    row[9:12] = e2
+    row[12:15] = N
+    row[15], row[16] = _dot(d, e1), _dot(d, e2)
+    row[17] = math.atan2(_dot(t1, e2), _dot(t1, e1))
+
+
+@njit(cache=True)
+def _planes_nb(ps, ts, pf, tf, r):
+    """:func:`_planes` as rows of :func:`_plane_nb`, in its order."""
+    out = np.empty((4, 18))
+    n, ok = _least_rotation_normal_nb(ps, ts, pf, tf)
+    d0 = ps - pf
+    scale = max(1.0, _norm(d0), r)
+    if not ok:
+        ax = np.zeros(3)
+        if abs(ts[0]) < 0.9:
+            ax[0] = 1.0
+        else:
+            ax[1] = 1.0
+        n = _cross_nb(ts, ax)
+        _plane_nb(out[0], ps, ts, pf, tf, n / _norm(n), 0.0, r, 1.0, 0.0)
+        return out[:1]
+    if abs(_det3_nb(d0, ts, tf)) <= _EPS * scale:
+        _plane_nb(out[0], ps, ts, pf, tf, n, 0.0, r, 1.0, 0.0)
+        return out[:1]
+    m = 0
+    for sgn in (1.0, -1.0):
+        nn = sgn * n
+        count, a0, a1 = _initial_roots_nb(ps, ts, pf, tf, nn, r)
+        for i in range(count):
+            _plane_nb(out[m], ps, ts, pf, tf, nn, a0 if i == 0 else a1, r, sgn, float(i))
+            m += 1
+    return out[:m]
+
+
+@njit(cache=True)
+def _arc_row(row, p, t, r, axis, angle):
+    """:meth:`Arc3D._trusted_from_pose` into a table row: ``(1, centre, u, w, radius,
+    length, axis, angle)``."""
+    na = math.sqrt(axis[0] * axis[0] + axis[1] * axis[1] + axis[2] * axis[2])
+    k = axis / na
+    tk = t[0] * k[0] + t[1] * k[1] + t[2] * k[2]
+    t = t - tk * k
+    nt = math.sqrt(t[0] * t[0] + t[1] * t[1] + t[2] * t[2])
+    t = t / nt
+    c = p + r * _cross_nb(k, t)
+    nk = math.sqrt(k[0] * k[0] + k[1] * k[1] + k[2] * k[2])
+    k = k / nk
+    u = p - c
+    uk = u[0] * k[0] + u[1] * k[1] + u[2] * k[2]
+    u = u - uk * k
+    nu = math.sqrt(u[0] * u[0] + u[1] * u[1] + u[2] * u[2])
+    u = u / nu
+    row[0] = 1.0
+    row[1:4] = c
+    row[4:7] = u
+    row[7:10] = _cross_nb(k, u)
+    row[10], row[11] = r, r * angle
+    row[12:15] = k
+    row[15] = angle
+
+
+@njit(cache=True)
+def _line_row(row, p, d, length):
+    """:meth:`Line3D._trusted` into a table row: ``(0, point, direction, 0, 0, 0, 0,
+    length, 0, 0, 0, 0)``."""
+    n = math.sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2])
+    row[:] = 0.0
+    row[1:4] = p
+    row[4:7] = d / n
+    row[11] = length
+
+
+@njit(cache=True)
+def _row_climb(row):
+    """``max_climb`` of the part in a table row (:attr:`Arc3D.max_climb`,
+    :attr:`Line3D.max_climb`)."""
+    if row[0] == 0.0:
+        return abs(math.asin(min(1.0, max(-1.0, row[6]))))
+    a, b, angle = row[9], -row[6], row[15]
+    th0 = math.atan2(b, a)
+    tz = max(abs(a * math.cos(0.0) + b * math.sin(0.0)),
+             abs(a * math.cos(angle) + b * math.sin(angle)))
+    for m in range(-2, 5):
+        th = th0 + m * math.pi
+        if 0.0 <= th <= angle:
+            tz = max(tz, abs(a * math.cos(th) + b * math.sin(th)))
+    return math.asin(min(1.0, tz))
+
+
+@njit(cache=True)
+def _build_nb(start, goal, pl, r0, rows2d):
+    """:func:`_build` on plane row ``pl`` and the 2D chain rows of the word: the part
+    table of :class:`Dubins3DPath` (the non-empty parts, the first if all are
+    empty), its cumulative lengths, and ``(length, kappa_max, max_climb)``."""
+    ps, pf = start[:3].copy(), goal[:3].copy()
+    c = math.cos(start[4])
+    ts = np.empty(3)
+    ts[0], ts[1], ts[2] = c * math.cos(start[3]), c * math.sin(start[3]), math.sin(start[4])
+    e1, e2, N = pl[6:9], pl[9:12], pl[12:15]
+    rows = np.empty((rows2d.shape[0] + 1, 16))
+    m = 0
+    if pl[2] > 0.0:
+        _arc_row(rows[0], ps, ts, r0, _cross_nb(ts, pl[3:6]), pl[2])
+        m = 1
+    for q in range(rows2d.shape[0]):
+        x, y, h, rr, turn, length = (rows2d[q, 0], rows2d[q, 1], rows2d[q, 2], rows2d[q, 3],
+                                     rows2d[q, 4], rows2d[q, 5])
+        k = turn / rr if rr > 0.0 else 0.0
+        point = pf + x * e1 + y * e2
+        ch, sh = math.cos(h), math.sin(h)
+        tangent = ch * e1 + sh * e2
+        if k == 0.0:
+            _line_row(rows[m], point, tangent, length)
+        else:
+            rad = 1.0 / abs(k)
+            _arc_row(rows[m], point, tangent, rad, math.copysign(1.0, k) * N, length / rad)
+        m += 1
+    keep = [q for q in range(m) if rows[q, 11] > 0.0]
+    if len(keep) == 0:
+        keep = [0]
+    table = np.empty((len(keep), 16))
+    cum = np.empty(len(keep) + 1)
+    cum[0] = 0.0
+    kmax, climb = 0.0, 0.0
+    for j in range(len(keep)):
+        table[j] = rows[keep[j]]
+        cum[j + 1] = cum[j] + table[j, 11]
+        kj = 1.0 / table[j, 10] if table[j, 0] == 1.0 else 0.0
+        cj = _row_climb(table[j])
+        kmax, climb = (kj, cj) if j == 0 else (max(kmax, kj), max(climb, cj))
+    return table, cum, kmax, climb
+
+
+@njit(cache=True)
+def _path_nb(start, goal, w, r0, r1, bs, bi):
+    """:func:`path` for word ``WORDS[w]`` (branch ``(bs, bi)``, ``bs == 0``: any):
+    ``(table, cum, info)``, ``info = (found, w, sign, root index, initial angle, n,
+    N, length_2d, length, kappa_max, max_climb)``; ``found == 0`` when the word
+    exists on no candidate."""
+    planes = _planes_nb(start[:3].copy(), _tangent_nb(start), goal[:3].copy(),
+                        _tangent_nb(goal), r0)
+    best, best_len = -1, 0.0
+    best_rows = np.empty((0, 6))
+    best_l2d = 0.0
+    for q in range(planes.shape[0]):
+        pl = planes[q]
+        if bs != 0.0 and (pl[0] != bs or pl[1] != bi):
+            continue
+        segs = dubins._word(dubins._frame(pl[15], pl[16], pl[17], 0.0, 0.0, 0.0), w, r0, r1)
+        if segs is None:
+            continue
+        a0, mid, a1 = segs
+        t = dubins._TURN_TABLE[w]
+        rows2d, cum2d, _, _ = dubins._leg_chain(pl[15], pl[16], pl[17], t[0], t[1], t[2],
+                                                a0, mid, a1, r0, r1)
+        # _length_3d: the built parts' lengths summed in order
+        L = r0 * pl[2] if pl[2] > 0.0 else 0.0
+        for j in range(rows2d.shape[0]):
+            rr, length = rows2d[j, 3], rows2d[j, 5]
+            k = rows2d[j, 4] / rr if rr > 0.0 else 0.0
+            if k == 0.0:
+                L += length
+            else:
+                rad = 1.0 / abs(k)
+                L += rad * (length / rad)
+        if best < 0 or L < best_len:
+            best, best_len, best_rows, best_l2d = q, L, rows2d, cum2d[-1]
+    return _finish_nb(start, goal, planes, best, w, r0, best_rows, best_l2d)
+
+
+@njit(cache=True)
+def _shortest_nb(start, goal, r, words):
+    """:func:`shortest` over the word indices ``words``: as :func:`_path_nb`."""
+    planes = _planes_nb(start[:3].copy(), _tangent_nb(start), goal[:3].copy(),
+                        _tangent_nb(goal), r)
+    best, best_w, best_len = -1, 0, 0.0
+    for q in range(planes.shape[0]):
+        pl = planes[q]
+        g = dubins._frame(pl[15], pl[16], pl[17], 0.0, 0.0, 0.0)
+        for w in words:
+            segs = dubins._word(g, w, r, r)
+            if segs is None:
+                continue
+            # _length_table's value: r a + dubins._seg_length
+            a0, mid, a1 = segs
+            L = r * pl[2] + (r * a0 + (mid if w < 4 else r * mid) + r * a1)
+            if best < 0 or L < best_len:
+                best, best_w, best_len = q, w, L
+    if best < 0:
+        return _finish_nb(start, goal, planes, best, 0, r, np.empty((0, 6)), 0.0)
+    pl = planes[best]
+    segs = dubins._word(dubins._frame(pl[15], pl[16], pl[17], 0.0, 0.0, 0.0), best_w, r, r)
+    a0, mid, a1 = (0.0, 0.0, 0.0) if segs is None else segs  # it exists: it was scored
+    t = dubins._TURN_TABLE[best_w]
+    rows2d, cum2d, _, _ = dubins._leg_chain(pl[15], pl[16], pl[17], t[0], t[1], t[2],
+                                            a0, mid, a1, r, r)
+    return _finish_nb(start, goal, planes, best, best_w, r, rows2d, cum2d[-1])
+
+
+@njit(cache=True)
+def _tangent_nb(pose):
+    """:meth:`Pose3D.tangent` of ``(x, y, z, heading, climb)``."""
+    c = math.cos(pose[4])
+    t = np.empty(3)
+    t[0], t[1], t[2] = c * math.cos(pose[3]), c * math.sin(pose[3]), math.sin(pose[4])
+    return t
+
+
+@njit(cache=True)
+def _finish_nb(start, goal, planes, best, w, r0, rows2d, l2d):
+    info = np.zeros(16)
+    if best < 0:
+        return np.empty((0, 16)), np.zeros(1), info
+    pl = planes[best]
+    table, cum, kmax, climb = _build_nb(start, goal, pl, r0, rows2d)
+    info[0], info[1], info[2], info[3], info[4] = 1.0, w, pl[0], pl[1], pl[2]
+    info[5:8] = pl[3:6]
+    info[8:11] = pl[12:15]
+    info[11], info[12], info[13], info[14] = l2d, cum[-1], kmax, climb
+    return table, cum, info
+
+
 # --------------------------------------------------------------------------- family
 
 
@@ -599,6 +1194,21 @@ class Dubins3DFamily(RadiusFamily):
 
     def shortest(self, start, goal, limits: Limits) -> Path:
         return shortest(start, goal, limits.r_min, words=self.words)
+
+    def build_via(self, start, waypoint, goal, params: dict, limits: Limits,
+                  flyable_only: bool = False) -> Dubins3DViaPath:
+        """:meth:`Family.build_via` (the same legs, checks, errors and order), each leg
+        one compiled call and the result one :class:`Dubins3DViaPath`."""
+        leg2 = self.build(waypoint, goal, params, limits)
+        if flyable_only and not leg2.is_flyable(limits):
+            raise NoPathError(f"the leg from the waypoint is not flyable (max curvature "
+                              f"{leg2.max_curvature:.6g} > kappa_max {limits.kappa_max:.6g})")
+        leg1 = self.shortest(start, waypoint, limits)
+        p = dict(leg2.params)
+        p["waypoint"] = tuple(as_pose3d(waypoint, "waypoint"))
+        # the legs PiecewisePath keeps: the non-empty ones (the first if both are empty)
+        legs = tuple(q for q in (leg1, leg2) if q._length > 0.0) or (leg1,)
+        return Dubins3DViaPath(legs, p)
 
     def lengthen(self, start, goal, length: float, limits: Limits,
                  rtol: float = 1e-9) -> Path:
