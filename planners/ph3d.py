@@ -593,29 +593,48 @@ def _cands_nb(t0, t1, phi, m0, m5):
     H = np.empty((K, 5, 3))
     flen = np.empty(K)
     for k in range(K):
-        a, b = m0[k], m5[k]
-        d0x, d0y, d0z = a * t0[0], a * t0[1], a * t0[2]
-        d1x, d1y, d1z = b * t1[0], b * t1[1], b * t1[2]
-        A0 = _pre_nb(d0x, d0y, d0z, phi[k, 0])
-        A2 = _pre_nb(d1x, d1y, d1z, phi[k, 2])
-        w = _qiq_nb(A0, A2)
-        B = _pre_nb(-15.0 * (d0x + d1x) + 10.0 * w[0] + 120.0,
-                    -15.0 * (d0y + d1y) + 10.0 * w[1],
-                    -15.0 * (d0z + d1z) + 10.0 * w[2], phi[k, 1])
-        A1 = (-0.75 * (A0[0] + A2[0]) + 0.25 * B[0], -0.75 * (A0[1] + A2[1]) + 0.25 * B[1],
-              -0.75 * (A0[2] + A2[2]) + 0.25 * B[2], -0.75 * (A0[3] + A2[3]) + 0.25 * B[3])
-        P00, P01, P11 = _qiq_nb(A0, A0), _qiq_nb(A0, A1), _qiq_nb(A1, A1)
-        P12, P22 = _qiq_nb(A1, A2), _qiq_nb(A2, A2)
-        for j in range(3):
-            H[k, 0, j] = P00[j]
-            H[k, 1, j] = P01[j]
-            H[k, 2, j] = (w[j] + 2.0 * P11[j]) / 3.0
-            H[k, 3, j] = P12[j]
-            H[k, 4, j] = P22[j]
-        flen[k] = (_dot_nb(A0, A0) + _dot_nb(A0, A1)
-                   + (_dot_nb(A0, A2) + 2.0 * _dot_nb(A1, A1)) / 3.0
-                   + _dot_nb(A1, A2) + _dot_nb(A2, A2)) / 5.0
+        A0 = _end_pre_nb(t0, m0[k], phi[k, 0])
+        A2 = _end_pre_nb(t1, m5[k], phi[k, 2])
+        A1, w, flen[k] = _mid_pre_nb(t0, t1, m0[k], m5[k], A0, A2, phi[k, 1])
+        _hodo_nb(A0, A1, A2, w, H[k])
     return H, flen
+
+
+@njit(cache=True, error_model="numpy")
+def _end_pre_nb(t, m, phi):
+    """An end preimage of :func:`_hermite_s`, ``A(m t, phi)``."""
+    return _pre_nb(m * t[0], m * t[1], m * t[2], phi)
+
+
+@njit(cache=True, error_model="numpy")
+def _mid_pre_nb(t0, t1, m0, m5, A0, A2, phi1):
+    """The middle preimage ``A1`` of :func:`_hermite_s` from the end ones, with
+    ``w = qiq(A0, A2)`` and the frame length (thesis eq. 3.6.7) of the curve."""
+    d0x, d0y, d0z = m0 * t0[0], m0 * t0[1], m0 * t0[2]
+    d1x, d1y, d1z = m5 * t1[0], m5 * t1[1], m5 * t1[2]
+    w = _qiq_nb(A0, A2)
+    B = _pre_nb(-15.0 * (d0x + d1x) + 10.0 * w[0] + 120.0,
+                -15.0 * (d0y + d1y) + 10.0 * w[1],
+                -15.0 * (d0z + d1z) + 10.0 * w[2], phi1)
+    A1 = (-0.75 * (A0[0] + A2[0]) + 0.25 * B[0], -0.75 * (A0[1] + A2[1]) + 0.25 * B[1],
+          -0.75 * (A0[2] + A2[2]) + 0.25 * B[2], -0.75 * (A0[3] + A2[3]) + 0.25 * B[3])
+    flen = (_dot_nb(A0, A0) + _dot_nb(A0, A1)
+            + (_dot_nb(A0, A2) + 2.0 * _dot_nb(A1, A1)) / 3.0
+            + _dot_nb(A1, A2) + _dot_nb(A2, A2)) / 5.0
+    return A1, w, flen
+
+
+@njit(cache=True, error_model="numpy")
+def _hodo_nb(A0, A1, A2, w, H):
+    """Bernstein coefficients of the hodograph (thesis eq. 3.6.5) into ``H`` (5, 3)."""
+    P00, P01, P11 = _qiq_nb(A0, A0), _qiq_nb(A0, A1), _qiq_nb(A1, A1)
+    P12, P22 = _qiq_nb(A1, A2), _qiq_nb(A2, A2)
+    for j in range(3):
+        H[0, j] = P00[j]
+        H[1, j] = P01[j]
+        H[2, j] = (w[j] + 2.0 * P11[j]) / 3.0
+        H[3, j] = P12[j]
+        H[4, j] = P22[j]
 
 
 @njit(cache=True, error_model="numpy")
@@ -885,6 +904,160 @@ def _pose_kappa_nb(M, p0, t):
     return pose, kappa
 
 
+@njit(cache=True, error_model="numpy")
+def _qmul_nb(a, b):
+    """:func:`_qmul_s`, compiled."""
+    return (a[0] * b[0] - a[1] * b[1] - a[2] * b[2] - a[3] * b[3],
+            a[0] * b[1] + a[1] * b[0] + a[2] * b[3] - a[3] * b[2],
+            a[0] * b[2] - a[1] * b[3] + a[2] * b[0] + a[3] * b[1],
+            a[0] * b[3] + a[1] * b[2] - a[2] * b[1] + a[3] * b[0])
+
+
+@njit(cache=True, error_model="numpy")
+def _world_path_nb(q, c, A0, A1, A2, kmax):
+    """One path from its frame preimages, as :func:`_to_world` and
+    :meth:`PH3DPath._setup` make it: the world preimage ``A`` (``(3, 4)``), the
+    coefficients of :func:`_setup_nb`, a status (0: regular; 1: no length; 2: the
+    cheap cusp proof failed, :meth:`PH3DPath._check_regular` must decide) and,
+    with ``kmax``, the exact check's curvature maximum (else -1)."""
+    sc = math.sqrt(c)
+    A = np.empty((3, 4))
+    for r in range(3):
+        a = A0 if r == 0 else (A1 if r == 1 else A2)
+        qa = _qmul_nb(q, a)
+        for j in range(4):
+            A[r, j] = sc * qa[j]
+    h, sig, C, M, S, sp, spw, length = _setup_nb(A)
+    status = 0
+    km = -1.0
+    if not (math.isfinite(length) and length > 0.0):
+        status = 1
+    else:
+        tol = _CUSP_RTOL * length
+        m = 0.0
+        for k in range(5):
+            m = max(m, abs(sig[k]))
+        slack = _EPS * (16.0 * (abs(sp[0]) + abs(sp[1]) + abs(sp[2]) + abs(sp[3]) + abs(sp[4]))
+                        + 64.0 * m)
+        if not _sigma_above_nb(sig, tol + slack):
+            status = 2
+        elif kmax:
+            km = _refined_max_nb(M, S, _GRID_T, 0)
+    return status, km, A, h, sig, C, M, S, sp, spw, length
+
+
+@njit(cache=True, error_model="numpy")
+def _hermite_path_nb(t0, t1, q, c, m0, m5, ph0, ph1, ph2, kmax):
+    """:func:`hermite` in the chord frame (``t0, t1``, rotation ``q``, chord ``c``):
+    the candidates' construction of the search (:func:`_cands_nb`), so that a
+    path rebuilt from the scalings the search chose is the same bits, then
+    :func:`_world_path_nb`."""
+    A0 = _end_pre_nb(t0, m0, ph0)
+    A2 = _end_pre_nb(t1, m5, ph2)
+    A1 = _mid_pre_nb(t0, t1, m0, m5, A0, A2, ph1)[0]
+    return _world_path_nb(q, c, A0, A1, A2, kmax)
+
+
+@njit(cache=True, error_model="numpy")
+def _grid_cands_nb(F0, F5, t0, t1, ph0, ph1, ph2, base, m0a, m5a, flen, P, W):
+    """Candidates ``F0[i], F5[j]`` in ``np.repeat`` / ``np.tile`` order at rows
+    ``base ..`` of the search's arrays: scalings, frame lengths, preimages ``P``
+    (``(K, 3, 4)``) and ``w`` (:func:`_mid_pre_nb`). An end preimage depends on one
+    scaling only, so it is formed once per grid line (the same bits)."""
+    n0, n5 = F0.shape[0], F5.shape[0]
+    E0 = [_end_pre_nb(t0, F0[i], ph0) for i in range(n0)]
+    E5 = [_end_pre_nb(t1, F5[j], ph2) for j in range(n5)]
+    for i in range(n0):
+        A0 = E0[i]
+        for j in range(n5):
+            k = base + i * n5 + j
+            A2 = E5[j]
+            A1, w, fl = _mid_pre_nb(t0, t1, F0[i], F5[j], A0, A2, ph1)
+            m0a[k], m5a[k], flen[k] = F0[i], F5[j], fl
+            for r in range(4):
+                P[k, 0, r], P[k, 1, r], P[k, 2, r] = A0[r], A1[r], A2[r]
+            W[k, 0], W[k, 1], W[k, 2] = w[0], w[1], w[2]
+    return base + n0 * n5
+
+
+@njit(cache=True, error_model="numpy")
+def _walk_nb(lo, hi, c, flen, P, W, done, ok, E, order, NR, R2, kc, tc, smax):
+    """Rows ``lo .. hi - 1`` ranked shortest first (world lengths, a stable sort:
+    the ties of ``np.argsort(kind="stable")``) and the first position in that order
+    that passes the screen, or -1 (:func:`_next_ok_nb` on these rows)."""
+    ranked = np.argsort(flen[lo:hi] * c, kind="mergesort") + lo
+    H = np.empty((5, 3))
+    for p in range(ranked.shape[0]):
+        k = ranked[p]
+        if not done[k]:
+            _hodo_nb(P[k, 0], P[k, 1], P[k, 2], W[k], H)
+            ok[k] = _ratio_nb(H, flen[k], E, order, NR, R2, kc, tc, smax, False) <= 1.0
+            done[k] = True
+        if ok[k]:
+            return ranked, p
+    return ranked, -1
+
+
+@njit(cache=True, error_model="numpy")
+def _search_nb(t0, t1, q, c, ph0, ph1, ph2, G1, G2, G3, E, order, NR, R2, kc, tc, smax,
+               kthr):
+    """:func:`_search` for a curvature bound alone (exact check ``max_curvature <=
+    kthr``), in one call. ``G1[a]`` are the first grid's scalings along axis ``a``
+    (0: m0, 1: m5), ``G2[a, j]`` the second grid's around ``G1[a, j]``, ``G3[a, j, l]``
+    the third's around ``G2[a, j, l]`` (:func:`_grid_tables`: numpy's exp made them,
+    as it makes :func:`_search`'s; empty when the range is one point).
+
+    Returns ``(status, m0, m5, kmax)``: status 1 found, 0 none, 2 a candidate's
+    cusp test needs :meth:`PH3DPath._check_regular` (the caller then runs
+    :func:`_search`)."""
+    n = G1.shape[1]
+    K = n * n + (2 * 81 if G2.shape[1] > 0 else 0)
+    m0a, m5a, flen = np.empty(K), np.empty(K), np.empty(K)
+    P = np.empty((K, 3, 4))
+    W = np.empty((K, 3))
+    done = np.zeros(K, dtype=np.bool_)
+    ok = np.zeros(K, dtype=np.bool_)
+    end = _grid_cands_nb(G1[0], G1[1], t0, t1, ph0, ph1, ph2, 0, m0a, m5a, flen, P, W)
+    ranked, p = _walk_nb(0, end, c, flen, P, W, done, ok, E, order, NR, R2, kc, tc, smax)
+    if p >= 0 and G2.shape[1] > 0:
+        i = ranked[p]
+        j0, j5 = i // n, i % n
+        mid = _grid_cands_nb(G2[0, j0], G2[1, j5], t0, t1, ph0, ph1, ph2, end, m0a, m5a, flen,
+                             P, W)
+        ranked, p = _walk_nb(end, mid, c, flen, P, W, done, ok, E, order, NR, R2, kc, tc,
+                             smax)
+        if p >= 0:
+            i = ranked[p] - end
+            end = _grid_cands_nb(G3[0, j0, i // 9], G3[1, j5, i % 9], t0, t1, ph0, ph1, ph2,
+                                 mid, m0a, m5a, flen, P, W)
+        else:
+            end = mid
+    ranked = np.argsort(flen[:end] * c, kind="mergesort")
+    H = np.empty((5, 3))
+    p = 0
+    for _ in range(12):
+        # the next candidate passing the screen (_next_ok_nb over all grids)
+        while p < end:
+            k = ranked[p]
+            if not done[k]:
+                _hodo_nb(P[k, 0], P[k, 1], P[k, 2], W[k], H)
+                ok[k] = _ratio_nb(H, flen[k], E, order, NR, R2, kc, tc, smax, False) <= 1.0
+                done[k] = True
+            if ok[k]:
+                break
+            p += 1
+        if p >= end:
+            return 0, 0.0, 0.0, 0.0
+        k = ranked[p]
+        p += 1
+        status, km = _world_path_nb(q, c, P[k, 0], P[k, 1], P[k, 2], True)[:2]
+        if status == 2:
+            return 2, 0.0, 0.0, 0.0
+        if status == 0 and not km > kthr:
+            return 1, m0a[k], m5a[k], km
+    return 0, 0.0, 0.0, 0.0
+
+
 # --------------------------------------------------------------------------- the path
 
 
@@ -921,7 +1094,29 @@ class PH3DPath(Path):
         self.p0 = np.array(p0)
         self.A = np.array(A)
         self.params = dict(params or {})
-        h, sig, C, M, S, sp, spw, length = _setup_nb(self.A)
+        self._coefs(*_setup_nb(self.A))
+        if not (math.isfinite(self._length) and self._length > 0.0):
+            raise _no_length()
+        self._check_regular()
+
+    @classmethod
+    def _built(cls, p0: tuple, params: dict, res: tuple) -> PH3DPath:
+        """A path from :func:`_world_path_nb`'s result (status 0 or 2), its checks
+        done there (status 2: the cusp test left to :meth:`_check_regular`); the
+        exact check's curvature maximum is kept when it was computed."""
+        status, km, A, *coefs = res
+        self = object.__new__(cls)
+        self.p0 = np.array(p0)
+        self.A = A
+        self.params = params
+        self._coefs(*coefs)
+        if status == 2:
+            self._check_regular()
+        if km >= 0.0:
+            self.__dict__["_max_kappa"] = km
+        return self
+
+    def _coefs(self, h, sig, C, M, S, sp, spw, length) -> None:
         self._h = h
         self._sig = sig
         self._c1 = C[:, 0:3]
@@ -932,16 +1127,11 @@ class PH3DPath(Path):
         self._length = length
         self._sig_pow = sp
         self._s_pow = spw
-        self._sp = tuple(sp.tolist())
-        self._spw = tuple(spw.tolist())
-        if not (math.isfinite(self._length) and self._length > 0.0):
-            raise NoPathError("the preimage A(t) is zero: the path has no length")
-        self._check_regular()
 
     def _check_regular(self) -> None:
         # sigma >= 0 is a degree-4 polynomial; its minimum lies at an end or at a
         # real root of sigma' in (0, 1).
-        c0, c1, c2, c3, c4 = self._sp
+        c0, c1, c2, c3, c4 = self._sig_pow.tolist()
         tol = _CUSP_RTOL * self._length
         # Cheap proof first (Bernstein bounds of sigma on subdivided halves): beyond
         # the tolerance plus the rounding of the values below, the roots would pass.
@@ -962,7 +1152,7 @@ class PH3DPath(Path):
     @cached_property
     def _tab(self) -> tuple[np.ndarray, np.ndarray]:
         """Newton's starting table: s on a uniform t grid (65 points)."""
-        s_tab = _poly(self._spw, _T_TAB)
+        s_tab = _poly(tuple(self._s_pow.tolist()), _T_TAB)
         s_tab[0], s_tab[-1] = 0.0, self._length
         return _T_TAB, s_tab
 
@@ -1174,16 +1364,14 @@ def hermite(start: Any, goal: Any, m0: float = 1.0, m5: float = 1.0,
     m0 = _scaling("m0", m0)
     m5 = _scaling("m5", m5)
     ph = _check_phi(phi)
-    p0, _, c, q, _, t0, t1 = _data(start, goal)
-    A0, A1, A2 = _hermite_s(t0, t1, m0, m5, ph)
-    return _to_world(p0, c, q, A0, A1, A2, m0, m5, ph)
+    return _Problem(start, goal).path(m0, m5, ph)
 
 
-def _to_world(p0, c, q, A0, A1, A2, m0, m5, ph) -> PH3DPath:
-    # The hodograph scales with the chord, so the preimage with its square root;
-    # the frame turns it by left multiplication (q A i A* q* = q (A i A*) q*).
-    sc = math.sqrt(c)
-    A = tuple(tuple(sc * v for v in _qmul_s(q, a)) for a in (A0, A1, A2))
+def _no_length() -> NoPathError:
+    return NoPathError("the preimage A(t) is zero: the path has no length")
+
+
+def _params(m0: float, m5: float, ph: tuple) -> dict:
     ph = tuple(float(v) for v in ph)
     params = {"m0": float(m0), "m5": float(m5), "phi": ph}
     # Angles off the table (only from the free functions) have no word: the
@@ -1191,7 +1379,17 @@ def _to_world(p0, c, q, A0, A1, A2, m0, m5, ph) -> PH3DPath:
     word = _WORD_OF.get(ph)
     if word is not None:
         params["word"] = word
-    return PH3DPath._trusted(tuple(float(v) for v in p0), A, params)
+    return params
+
+
+def _to_world(p0, c, q, A0, A1, A2, m0, m5, ph) -> PH3DPath:
+    """The path of frame preimages in Python (the reference of
+    :func:`_world_path_nb`, which builds the family's paths)."""
+    # The hodograph scales with the chord, so the preimage with its square root;
+    # the frame turns it by left multiplication (q A i A* q* = q (A i A*) q*).
+    sc = math.sqrt(c)
+    A = tuple(tuple(sc * v for v in _qmul_s(q, a)) for a in (A0, A1, A2))
+    return PH3DPath._trusted(tuple(float(v) for v in p0), A, _params(m0, m5, ph))
 
 
 _SCREEN_T = np.linspace(0.0, 1.0, 64)
@@ -1223,6 +1421,7 @@ class _Problem:
     def __init__(self, start: Any, goal: Any):
         self.p0, _, self.c, self.q, R, self.t0, self.t1 = _data(start, goal)
         self._t0a, self._t1a, self._R2 = np.array(self.t0), np.array(self.t1), np.array(R[2])
+        self._qa = np.array(self.q)
 
     def bounds(self, limits: Limits) -> tuple:
         """The screen's arguments after the candidates' (:func:`_ratio_nb`): sample
@@ -1261,7 +1460,19 @@ class _Problem:
                _dot4(A1, A2), _dot4(A2, A2))
         return (((sig[0] + sig[1]) + sig[2]) + sig[3] + sig[4]) / 5.0 * self.c
 
-    def path(self, m0: float, m5: float, ph) -> PH3DPath:
+    def path(self, m0: float, m5: float, ph, kmax: bool = False) -> PH3DPath:
+        """The path of scalings ``m0, m5`` and free angles ``ph`` (compiled, see
+        :func:`_hermite_path_nb`; with ``kmax`` its curvature maximum comes along);
+        :class:`NoPathError` at a cusp or without length."""
+        res = _hermite_path_nb(self._t0a, self._t1a, self._qa, self.c, m0, m5,
+                               ph[0], ph[1], ph[2], kmax)
+        if res[0] == 1:
+            raise _no_length()
+        return PH3DPath._built(self.p0, _params(m0, m5, ph), res)
+
+    def reference_path(self, m0: float, m5: float, ph) -> PH3DPath:
+        """:meth:`path` from the Python construction (:func:`_hermite_s`,
+        :func:`_to_world`), for tests."""
         A0, A1, A2 = _hermite_s(self.t0, self.t1, m0, m5, ph)
         return _to_world(self.p0, self.c, self.q, A0, A1, A2, m0, m5, ph)
 
@@ -1312,6 +1523,50 @@ def _grid1(lo: float, hi: float, n: int):
             _GRID_CACHE.clear()
         _GRID_CACHE[key] = g
     return g
+
+
+def _grid_tables(lo: float, hi: float, n: int) -> tuple:
+    """:func:`_search_nb`'s scalings ``G1, G2, G3``: every grid :func:`_search` can
+    visit, by the same numpy calls (``np.exp`` differs from ``math.exp`` in the last
+    bit), cached as :func:`_grid1`. The second grid's line along an axis depends
+    only on the first grid's best point on that axis, the third's only on the
+    second's, so ``n`` and ``n * 9`` lines of 9 cover them."""
+    key = ("tables", lo, hi, n)
+    g = _GRID_CACHE.get(key)
+    if g is None:
+        ms0, ms5, step = _grid1(lo, hi, n)
+        llo, lhi = math.log(lo), math.log(hi)
+        G1 = np.array([ms0[::n], ms5[:n]])
+        G2 = np.empty((2, n if step != 0.0 else 0, 9))
+        G3 = np.empty((2, n if step != 0.0 else 0, 9, 9))
+        for a, (rep, first) in enumerate(((np.repeat, slice(None, None, 9)),
+                                          (np.tile, slice(0, 9)))):
+            for j in range(G2.shape[1]):
+                f = _around(math.log(G1[a, j]), step, llo, lhi)
+                G2[a, j] = np.exp(rep(f, 9))[first]
+                for m in range(9):
+                    f = _around(math.log(G2[a, j, m]), step / 4.0, llo, lhi)
+                    G3[a, j, m] = np.exp(rep(f, 9))[first]
+        g = (G1, G2, G3)
+        if len(_GRID_CACHE) > 64:
+            _GRID_CACHE.clear()
+        _GRID_CACHE[key] = g
+    return g
+
+
+def _search_kappa(prob: _Problem, ph, limits: Limits, lo: float, hi: float,
+                  n_grid: int) -> PH3DPath | None:
+    """:func:`_search` under a curvature bound alone, compiled (:func:`_search_nb`);
+    :func:`_search` itself where a candidate's cusp test needs it."""
+    G1, G2, G3 = _grid_tables(lo, hi, n_grid)
+    kthr = limits.kappa_max * (1 + 1e-9) + 1e-9  # Path.is_flyable's default tolerance
+    status, m0, m5, km = _search_nb(prob._t0a, prob._t1a, prob._qa, prob.c, ph[0], ph[1],
+                                    ph[2], G1, G2, G3, *prob.bounds(limits), kthr)
+    if status == 2:
+        return _search(prob, ph, limits, lo, hi, n_grid)
+    if status == 0:
+        return None
+    return prob.path(m0, m5, ph)
 
 
 def _around(c: float, step: float, llo: float, lhi: float) -> np.ndarray:
@@ -1424,8 +1679,9 @@ def flyable(start: Any, goal: Any, kappa_max: float, tau_max: float | None = Non
     prob = _Problem(start, goal)
     limits = Limits(kappa_max=kappa_max, tau_max=tau_max, climb_max=climb_max)
     tries = [ph] + ([p for p in _PHI_SET if p != ph] if search_phi else [])
+    search = _search_kappa if tau_max is None and climb_max is None else _search
     for p in tries:
-        path = _search(prob, p, limits, lo, hi, int(n_grid))
+        path = search(prob, p, limits, lo, hi, int(n_grid))
         if path is not None:
             return path
     bounds = f"kappa_max={kappa_max:g}"
