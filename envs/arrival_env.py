@@ -472,7 +472,7 @@ class SimultaneousArrivalEnv(ParallelEnv):
         if dec.keep:
             return dec.error
         w = self.world
-        cur = w.current_pose(i)
+        cur = as_pose(w.pose[w.k, i], w.dim, "start")  # the row read once, as floats
         goal = self._targets[i]  # a pose object: validated once, at _prepare
         try:
             path = codec.build(cur, goal, dec, flyable_only=True)

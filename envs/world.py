@@ -85,6 +85,7 @@ class World:
         self.dt = float(dt)
         self.horizon = int(horizon)
         self.speeds = np.asarray(speeds, dtype=float)
+        self._speeds = self.speeds.tolist()  # as floats: scalar arithmetic per replan
         self.n = n = len(self.speeds)
         self.radii = np.asarray(radii, dtype=float)
         self.sensor_radii = np.asarray(sensor_radii, dtype=float)
@@ -123,12 +124,13 @@ class World:
         path's whole length."""
         k = self.k if k is None else int(k)
         length = float(path.length)
-        n_arr = max(int(math.ceil(length / (self.speeds[i] * self.dt) - _STEP_SNAP)), 0)
+        v = self._speeds[i]
+        n_arr = max(int(math.ceil(length / (v * self.dt) - _STEP_SNAP)), 0)
         self.paths[i] = path
         self.path_step[i] = k
         self.filled[i] = k
         self.arrival_step[i] = k + n_arr
-        self.arrival_time[i] = k * self.dt + length / self.speeds[i]
+        self.arrival_time[i] = k * self.dt + length / v
         if self.win is not None:
             used = self.k + 1 - self.win.k0
             self._wlen = max(1, min(MAX_WINDOW, 2 * used))
@@ -151,7 +153,7 @@ class World:
         length = float(path.length)
         arr = int(self.arrival_step[i])
         top = min(hi, arr + 1)  # rows on the path; the arrival row samples s >= length
-        ds = self.speeds[i] * self.dt
+        ds = self._speeds[i] * self.dt
         chain = path._chain_table()
         if chain is not None:  # lines and arcs: points, samples and rows in one call
             fill_chain_rows(chain[0], chain[1], self.pose, self.kappa, self.remaining, i,

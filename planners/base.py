@@ -168,6 +168,18 @@ class Pose3D:
         if abs(self.climb) >= math.pi / 2:
             raise ValueError(f"pose.climb must lie in (-pi/2, pi/2), got {self.climb!r}")
 
+    @classmethod
+    def _trusted(cls, x: float, y: float, z: float, heading: float, climb: float) -> Pose3D:
+        """A pose from floats known to be valid (finite, ``|climb| < pi/2``), without
+        the checks: :meth:`Pose2D._trusted`'s reason, in 3D."""
+        p = object.__new__(cls)
+        object.__setattr__(p, "x", x)
+        object.__setattr__(p, "y", y)
+        object.__setattr__(p, "z", z)
+        object.__setattr__(p, "heading", heading)
+        object.__setattr__(p, "climb", climb)
+        return p
+
     def as_array(self) -> np.ndarray:
         return np.array([self.x, self.y, self.z, self.heading, self.climb])
 
@@ -207,13 +219,17 @@ def as_pose3d(p: Any, name: str = "pose") -> Pose3D:
     if isinstance(p, Pose3D):
         return p
     try:
-        vals = [float(v) for v in p]
+        vals = p.tolist() if type(p) is np.ndarray and p.ndim == 1 else [float(v) for v in p]
     except (TypeError, ValueError):
         raise ValueError(f"{name} must be a Pose3D or (x, y, z, heading, climb), "
                          f"got {p!r}") from None
     if len(vals) not in (4, 5):
         raise ValueError(f"{name} must have 5 components (x, y, z, heading, climb), "
                          f"got {len(vals)}")
+    # as in as_pose2d: finite floats with a valid climb skip the per-field checks
+    if len(vals) == 5 and all(type(v) is float for v in vals) and math.isfinite(sum(vals)) \
+            and abs(vals[4]) < math.pi / 2:
+        return Pose3D._trusted(*vals)
     try:
         return Pose3D(*vals)
     except ValueError as e:

@@ -438,7 +438,13 @@ class DubinsPath(PiecewisePath):
         self.params = {"word": word, "radii": (r0, r1), "radius": r0 if r0 == r1 else None,
                        "segments": (l0, l1, l2)}
         self._chain, self._angles = (table, cum), angles
-        self._leaves = (self,)
+
+    @property
+    def _leaves(self) -> tuple:
+        # a property, not an attribute: (self,) stored would make every path a
+        # reference cycle, garbage that only the cycle collector frees (the env
+        # drops one path per replan)
+        return (self,)
 
     def _chain_rows(self) -> list:
         return self._chain[0].tolist()
@@ -492,7 +498,10 @@ class DubinsViaPath(PiecewisePath):
             self._length = 0.0 + lengths[1]
         self._kmax = kmax
         self._chain = (table, cum)
-        self._leaves = (self,)
+
+    @property
+    def _leaves(self) -> tuple:
+        return (self,)  # as DubinsPath._leaves: no reference cycle
 
     def _chain_rows(self) -> list:
         return self._chain[0].tolist()

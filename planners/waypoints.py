@@ -14,7 +14,17 @@ import math
 
 import numpy as np
 
-from .base import Family, Limits, NoPathError, Path, as_pose, check_finite, two_legs
+from .base import (
+    Family,
+    Limits,
+    NoPathError,
+    Path,
+    Pose2D,
+    Pose3D,
+    as_pose,
+    check_finite,
+    two_legs,
+)
 
 
 def waypoint_pose(start, goal, offset: float, dim: int = 2, vertical: float = 0.0) -> tuple:
@@ -35,9 +45,10 @@ def waypoint_at(start, goal, offset: float, dim: int = 2, vertical: float = 0.0)
     nx, ny = -math.sin(heading), math.cos(heading)
     x = 0.5 * (a.x + b.x) + offset * nx
     y = 0.5 * (a.y + b.y) + offset * ny
+    # finite: made of validated poses and offsets (the env's replans make one each)
     if dim == 2:
-        return as_pose((x, y, heading), 2)
-    return as_pose((x, y, 0.5 * (a.z + b.z) + vertical, heading, 0.0), 3)
+        return Pose2D._trusted(x, y, heading)
+    return Pose3D._trusted(x, y, 0.5 * (a.z + b.z) + vertical, heading, 0.0)
 
 
 def triangle_area(p, q, r) -> float:
