@@ -44,7 +44,6 @@ from .base import (
     mod2pi,
     mod2pi_array,
 )
-from .kernels import leaf_local
 
 WORDS: tuple[str, ...] = ("LSL", "LSR", "RSL", "RSR")
 CCC_WORDS: tuple[str, ...] = ("LRL", "RLR")
@@ -435,9 +434,7 @@ def _turn_pieces(x: float, y: float, th: float, turn: int, delta: float, k: floa
     elif delta > 0.0:
         d1 = _d1_scalar(0.5 * delta)
         if delta >= D1_ZERO or d1 <= 0.0:
-            raise NoPathError(f"no CC turn of deflection {delta:.6g} rad exists for "
-                              f"kappa^2/sigma = {k * k / sig:.6g}: a small turn needs "
-                              f"delta < {D1_ZERO} (the first zero of D1)")
+            raise _no_small_turn(delta, k, sig)
         chord = 2.0 * radius * math.sin(0.5 * delta + mu)
         sig_e = 4.0 * math.pi * d1 * d1 / (chord * chord)
         le = math.sqrt(delta / sig_e)
@@ -445,8 +442,7 @@ def _turn_pieces(x: float, y: float, th: float, turn: int, delta: float, k: floa
         # Both bounds hold in theory (curves.md); refuse rather than return an
         # unflyable path if rounding ever says otherwise.
         if sig_e > sig * (1 + 1e-9) or k_peak > k * (1 + 1e-9):
-            raise NoPathError(f"small CC turn of deflection {delta:.6g} rad would exceed "
-                              f"the curvature or sharpness bound")
+            raise _small_turn_bound(delta)
         specs = [(0.0, s * sig_e, le), (s * k_peak, -s * sig_e, le)]
     else:
         specs = [(0.0, 0.0, 2.0 * cc[2])]
@@ -633,6 +629,8 @@ def shortest_lengths(starts: Any, goals: Any, kappa: Any, sigma: Any) -> np.ndar
 # Columns of a piece's row in the table the compiled samplers read.
 _X0, _Y0, _TH0, _COS, _SIN, _K0, _SG, _LEN, _MODE = range(9)
 _PR, _PI, _OFF, _SCALE, _F0C, _F0S, _SGN = range(9, 16)
+_START = 16           # the piece's start arc length in its leg
+_NCOL = 17
 
 
 @njit(cache=True)
@@ -647,36 +645,469 @@ def _arc_chord(k0, u):
     return r * math.cos(h), r * math.sin(h)
 
 
-@njit(cache=True)
-def _fresnel_args(tab, cum, s):
-    """Fresnel arguments ``(u + offset) scale`` of every query in a completed-square
-    piece (thesis eq. 2.3.7), 0 for the others: one scipy call then serves the whole
-    path."""
-    z = np.zeros(s.shape[0])
-    for q in range(s.shape[0]):
-        i, u = leaf_local(cum, tab, _LEN, s[q])
-        if tab[i, _MODE] == 1.0:
-            z[q] = (u + tab[i, _OFF]) * tab[i, _SCALE]
-    return z
+# --------------------------------------------------------------------------- compiled core
+#
+# The env replans a path per agent and step, where a few dozen small Python and
+# numpy calls per path cost more than the geometry. The kernels below are the
+# word evaluation, the piece construction and the sampler in compiled form, the
+# same formulas in the same order as the Python functions above (_csc_words,
+# _turn_pieces, ClothoidSegment._setup, _fresnel_consts), so that they give the same
+# bits: tests/test_speed_clothoid.py checks them against those on random inputs.
+
+# Cephes' rational approximations of the Fresnel integrals (fresnl), as scipy
+# evaluates them: small x by a ratio in x^4, large x by the auxiliary functions
+# f and g (C = 1/2 + f sin(pi x^2/2) - g cos(pi x^2/2), S = 1/2 - f cos - g sin).
+_FR_SN = (-2.99181919401019853726E3, 7.08840045257738576863E5, -6.29741486205862506537E7,
+          2.54890880573376359104E9, -4.42979518059697779103E10, 3.18016297876567817986E11)
+_FR_SD = (2.81376268889994315696E2, 4.55847810806532581675E4, 5.17343888770096400730E6,
+          4.19320245898111231129E8, 2.24411795645340920940E10, 6.07366389490084639049E11)
+_FR_CN = (-4.98843114573573548651E-8, 9.50428062829859605134E-6, -6.45191435683965050962E-4,
+          1.88843319396703850064E-2, -2.05525900955013891793E-1, 9.99999999999999998822E-1)
+_FR_CD = (3.99982968972495980367E-12, 9.15439215774657478799E-10, 1.25001862479598821474E-7,
+          1.22262789024179030997E-5, 8.68029542941784300606E-4, 4.12142090722199792936E-2,
+          1.00000000000000000118E0)
+_FR_FN = (4.21543555043677546506E-1, 1.43407919780758885261E-1, 1.15220955073585758835E-2,
+          3.45017939782574027900E-4, 4.63613749287867322088E-6, 3.05568983790257605827E-8,
+          1.02304514164907233465E-10, 1.72010743268161828879E-13, 1.34283276233062758925E-16,
+          3.76329711269987889006E-20)
+_FR_FD = (7.51586398353378947175E-1, 1.16888925859191382142E-1, 6.44051526508858611005E-3,
+          1.55934409164153020873E-4, 1.84627567348930545870E-6, 1.12699224763999035261E-8,
+          3.60140029589371370404E-11, 5.88754533621578410010E-14, 4.52001434074129701496E-17,
+          1.25443237090011264384E-20)
+_FR_GN = (5.04442073643383265887E-1, 1.97102833525523411709E-1, 1.87648584092575249293E-2,
+          6.84079380915393090172E-4, 1.15138826111884280931E-5, 9.82852443688422223854E-8,
+          4.45344415861750144738E-10, 1.08268041139020870318E-12, 1.37555460633261799868E-15,
+          8.36354435630677421531E-19, 1.86958710162783235106E-22)
+_FR_GD = (1.47495759925128324529E0, 3.37748989120019970451E-1, 2.53603741420338795122E-2,
+          8.14679107184306179049E-4, 1.27545075667729118702E-5, 1.04314589657571990585E-7,
+          4.60680728146520428211E-10, 1.10273215066240270757E-12, 1.38796531259578871258E-15,
+          8.39158816283118707363E-19, 1.86958710162783236342E-22)
 
 
 @njit(cache=True)
-def _sample_pieces(tab, cum, s, fs, fc):
-    """Poses (n, 3) and curvatures (n,) at clipped arc lengths ``s``, from the Fresnel
-    values ``fs``, ``fc`` at :func:`_fresnel_args`. The formulas are
-    :meth:`ClothoidSegment._pose`'s; queries in a piece of the general regime are
-    left for the caller (their rows are NaN)."""
+def _horner(x, coef):
+    v = coef[0]
+    for c in coef[1:]:
+        v = v * x + c
+    return v
+
+
+@njit(cache=True)
+def _horner1(x, coef):
+    """Horner with an implicit leading coefficient 1 (cephes' p1evl)."""
+    v = x + coef[0]
+    for c in coef[1:]:
+        v = v * x + c
+    return v
+
+
+@njit(cache=True)
+def _sinpi(x):
+    """sin(pi x) with the argument reduced exactly (as scipy's fresnel does)."""
+    s = 1.0
+    if x < 0.0:
+        x, s = -x, -1.0
+    r = np.fmod(x, 2.0)
+    if r < 0.5:
+        return s * math.sin(math.pi * r)
+    if r > 1.5:
+        return s * math.sin(math.pi * (r - 2.0))
+    return -s * math.sin(math.pi * (r - 1.0))
+
+
+@njit(cache=True)
+def _cospi(x):
+    """cos(pi x) with the argument reduced exactly."""
+    if x < 0.0:
+        x = -x
+    r = np.fmod(x, 2.0)
+    if r == 0.5:
+        return 0.0
+    if r < 1.0:
+        return -math.sin(math.pi * (r - 0.5))
+    return math.sin(math.pi * (r - 1.5))
+
+
+@njit(cache=True)
+def _fresnel_nb(z):
+    """(C(z), S(z)), bit for bit scipy's ``fresnel`` (which returns (S, C))."""
+    x = abs(z)
+    x2 = x * x
+    if math.isinf(z):
+        cc, ss = 0.5, 0.5
+    elif x2 < 2.5625:
+        t = x2 * x2
+        ss = x * x2 * _horner(t, _FR_SN) / _horner1(t, _FR_SD)
+        cc = x * _horner(t, _FR_CN) / _horner(t, _FR_CD)
+    elif x > 36974.0:
+        cc = 0.5 + 1.0 / (math.pi * x) * _sinpi(x * x / 2.0)
+        ss = 0.5 - 1.0 / (math.pi * x) * _cospi(x * x / 2.0)
+    else:
+        t = math.pi * x2
+        u = 1.0 / (t * t)
+        t = 1.0 / t
+        f = 1.0 - u * _horner(u, _FR_FN) / _horner1(u, _FR_FD)
+        g = t * _horner(u, _FR_GN) / _horner1(u, _FR_GD)
+        c, s = _cospi(x2 / 2.0), _sinpi(x2 / 2.0)
+        t = math.pi * x
+        cc = 0.5 + (f * s - g * c) / t
+        ss = 0.5 - (f * c + g * s) / t
+    if z < 0.0:
+        cc, ss = -cc, -ss
+    return cc, ss
+
+
+@njit(cache=True)
+def _two_prod(a, b):
+    """a b = hi + lo exactly (Dekker's splitting; no fused multiply-add needed)."""
+    t = a * 134217729.0
+    ah = t - (t - a)
+    al = a - ah
+    t = b * 134217729.0
+    bh = t - (t - b)
+    bl = b - bh
+    hi = ah * bh
+    q = ah * bl + al * bh
+    z = hi + q
+    return z, hi - z + q + al * bl
+
+
+@njit(cache=True)
+def _hypot_nb(a, b):
+    """``math.hypot`` as CPython computes it (a compensated, nearly correctly rounded
+    sum of scaled squares), which libm's hypot differs from in the last bit."""
+    a, b = abs(a), abs(b)
+    mx = b if b > a else a
+    if math.isinf(mx):
+        return mx
+    if math.isnan(a) or math.isnan(b):
+        return math.nan
+    if mx == 0.0:
+        return mx
+    post = 1.0
+    e = math.frexp(mx)[1]
+    if e < -1023:    # subnormal: scale to normal first, as CPython does
+        dmin = 2.2250738585072014e-308
+        a, b, mx, post = a / dmin, b / dmin, mx / dmin, dmin
+        e = math.frexp(mx)[1]
+    scale = math.ldexp(1.0, -e)
+    csum, frac1, frac2 = 1.0, 0.0, 0.0
+    for v in (a, b):
+        v *= scale
+        hi, lo = _two_prod(v, v)
+        sm = csum + hi
+        frac2 += (csum - sm) + hi
+        csum = sm
+        frac1 += lo
+    h = math.sqrt(csum - 1.0 + (frac1 + frac2))
+    hi, lo = _two_prod(-h, h)
+    sm = csum + hi
+    frac2 += (csum - sm) + hi
+    csum = sm
+    frac1 += lo
+    h += (csum - 1.0 + (frac1 + frac2)) / (2.0 * h)
+    return post * (h / scale)
+
+
+@njit(cache=True)
+def _mod2pi_nb(a):
+    """:func:`~unison.planners.base.mod2pi` (snap 1e-12)."""
+    two_pi = 2.0 * math.pi
+    r = np.fmod(a, two_pi)
+    if r < 0.0:
+        r += two_pi
+    if r < 1e-12 or two_pi - r < 1e-12:
+        return 0.0
+    return r
+
+
+@njit(cache=True)
+def _cc_nb(kappa, sigma):
+    """:func:`_cc_scalar`: (lc, dc, x, y, R, mu)."""
+    lc = kappa / sigma
+    dc = 0.5 * kappa * kappa / sigma
+    fc, fs = _fresnel_nb(kappa / math.sqrt(math.pi * sigma))
+    scale = math.sqrt(math.pi / sigma)
+    x = scale * fc - math.sin(dc) / kappa
+    y = scale * fs + math.cos(dc) / kappa
+    return lc, dc, x, y, _hypot_nb(x, y), math.atan2(x, y)
+
+
+@njit(cache=True)
+def _d1_nb(a):
+    """:func:`_d1_scalar`."""
+    fc, fs = _fresnel_nb(math.sqrt(2.0 * a / math.pi))
+    return math.cos(a) * fc + math.sin(a) * fs
+
+
+@njit(cache=True)
+def _turn_length_nb(delta, kappa, lc, dc, x, radius, mu):
+    """:func:`_turn_length`."""
+    if delta >= 2.0 * dc:
+        return delta / kappa + lc
+    if delta == 0.0:
+        return 2.0 * x
+    if delta >= D1_ZERO:
+        return math.inf
+    d1 = _d1_nb(0.5 * delta)
+    if not d1 > 0.0:
+        return math.inf
+    return 2.0 * radius * math.sin(0.5 * delta + mu) * math.sqrt(delta / math.pi) / d1
+
+
+@njit(cache=True)
+def _csc_nb(x0, y0, th0, x1, y1, th1, kappa, lc, dc, x, y, radius, mu, w_lo, w_hi):
+    """:func:`_csc_words` over the words ``WORDS[w_lo .. w_hi]``: ``(word index,
+    length, ok, delta1, delta2, straight)`` of the first shortest."""
+    c0, n0 = math.cos(th0), math.sin(th0)
+    c1, n1 = math.cos(th1), math.sin(th1)
+    sx, sy, sdx, sdy = x0 + c0 * x, y0 + n0 * x, n0 * y, c0 * y
+    fx, fy, fdx, fdy = x1 - c1 * x, y1 - n1 * x, n1 * y, c1 * y
+    two_dc = 2.0 * dc
+    best_w, have = w_lo, False
+    b_len, b_ok, b_d1, b_d2, b_seg = math.inf, False, 0.0, 0.0, 0.0
+    for w in range(w_lo, w_hi + 1):
+        s1 = 1 if w < 2 else -1
+        s2 = 1 if w % 2 == 0 else -1
+        if s1 > 0:
+            csx, csy = sx - sdx, sy + sdy
+        else:
+            csx, csy = sx + sdx, sy - sdy
+        if s2 > 0:
+            cfx, cfy = fx - fdx, fy + fdy
+        else:
+            cfx, cfy = fx + fdx, fy - fdy
+        vx, vy = cfx - csx, cfy - csy
+        d, phi = _hypot_nb(vx, vy), math.atan2(vy, vx)
+        tol = 1e-11 * (1.0 + d)
+        if s1 == s2:
+            th, seg = phi, d - 2.0 * x
+            exists = seg >= -tol
+        else:
+            dm = 1e-300 if 1e-300 > d else d
+            ratio = 2.0 * y / dm
+            ratio = -1.0 if -1.0 > ratio else ratio
+            ratio = 1.0 if 1.0 < ratio else ratio
+            th = phi + s1 * math.asin(ratio)
+            q = d * d - 4.0 * y * y
+            seg = math.sqrt(0.0 if 0.0 > q else q) - 2.0 * x
+            exists = d * d >= 4.0 * y * y - tol and seg >= -tol
+        seg = 0.0 if 0.0 > seg else seg
+        delta1 = _mod2pi_nb(s1 * (th - th0))
+        delta2 = _mod2pi_nb(s2 * (th1 - th))
+        if not exists:
+            length, ok = math.inf, False
+        else:
+            small1 = 0.0 < delta1 < two_dc
+            small2 = 0.0 < delta2 < two_dc
+            if (small1 or small2) and have and b_len < math.inf:
+                lb = seg
+                if small1:
+                    lb += 2.0 * radius * math.sin(0.5 * delta1 + mu)
+                else:
+                    lb += _turn_length_nb(delta1, kappa, lc, dc, x, radius, mu)
+                if small2:
+                    lb += 2.0 * radius * math.sin(0.5 * delta2 + mu)
+                else:
+                    lb += _turn_length_nb(delta2, kappa, lc, dc, x, radius, mu)
+                if lb > b_len * (1.0 + 1e-9):
+                    continue
+            length = (_turn_length_nb(delta1, kappa, lc, dc, x, radius, mu) + seg
+                      + _turn_length_nb(delta2, kappa, lc, dc, x, radius, mu))
+            ok = length < math.inf
+        if not have or length < b_len:
+            have = True
+            best_w, b_len, b_ok, b_d1, b_d2, b_seg = w, length, ok, delta1, delta2, seg
+    return best_w, b_len, b_ok, b_d1, b_d2, b_seg
+
+
+# statuses of the compiled construction, turned into the Python one's outcome
+_OK, _MISSING, _BOUND, _FALLBACK, _UNFLYABLE, _NO_SMALL = 0, 1, 2, 3, 4, 5
+
+
+@njit(cache=True)
+def _piece(buf, n, x0, y0, th0, k0, sg, ln):
+    """Row ``n`` of ``buf``: the piece :meth:`ClothoidSegment._setup` makes from
+    these floats (the table row of :meth:`ClothoidPath._table`), and its end pose;
+    ``ok`` False for a piece outside both closed forms (left to the Python code)."""
+    c, s = math.cos(th0), math.sin(th0)
+    row = buf[n]
+    row[_X0], row[_Y0], row[_TH0], row[_COS], row[_SIN] = x0, y0, th0, c, s
+    row[_K0], row[_SG], row[_LEN] = k0, sg, ln
+    if sg == 0.0:
+        row[_MODE] = 0.0
+        row[_PR:_SGN] = 0.0
+        row[_SGN] = 1.0
+        ex, ey = _arc_chord(k0, ln)
+    else:
+        # _square_well_conditioned, then _fresnel_consts
+        a_len, b_len = abs(sg) * ln * ln, abs(k0) * ln
+        if a_len == 0.0:
+            return x0, y0, th0, False
+        r1, r2 = math.sqrt(math.pi / a_len), b_len / a_len
+        cond = (r2 if r2 < r1 else r1) + b_len * b_len / a_len
+        if cond > _COND_MAX:
+            return x0, y0, th0, False
+        sgn = 1.0 if sg > 0 else -1.0
+        ap, kp = abs(sg), k0 * sgn
+        scale = math.sqrt(ap / math.pi)
+        off = kp / ap
+        # sqrt(pi/ap) exp(-i kp^2 / (2 ap)), the phase as Python's complex ops round it
+        ph = -0.5 * kp * kp / ap
+        amp = math.sqrt(math.pi / ap)
+        pr, pi = amp * math.cos(ph), amp * math.sin(ph)
+        f0c, f0s = _fresnel_nb(off * scale)
+        f1c, f1s = _fresnel_nb((ln + off) * scale)
+        dcx, dsx = f1c - f0c, f1s - f0s
+        ex, ey = pr * dcx - pi * dsx, sgn * (pr * dsx + pi * dcx)
+        row[_MODE] = 1.0
+        row[_PR], row[_PI], row[_OFF], row[_SCALE] = pr, pi, off, scale
+        row[_F0C], row[_F0S], row[_SGN] = f0c, f0s, sgn
+    return (x0 + (ex * c - ey * s), y0 + (ex * s + ey * c),
+            th0 + k0 * ln + 0.5 * sg * ln * ln, True)
+
+
+@njit(cache=True)
+def _turn_nb(buf, n, x, y, th, s, delta, k, sig, lc, dc, x_cc, radius, mu):
+    """:func:`_turn_pieces` into rows ``n ..`` of ``buf``: ``(rows written, end pose,
+    status)``."""
+    if delta >= 2.0 * dc:
+        x, y, th, ok = _piece(buf, n, x, y, th, 0.0, s * sig, lc)
+        if ok:
+            x, y, th, ok = _piece(buf, n + 1, x, y, th, s * k, 0.0, (delta - 2.0 * dc) / k)
+        if ok:
+            x, y, th, ok = _piece(buf, n + 2, x, y, th, s * k, -s * sig, lc)
+        return n + 3, x, y, th, _OK if ok else _FALLBACK
+    if delta > 0.0:
+        d1 = _d1_nb(0.5 * delta)
+        if delta >= D1_ZERO or d1 <= 0.0:
+            return n, x, y, th, _NO_SMALL
+        chord = 2.0 * radius * math.sin(0.5 * delta + mu)
+        sig_e = 4.0 * math.pi * d1 * d1 / (chord * chord)
+        le = math.sqrt(delta / sig_e)
+        k_peak = math.sqrt(delta * sig_e)
+        if sig_e > sig * (1 + 1e-9) or k_peak > k * (1 + 1e-9):
+            return n, x, y, th, _BOUND
+        x, y, th, ok = _piece(buf, n, x, y, th, 0.0, s * sig_e, le)
+        if ok:
+            x, y, th, ok = _piece(buf, n + 1, x, y, th, s * k_peak, -s * sig_e, le)
+        return n + 2, x, y, th, _OK if ok else _FALLBACK
+    x, y, th, ok = _piece(buf, n, x, y, th, 0.0, 0.0, 2.0 * x_cc)
+    return n + 1, x, y, th, _OK
+
+
+@njit(cache=True)
+def _word_nb(x0, y0, th0, w, d1, d2, seg, kappa, sigma, lc, dc, x, radius, mu):
+    """The pieces of CSC word ``w`` (:func:`_build`) as :meth:`ClothoidPath._table`
+    rows of its non-empty pieces (the first if all are empty), with the piece starts
+    in the last column: ``(table, length, kappa_max, status, deflection of a refused
+    turn)``."""
+    s1 = 1 if w < 2 else -1
+    s2 = 1 if w % 2 == 0 else -1
+    buf = np.empty((7, _NCOL))
+    n, ex, ey, _, st = _turn_nb(buf, 0, x0, y0, th0, s1, d1, kappa, sigma, lc, dc, x,
+                                radius, mu)
+    if st != _OK:
+        return buf[:0], 0.0, 0.0, st, d1
+    ex, ey, eth, ok = _piece(buf, n, ex, ey, th0 + s1 * d1, 0.0, 0.0, seg)
+    n, _, _, _, st = _turn_nb(buf, n + 1, ex, ey, eth, s2, d2, kappa, sigma, lc, dc, x,
+                              radius, mu)
+    if st != _OK:
+        return buf[:0], 0.0, 0.0, st, d2
+    m = 0
+    for i in range(n):
+        if buf[i, _LEN] > 0.0:
+            m += 1
+    tab = np.empty((max(m, 1), _NCOL))
+    total, kmax, j = 0.0, 0.0, 0
+    for i in range(n):
+        if buf[i, _LEN] > 0.0 or (m == 0 and i == 0):
+            tab[j] = buf[i]
+            tab[j, _START] = total
+            total += buf[i, _LEN]
+            k0 = buf[i, _K0]
+            k1 = k0 + buf[i, _SG] * buf[i, _LEN]
+            kmax = max(kmax, abs(k0), abs(k1))
+            j += 1
+    return tab, total, kmax, _OK, 0.0
+
+
+@njit(cache=True)
+def _path_nb(x0, y0, th0, x1, y1, th1, kappa, sigma, w_lo, w_hi):
+    """The shortest CSC path over ``WORDS[w_lo .. w_hi]`` at (kappa, sigma), one call:
+    ``(table, info)``, info = (status, word, deflection1, deflection2, straight,
+    length, kappa_max, refused deflection)."""
+    lc, dc, x, y, radius, mu = _cc_nb(kappa, sigma)
+    w, _, ok, d1, d2, seg = _csc_nb(x0, y0, th0, x1, y1, th1, kappa, lc, dc, x, y, radius,
+                                    mu, w_lo, w_hi)
+    info = np.empty(8)
+    info[1], info[2], info[3], info[4] = w, d1, d2, seg
+    if not ok:
+        info[0] = _MISSING
+        return np.empty((0, _NCOL)), info
+    tab, length, kmax, st, bad = _word_nb(x0, y0, th0, w, d1, d2, seg, kappa, sigma, lc, dc,
+                                          x, radius, mu)
+    info[0], info[5], info[6], info[7] = st, length, kmax, bad
+    return tab, info
+
+
+@njit(cache=True)
+def _via_nb(sx, sy, sh, wx, wy, wh, gx, gy, gh, w2, kappa2, kappa1, sigma, flyable_only,
+            kappa_lim):
+    """:meth:`Family.build_via` of a clothoid word in one call: word ``w2`` at
+    ``kappa2`` from the waypoint to the goal (refused, with ``flyable_only``, when not
+    flyable for ``kappa_lim``), then the shortest word at ``kappa1`` to the waypoint.
+    Returns ``(table of both legs, info)``: info = (status, leg refused (2: second,
+    1: first), the second leg's :func:`_path_nb` info[1:], then the first's, and
+    the first leg's number of rows)."""
+    info = np.zeros(17)
+    tab2, i2 = _path_nb(wx, wy, wh, gx, gy, gh, kappa2, sigma, w2, w2)
+    info[2:9] = i2[1:]
+    if i2[0] == _OK and flyable_only and i2[6] > kappa_lim * (1 + 1e-9) + 1e-9:
+        i2[0] = _UNFLYABLE
+    if i2[0] != _OK:
+        info[0], info[1] = i2[0], 2.0
+        return tab2, info
+    tab1, i1 = _path_nb(sx, sy, sh, wx, wy, wh, kappa1, sigma, 0, 3)
+    info[9:16] = i1[1:]
+    if i1[0] != _OK:
+        info[0], info[1] = i1[0], 1.0
+        return tab1, info
+    info[16] = tab1.shape[0]
+    return np.concatenate((tab1, tab2)), info
+
+
+@njit(cache=True)
+def _sample_nb(tab, n1, l1, l2, s):
+    """Poses (n, 3) and curvatures (n,) at arc lengths ``s`` (clipped to the path) of
+    the pieces in ``tab``: one leg (``n1`` rows, length ``l1``), or two (the second
+    of length ``l2`` from arc length ``l1``) as a two-part :class:`PiecewisePath`
+    splits them (the last leg, piece, whose start is <= s; the local arc length
+    clipped to it). The formulas are :meth:`ClothoidSegment._pose`'s; queries in a
+    piece of the general regime are left for the caller (their rows are NaN)."""
+    n_rows = tab.shape[0]
     n = s.shape[0]
     pose = np.empty((n, 3))
     kappa = np.empty(n)
     for q in range(n):
-        i, u = leaf_local(cum, tab, _LEN, s[q])
+        sq = s[q]
+        if n1 < n_rows and l1 <= sq:
+            lo, hi = n1, n_rows
+            sq = min(max(sq - l1, 0.0), l2)
+        else:
+            lo, hi = 0, n1
+            sq = min(max(sq, 0.0), l1)
+        i = lo
+        while i + 1 < hi and tab[i + 1, _START] <= sq:
+            i += 1
+        u = min(max(sq - tab[i, _START], 0.0), tab[i, _LEN])
         k0, sg = tab[i, _K0], tab[i, _SG]
         kappa[q] = k0 + sg * u
         pose[q, 2] = tab[i, _TH0] + k0 * u + 0.5 * sg * u * u
         mode = tab[i, _MODE]
         if mode == 1.0:
-            dc, ds = fc[q] - tab[i, _F0C], fs[q] - tab[i, _F0S]
+            fc, fs = _fresnel_nb((u + tab[i, _OFF]) * tab[i, _SCALE])
+            dc, ds = fc - tab[i, _F0C], fs - tab[i, _F0S]
             pr, pi = tab[i, _PR], tab[i, _PI]
             wx = pr * dc - pi * ds
             wy = tab[i, _SGN] * (pr * ds + pi * dc)
@@ -701,11 +1132,12 @@ class ClothoidPath(PiecewisePath):
     clothoid-clothoid of reduced sharpness (small). ``params``: ``word``, ``kappa``,
     ``sigma``, ``radius`` (= 1 / kappa), ``deflections`` and ``straight``.
 
-    Sampling evaluates all pieces in one pass (one compiled loop and one Fresnel
-    call per query array) instead of a few numpy calls per piece, the cost that
-    dominated when the env tabulates a new path. To keep that pass when the path is
-    a leg of a path through a waypoint, the path presents itself as its only leaf
-    (``parts`` still holds the pieces).
+    Sampling evaluates all pieces in one compiled pass (:func:`_sample_nb`) instead
+    of a few numpy calls per piece, the cost that dominated when the env tabulates a
+    new path. To keep that pass when the path is a leg of a path through a
+    waypoint, the path presents itself as its only leaf (``parts`` still holds the
+    pieces). A path from the compiled construction (:meth:`_from_table`) holds only
+    its table; its :class:`ClothoidSegment` parts are made when first read.
     """
 
     def __init__(self, parts, params: dict):
@@ -715,7 +1147,7 @@ class ClothoidPath(PiecewisePath):
         segs = [p for p in parts if p._length > 0.0] or list(parts[:1])
         if not segs:
             raise ValueError("parts must contain at least one path")
-        self.parts = tuple(segs)
+        self._parts = tuple(segs)
         self.dim = 2
         self.kind = "clothoid"
         self.params = dict(params or {})
@@ -724,19 +1156,49 @@ class ClothoidPath(PiecewisePath):
             total += p._length
             cum.append(total)
         self._length = total
-        self._cum = np.array(cum)
+        self._cum_arr = np.array(cum)
         self._tab = self._max_k = None
         self._leaves = (self,)
+
+    @classmethod
+    def _from_table(cls, tab: np.ndarray, length: float, kmax: float,
+                    params: dict) -> ClothoidPath:
+        """The path of a table of closed-form pieces (:func:`_word_nb`'s), its length
+        and max curvature as that function summed them."""
+        p = object.__new__(cls)
+        p._parts = p._cum_arr = None
+        p.dim, p.kind, p.params = 2, "clothoid", params
+        p._length, p._max_k, p._tab, p._general = length, kmax, tab, False
+        p._leaves = (p,)
+        return p
+
+    @property
+    def parts(self) -> tuple[ClothoidSegment, ...]:
+        if self._parts is None:
+            self._parts = tuple(ClothoidSegment._trusted(*row[:3], *row[_K0:_MODE])
+                                for row in self._tab.tolist())
+        return self._parts
+
+    @property
+    def _cum(self) -> np.ndarray:
+        """Arc lengths at which the pieces start, and the total."""
+        if self._cum_arr is None:
+            self._cum_arr = np.append(self._tab[:, _START], self._length)
+        return self._cum_arr
+
+    def _chain_table(self) -> None:
+        return None
 
     def _table(self) -> np.ndarray:
         if self._tab is None:
             segs = self.parts
             rows = []
-            for p in segs:
+            for p, start in zip(segs, self._cum_arr.tolist()):
                 rows += p._start
                 rows += (p._cos, p._sin, p.k0, p.sigma, p._length, float(p._mode))
                 rows += p._fc[:7]
-            self._tab = np.array(rows).reshape(len(segs), 16)
+                rows.append(start)
+            self._tab = np.array(rows).reshape(len(segs), _NCOL)
             self._general = any(p._mode == _GENERAL for p in segs)
         return self._tab
 
@@ -754,8 +1216,7 @@ class ClothoidPath(PiecewisePath):
     def _sample(self, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         tab = self._table()
         s = np.ascontiguousarray(s)
-        fs, fc = fresnel(_fresnel_args(tab, self._cum, s))
-        pose, kappa = _sample_pieces(tab, self._cum, s, fs, fc)
+        pose, kappa = _sample_nb(tab, tab.shape[0], self._length, 0.0, s)
         if self._general:
             # pieces outside both closed forms (never in a CC path built here, but a
             # reduced sharpness may underflow): their own evaluation
@@ -776,6 +1237,63 @@ class ClothoidPath(PiecewisePath):
         idx = _leaf_indices(cum, tab.shape[0], s)
         u = np.minimum(np.maximum(s - cum[idx], 0.0), tab[idx, _LEN])
         return tab[idx, _K0] + tab[idx, _SG] * u
+
+    def _torsion(self, s: np.ndarray) -> np.ndarray:
+        return np.zeros_like(s)
+
+
+def _csc_params(word: str, kappa: float, sigma: float, d1: float, d2: float,
+                seg: float) -> dict:
+    return {"word": word, "kappa": kappa, "sigma": sigma, "radius": 1.0 / kappa,
+            "deflections": (d1, d2), "straight": seg}
+
+
+class ClothoidViaPath(PiecewisePath):
+    """``start -> waypoint -> goal`` as two CC legs (what
+    :meth:`ClothoidFamily.build_via` returns): ``parts`` are the two
+    :class:`ClothoidPath` legs (made when first read), ``params`` the second leg's
+    plus ``waypoint``. It holds the table of both legs' pieces from the compiled
+    construction and samples it as the generic two-part path of those legs would."""
+
+    def __init__(self, tab: np.ndarray, n1: int, legs: tuple, params: dict):
+        # legs: (length, kappa_max, params) of each leg
+        self.dim, self.kind, self.params = 2, "clothoid", params
+        self._tab, self._n1, self._legs = tab, n1, legs
+        (l1, k1, _), (l2, k2, _) = legs
+        self._length = 0.0 + l1 + l2   # PiecewisePath's sum
+        self._max_k = max(k1, k2)
+        self._leaves = (self,)
+        self._parts = None
+
+    @property
+    def parts(self) -> tuple[ClothoidPath, ClothoidPath]:
+        if self._parts is None:
+            n1, tab = self._n1, self._tab
+            self._parts = tuple(ClothoidPath._from_table(t, *leg)
+                                for t, leg in zip((tab[:n1], tab[n1:]), self._legs))
+        return self._parts
+
+    @property
+    def _cum(self) -> np.ndarray:
+        """Arc lengths at which the legs start, and the total."""
+        return np.array([0.0, 0.0 + self._legs[0][0], self._length])
+
+    def _chain_table(self) -> None:
+        return None
+
+    @property
+    def max_curvature(self) -> float:
+        return self._max_k
+
+    def _sample(self, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        return _sample_nb(self._tab, self._n1, self._legs[0][0], self._legs[1][0],
+                          np.ascontiguousarray(s))
+
+    def _pose(self, s: np.ndarray) -> np.ndarray:
+        return self._sample(s)[0]
+
+    def _curvature(self, s: np.ndarray) -> np.ndarray:
+        return self._sample(s)[1]
 
     def _torsion(self, s: np.ndarray) -> np.ndarray:
         return np.zeros_like(s)
@@ -863,7 +1381,58 @@ def path(start: Any, goal: Any, word: str, kappa: float, sigma: float) -> Clotho
     p1 = as_pose2d(goal, "goal")
     kappa = check_positive("kappa", kappa)
     sigma = check_positive("sigma", sigma)
-    return _build(p0, p1, word, kappa, sigma, _word_scalar(word, p0, p1, kappa, sigma))
+    if word in CCC_WORDS:
+        return _build(p0, p1, word, kappa, sigma, _word_scalar(word, p0, p1, kappa, sigma))
+    w = _WORD_INDEX[word]
+    return _compiled(p0, p1, w, w, kappa, sigma)
+
+
+def _missing(word: str, p0: Pose2D, p1: Pose2D, kappa: float, sigma: float) -> NoPathError:
+    return NoPathError(f"word {word} does not exist from {tuple(p0)} to {tuple(p1)} with "
+                       f"kappa = {kappa:.6g}, sigma = {sigma:.6g}: the CC circles are too "
+                       f"close or a small turn would need D1 <= 0 "
+                       f"(kappa^2/sigma = {kappa * kappa / sigma:.6g})")
+
+
+def _no_small_turn(delta: float, k: float, sig: float) -> NoPathError:
+    return NoPathError(f"no CC turn of deflection {delta:.6g} rad exists for "
+                       f"kappa^2/sigma = {k * k / sig:.6g}: a small turn needs "
+                       f"delta < {D1_ZERO} (the first zero of D1)")
+
+
+def _small_turn_bound(delta: float) -> NoPathError:
+    return NoPathError(f"small CC turn of deflection {delta:.6g} rad would exceed "
+                       f"the curvature or sharpness bound")
+
+
+_WORD_INDEX = {w: i for i, w in enumerate(WORDS)}
+
+
+def _refusal(status: int, word: str, p0: Pose2D, p1: Pose2D, kappa: float, sigma: float,
+             bad: float) -> NoPathError:
+    """The error the Python construction raises where the compiled one stopped."""
+    if status == _MISSING:
+        return _missing(word, p0, p1, kappa, sigma)
+    if status == _BOUND:
+        return _small_turn_bound(bad)
+    return _no_small_turn(bad, kappa, sigma)
+
+
+def _compiled(p0: Pose2D, p1: Pose2D, w_lo: int, w_hi: int, kappa: float,
+              sigma: float) -> ClothoidPath:
+    """The shortest of ``WORDS[w_lo .. w_hi]`` by the compiled construction
+    (:func:`_path_nb`): the path :func:`_build` makes of :func:`_csc_words`'s choice."""
+    tab, info = _path_nb(p0.x, p0.y, p0.heading, p1.x, p1.y, p1.heading, kappa, sigma,
+                         w_lo, w_hi)
+    status, w, d1, d2, seg, length, kmax, bad = info.tolist()
+    word = WORDS[int(w)]
+    if status == _OK:
+        return ClothoidPath._from_table(tab, length, kmax,
+                                        _csc_params(word, kappa, sigma, d1, d2, seg))
+    if status == _FALLBACK:   # a piece outside both closed forms: the Python pieces
+        best_w, data = _csc_words(p0, p1, kappa, sigma, WORDS[w_lo:w_hi + 1])
+        return _build(p0, p1, best_w, kappa, sigma, data)
+    raise _refusal(int(status), word, p0, p1, kappa, sigma, bad)
 
 
 def _word_scalar(word: str, p0: Pose2D, p1: Pose2D, kappa: float, sigma: float) -> tuple:
@@ -881,10 +1450,7 @@ def _build(p0: Pose2D, p1: Pose2D, word: str, kappa: float, sigma: float,
     """The path of ``word`` from the word data ``w`` of :func:`_word_scalar`."""
     _, ok, d1, d2, extra = w
     if not ok:
-        raise NoPathError(f"word {word} does not exist from {tuple(p0)} to {tuple(p1)} with "
-                          f"kappa = {kappa:.6g}, sigma = {sigma:.6g}: the CC circles are too "
-                          f"close or a small turn would need D1 <= 0 "
-                          f"(kappa^2/sigma = {kappa * kappa / sigma:.6g})")
+        raise _missing(word, p0, p1, kappa, sigma)
     cc = _cc_scalar(kappa, sigma)
     if word in CCC_WORDS:
         s, d3 = TURN[word[0]], extra
@@ -918,8 +1484,10 @@ def shortest(start: Any, goal: Any, kappa_max: float, sigma_max: float,
         if isinstance(words, str) or not words:
             raise ValueError(f"words must be a non-empty tuple of words, got {words!r}")
         words = tuple(_check_word(w) for w in words)
+    if words == WORDS:
+        return _compiled(p0, p1, 0, len(WORDS) - 1, kappa_max, sigma_max)
     # the first word of least length, as min() over the words picks it
-    if words is not WORDS and any(w in CCC_WORDS for w in words):
+    if any(w in CCC_WORDS for w in words):
         best_w, best = None, None
         for wd in words:
             w = _word_scalar(wd, p0, p1, kappa_max, sigma_max)
@@ -949,6 +1517,35 @@ class ClothoidFamily(RadiusFamily):
 
     def shortest(self, start, goal, limits: Limits) -> ClothoidPath:
         return shortest(start, goal, limits.kappa_max, limits.sigma_max)
+
+    def build_via(self, start, waypoint, goal, params: dict, limits: Limits,
+                  flyable_only: bool = False) -> Path:
+        """:meth:`Family.build_via` in one compiled call (:func:`_via_nb`, the env's
+        replans through a waypoint): the same legs, checks and errors in the same
+        order, as a :class:`ClothoidViaPath`."""
+        word, radius = self.word_and_radius(params, limits)
+        w = as_pose2d(waypoint, "waypoint")
+        g = as_pose2d(goal, "goal")
+        s = as_pose2d(start, "start")
+        k2, k1, sig = 1.0 / radius, limits.kappa_max, limits.sigma_max
+        tab, info = _via_nb(s.x, s.y, s.heading, w.x, w.y, w.heading, g.x, g.y, g.heading,
+                            _WORD_INDEX[word], k2, k1, sig, bool(flyable_only), k1)
+        (status, leg, w2, a2, b2, seg2, len2, km2, bad2,
+         w1, a1, b1, seg1, len1, km1, bad1, n1) = info.tolist()
+        if status == _FALLBACK:   # a piece outside both closed forms: the generic legs
+            return super().build_via(s, w, g, params, limits, flyable_only)
+        if status == _UNFLYABLE:
+            raise NoPathError(f"the leg from the waypoint is not flyable (max curvature "
+                              f"{km2:.6g} > kappa_max {limits.kappa_max:.6g})")
+        if status != _OK:
+            if leg == 2.0:
+                raise _refusal(int(status), word, w, g, k2, sig, bad2)
+            raise _refusal(int(status), WORDS[int(w1)], s, w, k1, sig, bad1)
+        p2 = _csc_params(word, k2, sig, a2, b2, seg2)
+        p1 = _csc_params(WORDS[int(w1)], k1, sig, a1, b1, seg1)
+        params = dict(p2)
+        params["waypoint"] = (w.x, w.y, w.heading)
+        return ClothoidViaPath(tab, int(n1), ((len1, km1, p1), (len2, km2, p2)), params)
 
     def lengthen(self, start, goal, length: float, limits: Limits,
                  rtol: float = 1e-9) -> ClothoidPath:

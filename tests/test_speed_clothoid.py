@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import math
 
+import mpmath as mp
 import numpy as np
 import pytest
 from unison.planners import clothoid as C
@@ -31,18 +32,23 @@ def _paths(k=1.0, sig=0.7, n=40, seed=0, words=C.ALL_WORDS):
 
 
 def test_constructor_matches_piecewise_path():
-    for p in _paths(n=10):
-        ref = PiecewisePath(p.parts, kind="clothoid", params=p.params)
-        mine = {k: v for k, v in vars(p).items() if k not in ("_tab", "_max_k")}
-        theirs = {k: v for k, v in vars(ref).items() if k != "_chain"}
-        assert mine.keys() == theirs.keys()
-        for k, v in theirs.items():
-            if k == "_leaves":
-                assert v == p.parts and mine[k] == (p,)
-            elif k == "_cum":
-                assert np.array_equal(v, mine[k])
-            else:
-                assert mine[k] == v, k
+    # both constructions: the Python pieces (_build) and the compiled table (path)
+    a, b = _pairs(10, 0, span=6.0)
+    for p0, p1 in zip(a, b):
+        for w in C.ALL_WORDS:
+            try:
+                paths = [C.path(p0, p1, w, 1.0, 0.7)]
+            except NoPathError:
+                continue
+            q0, q1 = C.Pose2D(*p0), C.Pose2D(*p1)
+            paths.append(C._build(q0, q1, w, 1.0, 0.7, C._word_scalar(w, q0, q1, 1.0, 0.7)))
+            for p in paths:
+                ref = PiecewisePath(p.parts, kind="clothoid", params=p.params)
+                for k in ("parts", "dim", "kind", "params", "_length"):
+                    assert getattr(p, k) == getattr(ref, k), k
+                assert ref._leaves == p.parts and p._leaves == (p,)
+                assert np.array_equal(p._cum, ref._cum)
+                assert p.max_curvature == ref.max_curvature
 
 
 @pytest.mark.parametrize("k,sig", [(1.0, 0.7), (0.5, 0.1), (2.0, 10.0), (0.2, 5.0)])
@@ -117,3 +123,275 @@ def test_legs_through_a_waypoint_sample_as_their_pieces():
         assert np.max(np.abs(p.pose(s) - ref.pose(s))) <= 1e-12 * (1 + p.length)
         assert np.max(np.abs(p.curvature(s) - ref.curvature(s))) <= 1e-12
     assert built > 10
+
+
+# --------------------------------------------------------------------------- compiled core
+
+
+def _bits_equal(a, b):
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    return a.shape == b.shape and np.array_equal(a, b)
+
+
+def _arguments(rng, n):
+    """Fresnel arguments over every branch of the approximation (and its edges)."""
+    return np.concatenate([rng.normal(size=n) * 2.0, rng.uniform(-60.0, 60.0, n),
+                           rng.uniform(-1e5, 1e5, n // 10),
+                           np.exp(rng.uniform(-700.0, 20.0, n // 10)),
+                           [0.0, -0.0, 1.6, -1.6, 1.6 + 1e-16, 36974.0, 36974.0 + 1e-11,
+                            -36975.0, 1e300, np.inf, -np.inf]])
+
+
+@C.njit
+def _fresnel_many(z):
+    c, s = np.empty(z.shape[0]), np.empty(z.shape[0])
+    for i in range(z.shape[0]):
+        c[i], s[i] = C._fresnel_nb(z[i])
+    return c, s
+
+
+@C.njit
+def _scalar_many(f, a, b):
+    out = np.empty(a.shape[0])
+    for i in range(a.shape[0]):
+        out[i] = f(a[i], b[i])
+    return out
+
+
+@C.njit
+def _hypot2(a, b):
+    return C._hypot_nb(a, b)
+
+
+@C.njit
+def _mod2pi2(a, b):
+    return C._mod2pi_nb(a)
+
+
+def test_compiled_fresnel_is_scipys_bit_for_bit():
+    from scipy.special import fresnel
+
+    z = _arguments(np.random.default_rng(0), 200_000)
+    s, c = fresnel(z)
+    mc, ms = _fresnel_many(z)
+    # (1e300: nan from both, x^2 overflows)
+    assert np.array_equal(mc, c, equal_nan=True) and np.array_equal(ms, s, equal_nan=True)
+    # and a value to ~1e-15 that was not computed by either (mpmath, 30 digits)
+    mp.mp.dps = 30
+    for z in (1.0, -3.5, 50.3, 4e4):
+        c, s = C._fresnel_nb(z)
+        assert c == pytest.approx(float(mp.fresnelc(z)), rel=2e-15, abs=4e-15)
+        assert s == pytest.approx(float(mp.fresnels(z)), rel=2e-15, abs=4e-15)
+
+
+def test_compiled_hypot_and_mod2pi_are_pythons():
+    from unison.planners.base import mod2pi
+
+    rng = np.random.default_rng(1)
+    n = 100_000
+    a = rng.normal(size=n) * np.exp(rng.uniform(-40, 40, n))
+    b = rng.normal(size=n) * np.exp(rng.uniform(-40, 40, n))
+    a = np.concatenate([a, rng.normal(size=n), [0.0, 3e-320, 1e-310, 1e308, -2.0, 0.0]])
+    b = np.concatenate([b, rng.normal(size=n), [0.0, 1e-321, 2e-310, 1e308, 0.0, -5.0]])
+    assert np.array_equal(_scalar_many(_hypot2, a, b),
+                          [math.hypot(x, y) for x, y in zip(a.tolist(), b.tolist())])
+    t = np.concatenate([rng.uniform(-50, 50, n), [0.0, -0.0, 1e-13, -1e-13, 2 * math.pi,
+                                                  -2 * math.pi, 4 * math.pi - 1e-13]])
+    assert np.array_equal(_scalar_many(_mod2pi2, t, t), [mod2pi(x) for x in t.tolist()])
+
+
+_KS = [(1.0, 1.0), (0.5, 0.1), (2.0, 10.0), (0.2, 5.0), (1.0, 0.7), (0.5, 0.25)]
+
+
+@pytest.mark.parametrize("k,sig", _KS)
+def test_compiled_word_choice_is_csc_words(k, sig):
+    a, b = _pairs(400, int(100 * k + sig), span=8.0)
+    cc = C._cc_nb(k, sig)
+    assert cc == C._cc_scalar(k, sig)
+    for p0, p1 in zip(a.tolist(), b.tolist()):
+        q0, q1 = C.Pose2D(*p0), C.Pose2D(*p1)
+        for lo, hi in ((0, 3), (0, 0), (1, 1), (2, 2), (3, 3), (1, 3)):
+            w, *data = C._csc_nb(*p0, *p1, k, *cc, lo, hi)
+            ref_w, ref = C._csc_words(q0, q1, k, sig, C.WORDS[lo:hi + 1])
+            assert C.WORDS[w] == ref_w
+            assert data[0] == ref[0] and data[1] == ref[1]
+            assert _bits_equal(data[2:], ref[2:])
+
+
+def _reference_path(p0, p1, word, k, sig):
+    """The path of the Python construction (pieces by ClothoidSegment)."""
+    q0, q1 = C.Pose2D(*p0), C.Pose2D(*p1)
+    words = C.WORDS if word is None else (word,)
+    best_w, data = C._csc_words(q0, q1, k, sig, words)
+    return C._build(q0, q1, best_w, k, sig, data)
+
+
+def _seg_key(q):
+    return (q._start, q.k0, q.sigma, q._length, q._mode, q._fc, q._end)
+
+
+def _outcome(f, *args):
+    try:
+        return f(*args), None
+    except NoPathError as e:
+        return None, str(e)
+
+
+def _same_path(p, ref, rng):
+    assert type(p) is type(ref) or isinstance(ref, PiecewisePath)
+    assert p.length == ref.length and p.params == ref.params
+    assert p.max_curvature == ref.max_curvature
+    s_sorted = np.linspace(0.0, ref.length, 97)
+    s_rand = rng.uniform(-1.0, ref.length + 1.0, 33)
+    for s in (s_sorted, s_rand, ref._cum):
+        pose, kappa = p.sample(s)
+        rp, rk = ref.sample(s)
+        assert np.array_equal(pose, rp) and np.array_equal(kappa, rk)
+        assert np.array_equal(p.pose(s), rp) and np.array_equal(p.curvature(s), rk)
+
+
+@pytest.mark.parametrize("k,sig", _KS)
+def test_compiled_path_is_the_python_construction(k, sig):
+    rng = np.random.default_rng(7)
+    a, b = _pairs(60, int(10 * k + sig), span=6.0)
+    built = 0
+    for p0, p1 in zip(a, b):
+        for word in (None,) + C.WORDS:
+            if word is None:
+                p, err = _outcome(C.shortest, p0, p1, k, sig)
+            else:
+                p, err = _outcome(C.path, p0, p1, word, k, sig)
+            ref, ref_err = _outcome(_reference_path, p0, p1, word, k, sig)
+            assert err == ref_err
+            if ref is None:
+                continue
+            built += 1
+            assert not isinstance(p.__dict__.get("_parts"), tuple)  # the compiled route
+            _same_path(p, ref, rng)
+            # the pieces made on demand are the Python construction's, bit for bit
+            assert list(map(_seg_key, p.parts)) == list(map(_seg_key, ref.parts))
+            assert np.array_equal(p._table(), ref._table())
+    assert built > 100
+
+
+def test_compiled_path_refuses_as_the_python_construction():
+    # the small-turn refusals (D1 <= 0 or beyond its first zero) and missing words
+    rng = np.random.default_rng(11)
+    seen = set()
+    for _ in range(3000):
+        p0 = (0.0, 0.0, 0.0)
+        p1 = (*rng.uniform(-3, 3, 2), rng.uniform(-np.pi, np.pi))
+        k, sig = rng.uniform(0.3, 3.0), rng.uniform(0.05, 5.0)
+        for word in C.WORDS:
+            p, err = _outcome(C.path, p0, p1, word, k, sig)
+            ref, ref_err = _outcome(_reference_path, p0, p1, word, k, sig)
+            assert err == ref_err
+            if err:
+                seen.add(err.split(" ")[0])
+    assert seen  # refusals were met
+
+
+def test_general_regime_pieces_fall_back_to_the_python_pieces():
+    # kappa / sigma squared underflows: the clothoids have sigma L^2 = 0, outside
+    # both closed forms (the only way a CC path gets such pieces)
+    k, sig = 1e-170, 1.0
+    a, b = _pairs(5, 21, span=10.0)
+    built = 0
+    for p0, p1 in zip(a, b):
+        p, err = _outcome(C.shortest, p0, p1, k, sig)
+        ref, ref_err = _outcome(_reference_path, p0, p1, None, k, sig)
+        assert err == ref_err
+        if p is None:
+            continue
+        built += 1
+        assert any(q._mode == C._GENERAL for q in p.parts)
+        _same_path(p, ref, np.random.default_rng(0))
+        assert np.all(np.isfinite(p.pose(p.grid(101))))
+    assert built
+
+
+def _generic_via(start, wp, goal, params, lim, flyable_only):
+    """Family.build_via's construction on the Python legs."""
+    from unison.planners.base import two_legs
+
+    word, r = C.FAMILY.word_and_radius(params, lim)
+    leg2 = _reference_path(wp, goal, word, 1.0 / r, lim.sigma_max)
+    if flyable_only and not leg2.is_flyable(lim):
+        raise NoPathError("not flyable")
+    leg1 = _reference_path(start, wp, None, lim.kappa_max, lim.sigma_max)
+    return two_legs(C.FAMILY, leg1, leg2, wp)
+
+
+@pytest.mark.parametrize("kappa_max,sigma_max", [(0.5, None), (1.0, 0.3), (0.2, 0.5)])
+def test_build_via_is_the_generic_two_leg_path(kappa_max, sigma_max):
+    lim = Limits(kappa_max=kappa_max, sigma_max=sigma_max)
+    rng = np.random.default_rng(int(10 * kappa_max))
+    a, b = _pairs(60, 3, span=15.0)
+    built = 0
+    for p0, p1 in zip(a, b):
+        wp = waypoint_pose(p0, p1, rng.uniform(-8, 8))
+        for word in C.WORDS:
+            params = {"word": word, "radius": float(rng.uniform(lim.r_min, lim.radius_max))}
+            for fo in (False, True):
+                p, err = _outcome(C.FAMILY.build_via, p0, wp, p1, params, lim, fo)
+                ref, ref_err = _outcome(_generic_via, p0, wp, p1, params, lim, fo)
+                assert (err is None) == (ref_err is None)
+                if ref_err is not None and ref_err != "not flyable":
+                    assert err == ref_err
+                if ref is None:
+                    continue
+                built += 1
+                assert isinstance(p, C.ClothoidViaPath)
+                _same_path(p, ref, rng)
+                assert np.array_equal(p._cum, ref._cum) and p.kind == ref.kind
+                for leg, rleg in zip(p.parts, ref.parts, strict=True):
+                    _same_path(leg, rleg, rng)
+                    assert list(map(_seg_key, leg.parts)) == list(map(_seg_key, rleg.parts))
+                assert np.all(p.torsion([0.0, p.length]) == 0.0)
+    assert built > 100
+
+
+def test_build_via_errors_are_the_generic_ones():
+    lim = Limits(kappa_max=1.0)
+    f = C.FAMILY
+    good = {"word": "LSL", "radius": 2.0}
+    for bad, name in (({"word": "LRL"}, "word"), ({"word": "LSL", "radius": 0.1}, "radius")):
+        with pytest.raises(ValueError, match=name):
+            f.build_via((0, 0, 0), (5, 5, 0), (10, 0, 0), bad, lim)
+    for pose_args, name in ((((0, 0, np.nan), (5, 5, 0), (10, 0, 0)), "start"),
+                            (((0, 0, 0), (5, 5), (10, 0, 0)), "waypoint"),
+                            (((0, 0, 0), (5, 5, 0), "x"), "goal")):
+        with pytest.raises(ValueError, match=name):
+            f.build_via(*pose_args, good, lim)
+    # a second leg that does not exist: its word's message, from the waypoint
+    rng = np.random.default_rng(2)
+    refused = 0
+    for _ in range(200):
+        wp = (0.0, 0.0, 0.0)
+        goal = (*rng.uniform(-1.5, 1.5, 2), rng.uniform(-np.pi, np.pi))
+        for word in C.WORDS:
+            params = {"word": word, "radius": 1.0}
+            _, err = _outcome(f.build_via, (-20.0, 3.0, 0.5), wp, goal, params, lim, True)
+            _, ref_err = _outcome(_reference_path, wp, goal, word, 1.0, lim.sigma_max)
+            assert err == ref_err
+            refused += err is not None
+    assert refused > 20
+
+
+def test_build_via_with_general_regime_pieces_falls_back():
+    lim = Limits(kappa_max=1e-170, sigma_max=1.0)
+    p0, wp, p1 = (0.0, 0.0, 0.0), (3.0, 5.0, 1.0), (6.0, -2.0, -2.0)
+    built = 0
+    for word in C.WORDS:
+        params = {"word": word, "radius": 1e170}
+        p, err = _outcome(C.FAMILY.build_via, p0, wp, p1, params, lim)
+        ref, ref_err = _outcome(_generic_via, p0, wp, p1, params, lim, False)
+        assert err == ref_err
+        if p is None:
+            continue
+        built += 1
+        assert not isinstance(p, C.ClothoidViaPath)
+        assert p.length == ref.length and p.params == ref.params
+        s = p.grid(201)
+        assert np.array_equal(p.pose(s), ref.pose(s))
+    assert built
