@@ -46,6 +46,7 @@ from .base import (
     check_array,
     check_finite,
     check_positive,
+    two_legs,
 )
 
 __all__ = [
@@ -1058,6 +1059,45 @@ def _search_nb(t0, t1, q, c, ph0, ph1, ph2, G1, G2, G3, E, order, NR, R2, kc, tc
     return 0, 0.0, 0.0, 0.0
 
 
+@njit(cache=True, error_model="numpy")
+def _frame_nb(x0, y0, z0, h0, g0, x1, y1, z1, h1, g1):
+    """:func:`_data` of two poses, compiled: ``[c, q, t0, t1, R[2]]`` (17 floats) and a
+    status (0 fine; 1 a coordinate beyond :data:`COORD_MAX` or coinciding positions,
+    whose error :func:`_data` raises)."""
+    out = np.empty(17)
+    m_a = max(abs(x0), abs(y0), abs(z0))
+    m_b = max(abs(x1), abs(y1), abs(z1))
+    cx, cy, cz = x1 - x0, y1 - y0, z1 - z0
+    c = math.sqrt(cx * cx + cy * cy + cz * cz)
+    if m_a > COORD_MAX or m_b > COORD_MAX or not c > 1e-12 * max(1.0, m_a, m_b):
+        return 1, out
+    q = _qmul_nb(_pre_nb(cx / c, cy / c, cz / c, 0.0), (0.0, -1.0, 0.0, 0.0))
+    w, x, y, z = q
+    R = ((1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)),
+         (2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)),
+         (2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)))
+    out[0] = c
+    for j in range(4):
+        out[1 + j] = q[j]
+    for e in range(2):
+        h, g = (h0, g0) if e == 0 else (h1, g1)
+        cg = math.cos(g)
+        v0, v1, v2 = cg * math.cos(h), cg * math.sin(h), math.sin(g)
+        for j in range(3):
+            out[5 + 3 * e + j] = R[0][j] * v0 + R[1][j] * v1 + R[2][j] * v2
+    for j in range(3):
+        out[11 + j] = R[2][j]
+    return 0, out
+
+
+@njit(cache=True, error_model="numpy")
+def _kmax_nb(t0, t1, q, c, m0, m5, ph0, ph1, ph2):
+    """Status and curvature maximum of :func:`_hermite_path_nb` without its arrays
+    (a refused leg needs no path)."""
+    res = _hermite_path_nb(t0, t1, q, c, m0, m5, ph0, ph1, ph2, True)
+    return res[0], res[1]
+
+
 # --------------------------------------------------------------------------- the path
 
 
@@ -1419,9 +1459,26 @@ class _Problem:
     """One start/goal pair prepared for many scalings: chord frame, unit tangents."""
 
     def __init__(self, start: Any, goal: Any):
-        self.p0, _, self.c, self.q, R, self.t0, self.t1 = _data(start, goal)
-        self._t0a, self._t1a, self._R2 = np.array(self.t0), np.array(self.t1), np.array(R[2])
-        self._qa = np.array(self.q)
+        a = _pose_vals(start, "start")
+        b = _pose_vals(goal, "goal")
+        status, f = _frame_nb(*a, *b)
+        if status:
+            _data(start, goal)  # raises the error
+        self.p0 = a[:3]
+        self.c = float(f[0])
+        self._qa, self._t0a, self._t1a, self._R2 = f[1:5], f[5:8], f[8:11], f[11:14]
+
+    @property
+    def t0(self) -> tuple:
+        return tuple(self._t0a.tolist())
+
+    @property
+    def t1(self) -> tuple:
+        return tuple(self._t1a.tolist())
+
+    @property
+    def q(self) -> tuple:
+        return tuple(self._qa.tolist())
 
     def bounds(self, limits: Limits) -> tuple:
         """The screen's arguments after the candidates' (:func:`_ratio_nb`): sample
@@ -1469,12 +1526,6 @@ class _Problem:
         if res[0] == 1:
             raise _no_length()
         return PH3DPath._built(self.p0, _params(m0, m5, ph), res)
-
-    def reference_path(self, m0: float, m5: float, ph) -> PH3DPath:
-        """:meth:`path` from the Python construction (:func:`_hermite_s`,
-        :func:`_to_world`), for tests."""
-        A0, A1, A2 = _hermite_s(self.t0, self.t1, m0, m5, ph)
-        return _to_world(self.p0, self.c, self.q, A0, A1, A2, m0, m5, ph)
 
 
 #: The free angles ``(phi0, phi1, phi2)`` the family may use, by word, the default
@@ -1720,6 +1771,10 @@ class PH3DFamily(Family):
         ``params["phi"]`` if present, else the default. A ``phi`` that contradicts
         the word is a ``ValueError``; other keys (e.g. ``"waypoint"``) are ignored.
         The path is returned whether or not it is flyable."""
+        return hermite(start, goal, *self._leg_args(params))
+
+    def _leg_args(self, params: dict) -> tuple:
+        """``m0, m5, phi`` of :meth:`build`'s params, checked as it checks them."""
         if not isinstance(params, dict):
             raise ValueError(f"params must be a dict with m0 and m5, got {params!r}")
         phi = params.get("phi", _PHI_SET[0])
@@ -1731,7 +1786,30 @@ class PH3DFamily(Family):
                 raise ValueError(f"params['phi'] = {phi!r} contradicts params['word'] = "
                                  f"{word!r}, whose angles are {PHI_WORDS[word]}")
             phi = PHI_WORDS[word]
-        return hermite(start, goal, params.get("m0", 1.0), params.get("m5", 1.0), phi)
+        return params.get("m0", 1.0), params.get("m5", 1.0), phi
+
+    def build_via(self, start, waypoint, goal, params: dict, limits: Limits,
+                  flyable_only: bool = False) -> Path:
+        """:meth:`Family.build_via` (the same path, the same errors in the same
+        order). With ``flyable_only`` the second leg's curvature maximum comes from
+        one compiled call (:func:`_kmax_nb`) and a leg it refuses is never made into
+        a path: under random env actions most are refused."""
+        m0, m5, ph = self._leg_args(params)
+        m0, m5, ph = _scaling("m0", m0), _scaling("m5", m5), _check_phi(ph)
+        prob = _Problem(waypoint, goal)
+        km = -1.0
+        if flyable_only:
+            status, km = _kmax_nb(prob._t0a, prob._t1a, prob._qa, prob.c, m0, m5, *ph)
+            if status == 1:
+                raise _no_length()
+            if status == 0 and km > limits.kappa_max * (1 + 1e-9) + 1e-9:  # is_flyable's
+                raise _not_flyable(km, limits)
+        leg2 = prob.path(m0, m5, ph)
+        if km >= 0.0:
+            leg2.__dict__["_max_kappa"] = km  # the same computation on the same path
+        if flyable_only and not leg2.is_flyable(limits):
+            raise _not_flyable(leg2.max_curvature, limits)
+        return two_legs(self, self.shortest(start, waypoint, limits), leg2, waypoint)
 
     def shortest(self, start, goal, limits: Limits) -> PH3DPath:
         """:func:`flyable` with the limits' curvature, torsion and climb bounds over
@@ -1777,6 +1855,12 @@ class PH3DFamily(Family):
         raise NoPathError(f"no flyable PH path of length {length:.9g} with m0, m5 in "
                           f"[{lo:g}, {hi:g}] and {len(others) + 1} choices of the free "
                           f"angles ({span})")
+
+
+def _not_flyable(kmax: float, limits: Limits) -> NoPathError:
+    """:meth:`Family.build_via`'s refusal of an unflyable second leg."""
+    return NoPathError(f"the leg from the waypoint is not flyable (max curvature "
+                       f"{kmax:.6g} > kappa_max {limits.kappa_max:.6g})")
 
 
 def _lengthen_on_grid(prob: _Problem, phis: list, n: int, length: float, limits: Limits,

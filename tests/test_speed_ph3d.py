@@ -67,6 +67,43 @@ def test_other_quantities_keep_the_general_loop(q):
         assert ph3d._refined_max_nb(p._M, p._S, ph3d._GRID_T, q) >= max(vals)
 
 
+def _reference_path(a, b, m0, m5, ph):
+    """The Python construction: chord frame, preimages, world turn."""
+    p0, _, c, q, _, t0, t1 = ph3d._data(a, b)
+    A0, A1, A2 = ph3d._hermite_s(t0, t1, m0, m5, ph)
+    return ph3d._to_world(p0, c, q, A0, A1, A2, m0, m5, ph)
+
+
+def test_compiled_frame_is_the_python_one():
+    rng = np.random.default_rng(4)
+    for _ in range(2000):
+        a, b = _pose(rng), _pose(rng)
+        if rng.random() < 0.2:  # chords along the axes and the -x singular case
+            b = (a[0] + rng.choice([-1.0, 1.0]) * rng.uniform(1e-3, 50), a[1], a[2], *b[3:])
+        prob = ph3d._Problem(a, b)
+        p0, _, c, q, R, t0, t1 = ph3d._data(a, b)
+        assert prob.p0 == p0 and prob.c == c
+        assert np.allclose(prob.q, q, rtol=0.0, atol=1e-15)
+        assert np.allclose(prob.t0, t0, rtol=0.0, atol=1e-15)
+        assert np.allclose(prob.t1, t1, rtol=0.0, atol=1e-15)
+        assert np.allclose(prob._R2, R[2], rtol=0.0, atol=1e-15)
+
+
+@pytest.mark.parametrize("a, b, match", [
+    ((0.0, 0.0, 0.0, 0.0, 0.0), (0.0, 0.0, 0.0, 1.0, 0.0), "coincide"),
+    ((1e13, 0.0, 0.0, 0.0, 0.0), (0.0, 0.0, 0.0, 1.0, 0.0), "start position"),
+    ((0.0, 0.0, 0.0, 0.0, 0.0), (0.0, -2e12, 0.0, 1.0, 0.0), "goal position"),
+    ((0.0, 0.0, math.nan, 0.0, 0.0), (1.0, 0.0, 0.0, 1.0, 0.0), "start"),
+    ((0.0, 0.0, 0.0, 0.0, 0.0), (1.0, 0.0, 0.0, 1.0, 2.0), "goal"),
+])
+def test_frame_errors_are_the_python_ones(a, b, match):
+    with pytest.raises((ValueError, ph3d.NoPathError), match=match) as got:
+        ph3d._Problem(a, b)
+    with pytest.raises(type(got.value), match=match) as ref:
+        ph3d._data(a, b)
+    assert str(got.value) == str(ref.value)
+
+
 def test_compiled_construction_is_the_python_one():
     # hermite and the search build paths in compiled code (_hermite_path_nb); the
     # Python construction (_hermite_s, _to_world) agrees to rounding (math.hypot
@@ -79,7 +116,7 @@ def test_compiled_construction_is_the_python_one():
         m0, m5 = np.exp(rng.uniform(math.log(1e-3), math.log(1e3), 2))
         ph = ph3d._PHI_SET[rng.integers(len(ph3d._PHI_SET))]
         try:
-            ref = prob.reference_path(m0, m5, ph)
+            ref = _reference_path(a, b, m0, m5, ph)
         except ph3d.NoPathError:
             with pytest.raises(ph3d.NoPathError):
                 prob.path(m0, m5, ph)
@@ -124,3 +161,43 @@ def test_compiled_search_is_the_python_search():
             assert np.array_equal(p.A, q.A)
             assert p.max_curvature == q.max_curvature and p.is_flyable(lim)
     assert found >= 100 and none >= 20
+
+
+def _outcome(f, *args):
+    try:
+        return f(*args)
+    except (ValueError, ph3d.NoPathError) as e:
+        return type(e), str(e)
+
+
+@pytest.mark.parametrize("flyable_only", [True, False])
+def test_build_via_is_the_generic_construction(flyable_only):
+    # the same two legs, params and refusals (type and message) as Family.build_via
+    rng = np.random.default_rng(10)
+    lims = [ph3d.Limits(kappa_max=0.3), ph3d.Limits(kappa_max=1.0, scale_max=6.0),
+            ph3d.Limits(kappa_max=0.3, tau_max=0.5)]
+    kinds = set()
+    for _ in range(300):
+        s, g = _pose(rng), _pose(rng)
+        w = (*rng.uniform(-30, 30, 3), rng.uniform(-math.pi, math.pi), 0.0)
+        params = {"word": ph3d.FAMILY.words[rng.integers(6)],
+                  "m0": float(np.exp(rng.uniform(math.log(0.25), math.log(4.0)))),
+                  "m5": float(np.exp(rng.uniform(math.log(0.25), math.log(4.0))))}
+        if rng.random() < 0.05:
+            params["m5"] = -1.0
+        lim = lims[rng.integers(len(lims))]
+        got = _outcome(ph3d.FAMILY.build_via, s, w, g, dict(params), lim, flyable_only)
+        ref = _outcome(ph3d.Family.build_via, ph3d.FAMILY, s, w, g, dict(params), lim,
+                       flyable_only)
+        if isinstance(ref, tuple):
+            assert got == ref
+            kinds.add(ref[0])
+            continue
+        kinds.add("path")
+        assert got.params == ref.params
+        assert len(got.parts) == len(ref.parts)
+        for p, q in zip(got.parts, ref.parts):
+            assert p.params == q.params and np.array_equal(p.A, q.A)
+            assert p.max_curvature == q.max_curvature
+        assert got.is_flyable(lim) == ref.is_flyable(lim)
+    assert kinds >= {"path", ValueError, ph3d.NoPathError}
