@@ -155,7 +155,10 @@ def _shortest_2d(a2, b2, r: float, words) -> Path:
 def _bracket_roots(f, xs: np.ndarray, vs: np.ndarray, scale: float):
     """Roots of f from its values ``vs`` on the grid ``xs``: brentq on each sign
     change, keeping those where f really vanishes (a sign change at a wrap jump is
-    no root). ``f`` may raise NoPathError where the word ceases to exist."""
+    no root). ``f`` may raise NoPathError where the word ceases to exist.
+
+    The Python form of :func:`_first_root_nb`, which the scans use; the tests
+    compare the two."""
     # Compare signs, not the product: the product of two tiny values underflows to 0
     # and would look like a sign change. The intervals are screened in one pass.
     sg = np.sign(vs)
@@ -217,6 +220,106 @@ def _helix_scan(ax, ay, ah, bx, by, bh, w, k, target, radii):
     return out
 
 
+@njit(cache=True)
+def _scan_f(mode, ax, ay, ah, bx, by, bh, d, r, w, k, target, x):
+    """The function a scan brackets at ``x``: mode 0 ``h(beta)`` of :func:`_pre_turn`,
+    mode 1 ``f(R)`` of :func:`_helix_turns` (the arithmetic of the scans above);
+    ``(value, False)`` where the word does not exist (the Python ``f`` raises)."""
+    if mode == 0:
+        h1 = ah + d * x
+        px = ax - d * r * math.sin(ah) + d * r * math.sin(h1)
+        py = ay + d * r * math.cos(ah) - d * r * math.cos(h1)
+        L = _scan_len(dubins._frame(px, py, h1, bx, by, bh), w, r)
+        return r * x + L - target, math.isfinite(L)
+    L = _scan_len(dubins._frame(ax, ay, ah, bx, by, bh), w, x)
+    return L + TWO_PI * k * x - target, math.isfinite(L)
+
+
+@njit(cache=True)
+def _brentq_nb(mode, ax, ay, ah, bx, by, bh, d, r, w, k, target, xa, xb, xtol, rtol, maxiter):
+    """scipy's ``brentq`` (its C loop, step for step) on :func:`_scan_f`, for a bracket
+    whose end values differ in sign or vanish. Returns ``(status, x)``: 1 a root,
+    0 the word ceased to exist on the way (the Python ``f`` raised), -1 no
+    convergence."""
+    xpre, xcur = xa, xb
+    xblk, fblk, spre, scur = 0.0, 0.0, 0.0, 0.0
+    fpre, ok = _scan_f(mode, ax, ay, ah, bx, by, bh, d, r, w, k, target, xpre)
+    if not ok:
+        return 0, 0.0
+    fcur, ok = _scan_f(mode, ax, ay, ah, bx, by, bh, d, r, w, k, target, xcur)
+    if not ok:
+        return 0, 0.0
+    if fpre == 0.0:
+        return 1, xpre
+    if fcur == 0.0:
+        return 1, xcur
+    for _ in range(maxiter):
+        if fpre != 0.0 and fcur != 0.0 and (fpre < 0.0) != (fcur < 0.0):
+            xblk, fblk = xpre, fpre
+            spre = scur = xcur - xpre
+        if abs(fblk) < abs(fcur):
+            xpre, xcur, xblk = xcur, xblk, xcur
+            fpre, fcur, fblk = fcur, fblk, fcur
+        delta = (xtol + rtol * abs(xcur)) / 2
+        sbis = (xblk - xcur) / 2
+        if fcur == 0.0 or abs(sbis) < delta:
+            return 1, xcur
+        if abs(spre) > delta and abs(fcur) < abs(fpre):
+            if xpre == xblk:  # interpolate
+                stry = -fcur * (xcur - xpre) / (fcur - fpre)
+            else:  # extrapolate
+                dpre = (fpre - fcur) / (xpre - xcur)
+                dblk = (fblk - fcur) / (xblk - xcur)
+                stry = -fcur * (fblk * dblk - fpre * dpre) / (dblk * dpre * (fblk - fpre))
+            if 2 * abs(stry) < min(abs(spre), 3 * abs(sbis) - delta):
+                spre, scur = scur, stry
+            else:
+                spre = scur = sbis
+        else:
+            spre = scur = sbis
+        xpre, fpre = xcur, fcur
+        if abs(scur) > delta:
+            xcur += scur
+        else:
+            xcur += delta if sbis > 0 else -delta
+        fcur, ok = _scan_f(mode, ax, ay, ah, bx, by, bh, d, r, w, k, target, xcur)
+        if not ok:
+            return 0, 0.0
+    return -1, xcur
+
+
+@njit(cache=True)
+def _first_root_nb(mode, ax, ay, ah, bx, by, bh, d, r, w, k, target, xs, vs, scale):
+    """The first root :func:`_bracket_roots` yields for :func:`_scan_f` from its grid
+    values ``vs``, in one compiled call: ``(status, x)``, status 1 a root, 0 none,
+    -1 brentq did not converge (scipy raises then)."""
+    eps4 = 4 * np.finfo(np.float64).eps
+    for i in range(xs.size - 1):
+        v0, v1 = vs[i], vs[i + 1]
+        if not (math.isfinite(v0) and math.isfinite(v1)) or np.sign(v0) * np.sign(v1) > 0.0:
+            continue
+        if v0 == 0.0:
+            x = xs[i]
+        else:
+            st, x = _brentq_nb(mode, ax, ay, ah, bx, by, bh, d, r, w, k, target, xs[i],
+                               xs[i + 1], 1e-15 * xs[i + 1], eps4, 200)
+            if st < 0:
+                return -1, x
+            if st == 0:
+                continue
+        v, ok = _scan_f(mode, ax, ay, ah, bx, by, bh, d, r, w, k, target, x)
+        if ok and math.isfinite(v) and abs(v) <= 1e-11 * scale:
+            return 1, x
+    return 0, 0.0
+
+
+def _first_root(mode, a2, b2, d, r, w, k, target, xs, vs, scale) -> float | None:
+    st, x = _first_root_nb(mode, *a2, *b2, d, r, w, k, target, xs, vs, scale)
+    if st < 0:
+        raise RuntimeError(f"brentq failed to converge after 200 iterations, value is {x}")
+    return x if st > 0 else None
+
+
 def _len_2d(a2, b2, word: str, r: float) -> float:
     L = _word_len(_goal_2d(a2, b2), word, r)
     if not math.isfinite(L):
@@ -234,12 +337,11 @@ def _pre_turn(a2, b2, r: float, target: float, words, first: str):
     for side in (("R", "L") if first == "L" else ("L", "R")):
         d = _TURN[side]
         for w in words:
-            vals = _pre_turn_scan(*a2, *b2, d, r, dubins.WORDS.index(w), target, betas)
-
-            def h(beta, d=d, w=w):
-                return r * beta + _len_2d(_arc_end(a2, d, r, beta), b2, w, r) - target
-
-            for beta in _bracket_roots(h, betas, vals, target):
+            wi = dubins.WORDS.index(w)
+            vals = _pre_turn_scan(*a2, *b2, d, r, wi, target, betas)
+            # the first root _bracket_roots would yield for r beta + L(beta) - target
+            beta = _first_root(0, a2, b2, d, r, wi, 0.0, target, betas, vals, target)
+            if beta is not None:
                 p = dubins.path(_arc_end(a2, d, r, beta), b2, w, radius=r)
                 seg = [(a2[0], a2[1], a2[2], d / r, r * beta)] if beta > 0.0 else []
                 return seg + _segments(p), (side, float(beta)), w
@@ -250,14 +352,15 @@ def _helix_turns(a2, b2, word: str, r: float, target: float, k: int):
     """k full turns of radius R >= r at the start, then ``word`` at R, of horizontal
     length ``target`` (high altitude; k = 0 is plain radius enlargement). Returns
     (segments, R) or None."""
-    def f(R):
-        return _len_2d(a2, b2, word, R) + TWO_PI * k * R - target
     r_hi = max(r, target / (TWO_PI * k)) if k else max(20.0 * r, target)
     if r_hi <= r:
         return None
     xs = np.geomspace(r, r_hi, _N_SCAN + 1)
-    vs = _helix_scan(*a2, *b2, dubins.WORDS.index(word), float(k), target, xs)
-    for R in _bracket_roots(f, xs, vs, target):
+    wi = dubins.WORDS.index(word)
+    vs = _helix_scan(*a2, *b2, wi, float(k), target, xs)
+    # the first root _bracket_roots would yield for L(R) + 2 pi k R - target
+    R = _first_root(1, a2, b2, 0.0, r, wi, float(k), target, xs, vs, target)
+    if R is not None:
         p = dubins.path(a2, b2, word, radius=R)
         loop = [(a2[0], a2[1], a2[2], _TURN[word[0]] / R, TWO_PI * k * R)] if k else []
         return loop + _segments(p), float(R)
