@@ -76,6 +76,14 @@ class Decoded:
     waypoint: tuple[float, float] | None = None
     error: str = ""
 
+    @classmethod
+    def _replan(cls, params: dict, waypoint: tuple[float, float] | None) -> Decoded:
+        """A replan from values :meth:`ActionCodec.decode` made, without the frozen
+        init's per-field calls (the env decodes an action per agent-step)."""
+        d = object.__new__(cls)
+        d.__dict__.update(keep=False, params=params, waypoint=waypoint, error="")
+        return d
+
 
 KEEP = Decoded(keep=True)
 NON_FINITE = Decoded(keep=True, error="non-finite action: kept the current path")
@@ -244,7 +252,7 @@ class ActionCodec:
             return NON_FINITE
         if v[0] <= 0.0:
             return KEEP
-        a = [min(max(x, -1.0), 1.0) for x in v]
+        a = [-1.0 if x < -1.0 else 1.0 if x > 1.0 else x for x in v]
         i = 1
         params: dict = {}
         word, used = self._units_to_word(a[i:])
@@ -258,8 +266,8 @@ class ActionCodec:
         av = a[i + 1] if self.dim == 3 else 0.0
         dz = self.dead_zone
         if abs(ao) < dz and abs(av) < dz:
-            return Decoded(keep=False, params=params)
-        return Decoded(keep=False, params=params, waypoint=(ao, av))
+            return Decoded._replan(params, None)
+        return Decoded._replan(params, (ao, av))
 
     def waypoint_offsets(self, decoded: Decoded, start, goal) -> tuple[float, float] | None:
         """``(offset, vertical)`` for :func:`~unison.planners.waypoints.waypoint_pose`,
