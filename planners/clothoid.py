@@ -1158,7 +1158,6 @@ class ClothoidPath(PiecewisePath):
         self._length = total
         self._cum_arr = np.array(cum)
         self._tab = self._max_k = None
-        self._leaves = (self,)
 
     @classmethod
     def _from_table(cls, tab: np.ndarray, length: float, kmax: float,
@@ -1169,8 +1168,14 @@ class ClothoidPath(PiecewisePath):
         p._parts = p._cum_arr = None
         p.dim, p.kind, p.params = 2, "clothoid", params
         p._length, p._max_k, p._tab, p._general = length, kmax, tab, False
-        p._leaves = (p,)
         return p
+
+    @property
+    def _leaves(self) -> tuple:
+        # a property, not an attribute: (self,) stored would make every path a
+        # reference cycle, garbage only the cycle collector frees (the env drops
+        # one path per replan)
+        return (self,)
 
     @property
     def parts(self) -> tuple[ClothoidSegment, ...]:
@@ -1256,21 +1261,25 @@ class ClothoidViaPath(PiecewisePath):
     construction and samples it as the generic two-part path of those legs would."""
 
     def __init__(self, tab: np.ndarray, n1: int, legs: tuple, params: dict):
-        # legs: (length, kappa_max, params) of each leg
+        # legs: (length, kappa_max, _csc_params's arguments) of each leg
         self.dim, self.kind, self.params = 2, "clothoid", params
         self._tab, self._n1, self._legs = tab, n1, legs
         (l1, k1, _), (l2, k2, _) = legs
         self._length = 0.0 + l1 + l2   # PiecewisePath's sum
         self._max_k = max(k1, k2)
-        self._leaves = (self,)
         self._parts = None
+
+    @property
+    def _leaves(self) -> tuple:
+        return (self,)  # as ClothoidPath._leaves: no reference cycle
 
     @property
     def parts(self) -> tuple[ClothoidPath, ClothoidPath]:
         if self._parts is None:
             n1, tab = self._n1, self._tab
-            self._parts = tuple(ClothoidPath._from_table(t, *leg)
-                                for t, leg in zip((tab[:n1], tab[n1:]), self._legs))
+            self._parts = tuple(ClothoidPath._from_table(t, length, kmax, _csc_params(*spec))
+                                for t, (length, kmax, spec) in zip((tab[:n1], tab[n1:]),
+                                                                   self._legs))
         return self._parts
 
     @property
@@ -1512,7 +1521,11 @@ class ClothoidFamily(RadiusFamily):
     sharpness_limited = True  # see Family: CC turns start and end at zero curvature
 
     def build(self, start, goal, params: dict, limits: Limits) -> ClothoidPath:
-        word, radius = self.word_and_radius(params, limits)
+        word, radius = self._word_radius(params, limits)
+        if word in _WORD_INDEX:   # path()'s checks hold: validated word, radius, limits
+            w = _WORD_INDEX[word]
+            return _compiled(as_pose2d(start, "start"), as_pose2d(goal, "goal"), w, w,
+                             1.0 / radius, limits.sigma_max)
         return path(start, goal, word, 1.0 / radius, limits.sigma_max)
 
     def shortest(self, start, goal, limits: Limits) -> ClothoidPath:
@@ -1523,7 +1536,7 @@ class ClothoidFamily(RadiusFamily):
         """:meth:`Family.build_via` in one compiled call (:func:`_via_nb`, the env's
         replans through a waypoint): the same legs, checks and errors in the same
         order, as a :class:`ClothoidViaPath`."""
-        word, radius = self.word_and_radius(params, limits)
+        word, radius = self._word_radius(params, limits)
         w = as_pose2d(waypoint, "waypoint")
         g = as_pose2d(goal, "goal")
         s = as_pose2d(start, "start")
@@ -1541,11 +1554,20 @@ class ClothoidFamily(RadiusFamily):
             if leg == 2.0:
                 raise _refusal(int(status), word, w, g, k2, sig, bad2)
             raise _refusal(int(status), WORDS[int(w1)], s, w, k1, sig, bad1)
-        p2 = _csc_params(word, k2, sig, a2, b2, seg2)
-        p1 = _csc_params(WORDS[int(w1)], k1, sig, a1, b1, seg1)
-        params = dict(p2)
+        spec2 = (word, k2, sig, a2, b2, seg2)
+        params = _csc_params(*spec2)
         params["waypoint"] = (w.x, w.y, w.heading)
-        return ClothoidViaPath(tab, int(n1), ((len1, km1, p1), (len2, km2, p2)), params)
+        return ClothoidViaPath(tab, int(n1), ((len1, km1, (WORDS[int(w1)], k1, sig, a1, b1, seg1)),
+                                              (len2, km2, spec2)), params)
+
+    def _word_radius(self, params: Any, limits: Limits) -> tuple[str, float]:
+        """:meth:`word_and_radius`, its checks skipped for what the env's codec passes
+        (a dict with a word and a float radius inside the bounds, returned as is)."""
+        if type(params) is dict:
+            word, r = params.get("word"), params.get("radius")
+            if type(r) is float and word in self.words and limits.r_min <= r <= limits.radius_max:
+                return word, r
+        return self.word_and_radius(params, limits)
 
     def lengthen(self, start, goal, length: float, limits: Limits,
                  rtol: float = 1e-9) -> ClothoidPath:

@@ -47,6 +47,7 @@ def test_constructor_matches_piecewise_path():
                 for k in ("parts", "dim", "kind", "params", "_length"):
                     assert getattr(p, k) == getattr(ref, k), k
                 assert ref._leaves == p.parts and p._leaves == (p,)
+                assert "_leaves" not in vars(p)  # no reference cycle
                 assert np.array_equal(p._cum, ref._cum)
                 assert p.max_curvature == ref.max_curvature
 
@@ -395,3 +396,57 @@ def test_build_via_with_general_regime_pieces_falls_back():
         s = p.grid(201)
         assert np.array_equal(p.pose(s), ref.pose(s))
     assert built
+
+
+def test_random_replans_leave_no_cyclic_garbage():
+    # a path referring to itself would be garbage only the cycle collector frees
+    import gc
+
+    from unison.envs import parallel_env
+
+    env = parallel_env(n_uavs=3, dim=2, family="clothoid")
+    env.reset(seed=0)
+    space = env.action_space(env.possible_agents[0])
+    space.seed(1)
+
+    def run(steps):
+        for k in range(steps):
+            if not env.agents:
+                env.reset(seed=k % 3)
+            env.step({a: space.sample() for a in env.agents})
+
+    run(50)
+    enabled = gc.isenabled()
+    gc.collect()
+    gc.disable()
+    try:
+        run(300)
+        found = gc.collect()
+    finally:
+        if enabled:
+            gc.enable()
+    assert int(np.sum(env.unwrapped._replans)) > 50
+    assert found == 0
+
+
+def test_word_and_radius_shortcut_agrees_with_the_checked_one():
+    lim = Limits(kappa_max=0.5)
+    f = C.FAMILY
+    lo, hi = lim.r_min, lim.radius_max
+    cases = [{"word": w, "radius": r} for w in C.WORDS
+             for r in (lo, hi, 7.0, lo * (1 - 1e-13), hi * (1 + 1e-13), 3, np.float64(5.0))]
+    cases += [{"word": "LSL"}, {"word": "LRL", "radius": 3.0}, {"radius": 3.0},
+              {"word": "LSL", "radius": math.nan}, {"word": "LSL", "radius": lo * 0.5},
+              {"word": "LSL", "radius": "3"}, ("LSL", 3.0)]
+    for params in cases:
+        got, err = None, None
+        try:
+            got = f._word_radius(params, lim)
+        except ValueError as e:
+            err = str(e)
+        try:
+            ref = f.word_and_radius(params, lim)
+        except ValueError as e:
+            assert err == str(e)
+            continue
+        assert err is None and got == ref and type(got[1]) is float
