@@ -407,6 +407,9 @@ def _scaling(name: str, value: Any) -> float:
 
 
 def _check_phi(phi) -> tuple[float, float, float]:
+    # a table entry as build takes it from a word: already three finite floats
+    if type(phi) is tuple and phi in _WORD_OF and all(type(v) is float for v in phi):
+        return phi
     try:
         vals = tuple(check_finite("phi", v) for v in phi)
     except TypeError:
@@ -682,9 +685,10 @@ def _ratio_nb(h, fl, E, order, NR, R2, kc, tc, smax, full):
         S = math.sqrt(s2)
     D = np.empty(9)
     best = 0.0
+    nd = 3 if tau else 2  # the third derivative only for the torsion
     for ii in range(n):
         i = order[ii]
-        for d in range(3):
+        for d in range(nd):
             e0, e1, e2, e3, e4 = E[d, i, 0], E[d, i, 1], E[d, i, 2], E[d, i, 3], E[d, i, 4]
             for j in range(3):
                 D[3 * d + j] = (e0 * h[0, j] + e1 * h[1, j] + e2 * h[2, j]
