@@ -20,7 +20,7 @@ from typing import Any
 
 import numpy as np
 
-from .kernels import sample_chain
+from .kernels import sample_chain, split_sorted
 
 TWO_PI = 2.0 * math.pi
 
@@ -452,17 +452,19 @@ class PiecewisePath(Path):
         """``(leaf, selection, local arc lengths)`` for every leaf that ``s`` visits;
         the selection is a slice when ``s`` is sorted, a mask otherwise."""
         cum, leaves = self._cum, self._leaves
-        if s.size == 1 or (s.size > 1 and bool(np.all(s[1:] >= s[:-1]))):
-            # Sorted queries (the common case: a grid along the path): each part owns
-            # one contiguous slice, found by a single searchsorted.
-            cuts = np.searchsorted(s, cum[1:-1], side="left").tolist()
-            lo = 0
-            for i, hi in enumerate((*cuts, s.size)):
+        d = self.__dict__
+        lengths = d.get("_leaf_lengths")
+        if lengths is None:
+            lengths = d["_leaf_lengths"] = np.array([p.length for p in leaves])
+        # Sorted queries (the common case: a grid along the path): each part owns
+        # one contiguous slice, found with the clipped local arc lengths in one call.
+        bounds, local = split_sorted(s, cum, lengths)
+        b = bounds.tolist()
+        if b[0] >= 0:
+            for i in range(len(leaves)):
+                lo, hi = b[i], b[i + 1]
                 if hi > lo:
-                    part = leaves[i]
-                    yield part, slice(lo, hi), np.minimum(np.maximum(s[lo:hi] - cum[i], 0.0),
-                                                          part.length)
-                lo = hi
+                    yield leaves[i], slice(lo, hi), local[lo:hi]
             return
         idx = np.clip(np.searchsorted(cum, s, side="right") - 1, 0, len(leaves) - 1)
         for i in np.unique(idx).tolist():
@@ -516,9 +518,12 @@ class PiecewisePath(Path):
         chain = self._chain_table()
         if chain is not None:
             return sample_chain(chain[0], chain[1], s)
+        pieces = list(self._pieces(s))
+        if len(pieces) == 1 and type(pieces[0][1]) is slice:  # one leaf has every query
+            return pieces[0][0]._sample(pieces[0][2])
         pose = np.empty((s.size, 3 if self.dim == 2 else 5))
         kappa = np.empty(s.size)
-        for part, sel, local in self._pieces(s):
+        for part, sel, local in pieces:
             pose[sel], kappa[sel] = part._sample(local)
         return pose, kappa
 

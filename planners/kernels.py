@@ -58,3 +58,38 @@ def sample_chain(table, cum, s):
             pose[q, 2] = h0 + turn * a
             kappa[q] = turn / r
     return pose, kappa
+
+
+@njit(cache=True)
+def split_sorted(s, cum, lengths):
+    """For queries ``s`` sorted ascending, ``(bounds, local)``: leaf ``i`` of a
+    piecewise path (leaves starting at ``cum``, of ``lengths``) owns ``s[bounds[i]:
+    bounds[i + 1]]`` (a query on a boundary belongs to the next leaf, as
+    ``searchsorted(s, cum[1:-1], "left")`` cuts), and ``local`` holds each query's
+    arc length on its leaf, ``min(max(s - cum[i], 0), lengths[i])``. ``bounds[0]``
+    is -1 when ``s`` is not sorted (or holds NaN): the caller then groups by mask.
+    One call replaces the sortedness test, the search and the per-leaf clipping,
+    some ten small NumPy operations per sampled path."""
+    n, n_leaf = s.shape[0], lengths.shape[0]
+    bounds = np.zeros(n_leaf + 1, dtype=np.int64)
+    local = np.empty(n)
+    for q in range(1, n):
+        if not s[q] >= s[q - 1]:
+            bounds[0] = -1
+            return bounds, local
+    i = 0
+    for q in range(n):
+        while i + 1 < n_leaf and not s[q] < cum[i + 1]:
+            i += 1
+            bounds[i] = q
+        x = s[q] - cum[i]
+        if x < 0.0:
+            x = 0.0
+        if x > lengths[i]:
+            x = lengths[i]
+        local[q] = x
+    while i + 1 < n_leaf:
+        i += 1
+        bounds[i] = n
+    bounds[n_leaf] = n
+    return bounds, local
