@@ -75,3 +75,49 @@ def test_waypoint_path_is_its_two_legs(name):
                            rtol=0, atol=1e-12)
         assert p.length == pytest.approx(l1 + leg2.length, rel=1e-15)
     assert checked >= 1
+
+
+def test_split_sorted_matches_searchsorted_and_clip():
+    """The compiled leaf split against NumPy's formulation of the same rule: a query
+    on a boundary belongs to the next leaf, locals clipped to [0, leaf length]."""
+    from unison.planners.kernels import split_sorted
+
+    rng = np.random.default_rng(3)
+    for trial in range(400):
+        n_leaf = int(rng.integers(1, 6))
+        lengths = rng.uniform(0.0, 5.0, n_leaf)
+        lengths[rng.random(n_leaf) < 0.2] = 0.0  # empty leaves too
+        cum = np.concatenate([[0.0], np.cumsum(lengths)])
+        n = int(rng.integers(0, 30))
+        s = np.sort(rng.uniform(-1.0, cum[-1] + 1.0, n))
+        if n and trial % 4 == 0:  # queries exactly on the boundaries
+            s[: min(n, n_leaf + 1)] = cum[: min(n, n_leaf + 1)]
+            s = np.sort(s)
+        bounds, local = split_sorted(s, cum, lengths)
+        cuts = np.concatenate([[0], np.searchsorted(s, cum[1:-1], side="left"), [n]])
+        assert bounds.tolist() == cuts.tolist()
+        for i in range(n_leaf):
+            lo, hi = cuts[i], cuts[i + 1]
+            ref = np.minimum(np.maximum(s[lo:hi] - cum[i], 0.0), lengths[i])
+            assert np.array_equal(local[lo:hi], ref)
+        if n > 1:
+            shuffled = rng.permutation(s)
+            if not np.all(shuffled[1:] >= shuffled[:-1]):
+                assert split_sorted(shuffled, cum, lengths)[0][0] == -1
+    assert split_sorted(np.array([1.0, np.nan]), np.array([0.0, 2.0]), np.array([2.0]))[0][0] == -1
+
+
+@pytest.mark.parametrize("name", FAMILIES_2D + FAMILIES_3D)
+def test_piecewise_sample_sorted_and_shuffled_agree(name):
+    """A path through a waypoint sampled on sorted queries (the slice split) and on
+    the same queries shuffled (the mask split) gives the same rows."""
+    rng = np.random.default_rng(11)
+    for p in _paths(name):
+        if len(getattr(p, "_leaves", ())) < 2:
+            continue
+        s = np.sort(rng.uniform(0.0, p.length, 40))
+        order = rng.permutation(40)
+        pose, kappa = p.sample(s)
+        pose2, kappa2 = p.sample(s[order])
+        assert np.array_equal(pose[order], pose2)
+        assert np.array_equal(kappa[order], kappa2)
