@@ -715,6 +715,7 @@ class PHPath(Path):
         w0, w1, w2 = self.w0, self.w1, self.w2
         c, b, a = _power(w0, w1, w2)
         self._wc = (c, b, a)
+        self._wca = np.array(self._wc)
         cc = c.conjugate()
         # sigma(t) and s(t) in the power basis (ascending), for Newton's inversion.
         ac, ab, aa = abs(c), abs(b), abs(a)
@@ -797,6 +798,18 @@ class PHPath(Path):
         return self._param_of(self._clip(s))
 
     def _param_of(self, s: np.ndarray) -> np.ndarray:
+        return _nb_param_of(s, self._s, self._sig, self._length, *self._knot_table())
+
+    def _knot_table(self) -> tuple:
+        if self._knots is None:
+            # s(t) at uniform knots: its inverse, interpolated linearly, starts
+            # Newton within ~1e-4 of the root (two or three steps instead of
+            # five to seven from s / L) and brackets it between two knots
+            self._knots = (_horner(self._s, _T_KNOT), _T_KNOT)
+        return self._knots
+
+    def _param_of_np(self, s: np.ndarray) -> np.ndarray:
+        """:meth:`_param_of` in numpy (the reference of the compiled one)."""
         L = self._length
         if L <= 0.0:
             return np.zeros_like(s)
@@ -859,47 +872,57 @@ class PHPath(Path):
         return out, 2.0 * (np.conj(w) * (v + ta)).imag / (sig * sig)
 
     def _pose(self, s: np.ndarray) -> np.ndarray:
-        return self._pose_t(self._param_of(s))
+        return self._sample(s)[0]
 
     def _curvature(self, s: np.ndarray) -> np.ndarray:
-        c, b, a = self._wc
-        return _kappa_cba(c, b, a, self._param_of(s))
+        return self._sample(s)[1]
 
     def _sample(self, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        return self._pose_t(self._param_of(s), kappa=True)
+        # :meth:`_pose_t` (kappa=True) of :meth:`_param_of`, compiled but for the
+        # heading: numpy's vectorized arctan2 rounds differently from libm's
+        out, kappa, rot = _nb_sample(s, self._s, self._sig, self._length, *self._knot_table(),
+                                     self._wca, self._r, self.p0, self.w0.conjugate())
+        out[:, 2] = self._h0 + 2.0 * np.angle(rot)
+        return out, kappa
 
     @property
     def max_curvature(self) -> float:
         """max |kappa|: at the ends or where d kappa/dt = 0, i.e. at the real roots in
         [0, 1] of N' sigma - 2 N sigma' (N = Im(conj(w) w'), degree 5), combined with
-        65 samples as a guard against roots lost to rounding."""
+        33 samples (:func:`_nb_kmax`)."""
         if self._kmax is None:
             c, b, a = self._wc
-            cc = c.conjugate()
-            n0, n1, n2 = (cc * b).imag, 2 * (cc * a).imag, (b.conjugate() * a).imag
-            s0, s1, s2, s3, s4 = self._sig.tolist()
-            g = _kappa_stationary(n0, n1, n2, s0, s1, s2, s3, s4)
-            k = np.abs(_kappa_cba(c, b, a, _T_SAMPLE))
-            kmax = float(k.max())
-            scale = max(abs(x) for x in g)
-            if scale > 0.0:
-                g = [x if abs(x) > 1e-14 * scale else 0.0 for x in g]
-                while g and g[-1] == 0.0:
-                    g.pop()
-                lead = 0
-                while lead < len(g) and g[lead] == 0.0:
-                    lead += 1   # roots at t = 0: a sample already
-                g = g[lead:]
-                if len(g) > 1:
-                    # np.roots without its wrappers: eigenvalues of the companion
-                    deg = len(g) - 1
-                    comp = np.eye(deg, k=-1)
-                    comp[0, :] = [-x / g[-1] for x in g[-2::-1]]
-                    for r in np.linalg.eigvals(comp).tolist():
-                        if abs(r.imag) <= 1e-6 and 0.0 <= r.real <= 1.0:
-                            kmax = max(kmax, abs(_kappa_scalar(c, b, a, r.real)))
-            self._kmax = kmax if not math.isnan(kmax) else math.inf
+            self._kmax = _nb_kmax(c, b, a, *self._sig.tolist())
         return self._kmax
+
+    def _max_curvature_eig(self) -> float:
+        """:attr:`max_curvature` by the eigenvalues of the companion matrix (the
+        reference of the compiled root isolation)."""
+        c, b, a = self._wc
+        cc = c.conjugate()
+        n0, n1, n2 = (cc * b).imag, 2 * (cc * a).imag, (b.conjugate() * a).imag
+        s0, s1, s2, s3, s4 = self._sig.tolist()
+        g = _kappa_stationary(n0, n1, n2, s0, s1, s2, s3, s4)
+        k = np.abs(_kappa_cba(c, b, a, _T_SAMPLE))
+        kmax = float(k.max())
+        scale = max(abs(x) for x in g)
+        if scale > 0.0:
+            g = [x if abs(x) > 1e-14 * scale else 0.0 for x in g]
+            while g and g[-1] == 0.0:
+                g.pop()
+            lead = 0
+            while lead < len(g) and g[lead] == 0.0:
+                lead += 1   # roots at t = 0: a sample already
+            g = g[lead:]
+            if len(g) > 1:
+                # np.roots without its wrappers: eigenvalues of the companion
+                deg = len(g) - 1
+                comp = np.eye(deg, k=-1)
+                comp[0, :] = [-x / g[-1] for x in g[-2::-1]]
+                for r in np.linalg.eigvals(comp).tolist():
+                    if abs(r.imag) <= 1e-6 and 0.0 <= r.real <= 1.0:
+                        kmax = max(kmax, abs(_kappa_scalar(c, b, a, r.real)))
+        return kmax if not math.isnan(kmax) else math.inf
 
     def offset(self, d: float, s: Any) -> np.ndarray:
         """(n, 2) points of the offset curve r - i d w^2/|w|^2 at arc lengths ``s``
@@ -924,10 +947,33 @@ def _scaling(name: str, value: Any) -> float:
 
 
 def _world(start, p0: complex, chord: complex, w0, w1, w2, params: dict) -> PHPath:
-    root = cmath.sqrt(chord)
     # The canonical preimage passed the cusp test; the similarity keeps it valid.
-    return PHPath(p0, root * complex(w0), root * complex(w1), root * complex(w2),
-                  heading0=start.heading, params=params, check=False)
+    return _from_fields(start.heading, p0, _nb_fields(p0, chord, complex(w0), complex(w1),
+                                                      complex(w2)), params)
+
+
+def _from_fields(heading0: float, p0: complex, fields: tuple, params: dict) -> PHPath:
+    """The :class:`PHPath` of :func:`_nb_fields`'s output, without its constructor's
+    Python arithmetic (the same fields); the constructor itself where a preimage
+    is not finite or the heading does not match, so that it raises as before."""
+    W, wca, sig, s, r, length, kmax = fields
+    w0, w1, w2 = W.tolist()
+    h0 = 2.0 * cmath.phase(w0)
+    if not (math.isfinite(length) and math.isfinite(abs(w0) + abs(w1) + abs(w2))
+            and abs(math.remainder(heading0 - h0, 2.0 * math.pi))
+            <= 1e-9 * (1 + abs(heading0))):
+        return PHPath(p0, w0, w1, w2, heading0=heading0, params=params, check=False)
+    path = PHPath.__new__(PHPath)
+    path.p0, path.w0, path.w1, path.w2 = p0, w0, w1, w2
+    path._h0 = heading0
+    path._wca = wca
+    path._wc = tuple(wca.tolist())
+    path._sig, path._s, path._r = sig, s, r
+    path._length = length
+    path.params = dict(params)
+    path._kmax = kmax
+    path._knots = None
+    return path
 
 
 def hermite(start, goal, c0: float = 1.0, c5: float = 1.0) -> PHPath:
@@ -941,13 +987,16 @@ def hermite(start, goal, c0: float = 1.0, c5: float = 1.0) -> PHPath:
     goal = as_pose2d(goal, "goal")
     c0 = _scaling("c0", c0)
     c5 = _scaling("c5", c5)
-    tg = _Tangents(start, goal)
-    sel = _select_one(c0 * tg.u0, c5 * tg.u1)
-    if sel is None:
+    # _Tangents, _select_one and _world in one compiled call (the same operations)
+    status, idx, dist, *fields = _nb_hermite(start.x, start.y, start.heading,
+                                             goal.x, goal.y, goal.heading, c0, c5)
+    if status == 1:
+        raise NoPathError("start and goal positions coincide: a PH path needs a chord "
+                          f"(|p5 - p0| = {dist:.3g})")
+    if status == 2:
         raise NoPathError(f"every Hermite PH solution for c0={c0:g}, c5={c5:g} has a cusp")
-    w0, w1, w2, idx = sel
-    return _world(start, tg.p0, tg.chord, w0, w1, w2,
-                  {"c0": c0, "c5": c5, "solution": idx})
+    return _from_fields(start.heading, complex(start.x, start.y), fields,
+                        {"c0": c0, "c5": c5, "solution": idx})
 
 
 def _bounds(c_lo: float, c_hi: float) -> tuple[float, float]:
@@ -1267,6 +1316,10 @@ _LENGTHEN_GRID = 24
 # vectorized exp rounds differently from libm's for a few percent of inputs.
 
 
+# numpy's error model: a division by zero gives inf or nan, as in the numpy code
+_jit = njit(cache=True, error_model="numpy")
+
+
 @intrinsic
 def _fma(typingctx, x, y, z):
     """x y + z rounded once (LLVM's fma, as numpy's SIMD loops use it)."""
@@ -1281,14 +1334,14 @@ def _fma(typingctx, x, y, z):
     return sig, codegen
 
 
-@njit(cache=True)
+@_jit
 def _cmul(a, b):
     """numpy's complex array product: each part one fused multiply-add."""
     return complex(_fma(a.real, b.real, -(a.imag * b.imag)),
                    _fma(a.real, b.imag, a.imag * b.real))
 
 
-@njit(cache=True)
+@_jit
 def _cabs(z):
     """numpy's complex modulus: the larger part times sqrt(1 + ratio^2), fused."""
     x, y = abs(z.real), abs(z.imag)
@@ -1313,7 +1366,7 @@ _S_B, _S_DB = _node_basis(_T_SAMPLE)
 _WIN_EDGE = _EDGE.copy()
 
 
-@njit(cache=True)
+@_jit
 def _nb_energy(w0, w1, w2):
     """Bending energy sum GL_w N^2 / sigma^3 of one preimage (as :class:`_Batch`)."""
     e = 0.0
@@ -1330,7 +1383,7 @@ def _nb_energy(w0, w1, w2):
     return e if math.isfinite(e) else math.inf
 
 
-@njit(cache=True)
+@_jit
 def _nb_length(w0, w1, w2):
     """:func:`_lengths` of one preimage, the same bits."""
     a0, a1, a2 = _cabs(w0), _cabs(w1), _cabs(w2)
@@ -1341,7 +1394,7 @@ def _nb_length(w0, w1, w2):
     return (((((a0 * a0) + p0) + s2) + p2) + a2 * a2) / 5.0
 
 
-@njit(cache=True)
+@_jit
 def _nb_cusp(w0, w1, w2, out):
     """:func:`_cusps` for one preimage: True on a cusp; writes c, b, a and the two
     near roots into ``out`` (5 complex)."""
@@ -1371,7 +1424,7 @@ def _nb_cusp(w0, w1, w2, out):
     return bad
 
 
-@njit(cache=True)
+@_jit
 def _nb_select(d0, d1, W, cba, C, e):
     """:class:`_Batch`'s selection for one Hermite problem: writes the preimage
     into ``W`` (3,) and :func:`_nb_cusp`'s data into ``cba`` (5,); returns (index,
@@ -1422,7 +1475,7 @@ def _nb_select(d0, d1, W, cba, C, e):
     return k, ok, length
 
 
-@njit(cache=True)
+@_jit
 def _nb_kappa(c, b, a, t):
     """|:func:`_kappa_cba`| at one parameter (inf where not finite)."""
     tc = complex(t, 0.0)
@@ -1434,7 +1487,7 @@ def _nb_kappa(c, b, a, t):
     return k if math.isfinite(k) else math.inf
 
 
-@njit(cache=True)
+@_jit
 def _nb_coarse(W, ks):
     """The 33-sample |kappa| of preimage ``W`` into ``ks``; returns its maximum."""
     w0, w1, w2 = W[0], W[1], W[2]
@@ -1455,7 +1508,7 @@ def _nb_coarse(W, ks):
     return kc
 
 
-@njit(cache=True)
+@_jit
 def _nb_refine(cba, ks, kc):
     """:func:`_refine` for one preimage (``cba``: :func:`_nb_cusp`'s data, ``ks``
     its 33 samples, ``kc`` their maximum)."""
@@ -1497,7 +1550,7 @@ def _nb_refine(cba, ks, kc):
     return est
 
 
-@njit(cache=True)
+@_jit
 def _nb_batch(c0, c5, u0, u1):
     """The selection of every row (scalings ``c0, c5``, unit tangents ``u0, u1``):
     (W (n, 3), cusp data (n, 5), index, ok, length)."""
@@ -1516,7 +1569,7 @@ def _nb_batch(c0, c5, u0, u1):
     return W, cba, idx, ok, length
 
 
-@njit(cache=True)
+@_jit
 def _nb_first(rows, W, cba, kc, est, ks, thr):
     """The first of ``rows`` (sorted by length, index) whose estimate is <= thr, or
     -1 (:meth:`_Batch.first_feasible`; ``kc``, ``est`` nan until computed)."""
@@ -1532,7 +1585,7 @@ def _nb_first(rows, W, cba, kc, est, ks, thr):
     return -1
 
 
-@njit(cache=True)
+@_jit
 def _nb_scan(c0, c5, u0, u1, thr):
     """A first scan: (row of the shortest feasible point or -1, the ok rows by
     (length, index), W, idx, length, least estimate when none is feasible)."""
@@ -1556,7 +1609,7 @@ def _nb_scan(c0, c5, u0, u1, thr):
     return i, cand, W, idx, length, kc, est, ks, cba, least
 
 
-@njit(cache=True)
+@_jit
 def _nb_windows(st, a, b):
     """The zoom windows (tracks, u0/u5, 49) about the tracks of state ``st``."""
     nt = int(st[0])
@@ -1570,7 +1623,7 @@ def _nb_windows(st, a, b):
     return V
 
 
-@njit(cache=True)
+@_jit
 def _nb_search_start(u0, u1, thr, a, b, g1, g2):
     """The scans of :func:`_search`: returns (state, W of the tracks, windows);
     state = [tracks, (u0, u5, length, step, solution) per track, least estimate],
@@ -1603,7 +1656,7 @@ def _nb_search_start(u0, u1, thr, a, b, g1, g2):
     return st, Wt, _nb_windows(st, a, b)
 
 
-@njit(cache=True)
+@_jit
 def _nb_search_round(E, V, st, Wt, u0, u1, thr, a, b, stop):
     """One zoom of :func:`_search` on the windows ``V`` (scalings ``E = exp V``):
     updates the tracks in ``st, Wt``; returns (finished, the next windows)."""
@@ -1662,6 +1715,329 @@ def _search_nb(tg: _Tangents, K: float, lo: float, hi: float, grid: int, rounds:
     s = 1 + 5 * k
     w0, w1, w2 = Wt[k].tolist()
     return (math.exp(st[s]), math.exp(st[s + 1]), w0, w1, w2, int(st[s + 4])), math.inf
+
+
+# --------------------------------------------------------------------------- compiled paths
+#
+# hermite, PHPath's fields, its curvature maximum and its sampling in compiled
+# code: the env builds a path on every replan and samples it at once. The
+# preimage and the fields repeat :func:`_select_one`'s and :class:`PHPath`'s
+# Python (or numpy) operations, so the paths are the same bits.
+
+
+@_jit
+def _nb_cusp_py(w0, w1, w2):
+    """:func:`_cusp_scalar` (Python arithmetic, the same decisions)."""
+    c, b, a = w0, 2.0 * (w1 - w0), w0 - 2.0 * w1 + w2
+    tol = _CUSP_TOL * (abs(w0) + abs(w1) + abs(w2))
+    if not tol > 0.0:
+        return True
+    disc = cmath.sqrt(b * b - 4.0 * a * c)
+    q = -0.5 * (b - disc if (b.conjugate() * disc).real < 0.0 else b + disc)
+    for j in range(4):
+        if j < 2:
+            num, den = (q, a) if j == 0 else (c, q)
+            r = num / den if den != 0.0 else complex(math.inf, 0.0)
+            x = r.real if math.isfinite(r.real) and math.isfinite(r.imag) else 0.0
+            t = min(max(x, 0.0), 1.0)
+        else:
+            t = float(j - 2)
+        if abs(c + t * (b + t * a)) <= tol:
+            return True
+    return False
+
+
+@_jit
+def _nb_length_py(w0, w1, w2):
+    """:func:`_length_scalar` (the same operations)."""
+    a0, a1, a2 = abs(w0), abs(w1), abs(w2)
+    return (a0 * a0 + (w0 * w1.conjugate()).real
+            + (2.0 * (a1 * a1) + (w0 * w2.conjugate()).real) / 3.0
+            + (w1 * w2.conjugate()).real + a2 * a2) / 5.0
+
+
+@_jit
+def _nb_select_one(d0, d1, C, e):
+    """:func:`_select_one`: the index of the selected candidate, its preimage in
+    ``C[index]`` (``C`` (4, 3), ``e`` (4,): scratch), or -1 when all have a cusp."""
+    w0 = np.sqrt(d0)
+    r = np.sqrt(d1)
+    base = 120.0 - 15.0 * (d0 + d1)
+    cross = _cmul(10.0 * w0, r)   # numpy's array product, as _select_one takes it
+    qp = np.sqrt(base + cross)
+    qm = np.sqrt(base - cross)
+    sp, sm = -0.75 * (w0 + r), -0.75 * (w0 + -r)
+    C[0, 1], C[1, 1] = sp + 0.25 * qp, sp + -0.25 * qp
+    C[2, 1], C[3, 1] = sm + 0.25 * qm, sm + -0.25 * qm
+    for k in range(4):
+        C[k, 0] = w0
+        C[k, 2] = r if k < 2 else -r
+        e[k] = _nb_energy(C[k, 0], C[k, 1], C[k, 2])
+    k = 0
+    for j in range(1, 4):
+        if e[j] < e[k]:
+            k = j
+    band = e[k] * (1.0 + 1e-9) + 1e-12
+    ties = 0
+    for j in range(4):
+        ties += e[j] <= band
+    if ties == 1 and not _nb_cusp_py(C[k, 0], C[k, 1], C[k, 2]):
+        return k
+    emin = math.inf
+    for j in range(4):
+        if _nb_cusp_py(C[j, 0], C[j, 1], C[j, 2]):
+            e[j] = math.inf
+        emin = min(emin, e[j])
+    if emin == math.inf:
+        return -1
+    k, best = -1, math.inf
+    for j in range(4):
+        if e[j] <= emin * (1.0 + 1e-9) + 1e-12:
+            lj = _nb_length_py(C[j, 0], C[j, 1], C[j, 2])
+            if k < 0 or lj < best:
+                k, best = j, lj
+    return k
+
+
+@_jit
+def _nb_kappa_py(c, b, a, t):
+    """:func:`_kappa_scalar` (Python arithmetic, nan as inf)."""
+    ta = t * a
+    v = b + ta
+    w = c + t * v
+    d = v + ta
+    s = w.real * w.real + w.imag * w.imag
+    if not s > 0.0:
+        return math.inf
+    k = 2.0 * (w.real * d.imag - w.imag * d.real) / (s * s)
+    return k if math.isfinite(k) else math.inf
+
+
+@_jit
+def _nb_poly(p, n, t):
+    """sum_k p[k] t^k, k < n (Horner)."""
+    v = p[n - 1]
+    for k in range(n - 2, -1, -1):
+        v = v * t + p[k]
+    return v
+
+
+@_jit
+def _nb_sign_roots(g, n):
+    """The roots in [0, 1] of sum_k g[k] t^k (k < n) where it changes sign or
+    vanishes, isolated between the roots of its derivatives (Rolle: each
+    derivative's roots split [0, 1] into intervals on which the polynomial is
+    monotone), each refined by bracketed Newton steps to rounding."""
+    deg = n - 1
+    D = np.zeros((deg + 1, deg + 1))
+    D[0, :n] = g[:n]
+    for k in range(1, deg + 1):
+        for j in range(deg + 1 - k):
+            D[k, j] = (j + 1) * D[k - 1, j + 1]
+    pts = np.empty(deg + 1)
+    m = 0
+    for k in range(deg - 1, -1, -1):
+        nk = deg - k + 1
+        new = np.empty(deg + 1)
+        mm = 0
+        lo = 0.0
+        flo = _nb_poly(D[k], nk, lo)
+        if flo == 0.0:
+            new[mm] = 0.0
+            mm += 1
+        for q in range(m + 1):
+            hi = pts[q] if q < m else 1.0
+            fhi = _nb_poly(D[k], nk, hi)
+            if fhi == 0.0:
+                if mm == 0 or new[mm - 1] < hi:
+                    new[mm] = hi
+                    mm += 1
+            elif flo != 0.0 and (flo < 0.0) != (fhi < 0.0):
+                a_, b_, neg = lo, hi, flo < 0.0
+                t = 0.5 * (a_ + b_)
+                for _ in range(200):
+                    f = _nb_poly(D[k], nk, t)
+                    if f == 0.0:
+                        break
+                    if (f < 0.0) == neg:
+                        a_ = t
+                    else:
+                        b_ = t
+                    d = _nb_poly(D[k + 1], nk - 1, t)
+                    tn = t - f / d if d != 0.0 else a_ - 1.0
+                    if not a_ < tn < b_:
+                        tn = 0.5 * (a_ + b_)
+                    if tn == t or b_ - a_ <= 1e-16:
+                        break
+                    t = tn
+                new[mm] = t
+                mm += 1
+            lo, flo = hi, fhi
+        pts, m = new, mm
+    return pts[:m]
+
+
+@_jit
+def _nb_kmax(c, b, a, s0, s1, s2, s3, s4):
+    """:attr:`PHPath.max_curvature` from the power coefficients of w and of sigma:
+    the 33 samples (both ends among them) and |kappa| where d kappa/dt changes
+    sign, i.e. at the roots of N' sigma - 2 N sigma' (the coefficients cleaned as
+    there); the stationary roots found by isolation instead of eigenvalues."""
+    kmax = 0.0
+    for q in range(_T_SAMPLE.shape[0]):
+        kmax = max(kmax, _nb_kappa(c, b, a, _T_SAMPLE[q]))
+    cc = c.conjugate()
+    n0, n1, n2 = (cc * b).imag, 2 * (cc * a).imag, (b.conjugate() * a).imag
+    m1, m2 = n1, 2.0 * n2
+    p1, p2, p3, p4 = s1, 2.0 * s2, 3.0 * s3, 4.0 * s4
+    g = np.array([m1 * s0 - 2.0 * (n0 * p1),
+                  (m1 * s1 + m2 * s0) - 2.0 * (n0 * p2 + n1 * p1),
+                  (m1 * s2 + m2 * s1) - 2.0 * (n0 * p3 + n1 * p2 + n2 * p1),
+                  (m1 * s3 + m2 * s2) - 2.0 * (n0 * p4 + n1 * p3 + n2 * p2),
+                  (m1 * s4 + m2 * s3) - 2.0 * (n1 * p4 + n2 * p3),
+                  m2 * s4 - 2.0 * (n2 * p4)])
+    scale = np.abs(g).max()
+    if scale > 0.0:
+        for k in range(6):
+            if not abs(g[k]) > 1e-14 * scale:
+                g[k] = 0.0
+        hi = 6
+        while hi > 0 and g[hi - 1] == 0.0:
+            hi -= 1
+        lead = 0
+        while lead < hi and g[lead] == 0.0:
+            lead += 1
+        if hi - lead > 1:
+            for r in _nb_sign_roots(g[lead:hi].copy(), hi - lead):
+                kmax = max(kmax, abs(_nb_kappa_py(c, b, a, r)))
+    return kmax if not math.isnan(kmax) else math.inf
+
+
+@_jit
+def _nb_fields(p0, chord, w0, w1, w2):
+    """:func:`_world`'s preimage and :class:`PHPath`'s fields from a canonical
+    preimage: (w (3,), c b a (3,), sigma (5,), s (6,), r (6,), length, max |kappa|)."""
+    root = cmath.sqrt(chord)
+    w0, w1, w2 = root * w0, root * w1, root * w2
+    c, b, a = w0, 2.0 * (w1 - w0), w0 - 2.0 * w1 + w2
+    cc = c.conjugate()
+    ac, ab, aa = abs(c), abs(b), abs(a)
+    sig = np.array([ac * ac, 2 * (cc * b).real, ab * ab + 2 * (cc * a).real,
+                    2 * (b.conjugate() * a).real, aa * aa])
+    s = np.array([0.0, sig[0], sig[1] / 2, sig[2] / 3, sig[3] / 4, sig[4] / 5])
+    r = np.array([0j, c * c, (2 * b * c) / 2, (b * b + 2 * a * c) / 3,
+                  (2 * a * b) / 4, (a * a) / 5])
+    kmax = _nb_kmax(c, b, a, sig[0], sig[1], sig[2], sig[3], sig[4])
+    return (np.array([w0, w1, w2]), np.array([c, b, a]), sig, s, r,
+            _nb_length_py(w0, w1, w2), kmax)
+
+
+@_jit
+def _nb_hermite(x0, y0, h0, x1, y1, h1, c0, c5):
+    """:func:`hermite` after validation: (status, solution, |chord|, fields of
+    :func:`_nb_fields`); status 1: the positions coincide, 2: every solution has
+    a cusp."""
+    p0 = complex(x0, y0)
+    p5 = complex(x1, y1)
+    chord = p5 - p0
+    size = max(abs(p0), abs(p5))
+    C = np.ones((4, 3), dtype=np.complex128)
+    e = np.empty(4)
+    k = -1
+    status = 1
+    if abs(chord) > max(1e-12 * size, 1e-150):
+        phi = cmath.phase(chord)
+        u0 = cmath.exp(1j * (h0 - phi))
+        u1 = cmath.exp(1j * (h1 - phi))
+        k = _nb_select_one(c0 * u0, c5 * u1, C, e)
+        status = 0 if k >= 0 else 2
+    j = max(k, 0)
+    dist = abs(chord)
+    chord = chord if status == 0 else 1.0 + 0j   # (fields unused then)
+    return (status, k, dist) + _nb_fields(p0, chord, C[j, 0], C[j, 1], C[j, 2])
+
+
+@_jit
+def _nb_horner(coef, t):
+    """:func:`_horner` at one parameter (the same operations)."""
+    n = coef.shape[0]
+    v = t * coef[n - 1] + coef[n - 2]
+    for k in range(n - 3, -1, -1):
+        v = v * t + coef[k]
+    return v
+
+
+@_jit
+def _nb_param_of(s, cs, cg, L, sk, tk):
+    """:meth:`PHPath._param_of` for clipped arc lengths ``s`` (the same steps,
+    stopping for all points at once as there)."""
+    n = s.shape[0]
+    if L <= 0.0:
+        return np.zeros(n)
+    t = np.interp(s, sk, tk)
+    last = tk.shape[0] - 1
+    lo = np.empty(n)
+    hi = np.empty(n)
+    for i in range(n):
+        j = min(np.searchsorted(sk, s[i], side="right"), last)
+        lo[i], hi[i] = tk[j - 1], tk[j]
+    ftol = 1e-14 * L
+    tn = np.empty(n)
+    for _ in range(_NEWTON_ITERS):
+        dt = 0.0
+        fm = 0.0
+        for i in range(n):
+            f = _nb_horner(cs, t[i]) - s[i]
+            if f <= 0.0:
+                lo[i] = t[i]
+            if f >= 0.0:
+                hi[i] = t[i]
+            x = t[i] - f / _nb_horner(cg, t[i])
+            if x < lo[i] or x > hi[i]:
+                x = 0.5 * (lo[i] + hi[i])
+            tn[i] = x
+            # as numpy's max: a nan makes the maximum nan
+            d, af = abs(x - t[i]), abs(f)
+            dt = d if (d > dt or d != d) and dt == dt else dt
+            fm = af if (af > fm or af != af) and fm == fm else fm
+        done = dt <= 1e-15 or fm <= ftol
+        t, tn = tn, t
+        if done:
+            break
+    for i in range(n):
+        t[i] = min(max(t[i], 0.0), 1.0)
+    return t
+
+
+@_jit
+def _nb_pose_t(t, wc, r, p0, w0c):
+    """:meth:`PHPath._pose_t` with the curvature: poses (n, 3) without the
+    heading, the curvature, and w(t) conj(w0), whose argument gives the heading."""
+    n = t.shape[0]
+    c, b, a = wc[0], wc[1], wc[2]
+    out = np.empty((n, 3))
+    kappa = np.empty(n)
+    rot = np.empty(n, dtype=np.complex128)
+    for i in range(n):
+        ti = complex(t[i], 0.0)
+        ta = _cmul(ti, a)
+        v = b + ta
+        w = c + _cmul(ti, v)
+        z = _cmul(ti, r[5]) + r[4]
+        for k in range(3, -1, -1):
+            z = _cmul(z, ti) + r[k]
+        out[i, 0] = z.real + p0.real
+        out[i, 1] = z.imag + p0.imag
+        rot[i] = _cmul(w, w0c)
+        sig = w.real * w.real + w.imag * w.imag
+        kappa[i] = 2.0 * _cmul(w.conjugate(), v + ta).imag / (sig * sig)
+    return out, kappa, rot
+
+
+@_jit
+def _nb_sample(s, cs, cg, L, sk, tk, wc, r, p0, w0c):
+    """:func:`_nb_param_of` then :func:`_nb_pose_t`, one call."""
+    return _nb_pose_t(_nb_param_of(s, cs, cg, L, sk, tk), wc, r, p0, w0c)
 
 
 FAMILY = PHFamily()

@@ -114,3 +114,124 @@ def test_flyable_keeps_its_results():
             assert p.w0 == cmath.sqrt(tg.chord) * complex(best[2])
         assert p.max_curvature <= 1.0 * (1 + 1e-12)
 
+
+
+def _reference_hermite(start, goal, c0, c5):
+    """hermite by the Python route it replaced: _Tangents, _select_one and the
+    PHPath constructor."""
+    start, goal = as_pose2d(start, "start"), as_pose2d(goal, "goal")
+    tg = ph._Tangents(start, goal)
+    sel = ph._select_one(c0 * tg.u0, c5 * tg.u1)
+    if sel is None:
+        return None
+    w0, w1, w2, idx = sel
+    root = cmath.sqrt(tg.chord)
+    return ph.PHPath(tg.p0, root * complex(w0), root * complex(w1), root * complex(w2),
+                     heading0=start.heading, params={"c0": c0, "c5": c5, "solution": idx},
+                     check=False)
+
+
+def _random_hermite(rng):
+    s, g = _poses(rng)
+    if rng.random() < 0.1:   # collinear: straight paths, energy ties
+        d = rng.uniform(0.5, 10.0)
+        g = as_pose2d((s.x + d * math.cos(s.heading), s.y + d * math.sin(s.heading),
+                       s.heading), "g")
+    c0, c5 = np.exp(rng.uniform(math.log(0.25), math.log(6.0), 2))
+    return s, g, float(c0), float(c5)
+
+
+def test_compiled_hermite_is_the_python_construction():
+    rng = np.random.default_rng(5)
+    for _ in range(400):
+        s, g, c0, c5 = _random_hermite(rng)
+        want = _reference_hermite(s, g, c0, c5)
+        if want is None:
+            with pytest.raises(ph.NoPathError):
+                ph.hermite(s, g, c0, c5)
+            continue
+        got = ph.hermite(s, g, c0, c5)
+        assert (got.w0, got.w1, got.w2, got.p0) == (want.w0, want.w1, want.w2, want.p0)
+        assert got.length == want.length and got.params == want.params
+        assert got._h0 == want._h0 and got._wc == want._wc
+        for name in ("_sig", "_s", "_r", "_wca"):
+            assert np.array_equal(getattr(got, name), getattr(want, name))
+
+
+def test_compiled_hermite_refuses_as_before():
+    with pytest.raises(ph.NoPathError, match="coincide"):
+        ph.hermite((1.0, 2.0, 0.3), (1.0, 2.0, -1.0))
+    with pytest.raises(ValueError, match="c5"):
+        ph.hermite((0.0, 0.0, 0.0), (1.0, 0.0, 0.0), 1.0, math.nan)
+
+
+def _dense_max(path, n=20001):
+    """max |kappa| by dense parameter samples refined by golden-section search on
+    the best few (independent of the stationary-point polynomial)."""
+    c, b, a = path._wc
+    t = np.linspace(0.0, 1.0, n)
+    k = np.abs(ph._kappa_cba(c, b, a, t))
+    best = float(k.max())
+    for i in np.argsort(k)[-4:]:
+        lo, hi = t[max(i - 1, 0)], t[min(i + 1, n - 1)]
+        for _ in range(60):
+            m1, m2 = lo + 0.382 * (hi - lo), hi - 0.382 * (hi - lo)
+            if abs(ph._kappa_scalar(c, b, a, m1)) > abs(ph._kappa_scalar(c, b, a, m2)):
+                hi = m2
+            else:
+                lo = m1
+        best = max(best, abs(ph._kappa_scalar(c, b, a, 0.5 * (lo + hi))))
+    return best
+
+
+def test_compiled_curvature_maximum_is_the_eigenvalue_one():
+    rng = np.random.default_rng(9)
+    for i in range(400):
+        s, g, c0, c5 = _random_hermite(rng)
+        try:
+            p = ph.hermite(s, g, c0, c5)
+        except ph.NoPathError:
+            continue
+        want = p._max_curvature_eig()
+        # the compiled value (set by hermite) and the one of a fresh constructor
+        fresh = ph.PHPath(p.p0, p.w0, p.w1, p.w2, heading0=p._h0)
+        assert fresh.max_curvature == p.max_curvature
+        # straight paths: both are rounding noise of a zero curvature
+        assert p.max_curvature == pytest.approx(want, rel=1e-12, abs=1e-12)
+        if i % 8 == 0:
+            assert p.max_curvature == pytest.approx(_dense_max(p), rel=1e-9, abs=1e-12)
+
+
+def test_stationary_roots_are_found_where_the_sign_changes():
+    # a close pair, one root outside [0, 1] (roots at the ends are samples already)
+    g = np.polynomial.polynomial.polyfromroots([0.2, 0.2000001, 0.7, -3.0, 0.95])
+    roots = ph._nb_sign_roots(g, g.size)
+    # (the close pair is ill-conditioned: the rounded coefficients move it ~1e-10)
+    np.testing.assert_allclose(roots, [0.2, 0.2000001, 0.7, 0.95], rtol=0, atol=1e-9)
+    assert roots[0] < roots[1]
+    # a root at 0 counts; extra points where the polynomial vanishes are harmless
+    # (the maximum takes |kappa| at points of [0, 1]), a missed sign change is not
+    g = np.polynomial.polynomial.polyfromroots([0.0, 0.5, 0.5, 0.8])
+    roots = ph._nb_sign_roots(g, g.size)
+    assert roots[0] == 0.0 and np.any(np.abs(roots - 0.8) < 1e-12)
+    assert np.all(np.abs(np.polynomial.polynomial.polyval(roots, g)) < 1e-15)
+
+
+def test_compiled_sampling_is_the_numpy_sampling():
+    rng = np.random.default_rng(13)
+    for _ in range(200):
+        s, g, c0, c5 = _random_hermite(rng)
+        try:
+            p = ph.hermite(s, g, c0, c5)
+        except ph.NoPathError:
+            continue
+        q = np.concatenate([[0.0, p.length], rng.uniform(0.0, p.length, 30)])
+        t = p._param_of_np(q)
+        assert np.array_equal(p._param_of(q), t)
+        pose, kappa = p._pose_t(t, kappa=True)
+        got_pose, got_kappa = p._sample(q)
+        assert np.array_equal(got_pose, pose)
+        assert np.array_equal(got_kappa, kappa)
+        assert np.array_equal(p.pose(q), pose)
+        # and the arc length of the parameters is the query
+        np.testing.assert_allclose(p.arc_length(t), q, rtol=0, atol=1e-12 * p.length)
