@@ -1295,8 +1295,7 @@ class ClothoidViaPath(PiecewisePath):
         return self._max_k
 
     def _sample(self, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        return _sample_nb(self._tab, self._n1, self._legs[0][0], self._legs[1][0],
-                          np.ascontiguousarray(s))
+        return _sample_nb(self._tab, self._n1, self._legs[0][0], self._legs[1][0], s)
 
     def _pose(self, s: np.ndarray) -> np.ndarray:
         return self._sample(s)[0]
@@ -1555,8 +1554,10 @@ class ClothoidFamily(RadiusFamily):
                 raise _refusal(int(status), word, w, g, k2, sig, bad2)
             raise _refusal(int(status), WORDS[int(w1)], s, w, k1, sig, bad1)
         spec2 = (word, k2, sig, a2, b2, seg2)
-        params = _csc_params(*spec2)
-        params["waypoint"] = (w.x, w.y, w.heading)
+        # _csc_params of the second leg, plus the waypoint
+        params = {"word": word, "kappa": k2, "sigma": sig, "radius": 1.0 / k2,
+                  "deflections": (a2, b2), "straight": seg2,
+                  "waypoint": (w.x, w.y, w.heading)}
         return ClothoidViaPath(tab, int(n1), ((len1, km1, (WORDS[int(w1)], k1, sig, a1, b1, seg1)),
                                               (len2, km2, spec2)), params)
 
