@@ -9,6 +9,8 @@ import math
 import mpmath as mp
 import numpy as np
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 from unison.planners import clothoid as C
 from unison.planners.base import Limits, NoPathError, PiecewisePath
 from unison.planners.waypoints import via, waypoint_pose
@@ -450,3 +452,42 @@ def test_word_and_radius_shortcut_agrees_with_the_checked_one():
             assert err == str(e)
             continue
         assert err is None and got == ref and type(got[1]) is float
+
+
+_coord = st.floats(-1e4, 1e4, allow_nan=False)
+_heading = st.floats(-20.0, 20.0, allow_nan=False)
+_pose = st.tuples(_coord, _coord, _heading)
+
+
+@settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(p0=_pose, p1=_pose, near=st.booleans(), k=st.floats(1e-3, 1e2), ratio=st.floats(0.01, 100.0),
+       word=st.sampled_from((None,) + C.WORDS))
+def test_property_compiled_path_is_the_python_one(p0, p1, near, k, ratio, word):
+    if near:  # a goal close to the start, where small turns and missing words live
+        p1 = (p0[0] + p1[0] * 1e-4, p0[1] + p1[1] * 1e-4, p1[2])
+    sig = k * k * ratio
+    if word is None:
+        p, err = _outcome(C.shortest, p0, p1, k, sig)
+    else:
+        p, err = _outcome(C.path, p0, p1, word, k, sig)
+    ref, ref_err = _outcome(_reference_path, p0, p1, word, k, sig)
+    assert err == ref_err
+    if ref is not None:
+        _same_path(p, ref, np.random.default_rng(0))
+        assert np.all(np.isfinite(p.pose(p.grid(33))))
+
+
+@settings(max_examples=200, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(p0=_pose, wp=_pose, p1=_pose, k=st.floats(1e-2, 10.0), ratio=st.floats(0.05, 20.0),
+       r_frac=st.floats(0.0, 1.0), word=st.sampled_from(C.WORDS), fo=st.booleans())
+def test_property_build_via_is_the_generic_one(p0, wp, p1, k, ratio, r_frac, word, fo):
+    lim = Limits(kappa_max=k, sigma_max=k * k * ratio)
+    r = lim.r_min * (lim.radius_max / lim.r_min) ** r_frac
+    params = {"word": word, "radius": min(max(r, lim.r_min), lim.radius_max)}
+    p, err = _outcome(C.FAMILY.build_via, p0, wp, p1, params, lim, fo)
+    ref, ref_err = _outcome(_generic_via, p0, wp, p1, params, lim, fo)
+    assert (err is None) == (ref_err is None)
+    if ref_err is not None and ref_err != "not flyable":
+        assert err == ref_err
+    if ref is not None:
+        _same_path(p, ref, np.random.default_rng(1))
