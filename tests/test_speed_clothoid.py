@@ -63,9 +63,8 @@ def test_one_pass_sampler_matches_pieces(k, sig):
                   np.concatenate([p._cum, p._cum[::-1]])):
             pose, kappa = p.sample(s)
             rp, rk = ref.sample(s)
-            scale = 1.0 + p.length
-            assert np.max(np.abs(pose - rp)) <= 1e-12 * scale
-            assert np.max(np.abs(kappa - rk)) <= 1e-14
+            # the same formulas and Fresnel values (scipy's, per piece): the same bits
+            assert np.array_equal(pose, rp) and np.array_equal(kappa, rk)
             assert np.array_equal(p.pose(s), pose) and np.array_equal(p.curvature(s), kappa)
         assert p.max_curvature == max(q.max_curvature for q in p.parts)
         assert np.all(p.torsion([0.0, p.length]) == 0.0)
@@ -491,3 +490,46 @@ def test_property_build_via_is_the_generic_one(p0, wp, p1, k, ratio, r_frac, wor
         assert err == ref_err
     if ref is not None:
         _same_path(p, ref, np.random.default_rng(1))
+
+
+def _python_compiled(p0, p1, w_lo, w_hi, kappa, sigma):
+    best_w, data = C._csc_words(p0, p1, kappa, sigma, C.WORDS[w_lo:w_hi + 1])
+    return C._build(p0, p1, best_w, kappa, sigma, data)
+
+
+def _piece_by_piece(self, s):
+    return PiecewisePath(self.parts, kind="clothoid")._sample(s)
+
+
+def test_env_under_random_actions_is_the_python_constructions(monkeypatch):
+    # the env's whole record (observations, rewards, refusals and their messages,
+    # poses, arrival times) with the compiled construction and with the Python one
+    # (generic build_via, Python pieces sampled one by one through scipy)
+    from unison.envs import parallel_env
+    from unison.planners.base import Family
+
+    def run():
+        env = parallel_env(n_uavs=3, dim=2, family="clothoid")
+        env.reset(seed=0)
+        space = env.action_space(env.possible_agents[0])
+        space.seed(3)
+        rec = []
+        for k in range(400):
+            if not env.agents:
+                env.reset(seed=k % 3)
+            obs, rew, _, _, infos = env.step({a: space.sample() for a in env.agents})
+            w = env.unwrapped.world
+            rec.append(([(a, o.tobytes()) for a, o in sorted(obs.items())], sorted(rew.items()),
+                        [(a, i.get("replan_error"), i.get("replanned")) for a, i in
+                         sorted(infos.items())], w.pose[w.k].tobytes(),
+                        w.arrival_time.tobytes()))
+        return rec
+
+    fast = run()
+    monkeypatch.setattr(C, "_compiled", _python_compiled)
+    monkeypatch.setattr(C.ClothoidFamily, "build_via", Family.build_via)
+    monkeypatch.setattr(C.ClothoidPath, "_sample", _piece_by_piece)
+    slow = run()
+    assert sum(1 for r in slow for e in r[2] if e[1]) > 20       # refusals were met
+    assert sum(1 for r in slow for e in r[2] if e[2]) > 100      # and replans
+    assert fast == slow
