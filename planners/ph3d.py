@@ -663,6 +663,14 @@ def _abs_tau_nb(cx, cy, cz, cr2, sp, x3, y3, z3, S):
 
 
 @njit(cache=True, error_model="numpy")
+def _erow_nb(E, d, i, h, j):
+    """Component ``j`` of derivative ``d`` (0: first, 1: second, 2: third) at the screen's
+    parameter ``i`` from the Bernstein coefficients ``h``."""
+    return (E[d, i, 0] * h[0, j] + E[d, i, 1] * h[1, j] + E[d, i, 2] * h[2, j]
+            + E[d, i, 3] * h[3, j] + E[d, i, 4] * h[4, j])
+
+
+@njit(cache=True, error_model="numpy")
 def _ratio_nb(h, fl, E, order, NR, R2, kc, tc, smax, full):
     """Screen ratio (:meth:`_Problem.screen`) of one frame hodograph ``h`` (``(5, 3)``
     Bernstein, frame length ``fl``): :func:`_shape_rows` at the parameters of ``E``
@@ -683,25 +691,22 @@ def _ratio_nb(h, fl, E, order, NR, R2, kc, tc, smax, full):
                 q2 += v * v
             s2 = max(s2, q2)
         S = math.sqrt(s2)
-    D = np.empty(9)
     best = 0.0
-    nd = 3 if tau else 2  # the third derivative only for the torsion
     for ii in range(n):
+        # scalars, not a scratch array: a failing candidate is decided in a few
+        # samples, where an allocation per call was most of the cost
         i = order[ii]
-        for d in range(nd):
-            e0, e1, e2, e3, e4 = E[d, i, 0], E[d, i, 1], E[d, i, 2], E[d, i, 3], E[d, i, 4]
-            for j in range(3):
-                D[3 * d + j] = (e0 * h[0, j] + e1 * h[1, j] + e2 * h[2, j]
-                                + e3 * h[3, j] + e4 * h[4, j])
-        x1, y1, z1 = D[0], D[1], D[2]
-        cx, cy, cz, cr2 = _cross_nb(x1, y1, z1, D[3], D[4], D[5])
+        x1, y1, z1 = _erow_nb(E, 0, i, h, 0), _erow_nb(E, 0, i, h, 1), _erow_nb(E, 0, i, h, 2)
+        x2, y2, z2 = _erow_nb(E, 1, i, h, 0), _erow_nb(E, 1, i, h, 1), _erow_nb(E, 1, i, h, 2)
+        cx, cy, cz, cr2 = _cross_nb(x1, y1, z1, x2, y2, z2)
         sp2 = x1 * x1 + y1 * y1 + z1 * z1
         sp = math.sqrt(sp2)
         if not sp > 1e-9 * fl:
             return np.inf
         r = (math.sqrt(cr2) / (sp2 * sp)) / kc
         if tau:
-            t = _abs_tau_nb(cx, cy, cz, cr2, sp, D[6], D[7], D[8], S) / tc
+            t = _abs_tau_nb(cx, cy, cz, cr2, sp, _erow_nb(E, 2, i, h, 0), _erow_nb(E, 2, i, h, 1),
+                            _erow_nb(E, 2, i, h, 2), S) / tc
             if t > r or not t == t:
                 r = t
         if smax > 0.0:
@@ -884,6 +889,29 @@ def _t_of_s_nb(spw, sp, t_tab, s_tab, s, tol):
             t = tn if (tn >= lo and tn <= hi) else 0.5 * (lo + hi)
         out[q] = min(max(t, 0.0), 1.0)
     return out
+
+
+@njit(cache=True, error_model="numpy")
+def _s_tab_nb(spw, t, length):
+    """s(t) at ``t`` by :func:`_poly`'s Horner steps, the ends set to 0 and
+    ``length``."""
+    out = np.empty(t.shape[0])
+    for i in range(t.shape[0]):
+        x = t[i]
+        r = x * spw[5]
+        for k in range(4, 0, -1):
+            r += spw[k]
+            r *= x
+        out[i] = r + spw[0]
+    out[0], out[-1] = 0.0, length
+    return out
+
+
+@njit(cache=True, error_model="numpy")
+def _sample_nb(M, p0, spw, sp, t_tab, s_tab, s, tol):
+    """Poses and curvatures at arc lengths ``s``: :func:`_t_of_s_nb`, then
+    :func:`_pose_kappa_nb`."""
+    return _pose_kappa_nb(M, p0, _t_of_s_nb(spw, sp, t_tab, s_tab, s, tol))
 
 
 @njit(cache=True, error_model="numpy")
@@ -1095,11 +1123,15 @@ def _frame_nb(x0, y0, z0, h0, g0, x1, y1, z1, h1, g1):
 
 
 @njit(cache=True, error_model="numpy")
-def _kmax_nb(t0, t1, q, c, m0, m5, ph0, ph1, ph2):
-    """Status and curvature maximum of :func:`_hermite_path_nb` without its arrays
-    (a refused leg needs no path)."""
-    res = _hermite_path_nb(t0, t1, q, c, m0, m5, ph0, ph1, ph2, True)
-    return res[0], res[1]
+def _leg_kmax_nb(x0, y0, z0, h0, g0, x1, y1, z1, h1, g1, m0, m5, ph0, ph1, ph2):
+    """:func:`_frame_nb` then :func:`_hermite_path_nb`'s status and curvature maximum,
+    without its arrays (a refused leg needs no path): ``(frame status, status,
+    kmax)``."""
+    fs, f = _frame_nb(x0, y0, z0, h0, g0, x1, y1, z1, h1, g1)
+    if fs:
+        return fs, 0, -1.0
+    res = _hermite_path_nb(f[5:8], f[8:11], f[1:5], f[0], m0, m5, ph0, ph1, ph2, True)
+    return 0, res[0], res[1]
 
 
 # --------------------------------------------------------------------------- the path
@@ -1196,9 +1228,7 @@ class PH3DPath(Path):
     @cached_property
     def _tab(self) -> tuple[np.ndarray, np.ndarray]:
         """Newton's starting table: s on a uniform t grid (65 points)."""
-        s_tab = _poly(tuple(self._s_pow.tolist()), _T_TAB)
-        s_tab[0], s_tab[-1] = 0.0, self._length
-        return _T_TAB, s_tab
+        return _T_TAB, _s_tab_nb(self._s_pow, _T_TAB, self._length)
 
     # -- geometry in the curve parameter t ---------------------------------------
 
@@ -1271,8 +1301,10 @@ class PH3DPath(Path):
         return _pose_kappa_nb(self._M, self.p0, self._t_of_s(s))[1]
 
     def _sample(self, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        # one arc-length inversion and one evaluation for both
-        return _pose_kappa_nb(self._M, self.p0, self._t_of_s(s))
+        # one arc-length inversion and one evaluation for both, in one call
+        t_tab, s_tab = self._tab
+        return _sample_nb(self._M, self.p0, self._s_pow, self._sig_pow, t_tab, s_tab, s,
+                          1e-14 * self._length)
 
     def _torsion(self, s: np.ndarray) -> np.ndarray:
         return self._shape_t(self._t_of_s(s))[1]
@@ -1621,7 +1653,9 @@ def _search_kappa(prob: _Problem, ph, limits: Limits, lo: float, hi: float,
         return _search(prob, ph, limits, lo, hi, n_grid)
     if status == 0:
         return None
-    return prob.path(m0, m5, ph)
+    path = prob.path(m0, m5, ph)
+    path.__dict__["_max_kappa"] = km  # the exact check's, on the same path
+    return path
 
 
 def _around(c: float, step: float, llo: float, lhi: float) -> np.ndarray:
@@ -1800,15 +1834,15 @@ class PH3DFamily(Family):
         a path: under random env actions most are refused."""
         m0, m5, ph = self._leg_args(params)
         m0, m5, ph = _scaling("m0", m0), _scaling("m5", m5), _check_phi(ph)
-        prob = _Problem(waypoint, goal)
+        a, b = _pose_vals(waypoint, "start"), _pose_vals(goal, "goal")
         km = -1.0
         if flyable_only:
-            status, km = _kmax_nb(prob._t0a, prob._t1a, prob._qa, prob.c, m0, m5, *ph)
-            if status == 1:
+            fs, status, km = _leg_kmax_nb(*a, *b, m0, m5, *ph)
+            if fs == 0 and status == 1:
                 raise _no_length()
-            if status == 0 and km > limits.kappa_max * (1 + 1e-9) + 1e-9:  # is_flyable's
-                raise _not_flyable(km, limits)
-        leg2 = prob.path(m0, m5, ph)
+            if fs == 0 and status == 0 and km > limits.kappa_max * (1 + 1e-9) + 1e-9:
+                raise _not_flyable(km, limits)  # is_flyable's test
+        leg2 = _Problem(waypoint, goal).path(m0, m5, ph)
         if km >= 0.0:
             leg2.__dict__["_max_kappa"] = km  # the same computation on the same path
         if flyable_only and not leg2.is_flyable(limits):

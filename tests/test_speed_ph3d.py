@@ -201,3 +201,18 @@ def test_build_via_is_the_generic_construction(flyable_only):
             assert p.max_curvature == q.max_curvature
         assert got.is_flyable(lim) == ref.is_flyable(lim)
     assert kinds >= {"path", ValueError, ph3d.NoPathError}
+
+
+def test_compiled_sampling_is_the_general_one():
+    # the s(t) table and the fused sampler against _poly and the separate steps
+    rng = np.random.default_rng(12)
+    for p in _random_paths(rng, 200):
+        s_tab = ph3d._poly(tuple(p._s_pow.tolist()), ph3d._T_TAB)
+        s_tab[0], s_tab[-1] = 0.0, p.length
+        assert np.array_equal(p._tab[1], s_tab)
+        s = np.sort(rng.uniform(0.0, p.length, 40))
+        pose, kappa = p._sample(s)
+        ref_pose, ref_kappa = ph3d._pose_kappa_nb(p._M, p.p0, p._t_of_s(s))
+        assert np.array_equal(pose, ref_pose) and np.array_equal(kappa, ref_kappa)
+        # and the arc length is met: s(t) at the returned parameters
+        assert np.allclose(p.arclength_t(p._t_of_s(s)), s, rtol=0.0, atol=1e-12 * p.length)
