@@ -11,7 +11,15 @@ its tangent, so the straight part is a common tangent of two inner circles.
 
 Public API: :class:`ClothoidSegment` (one piece, curvature ``k0 + sigma s``),
 :func:`cc_circle`, :func:`path` (one word), :func:`shortest`, :func:`lengths` and
-:func:`shortest_lengths` (vectorized), :class:`ClothoidPath` and :data:`FAMILY`.
+:func:`shortest_lengths` (vectorized), :class:`ClothoidPath`,
+:class:`ClothoidViaPath` (two legs through a waypoint) and :data:`FAMILY`.
+
+The CSC paths the env asks for on every replan (``path``, ``shortest``, the
+family's ``build`` and ``build_via``) come from compiled kernels that choose the
+word, build the pieces and sample them in one call each; the Python construction
+(:func:`_csc_words`, :func:`_build`, :class:`ClothoidSegment`) gives the same bits
+and remains for the CCC words, the pieces outside both closed forms, and as the
+reference the tests hold the kernels to.
 Besides the four CSC words, :func:`path` also builds the CCC words LRL / RLR (three
 CC turns meeting where the curvature passes through zero); the family and the
 env's actions use CSC only.
@@ -650,7 +658,7 @@ def _arc_chord(k0, u):
 # The env replans a path per agent and step, where a few dozen small Python and
 # numpy calls per path cost more than the geometry. The kernels below are the
 # word evaluation, the piece construction and the sampler in compiled form, the
-# same formulas in the same order as the Python functions above (_csc_words,
+# same formulas in the same order as this module's Python functions (_csc_words,
 # _turn_pieces, ClothoidSegment._setup, _fresnel_consts), so that they give the same
 # bits: tests/test_speed_clothoid.py checks them against those on random inputs.
 
@@ -730,7 +738,8 @@ def _cospi(x):
 
 @njit(cache=True)
 def _fresnel_nb(z):
-    """(C(z), S(z)), bit for bit scipy's ``fresnel`` (which returns (S, C))."""
+    """(C(z), S(z)) (the Fresnel integrals of thesis eq. 2.3.7), bit for bit scipy's
+    ``fresnel`` (which returns (S, C))."""
     x = abs(z)
     x2 = x * x
     if math.isinf(z):
@@ -823,7 +832,7 @@ def _mod2pi_nb(a):
 
 @njit(cache=True)
 def _cc_nb(kappa, sigma):
-    """:func:`_cc_scalar`: (lc, dc, x, y, R, mu)."""
+    """:func:`_cc_scalar`: (lc, dc, x, y, R, mu), the clothoid end by thesis eq. 2.3.14."""
     lc = kappa / sigma
     dc = 0.5 * kappa * kappa / sigma
     fc, fs = _fresnel_nb(kappa / math.sqrt(math.pi * sigma))
@@ -1664,5 +1673,5 @@ class ClothoidFamily(RadiusFamily):
 FAMILY = ClothoidFamily()
 
 __all__ = ["WORDS", "CCC_WORDS", "ALL_WORDS", "D1_ZERO", "ClothoidSegment", "CCCircle",
-           "cc_circle", "ClothoidPath", "path", "shortest", "lengths", "shortest_lengths",
-           "ClothoidFamily", "FAMILY"]
+           "cc_circle", "ClothoidPath", "ClothoidViaPath", "path", "shortest", "lengths",
+           "shortest_lengths", "ClothoidFamily", "FAMILY"]
