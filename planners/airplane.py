@@ -49,7 +49,8 @@ from .base import (
     check_finite,
     check_positive,
 )
-from .dubins3d import CSC_WORDS, Line3D, _segments_2d, _word_len
+from .dubins3d import CSC_WORDS, Line3D, _norm, _segments_2d, _word_len
+from .kernels import leaf_local
 
 DEFAULT_MAX_CLIMB = math.radians(30.0)
 """Climb limit used when none is given (``Limits.climb_max is None``)."""
@@ -126,7 +127,220 @@ class AirplanePath(PiecewisePath):
     """A Dubins airplane path; ``params``: word, radius, case ("low", "medium",
     "high"), climb (the flight-path angle flown), max_climb (its magnitude),
     climb_limit, length_2d, turns (full helix turns), pre_turn ((turn, angle) of
-    the inserted medium-altitude turn, "loop" for the longer fallback, or None)."""
+    the inserted medium-altitude turn, "loop" for the longer fallback, or None).
+
+    Held as a table of its non-empty parts (:func:`_lift_nb`'s rows) sampled by one
+    compiled loop with the formulas of :meth:`Helix._pose` and
+    :meth:`Line3D._pose`; the :class:`Helix` / :class:`Line3D` objects of ``parts``
+    (also its leaves, so that a path made of such paths samples as before) are
+    made when first read."""
+
+    dim = 3
+    kind = "airplane"
+
+    def __init__(self, table: np.ndarray, cum: np.ndarray, length: float, params: dict):
+        self._table, self._cum, self._length = table, cum, length
+        self.params = params
+
+    @classmethod
+    def _from_parts(cls, parts, params: dict) -> AirplanePath:
+        """The path :class:`PiecewisePath` makes of ``parts`` (of :func:`_lift`, the
+        Python construction the tests compare :func:`_lift_nb` with)."""
+        pw = PiecewisePath(parts, "airplane", params)
+        self = cls(np.array([_row_of_part(p) for p in pw.parts]), pw._cum, pw.length,
+                   pw.params)
+        self.__dict__["_parts"] = pw.parts
+        return self
+
+    @property
+    def parts(self) -> tuple[Path, ...]:
+        d = self.__dict__
+        if "_parts" not in d:
+            d["_parts"] = tuple(_part_of_row(row) for row in self._table.tolist())
+        return d["_parts"]
+
+    @property
+    def _leaves(self) -> tuple[Path, ...]:
+        return self.parts
+
+    @property
+    def max_curvature(self) -> float:
+        return float(self._table[:, 14].max())
+
+    @property
+    def max_torsion(self) -> float:
+        return float(self._table[:, 15].max())
+
+    @property
+    def max_climb(self) -> float:
+        return float(self._table[:, 16].max())
+
+    def _pose(self, s):
+        return _sample_air(self._table, self._cum, s)[0]
+
+    def _curvature(self, s):
+        return _sample_air(self._table, self._cum, s)[1]
+
+    def _sample(self, s):
+        return _sample_air(self._table, self._cum, s)
+
+    def _torsion(self, s):
+        return self._eval(s, "_torsion", None)
+
+
+class AirplaneViaPath(PiecewisePath):
+    """``start -> waypoint -> goal`` as two :class:`AirplanePath` legs (what
+    :meth:`AirplaneFamily.build_via` returns, the path :func:`base.two_legs` makes of
+    them): ``parts`` the non-empty legs, ``params`` the second leg's plus
+    ``waypoint``, leaves the legs' parts; one table of all their parts with the
+    running sum of their lengths, as the generic path samples them."""
+
+    dim = 3
+    kind = "airplane"
+
+    def __init__(self, legs: tuple, params: dict):
+        self._legs = legs
+        total = 0.0
+        for p in legs:
+            total += p._length
+        self._length = total
+        self.params = params
+        if len(legs) == 1:
+            self._table, self._cum = legs[0]._table, legs[0]._cum
+        else:
+            self._table = np.concatenate((legs[0]._table, legs[1]._table))
+            self._cum = _running_sum(self._table)
+
+    @property
+    def parts(self) -> tuple[Path, ...]:
+        return self._legs
+
+    @property
+    def _leaves(self) -> tuple[Path, ...]:
+        return tuple(q for p in self._legs for q in p.parts)
+
+    @property
+    def max_curvature(self) -> float:
+        return max(p.max_curvature for p in self._legs)
+
+    @property
+    def max_torsion(self) -> float:
+        return max(p.max_torsion for p in self._legs)
+
+    @property
+    def max_climb(self) -> float:
+        return max(p.max_climb for p in self._legs)
+
+    _pose = AirplanePath._pose
+    _curvature = AirplanePath._curvature
+    _sample = AirplanePath._sample
+    _torsion = AirplanePath._torsion
+
+
+def _row_of_part(p: Path) -> tuple:
+    """The table row of a :class:`Line3D` or :class:`Helix`: ``(kind, x, y, z, dx, dy,
+    dz, heading, radius, turn, climb, length, cx, cy, kappa_max, tau_max,
+    climb_max)``, kind 0 a line (point, direction), 2 a helix."""
+    if type(p) is Helix:
+        return (2.0, *p.point, 0.0, 0.0, 0.0, p.heading, p.radius, p.turn, p.climb, p.length,
+                *p.centre, p.max_curvature, p.max_torsion, p.max_climb)
+    return (0.0, *p.point, *p.direction, 0.0, 0.0, 0.0, 0.0, p.length, 0.0, 0.0, 0.0, 0.0,
+            p.max_climb)
+
+
+def _part_of_row(row: list) -> Path:
+    """The :class:`Line3D` or :class:`Helix` of a table row, as their constructors
+    set it."""
+    if row[0] == 2.0:
+        p = object.__new__(Helix)
+        p.point, p.heading, p.radius, p.turn = np.array(row[1:4]), row[7], row[8], row[9]
+        p.climb, p._length, p.centre = row[10], row[11], np.array(row[12:14])
+    else:
+        p = object.__new__(Line3D)
+        p.point, p.direction, p._length = np.array(row[1:4]), np.array(row[4:7]), row[11]
+    p.params = {}
+    return p
+
+
+@njit(cache=True)
+def _running_sum(table):
+    cum = np.empty(table.shape[0] + 1)
+    cum[0] = 0.0
+    for j in range(table.shape[0]):
+        cum[j + 1] = cum[j] + table[j, 11]
+    return cum
+
+
+@njit(cache=True)
+def _lift_nb(segs, x0, y0, h0, z0, climb, cc2):
+    """:func:`_lift` and the part filter of :class:`PiecewisePath` (non-empty parts,
+    the first if all are empty) as :class:`AirplanePath` table rows and their
+    running lengths; ``segs`` rows ``(x, y, heading, signed curvature, horizontal
+    length)``, none for coincident poses; ``cc2 = cos(climb) ** 2`` (Python's, as
+    :attr:`Helix.max_curvature` takes it)."""
+    m = max(segs.shape[0], 1)
+    rows = np.zeros((m, 17))
+    c, sg, tg = math.cos(climb), math.sin(climb), math.tan(climb)
+    z = z0
+    for q in range(m):
+        if segs.shape[0] == 0:
+            x, y, h, k, lh = x0, y0, h0, 0.0, 0.0
+        else:
+            x, y, h, k, lh = segs[q, 0], segs[q, 1], segs[q, 2], segs[q, 3], segs[q, 4]
+        row = rows[q]
+        row[1], row[2], row[3] = x, y, z
+        row[11] = lh / c
+        if k == 0.0:
+            d = np.empty(3)
+            d[0], d[1], d[2] = c * math.cos(h), c * math.sin(h), sg
+            row[4:7] = d / _norm(d)  # Line3D's _unit_arg
+            row[16] = abs(math.asin(min(1.0, max(-1.0, row[6]))))
+        else:
+            rad, turn = 1.0 / abs(k), math.copysign(1.0, k)
+            row[0], row[7], row[8], row[9], row[10] = 2.0, h, rad, turn, climb
+            row[12] = x - turn * rad * math.sin(h)
+            row[13] = y + turn * rad * math.cos(h)
+            row[14] = cc2 / rad
+            row[15] = abs(math.sin(climb) * math.cos(climb)) / rad
+            row[16] = abs(climb)
+        z += lh * tg
+    keep = [q for q in range(m) if rows[q, 11] > 0.0]
+    if len(keep) == 0:
+        keep = [0]
+    table = np.empty((len(keep), 17))
+    for j in range(len(keep)):
+        table[j] = rows[keep[j]]
+    return table, _running_sum(table)
+
+
+@njit(cache=True)
+def _sample_air(table, cum, s):
+    """Poses ``(n, 5)`` and curvatures of an :class:`AirplanePath` table at clipped arc
+    lengths ``s``, each in the last part starting at or before it (its local arc
+    length clipped to it, as :meth:`PiecewisePath._pieces`)."""
+    n = s.shape[0]
+    pose = np.empty((n, 5))
+    kappa = np.empty(n)
+    for q in range(n):
+        i, u = leaf_local(cum, table, 11, s[q])
+        if table[i, 0] == 0.0:
+            tx, ty, tz = table[i, 4], table[i, 5], table[i, 6]
+            pose[q, 0] = table[i, 1] + u * tx
+            pose[q, 1] = table[i, 2] + u * ty
+            pose[q, 2] = table[i, 3] + u * tz
+            pose[q, 3] = math.atan2(ty, tx)
+            pose[q, 4] = math.asin(min(max(tz, -1.0), 1.0))
+            kappa[q] = 0.0
+        else:
+            climb, r, d = table[i, 10], table[i, 8], table[i, 9]
+            h = table[i, 7] + d * u * math.cos(climb) / r
+            pose[q, 0] = table[i, 12] + d * r * math.sin(h)
+            pose[q, 1] = table[i, 13] - d * r * math.cos(h)
+            pose[q, 2] = table[i, 3] + u * math.sin(climb)
+            pose[q, 3] = h
+            pose[q, 4] = climb
+            kappa[q] = table[i, 14]
+    return pose, kappa
 
 
 # --------------------------------------------------------------------------- horizontal
@@ -397,7 +611,8 @@ def _extend(a2, b2, word: str, r: float, target: float, words, case: str, dz: fl
 
 
 def _lift(start: Pose3D, segs, climb: float) -> list[Path]:
-    """The horizontal segments flown at the constant flight-path angle ``climb``."""
+    """The horizontal segments flown at the constant flight-path angle ``climb``: the
+    Python construction, the tests' reference for :func:`_lift_nb`."""
     parts: list[Path] = []
     c, sg = math.cos(climb), math.sin(climb)
     z = start.z
@@ -450,8 +665,16 @@ def _assemble(start: Pose3D, goal: Pose3D, base: Path, r: float, gamma_max: floa
         climb = math.atan2(dz, lh) if lh >= need * (1 + 1e-12) else climb
         params["length_2d"] = lh
     params.update(case=case, climb=climb, max_climb=abs(climb))
-    parts = _lift(start, segs, climb)
-    return AirplanePath(parts, kind="airplane", params=params)
+    return _make(start, segs, climb, params)
+
+
+def _make(start: Pose3D, segs, climb: float, params: dict) -> AirplanePath:
+    """The :class:`AirplanePath` of the horizontal segments flown at ``climb``
+    (:func:`_lift` compiled)."""
+    arr = np.array(segs, dtype=float).reshape(-1, 5)
+    table, cum = _lift_nb(arr, start.x, start.y, start.heading, start.z, climb,
+                          math.cos(climb) ** 2)
+    return AirplanePath(table, cum, float(cum[-1]), params)
 
 
 def _max_climb(max_climb) -> float:
@@ -523,6 +746,21 @@ class AirplaneFamily(RadiusFamily):
     def shortest(self, start, goal, limits: Limits) -> Path:
         return shortest(start, goal, limits.r_min, limits.climb_max, words=self.words)
 
+    def build_via(self, start, waypoint, goal, params: dict, limits: Limits,
+                  flyable_only: bool = False) -> AirplaneViaPath:
+        """:meth:`Family.build_via` (the same legs, checks, errors and order) as one
+        :class:`AirplaneViaPath`, sampled from one table."""
+        leg2 = self.build(waypoint, goal, params, limits)
+        if flyable_only and not leg2.is_flyable(limits):
+            raise NoPathError(f"the leg from the waypoint is not flyable (max curvature "
+                              f"{leg2.max_curvature:.6g} > kappa_max {limits.kappa_max:.6g})")
+        leg1 = self.shortest(start, waypoint, limits)
+        p = dict(leg2.params)
+        p["waypoint"] = tuple(as_pose3d(waypoint, "waypoint"))
+        # the legs PiecewisePath keeps: the non-empty ones (the first if both are empty)
+        legs = tuple(q for q in (leg1, leg2) if q._length > 0.0) or (leg1,)
+        return AirplaneViaPath(legs, p)
+
     def lengthen(self, start, goal, length: float, limits: Limits,
                  rtol: float = 1e-9) -> Path:
         a, b = as_pose3d(start, "start"), as_pose3d(goal, "goal")
@@ -563,7 +801,7 @@ class AirplaneFamily(RadiusFamily):
                       "climb_limit": g, "case": "low" if k == 0 and pre is None else
                       ("high" if k else "medium"), "climb": climb, "max_climb": abs(climb),
                       "length_2d": lh}
-            p = AirplanePath(_lift(a, segs, climb), kind="airplane", params=params)
+            p = _make(a, segs, climb, params)
         if abs(p.length - target) > rtol * target:
             raise NoPathError(f"no {self.name} path of length {target:.6g} found "
                               f"(best {p.length:.6g})")
