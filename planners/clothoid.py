@@ -13,6 +13,9 @@ Public API: :class:`ClothoidSegment` (one piece, curvature ``k0 + sigma s``),
 :func:`cc_circle`, :func:`path` (one word), :func:`shortest`, :func:`lengths` and
 :func:`shortest_lengths` (vectorized), :class:`ClothoidPath`,
 :class:`ClothoidViaPath` (two legs through a waypoint) and :data:`FAMILY`.
+Besides the four CSC words, :func:`path` also builds the CCC words LRL / RLR (three
+CC turns meeting where the curvature passes through zero); the family and the
+env's actions use CSC only.
 
 The CSC paths the env asks for on every replan (``path``, ``shortest``, the
 family's ``build`` and ``build_via``) come from compiled kernels that choose the
@@ -20,9 +23,6 @@ word, build the pieces and sample them in one call each; the Python construction
 (:func:`_csc_words`, :func:`_build`, :class:`ClothoidSegment`) gives the same bits
 and remains for the CCC words, the pieces outside both closed forms, and as the
 reference the tests hold the kernels to.
-Besides the four CSC words, :func:`path` also builds the CCC words LRL / RLR (three
-CC turns meeting where the curvature passes through zero); the family and the
-env's actions use CSC only.
 """
 
 from __future__ import annotations
