@@ -359,11 +359,53 @@ def _arc_end(pose, turn: float, r: float, angle: float) -> tuple[float, float, f
 
 
 def _shortest_2d(a2, b2, r: float, words) -> Path:
-    ls = dubins.lengths(a2, b2, r)
-    w = min(words, key=lambda w: ls[w])
-    if not math.isfinite(ls[w]):
+    """The shortest of ``words`` at radius r, the first of equal ones in ``words``
+    order (``min(words, key=dubins.lengths(a2, b2, r).get)``, in one compiled call)."""
+    j, a0, mid, a1 = _first_shortest(*a2, *b2, r, _word_indices(tuple(words)))
+    if j < 0:
         raise NoPathError(f"no horizontal Dubins path of words {tuple(words)} with radius {r}")
-    return dubins.path(a2, b2, w, radius=r)
+    return dubins.DubinsPath(Pose2D._trusted(*a2), words[j], (a0, mid, a1), r, r)
+
+
+def _path_2d(a2, b2, word: str, r: float) -> Path:
+    """``dubins.path(a2, b2, word, radius=r)`` for validated floats, without the
+    checks."""
+    s = Pose2D._trusted(*a2)
+    segs = dubins._WORD_FN[word](dubins._Goal(s, Pose2D._trusted(*b2)), r, r)
+    if segs is None:
+        raise dubins._missing(word, r, r)
+    return dubins.DubinsPath(s, word, segs, r, r)
+
+
+_WORD_INDICES: dict[tuple, np.ndarray] = {}
+
+
+def _word_indices(words: tuple[str, ...]) -> np.ndarray:
+    """Indices in ``dubins.WORDS`` of validated ``words``, cached per tuple."""
+    got = _WORD_INDICES.get(words)
+    if got is None:
+        got = _WORD_INDICES[words] = np.array([dubins.WORDS.index(w) for w in words],
+                                              dtype=np.int64)
+    return got
+
+
+@njit(cache=True)
+def _first_shortest(ax, ay, ah, bx, by, bh, r, words):
+    """``(position in words, segments)`` of the shortest word (the first of equal
+    lengths; -1 if none exists), lengths as :func:`dubins.lengths` sums them."""
+    g = dubins._frame(ax, ay, ah, bx, by, bh)
+    best, best_len = -1, math.inf
+    b0 = bm = b1 = 0.0
+    for j in range(words.size):
+        w = words[j]
+        segs = dubins._word(g, w, r, r)
+        if segs is None:
+            continue
+        a0, mid, a1 = segs
+        length = r * a0 + (mid if w < 4 else r * mid) + r * a1
+        if length < best_len:
+            best, best_len, b0, bm, b1 = j, length, a0, mid, a1
+    return best, b0, bm, b1
 
 
 def _bracket_roots(f, xs: np.ndarray, vs: np.ndarray, scale: float):
@@ -545,21 +587,41 @@ def _pre_turn(a2, b2, r: float, target: float, words, first: str):
     """Medium altitude: a turn of radius r and angle beta, then a Dubins word, of
     horizontal length ``target`` in [L2D, L2D + 2 pi r). Returns (segments, pre_turn,
     word) or None."""
-    betas = np.linspace(0.0, TWO_PI, _N_SCAN + 1)
     # The opposite side first: continuing the word's own first turn only slides
     # along the same path until its arc wraps (a jump, no root).
-    for side in (("R", "L") if first == "L" else ("L", "R")):
-        d = _TURN[side]
-        for w in words:
-            wi = dubins.WORDS.index(w)
-            vals = _pre_turn_scan(*a2, *b2, d, r, wi, target, betas)
-            # the first root _bracket_roots would yield for r beta + L(beta) - target
-            beta = _first_root(0, a2, b2, d, r, wi, 0.0, target, betas, vals, target)
-            if beta is not None:
-                p = dubins.path(_arc_end(a2, d, r, beta), b2, w, radius=r)
-                seg = [(a2[0], a2[1], a2[2], d / r, r * beta)] if beta > 0.0 else []
-                return seg + _segments(p), (side, float(beta)), w
-    return None
+    sides = ("R", "L") if first == "L" else ("L", "R")
+    st, i, j, beta = _pre_turn_nb(*a2, *b2, r, target, _TURN[sides[0]],
+                                  _word_indices(tuple(words)), _BETAS)
+    if st < 0:
+        raise RuntimeError(f"brentq failed to converge after 200 iterations, value is {beta}")
+    if st == 0:
+        return None
+    side, w = sides[i], words[j]
+    d = _TURN[side]
+    p = dubins.path(_arc_end(a2, d, r, beta), b2, w, radius=r)
+    seg = [(a2[0], a2[1], a2[2], d / r, r * beta)] if beta > 0.0 else []
+    return seg + _segments(p), (side, float(beta)), w
+
+
+_BETAS = np.linspace(0.0, TWO_PI, _N_SCAN + 1)  # the turn angles every scan visits
+
+
+@njit(cache=True)
+def _pre_turn_nb(ax, ay, ah, bx, by, bh, r, target, d_first, words, betas):
+    """The search of :func:`_pre_turn` in one call: for each side (``d_first``, then
+    the other) and word, the scan and its first root. Returns ``(status, side
+    position, word position, beta)``, status 1 found, 0 none, -1 brentq did not
+    converge."""
+    for i in range(2):
+        d = d_first if i == 0 else -d_first
+        for j in range(words.size):
+            w = words[j]
+            vals = _pre_turn_scan(ax, ay, ah, bx, by, bh, d, r, w, target, betas)
+            st, beta = _first_root_nb(0, ax, ay, ah, bx, by, bh, d, r, w, 0.0, target, betas,
+                                      vals, target)
+            if st != 0:
+                return st, i, j, beta
+    return 0, 0, 0, 0.0
 
 
 def _helix_turns(a2, b2, word: str, r: float, target: float, k: int):
@@ -704,7 +766,7 @@ def path(start, goal, word: str, radius: float, max_climb: float | None = None) 
     g = _max_climb(max_climb)
     if word not in tuple(dubins.WORDS):
         raise ValueError(f"word must be one of {tuple(dubins.WORDS)}, got {word!r}")
-    base = dubins.path((a.x, a.y, a.heading), (b.x, b.y, b.heading), word, radius=r)
+    base = _path_2d((a.x, a.y, a.heading), (b.x, b.y, b.heading), word, r)
     return _assemble(a, b, base, r, g, (word,) + tuple(w for w in CSC_WORDS if w != word))
 
 
