@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import cmath
 import math
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 from llvmlite import ir as llvm_ir
@@ -1367,8 +1367,10 @@ _WIN_EDGE = _EDGE.copy()
 
 
 @_jit
-def _nb_energy(w0, w1, w2):
-    """Bending energy sum GL_w N^2 / sigma^3 of one preimage (as :class:`_Batch`)."""
+def _nb_energy(w0, w1, w2, cap=math.inf):
+    """Bending energy sum GL_w N^2 / sigma^3 of one preimage (as :class:`_Batch`),
+    or a partial sum > ``cap`` as soon as one exceeds it: the terms are >= 0, so
+    the rounded partial sums never decrease and the whole sum exceeds it too."""
     e = 0.0
     for q in range(_GL_B.shape[0]):
         b0, b1, b2 = _GL_B[q, 0], _GL_B[q, 1], _GL_B[q, 2]
@@ -1378,8 +1380,10 @@ def _nb_energy(w0, w1, w2):
         dr = d0 * w0.real + d1 * w1.real + d2 * w2.real
         di = d0 * w0.imag + d1 * w1.imag + d2 * w2.imag
         sig = wr * wr + wi * wi
-        x = (wr * di - wi * dr) / sig
-        e += _GL_W[q] * (x * x / sig)
+        x = wr * di - wi * dr
+        e += _GL_W[q] * (x * x / (sig * sig * sig))
+        if not e <= cap:
+            break
     return e if math.isfinite(e) else math.inf
 
 
@@ -1425,25 +1429,65 @@ def _nb_cusp(w0, w1, w2, out):
 
 
 @_jit
-def _nb_select(d0, d1, W, cba, C, e):
-    """:class:`_Batch`'s selection for one Hermite problem: writes the preimage
-    into ``W`` (3,) and :func:`_nb_cusp`'s data into ``cba`` (5,); returns (index,
-    ok, length). ``C`` (4, 3) complex and ``e`` (4,): scratch."""
-    w0 = np.sqrt(d0)
-    r = np.sqrt(d1)
+def _csqrt(z):
+    """numpy's complex square root (glibc's csqrt: its pure-imaginary branch too,
+    where numba's differs in the last bit); numba's for the scaled ranges."""
+    x, y = z.real, z.imag
+    ax, ay = abs(x), abs(y)
+    if x == 0.0 and 4.450147717014403e-308 <= ay <= 4.49423283715579e307:
+        r = math.sqrt(0.5 * ay)
+        return complex(r, math.copysign(r, y))
+    if (not (ax <= 4.49423283715579e307 and ay <= 4.49423283715579e307)
+            or (ax < 4.450147717014403e-308 and ay < 4.450147717014403e-308)
+            or x == 0.0 or y == 0.0):
+        return np.sqrt(z)
+    d = math.hypot(x, y)
+    # 2 Re Im = y avoids the cancellation of d - |x|
+    if x > 0.0:
+        r = math.sqrt(0.5 * (d + x))
+        s = 0.5 * (y / r)
+    else:
+        s = math.sqrt(0.5 * (d - x))
+        r = abs(0.5 * (y / s))
+    return complex(r, math.copysign(s, y))
+
+
+@_jit
+def _nb_candidates(d0, d1, C, L4):
+    """:func:`_candidates` for one Hermite problem into ``C`` (4, 3), with their
+    :func:`_lengths` into ``L4`` (the same bits; |w0|, |w2| and Re w0 conj(w2)
+    shared, the last negated exactly for w2 = -r)."""
+    w0 = _csqrt(d0)
+    r = _csqrt(d1)
     base = complex(120.0, 0.0) - _cmul(complex(15.0, 0.0), d0 + d1)
     cross = _cmul(_cmul(complex(10.0, 0.0), w0), r)
-    qp = np.sqrt(base + _cmul(cross, complex(1.0, 0.0)))
-    qm = np.sqrt(base + _cmul(cross, complex(-1.0, 0.0)))
+    qp = _csqrt(base + _cmul(cross, complex(1.0, 0.0)))
+    qm = _csqrt(base + _cmul(cross, complex(-1.0, 0.0)))
+    a0, a2 = _cabs(w0), _cabs(r)
+    p1 = _cmul(w0, r.conjugate()).real
     for k in range(4):
         w2 = _cmul(r, complex(1.0 if k < 2 else -1.0, 0.0))
         q = qp if k < 2 else qm
-        C[k, 0] = w0
-        C[k, 1] = (_cmul(complex(-0.75, 0.0), w0 + w2)
-                   + _cmul(complex(0.25 if k % 2 == 0 else -0.25, 0.0), q))
-        C[k, 2] = w2
+        w1 = (_cmul(complex(-0.75, 0.0), w0 + w2)
+              + _cmul(complex(0.25 if k % 2 == 0 else -0.25, 0.0), q))
+        C[k, 0], C[k, 1], C[k, 2] = w0, w1, w2
+        a1 = _cabs(w1)
+        s2 = (2.0 * (a1 * a1) + (p1 if k < 2 else -p1)) / 3.0
+        L4[k] = (((((a0 * a0) + _cmul(w0, w1.conjugate()).real) + s2)
+                  + _cmul(w1, w2.conjugate()).real) + a2 * a2) / 5.0
+
+
+@_jit
+def _nb_choose(C, L4, W, cba, e):
+    """:class:`_Batch`'s selection among the candidates ``C`` (lengths ``L4``):
+    writes the preimage into ``W`` (3,) and :func:`_nb_cusp`'s data into ``cba``
+    (5,); returns (index, ok, length). ``e`` (4,): scratch."""
+    # a candidate whose partial energy leaves the tie band of the least so far
+    # can neither be the least nor tie with it: its energy stays partial
+    least = math.inf
     for k in range(4):
-        e[k] = _nb_energy(C[k, 0], C[k, 1], C[k, 2])
+        e[k] = _nb_energy(C[k, 0], C[k, 1], C[k, 2], least * (1.0 + 1e-9) + 1e-12)
+        least = min(least, e[k])
     k = 0
     for j in range(1, 4):
         if e[j] < e[k]:
@@ -1455,24 +1499,22 @@ def _nb_select(d0, d1, W, cba, C, e):
     tie = e1 <= e[k] * (1.0 + 1e-9) + 1e-12
     ok = True
     if tie or _nb_cusp(C[k, 0], C[k, 1], C[k, 2], cba):
-        # the rule on all four candidates (tie-break by length)
+        # the rule on all four candidates (tie-break by length), on whole energies
         emin = math.inf
         for j in range(4):
             if _nb_cusp(C[j, 0], C[j, 1], C[j, 2], cba):
                 e[j] = math.inf
+            else:
+                e[j] = _nb_energy(C[j, 0], C[j, 1], C[j, 2])
             emin = min(emin, e[j])
         ok = emin < math.inf
-        best = math.inf
         k = -1
         for j in range(4):
-            if e[j] <= emin * (1.0 + 1e-9) + 1e-12:
-                lj = _nb_length(C[j, 0], C[j, 1], C[j, 2])
-                if k < 0 or lj < best:
-                    k, best = j, lj
+            if e[j] <= emin * (1.0 + 1e-9) + 1e-12 and (k < 0 or L4[j] < L4[k]):
+                k = j
         _nb_cusp(C[k, 0], C[k, 1], C[k, 2], cba)
     W[0], W[1], W[2] = C[k, 0], C[k, 1], C[k, 2]
-    length = _nb_length(C[k, 0], C[k, 1], C[k, 2]) if ok else math.inf
-    return k, ok, length
+    return k, ok, L4[k] if ok else math.inf
 
 
 @_jit
@@ -1488,24 +1530,46 @@ def _nb_kappa(c, b, a, t):
 
 
 @_jit
-def _nb_coarse(W, ks):
-    """The 33-sample |kappa| of preimage ``W`` into ``ks``; returns its maximum."""
-    w0, w1, w2 = W[0], W[1], W[2]
+def _nb_ksample(w0, w1, w2, q):
+    """|kappa| at sample ``q`` of the 33 (inf where not finite)."""
+    b0, b1, b2 = _S_B[q, 0], _S_B[q, 1], _S_B[q, 2]
+    d0, d1, d2 = _S_DB[q, 0], _S_DB[q, 1], _S_DB[q, 2]
+    wr = b0 * w0.real + b1 * w1.real + b2 * w2.real
+    wi = b0 * w0.imag + b1 * w1.imag + b2 * w2.imag
+    dr = d0 * w0.real + d1 * w1.real + d2 * w2.real
+    di = d0 * w0.imag + d1 * w1.imag + d2 * w2.imag
+    sig = wr * wr + wi * wi
+    k = abs(2.0 * (wr * di - wi * dr) / (sig * sig))
+    return k if math.isfinite(k) else math.inf
+
+
+@_jit
+def _nb_coarse(W, ks, thr=math.inf):
+    """The 33-sample |kappa| of preimage ``W`` into ``ks``; returns its maximum,
+    or, as soon as a sample exceeds ``thr``, that sample (the row is infeasible
+    whatever the rest: then ``ks`` is incomplete). Samples go coarse to fine
+    (:data:`_S_ORDER`) so that a peak over the bound shows early."""
     kc = 0.0
-    for q in range(_S_B.shape[0]):
-        b0, b1, b2 = _S_B[q, 0], _S_B[q, 1], _S_B[q, 2]
-        d0, d1, d2 = _S_DB[q, 0], _S_DB[q, 1], _S_DB[q, 2]
-        wr = b0 * w0.real + b1 * w1.real + b2 * w2.real
-        wi = b0 * w0.imag + b1 * w1.imag + b2 * w2.imag
-        dr = d0 * w0.real + d1 * w1.real + d2 * w2.real
-        di = d0 * w0.imag + d1 * w1.imag + d2 * w2.imag
-        sig = wr * wr + wi * wi
-        k = abs(2.0 * (wr * di - wi * dr) / (sig * sig))
-        if not math.isfinite(k):
-            k = math.inf
+    for q in _S_ORDER:
+        k = _nb_ksample(W[0], W[1], W[2], q)
         ks[q] = k
         kc = max(kc, k)
+        if k > thr:
+            break
     return kc
+
+
+def _coarse_order(n: int) -> np.ndarray:
+    """0 .. n-1 (n = 2^k + 1) by halving steps: both ends, the middle, quarters..."""
+    order, step = [0, n - 1], n - 1
+    while step > 1:
+        order += list(range(step // 2, n, step))
+        step //= 2
+    assert sorted(order) == list(range(n))
+    return np.array(order)
+
+
+_S_ORDER = _coarse_order(_N_SAMPLE)
 
 
 @_jit
@@ -1561,52 +1625,138 @@ def _nb_batch(c0, c5, u0, u1):
     ok = np.empty(n, dtype=np.bool_)
     length = np.empty(n)
     C = np.empty((4, 3), dtype=np.complex128)
+    L4 = np.empty(4)
     e = np.empty(4)
     for i in range(n):
-        d0 = _cmul(complex(c0[i], 0.0), u0)
-        d1 = _cmul(complex(c5[i], 0.0), u1)
-        idx[i], ok[i], length[i] = _nb_select(d0, d1, W[i], cba[i], C, e)
+        _nb_candidates(_cmul(complex(c0[i], 0.0), u0), _cmul(complex(c5[i], 0.0), u1), C, L4)
+        idx[i], ok[i], length[i] = _nb_choose(C, L4, W[i], cba[i], e)
     return W, cba, idx, ok, length
 
 
+class _NbRows(NamedTuple):
+    """A compiled batch evaluated lazily. For every row: the candidates ``C`` and
+    their lengths ``L4``, with two bounds on what selecting it could give: ``lb``,
+    the least length (the selected one is one of them), and ``kend``, the least
+    over the candidates of their larger end curvature (samples of the selected
+    one's 33, by the same operations, so kc >= kend). Then the selection
+    (``idx`` -1 until made; ``W``, ``cba``, ``ok``, ``length``), the 33-sample
+    maximum ``kc`` (``full`` when every sample was taken) and the estimate
+    ``est`` (nan until computed); ``ks`` the samples, ``e`` scratch."""
+    C: np.ndarray
+    L4: np.ndarray
+    lb: np.ndarray
+    kend: np.ndarray
+    W: np.ndarray
+    cba: np.ndarray
+    idx: np.ndarray
+    ok: np.ndarray
+    length: np.ndarray
+    kc: np.ndarray
+    full: np.ndarray
+    est: np.ndarray
+    ks: np.ndarray
+    e: np.ndarray
+
+
 @_jit
-def _nb_first(rows, W, cba, kc, est, ks, thr):
-    """The first of ``rows`` (sorted by length, index) whose estimate is <= thr, or
-    -1 (:meth:`_Batch.first_feasible`; ``kc``, ``est`` nan until computed)."""
+def _nb_rows(c0, c5, u0, u1):
+    """The :class:`_NbRows` of scalings ``c0, c5`` and unit tangents ``u0, u1``."""
+    n = c0.shape[0]
+    C = np.empty((n, 4, 3), dtype=np.complex128)
+    L4 = np.empty((n, 4))
+    lb = np.empty(n)
+    kend = np.empty(n)
+    last = _S_B.shape[0] - 1
+    for i in range(n):
+        _nb_candidates(_cmul(complex(c0[i], 0.0), u0), _cmul(complex(c5[i], 0.0), u1),
+                       C[i], L4[i])
+        lb[i] = L4[i].min()
+        kend[i] = math.inf
+        for k in range(4):
+            w0, w1, w2 = C[i, k, 0], C[i, k, 1], C[i, k, 2]
+            kend[i] = min(kend[i], max(_nb_ksample(w0, w1, w2, 0),
+                                       _nb_ksample(w0, w1, w2, last)))
+    return _NbRows(C, L4, lb, kend, np.empty((n, 3), dtype=np.complex128),
+                   np.empty((n, 5), dtype=np.complex128), np.full(n, -1, dtype=np.int64),
+                   np.zeros(n, dtype=np.bool_), np.full(n, np.inf), np.full(n, np.nan),
+                   np.zeros(n, dtype=np.bool_), np.full(n, np.nan),
+                   np.empty((n, _S_B.shape[0])), np.empty(4))
+
+
+@_jit
+def _nb_length_of(b, r):
+    """The selected length of row ``r`` of batch ``b`` (selecting it first)."""
+    if b.idx[r] < 0:
+        b.idx[r], b.ok[r], b.length[r] = _nb_choose(b.C[r], b.L4[r], b.W[r], b.cba[r], b.e)
+    return b.length[r]
+
+
+@_jit
+def _nb_kc(b, r, cap):
+    """The 33-sample maximum of selected row ``r``, or a sample > ``cap``."""
+    if not b.full[r]:
+        b.kc[r] = _nb_coarse(b.W[r], b.ks[r], cap)
+        b.full[r] = b.kc[r] <= cap   # (else the samples may be incomplete)
+    return b.kc[r]
+
+
+@_jit
+def _nb_est(b, r):
+    """The search's estimate of selected row ``r`` (its samples complete)."""
+    if math.isnan(b.est[r]):
+        b.est[r] = _nb_refine(b.cba[r], b.ks[r], b.kc[r])
+    return b.est[r]
+
+
+@_jit
+def _nb_best(b, rows, bound, thr):
+    """The argmin over ``rows`` of (length, row) among the feasible rows shorter
+    than ``bound``, or -1: :meth:`_Batch.first_feasible` on ``rows`` sorted by
+    (length, row). ``rows`` come sorted by their lower bound ``lb``, so the scan
+    stops at the first whose bound exceeds the best found; rows beyond it, and
+    rows whose end curvature already exceeds ``thr``, are never selected."""
+    best, found = bound, -1
     for r in rows:
-        if math.isnan(kc[r]):
-            kc[r] = _nb_coarse(W[r], ks[r])
-        if not kc[r] <= thr:
+        if found < 0:
+            if not b.lb[r] < bound:
+                break
+        elif b.lb[r] > best:
+            break
+        if b.kend[r] > thr:
             continue
-        if math.isnan(est[r]):
-            est[r] = _nb_refine(cba[r], ks[r], kc[r])
-        if est[r] <= thr:
-            return r
-    return -1
+        length = _nb_length_of(b, r)
+        if not length < bound:
+            continue
+        if found >= 0 and (length > best or (length == best and r > found)):
+            continue
+        if _nb_kc(b, r, thr) <= thr and _nb_est(b, r) <= thr:
+            best, found = length, r
+    return found
+
+
+@_jit
+def _nb_least(b):
+    """:meth:`_Batch.least_kmax`: min over the ok rows of the estimate. Rows go
+    by their bound ``kend`` (<= kc <= est) and stop at the first that cannot
+    beat the least so far; a row's samples stop at the first above it."""
+    least = math.inf
+    for r in np.argsort(b.kend, kind="mergesort"):
+        if not b.kend[r] < least:
+            break
+        _nb_length_of(b, r)
+        if b.ok[r] and _nb_kc(b, r, least) < least:
+            least = min(least, _nb_est(b, r))
+    return least
 
 
 @_jit
 def _nb_scan(c0, c5, u0, u1, thr):
-    """A first scan: (row of the shortest feasible point or -1, the ok rows by
-    (length, index), W, idx, length, least estimate when none is feasible)."""
-    W, cba, idx, ok, length = _nb_batch(c0, c5, u0, u1)
-    n = c0.shape[0]
-    kc = np.full(n, np.nan)
-    est = np.full(n, np.nan)
-    ks = np.empty((n, _S_B.shape[0]))
-    rows = np.flatnonzero(ok)
-    cand = rows[np.argsort(length[rows], kind="mergesort")]
-    i = _nb_first(cand, W, cba, kc, est, ks, thr)
-    least = math.inf
-    if i < 0:
-        for r in rows:
-            if math.isnan(kc[r]):
-                kc[r] = _nb_coarse(W[r], ks[r])
-            if kc[r] < least:
-                if math.isnan(est[r]):
-                    est[r] = _nb_refine(cba[r], ks[r], kc[r])
-                least = min(least, est[r])
-    return i, cand, W, idx, length, kc, est, ks, cba, least
+    """A first scan: (the batch, its rows by lower bound, the shortest feasible
+    row or -1, the least estimate over its ok rows when none is feasible)."""
+    b = _nb_rows(c0, c5, u0, u1)
+    order = np.argsort(b.lb, kind="mergesort")
+    i = _nb_best(b, order, math.inf, thr)
+    return b, order, i, _nb_least(b) if i < 0 else math.inf
 
 
 @_jit
@@ -1632,25 +1782,22 @@ def _nb_search_start(u0, u1, thr, a, b, g1, g2):
     Wt = np.zeros((2, 3), dtype=np.complex128)
     for g in (g1, g2):
         gu, u0s, u5s, c0s, c5s = g
-        i, cand, W, idx, length, kc, est, ks, cba, least = _nb_scan(c0s, c5s, u0, u1, thr)
+        bt, order, i, least = _nb_scan(c0s, c5s, u0, u1, thr)
         if i >= 0:
             break
     if i < 0:
         st[11] = least
         return st, Wt, np.empty((0, 2, _WINDOW.shape[1]))
     n = gu.shape[0]
-    step = gu[1] - gu[0]
-    far = np.empty(cand.shape[0], dtype=np.bool_)
-    for p in range(cand.shape[0]):
-        far[p] = abs(cand[p] // n - i // n) > 1 or abs(cand[p] % n - i % n) > 1
-    j = _nb_first(cand[far], W, cba, kc, est, ks, thr)
+    far = order[(np.abs(order // n - i // n) > 1) | (np.abs(order % n - i % n) > 1)]
+    j = _nb_best(bt, far, math.inf, thr)
     nt = 0
     for r in (i, j):
         if r >= 0:
             o = 1 + 5 * nt
             st[o], st[o + 1], st[o + 2], st[o + 3], st[o + 4] = (
-                u0s[r], u5s[r], length[r], step, idx[r])
-            Wt[nt] = W[r]
+                u0s[r], u5s[r], bt.length[r], gu[1] - gu[0], bt.idx[r])
+            Wt[nt] = bt.W[r]
             nt += 1
     st[0] = nt
     return st, Wt, _nb_windows(st, a, b)
@@ -1662,30 +1809,16 @@ def _nb_search_round(E, V, st, Wt, u0, u1, thr, a, b, stop):
     updates the tracks in ``st, Wt``; returns (finished, the next windows)."""
     nt = int(st[0])
     m = _WINDOW.shape[1]
-    c0 = E[:, 0, :].copy().ravel()
-    c5 = E[:, 1, :].copy().ravel()
-    W, cba, idx, ok, length = _nb_batch(c0, c5, u0, u1)
-    n = c0.shape[0]
-    kc = np.full(n, np.nan)
-    est = np.full(n, np.nan)
-    ks = np.empty((n, _S_B.shape[0]))
+    bt = _nb_rows(E[:, 0, :].copy().ravel(), E[:, 1, :].copy().ravel(), u0, u1)
     for k in range(nt):
         # only points shorter than the track's best can move it
-        best = st[3 + 5 * k]
-        cnt = 0
-        short = np.empty(m, dtype=np.int64)
-        for o in range(m):
-            if length[k * m + o] < best:
-                short[cnt] = k * m + o
-                cnt += 1
-        short = short[:cnt]
-        rows = short[np.argsort(length[short], kind="mergesort")]
-        q = _nb_first(rows, W, cba, kc, est, ks, thr)
+        rows = k * m + np.argsort(bt.lb[k * m:(k + 1) * m], kind="mergesort")
+        q = _nb_best(bt, rows, st[3 + 5 * k], thr)
         if q >= 0:
             o = q - k * m
             s = 1 + 5 * k
-            st[s], st[s + 1], st[s + 2], st[s + 4] = V[k, 0, o], V[k, 1, o], length[q], idx[q]
-            Wt[k] = W[q]
+            st[s], st[s + 1], st[s + 2], st[s + 4] = V[k, 0, o], V[k, 1, o], bt.length[q], bt.idx[q]
+            Wt[k] = bt.W[q]
             if _WIN_EDGE[o]:
                 continue
         st[4 + 5 * k] /= 4.0
