@@ -33,6 +33,7 @@ from scipy.optimize import brentq
 from . import dubins
 from .base import (
     TWO_PI,
+    Family,
     Limits,
     NoPathError,
     Path,
@@ -946,9 +947,10 @@ def _plane_nb(row, ps, ts, pf, tf, n, a, r, sgn, idx):
 
 
 @njit(cache=True)
-def _planes_nb(ps, ts, pf, tf, r):
-    """:func:`_planes` as rows of :func:`_plane_nb`, in its order."""
-    out = np.empty((4, 18))
+def _candidates_nb(ps, ts, pf, tf, r):
+    """The initial-arc candidates of :func:`_planes`, in its order, before their
+    planes: rows ``(sign of n, root index, a, n)``."""
+    out = np.empty((4, 6))
     n, ok = _least_rotation_normal_nb(ps, ts, pf, tf)
     d0 = ps - pf
     scale = max(1.0, _norm(d0), r)
@@ -959,19 +961,54 @@ def _planes_nb(ps, ts, pf, tf, r):
         else:
             ax[1] = 1.0
         n = _cross_nb(ts, ax)
-        _plane_nb(out[0], ps, ts, pf, tf, n / _norm(n), 0.0, r, 1.0, 0.0)
-        return out[:1]
-    if abs(_det3_nb(d0, ts, tf)) <= _EPS * scale:
-        _plane_nb(out[0], ps, ts, pf, tf, n, 0.0, r, 1.0, 0.0)
+        n = n / _norm(n)
+    if not ok or abs(_det3_nb(d0, ts, tf)) <= _EPS * scale:
+        out[0, 0], out[0, 1], out[0, 2] = 1.0, 0.0, 0.0
+        out[0, 3:6] = n
         return out[:1]
     m = 0
     for sgn in (1.0, -1.0):
         nn = sgn * n
         count, a0, a1 = _initial_roots_nb(ps, ts, pf, tf, nn, r)
         for i in range(count):
-            _plane_nb(out[m], ps, ts, pf, tf, nn, a0 if i == 0 else a1, r, sgn, float(i))
+            out[m, 0], out[m, 1], out[m, 2] = sgn, float(i), a0 if i == 0 else a1
+            out[m, 3:6] = nn
             m += 1
     return out[:m]
+
+
+@njit(cache=True)
+def _order_nb(ps, ts, pf, cands, r):
+    """The candidates by a lower bound of their length, ``r a + |p(a) - pf|`` (the
+    2D word is no shorter than the distance it spans), and those bounds lowered by
+    a rounding margin: a candidate whose bound exceeds the best length found so
+    far cannot be shorter, and its plane (an SVD) need not be found."""
+    m = cands.shape[0]
+    lb = np.empty(m)
+    for q in range(m):
+        a, n = cands[q, 2], cands[q, 3:6]
+        p1 = ps + r * math.sin(a) * ts + r * (1.0 - math.cos(a)) * n
+        x = r * a + _norm(p1 - pf)
+        lb[q] = x * (1.0 - 1e-9) - 1e-12 * max(1.0, r)
+    return np.argsort(lb, kind="mergesort"), lb
+
+
+@njit(cache=True)
+def _plane_of(ps, ts, pf, tf, cand, r):
+    """The :func:`_plane_nb` row of one candidate."""
+    row = np.empty(18)
+    _plane_nb(row, ps, ts, pf, tf, cand[3:6].copy(), cand[2], r, cand[0], cand[1])
+    return row
+
+
+@njit(cache=True)
+def _planes_nb(ps, ts, pf, tf, r):
+    """:func:`_planes` as rows of :func:`_plane_nb`, in its order."""
+    cands = _candidates_nb(ps, ts, pf, tf, r)
+    out = np.empty((cands.shape[0], 18))
+    for q in range(cands.shape[0]):
+        out[q] = _plane_of(ps, ts, pf, tf, cands[q], r)
+    return out
 
 
 @njit(cache=True)
@@ -1078,16 +1115,24 @@ def _path_nb(start, goal, w, r0, r1, bs, bi):
     """:func:`path` for word ``WORDS[w]`` (branch ``(bs, bi)``, ``bs == 0``: any):
     ``(table, cum, info)``, ``info = (found, w, sign, root index, initial angle, n,
     N, length_2d, length, kappa_max, max_climb)``; ``found == 0`` when the word
-    exists on no candidate."""
-    planes = _planes_nb(start[:3].copy(), _tangent_nb(start), goal[:3].copy(),
-                        _tangent_nb(goal), r0)
+    exists on no candidate.
+
+    The candidates are visited by their lower bound (:func:`_order_nb`), those that
+    cannot beat the best skipped, and the best is the shortest, the first of equal
+    ones in :func:`_planes` order: the choice of :func:`_path_py`."""
+    ps, ts, pf, tf = start[:3].copy(), _tangent_nb(start), goal[:3].copy(), _tangent_nb(goal)
+    cands = _candidates_nb(ps, ts, pf, tf, r0)
+    order, lb = _order_nb(ps, ts, pf, cands, r0)
     best, best_len = -1, 0.0
+    best_pl = np.empty(18)
     best_rows = np.empty((0, 6))
     best_l2d = 0.0
-    for q in range(planes.shape[0]):
-        pl = planes[q]
-        if bs != 0.0 and (pl[0] != bs or pl[1] != bi):
+    for q in order:
+        if bs != 0.0 and (cands[q, 0] != bs or cands[q, 1] != bi):
             continue
+        if best >= 0 and lb[q] > best_len:
+            continue
+        pl = _plane_of(ps, ts, pf, tf, cands[q], r0)
         segs = dubins._word(dubins._frame(pl[15], pl[16], pl[17], 0.0, 0.0, 0.0), w, r0, r1)
         if segs is None:
             continue
@@ -1105,38 +1150,71 @@ def _path_nb(start, goal, w, r0, r1, bs, bi):
             else:
                 rad = 1.0 / abs(k)
                 L += rad * (length / rad)
-        if best < 0 or L < best_len:
-            best, best_len, best_rows, best_l2d = q, L, rows2d, cum2d[-1]
-    return _finish_nb(start, goal, planes, best, w, r0, best_rows, best_l2d)
+        if best < 0 or L < best_len or (L == best_len and q < best):
+            best, best_len, best_pl, best_rows, best_l2d = q, L, pl, rows2d, cum2d[-1]
+    return _finish_nb(start, goal, best_pl, best, w, r0, best_rows, best_l2d)
 
 
 @njit(cache=True)
 def _shortest_nb(start, goal, r, words):
-    """:func:`shortest` over the word indices ``words``: as :func:`_path_nb`."""
-    planes = _planes_nb(start[:3].copy(), _tangent_nb(start), goal[:3].copy(),
-                        _tangent_nb(goal), r)
-    best, best_w, best_len = -1, 0, 0.0
-    for q in range(planes.shape[0]):
-        pl = planes[q]
+    """:func:`shortest` over the word indices ``words``: as :func:`_path_nb` (the
+    first of equal lengths in candidate-major, word-minor order)."""
+    ps, ts, pf, tf = start[:3].copy(), _tangent_nb(start), goal[:3].copy(), _tangent_nb(goal)
+    cands = _candidates_nb(ps, ts, pf, tf, r)
+    order, lb = _order_nb(ps, ts, pf, cands, r)
+    best, best_j, best_w, best_len = -1, 0, 0, 0.0
+    best_pl = np.empty(18)
+    for q in order:
+        if best >= 0 and lb[q] > best_len:
+            continue
+        pl = _plane_of(ps, ts, pf, tf, cands[q], r)
         g = dubins._frame(pl[15], pl[16], pl[17], 0.0, 0.0, 0.0)
-        for w in words:
+        for j in range(words.size):
+            w = words[j]
             segs = dubins._word(g, w, r, r)
             if segs is None:
                 continue
             # _length_table's value: r a + dubins._seg_length
             a0, mid, a1 = segs
             L = r * pl[2] + (r * a0 + (mid if w < 4 else r * mid) + r * a1)
-            if best < 0 or L < best_len:
-                best, best_w, best_len = q, w, L
+            if (best < 0 or L < best_len
+                    or (L == best_len and (q < best or (q == best and j < best_j)))):
+                best, best_j, best_w, best_len, best_pl = q, j, w, L, pl
     if best < 0:
-        return _finish_nb(start, goal, planes, best, 0, r, np.empty((0, 6)), 0.0)
-    pl = planes[best]
+        return _finish_nb(start, goal, best_pl, best, 0, r, np.empty((0, 6)), 0.0)
+    pl = best_pl
     segs = dubins._word(dubins._frame(pl[15], pl[16], pl[17], 0.0, 0.0, 0.0), best_w, r, r)
     a0, mid, a1 = (0.0, 0.0, 0.0) if segs is None else segs  # it exists: it was scored
     t = dubins._TURN_TABLE[best_w]
     rows2d, cum2d, _, _ = dubins._leg_chain(pl[15], pl[16], pl[17], t[0], t[1], t[2],
                                             a0, mid, a1, r, r)
-    return _finish_nb(start, goal, planes, best, best_w, r, rows2d, cum2d[-1])
+    return _finish_nb(start, goal, pl, best, best_w, r, rows2d, cum2d[-1])
+
+
+@njit(cache=True)
+def _via_nb(sx, sy, sz, sh, sc, wx, wy, wz, wh, wc, gx, gy, gz, gh, gc, w, r, r_first, words,
+            kappa_max, climb_max, flyable_only):
+    """:meth:`Dubins3DFamily.build_via` in one call: the second leg (:func:`_path_nb`,
+    word ``w`` at ``r``), its flyability as :meth:`Path.is_flyable` tests it
+    (``climb_max < 0``: none), then the first leg (:func:`_shortest_nb` at
+    ``r_first``). Returns ``(status, leg1, leg2)``: 1 built, 0 no second leg, 2
+    second leg not flyable (and ``flyable_only``), 3 no first leg."""
+    start = np.array((sx, sy, sz, sh, sc))
+    wp = np.array((wx, wy, wz, wh, wc))
+    goal = np.array((gx, gy, gz, gh, gc))
+    leg2 = _path_nb(wp, goal, w, r, r, 0.0, 0.0)
+    none = (np.empty((0, 16)), np.zeros(1), np.zeros(16))
+    if leg2[2][0] == 0.0:
+        return 0, none, leg2
+    tol = 1e-9
+    kmax, climb = leg2[2][13], leg2[2][14]
+    if flyable_only and (kmax > kappa_max * (1 + tol) + tol
+                         or (climb_max >= 0.0 and climb > climb_max + tol)):
+        return 2, none, leg2
+    leg1 = _shortest_nb(start, wp, r_first, words)
+    if leg1[2][0] == 0.0:
+        return 3, leg1, leg2
+    return 1, leg1, leg2
 
 
 @njit(cache=True)
@@ -1149,11 +1227,10 @@ def _tangent_nb(pose):
 
 
 @njit(cache=True)
-def _finish_nb(start, goal, planes, best, w, r0, rows2d, l2d):
+def _finish_nb(start, goal, pl, best, w, r0, rows2d, l2d):
     info = np.zeros(16)
     if best < 0:
         return np.empty((0, 16)), np.zeros(1), info
-    pl = planes[best]
     table, cum, kmax, climb = _build_nb(start, goal, pl, r0, rows2d)
     info[0], info[1], info[2], info[3], info[4] = 1.0, w, pl[0], pl[1], pl[2]
     info[5:8] = pl[3:6]
@@ -1199,13 +1276,33 @@ class Dubins3DFamily(RadiusFamily):
                   flyable_only: bool = False) -> Dubins3DViaPath:
         """:meth:`Family.build_via` (the same legs, checks, errors and order), each leg
         one compiled call and the result one :class:`Dubins3DViaPath`."""
-        leg2 = self.build(waypoint, goal, params, limits)
-        if flyable_only and not leg2.is_flyable(limits):
+        word, r = self.word_and_radius(params, limits)
+        try:
+            w, g = as_pose3d(waypoint, "start"), as_pose3d(goal, "goal")
+            s = as_pose3d(start, "start")
+        except ValueError:
+            # the generic construction's checks, in its order (the second leg first)
+            return Family.build_via(self, start, waypoint, goal, params, limits, flyable_only)
+        r_first = limits.r_min
+        status, got1, got2 = _via_nb(s.x, s.y, s.z, s.heading, s.climb,
+                                     w.x, w.y, w.z, w.heading, w.climb,
+                                     g.x, g.y, g.z, g.heading, g.climb,
+                                     dubins.WORDS.index(word), r, r_first,
+                                     _word_indices(self.words), limits.kappa_max,
+                                     -1.0 if limits.climb_max is None else limits.climb_max,
+                                     flyable_only)
+        if status == 0:
+            raise NoPathError(f"word {word} has no 3D Dubins path with radii {(r, r)} for "
+                              "any initial-arc candidate")
+        leg2 = _from_kernel(got2, (r, r))
+        if status == 2:
             raise NoPathError(f"the leg from the waypoint is not flyable (max curvature "
                               f"{leg2.max_curvature:.6g} > kappa_max {limits.kappa_max:.6g})")
-        leg1 = self.shortest(start, waypoint, limits)
+        if status == 3:
+            raise NoPathError(f"no 3D Dubins path of words {self.words} with radius {r_first}")
+        leg1 = _from_kernel(got1, (r_first, r_first))
         p = dict(leg2.params)
-        p["waypoint"] = tuple(as_pose3d(waypoint, "waypoint"))
+        p["waypoint"] = tuple(w)
         # the legs PiecewisePath keeps: the non-empty ones (the first if both are empty)
         legs = tuple(q for q in (leg1, leg2) if q._length > 0.0) or (leg1,)
         return Dubins3DViaPath(legs, p)
