@@ -400,6 +400,8 @@ def _data(start, goal):
 
 
 def _scaling(name: str, value: Any) -> float:
+    if type(value) is float and M_RANGE[0] <= value <= M_RANGE[1]:
+        return value  # what the checks below return for it (NaN fails the test)
     v = check_positive(name, value)
     if not M_RANGE[0] <= v <= M_RANGE[1]:
         raise ValueError(f"{name} must lie in [{M_RANGE[0]:g}, {M_RANGE[1]:g}], got {value!r}")
@@ -407,8 +409,7 @@ def _scaling(name: str, value: Any) -> float:
 
 
 def _check_phi(phi) -> tuple[float, float, float]:
-    # a table entry as build takes it from a word: already three finite floats
-    if type(phi) is tuple and phi in _WORD_OF and all(type(v) is float for v in phi):
+    if id(phi) in _PHI_IDS:  # a table entry itself (build's words): three floats
         return phi
     try:
         vals = tuple(check_finite("phi", v) for v in phi)
@@ -808,7 +809,40 @@ def _kappa_rows_nb(M, tg, v):
 @njit(cache=True, error_model="numpy")
 def _refined_max_nb(M, S, tg, q):
     """:meth:`PH3DPath._refined_max` of one quantity, per local maximum of the samples
-    ``tg`` (each refinement is independent of the others)."""
+    ``tg`` (each refinement is independent of the others).
+
+    Curvature takes one pass over its samples instead of two: the first
+    occurrence of the largest sample is a local maximum, so without NaN the
+    largest of the local maxima is the largest sample; the refinements then run
+    as in :func:`_refined_max_gen_nb`, which NaN samples fall back to."""
+    if q != 0:
+        return _refined_max_gen_nb(M, S, tg, q)
+    n = tg.shape[0]
+    v = np.empty(n)
+    _kappa_rows_nb(M, tg, v)
+    idx = np.empty(n, dtype=np.int64)
+    m = 0
+    best = -np.inf
+    prev = -np.inf
+    for i in range(n):
+        x = v[i]
+        if not x == x:
+            return _refined_max_gen_nb(M, S, tg, q)
+        if x > prev and x >= (v[i + 1] if i + 1 < n else -np.inf):
+            idx[m] = i
+            m += 1
+            if x > best:
+                best = x
+        prev = x
+    D = np.empty(M.shape[0])
+    for j in range(m):
+        best = _refine_nb(M, S, tg, q, v, idx[j], best, D)
+    return best
+
+
+@njit(cache=True, error_model="numpy")
+def _refined_max_gen_nb(M, S, tg, q):
+    """:func:`_refined_max_nb` with a general sample loop and two passes."""
     n = tg.shape[0]
     D = np.empty(M.shape[0])
     v = np.empty(n)
@@ -826,30 +860,39 @@ def _refined_max_nb(M, S, tg, q):
         right = v[i + 1] if i + 1 < n else -np.inf
         if not (v[i] > left and v[i] >= right):
             continue
-        t = tg[i]
-        f0 = v[i]
-        h = 1.0 / (n - 1)
-        for _ in range(4):
-            tm, tp = max(t - h, 0.0), min(t + h, 1.0)
-            fm = _quantity_nb(M, S, q, tm, D)
-            fp = _quantity_nb(M, S, q, tp, D)
-            fmp = max(fm, fp)
-            best = max(best, max(fmp, f0))
-            # Vertex of the parabola through (tm, fm), (t, f0), (tp, fp).
-            hm, hp = t - tm, tp - t
-            sm = (f0 - fm) / hm
-            sp = (fp - f0) / hp
-            curv = (sp - sm) / (0.5 * (hm + hp))
-            slope = 0.5 * (sm + sp) - 0.25 * curv * (hp - hm)
-            step = -slope / curv
-            if math.isfinite(step) and curv < 0.0 and abs(step) <= 2.0 * h:
-                t = t + step
-            elif fmp > f0:
-                t = tm if fm >= fp else tp
-            t = min(max(t, 0.0), 1.0)
-            f0 = _quantity_nb(M, S, q, t, D)
-            best = max(best, f0)
-            h /= 8.0
+        best = _refine_nb(M, S, tg, q, v, i, best, D)
+    return best
+
+
+@njit(cache=True, error_model="numpy")
+def _refine_nb(M, S, tg, q, v, i, best, D):
+    """The refinement of the local maximum at sample ``i`` (see
+    :meth:`PH3DPath._refined_max`): ``best`` raised by every value evaluated."""
+    n = tg.shape[0]
+    t = tg[i]
+    f0 = v[i]
+    h = 1.0 / (n - 1)
+    for _ in range(4):
+        tm, tp = max(t - h, 0.0), min(t + h, 1.0)
+        fm = _quantity_nb(M, S, q, tm, D)
+        fp = _quantity_nb(M, S, q, tp, D)
+        fmp = max(fm, fp)
+        best = max(best, max(fmp, f0))
+        # Vertex of the parabola through (tm, fm), (t, f0), (tp, fp).
+        hm, hp = t - tm, tp - t
+        sm = (f0 - fm) / hm
+        sp = (fp - f0) / hp
+        curv = (sp - sm) / (0.5 * (hm + hp))
+        slope = 0.5 * (sm + sp) - 0.25 * curv * (hp - hm)
+        step = -slope / curv
+        if math.isfinite(step) and curv < 0.0 and abs(step) <= 2.0 * h:
+            t = t + step
+        elif fmp > f0:
+            t = tm if fm >= fp else tp
+        t = min(max(t, 0.0), 1.0)
+        f0 = _quantity_nb(M, S, q, t, D)
+        best = max(best, f0)
+        h /= 8.0
     return best
 
 
@@ -1014,21 +1057,60 @@ def _grid_cands_nb(F0, F5, t0, t1, ph0, ph1, ph2, base, m0a, m5a, flen, P, W):
 
 
 @njit(cache=True, error_model="numpy")
+def _end_fails_nb(x1, y1, z1, x2, y2, z2, fl, kc):
+    """:func:`_ratio_nb`'s verdict at one parameter from r', r'' there (curvature
+    bound alone): True when the screen stops there."""
+    cr2 = _cross_nb(x1, y1, z1, x2, y2, z2)[3]
+    sp2 = x1 * x1 + y1 * y1 + z1 * z1
+    sp = math.sqrt(sp2)
+    if not sp > 1e-9 * fl:
+        return True
+    r = (math.sqrt(cr2) / (sp2 * sp)) / kc
+    return not r == r or r > 1.0
+
+
+@njit(cache=True, error_model="numpy")
+def _next_pass_nb(ranked, p, P, W, flen, done, ok, E, order, NR, R2, kc):
+    """The first position ``>= p`` in ``ranked`` whose candidate passes the screen
+    under a curvature bound alone (:func:`_ratio_nb` <= 1), or -1; verdicts kept in
+    ``done``, ``ok`` (:func:`_next_ok_nb` on the preimages ``P``, ``W``).
+
+    Most candidates fail at the first two parameters the screen visits, the ends,
+    where r' and r'' are the end coefficients (``h0``, ``4 (h1 - h0)`` and ``h4``,
+    ``4 (h4 - h3)``, by the screen's own operations: its rows there are exact
+    integers); those are tested first from the two products each needs, and the
+    hodograph is formed only for the rest."""
+    H = np.empty((5, 3))
+    for q in range(p, ranked.shape[0]):
+        k = ranked[q]
+        if not done[k]:
+            done[k] = True
+            ok[k] = False
+            A0, A1, A2 = P[k, 0], P[k, 1], P[k, 2]
+            a = _qiq_nb(A0, A0)
+            b = _qiq_nb(A0, A1)
+            if _end_fails_nb(a[0], a[1], a[2], -4.0 * a[0] + 4.0 * b[0],
+                             -4.0 * a[1] + 4.0 * b[1], -4.0 * a[2] + 4.0 * b[2], flen[k], kc):
+                continue
+            a = _qiq_nb(A2, A2)
+            b = _qiq_nb(A1, A2)
+            if _end_fails_nb(a[0], a[1], a[2], -4.0 * b[0] + 4.0 * a[0],
+                             -4.0 * b[1] + 4.0 * a[1], -4.0 * b[2] + 4.0 * a[2], flen[k], kc):
+                continue
+            _hodo_nb(A0, A1, A2, W[k], H)
+            ok[k] = _ratio_nb(H, flen[k], E, order, NR, R2, kc, -1.0, -1.0, False) <= 1.0
+        if ok[k]:
+            return q
+    return -1
+
+
+@njit(cache=True, error_model="numpy")
 def _walk_nb(lo, hi, c, flen, P, W, done, ok, E, order, NR, R2, kc, tc, smax):
     """Rows ``lo .. hi - 1`` ranked shortest first (world lengths, a stable sort:
     the ties of ``np.argsort(kind="stable")``) and the first position in that order
     that passes the screen, or -1 (:func:`_next_ok_nb` on these rows)."""
     ranked = np.argsort(flen[lo:hi] * c, kind="mergesort") + lo
-    H = np.empty((5, 3))
-    for p in range(ranked.shape[0]):
-        k = ranked[p]
-        if not done[k]:
-            _hodo_nb(P[k, 0], P[k, 1], P[k, 2], W[k], H)
-            ok[k] = _ratio_nb(H, flen[k], E, order, NR, R2, kc, tc, smax, False) <= 1.0
-            done[k] = True
-        if ok[k]:
-            return ranked, p
-    return ranked, -1
+    return ranked, _next_pass_nb(ranked, 0, P, W, flen, done, ok, E, order, NR, R2, kc)
 
 
 @njit(cache=True, error_model="numpy")
@@ -1066,20 +1148,10 @@ def _search_nb(t0, t1, q, c, ph0, ph1, ph2, G1, G2, G3, E, order, NR, R2, kc, tc
         else:
             end = mid
     ranked = np.argsort(flen[:end] * c, kind="mergesort")
-    H = np.empty((5, 3))
     p = 0
     for _ in range(12):
-        # the next candidate passing the screen (_next_ok_nb over all grids)
-        while p < end:
-            k = ranked[p]
-            if not done[k]:
-                _hodo_nb(P[k, 0], P[k, 1], P[k, 2], W[k], H)
-                ok[k] = _ratio_nb(H, flen[k], E, order, NR, R2, kc, tc, smax, False) <= 1.0
-                done[k] = True
-            if ok[k]:
-                break
-            p += 1
-        if p >= end:
+        p = _next_pass_nb(ranked, p, P, W, flen, done, ok, E, order, NR, R2, kc)
+        if p < 0:
             return 0, 0.0, 0.0, 0.0
         k = ranked[p]
         p += 1
@@ -1591,6 +1663,7 @@ PHI_WORDS: dict[str, tuple[float, float, float]] = {
 }
 _PHI_SET = tuple(PHI_WORDS.values())
 _WORD_OF = {v: w for w, v in PHI_WORDS.items()}
+_PHI_IDS = frozenset(id(v) for v in _PHI_SET)
 
 
 _AR9 = np.arange(9.0)

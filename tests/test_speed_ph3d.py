@@ -216,3 +216,27 @@ def test_compiled_sampling_is_the_general_one():
         assert np.array_equal(pose, ref_pose) and np.array_equal(kappa, ref_kappa)
         # and the arc length is met: s(t) at the returned parameters
         assert np.allclose(p.arclength_t(p._t_of_s(s)), s, rtol=0.0, atol=1e-12 * p.length)
+
+
+def test_one_pass_curvature_maximum_is_the_two_pass_one():
+    # the same local maxima refined in the same order from the same largest sample
+    rng = np.random.default_rng(13)
+    paths = _random_paths(rng, 300)
+    for p in paths:
+        for tg in (ph3d._GRID_T, np.linspace(0.0, 1.0, 9)):
+            assert (ph3d._refined_max_nb(p._M, p._S, tg, 0)
+                    == ph3d._refined_max_gen_nb(p._M, p._S, tg, 0))
+    # a NaN sample (r' = (2t - 1, 0, 0) vanishes at t = 1/2, 0/0) goes through the
+    # general loop; a plateau (constant curvature) is refined at its first sample
+    M = np.zeros((12, 5))
+    M[0, 0], M[0, 1], M[4, 0], M[3, 1] = -1.0, 2.0, 1.0, 2.0
+    C = np.zeros((12, 5))
+    C[0, 0], C[4, 0] = 1.0, 1.0  # r' = (1, 0, 0), r'' = (0, 1, 0): kappa = 1
+    for tg in (ph3d._GRID_T, np.linspace(0.0, 1.0, 5)):
+        v = np.empty(tg.size)
+        ph3d._kappa_rows_nb(M, tg, v)
+        assert np.isnan(v).any()
+        a = ph3d._refined_max_nb(M, 0.0, tg, 0)
+        b = ph3d._refined_max_gen_nb(M, 0.0, tg, 0)
+        assert a == b or (math.isnan(a) and math.isnan(b))
+        assert ph3d._refined_max_nb(C, 0.0, tg, 0) == ph3d._refined_max_gen_nb(C, 0.0, tg, 0) == 1.0
