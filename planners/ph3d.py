@@ -41,12 +41,13 @@ from .base import (
     Limits,
     NoPathError,
     Path,
+    PiecewisePath,
     Pose3D,
+    as_pose,
     as_pose3d,
     check_array,
     check_finite,
     check_positive,
-    two_legs,
 )
 
 __all__ = [
@@ -57,6 +58,7 @@ __all__ = [
     "PHI_WORDS",
     "PH3DFamily",
     "PH3DPath",
+    "PH3DViaPath",
     "flyable",
     "hermite",
     "preimage",
@@ -958,6 +960,38 @@ def _sample_nb(M, p0, spw, sp, t_tab, s_tab, s, tol):
 
 
 @njit(cache=True, error_model="numpy")
+def _legs_sample_nb(pk0, pk1, cut, s):
+    """:meth:`PiecewisePath._sample` of two PH legs (:attr:`PH3DPath._packed`) in one
+    call: arc lengths below ``cut`` (the first leg's length) go to the first leg,
+    the others to the second, at ``s - cut``; each clipped to its leg's length and
+    sampled as :func:`_sample_nb` samples it."""
+    n = s.shape[0]
+    pose = np.empty((n, 5))
+    kappa = np.empty(n)
+    for leg in range(2):
+        pk = pk0 if leg == 0 else pk1
+        c0 = 0.0 if leg == 0 else cut
+        L = pk[139]
+        sel = np.empty(n, dtype=np.int64)
+        m = 0
+        for i in range(n):
+            if (s[i] < cut) == (leg == 0):
+                sel[m] = i
+                m += 1
+        if m == 0:
+            continue
+        loc = np.empty(m)
+        for j in range(m):
+            loc[j] = min(max(s[sel[j]] - c0, 0.0), L)
+        t = _t_of_s_nb(pk[63:69], pk[69:74], _T_TAB, pk[74:139], loc, pk[140])
+        pz, kz = _pose_kappa_nb(pk[0:60].reshape((12, 5)), pk[60:63], t)
+        for j in range(m):
+            pose[sel[j]] = pz[j]
+            kappa[sel[j]] = kz[j]
+    return pose, kappa
+
+
+@njit(cache=True, error_model="numpy")
 def _pose_kappa_nb(M, p0, t):
     """Poses ``(n, 5)`` and curvatures at parameters ``t`` from the rows of ``M``
     (:attr:`PH3DPath._M`: r', r'', r''', integrated r')."""
@@ -1302,6 +1336,14 @@ class PH3DPath(Path):
         """Newton's starting table: s on a uniform t grid (65 points)."""
         return _T_TAB, _s_tab_nb(self._s_pow, _T_TAB, self._length)
 
+    @cached_property
+    def _packed(self) -> np.ndarray:
+        """What :func:`_legs_sample_nb` reads of the leg, in one array: ``M`` (60),
+        ``p0``, the power coefficients of s(t) and sigma, the s(t) table, the length
+        and :meth:`_t_of_s`'s tolerance."""
+        return np.concatenate([self._M.ravel(), self.p0, self._s_pow, self._sig_pow,
+                               self._tab[1], (self._length, 1e-14 * self._length)])
+
     # -- geometry in the curve parameter t ---------------------------------------
 
     @property
@@ -1494,6 +1536,23 @@ class PH3DPath(Path):
         ring = (np.cos(v)[None, :, None] * fr[:, None, 1, :]
                 + np.sin(v)[None, :, None] * fr[:, None, 2, :])
         return pos[:, None, :] + radius * ring
+
+
+class PH3DViaPath(PiecewisePath):
+    """``start -> waypoint -> goal`` as two PH legs (what :meth:`PH3DFamily.build_via`
+    returns): the :class:`PiecewisePath` of the legs, whose sampling (what the env
+    does at every replan and window) runs in one compiled call for both legs
+    (:func:`_legs_sample_nb`), with the values the generic grouping gives."""
+
+    def _sample(self, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        leg1, leg2 = self._leaves
+        return _legs_sample_nb(leg1._packed, leg2._packed, self._cum[1], s)
+
+    def _pose(self, s: np.ndarray) -> np.ndarray:
+        return self._sample(s)[0]
+
+    def _curvature(self, s: np.ndarray) -> np.ndarray:
+        return self._sample(s)[1]
 
 
 # --------------------------------------------------------------------------- builders
@@ -1920,7 +1979,10 @@ class PH3DFamily(Family):
             leg2.__dict__["_max_kappa"] = km  # the same computation on the same path
         if flyable_only and not leg2.is_flyable(limits):
             raise _not_flyable(leg2.max_curvature, limits)
-        return two_legs(self, self.shortest(start, waypoint, limits), leg2, waypoint)
+        leg1 = self.shortest(start, waypoint, limits)
+        p = dict(leg2.params)  # two_legs' params
+        p["waypoint"] = tuple(as_pose(waypoint, 3))
+        return PH3DViaPath([leg1, leg2], kind=self.name, params=p)
 
     def shortest(self, start, goal, limits: Limits) -> PH3DPath:
         """:func:`flyable` with the limits' curvature, torsion and climb bounds over

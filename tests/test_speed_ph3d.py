@@ -240,3 +240,23 @@ def test_one_pass_curvature_maximum_is_the_two_pass_one():
         b = ph3d._refined_max_gen_nb(M, 0.0, tg, 0)
         assert a == b or (math.isnan(a) and math.isnan(b))
         assert ph3d._refined_max_nb(C, 0.0, tg, 0) == ph3d._refined_max_gen_nb(C, 0.0, tg, 0) == 1.0
+
+
+def test_via_path_samples_as_the_generic_two_part_path():
+    # PH3DViaPath's one-call sampler gives PiecewisePath's grouping bit for bit,
+    # on sorted and unsorted arc lengths, at the joint and the ends
+    rng = np.random.default_rng(14)
+    legs = _random_paths(rng, 120)
+    for a, b in zip(legs[::2], legs[1::2]):
+        via = ph3d.PH3DViaPath([a, b], kind="ph3d", params={})
+        ref = ph3d.PiecewisePath([a, b], kind="ph3d", params={})
+        L = ref.length
+        s = np.concatenate([np.sort(rng.uniform(0.0, L, 30)), [0.0, a.length, L],
+                            np.nextafter(a.length, [0.0, L])])
+        for q in (np.sort(s), s, np.array([a.length]), np.array([0.5 * a.length])):
+            got, want = via._sample(q), ref._sample(q)
+            assert np.array_equal(got[0], want[0]) and np.array_equal(got[1], want[1])
+            assert np.array_equal(via.pose(q), ref.pose(q))
+            assert np.array_equal(via.curvature(q), ref.curvature(q))
+        assert via.length == ref.length and via.max_curvature == ref.max_curvature
+        assert np.array_equal(via.torsion(s), ref.torsion(s))
