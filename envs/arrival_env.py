@@ -10,7 +10,7 @@ import numpy as np
 from gymnasium import spaces
 from gymnasium.utils import seeding
 from pettingzoo import ParallelEnv
-from unison.planners.base import Limits, NoPathError, Path, as_pose
+from unison.planners.base import Limits, NoPathError, Path, Pose2D, Pose3D, as_pose
 from unison.planners.families import get_family
 
 from .actions import ActionCodec, Decoded
@@ -279,12 +279,14 @@ class SimultaneousArrivalEnv(ParallelEnv):
                 errors[a] = err
         win, j, revealed = w.step()
         k = w.k
-        lost_l = win.lost_any[j].tolist()
-        intr_l = win.intruding[j].tolist()
-        arr_l = win.arrived[j].tolist()
+        events = win.events[j]
+        none = [False] * n
+        lost_l = win.lost_any[j].tolist() if events else none
+        intr_l = win.intruding[j].tolist() if events else none
+        arr_l = win.arrived[j].tolist() if win.arrivals[j] else none
         lost_pairs = 0
         cost = self._cost
-        if win.events[j] or True in replanned:
+        if events or True in replanned:
             ws, wi, wr = cfg.w_separation, cfg.w_intrusion, cfg.w_replan
             rew_l = []
             for i in range(n):  # rewards.step_penalty, element by element
@@ -472,7 +474,11 @@ class SimultaneousArrivalEnv(ParallelEnv):
         if dec.keep:
             return dec.error
         w = self.world
-        cur = as_pose(w.pose[w.k, i], w.dim, "start")  # the row read once, as floats
+        row = w.pose[w.k, i].tolist()
+        # rows are sampled from validated paths; a broken one is refused, not trusted
+        if not math.isfinite(sum(row)) or (w.dim == 3 and not abs(row[4]) < 0.5 * math.pi):
+            return f"the pose table holds an invalid pose {row}, kept the current path"
+        cur = Pose2D._trusted(*row) if w.dim == 2 else Pose3D._trusted(*row)
         goal = self._targets[i]  # a pose object: validated once, at _prepare
         try:
             path = codec.build(cur, goal, dec, flyable_only=True)

@@ -27,15 +27,18 @@ def window_kernel(pose, clearance, k0, k1, dim, arrival_step, rsum, radii, senso
     out = (np.empty((T, n), dtype=np.bool_), np.empty((T, n, n)),
            np.empty((T, n), dtype=np.bool_), np.empty(T, dtype=np.int64), np.empty(T),
            np.empty((T, n), dtype=np.bool_), np.empty((T, m), dtype=np.bool_),
-           np.empty((T, n), dtype=np.bool_), np.empty(T, dtype=np.bool_))
+           np.empty((T, n), dtype=np.bool_), np.empty(T, dtype=np.bool_),
+           np.empty(T, dtype=np.bool_))
     window_rows(pose, clearance, k0, k1, dim, arrival_step, rsum, radii, sensor_radii,
-                out[0], out[1], out[2], out[3], out[4], out[5], out[6], out[7], out[8])
+                out[0], out[1], out[2], out[3], out[4], out[5], out[6], out[7], out[8],
+                out[9])
     return out
 
 
 @njit(cache=True)
 def window_rows(pose, clearance, k0, k1, dim, arrival_step, rsum, radii, sensor_radii,
-                active, dist, lost_any, pairs, mind, intr, sensed, arrived, events):
+                active, dist, lost_any, pairs, mind, intr, sensed, arrived, events,
+                arrivals):
     """:func:`window_kernel` into given arrays (rows ``0 .. k1 - k0 - 1`` are written,
     later rows left alone): the env's step windows reuse the world's buffers, since
     making and returning nine arrays costs more than the loop for a row or two."""
@@ -46,11 +49,13 @@ def window_rows(pose, clearance, k0, k1, dim, arrival_step, rsum, radii, sensor_
         pairs[r] = 0
         mind[r] = np.inf
         events[r] = False
+        arrivals[r] = False
         for q in range(m):
             sensed[r, q] = False
         for i in range(n):
             active[r, i] = arrival_step[i] >= k
             arrived[r, i] = active[r, i] and arrival_step[i] <= k
+            arrivals[r] = arrivals[r] or arrived[r, i]
             lost_any[r, i] = False
             intr[r, i] = False
             dist[r, i, i] = np.inf

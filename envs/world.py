@@ -50,7 +50,8 @@ class Window:
     ``pairs_lost`` (W,), ``min_distance`` (W,) over pairs with one flying,
     ``intruding`` (W, N) a flying UAV's safety circle meets a threat, ``sensed``
     (W, n_threats) a flying UAV's sensor reaches the threat, ``arrived`` (W, N)
-    arrived during the step, ``events`` (W,) any lost separation or intrusion.
+    arrived during the step, ``events`` (W,) any lost separation or intrusion,
+    ``arrivals`` (W,) any arrival (the rows a step reads in full only when set).
 
     ``W`` is ``k1 - k0`` for :meth:`World.window`; the windows of :meth:`World.step`
     share the world's buffers of ``MAX_WINDOW`` rows, past ``k1 - k0`` stale.
@@ -67,6 +68,7 @@ class Window:
     sensed: np.ndarray
     arrived: np.ndarray
     events: np.ndarray
+    arrivals: np.ndarray
 
 
 class World:
@@ -221,7 +223,7 @@ class World:
                               np.empty((W, n), dtype=bool), np.empty(W, dtype=np.int64),
                               np.empty(W), np.empty((W, n), dtype=bool),
                               np.empty((W, m), dtype=bool), np.empty((W, n), dtype=bool),
-                              np.empty(W, dtype=bool))
+                              np.empty(W, dtype=bool), np.empty(W, dtype=bool))
         window_rows(self.pose, self.clearance, k0, k1, self.dim, self.arrival_step,
                     self.rsum, self.radii, self.sensor_radii, *b)
         return Window(k0, k1, *b)
@@ -249,6 +251,7 @@ class World:
                 self._wlen = min(MAX_WINDOW, 2 * self._wlen)
             win = self.win = self._step_window(k, self._wlen)
         j = k - win.k0
-        self.arrived |= win.arrived[j]
+        if win.arrivals[j]:
+            self.arrived |= win.arrived[j]
         revealed = self._reveal(win.sensed[j]) if self.threats else None
         return win, j, revealed
