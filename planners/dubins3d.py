@@ -1197,24 +1197,24 @@ def _via_nb(sx, sy, sz, sh, sc, wx, wy, wz, wh, wc, gx, gy, gz, gh, gc, w, r, r_
     """:meth:`Dubins3DFamily.build_via` in one call: the second leg (:func:`_path_nb`,
     word ``w`` at ``r``), its flyability as :meth:`Path.is_flyable` tests it
     (``climb_max < 0``: none), then the first leg (:func:`_shortest_nb` at
-    ``r_first``). Returns ``(status, leg1, leg2)``: 1 built, 0 no second leg, 2
-    second leg not flyable (and ``flyable_only``), 3 no first leg."""
+    ``r_first``). Returns ``(status, *leg1, *leg2)``: 1 built, 0 no second leg, 2
+    second leg not flyable (and ``flyable_only``), 3 no first leg; each leg
+    ``(table, cum, info)`` of :func:`_path_nb`, flat."""
     start = np.array((sx, sy, sz, sh, sc))
     wp = np.array((wx, wy, wz, wh, wc))
     goal = np.array((gx, gy, gz, gh, gc))
-    leg2 = _path_nb(wp, goal, w, r, r, 0.0, 0.0)
-    none = (np.empty((0, 16)), np.zeros(1), np.zeros(16))
-    if leg2[2][0] == 0.0:
-        return 0, none, leg2
+    t2, c2, i2 = _path_nb(wp, goal, w, r, r, 0.0, 0.0)
+    t1, c1, i1 = np.empty((0, 16)), np.zeros(1), np.zeros(16)
+    if i2[0] == 0.0:
+        return 0, t1, c1, i1, t2, c2, i2
     tol = 1e-9
-    kmax, climb = leg2[2][13], leg2[2][14]
+    kmax, climb = i2[13], i2[14]
     if flyable_only and (kmax > kappa_max * (1 + tol) + tol
                          or (climb_max >= 0.0 and climb > climb_max + tol)):
-        return 2, none, leg2
-    leg1 = _shortest_nb(start, wp, r_first, words)
-    if leg1[2][0] == 0.0:
-        return 3, leg1, leg2
-    return 1, leg1, leg2
+        return 2, t1, c1, i1, t2, c2, i2
+    t1, c1, i1 = _shortest_nb(start, wp, r_first, words)
+    # a flat tuple: boxing it costs less than a nest of tuples
+    return (1 if i1[0] != 0.0 else 3), t1, c1, i1, t2, c2, i2
 
 
 @njit(cache=True)
@@ -1284,7 +1284,7 @@ class Dubins3DFamily(RadiusFamily):
             # the generic construction's checks, in its order (the second leg first)
             return Family.build_via(self, start, waypoint, goal, params, limits, flyable_only)
         r_first = limits.r_min
-        status, got1, got2 = _via_nb(s.x, s.y, s.z, s.heading, s.climb,
+        status, *got = _via_nb(s.x, s.y, s.z, s.heading, s.climb,
                                      w.x, w.y, w.z, w.heading, w.climb,
                                      g.x, g.y, g.z, g.heading, g.climb,
                                      dubins.WORDS.index(word), r, r_first,
@@ -1294,13 +1294,13 @@ class Dubins3DFamily(RadiusFamily):
         if status == 0:
             raise NoPathError(f"word {word} has no 3D Dubins path with radii {(r, r)} for "
                               "any initial-arc candidate")
-        leg2 = _from_kernel(got2, (r, r))
+        leg2 = _from_kernel(got[3:], (r, r))
         if status == 2:
             raise NoPathError(f"the leg from the waypoint is not flyable (max curvature "
                               f"{leg2.max_curvature:.6g} > kappa_max {limits.kappa_max:.6g})")
         if status == 3:
             raise NoPathError(f"no 3D Dubins path of words {self.words} with radius {r_first}")
-        leg1 = _from_kernel(got1, (r_first, r_first))
+        leg1 = _from_kernel(got[:3], (r_first, r_first))
         p = dict(leg2.params)
         p["waypoint"] = tuple(w)
         # the legs PiecewisePath keeps: the non-empty ones (the first if both are empty)
