@@ -138,9 +138,12 @@ class AirplanePath(PiecewisePath):
     dim = 3
     kind = "airplane"
 
-    def __init__(self, table: np.ndarray, cum: np.ndarray, length: float, params: dict):
+    def __init__(self, table: np.ndarray, cum: np.ndarray, length: float, params: dict,
+                 maxima: tuple[float, float, float]):
+        # maxima: of curvature, torsion and climb over the parts
         self._table, self._cum, self._length = table, cum, length
         self.params = params
+        self._kmax, self._tmax, self._cmax = maxima
 
     @classmethod
     def _from_parts(cls, parts, params: dict) -> AirplanePath:
@@ -148,7 +151,7 @@ class AirplanePath(PiecewisePath):
         Python construction the tests compare :func:`_lift_nb` with)."""
         pw = PiecewisePath(parts, "airplane", params)
         self = cls(np.array([_row_of_part(p) for p in pw.parts]), pw._cum, pw.length,
-                   pw.params)
+                   pw.params, (pw.max_curvature, pw.max_torsion, pw.max_climb))
         self.__dict__["_parts"] = pw.parts
         return self
 
@@ -165,15 +168,15 @@ class AirplanePath(PiecewisePath):
 
     @property
     def max_curvature(self) -> float:
-        return float(self._table[:, 14].max())
+        return self._kmax
 
     @property
     def max_torsion(self) -> float:
-        return float(self._table[:, 15].max())
+        return self._tmax
 
     @property
     def max_climb(self) -> float:
-        return float(self._table[:, 16].max())
+        return self._cmax
 
     def _pose(self, s):
         return _sample_air(self._table, self._cum, s)[0]
@@ -221,15 +224,15 @@ class AirplaneViaPath(PiecewisePath):
 
     @property
     def max_curvature(self) -> float:
-        return max(p.max_curvature for p in self._legs)
+        return max(p._kmax for p in self._legs)
 
     @property
     def max_torsion(self) -> float:
-        return max(p.max_torsion for p in self._legs)
+        return max(p._tmax for p in self._legs)
 
     @property
     def max_climb(self) -> float:
-        return max(p.max_climb for p in self._legs)
+        return max(p._cmax for p in self._legs)
 
     _pose = AirplanePath._pose
     _curvature = AirplanePath._curvature
@@ -310,7 +313,24 @@ def _lift_nb(segs, x0, y0, h0, z0, climb, cc2):
     table = np.empty((len(keep), 17))
     for j in range(len(keep)):
         table[j] = rows[keep[j]]
-    return table, _running_sum(table)
+    maxima = np.empty(3)
+    for c in range(3):
+        maxima[c] = table[:, 14 + c].max()
+    return table, _running_sum(table), maxima
+
+
+@njit(cache=True)
+def _chain_segs(rows):
+    """:func:`_segments` of a 2D chain table ``(x, y, heading, radius, turn, length)``:
+    the non-empty rows as ``(x, y, heading, signed curvature, length)``."""
+    keep = [q for q in range(rows.shape[0]) if rows[q, 5] > 0.0]
+    out = np.empty((len(keep), 5))
+    for j in range(len(keep)):
+        x, y, h, r, turn, length = rows[keep[j]]
+        out[j, 0], out[j, 1], out[j, 2] = x, y, h
+        out[j, 3] = turn / r if r > 0.0 else 0.0
+        out[j, 4] = length
+    return out
 
 
 @njit(cache=True)
@@ -701,7 +721,9 @@ def _assemble(start: Pose3D, goal: Pose3D, base: Path, r: float, gamma_max: floa
     # A climb within rounding of the level length is low altitude: otherwise a
     # denormal dz over coincident poses would ask for a full extra loop.
     if need <= l2d + 1e-12 * max(r, l2d):
-        segs, case = _segments(base), "low"
+        chain = getattr(base, "_chain", None)  # a DubinsPath: its table, converted compiled
+        segs = _segments(base) if chain is None else _chain_segs(chain[0])
+        case = "low"
         climb = math.atan2(dz, l2d) if l2d > 0.0 else 0.0
         climb = max(-gamma_max, min(gamma_max, climb))
         params["length_2d"] = l2d
@@ -731,12 +753,12 @@ def _assemble(start: Pose3D, goal: Pose3D, base: Path, r: float, gamma_max: floa
 
 
 def _make(start: Pose3D, segs, climb: float, params: dict) -> AirplanePath:
-    """The :class:`AirplanePath` of the horizontal segments flown at ``climb``
-    (:func:`_lift` compiled)."""
-    arr = np.array(segs, dtype=float).reshape(-1, 5)
-    table, cum = _lift_nb(arr, start.x, start.y, start.heading, start.z, climb,
-                          math.cos(climb) ** 2)
-    return AirplanePath(table, cum, float(cum[-1]), params)
+    """The :class:`AirplanePath` of the horizontal segments (a list, or the array of
+    :func:`_chain_segs`) flown at ``climb`` (:func:`_lift` compiled)."""
+    arr = segs if type(segs) is np.ndarray else np.array(segs, dtype=float).reshape(-1, 5)
+    table, cum, maxima = _lift_nb(arr, start.x, start.y, start.heading, start.z, climb,
+                                  math.cos(climb) ** 2)
+    return AirplanePath(table, cum, float(cum[-1]), params, tuple(maxima.tolist()))
 
 
 def _max_climb(max_climb) -> float:
