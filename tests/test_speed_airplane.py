@@ -1,9 +1,13 @@
-"""The compiled root search of the Dubins airplane against scipy's brentq.
+"""The compiled parts of the Dubins airplane against the Python ones.
 
 The medium-altitude inserted turn and the high-altitude helix radius are found by
 ``_first_root`` (scipy's brentq loop compiled, on the scans' own arithmetic);
 ``_bracket_roots`` with ``scipy.optimize.brentq`` on the Python functions the
-searches used before is the reference. Same root, bit for bit, or none in both.
+searches used before is the reference: same root, bit for bit, or none in both.
+Paths are tables lifted and sampled by compiled loops (``_lift_nb``,
+``_sample_air``): the reference is the :class:`Helix` / :class:`Line3D` parts of
+``_lift`` in a :class:`PiecewisePath`, and the generic ``Family.build_via`` for
+the paths through a waypoint.
 """
 
 from __future__ import annotations
@@ -12,6 +16,8 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 from unison.planners import NoPathError, dubins
 from unison.planners import airplane as ap
 
@@ -98,3 +104,119 @@ def test_missing_word_ends_the_bracket_as_no_path():
     with pytest.raises(NoPathError):
         ap._len_2d(a2, b2, "LSR", 5.0)
     assert ap._first_root(1, a2, b2, 0.0, 0.4, wi, 0.0, 3.0, xs, vs, 3.0) is None
+
+
+# --------------------------------------------------------------------------- tables
+
+
+_coord = st.floats(-30, 30, allow_nan=False)
+_head = st.floats(-4, 4, allow_nan=False)
+_pose = st.tuples(_coord, _coord, _coord, _head, st.just(0.0))
+
+
+def close(x, y, tol=1e-12) -> bool:
+    x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
+    return x.shape == y.shape and bool(np.all(np.abs(x - y) <= tol * (1.0 + np.abs(y))))
+
+
+def same_path(p, q) -> None:
+    """Same params, length, maxima and parts; poses and curvature at sorted and
+    unsorted arc lengths to 1e-11 (the compiled sampler uses libm's trigonometry,
+    numpy's arrays may use SIMD versions differing in the last bit)."""
+    assert repr(p.params) == repr(q.params)
+    assert p.length == q.length and np.array_equal(p._cum, q._cum)
+    assert (p.max_curvature, p.max_torsion, p.max_climb) == (
+        q.max_curvature, q.max_torsion, q.max_climb)
+    assert [type(a) for a in p.parts] == [type(b) for b in q.parts]
+    assert [type(a) for a in p._leaves] == [type(b) for b in q._leaves]
+    for a, b in zip(p._leaves, q._leaves):
+        assert vars(a).keys() == vars(b).keys()
+        for k, v in vars(a).items():
+            assert np.array_equal(v, vars(b)[k]) if isinstance(v, np.ndarray) else v == vars(b)[k]
+    s = np.linspace(0.0, p.length, 41)
+    for ss in (s, s[::-1].copy()):
+        assert close(p.pose(ss), q.pose(ss), 1e-11)
+        assert close(p.curvature(ss), q.curvature(ss)) and close(p.torsion(ss), q.torsion(ss))
+
+
+@settings(max_examples=120, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(a=_pose, b=_pose, r=st.floats(0.5, 6.0), g=st.floats(0.1, 1.2),
+       word=st.sampled_from(ap.CSC_WORDS))
+def test_compiled_lift_matches_the_python_parts(a, b, r, g, word):
+    """_lift_nb's table and sampler against Helix / Line3D objects from _lift."""
+    from unison.planners.base import as_pose3d
+
+    A = as_pose3d(a)
+    for make in (lambda: ap.shortest(a, b, r, g), lambda: ap.path(a, b, word, r, g)):
+        try:
+            p = make()
+        except NoPathError:
+            continue
+        segs = p._table  # rebuild the horizontal segments the path was lifted from
+        climb = p.params["climb"]
+        hsegs = []
+        for row in segs.tolist():
+            lh = row[11] * math.cos(climb)
+            k = 0.0 if row[0] == 0.0 else row[9] / row[8]
+            h = math.atan2(row[5], row[4]) if row[0] == 0.0 else row[7]
+            hsegs.append((row[1], row[2], h, k, lh))
+        got = ap._make(A, hsegs, climb, dict(p.params))
+        ref = ap.AirplanePath._from_parts(ap._lift(A, hsegs, climb), dict(p.params))
+        same_path(got, ref)
+
+
+@settings(max_examples=120, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(a=_pose, w=_pose, b=_pose, word=st.sampled_from(ap.CSC_WORDS), r=st.floats(1.0, 8.0),
+       climb_max=st.sampled_from([None, 0.3, 0.8]), wp_at=st.sampled_from(["free", "start"]))
+def test_build_via_matches_the_generic_two_leg_path(a, w, b, word, r, climb_max, wp_at):
+    from unison.planners import Limits
+    from unison.planners.base import Family
+
+    if wp_at == "start":
+        w = a
+    lim = Limits(1.0, climb_max=climb_max)
+    for fo in (False, True):
+        try:
+            p = ap.FAMILY.build_via(a, w, b, {"word": word, "radius": r}, lim, fo)
+        except NoPathError as e:
+            p = str(e)
+        try:
+            q = Family.build_via(ap.FAMILY, a, w, b, {"word": word, "radius": r}, lim, fo)
+        except NoPathError as e:
+            q = str(e)
+        assert isinstance(p, str) == isinstance(q, str)
+        if isinstance(q, str):
+            assert p == q
+            continue
+        same_path(p, q)
+        assert p.is_flyable(lim) == q.is_flyable(lim)
+
+
+def test_horizontal_shortcuts_match_dubins():
+    rng = np.random.default_rng(5)
+    for _ in range(500):
+        a2 = (*rng.uniform(-15, 15, 2).tolist(), float(rng.uniform(-4, 4)))
+        b2 = (*rng.uniform(-15, 15, 2).tolist(), float(rng.uniform(-4, 4)))
+        if rng.uniform() < 0.1:
+            b2 = (a2[0], a2[1], b2[2])
+        r = float(rng.uniform(0.5, 5.0))
+        for words in (ap.CSC_WORDS, tuple(dubins.WORDS), ("RSL", "LSR")):
+            ls = dubins.lengths(a2, b2, r)
+            w = min(words, key=lambda w: ls[w])
+            if not math.isfinite(ls[w]):
+                with pytest.raises(NoPathError, match="no horizontal Dubins path"):
+                    ap._shortest_2d(a2, b2, r, words)
+                continue
+            p = ap._shortest_2d(a2, b2, r, words)
+            assert p.params["word"] == w
+            q = dubins.path(a2, b2, w, radius=r)
+            assert p.length == q.length and np.array_equal(p._chain[0], q._chain[0])
+        for w in ap.CSC_WORDS:
+            try:
+                q = dubins.path(a2, b2, w, radius=r)
+            except NoPathError as e:
+                with pytest.raises(NoPathError, match=str(e)[:30]):
+                    ap._path_2d(a2, b2, w, r)
+                continue
+            p = ap._path_2d(a2, b2, w, r)
+            assert p.length == q.length and np.array_equal(p._chain[0], q._chain[0])
