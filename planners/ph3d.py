@@ -960,6 +960,22 @@ def _sample_nb(M, p0, spw, sp, t_tab, s_tab, s, tol):
 
 
 @njit(cache=True, error_model="numpy")
+def _pack_nb(M, p0, spw, sp, s_tab, length):
+    """:attr:`PH3DPath._packed`."""
+    pk = np.empty(141)
+    for r in range(12):
+        for k in range(5):
+            pk[5 * r + k] = M[r, k]
+    pk[60:63] = p0
+    pk[63:69] = spw
+    pk[69:74] = sp
+    pk[74:139] = s_tab
+    pk[139] = length
+    pk[140] = 1e-14 * length
+    return pk
+
+
+@njit(cache=True, error_model="numpy")
 def _legs_sample_nb(pk0, pk1, cut, s):
     """:meth:`PiecewisePath._sample` of two PH legs (:attr:`PH3DPath._packed`) in one
     call: arc lengths below ``cut`` (the first leg's length) go to the first leg,
@@ -1139,7 +1155,7 @@ def _next_pass_nb(ranked, p, P, W, flen, done, ok, E, order, NR, R2, kc):
 
 
 @njit(cache=True, error_model="numpy")
-def _walk_nb(lo, hi, c, flen, P, W, done, ok, E, order, NR, R2, kc, tc, smax):
+def _walk_nb(lo, hi, c, flen, P, W, done, ok, E, order, NR, R2, kc):
     """Rows ``lo .. hi - 1`` ranked shortest first (world lengths, a stable sort:
     the ties of ``np.argsort(kind="stable")``) and the first position in that order
     that passes the screen, or -1 (:func:`_next_ok_nb` on these rows)."""
@@ -1154,7 +1170,8 @@ def _search_nb(t0, t1, q, c, ph0, ph1, ph2, G1, G2, G3, E, order, NR, R2, kc, tc
     kthr``), in one call. ``G1[a]`` are the first grid's scalings along axis ``a``
     (0: m0, 1: m5), ``G2[a, j]`` the second grid's around ``G1[a, j]``, ``G3[a, j, l]``
     the third's around ``G2[a, j, l]`` (:func:`_grid_tables`: numpy's exp made them,
-    as it makes :func:`_search`'s; empty when the range is one point).
+    as it makes :func:`_search`'s; empty when the range is one point). The screen's
+    arguments are :meth:`_Problem.bounds`'s, whose ``tc``, ``smax`` must say none.
 
     Returns ``(status, m0, m5, kmax)``: status 1 found, 0 none, 2 a candidate's
     cusp test needs :meth:`PH3DPath._check_regular` (the caller then runs
@@ -1167,14 +1184,13 @@ def _search_nb(t0, t1, q, c, ph0, ph1, ph2, G1, G2, G3, E, order, NR, R2, kc, tc
     done = np.zeros(K, dtype=np.bool_)
     ok = np.zeros(K, dtype=np.bool_)
     end = _grid_cands_nb(G1[0], G1[1], t0, t1, ph0, ph1, ph2, 0, m0a, m5a, flen, P, W)
-    ranked, p = _walk_nb(0, end, c, flen, P, W, done, ok, E, order, NR, R2, kc, tc, smax)
+    ranked, p = _walk_nb(0, end, c, flen, P, W, done, ok, E, order, NR, R2, kc)
     if p >= 0 and G2.shape[1] > 0:
         i = ranked[p]
         j0, j5 = i // n, i % n
         mid = _grid_cands_nb(G2[0, j0], G2[1, j5], t0, t1, ph0, ph1, ph2, end, m0a, m5a, flen,
                              P, W)
-        ranked, p = _walk_nb(end, mid, c, flen, P, W, done, ok, E, order, NR, R2, kc, tc,
-                             smax)
+        ranked, p = _walk_nb(end, mid, c, flen, P, W, done, ok, E, order, NR, R2, kc)
         if p >= 0:
             i = ranked[p] - end
             end = _grid_cands_nb(G3[0, j0, i // 9], G3[1, j5, i % 9], t0, t1, ph0, ph1, ph2,
@@ -1341,8 +1357,8 @@ class PH3DPath(Path):
         """What :func:`_legs_sample_nb` reads of the leg, in one array: ``M`` (60),
         ``p0``, the power coefficients of s(t) and sigma, the s(t) table, the length
         and :meth:`_t_of_s`'s tolerance."""
-        return np.concatenate([self._M.ravel(), self.p0, self._s_pow, self._sig_pow,
-                               self._tab[1], (self._length, 1e-14 * self._length)])
+        return _pack_nb(self._M, self.p0, self._s_pow, self._sig_pow, self._tab[1],
+                        self._length)
 
     # -- geometry in the curve parameter t ---------------------------------------
 
