@@ -1294,8 +1294,10 @@ class PHFamily(Family):
 
 _EXTRA_ROUNDS = 4
 # The zoom's 7 x 7 window: offsets (u0 row, u5 row) in steps, and its edge.
-_WINDOW = np.array([x.ravel() for x in np.meshgrid(np.linspace(-1.0, 1.0, 7),
-                                                    np.linspace(-1.0, 1.0, 7), indexing="ij")])
+_WIN_N = 7
+_WINDOW = np.array([x.ravel() for x in np.meshgrid(np.linspace(-1.0, 1.0, _WIN_N),
+                                                    np.linspace(-1.0, 1.0, _WIN_N),
+                                                    indexing="ij")])
 _EDGE = (np.abs(_WINDOW[0]) == 1.0) | (np.abs(_WINDOW[1]) == 1.0)
 _N_RAYS = 16
 _RAY_POINTS = 33
@@ -1318,6 +1320,9 @@ _LENGTHEN_GRID = 24
 
 # numpy's error model: a division by zero gives inf or nan, as in the numpy code
 _jit = njit(cache=True, error_model="numpy")
+# for the small accessors of a batch: a call would copy the batch's arrays and
+# count their references, which costs more than the accessor's work
+_jit_inline = njit(cache=True, error_model="numpy", inline="always")
 
 
 @intrinsic
@@ -1453,35 +1458,47 @@ def _csqrt(z):
 
 
 @_jit
-def _nb_candidates(d0, d1, C, L4):
-    """:func:`_candidates` for one Hermite problem into ``C`` (4, 3), with their
-    :func:`_lengths` into ``L4`` (the same bits; |w0|, |w2| and Re w0 conj(w2)
-    shared, the last negated exactly for w2 = -r)."""
-    w0 = _csqrt(d0)
-    r = _csqrt(d1)
+def _nb_candidates(d0, d1, w0, r, C):
+    """:func:`_candidates` for one Hermite problem into ``C`` (4, 3), given
+    ``w0 = _csqrt(d0)`` and ``r = _csqrt(d1)`` (shared by the rows of a grid
+    line)."""
     base = complex(120.0, 0.0) - _cmul(complex(15.0, 0.0), d0 + d1)
     cross = _cmul(_cmul(complex(10.0, 0.0), w0), r)
     qp = _csqrt(base + _cmul(cross, complex(1.0, 0.0)))
     qm = _csqrt(base + _cmul(cross, complex(-1.0, 0.0)))
-    a0, a2 = _cabs(w0), _cabs(r)
-    p1 = _cmul(w0, r.conjugate()).real
     for k in range(4):
         w2 = _cmul(r, complex(1.0 if k < 2 else -1.0, 0.0))
         q = qp if k < 2 else qm
-        w1 = (_cmul(complex(-0.75, 0.0), w0 + w2)
-              + _cmul(complex(0.25 if k % 2 == 0 else -0.25, 0.0), q))
-        C[k, 0], C[k, 1], C[k, 2] = w0, w1, w2
-        a1 = _cabs(w1)
-        s2 = (2.0 * (a1 * a1) + (p1 if k < 2 else -p1)) / 3.0
-        L4[k] = (((((a0 * a0) + _cmul(w0, w1.conjugate()).real) + s2)
-                  + _cmul(w1, w2.conjugate()).real) + a2 * a2) / 5.0
+        C[k, 0] = w0
+        C[k, 1] = (_cmul(complex(-0.75, 0.0), w0 + w2)
+                   + _cmul(complex(0.25 if k % 2 == 0 else -0.25, 0.0), q))
+        C[k, 2] = w2
 
 
 @_jit
-def _nb_choose(C, L4, W, cba, e):
-    """:class:`_Batch`'s selection among the candidates ``C`` (lengths ``L4``):
-    writes the preimage into ``W`` (3,) and :func:`_nb_cusp`'s data into ``cba``
-    (5,); returns (index, ok, length). ``e`` (4,): scratch."""
+def _nb_length_lo(w0, w1, w2):
+    """A lower bound of :func:`_nb_length` without its moduli and divisions: the
+    same sum in plain products, less 1e-13 of the sum of its terms' magnitudes
+    (either sum is within ~20 eps of that of the exact one); -inf where not
+    finite."""
+    s0 = w0.real * w0.real + w0.imag * w0.imag
+    s4 = w2.real * w2.real + w2.imag * w2.imag
+    q1 = w1.real * w1.real + w1.imag * w1.imag
+    p0 = w0.real * w1.real + w0.imag * w1.imag
+    p1 = w0.real * w2.real + w0.imag * w2.imag
+    p2 = w1.real * w2.real + w1.imag * w2.imag
+    third = 1.0 / 3.0
+    length = (s0 + p0 + (2.0 * q1 + p1) * third + p2 + s4) * 0.2
+    size = (s0 + abs(p0) + (2.0 * q1 + abs(p1)) * third + abs(p2) + s4) * 0.2
+    lo = length - 1e-13 * size
+    return lo if math.isfinite(lo) else -math.inf
+
+
+@_jit
+def _nb_choose(C, W, cba, e):
+    """:class:`_Batch`'s selection among the candidates ``C``: writes the preimage
+    into ``W`` (3,) and :func:`_nb_cusp`'s data into ``cba`` (5,); returns (index,
+    ok, length). ``e`` (4,): scratch."""
     # a candidate whose partial energy leaves the tie band of the least so far
     # can neither be the least nor tie with it: its energy stays partial
     least = math.inf
@@ -1508,13 +1525,15 @@ def _nb_choose(C, L4, W, cba, e):
                 e[j] = _nb_energy(C[j, 0], C[j, 1], C[j, 2])
             emin = min(emin, e[j])
         ok = emin < math.inf
-        k = -1
+        k, best = -1, math.inf
         for j in range(4):
-            if e[j] <= emin * (1.0 + 1e-9) + 1e-12 and (k < 0 or L4[j] < L4[k]):
-                k = j
+            if e[j] <= emin * (1.0 + 1e-9) + 1e-12:
+                lj = _nb_length(C[j, 0], C[j, 1], C[j, 2])
+                if k < 0 or lj < best:
+                    k, best = j, lj
         _nb_cusp(C[k, 0], C[k, 1], C[k, 2], cba)
     W[0], W[1], W[2] = C[k, 0], C[k, 1], C[k, 2]
-    return k, ok, L4[k] if ok else math.inf
+    return k, ok, _nb_length(C[k, 0], C[k, 1], C[k, 2]) if ok else math.inf
 
 
 @_jit
@@ -1625,25 +1644,26 @@ def _nb_batch(c0, c5, u0, u1):
     ok = np.empty(n, dtype=np.bool_)
     length = np.empty(n)
     C = np.empty((4, 3), dtype=np.complex128)
-    L4 = np.empty(4)
     e = np.empty(4)
     for i in range(n):
-        _nb_candidates(_cmul(complex(c0[i], 0.0), u0), _cmul(complex(c5[i], 0.0), u1), C, L4)
-        idx[i], ok[i], length[i] = _nb_choose(C, L4, W[i], cba[i], e)
+        d0 = _cmul(complex(c0[i], 0.0), u0)
+        d1 = _cmul(complex(c5[i], 0.0), u1)
+        _nb_candidates(d0, d1, _csqrt(d0), _csqrt(d1), C)
+        idx[i], ok[i], length[i] = _nb_choose(C, W[i], cba[i], e)
     return W, cba, idx, ok, length
 
 
 class _NbRows(NamedTuple):
-    """A compiled batch evaluated lazily. For every row: the candidates ``C`` and
-    their lengths ``L4``, with two bounds on what selecting it could give: ``lb``,
-    the least length (the selected one is one of them), and ``kend``, the least
-    over the candidates of their larger end curvature (samples of the selected
-    one's 33, by the same operations, so kc >= kend). Then the selection
+    """A compiled batch evaluated lazily. For every row: the candidates ``C``, with
+    two bounds on what selecting it could give: ``lb``, the least of their
+    :func:`_nb_length_lo` (the selected length is one of theirs), and ``kend``
+    (nan until needed), the least over the candidates of their larger end
+    curvature (samples of the selected one's 33, by the same operations, so
+    kc >= kend). Then the selection
     (``idx`` -1 until made; ``W``, ``cba``, ``ok``, ``length``), the 33-sample
     maximum ``kc`` (``full`` when every sample was taken) and the estimate
     ``est`` (nan until computed); ``ks`` the samples, ``e`` scratch."""
     C: np.ndarray
-    L4: np.ndarray
     lb: np.ndarray
     kend: np.ndarray
     W: np.ndarray
@@ -1659,39 +1679,58 @@ class _NbRows(NamedTuple):
 
 
 @_jit
-def _nb_rows(c0, c5, u0, u1):
-    """The :class:`_NbRows` of scalings ``c0, c5`` and unit tangents ``u0, u1``."""
+def _nb_rows(c0, c5, u0, u1, period):
+    """The :class:`_NbRows` of scalings ``c0, c5`` and unit tangents ``u0, u1``,
+    rows of a grid: ``c0`` constant along runs of ``period`` rows, ``c5``
+    repeating with that period (the square roots of a scaling are reused where
+    its value repeats exactly)."""
     n = c0.shape[0]
     C = np.empty((n, 4, 3), dtype=np.complex128)
-    L4 = np.empty((n, 4))
     lb = np.empty(n)
-    kend = np.empty(n)
-    last = _S_B.shape[0] - 1
+    key0, w0 = math.nan, 0j
+    key5 = np.full(period, np.nan)
+    r5 = np.empty(period, dtype=np.complex128)
     for i in range(n):
-        _nb_candidates(_cmul(complex(c0[i], 0.0), u0), _cmul(complex(c5[i], 0.0), u1),
-                       C[i], L4[i])
-        lb[i] = L4[i].min()
-        kend[i] = math.inf
+        d0 = _cmul(complex(c0[i], 0.0), u0)
+        d1 = _cmul(complex(c5[i], 0.0), u1)
+        if c0[i] != key0:
+            key0, w0 = c0[i], _csqrt(d0)
+        j = i % period
+        if c5[i] != key5[j]:
+            key5[j], r5[j] = c5[i], _csqrt(d1)
+        _nb_candidates(d0, d1, w0, r5[j], C[i])
+        lb[i] = math.inf
         for k in range(4):
-            w0, w1, w2 = C[i, k, 0], C[i, k, 1], C[i, k, 2]
-            kend[i] = min(kend[i], max(_nb_ksample(w0, w1, w2, 0),
-                                       _nb_ksample(w0, w1, w2, last)))
-    return _NbRows(C, L4, lb, kend, np.empty((n, 3), dtype=np.complex128),
+            lb[i] = min(lb[i], _nb_length_lo(C[i, k, 0], C[i, k, 1], C[i, k, 2]))
+    return _NbRows(C, lb, np.full(n, np.nan), np.empty((n, 3), dtype=np.complex128),
                    np.empty((n, 5), dtype=np.complex128), np.full(n, -1, dtype=np.int64),
                    np.zeros(n, dtype=np.bool_), np.full(n, np.inf), np.full(n, np.nan),
                    np.zeros(n, dtype=np.bool_), np.full(n, np.nan),
                    np.empty((n, _S_B.shape[0])), np.empty(4))
 
 
-@_jit
+@_jit_inline
 def _nb_length_of(b, r):
     """The selected length of row ``r`` of batch ``b`` (selecting it first)."""
     if b.idx[r] < 0:
-        b.idx[r], b.ok[r], b.length[r] = _nb_choose(b.C[r], b.L4[r], b.W[r], b.cba[r], b.e)
+        b.idx[r], b.ok[r], b.length[r] = _nb_choose(b.C[r], b.W[r], b.cba[r], b.e)
     return b.length[r]
 
 
-@_jit
+@_jit_inline
+def _nb_kend(b, r):
+    """Row ``r``'s ``kend``, computed when first needed."""
+    if math.isnan(b.kend[r]):
+        last = _S_B.shape[0] - 1
+        kend = math.inf
+        for k in range(4):
+            w0, w1, w2 = b.C[r, k, 0], b.C[r, k, 1], b.C[r, k, 2]
+            kend = min(kend, max(_nb_ksample(w0, w1, w2, 0), _nb_ksample(w0, w1, w2, last)))
+        b.kend[r] = kend
+    return b.kend[r]
+
+
+@_jit_inline
 def _nb_kc(b, r, cap):
     """The 33-sample maximum of selected row ``r``, or a sample > ``cap``."""
     if not b.full[r]:
@@ -1700,7 +1739,7 @@ def _nb_kc(b, r, cap):
     return b.kc[r]
 
 
-@_jit
+@_jit_inline
 def _nb_est(b, r):
     """The search's estimate of selected row ``r`` (its samples complete)."""
     if math.isnan(b.est[r]):
@@ -1722,7 +1761,7 @@ def _nb_best(b, rows, bound, thr):
                 break
         elif b.lb[r] > best:
             break
-        if b.kend[r] > thr:
+        if _nb_kend(b, r) > thr:
             continue
         length = _nb_length_of(b, r)
         if not length < bound:
@@ -1739,6 +1778,8 @@ def _nb_least(b):
     """:meth:`_Batch.least_kmax`: min over the ok rows of the estimate. Rows go
     by their bound ``kend`` (<= kc <= est) and stop at the first that cannot
     beat the least so far; a row's samples stop at the first above it."""
+    for r in range(b.lb.shape[0]):
+        _nb_kend(b, r)
     least = math.inf
     for r in np.argsort(b.kend, kind="mergesort"):
         if not b.kend[r] < least:
@@ -1750,10 +1791,10 @@ def _nb_least(b):
 
 
 @_jit
-def _nb_scan(c0, c5, u0, u1, thr):
+def _nb_scan(c0, c5, u0, u1, thr, period):
     """A first scan: (the batch, its rows by lower bound, the shortest feasible
     row or -1, the least estimate over its ok rows when none is feasible)."""
-    b = _nb_rows(c0, c5, u0, u1)
+    b = _nb_rows(c0, c5, u0, u1, period)
     order = np.argsort(b.lb, kind="mergesort")
     i = _nb_best(b, order, math.inf, thr)
     return b, order, i, _nb_least(b) if i < 0 else math.inf
@@ -1782,7 +1823,7 @@ def _nb_search_start(u0, u1, thr, a, b, g1, g2):
     Wt = np.zeros((2, 3), dtype=np.complex128)
     for g in (g1, g2):
         gu, u0s, u5s, c0s, c5s = g
-        bt, order, i, least = _nb_scan(c0s, c5s, u0, u1, thr)
+        bt, order, i, least = _nb_scan(c0s, c5s, u0, u1, thr, gu.shape[0])
         if i >= 0:
             break
     if i < 0:
@@ -1809,7 +1850,7 @@ def _nb_search_round(E, V, st, Wt, u0, u1, thr, a, b, stop):
     updates the tracks in ``st, Wt``; returns (finished, the next windows)."""
     nt = int(st[0])
     m = _WINDOW.shape[1]
-    bt = _nb_rows(E[:, 0, :].copy().ravel(), E[:, 1, :].copy().ravel(), u0, u1)
+    bt = _nb_rows(E[:, 0, :].copy().ravel(), E[:, 1, :].copy().ravel(), u0, u1, _WIN_N)
     for k in range(nt):
         # only points shorter than the track's best can move it
         rows = k * m + np.argsort(bt.lb[k * m:(k + 1) * m], kind="mergesort")
