@@ -1129,7 +1129,7 @@ def _next_pass_nb(ranked, p, P, W, flen, done, ok, E, order, NR, R2, kc):
     where r' and r'' are the end coefficients (``h0``, ``4 (h1 - h0)`` and ``h4``,
     ``4 (h4 - h3)``, by the screen's own operations: its rows there are exact
     integers); those are tested first from the two products each needs, and the
-    hodograph is formed only for the rest."""
+    hodograph is formed only for the rest. ``order`` must start with the ends."""
     H = np.empty((5, 3))
     for q in range(p, ranked.shape[0]):
         k = ranked[q]
@@ -1147,8 +1147,20 @@ def _next_pass_nb(ranked, p, P, W, flen, done, ok, E, order, NR, R2, kc):
             if _end_fails_nb(a[0], a[1], a[2], -4.0 * b[0] + 4.0 * a[0],
                              -4.0 * b[1] + 4.0 * a[1], -4.0 * b[2] + 4.0 * a[2], flen[k], kc):
                 continue
+            # the rest of _ratio_nb's visit, curvature alone: a candidate passes when
+            # no parameter stops it, whatever the order (the order only says where
+            # the visit ends)
             _hodo_nb(A0, A1, A2, W[k], H)
-            ok[k] = _ratio_nb(H, flen[k], E, order, NR, R2, kc, -1.0, -1.0, False) <= 1.0
+            fl = flen[k]
+            passed = True
+            for ii in range(2, order.shape[0]):
+                i = order[ii]
+                if _end_fails_nb(_erow_nb(E, 0, i, H, 0), _erow_nb(E, 0, i, H, 1),
+                                 _erow_nb(E, 0, i, H, 2), _erow_nb(E, 1, i, H, 0),
+                                 _erow_nb(E, 1, i, H, 1), _erow_nb(E, 1, i, H, 2), fl, kc):
+                    passed = False
+                    break
+            ok[k] = passed
         if ok[k]:
             return q
     return -1
@@ -1164,6 +1176,38 @@ def _walk_nb(lo, hi, c, flen, P, W, done, ok, E, order, NR, R2, kc):
 
 
 @njit(cache=True, error_model="numpy")
+def _merge_nb(r1, r2, r3, flen, c):
+    """Three stably sorted runs of row indices (keys ``flen * c``, each run's rows
+    above the previous run's) merged into the stable sort of their union: a tie
+    goes to the earlier run."""
+    out = np.empty(r1.shape[0] + r2.shape[0] + r3.shape[0], dtype=np.int64)
+    i = j = m = 0
+    for o in range(out.shape[0]):
+        run = -1
+        key = 0.0
+        if i < r1.shape[0]:
+            run, key = 0, flen[r1[i]] * c
+        if j < r2.shape[0]:
+            v = flen[r2[j]] * c
+            if run < 0 or v < key:
+                run, key = 1, v
+        if m < r3.shape[0]:
+            v = flen[r3[m]] * c
+            if run < 0 or v < key:
+                run, key = 2, v
+        if run == 0:
+            out[o] = r1[i]
+            i += 1
+        elif run == 1:
+            out[o] = r2[j]
+            j += 1
+        else:
+            out[o] = r3[m]
+            m += 1
+    return out
+
+
+@njit(cache=True, error_model="numpy")
 def _search_nb(t0, t1, q, c, ph0, ph1, ph2, G1, G2, G3, E, order, NR, R2, kc, tc, smax,
                kthr):
     """:func:`_search` for a curvature bound alone (exact check ``max_curvature <=
@@ -1171,7 +1215,8 @@ def _search_nb(t0, t1, q, c, ph0, ph1, ph2, G1, G2, G3, E, order, NR, R2, kc, tc
     (0: m0, 1: m5), ``G2[a, j]`` the second grid's around ``G1[a, j]``, ``G3[a, j, l]``
     the third's around ``G2[a, j, l]`` (:func:`_grid_tables`: numpy's exp made them,
     as it makes :func:`_search`'s; empty when the range is one point). The screen's
-    arguments are :meth:`_Problem.bounds`'s, whose ``tc``, ``smax`` must say none.
+    arguments are :meth:`_Problem.bounds`'s, whose ``tc``, ``smax`` must say none,
+    with an ``order`` that starts with the ends (:data:`_KSCREEN_ORDER`).
 
     Returns ``(status, m0, m5, kmax)``: status 1 found, 0 none, 2 a candidate's
     cusp test needs :meth:`PH3DPath._check_regular` (the caller then runs
@@ -1184,20 +1229,25 @@ def _search_nb(t0, t1, q, c, ph0, ph1, ph2, G1, G2, G3, E, order, NR, R2, kc, tc
     done = np.zeros(K, dtype=np.bool_)
     ok = np.zeros(K, dtype=np.bool_)
     end = _grid_cands_nb(G1[0], G1[1], t0, t1, ph0, ph1, ph2, 0, m0a, m5a, flen, P, W)
-    ranked, p = _walk_nb(0, end, c, flen, P, W, done, ok, E, order, NR, R2, kc)
-    if p >= 0 and G2.shape[1] > 0:
-        i = ranked[p]
+    r1, p = _walk_nb(0, end, c, flen, P, W, done, ok, E, order, NR, R2, kc)
+    if p < 0:
+        return 0, 0.0, 0.0, 0.0  # the final walk would visit the same failed rows
+    ranked = r1
+    if G2.shape[1] > 0:
+        i = r1[p]
         j0, j5 = i // n, i % n
         mid = _grid_cands_nb(G2[0, j0], G2[1, j5], t0, t1, ph0, ph1, ph2, end, m0a, m5a, flen,
                              P, W)
-        ranked, p = _walk_nb(end, mid, c, flen, P, W, done, ok, E, order, NR, R2, kc)
+        r2, p = _walk_nb(end, mid, c, flen, P, W, done, ok, E, order, NR, R2, kc)
+        r3 = r2[:0]
         if p >= 0:
-            i = ranked[p] - end
+            i = r2[p] - end
             end = _grid_cands_nb(G3[0, j0, i // 9], G3[1, j5, i % 9], t0, t1, ph0, ph1, ph2,
                                  mid, m0a, m5a, flen, P, W)
-        else:
-            end = mid
-    ranked = np.argsort(flen[:end] * c, kind="mergesort")
+            r3 = np.argsort(flen[mid:end] * c, kind="mergesort") + mid
+        # all rows shortest first: the stable sort of all of them, merged from the
+        # grids' own (a grid's rows all come after the previous grid's)
+        ranked = _merge_nb(r1, r2, r3, flen, c)
     p = 0
     for _ in range(12):
         p = _next_pass_nb(ranked, p, P, W, flen, done, ok, E, order, NR, R2, kc)
@@ -1622,6 +1672,12 @@ _SCREEN_E = np.ascontiguousarray(_SCREEN_E)
 #: The screen's visiting order: the ends, every ninth parameter, then the rest.
 _SCREEN_ORDER = np.array([0, 63] + list(range(9, 63, 9))
                          + [i for i in range(1, 63) if i % 9], dtype=np.int64)
+#: The compiled curvature screen's order (:func:`_next_pass_nb`): the ends, then coarse
+#: to fine. Its verdict does not depend on the order, only where a failing visit
+#: stops: the candidates that pass the ends fail mostly over a short stretch.
+_KSCREEN_ORDER = np.array([0, 63] + [i for step in (32, 16, 8, 4, 2, 1)
+                                     for i in range(step, 63, step)
+                                     if i % (2 * step) or step == 32], dtype=np.int64)
 _NORM_ROWS = _bern_norm_rows()
 _T_TAB = np.linspace(0.0, 1.0, 65)
 _GRID_T = np.linspace(0.0, 1.0, 1025)
@@ -1795,8 +1851,10 @@ def _search_kappa(prob: _Problem, ph, limits: Limits, lo: float, hi: float,
     :func:`_search` itself where a candidate's cusp test needs it."""
     G1, G2, G3 = _grid_tables(lo, hi, n_grid)
     kthr = limits.kappa_max * (1 + 1e-9) + 1e-9  # Path.is_flyable's default tolerance
+    E, _, NR, R2, kc, tc, smax = prob.bounds(limits)
     status, m0, m5, km = _search_nb(prob._t0a, prob._t1a, prob._qa, prob.c, ph[0], ph[1],
-                                    ph[2], G1, G2, G3, *prob.bounds(limits), kthr)
+                                    ph[2], G1, G2, G3, E, _KSCREEN_ORDER, NR, R2, kc, tc,
+                                    smax, kthr)
     if status == 2:
         return _search(prob, ph, limits, lo, hi, n_grid)
     if status == 0:

@@ -260,3 +260,53 @@ def test_via_path_samples_as_the_generic_two_part_path():
             assert np.array_equal(via.curvature(q), ref.curvature(q))
         assert via.length == ref.length and via.max_curvature == ref.max_curvature
         assert np.array_equal(via.torsion(s), ref.torsion(s))
+
+
+def test_merged_runs_are_the_stable_sort():
+    # the search's final ranking: three stably sorted runs merged = the stable sort
+    rng = np.random.default_rng(15)
+    for _ in range(200):
+        n1, n2, n3 = rng.integers(0, 40, 3)
+        flen = rng.integers(0, 8, n1 + n2 + n3).astype(float) * 0.1  # many ties
+        c = float(rng.uniform(0.5, 3.0))
+        runs = []
+        lo = 0
+        for n in (n1, n2, n3):
+            runs.append(np.argsort(flen[lo:lo + n] * c, kind="stable") + lo)
+            lo += n
+        got = ph3d._merge_nb(*runs, flen, c)
+        assert np.array_equal(got, np.argsort(flen * c, kind="stable"))
+
+
+def test_curvature_screen_order_keeps_the_verdicts():
+    # the compiled screen visits the ends and then coarse to fine; its verdicts are
+    # those of the screen in its own order (_ratio_nb), on candidates that pass the
+    # ends and fail inside as well
+    rng = np.random.default_rng(16)
+    assert sorted(ph3d._KSCREEN_ORDER.tolist()) == list(range(64))
+    assert ph3d._KSCREEN_ORDER[:2].tolist() == [0, 63]
+    G1 = ph3d._grid_tables(0.25, 4.0, 16)[0]
+    kinds = set()
+    for _ in range(40):
+        prob = ph3d._Problem(_pose(rng), _pose(rng))
+        lim = ph3d.Limits(kappa_max=float(np.exp(rng.uniform(math.log(0.1), math.log(2.0)))))
+        E, order, NR, R2, kc, tc, smax = prob.bounds(lim)
+        K = 256
+        m0a, m5a, flen = np.empty(K), np.empty(K), np.empty(K)
+        P, W = np.empty((K, 3, 4)), np.empty((K, 3))
+        ph3d._grid_cands_nb(G1[0], G1[1], prob._t0a, prob._t1a, 0.0, 0.0, 0.0, 0, m0a, m5a,
+                            flen, P, W)
+        H = np.empty((5, 3))
+        for k in range(K):
+            done, ok = np.zeros(K, dtype=np.bool_), np.zeros(K, dtype=np.bool_)
+            got = ph3d._next_pass_nb(np.array([k]), 0, P, W, flen, done, ok, E,
+                                     ph3d._KSCREEN_ORDER, NR, R2, kc) == 0
+            ph3d._hodo_nb(P[k, 0], P[k, 1], P[k, 2], W[k], H)
+            assert got == (ph3d._ratio_nb(H, flen[k], E, order, NR, R2, kc, tc, smax, False)
+                           <= 1.0)
+            done[:] = False
+            ends = ph3d._next_pass_nb(np.array([k]), 0, P, W, flen, done, ok, E,
+                                      ph3d._KSCREEN_ORDER[:2], NR, R2, kc) == 0
+            assert ends or not got
+            kinds.add("pass" if got else ("inside" if ends else "end"))
+    assert kinds == {"pass", "inside", "end"}
