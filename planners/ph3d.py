@@ -1120,7 +1120,7 @@ def _end_fails_nb(x1, y1, z1, x2, y2, z2, fl, kc):
 
 
 @njit(cache=True, error_model="numpy")
-def _next_pass_nb(ranked, p, P, W, flen, done, ok, E, order, NR, R2, kc):
+def _next_pass_nb(ranked, p, P, W, flen, done, ok, E, order, kc):
     """The first position ``>= p`` in ``ranked`` whose candidate passes the screen
     under a curvature bound alone (:func:`_ratio_nb` <= 1), or -1; verdicts kept in
     ``done``, ``ok`` (:func:`_next_ok_nb` on the preimages ``P``, ``W``).
@@ -1167,12 +1167,12 @@ def _next_pass_nb(ranked, p, P, W, flen, done, ok, E, order, NR, R2, kc):
 
 
 @njit(cache=True, error_model="numpy")
-def _walk_nb(lo, hi, c, flen, P, W, done, ok, E, order, NR, R2, kc):
+def _walk_nb(lo, hi, c, flen, P, W, done, ok, E, order, kc):
     """Rows ``lo .. hi - 1`` ranked shortest first (world lengths, a stable sort:
     the ties of ``np.argsort(kind="stable")``) and the first position in that order
     that passes the screen, or -1 (:func:`_next_ok_nb` on these rows)."""
     ranked = np.argsort(flen[lo:hi] * c, kind="mergesort") + lo
-    return ranked, _next_pass_nb(ranked, 0, P, W, flen, done, ok, E, order, NR, R2, kc)
+    return ranked, _next_pass_nb(ranked, 0, P, W, flen, done, ok, E, order, kc)
 
 
 @njit(cache=True, error_model="numpy")
@@ -1208,19 +1208,19 @@ def _merge_nb(r1, r2, r3, flen, c):
 
 
 @njit(cache=True, error_model="numpy")
-def _search_nb(t0, t1, q, c, ph0, ph1, ph2, G1, G2, G3, E, order, NR, R2, kc, tc, smax,
-               kthr):
+def _search_nb(f, c, ph0, ph1, ph2, G1, G2, G3, kc, kthr):
     """:func:`_search` for a curvature bound alone (exact check ``max_curvature <=
     kthr``), in one call. ``G1[a]`` are the first grid's scalings along axis ``a``
     (0: m0, 1: m5), ``G2[a, j]`` the second grid's around ``G1[a, j]``, ``G3[a, j, l]``
     the third's around ``G2[a, j, l]`` (:func:`_grid_tables`: numpy's exp made them,
-    as it makes :func:`_search`'s; empty when the range is one point). The screen's
-    arguments are :meth:`_Problem.bounds`'s, whose ``tc``, ``smax`` must say none,
-    with an ``order`` that starts with the ends (:data:`_KSCREEN_ORDER`).
+    as it makes :func:`_search`'s; empty when the range is one point). ``f`` is the
+    chord frame of :func:`_frame_nb`, ``kc`` the curvature bound times the chord.
 
     Returns ``(status, m0, m5, kmax)``: status 1 found, 0 none, 2 a candidate's
     cusp test needs :meth:`PH3DPath._check_regular` (the caller then runs
     :func:`_search`)."""
+    t0, t1, q = f[5:8], f[8:11], f[1:5]
+    E, order = _SCREEN_E, _KSCREEN_ORDER
     n = G1.shape[1]
     K = n * n + (2 * 81 if G2.shape[1] > 0 else 0)
     m0a, m5a, flen = np.empty(K), np.empty(K), np.empty(K)
@@ -1229,7 +1229,7 @@ def _search_nb(t0, t1, q, c, ph0, ph1, ph2, G1, G2, G3, E, order, NR, R2, kc, tc
     done = np.zeros(K, dtype=np.bool_)
     ok = np.zeros(K, dtype=np.bool_)
     end = _grid_cands_nb(G1[0], G1[1], t0, t1, ph0, ph1, ph2, 0, m0a, m5a, flen, P, W)
-    r1, p = _walk_nb(0, end, c, flen, P, W, done, ok, E, order, NR, R2, kc)
+    r1, p = _walk_nb(0, end, c, flen, P, W, done, ok, E, order, kc)
     if p < 0:
         return 0, 0.0, 0.0, 0.0  # the final walk would visit the same failed rows
     ranked = r1
@@ -1238,7 +1238,7 @@ def _search_nb(t0, t1, q, c, ph0, ph1, ph2, G1, G2, G3, E, order, NR, R2, kc, tc
         j0, j5 = i // n, i % n
         mid = _grid_cands_nb(G2[0, j0], G2[1, j5], t0, t1, ph0, ph1, ph2, end, m0a, m5a, flen,
                              P, W)
-        r2, p = _walk_nb(end, mid, c, flen, P, W, done, ok, E, order, NR, R2, kc)
+        r2, p = _walk_nb(end, mid, c, flen, P, W, done, ok, E, order, kc)
         r3 = r2[:0]
         if p >= 0:
             i = r2[p] - end
@@ -1250,7 +1250,7 @@ def _search_nb(t0, t1, q, c, ph0, ph1, ph2, G1, G2, G3, E, order, NR, R2, kc, tc
         ranked = _merge_nb(r1, r2, r3, flen, c)
     p = 0
     for _ in range(12):
-        p = _next_pass_nb(ranked, p, P, W, flen, done, ok, E, order, NR, R2, kc)
+        p = _next_pass_nb(ranked, p, P, W, flen, done, ok, E, order, kc)
         if p < 0:
             return 0, 0.0, 0.0, 0.0
         k = ranked[p]
@@ -1645,7 +1645,8 @@ def _no_length() -> NoPathError:
 
 
 def _params(m0: float, m5: float, ph: tuple) -> dict:
-    ph = tuple(float(v) for v in ph)
+    if id(ph) not in _PHI_IDS:  # a table entry is already three floats
+        ph = tuple(float(v) for v in ph)
     params = {"m0": float(m0), "m5": float(m5), "phi": ph}
     # Angles off the table (only from the free functions) have no word: the
     # codec then refuses to encode the path instead of replaying another one.
@@ -1705,6 +1706,7 @@ class _Problem:
             _data(start, goal)  # raises the error
         self.p0 = a[:3]
         self.c = float(f[0])
+        self._f = f
         self._qa, self._t0a, self._t1a, self._R2 = f[1:5], f[5:8], f[8:11], f[11:14]
 
     @property
@@ -1851,10 +1853,8 @@ def _search_kappa(prob: _Problem, ph, limits: Limits, lo: float, hi: float,
     :func:`_search` itself where a candidate's cusp test needs it."""
     G1, G2, G3 = _grid_tables(lo, hi, n_grid)
     kthr = limits.kappa_max * (1 + 1e-9) + 1e-9  # Path.is_flyable's default tolerance
-    E, _, NR, R2, kc, tc, smax = prob.bounds(limits)
-    status, m0, m5, km = _search_nb(prob._t0a, prob._t1a, prob._qa, prob.c, ph[0], ph[1],
-                                    ph[2], G1, G2, G3, E, _KSCREEN_ORDER, NR, R2, kc, tc,
-                                    smax, kthr)
+    status, m0, m5, km = _search_nb(prob._f, prob.c, ph[0], ph[1], ph[2], G1, G2, G3,
+                                    limits.kappa_max * prob.c, kthr)
     if status == 2:
         return _search(prob, ph, limits, lo, hi, n_grid)
     if status == 0:
@@ -1973,10 +1973,17 @@ def flyable(start: Any, goal: Any, kappa_max: float, tau_max: float | None = Non
     ph = _check_phi(phi)
     prob = _Problem(start, goal)
     limits = Limits(kappa_max=kappa_max, tau_max=tau_max, climb_max=climb_max)
+    return _flyable(prob, limits, lo, hi, int(n_grid), ph, search_phi)
+
+
+def _flyable(prob: _Problem, limits: Limits, lo: float, hi: float, n_grid: int, ph: tuple,
+             search_phi: bool) -> PH3DPath:
+    """:func:`flyable` after its checks, for the bounds of ``limits``."""
+    kappa_max, tau_max, climb_max = limits.kappa_max, limits.tau_max, limits.climb_max
     tries = [ph] + ([p for p in _PHI_SET if p != ph] if search_phi else [])
     search = _search_kappa if tau_max is None and climb_max is None else _search
     for p in tries:
-        path = search(prob, p, limits, lo, hi, int(n_grid))
+        path = search(prob, p, limits, lo, hi, n_grid)
         if path is not None:
             return path
     bounds = f"kappa_max={kappa_max:g}"
@@ -2063,6 +2070,9 @@ class PH3DFamily(Family):
         :meth:`param_bounds`; the default free angles first, the other words only
         when no path exists with them, so ``params["word"]`` is usually the first."""
         lo, hi = self.param_bounds(limits)["m0"]
+        if type(limits) is Limits and hi <= M_RANGE[1]:
+            # flyable's checks of these bounds are the ones Limits made
+            return _flyable(_Problem(start, goal), limits, lo, hi, 16, _PHI_SET[0], True)
         return flyable(start, goal, limits.kappa_max, limits.tau_max, limits.climb_max,
                        m_range=(lo, hi), search_phi=True)
 

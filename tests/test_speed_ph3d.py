@@ -300,13 +300,13 @@ def test_curvature_screen_order_keeps_the_verdicts():
         for k in range(K):
             done, ok = np.zeros(K, dtype=np.bool_), np.zeros(K, dtype=np.bool_)
             got = ph3d._next_pass_nb(np.array([k]), 0, P, W, flen, done, ok, E,
-                                     ph3d._KSCREEN_ORDER, NR, R2, kc) == 0
+                                     ph3d._KSCREEN_ORDER, kc) == 0
             ph3d._hodo_nb(P[k, 0], P[k, 1], P[k, 2], W[k], H)
             assert got == (ph3d._ratio_nb(H, flen[k], E, order, NR, R2, kc, tc, smax, False)
                            <= 1.0)
             done[:] = False
             ends = ph3d._next_pass_nb(np.array([k]), 0, P, W, flen, done, ok, E,
-                                      ph3d._KSCREEN_ORDER[:2], NR, R2, kc) == 0
+                                      ph3d._KSCREEN_ORDER[:2], kc) == 0
             assert ends or not got
             kinds.add("pass" if got else ("inside" if ends else "end"))
     assert kinds == {"pass", "inside", "end"}
