@@ -6,6 +6,7 @@ two-leg path. planners/ph3d.py does these in compiled loops; these tests hold
 each to the module's general (array, Python) forms on random Hermite data.
 """
 
+import functools
 import math
 
 import numpy as np
@@ -310,3 +311,27 @@ def test_curvature_screen_order_keeps_the_verdicts():
             assert ends or not got
             kinds.add("pass" if got else ("inside" if ends else "end"))
     assert kinds == {"pass", "inside", "end"}
+
+
+def test_shortest_is_flyable_over_the_family_bounds():
+    # FAMILY.shortest's direct route gives flyable's path or error
+    rng = np.random.default_rng(17)
+    lims = [ph3d.Limits(kappa_max=0.3), ph3d.Limits(kappa_max=1.0, scale_max=6.0),
+            ph3d.Limits(kappa_max=0.2, tau_max=0.3), ph3d.Limits(kappa_max=0.5, climb_max=0.4)]
+    kinds = set()
+    for _ in range(120):
+        a, b = _pose(rng), _pose(rng)
+        if rng.random() < 0.05:
+            b = a
+        lim = lims[rng.integers(len(lims))]
+        lo, hi = ph3d.FAMILY.param_bounds(lim)["m0"]
+        got = _outcome(ph3d.FAMILY.shortest, a, b, lim)
+        ref = _outcome(functools.partial(ph3d.flyable, m_range=(lo, hi), search_phi=True),
+                       a, b, lim.kappa_max, lim.tau_max, lim.climb_max)
+        if isinstance(ref, tuple):
+            assert got == ref
+            kinds.add(ref[0])
+            continue
+        kinds.add("path")
+        assert got.params == ref.params and np.array_equal(got.A, ref.A)
+    assert kinds == {"path", ph3d.NoPathError}
