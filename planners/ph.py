@@ -39,6 +39,7 @@ from .base import (
     check_array,
     check_finite,
     check_positive,
+    two_legs,
 )
 
 __all__ = ["FAMILY", "PHFamily", "PHPath", "flyable", "hermite", "C_LO", "C_RANGE"]
@@ -983,11 +984,17 @@ def hermite(start, goal, c0: float = 1.0, c5: float = 1.0) -> PHPath:
 
     Raises ``NoPathError`` when the positions coincide or every solution has a cusp.
     """
+    return _from_fields(*_hermite_fields(start, goal, c0, c5))
+
+
+def _hermite_fields(start, goal, c0, c5) -> tuple:
+    """:func:`hermite`'s checks and compiled construction (_Tangents, _select_one
+    and _world in one call, the same operations): the arguments of
+    :func:`_from_fields`, the path's max |kappa| ``[2][6]``."""
     start = as_pose2d(start, "start")
     goal = as_pose2d(goal, "goal")
     c0 = _scaling("c0", c0)
     c5 = _scaling("c5", c5)
-    # _Tangents, _select_one and _world in one compiled call (the same operations)
     status, idx, dist, *fields = _nb_hermite(start.x, start.y, start.heading,
                                              goal.x, goal.y, goal.heading, c0, c5)
     if status == 1:
@@ -995,8 +1002,8 @@ def hermite(start, goal, c0: float = 1.0, c5: float = 1.0) -> PHPath:
                           f"(|p5 - p0| = {dist:.3g})")
     if status == 2:
         raise NoPathError(f"every Hermite PH solution for c0={c0:g}, c5={c5:g} has a cusp")
-    return _from_fields(start.heading, complex(start.x, start.y), fields,
-                        {"c0": c0, "c5": c5, "solution": idx})
+    return (start.heading, complex(start.x, start.y), fields,
+            {"c0": c0, "c5": c5, "solution": idx})
 
 
 def _bounds(c_lo: float, c_hi: float) -> tuple[float, float]:
@@ -1177,9 +1184,27 @@ class PHFamily(Family):
     def build(self, start, goal, params: dict, limits: Limits) -> PHPath:
         """:func:`hermite` with ``params["c0"], params["c5"]`` (default 1). The path is
         returned whether or not it is flyable: callers check ``is_flyable(limits)``."""
+        return _from_fields(*self._build_fields(start, goal, params))
+
+    @staticmethod
+    def _build_fields(start, goal, params) -> tuple:
         if not isinstance(params, dict):
             raise ValueError(f"params must be a dict with c0, c5, got {params!r}")
-        return hermite(start, goal, params.get("c0", 1.0), params.get("c5", 1.0))
+        return _hermite_fields(start, goal, params.get("c0", 1.0), params.get("c5", 1.0))
+
+    def build_via(self, start, waypoint, goal, params: dict, limits: Limits,
+                  flyable_only: bool = False) -> Path:
+        """:meth:`Family.build_via` (the same path, checks and errors, in that
+        order), refusing an unflyable leg from the waypoint on its compiled
+        curvature maximum before its path object is made: the env's random
+        waypoint actions end there three times in four."""
+        fields = self._build_fields(waypoint, goal, params)
+        kmax = fields[2][6]
+        if flyable_only and kmax > limits.kappa_max * (1 + 1e-9) + 1e-9:   # is_flyable
+            raise NoPathError(f"the leg from the waypoint is not flyable (max curvature "
+                              f"{kmax:.6g} > kappa_max {limits.kappa_max:.6g})")
+        leg2 = _from_fields(*fields)
+        return two_legs(self, self.shortest(start, waypoint, limits), leg2, waypoint)
 
     def shortest(self, start, goal, limits: Limits) -> PHPath:
         """:func:`flyable` over the family's parameter bounds."""

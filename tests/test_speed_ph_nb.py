@@ -235,3 +235,35 @@ def test_compiled_sampling_is_the_numpy_sampling():
         assert np.array_equal(p.pose(q), pose)
         # and the arc length of the parameters is the query
         np.testing.assert_allclose(p.arc_length(t), q, rtol=0, atol=1e-12 * p.length)
+
+
+def _outcome(f, *args):
+    try:
+        p = f(*args)
+    except (ph.NoPathError, ValueError) as e:
+        return type(e), str(e)
+    legs = [(q.w0, q.w1, q.w2, q.p0, q.length, q.params) for q in p.parts]
+    return type(p), p.length, p.params, p.kind, legs
+
+
+def test_build_via_is_the_generic_construction():
+    # the family's build_via against Family.build_via (leg from the waypoint by
+    # build, refused when unflyable, then the shortest first leg): same paths,
+    # same errors, in the same order (bad params before the waypoint's flyability)
+    from unison.planners.base import Family, Limits
+    fam = ph.FAMILY
+    rng = np.random.default_rng(17)
+    for i in range(120):
+        s, g = _poses(rng)
+        w = (s.x + rng.normal() * 5, s.y + rng.normal() * 5, rng.uniform(-math.pi, math.pi))
+        params = {"c0": float(np.exp(rng.uniform(-1.4, 1.4))),
+                  "c5": float(np.exp(rng.uniform(-1.4, 1.4)))}
+        if i % 20 == 0:
+            params = {"c0": -1.0}
+        if i % 20 == 1:
+            w = (g.x, g.y, 0.0)   # waypoint on the goal: no chord
+        lim = Limits(kappa_max=float(rng.uniform(0.1, 1.5)))
+        for only in (True, False):
+            want = _outcome(Family.build_via, fam, s, w, g, dict(params), lim, only)
+            got = _outcome(fam.build_via, s, w, g, dict(params), lim, only)
+            assert got == want
