@@ -663,6 +663,40 @@ def _helix_turns(a2, b2, word: str, r: float, target: float, k: int):
     return None
 
 
+def _helix_first(a2, b2, words, r: float, target: float, k: int):
+    """:func:`_helix_turns` for each of ``words`` in turn, the first that succeeds:
+    ``(word, segments, R)`` or None. The radius grid depends on k only, so it is
+    made once, and the words' scans and roots run in one compiled call."""
+    r_hi = max(r, target / (TWO_PI * k)) if k else max(20.0 * r, target)
+    if r_hi <= r:
+        return None
+    xs = np.geomspace(r, r_hi, _N_SCAN + 1)
+    st, j, R = _helix_nb(*a2, *b2, _word_indices(tuple(words)), float(k), target, xs)
+    if st < 0:
+        raise RuntimeError(f"brentq failed to converge after 200 iterations, value is {R}")
+    if st == 0:
+        return None
+    word = words[j]
+    p = dubins.path(a2, b2, word, radius=R)
+    loop = [(a2[0], a2[1], a2[2], _TURN[word[0]] / R, TWO_PI * k * R)] if k else []
+    return word, loop + _segments(p), float(R)
+
+
+@njit(cache=True)
+def _helix_nb(ax, ay, ah, bx, by, bh, words, k, target, xs):
+    """The scans and first roots of :func:`_helix_turns` for each word in turn:
+    ``(status, word position, R)`` of the first with a root (status 1), 0 none, -1
+    brentq did not converge."""
+    for j in range(words.size):
+        w = words[j]
+        vs = _helix_scan(ax, ay, ah, bx, by, bh, w, k, target, xs)
+        st, R = _first_root_nb(1, ax, ay, ah, bx, by, bh, 0.0, xs[0], w, k, target, xs, vs,
+                               target)
+        if st != 0:
+            return st, j, R
+    return 0, 0, 0.0
+
+
 def _extend(a2, b2, word: str, r: float, target: float, words, case: str, dz: float,
             gamma_max: float):
     """Horizontal path of length ``target`` >= the word's. First k loops of radius r
@@ -678,10 +712,9 @@ def _extend(a2, b2, word: str, r: float, target: float, words, case: str, dz: fl
         if pre is not None:
             return loop + pre[0], kk, pre[1], pre[2], r
     for kk in sorted({k, max(k - 1, 0), 0}, reverse=True):
-        for w in words:
-            got = _helix_turns(a2, b2, w, r, target, kk)
-            if got is not None:
-                return got[0], kk, None, w, got[1]
+        got = _helix_first(a2, b2, words, r, target, kk)
+        if got is not None:
+            return got[1], kk, None, got[0], got[2]
     if not word:
         raise NoPathError(f"no {case}-altitude airplane path climbs dz={dz:.6g} at "
                           f"{gamma_max:.6g} rad with radius {r:.6g}")
@@ -788,6 +821,9 @@ def path(start, goal, word: str, radius: float, max_climb: float | None = None) 
     g = _max_climb(max_climb)
     if word not in tuple(dubins.WORDS):
         raise ValueError(f"word must be one of {tuple(dubins.WORDS)}, got {word!r}")
+    got = _low(a, b, r, g, (word,), True)
+    if got is not None:
+        return got
     base = _path_2d((a.x, a.y, a.heading), (b.x, b.y, b.heading), word, r)
     return _assemble(a, b, base, r, g, (word,) + tuple(w for w in CSC_WORDS if w != word))
 
@@ -802,8 +838,62 @@ def shortest(start, goal, radius: float, max_climb: float | None = None,
     r = check_positive("radius", radius)
     g = _max_climb(max_climb)
     words = _check_words(words)
+    got = _low(a, b, r, g, words, False)
+    if got is not None:
+        return got
     base = _shortest_2d((a.x, a.y, a.heading), (b.x, b.y, b.heading), r, words)
     return _assemble(a, b, base, r, g, words)
+
+
+def _low(a: Pose3D, b: Pose3D, r: float, g: float, words, single: bool):
+    """The path of :func:`path` (``single``: ``words[0]``) or :func:`shortest` when it
+    is a low-altitude one, in one compiled call (:func:`_low_nb`); None otherwise
+    (also where no word exists: the Python construction then says why)."""
+    st, j, table, cum, info = _low_nb(a.x, a.y, a.heading, a.z, b.x, b.y, b.heading, b.z, r,
+                                      g, _word_indices(tuple(words)), single, 2.0)
+    if st != 1:
+        return None
+    l2d, climb, length, kmax, tmax, cmax = info.tolist()
+    params = {"word": words[j], "radius": r, "turns": 0, "pre_turn": None, "climb_limit": g,
+              "length_2d": l2d, "case": "low", "climb": climb, "max_climb": abs(climb)}
+    return AirplanePath(table, cum, length, params, (kmax, tmax, cmax))
+
+
+@njit(cache=True)
+def _low_nb(ax, ay, ah, az, bx, by, bh, bz, r, g, words, single, two):
+    """The horizontal word (``words[0]``, or the first shortest of ``words``: as
+    :func:`_path_2d` / :func:`_shortest_2d`), and when the climb is low altitude the
+    path of :func:`_assemble` on it, lifted (:func:`_lift_nb`). Returns ``(status,
+    word position, table, cum, (length_2d, climb, length, maxima))``: status 1
+    low altitude, 2 higher, 0 no word. ``two`` is 2.0, given at run time so that
+    ``cos(climb) ** 2`` is libm's pow as in Python (a constant exponent would be
+    folded into a product, which differs in the last bit now and then)."""
+    info = np.zeros(6)
+    none = np.empty((0, 17))
+    if single:
+        j = 0
+        segs = dubins._word(dubins._frame(ax, ay, ah, bx, by, bh), words[0], r, r)
+        if segs is None:
+            return 0, j, none, info[:1], info
+        a0, mid, a1 = segs
+    else:
+        j, a0, mid, a1 = _first_shortest(ax, ay, ah, bx, by, bh, r, words)
+        if j < 0:
+            return 0, j, none, info[:1], info
+    t = dubins._TURN_TABLE[words[j]]
+    rows2d, _, _, info2d = dubins._leg_chain(ax, ay, ah, t[0], t[1], t[2], a0, mid, a1, r, r)
+    l2d = info2d[0]
+    dz = bz - az
+    need = abs(dz) / math.tan(g)
+    if not need <= l2d + 1e-12 * max(r, l2d):
+        return 2, j, none, info[:1], info
+    climb = math.atan2(dz, l2d) if l2d > 0.0 else 0.0
+    climb = max(-g, min(g, climb))
+    table, cum, maxima = _lift_nb(_chain_segs(rows2d), ax, ay, ah, az, climb,
+                                  math.pow(math.cos(climb), two))
+    info[0], info[1], info[2] = l2d, climb, cum[-1]
+    info[3:6] = maxima
+    return 1, j, table, cum, info
 
 
 # --------------------------------------------------------------------------- family
