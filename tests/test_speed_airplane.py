@@ -220,3 +220,48 @@ def test_horizontal_shortcuts_match_dubins():
                 continue
             p = ap._path_2d(a2, b2, w, r)
             assert p.length == q.length and np.array_equal(p._chain[0], q._chain[0])
+
+
+@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(a=_pose, b=_pose, r=st.floats(0.5, 6.0), g=st.floats(0.05, 1.4),
+       word=st.sampled_from(tuple(dubins.WORDS)), flat=st.booleans())
+def test_low_altitude_kernel_matches_the_python_assembly(a, b, r, g, word, flat):
+    """_low (word, climb and lift compiled) against _assemble on the Python 2D path;
+    None exactly where the Python construction is not low altitude or has no word."""
+    from unison.planners.base import as_pose3d
+
+    if flat:
+        b = (*b[:2], a[2] + 1e-3 * (b[2] - a[2]), *b[3:])
+    A, B = as_pose3d(a), as_pose3d(b)
+    a2, b2 = (A.x, A.y, A.heading), (B.x, B.y, B.heading)
+    for words, single in (((word,), True), (ap.CSC_WORDS, False), (tuple(dubins.WORDS), False)):
+        got = ap._low(A, B, r, g, words, single)
+        try:
+            base = ap._path_2d(a2, b2, word, r) if single else ap._shortest_2d(a2, b2, r, words)
+        except NoPathError:
+            assert got is None
+            continue
+        ref = ap._assemble(A, B, base, r, g, words)
+        if ref.params["case"] != "low":
+            assert got is None
+            continue
+        assert got is not None
+        same_path(got, ap.AirplanePath._from_parts(ap._lift(A, ap._segments(base),
+                                                            ref.params["climb"]), ref.params))
+
+
+def test_helix_first_is_the_first_word_that_succeeds():
+    found = 0
+    for a2, b2, r, u in _pairs(9, 150):
+        for k in (0, 1, 2):
+            l2d = min(ap._word_len(ap._goal_2d(a2, b2), w, r) for w in ap.CSC_WORDS)
+            target = l2d + TWO_PI * r * (k + 0.3 + 2 * u)
+            ref = None
+            for w in ap.CSC_WORDS:
+                got = ap._helix_turns(a2, b2, w, r, target, k)
+                if got is not None:
+                    ref = (w, *got)
+                    break
+            assert ap._helix_first(a2, b2, ap.CSC_WORDS, r, target, k) == ref
+            found += ref is not None
+    assert found > 100
