@@ -648,9 +648,10 @@ def path(start, goal, word: str, radius: float | None = None,
     if branch is None:
         bs = bi = 0.0
     else:
-        bs, bi = tuple(branch)
-        # a sign other than +-1 names no candidate (0 would mean "any" below)
-        bs, bi = (float(bs), float(bi)) if bs in (1, -1) else (math.nan, math.nan)
+        key = tuple(branch)
+        # anything but (+-1, 0 or 1) names no candidate (a sign 0 would mean "any")
+        ok = len(key) == 2 and key[0] in (1, -1) and key[1] in (0, 1)
+        bs, bi = (float(key[0]), float(key[1])) if ok else (math.nan, math.nan)
     w = dubins.WORDS.index(word)
     if w >= 4 and rr[0] != rr[1]:
         dubins._radii(word, None, rr)  # its ValueError, as the 2D word would raise

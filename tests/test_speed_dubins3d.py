@@ -114,7 +114,8 @@ def test_branches_and_radii_follow_the_reference():
     for _ in range(40):
         a = (*rng.uniform(-20, 20, 3), rng.uniform(-4, 4), rng.uniform(-0.5, 0.5))
         b = (*rng.uniform(-20, 20, 3), rng.uniform(-4, 4), rng.uniform(-0.5, 0.5))
-        for branch in [(1, 0), (1, 1), (-1, 0), (-1, 1), (2, 0), (0, 0)]:
+        for branch in [(1, 0), (1, 1), (-1, 0), (-1, 1), (2, 0), (0, 0), (1, 0, 0), (1, "x"),
+                       (1.0, 1.0), [-1, 0]]:
             p = outcome(d3.path, a, b, "RSL", radii=(2.0, 3.5), branch=branch)
             q = outcome(d3._path_py, a, b, "RSL", radii=(2.0, 3.5), branch=branch)
             assert type(p) is type(q)
