@@ -806,7 +806,7 @@ class PHPath(Path):
             # s(t) at uniform knots: its inverse, interpolated linearly, starts
             # Newton within ~1e-4 of the root (two or three steps instead of
             # five to seven from s / L) and brackets it between two knots
-            self._knots = (_horner(self._s, _T_KNOT), _T_KNOT)
+            self._knots = (_nb_knots(self._s), _T_KNOT)
         return self._knots
 
     def _param_of_np(self, s: np.ndarray) -> np.ndarray:
@@ -2164,6 +2164,15 @@ def _nb_horner(coef, t):
     for k in range(n - 3, -1, -1):
         v = v * t + coef[k]
     return v
+
+
+@_jit
+def _nb_knots(cs):
+    """:func:`_horner` of ``cs`` at :data:`_T_KNOT` (the same operations)."""
+    out = np.empty(_T_KNOT.shape[0])
+    for i in range(out.shape[0]):
+        out[i] = _nb_horner(cs, _T_KNOT[i])
+    return out
 
 
 @_jit

@@ -225,6 +225,7 @@ def test_compiled_sampling_is_the_numpy_sampling():
             p = ph.hermite(s, g, c0, c5)
         except ph.NoPathError:
             continue
+        assert np.array_equal(ph._nb_knots(p._s), ph._horner(p._s, ph._T_KNOT))
         q = np.concatenate([[0.0, p.length], rng.uniform(0.0, p.length, 30)])
         t = p._param_of_np(q)
         assert np.array_equal(p._param_of(q), t)
