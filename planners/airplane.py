@@ -24,6 +24,12 @@ parts, all at one flight-path angle. As in the literature the climb angles of
 the start and goal poses are ignored: the path starts and ends at its own
 constant flight-path angle, with the given positions and headings. Curvature
 is ``cos^2(gamma)/R <= 1/r``.
+
+The env's replans run compiled where it pays: a low-altitude path in one call
+(:func:`_low_nb`), the medium and high searches' scans and roots (scipy's brentq
+loop, :func:`_brentq_nb`), the lift to a table of parts and its sampling; the
+results are those of the Python construction (:func:`_lift`, :func:`_assemble`,
+:func:`_bracket_roots`), which the tests compare them with.
 """
 
 from __future__ import annotations

@@ -16,6 +16,12 @@ exactly to 2D Dubins.
 No climb limit is imposed: :attr:`Path.max_climb` (closed form here, also
 ``params["max_climb"]``) tells how steep a path gets; the Dubins airplane
 (:mod:`unison.planners.airplane`) is the family that bounds it.
+
+:func:`path`, :func:`shortest` and :meth:`Dubins3DFamily.build_via` (the env's
+replans) run the construction compiled, one call per path or pair of legs, with
+the same floating-point operations as the Python construction (:func:`_planes`,
+:func:`_build`; :func:`_path_py` and :func:`_shortest_py` are its entry points),
+which the tests compare it with.
 """
 
 from __future__ import annotations
@@ -1000,16 +1006,6 @@ def _plane_of(ps, ts, pf, tf, cand, r):
     row = np.empty(18)
     _plane_nb(row, ps, ts, pf, tf, cand[3:6].copy(), cand[2], r, cand[0], cand[1])
     return row
-
-
-@njit(cache=True)
-def _planes_nb(ps, ts, pf, tf, r):
-    """:func:`_planes` as rows of :func:`_plane_nb`, in its order."""
-    cands = _candidates_nb(ps, ts, pf, tf, r)
-    out = np.empty((cands.shape[0], 18))
-    for q in range(cands.shape[0]):
-        out[q] = _plane_of(ps, ts, pf, tf, cands[q], r)
-    return out
 
 
 @njit(cache=True)
