@@ -1189,6 +1189,33 @@ def _shortest_nb(start, goal, r, words):
 
 
 @njit(cache=True)
+def _length_table_nb(start, goal, r, words, bs, bi):
+    """:func:`_length_table` of every candidate (``bs == 0``) or of candidate ``(bs,
+    bi)``: rows ``(sign of n, root index, word position, length)`` of the words that
+    exist, in its order."""
+    ps, ts, pf, tf = start[:3].copy(), _tangent_nb(start), goal[:3].copy(), _tangent_nb(goal)
+    cands = _candidates_nb(ps, ts, pf, tf, r)
+    out = np.empty((cands.shape[0] * words.size, 4))
+    m = 0
+    for q in range(cands.shape[0]):
+        if bs != 0.0 and (cands[q, 0] != bs or cands[q, 1] != bi):
+            continue
+        pl = _plane_of(ps, ts, pf, tf, cands[q], r)
+        g = dubins._frame(pl[15], pl[16], pl[17], 0.0, 0.0, 0.0)
+        for j in range(words.size):
+            w = words[j]
+            segs = dubins._word(g, w, r, r)
+            if segs is None:
+                continue
+            a0, mid, a1 = segs
+            L = r * a0 + (mid if w < 4 else r * mid) + r * a1
+            if L < math.inf:
+                out[m, 0], out[m, 1], out[m, 2], out[m, 3] = pl[0], pl[1], j, r * pl[2] + L
+                m += 1
+    return out[:m]
+
+
+@njit(cache=True)
 def _via_nb(sx, sy, sz, sh, sc, wx, wy, wz, wh, wc, gx, gy, gz, gh, gc, w, r, r_first, words,
             kappa_max, climb_max, flyable_only):
     """:meth:`Dubins3DFamily.build_via` in one call: the second leg (:func:`_path_nb`,
@@ -1243,9 +1270,19 @@ class _Missing(Exception):
     """Internal: a word or branch ceased to exist inside a bracket."""
 
 
+def _lengths(a: Pose3D, b: Pose3D, r: float, words: tuple[str, ...],
+             key: tuple[int, int] | None = None) -> dict[tuple, float]:
+    """``_length_table(dict(_planes(a, b, r)), r, words)`` in one compiled call; with
+    ``key``, its entries of that candidate only (the others' planes not found)."""
+    bs, bi = (0.0, 0.0) if key is None else (float(key[0]), float(key[1]))
+    rows = _length_table_nb(np.array(tuple(a)), np.array(tuple(b)), r, _word_indices(words),
+                            bs, bi)
+    return {((int(sg), int(i)), words[int(j)]): L for sg, i, j, L in rows.tolist()}
+
+
 def _word_length(a: Pose3D, b: Pose3D, word: str, r: float, key) -> float:
     """Length of ``word`` on initial-arc ``key`` at radius r; raises _Missing."""
-    L = _length_table(dict(_planes(a, b, r)), r, (word,)).get((key, word))
+    L = _lengths(a, b, r, (word,), key).get((key, word))
     if L is None:
         raise _Missing
     return L
@@ -1310,7 +1347,7 @@ class Dubins3DFamily(RadiusFamily):
         target = check_positive("length", length)
         rtol = check_positive("rtol", rtol)
         radii = np.geomspace(limits.r_min, limits.radius_max, self.n_grid)
-        tables = [_length_table(dict(_planes(a, b, r)), r, self.words) for r in radii]
+        tables = [_lengths(a, b, r, self.words) for r in radii.tolist()]
         keys = sorted({k for t in tables for k in t})
         best: Path | None = None
         for key in keys:  # (branch, word)

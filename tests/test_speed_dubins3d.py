@@ -175,3 +175,23 @@ def test_compiled_helpers_match_numpy_and_cpython():
         assert close(d3._norm(v), float(np.linalg.norm(v)), 1e-15)
     for x, y in [(0.0, 0.0), (0.0, -3.0), (5e-324, 1e-310), (1e300, 1e300), (3.0, 4.0)]:
         assert d3._hypot(x, y) == math.hypot(x, y)
+
+
+def test_length_tables_match_the_python_ones():
+    """lengthen's scans: the compiled table of every candidate's word lengths, and
+    of one candidate, against _length_table on the Python planes."""
+    from unison.planners.base import as_pose3d
+
+    rng = np.random.default_rng(12)
+    for _ in range(150):
+        a = as_pose3d((*rng.uniform(-30, 30, 3), rng.uniform(-4, 4), rng.uniform(-0.6, 0.6)))
+        b = as_pose3d((*rng.uniform(-30, 30, 3), rng.uniform(-4, 4), rng.uniform(-0.6, 0.6)))
+        r = float(rng.uniform(0.5, 15.0))
+        for words in (d3.CSC_WORDS, ("RSL",), ("LRL", "RSR")):
+            ref = d3._length_table(dict(d3._planes(a, b, r)), r, words)
+            got = d3._lengths(a, b, r, words)
+            assert list(got) == list(ref)
+            assert all(close(got[k], ref[k]) for k in ref)
+            for key in {k for k, _ in ref} | {(1, 1), (-1, 1)}:
+                one = d3._lengths(a, b, r, words, key)
+                assert one == {k: v for k, v in got.items() if k[0] == key}
