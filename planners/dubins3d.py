@@ -1352,10 +1352,11 @@ class Dubins3DFamily(RadiusFamily):
         best: Path | None = None
         for key in keys:  # (branch, word)
             vals = np.array([t.get(key, math.nan) for t in tables]) - target
-            for i in range(len(radii) - 1):
-                f0, f1 = vals[i], vals[i + 1]
-                if not (np.isfinite(f0) and np.isfinite(f1)) or f0 * f1 > 0.0:
-                    continue
+            # the intervals with both ends finite and no same-sign product, in one pass
+            v0, v1 = vals[:-1], vals[1:]
+            for i in np.flatnonzero(np.isfinite(v0) & np.isfinite(v1)
+                                    & ~(v0 * v1 > 0.0)).tolist():
+                f0 = vals[i]
                 if best is not None and radii[i] >= best.params["radius"]:
                     break
                 try:
