@@ -204,3 +204,34 @@ def test_rows_filled_on_demand_are_the_path_at_every_step_point(kind):
             assert w.pose[k, i] == pytest.approx(p.pose(s)[0], abs=1e-12)
             assert w.kappa[k, i] == (0.0 if at_rest else p.curvature(s)[0])
             assert w.remaining[k, i] == pytest.approx(p.length - s, abs=1e-12)
+
+
+def test_step_windows_in_reused_buffers_equal_fresh_windows():
+    """Step windows are written into buffers the world reuses; after replans at
+    random steps (windows of one row, then doubling ones) every field of the row a
+    step reads equals a fresh :meth:`World.window` of that step, so no value from
+    an earlier window survives in a reused buffer."""
+    rng = np.random.default_rng(5)
+    dt = 0.1
+    th = Circle((4.0, 0.6), 0.5, known=False)
+    w = World(2, dt, 150, [1.0, 1.0, 1.3], [0.4, 0.4, 0.4], [1.5] * 3, [th])
+    for i, p in enumerate([Line(0.0, 0.0, 0.0, 9.0), Line(0.0, 0.7, 0.0, 12.0),
+                           Arc(2.0, 6.0)]):
+        w.set_path(i, p, 0)
+    w.start()
+    fields = ("active", "distances", "lost_any", "pairs_lost", "min_distance", "intruding",
+              "sensed", "arrived", "events", "arrivals")
+    seen = set()
+    for k in range(1, 151):
+        if rng.random() < 0.4:
+            i = int(rng.integers(3))
+            x, y, h = w.current_pose(i)
+            w.set_path(i, Line(x, y, h + rng.uniform(-0.6, 0.6), rng.uniform(0.0, 8.0)))
+        fresh = w.window(k, 1)
+        win, j, _ = w.step()
+        for f in fields:
+            a, b = getattr(win, f)[j], getattr(fresh, f)[0]
+            assert np.array_equal(a, b), (k, f)
+            if np.any(a) and f in ("lost_any", "intruding", "arrived", "sensed"):
+                seen.add(f)
+    assert {"lost_any", "intruding", "arrived"} <= seen  # the events did happen
