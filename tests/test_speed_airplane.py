@@ -265,3 +265,35 @@ def test_helix_first_is_the_first_word_that_succeeds():
             assert ap._helix_first(a2, b2, ap.CSC_WORDS, r, target, k) == ref
             found += ref is not None
     assert found > 100
+
+
+def _pre_turn_reference(a2, b2, r, target, words, first):
+    """The medium-altitude search as it was written before the compiled loop: each
+    side and word in turn, scipy's brentq on the scan's sign changes."""
+    betas = np.linspace(0.0, TWO_PI, ap._N_SCAN + 1)
+    for side in (("R", "L") if first == "L" else ("L", "R")):
+        d = ap._TURN[side]
+        for w in words:
+            vals = ap._pre_turn_scan(*a2, *b2, d, r, dubins.WORDS.index(w), target, betas)
+
+            def h(beta, d=d, w=w):
+                return r * beta + ap._len_2d(ap._arc_end(a2, d, r, beta), b2, w, r) - target
+
+            for beta in ap._bracket_roots(h, betas, vals, target):
+                p = dubins.path(ap._arc_end(a2, d, r, beta), b2, w, radius=r)
+                seg = [(a2[0], a2[1], a2[2], d / r, r * beta)] if beta > 0.0 else []
+                return seg + ap._segments(p), (side, float(beta)), w
+    return None
+
+
+def test_pre_turn_search_matches_the_per_word_loop():
+    found = 0
+    for a2, b2, r, u in _pairs(13, 150):
+        for first in ("L", "R"):
+            for words in (ap.CSC_WORDS, ("RSL", "LSL")):
+                l2d = min(ap._word_len(ap._goal_2d(a2, b2), w, r) for w in ap.CSC_WORDS)
+                target = l2d + u * TWO_PI * r
+                ref = _pre_turn_reference(a2, b2, r, target, words, first)
+                assert ap._pre_turn(a2, b2, r, target, words, first) == ref
+                found += ref is not None
+    assert found > 200
