@@ -91,10 +91,10 @@ def test_shortest_matches_the_python_construction(a, b, r, words):
 
 def test_random_pairs_bit_for_bit_where_numpy_fuses():
     """On a CPU whose BLAS fuses (checked on the data), every float is the same."""
-    a0, b0 = np.array([0.1, 0.7, 1.3]), np.array([2.9, -1.1, 0.37])
-    if float(a0 @ b0) != float(d3._dot(a0, b0)):
-        pytest.skip("numpy's dot does not fuse here: compared to 1e-12 above")
     rng = np.random.default_rng(4)
+    u, v = rng.normal(size=(200, 3)), rng.normal(size=(200, 3))
+    if any(float(x @ y) != d3._dot(x, y) for x, y in zip(u, v)):
+        pytest.skip("numpy's dot does not fuse here: compared to 1e-12 above")
     for _ in range(300):
         a = (*rng.uniform(-30, 30, 3), rng.uniform(-4, 4), rng.uniform(-0.6, 0.6))
         b = (*rng.uniform(-30, 30, 3), rng.uniform(-4, 4), rng.uniform(-0.6, 0.6))
