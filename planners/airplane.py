@@ -624,7 +624,7 @@ def _pre_turn(a2, b2, r: float, target: float, words, first: str):
         return None
     side, w = sides[i], words[j]
     d = _TURN[side]
-    p = dubins.path(_arc_end(a2, d, r, beta), b2, w, radius=r)
+    p = _path_2d(_arc_end(a2, d, r, beta), b2, w, r)
     seg = [(a2[0], a2[1], a2[2], d / r, r * beta)] if beta > 0.0 else []
     return seg + _segments(p), (side, float(beta)), w
 
@@ -663,7 +663,7 @@ def _helix_turns(a2, b2, word: str, r: float, target: float, k: int):
     # the first root _bracket_roots would yield for L(R) + 2 pi k R - target
     R = _first_root(1, a2, b2, 0.0, r, wi, float(k), target, xs, vs, target)
     if R is not None:
-        p = dubins.path(a2, b2, word, radius=R)
+        p = _path_2d(a2, b2, word, R)
         loop = [(a2[0], a2[1], a2[2], _TURN[word[0]] / R, TWO_PI * k * R)] if k else []
         return loop + _segments(p), float(R)
     return None
@@ -683,7 +683,7 @@ def _helix_first(a2, b2, words, r: float, target: float, k: int):
     if st == 0:
         return None
     word = words[j]
-    p = dubins.path(a2, b2, word, radius=R)
+    p = _path_2d(a2, b2, word, R)
     loop = [(a2[0], a2[1], a2[2], _TURN[word[0]] / R, TWO_PI * k * R)] if k else []
     return word, loop + _segments(p), float(R)
 
@@ -728,7 +728,7 @@ def _extend(a2, b2, word: str, r: float, target: float, words, case: str, dz: fl
     # jumps past it when an arc wraps): fly k + 1 loops instead, a longer path
     # climbing below the limit. Reported as pre_turn "loop".
     loop = [(a2[0], a2[1], a2[2], _TURN[first] / r, TWO_PI * (k + 1) * r)]
-    return loop + _segments(dubins.path(a2, b2, word, radius=r)), k + 1, "loop", word, r
+    return loop + _segments(_path_2d(a2, b2, word, r)), k + 1, "loop", word, r
 
 
 def _lift(start: Pose3D, segs, climb: float) -> list[Path]:
