@@ -592,6 +592,15 @@ def _setup_nb(A):
 
 
 @njit(cache=True, error_model="numpy")
+def _setup_py_nb(A):
+    """:func:`_setup_nb` for Python callers. The compiled constructions call
+    :func:`_setup_nb` itself; calling that one from Python too, in processes that
+    had loaded both from numba's cache, was seen to return its arrays broken
+    ("NRT_adapt_ndarray_to_python: descr is NULL") after many other calls."""
+    return _setup_nb(A)
+
+
+@njit(cache=True, error_model="numpy")
 def _cands_nb(t0, t1, phi, m0, m5):
     """Bernstein coefficients ``(K, 5, 3)`` of the frame hodographs of the candidates
     ``m0, m5`` (``(K,)``) with free angles ``phi`` (``(K, 3)``), and their frame
@@ -1342,7 +1351,7 @@ class PH3DPath(Path):
         self.p0 = np.array(p0)
         self.A = np.array(A)
         self.params = dict(params or {})
-        self._coefs(*_setup_nb(self.A))
+        self._coefs(*_setup_py_nb(self.A))
         if not (math.isfinite(self._length) and self._length > 0.0):
             raise _no_length()
         self._check_regular()
