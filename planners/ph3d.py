@@ -592,15 +592,6 @@ def _setup_nb(A):
 
 
 @njit(cache=True, error_model="numpy")
-def _setup_py_nb(A):
-    """:func:`_setup_nb` for Python callers. The compiled constructions call
-    :func:`_setup_nb` itself; calling that one from Python too, in processes that
-    had loaded both from numba's cache, was seen to return its arrays broken
-    ("NRT_adapt_ndarray_to_python: descr is NULL") after many other calls."""
-    return _setup_nb(A)
-
-
-@njit(cache=True, error_model="numpy")
 def _cands_nb(t0, t1, phi, m0, m5):
     """Bernstein coefficients ``(K, 5, 3)`` of the frame hodographs of the candidates
     ``m0, m5`` (``(K,)``) with free angles ``phi`` (``(K, 3)``), and their frame
@@ -1315,6 +1306,47 @@ def _leg_kmax_nb(x0, y0, z0, h0, g0, x1, y1, z1, h1, g1, m0, m5, ph0, ph1, ph2):
     return 0, res[0], res[1]
 
 
+# Python's entries to the kernels above that other kernels also call and that
+# return arrays: a kernel called both ways, in processes that load both from
+# numba's cache, was seen to box its arrays broken after many other calls
+# ("NRT_adapt_ndarray_to_python: descr is NULL"), so Python calls these instead.
+
+
+@njit(cache=True, error_model="numpy")
+def _setup_py_nb(A):
+    return _setup_nb(A)
+
+
+@njit(cache=True, error_model="numpy")
+def _cands_py_nb(t0, t1, phi, m0, m5):
+    return _cands_nb(t0, t1, phi, m0, m5)
+
+
+@njit(cache=True, error_model="numpy")
+def _t_of_s_py_nb(spw, sp, t_tab, s_tab, s, tol):
+    return _t_of_s_nb(spw, sp, t_tab, s_tab, s, tol)
+
+
+@njit(cache=True, error_model="numpy")
+def _pose_kappa_py_nb(M, p0, t):
+    return _pose_kappa_nb(M, p0, t)
+
+
+@njit(cache=True, error_model="numpy")
+def _frame_py_nb(x0, y0, z0, h0, g0, x1, y1, z1, h1, g1):
+    return _frame_nb(x0, y0, z0, h0, g0, x1, y1, z1, h1, g1)
+
+
+@njit(cache=True, error_model="numpy")
+def _hermite_path_py_nb(t0, t1, q, c, m0, m5, ph0, ph1, ph2, kmax):
+    return _hermite_path_nb(t0, t1, q, c, m0, m5, ph0, ph1, ph2, kmax)
+
+
+@njit(cache=True, error_model="numpy")
+def _merge_py_nb(r1, r2, r3, flen, c):
+    return _merge_nb(r1, r2, r3, flen, c)
+
+
 # --------------------------------------------------------------------------- the path
 
 
@@ -1476,18 +1508,19 @@ class PH3DPath(Path):
         """Safeguarded Newton on ``s(t) = s``: Newton steps inside the bracket from the
         table, bisection when a step leaves it; at most 30 iterations."""
         t_tab, s_tab = self._tab
-        return _t_of_s_nb(self._s_pow, self._sig_pow, t_tab, s_tab, s, 1e-14 * self._length)
+        return _t_of_s_py_nb(self._s_pow, self._sig_pow, t_tab, s_tab, s,
+                             1e-14 * self._length)
 
     # -- the Path interface ------------------------------------------------------
 
     def _pose_t(self, t: np.ndarray) -> np.ndarray:
-        return _pose_kappa_nb(self._M, self.p0, t)[0]
+        return _pose_kappa_py_nb(self._M, self.p0, t)[0]
 
     def _pose(self, s: np.ndarray) -> np.ndarray:
         return self._pose_t(self._t_of_s(s))
 
     def _curvature(self, s: np.ndarray) -> np.ndarray:
-        return _pose_kappa_nb(self._M, self.p0, self._t_of_s(s))[1]
+        return _pose_kappa_py_nb(self._M, self.p0, self._t_of_s(s))[1]
 
     def _sample(self, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         # one arc-length inversion and one evaluation for both, in one call
@@ -1710,7 +1743,7 @@ class _Problem:
     def __init__(self, start: Any, goal: Any):
         a = _pose_vals(start, "start")
         b = _pose_vals(goal, "goal")
-        status, f = _frame_nb(*a, *b)
+        status, f = _frame_py_nb(*a, *b)
         if status:
             _data(start, goal)  # raises the error
         self.p0 = a[:3]
@@ -1751,7 +1784,7 @@ class _Problem:
 
     def candidates(self, m0: np.ndarray, m5: np.ndarray, ph):
         """Frame hodographs ``(K, 5, 3)`` and lengths ``(K,)`` of scalings ``m0, m5``."""
-        return _cands_nb(*self._cand_args(m0, m5, ph))
+        return _cands_py_nb(*self._cand_args(m0, m5, ph))
 
     def screen(self, m0: np.ndarray, m5: np.ndarray, ph, limits: Limits):
         """Lengths and flyability ratios for scalings ``m0, m5`` (``(K,)``) in one
@@ -1771,8 +1804,8 @@ class _Problem:
         """The path of scalings ``m0, m5`` and free angles ``ph`` (compiled, see
         :func:`_hermite_path_nb`; with ``kmax`` its curvature maximum comes along);
         :class:`NoPathError` at a cusp or without length."""
-        res = _hermite_path_nb(self._t0a, self._t1a, self._qa, self.c, m0, m5,
-                               ph[0], ph[1], ph[2], kmax)
+        res = _hermite_path_py_nb(self._t0a, self._t1a, self._qa, self.c, m0, m5,
+                                  ph[0], ph[1], ph[2], kmax)
         if res[0] == 1:
             raise _no_length()
         return PH3DPath._built(self.p0, _params(m0, m5, ph), res)

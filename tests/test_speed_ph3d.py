@@ -213,7 +213,7 @@ def test_compiled_sampling_is_the_general_one():
         assert np.array_equal(p._tab[1], s_tab)
         s = np.sort(rng.uniform(0.0, p.length, 40))
         pose, kappa = p._sample(s)
-        ref_pose, ref_kappa = ph3d._pose_kappa_nb(p._M, p.p0, p._t_of_s(s))
+        ref_pose, ref_kappa = ph3d._pose_kappa_py_nb(p._M, p.p0, p._t_of_s(s))
         assert np.array_equal(pose, ref_pose) and np.array_equal(kappa, ref_kappa)
         # and the arc length is met: s(t) at the returned parameters
         assert np.allclose(p.arclength_t(p._t_of_s(s)), s, rtol=0.0, atol=1e-12 * p.length)
@@ -275,7 +275,7 @@ def test_merged_runs_are_the_stable_sort():
         for n in (n1, n2, n3):
             runs.append(np.argsort(flen[lo:lo + n] * c, kind="stable") + lo)
             lo += n
-        got = ph3d._merge_nb(*runs, flen, c)
+        got = ph3d._merge_py_nb(*runs, flen, c)
         assert np.array_equal(got, np.argsort(flen * c, kind="stable"))
 
 
