@@ -381,7 +381,12 @@ class Dubins3DPath(PiecewisePath):
         self._table, self._cum, self._length = table, cum, length
         self._kmax, self._climb = kmax, climb
         self.params = params
-        self._leaves = (self,)
+
+    @property
+    def _leaves(self) -> tuple:
+        # not stored: (self,) as an attribute makes every path a reference cycle,
+        # garbage only the cycle collector frees (the env drops one per replan)
+        return (self,)
 
     @classmethod
     def _from_parts(cls, parts, params: dict) -> Dubins3DPath:
@@ -463,7 +468,10 @@ class Dubins3DViaPath(PiecewisePath):
             total += p._length
         self._length = total
         self.params = params
-        self._leaves = (self,)
+
+    @property
+    def _leaves(self) -> tuple:
+        return (self,)  # as Dubins3DPath._leaves: no reference cycle
 
     @property
     def parts(self) -> tuple[Path, ...]:

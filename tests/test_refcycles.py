@@ -16,7 +16,7 @@ import pytest
 from unison.envs import parallel_env
 from unison.planners.families import FAMILIES_2D
 
-FAMILIES = ("dubins", "clothoid", "ph", "ph3d")
+FAMILIES = ("dubins", "clothoid", "ph", "dubins3d", "airplane", "ph3d")
 
 
 def _run(env, steps: int) -> None:
