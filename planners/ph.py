@@ -15,6 +15,14 @@ searches ``(c0, c5)`` for the shortest path whose curvature respects a bound
 All Hermite work happens in the canonical frame of the chord (``p0 = 0``,
 ``p5 = 1``), where the search is scale-free; world paths follow by the similarity
 ``r -> p0 + (p5 - p0) r``, i.e. ``w -> sqrt(p5 - p0) w``.
+
+The env builds a path on every replan, so :func:`hermite`, :func:`flyable`'s
+search, the curvature maximum and the sampling run compiled (the ``_nb_``
+functions at the end); they repeat the numpy code's operations where its bits
+matter (preimages, lengths, poses) and its decisions elsewhere. The numpy
+versions (:func:`_search`, :class:`_Batch`, :func:`_select_one`,
+:meth:`PHPath._max_curvature_eig`, :meth:`PHPath._param_of_np`) stay as the
+references the tests hold the compiled ones to.
 """
 
 from __future__ import annotations
@@ -529,8 +537,8 @@ def _select_one(d0: complex, d1: complex):
     """:class:`_Batch`'s selection for one Hermite problem: (w0, w1, w2, index)
     or None when every candidate has a cusp. The preimages by the operations of
     :func:`_candidates` (numpy's complex square root), the energies by one small
-    matrix product, the rest in Python arithmetic: numpy's per-call cost is most
-    of a one-row batch."""
+    matrix product, the rest in Python arithmetic. The reference of
+    :func:`_nb_select_one`, which :func:`hermite` runs."""
     w0 = complex(np.sqrt(d0))
     r = complex(np.sqrt(d1))
     base = 120.0 - 15.0 * (d0 + d1)
@@ -645,7 +653,9 @@ class _Tangents:
         if not abs(chord) > max(1e-12 * size, 1e-150):
             raise NoPathError("start and goal positions coincide: a PH path needs a chord "
                               f"(|p5 - p0| = {abs(chord):.3g})")
-        phi = cmath.phase(chord)
+        # math.atan2 is cmath.phase but for an underflow (a heading below 1e-308),
+        # where cmath raises OverflowError
+        phi = math.atan2(chord.imag, chord.real)
         self.p0, self.chord = p0, chord
         self.u0 = np.exp(1j * (start.heading - phi))
         self.u1 = np.exp(1j * (goal.heading - phi))
@@ -703,7 +713,7 @@ class PHPath(Path):
         if check and _cusp(self.w0, self.w1, self.w2):
             raise ValueError("w0, w1, w2: the preimage w(t) vanishes on [0, 1] "
                              "(a cusp, unbounded curvature)")
-        h0 = 2.0 * cmath.phase(self.w0)
+        h0 = 2.0 * math.atan2(self.w0.imag, self.w0.real)   # (as in _Tangents)
         if heading0 is not None:
             heading0 = check_finite("heading0", heading0)
             if abs(math.remainder(heading0 - h0, 2.0 * math.pi)) > 1e-9 * (1 + abs(heading0)):
@@ -959,7 +969,7 @@ def _from_fields(heading0: float, p0: complex, fields: tuple, params: dict) -> P
     is not finite or the heading does not match, so that it raises as before."""
     W, wca, sig, s, r, length, kmax = fields
     w0, w1, w2 = W.tolist()
-    h0 = 2.0 * cmath.phase(w0)
+    h0 = 2.0 * math.atan2(w0.imag, w0.real)   # (as in _Tangents)
     if not (math.isfinite(length) and math.isfinite(abs(w0) + abs(w1) + abs(w2))
             and abs(math.remainder(heading0 - h0, 2.0 * math.pi))
             <= 1e-9 * (1 + abs(heading0))):
@@ -1015,7 +1025,8 @@ def _bounds(c_lo: float, c_hi: float) -> tuple[float, float]:
 
 
 def _search(tg: _Tangents, K: float, lo: float, hi: float, grid: int, rounds: int):
-    """Shortest (c0, c5) with sampled max curvature <= K (chord units).
+    """Shortest (c0, c5) with sampled max curvature <= K (chord units); the
+    reference of :func:`_search_nb`, which :func:`flyable` runs.
 
     A ``grid`` x ``grid`` log-spaced scan (a 2x denser one if nothing was
     feasible), then ``rounds`` zooms by 4 of a 7 x 7 grid about the best grid point

@@ -550,3 +550,14 @@ def test_lengthen_out_of_reach():
 def test_bad_input_raises_valueerror_naming_the_argument(call, name):
     with pytest.raises(ValueError, match=name):
         call()
+
+
+def test_subnormal_angles_do_not_overflow():
+    # cmath.phase raises OverflowError when atan2 underflows (a heading or chord
+    # angle below ~1e-308); the env only catches ValueError and NoPathError
+    p = hermite((0.0, 1.0, 5e-324), (1.0, 1.0, 0.0), 4.0, 1.0)
+    assert p.length == pytest.approx(1.0) and p.pose([0.0])[0, 2] == 5e-324
+    q = flyable((0.0, 1.0, 0.0), (5.0, 1.0 + 5e-324, 0.0), 1.0)
+    assert q.length == pytest.approx(5.0)
+    r = PHPath(0j, complex(2.0, 5e-324), 1.0 + 0j, 1.0 + 0j)
+    assert math.isfinite(r.length)
