@@ -10,6 +10,8 @@ replans with probability ``replan_prob`` with a random action whose gate is open
 
 from __future__ import annotations
 
+import copy
+
 import numpy as np
 
 __all__ = ["ActionMix"]
@@ -19,7 +21,8 @@ class ActionMix:
     """Actions for a loop over env steps; see the module docstring.
 
     ``space`` is one agent's action space (all agents share its shape), ``rng`` a
-    ``numpy.random.Generator``; ``bank`` random actions are drawn once and reused.
+    ``numpy.random.Generator`` that seeds everything drawn (the same seed, the same
+    actions); ``bank`` random actions are drawn once and reused.
     """
 
     def __init__(self, space, replan_prob: float | None, rng: np.random.Generator,
@@ -27,6 +30,10 @@ class ActionMix:
         if replan_prob is not None and not (isinstance(replan_prob, float | int)
                                             and 0.0 <= replan_prob <= 1.0):
             raise ValueError(f"replan_prob must be None or lie in [0, 1], got {replan_prob!r}")
+        # a seeded copy of the space: the same rng gives the same actions in every
+        # process, and the env's own space keeps its state
+        space = copy.deepcopy(space)
+        space.seed(int(rng.integers(2**31 - 1)))
         self.bank = np.array([space.sample() for _ in range(bank)])
         discrete = self.bank.ndim == 1
         self.random = replan_prob is None

@@ -463,3 +463,21 @@ def test_planner_agent_on_scenarios_the_planner_cannot_solve(what):
     assert r["summary"] is not None and r["steps"] <= 60
     assert all(math.isfinite(v) for v in r["returns"].values())
     all_finite(r["summary"], "summary")
+
+
+def test_action_mix_is_seeded_by_its_rng():
+    """Two mixes from equal generators give the same actions (the benchmark's rates
+    then compare like with like across processes); the env's space is left alone."""
+    from unison.scripts.actionmix import ActionMix
+
+    env = parallel_env(n_uavs=3)
+    space = env.action_space("uav_0")
+    state = space.np_random.bit_generator.state
+    runs = []
+    for _ in range(2):
+        mix = ActionMix(space, None, np.random.default_rng(4), bank=64)
+        runs.append([mix.actions(env.possible_agents) for _ in range(20)])
+    for a, b in zip(*runs):
+        for agent in a:
+            assert np.array_equal(a[agent], b[agent])
+    assert space.np_random.bit_generator.state == state
