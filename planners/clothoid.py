@@ -52,6 +52,7 @@ from .base import (
     mod2pi,
     mod2pi_array,
 )
+from .kernels import hypot_nb, mod2pi_nb
 
 WORDS: tuple[str, ...] = ("LSL", "LSR", "RSL", "RSR")
 CCC_WORDS: tuple[str, ...] = ("LRL", "RLR")
@@ -767,70 +768,6 @@ def _fresnel_nb(z):
 
 
 @njit(cache=True)
-def _two_prod(a, b):
-    """a b = hi + lo exactly (Dekker's splitting; no fused multiply-add needed)."""
-    t = a * 134217729.0
-    ah = t - (t - a)
-    al = a - ah
-    t = b * 134217729.0
-    bh = t - (t - b)
-    bl = b - bh
-    hi = ah * bh
-    q = ah * bl + al * bh
-    z = hi + q
-    return z, hi - z + q + al * bl
-
-
-@njit(cache=True)
-def _hypot_nb(a, b):
-    """``math.hypot`` as CPython computes it (a compensated, nearly correctly rounded
-    sum of scaled squares), which libm's hypot differs from in the last bit."""
-    a, b = abs(a), abs(b)
-    mx = b if b > a else a
-    if math.isinf(mx):
-        return mx
-    if math.isnan(a) or math.isnan(b):
-        return math.nan
-    if mx == 0.0:
-        return mx
-    post = 1.0
-    e = math.frexp(mx)[1]
-    if e < -1023:    # subnormal: scale to normal first, as CPython does
-        dmin = 2.2250738585072014e-308
-        a, b, mx, post = a / dmin, b / dmin, mx / dmin, dmin
-        e = math.frexp(mx)[1]
-    scale = math.ldexp(1.0, -e)
-    csum, frac1, frac2 = 1.0, 0.0, 0.0
-    for v in (a, b):
-        v *= scale
-        hi, lo = _two_prod(v, v)
-        sm = csum + hi
-        frac2 += (csum - sm) + hi
-        csum = sm
-        frac1 += lo
-    h = math.sqrt(csum - 1.0 + (frac1 + frac2))
-    hi, lo = _two_prod(-h, h)
-    sm = csum + hi
-    frac2 += (csum - sm) + hi
-    csum = sm
-    frac1 += lo
-    h += (csum - 1.0 + (frac1 + frac2)) / (2.0 * h)
-    return post * (h / scale)
-
-
-@njit(cache=True)
-def _mod2pi_nb(a):
-    """:func:`~unison.planners.base.mod2pi` (snap 1e-12)."""
-    two_pi = 2.0 * math.pi
-    r = np.fmod(a, two_pi)
-    if r < 0.0:
-        r += two_pi
-    if r < 1e-12 or two_pi - r < 1e-12:
-        return 0.0
-    return r
-
-
-@njit(cache=True)
 def _cc_nb(kappa, sigma):
     """:func:`_cc_scalar`: (lc, dc, x, y, R, mu), the clothoid end by thesis eq. 2.3.14."""
     lc = kappa / sigma
@@ -839,7 +776,7 @@ def _cc_nb(kappa, sigma):
     scale = math.sqrt(math.pi / sigma)
     x = scale * fc - math.sin(dc) / kappa
     y = scale * fs + math.cos(dc) / kappa
-    return lc, dc, x, y, _hypot_nb(x, y), math.atan2(x, y)
+    return lc, dc, x, y, hypot_nb(x, y), math.atan2(x, y)
 
 
 @njit(cache=True)
@@ -887,7 +824,7 @@ def _csc_nb(x0, y0, th0, x1, y1, th1, kappa, lc, dc, x, y, radius, mu, w_lo, w_h
         else:
             cfx, cfy = fx + fdx, fy - fdy
         vx, vy = cfx - csx, cfy - csy
-        d, phi = _hypot_nb(vx, vy), math.atan2(vy, vx)
+        d, phi = hypot_nb(vx, vy), math.atan2(vy, vx)
         tol = 1e-11 * (1.0 + d)
         if s1 == s2:
             th, seg = phi, d - 2.0 * x
@@ -902,8 +839,8 @@ def _csc_nb(x0, y0, th0, x1, y1, th1, kappa, lc, dc, x, y, radius, mu, w_lo, w_h
             seg = math.sqrt(0.0 if 0.0 > q else q) - 2.0 * x
             exists = d * d >= 4.0 * y * y - tol and seg >= -tol
         seg = 0.0 if 0.0 > seg else seg
-        delta1 = _mod2pi_nb(s1 * (th - th0))
-        delta2 = _mod2pi_nb(s2 * (th1 - th))
+        delta1 = mod2pi_nb(s1 * (th - th0))
+        delta2 = mod2pi_nb(s2 * (th1 - th))
         if not exists:
             length, ok = math.inf, False
         else:

@@ -53,7 +53,7 @@ from .base import (
     check_positive,
     mod2pi,
 )
-from .kernels import leaf_local
+from .kernels import hypot_nb, leaf_local, mod2pi_nb
 
 CSC_WORDS: tuple[str, ...] = ("LSL", "RSR", "LSR", "RSL")
 
@@ -789,7 +789,8 @@ def _word_len(gg, word: str, r: float) -> float:
 # The compiled construction below repeats the Python one (_planes, _build) operation
 # for operation, so that it gives the same floats: numpy's dot and norm of
 # 3-vectors go through BLAS, which on this kind of CPU sums with fused
-# multiply-adds (_dot), and math.hypot is CPython's correctly rounded one (_hypot).
+# multiply-adds (_dot), and math.hypot is CPython's correctly rounded one
+# (kernels.hypot_nb).
 
 
 @intrinsic
@@ -818,44 +819,6 @@ def _norm(a):
 
 
 @njit(cache=True)
-def _two_prod(x, y):
-    z = x * y
-    return z, _fma(x, y, -z)
-
-
-@njit(cache=True)
-def _hypot(x, y):
-    """CPython's ``math.hypot(x, y)`` (its vector_norm: a scaled, compensated sum of
-    squares and one Newton correction), for finite x, y."""
-    x, y = abs(x), abs(y)
-    mx = max(x, y)
-    if mx == 0.0:
-        return mx
-    e = math.frexp(mx)[1]
-    if e < -1023:  # subnormal: scale up first, as CPython does
-        return 2.2250738585072014e-308 * _hypot(x / 2.2250738585072014e-308,
-                                                y / 2.2250738585072014e-308)
-    scale = math.ldexp(1.0, -e)
-    csum, frac1, frac2 = 1.0, 0.0, 0.0
-    for v in (x, y):
-        v *= scale
-        hi, lo = _two_prod(v, v)
-        s = csum + hi
-        frac1 += lo
-        frac2 += hi - (s - csum)
-        csum = s
-    h = math.sqrt(csum - 1.0 + (frac1 + frac2))
-    hi, lo = _two_prod(-h, h)
-    s = csum + hi
-    frac1 += lo
-    frac2 += hi - (s - csum)
-    csum = s
-    v = csum - 1.0 + (frac1 + frac2)
-    h += v / (2.0 * h)
-    return h / scale
-
-
-@njit(cache=True)
 def _cross_nb(a, b):
     out = np.empty(3)
     out[0] = a[1] * b[2] - a[2] * b[1]
@@ -868,18 +831,6 @@ def _cross_nb(a, b):
 def _det3_nb(a, b, c):
     return (a[0] * (b[1] * c[2] - b[2] * c[1]) + a[1] * (b[2] * c[0] - b[0] * c[2])
             + a[2] * (b[0] * c[1] - b[1] * c[0]))
-
-
-@njit(cache=True)
-def _mod2pi_nb(a):
-    """:func:`base.mod2pi` with its default snap (fmod is exact: any implementation
-    gives the same remainder)."""
-    r = np.fmod(a, TWO_PI)
-    if r < 0.0:
-        r += TWO_PI
-    if r < 1e-12 or TWO_PI - r < 1e-12:
-        return 0.0
-    return r
 
 
 @njit(cache=True)
@@ -908,7 +859,7 @@ def _initial_roots_nb(ps, ts, pf, tf, n, r):
     A = _det3_nb(d0, ts, tf)
     B = _det3_nb(d0, n, tf)
     C = r * _det3_nb(ts, n, tf)
-    rho = _hypot(A - C, B)
+    rho = hypot_nb(A - C, B)
     scale = max(1.0, _norm(d0), r)
     if rho <= _EPS * scale:
         return (1, 0.0, 0.0) if abs(C) <= _EPS * scale else (0, 0.0, 0.0)
@@ -917,7 +868,7 @@ def _initial_roots_nb(ps, ts, pf, tf, n, r):
         return 0, 0.0, 0.0
     phi = math.atan2(B, A - C)
     w = math.acos(max(-1.0, min(1.0, q)))
-    a0, a1 = _mod2pi_nb(phi + w), _mod2pi_nb(phi - w)
+    a0, a1 = mod2pi_nb(phi + w), mod2pi_nb(phi - w)
     if a0 == a1:
         return 1, a0, 0.0
     return 2, min(a0, a1), max(a0, a1)

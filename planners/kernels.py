@@ -93,3 +93,72 @@ def split_sorted(s, cum, lengths):
         bounds[i] = n
     bounds[n_leaf] = n
     return bounds, local
+
+
+# Scalar helpers that repeat Python's own arithmetic bit for bit, so that compiled
+# constructions give the floats of the Python ones they replace (tested there).
+
+
+@njit(cache=True)
+def dl_mul(a, b):
+    """``a b = hi + lo`` exactly, as CPython 3.11's ``dl_mul`` forms it (Dekker's
+    splitting and product, no fused multiply-add): :func:`hypot_nb`'s squares."""
+    t = a * 134217729.0
+    ah = t - (t - a)
+    al = a - ah
+    t = b * 134217729.0
+    bh = t - (t - b)
+    bl = b - bh
+    hi = ah * bh
+    q = ah * bl + al * bh
+    z = hi + q
+    return z, hi - z + q + al * bl
+
+
+@njit(cache=True)
+def hypot_nb(a, b):
+    """``math.hypot`` as CPython computes it (a compensated, nearly correctly rounded
+    sum of scaled squares), which libm's hypot differs from in the last bit."""
+    a, b = abs(a), abs(b)
+    mx = b if b > a else a
+    if math.isinf(mx):
+        return mx
+    if math.isnan(a) or math.isnan(b):
+        return math.nan
+    if mx == 0.0:
+        return mx
+    post = 1.0
+    e = math.frexp(mx)[1]
+    if e < -1023:    # subnormal: scale to normal first, as CPython does
+        dmin = 2.2250738585072014e-308
+        a, b, mx, post = a / dmin, b / dmin, mx / dmin, dmin
+        e = math.frexp(mx)[1]
+    scale = math.ldexp(1.0, -e)
+    csum, frac1, frac2 = 1.0, 0.0, 0.0
+    for v in (a, b):
+        v *= scale
+        hi, lo = dl_mul(v, v)
+        sm = csum + hi
+        frac2 += (csum - sm) + hi
+        csum = sm
+        frac1 += lo
+    h = math.sqrt(csum - 1.0 + (frac1 + frac2))
+    hi, lo = dl_mul(-h, h)
+    sm = csum + hi
+    frac2 += (csum - sm) + hi
+    csum = sm
+    frac1 += lo
+    h += (csum - 1.0 + (frac1 + frac2)) / (2.0 * h)
+    return post * (h / scale)
+
+
+@njit(cache=True)
+def mod2pi_nb(a):
+    """:func:`~unison.planners.base.mod2pi` (snap 1e-12)."""
+    two_pi = 2.0 * math.pi
+    r = np.fmod(a, two_pi)
+    if r < 0.0:
+        r += two_pi
+    if r < 1e-12 or two_pi - r < 1e-12:
+        return 0.0
+    return r

@@ -13,6 +13,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from unison.planners import clothoid as C
 from unison.planners.base import Limits, NoPathError, PiecewisePath
+from unison.planners.kernels import hypot_nb, mod2pi_nb
 from unison.planners.waypoints import via, waypoint_pose
 
 
@@ -162,12 +163,12 @@ def _scalar_many(f, a, b):
 
 @C.njit
 def _hypot2(a, b):
-    return C._hypot_nb(a, b)
+    return hypot_nb(a, b)
 
 
 @C.njit
 def _mod2pi2(a, b):
-    return C._mod2pi_nb(a)
+    return mod2pi_nb(a)
 
 
 def test_compiled_fresnel_is_scipys_bit_for_bit():

@@ -21,6 +21,7 @@ from hypothesis import strategies as st
 from unison.planners import Limits, NoPathError
 from unison.planners import dubins3d as d3
 from unison.planners.base import Family
+from unison.planners.kernels import hypot_nb
 
 _coord = st.floats(-40, 40, allow_nan=False)
 _head = st.floats(-4, 4, allow_nan=False)
@@ -169,12 +170,12 @@ def test_compiled_helpers_match_numpy_and_cpython():
         v = rng.normal(size=3) * 10.0 ** rng.uniform(-8, 8)
         w = rng.normal(size=3)
         x, y = float(v[0]), float(w[0] * 10.0 ** rng.uniform(-8, 8))
-        assert d3._hypot(x, y) == math.hypot(x, y)
+        assert hypot_nb(x, y) == math.hypot(x, y)
         assert close(d3._dot(v, w), float(v @ w), 1e-15) or abs(float(v @ w)) < 1e-8 * float(
             np.linalg.norm(v) * np.linalg.norm(w))
         assert close(d3._norm(v), float(np.linalg.norm(v)), 1e-15)
     for x, y in [(0.0, 0.0), (0.0, -3.0), (5e-324, 1e-310), (1e300, 1e300), (3.0, 4.0)]:
-        assert d3._hypot(x, y) == math.hypot(x, y)
+        assert hypot_nb(x, y) == math.hypot(x, y)
 
 
 def test_length_tables_match_the_python_ones():
