@@ -54,6 +54,7 @@ from .base import (
     check_array,
     check_finite,
     check_positive,
+    unflyable_leg,
 )
 from .dubins3d import CSC_WORDS, Line3D, _norm, _segments_2d, _word_len
 from .kernels import leaf_local
@@ -932,8 +933,7 @@ class AirplaneFamily(RadiusFamily):
         :class:`AirplaneViaPath`, sampled from one table."""
         leg2 = self.build(waypoint, goal, params, limits)
         if flyable_only and not leg2.is_flyable(limits):
-            raise NoPathError(f"the leg from the waypoint is not flyable (max curvature "
-                              f"{leg2.max_curvature:.6g} > kappa_max {limits.kappa_max:.6g})")
+            raise unflyable_leg(leg2.max_curvature, limits)
         leg1 = self.shortest(start, waypoint, limits)
         p = dict(leg2.params)
         p["waypoint"] = tuple(as_pose3d(waypoint, "waypoint"))

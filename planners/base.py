@@ -593,9 +593,15 @@ class Family(ABC):
         family's shortest flyable path, always is)."""
         leg2 = self.build(waypoint, goal, params, limits)
         if flyable_only and not leg2.is_flyable(limits):
-            raise NoPathError(f"the leg from the waypoint is not flyable (max curvature "
-                              f"{leg2.max_curvature:.6g} > kappa_max {limits.kappa_max:.6g})")
+            raise unflyable_leg(leg2.max_curvature, limits)
         return two_legs(self, self.shortest(start, waypoint, limits), leg2, waypoint)
+
+
+def unflyable_leg(kmax: float, limits: Limits) -> NoPathError:
+    """The error of :meth:`Family.build_via` with ``flyable_only`` for a second leg
+    of curvature maximum ``kmax`` (the families' own constructions raise it too)."""
+    return NoPathError(f"the leg from the waypoint is not flyable (max curvature "
+                       f"{kmax:.6g} > kappa_max {limits.kappa_max:.6g})")
 
 
 def two_legs(family: Family, leg1: Path, leg2: Path, waypoint) -> PiecewisePath:

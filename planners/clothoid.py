@@ -51,6 +51,7 @@ from .base import (
     check_positive,
     mod2pi,
     mod2pi_array,
+    unflyable_leg,
 )
 from .kernels import hypot_nb, mod2pi_nb
 
@@ -1493,8 +1494,7 @@ class ClothoidFamily(RadiusFamily):
         if status == _FALLBACK:   # a piece outside both closed forms: the generic legs
             return super().build_via(s, w, g, params, limits, flyable_only)
         if status == _UNFLYABLE:
-            raise NoPathError(f"the leg from the waypoint is not flyable (max curvature "
-                              f"{km2:.6g} > kappa_max {limits.kappa_max:.6g})")
+            raise unflyable_leg(km2, limits)
         if status != _OK:
             if leg == 2.0:
                 raise _refusal(int(status), word, w, g, k2, sig, bad2)

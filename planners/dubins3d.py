@@ -52,6 +52,7 @@ from .base import (
     check_finite,
     check_positive,
     mod2pi,
+    unflyable_leg,
 )
 from .kernels import hypot_nb, leaf_local, mod2pi_nb
 
@@ -1289,8 +1290,7 @@ class Dubins3DFamily(RadiusFamily):
                               "any initial-arc candidate")
         leg2 = _from_kernel(got[3:], (r, r))
         if status == 2:
-            raise NoPathError(f"the leg from the waypoint is not flyable (max curvature "
-                              f"{leg2.max_curvature:.6g} > kappa_max {limits.kappa_max:.6g})")
+            raise unflyable_leg(leg2.max_curvature, limits)
         if status == 3:
             raise NoPathError(f"no 3D Dubins path of words {self.words} with radius {r_first}")
         leg1 = _from_kernel(got[:3], (r_first, r_first))

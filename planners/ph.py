@@ -48,6 +48,7 @@ from .base import (
     check_finite,
     check_positive,
     two_legs,
+    unflyable_leg,
 )
 
 __all__ = ["FAMILY", "PHFamily", "PHPath", "flyable", "hermite", "C_LO", "C_RANGE"]
@@ -1212,8 +1213,7 @@ class PHFamily(Family):
         fields = self._build_fields(waypoint, goal, params)
         kmax = fields[2][6]
         if flyable_only and kmax > limits.kappa_max * (1 + 1e-9) + 1e-9:   # is_flyable
-            raise NoPathError(f"the leg from the waypoint is not flyable (max curvature "
-                              f"{kmax:.6g} > kappa_max {limits.kappa_max:.6g})")
+            raise unflyable_leg(kmax, limits)
         leg2 = _from_fields(*fields)
         return two_legs(self, self.shortest(start, waypoint, limits), leg2, waypoint)
 

@@ -48,6 +48,7 @@ from .base import (
     check_array,
     check_finite,
     check_positive,
+    unflyable_leg,
 )
 
 __all__ = [
@@ -2096,12 +2097,12 @@ class PH3DFamily(Family):
             if fs == 0 and status == 1:
                 raise _no_length()
             if fs == 0 and status == 0 and km > limits.kappa_max * (1 + 1e-9) + 1e-9:
-                raise _not_flyable(km, limits)  # is_flyable's test
+                raise unflyable_leg(km, limits)  # is_flyable's test
         leg2 = _Problem(waypoint, goal).path(m0, m5, ph)
         if km >= 0.0:
             leg2.__dict__["_max_kappa"] = km  # the same computation on the same path
         if flyable_only and not leg2.is_flyable(limits):
-            raise _not_flyable(leg2.max_curvature, limits)
+            raise unflyable_leg(leg2.max_curvature, limits)
         leg1 = self.shortest(start, waypoint, limits)
         p = dict(leg2.params)  # two_legs' params
         p["waypoint"] = tuple(as_pose(waypoint, 3))
@@ -2154,12 +2155,6 @@ class PH3DFamily(Family):
         raise NoPathError(f"no flyable PH path of length {length:.9g} with m0, m5 in "
                           f"[{lo:g}, {hi:g}] and {len(others) + 1} choices of the free "
                           f"angles ({span})")
-
-
-def _not_flyable(kmax: float, limits: Limits) -> NoPathError:
-    """:meth:`Family.build_via`'s refusal of an unflyable second leg."""
-    return NoPathError(f"the leg from the waypoint is not flyable (max curvature "
-                       f"{kmax:.6g} > kappa_max {limits.kappa_max:.6g})")
 
 
 def _lengthen_on_grid(prob: _Problem, phis: list, n: int, length: float, limits: Limits,
