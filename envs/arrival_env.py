@@ -314,7 +314,7 @@ class SimultaneousArrivalEnv(ParallelEnv):
                     rew_l[i] = rew_l[i] + (ref[i] - fc[i])
                     self._ended[i] = True
                 else:
-                    rew_l[i] = rew_l[i] + 0.0  # as the array sum made a -0.0 of it
+                    rew_l[i] = rew_l[i] + 0.0  # as the array sum did: a -0.0 becomes 0.0
         obs = self._observe(win, j)
         eta_l = w.arrival_time.tolist()
         # at the horizon every live agent is truncated (an arrival in that step is
