@@ -50,6 +50,7 @@ from .base import (
     Pose2D,
     Pose3D,
     RadiusFamily,
+    TablePath,
     as_pose3d,
     check_array,
     check_finite,
@@ -130,7 +131,7 @@ class Helix(Path):
         return abs(self.climb)
 
 
-class AirplanePath(PiecewisePath):
+class AirplanePath(TablePath):
     """A Dubins airplane path; ``params``: word, radius, case ("low", "medium",
     "high"), climb (the flight-path angle flown), max_climb (its magnitude),
     climb_limit, length_2d, turns (full helix turns), pre_turn ((turn, angle) of
@@ -174,10 +175,6 @@ class AirplanePath(PiecewisePath):
         return self.parts
 
     @property
-    def max_curvature(self) -> float:
-        return self._kmax
-
-    @property
     def max_torsion(self) -> float:
         return self._tmax
 
@@ -185,20 +182,11 @@ class AirplanePath(PiecewisePath):
     def max_climb(self) -> float:
         return self._cmax
 
-    def _pose(self, s):
-        return _sample_air(self._table, self._cum, s)[0]
-
-    def _curvature(self, s):
-        return _sample_air(self._table, self._cum, s)[1]
-
-    def _sample(self, s):
-        return _sample_air(self._table, self._cum, s)
-
     def _torsion(self, s):
         return self._eval(s, "_torsion", None)
 
 
-class AirplaneViaPath(PiecewisePath):
+class AirplaneViaPath(TablePath):
     """``start -> waypoint -> goal`` as two :class:`AirplanePath` legs (what
     :meth:`AirplaneFamily.build_via` returns, the path :func:`base.two_legs` makes of
     them): ``parts`` the non-empty legs, ``params`` the second leg's plus
@@ -241,9 +229,6 @@ class AirplaneViaPath(PiecewisePath):
     def max_climb(self) -> float:
         return max(p._cmax for p in self._legs)
 
-    _pose = AirplanePath._pose
-    _curvature = AirplanePath._curvature
-    _sample = AirplanePath._sample
     _torsion = AirplanePath._torsion
 
 
@@ -368,6 +353,10 @@ def _sample_air(table, cum, s):
             pose[q, 4] = climb
             kappa[q] = table[i, 14]
     return pose, kappa
+
+
+# the sampler is defined below the classes it serves
+AirplanePath._table_sampler = AirplaneViaPath._table_sampler = staticmethod(_sample_air)
 
 
 # --------------------------------------------------------------------------- horizontal

@@ -540,6 +540,29 @@ class PiecewisePath(Path):
         return max(p.max_climb for p in self.parts)
 
 
+class TablePath(PiecewisePath):
+    """A piecewise path held as a table of its parts and sampled by one compiled
+    loop, ``_table_sampler(table, cum, s) -> (poses, curvatures)`` (a staticmethod
+    the subclass sets), with ``_cum`` the parts' start arc lengths and total and
+    ``_kmax`` the curvature maximum, both set by the subclass at construction; the
+    part objects of ``parts`` are the subclass's to make when read."""
+
+    _table_sampler: Any = None
+
+    @property
+    def max_curvature(self) -> float:
+        return self._kmax
+
+    def _pose(self, s):
+        return self._table_sampler(self._table, self._cum, s)[0]
+
+    def _curvature(self, s):
+        return self._table_sampler(self._table, self._cum, s)[1]
+
+    def _sample(self, s):
+        return self._table_sampler(self._table, self._cum, s)
+
+
 # --------------------------------------------------------------------------- families
 
 

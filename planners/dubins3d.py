@@ -47,6 +47,7 @@ from .base import (
     Pose2D,
     Pose3D,
     RadiusFamily,
+    TablePath,
     as_pose3d,
     check_array,
     check_finite,
@@ -359,7 +360,7 @@ def _planes(start: Pose3D, goal: Pose3D, r: float) -> list[tuple[tuple[int, int]
     return out
 
 
-class Dubins3DPath(PiecewisePath):
+class Dubins3DPath(TablePath):
     """Initial :class:`Arc3D` then the 2D word rebuilt from :class:`Line3D` and
     :class:`Arc3D` parts; ``params``: word, radius/radii, initial_angle, normal,
     plane_normal, branch, max_climb.
@@ -414,10 +415,6 @@ class Dubins3DPath(PiecewisePath):
         return d["_parts"]
 
     @property
-    def max_curvature(self) -> float:
-        return self._kmax
-
-    @property
     def max_torsion(self) -> float:
         return 0.0
 
@@ -425,14 +422,6 @@ class Dubins3DPath(PiecewisePath):
     def max_climb(self) -> float:
         return self._climb
 
-    def _pose(self, s):
-        return _sample_chain3d(self._table, self._cum, s)[0]
-
-    def _curvature(self, s):
-        return _sample_chain3d(self._table, self._cum, s)[1]
-
-    def _sample(self, s):
-        return _sample_chain3d(self._table, self._cum, s)
 
     def _torsion(self, s):
         return np.zeros_like(s)
@@ -552,6 +541,10 @@ def _sample_chain3d(table, cum, s):
     for q in range(n):
         _chain3d_row(table, cum, s[q], pose, kappa, q)
     return pose, kappa
+
+
+# the sampler is defined below the class it serves
+Dubins3DPath._table_sampler = staticmethod(_sample_chain3d)
 
 
 @njit(cache=True)
