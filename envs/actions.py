@@ -56,6 +56,17 @@ LEVELS = (-1.0, -0.5, 0.0)  # discrete parameter levels (log-uniform: lo, ~lo*(h
 WAYPOINT_LEVEL = 0.4
 
 
+def _unit_to_value(a: float, lo: float, hi: float) -> float:
+    """A unit action component in [-1, 1] as a parameter in ``[lo, hi]``:
+    log-uniform for a positive range, uniform otherwise."""
+    u = 0.5 * (a + 1.0)
+    if hi <= lo:
+        return lo
+    if lo > 0.0:
+        return float(min(max(lo * (hi / lo) ** u, lo), hi))
+    return float(lo + u * (hi - lo))
+
+
 def _is_turn_words(words: tuple[str, ...]) -> bool:
     return bool(words) and all(len(w) == 3 and w[0] in "LR" and w[2] in "LR" for w in words)
 
@@ -109,6 +120,7 @@ class ActionCodec:
         self.param_names = tuple(family.param_names)
         bounds = family.param_bounds(limits)
         self.bounds = {n: (float(bounds[n][0]), float(bounds[n][1])) for n in self.param_names}
+        self._ranges = tuple((n, *self.bounds[n]) for n in self.param_names)  # for decode
         names = ["gate"]
         if self.turn_words:
             names += ["start_turn", "finish_turn"]
@@ -133,12 +145,7 @@ class ActionCodec:
 
     def _unit_to_param(self, name: str, a: float) -> float:
         lo, hi = self.bounds[name]
-        u = 0.5 * (a + 1.0)
-        if hi <= lo:
-            return lo
-        if lo > 0.0:
-            return float(min(max(lo * (hi / lo) ** u, lo), hi))
-        return float(lo + u * (hi - lo))
+        return _unit_to_value(a, lo, hi)
 
     def _offset_to_unit(self, x: float, scale: float) -> float:
         """Inverse of :meth:`_unit_to_offset` for a value known to be a waypoint."""
@@ -259,8 +266,8 @@ class ActionCodec:
         if word is not None:
             params["word"] = word
         i += used
-        for n in self.param_names:
-            params[n] = self._unit_to_param(n, a[i])
+        for n, lo, hi in self._ranges:
+            params[n] = _unit_to_value(a[i], lo, hi)
             i += 1
         ao = a[i]
         av = a[i + 1] if self.dim == 3 else 0.0
@@ -279,7 +286,7 @@ class ActionCodec:
 
     def _offsets(self, decoded: Decoded, s, g) -> tuple[float, float]:
         """:meth:`waypoint_offsets` of a waypoint action, for validated poses."""
-        chord = self._chord((s.x, s.y), (g.x, g.y))
+        chord = max(math.hypot(g.x - s.x, g.y - s.y), 1e-9)  # _chord of validated poses
         ao, av = decoded.waypoint
         off = self._unit_to_offset(ao, self.waypoint_scale * chord)
         ver = self._unit_to_offset(av, self.vertical_scale * chord) if self.dim == 3 else 0.0
