@@ -164,13 +164,6 @@ class AirplanePath(TablePath):
         return self
 
     @property
-    def parts(self) -> tuple[Path, ...]:
-        d = self.__dict__
-        if "_parts" not in d:
-            d["_parts"] = tuple(_part_of_row(row) for row in self._table.tolist())
-        return d["_parts"]
-
-    @property
     def _leaves(self) -> tuple[Path, ...]:
         return self.parts
 
@@ -355,8 +348,9 @@ def _sample_air(table, cum, s):
     return pose, kappa
 
 
-# the sampler is defined below the classes it serves
+# the sampler and the row reader are defined below the classes they serve
 AirplanePath._table_sampler = AirplaneViaPath._table_sampler = staticmethod(_sample_air)
+AirplanePath._part_of_row = staticmethod(_part_of_row)
 
 
 # --------------------------------------------------------------------------- horizontal

@@ -544,10 +544,19 @@ class TablePath(PiecewisePath):
     """A piecewise path held as a table of its parts and sampled by one compiled
     loop, ``_table_sampler(table, cum, s) -> (poses, curvatures)`` (a staticmethod
     the subclass sets), with ``_cum`` the parts' start arc lengths and total and
-    ``_kmax`` the curvature maximum, both set by the subclass at construction; the
-    part objects of ``parts`` are the subclass's to make when read."""
+    ``_kmax`` the curvature maximum, both set by the subclass at construction. The
+    part objects of ``parts`` are made when first read, one per table row, by
+    ``_part_of_row(row)`` (a staticmethod the subclass sets too)."""
 
     _table_sampler: Any = None
+    _part_of_row: Any = None
+
+    @property
+    def parts(self) -> tuple[Path, ...]:
+        d = self.__dict__
+        if "_parts" not in d:
+            d["_parts"] = tuple(self._part_of_row(row) for row in self._table.tolist())
+        return d["_parts"]
 
     @property
     def max_curvature(self) -> float:

@@ -413,18 +413,9 @@ def _d1_scalar(a: float) -> float:
 
 def _turn_length(delta: float, kappa: float, cc: tuple[float, ...]) -> float:
     """:func:`_turn_lengths` for one turn (``cc`` from :func:`_cc_scalar`); inf
-    where the turn does not exist."""
+    where the turn does not exist (the compiled :func:`_turn_length_nb`)."""
     lc, dc, x, _, radius, mu = cc
-    if delta >= 2.0 * dc:
-        return delta / kappa + lc
-    if delta == 0.0:
-        return 2.0 * x
-    if delta >= D1_ZERO:
-        return math.inf
-    d1 = _d1_scalar(0.5 * delta)
-    if not d1 > 0.0:
-        return math.inf
-    return 2.0 * radius * math.sin(0.5 * delta + mu) * math.sqrt(delta / math.pi) / d1
+    return _turn_length_nb(delta, kappa, lc, dc, x, radius, mu)
 
 
 def _turn(pose: Pose2D, turn: int, delta: float, cc: CCCircle) -> list[ClothoidSegment]:
@@ -789,7 +780,8 @@ def _d1_nb(a):
 
 @njit(cache=True)
 def _turn_length_nb(delta, kappa, lc, dc, x, radius, mu):
-    """:func:`_turn_length`."""
+    """:func:`_turn_lengths` for one turn of deflection ``delta``, compiled: its
+    regular, small and straight cases, inf where the small turn does not exist."""
     if delta >= 2.0 * dc:
         return delta / kappa + lc
     if delta == 0.0:

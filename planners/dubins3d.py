@@ -408,13 +408,6 @@ class Dubins3DPath(TablePath):
         return self
 
     @property
-    def parts(self) -> tuple[Path, ...]:
-        d = self.__dict__
-        if "_parts" not in d:
-            d["_parts"] = tuple(_part_of_row(row) for row in self._table.tolist())
-        return d["_parts"]
-
-    @property
     def max_torsion(self) -> float:
         return 0.0
 
@@ -543,8 +536,9 @@ def _sample_chain3d(table, cum, s):
     return pose, kappa
 
 
-# the sampler is defined below the class it serves
+# the sampler and the row reader are defined below the class they serve
 Dubins3DPath._table_sampler = staticmethod(_sample_chain3d)
+Dubins3DPath._part_of_row = staticmethod(_part_of_row)
 
 
 @njit(cache=True)

@@ -431,19 +431,6 @@ def _kappa_cba(c, b, a, t):
     return 2.0 * (np.conj(w) * (v + ta)).imag / (sig * sig)
 
 
-def _kappa_scalar(c: complex, b: complex, a: complex, t: float) -> float:
-    """:func:`_kappa_cba` at one parameter, in Python arithmetic (nan as inf)."""
-    ta = t * a
-    v = b + ta
-    w = c + t * v
-    d = v + ta
-    s = w.real * w.real + w.imag * w.imag
-    if not s > 0.0:
-        return math.inf
-    k = 2.0 * (w.real * d.imag - w.imag * d.real) / (s * s)
-    return k if math.isfinite(k) else math.inf
-
-
 _FINE = np.linspace(-1.0, 1.0, 9)
 _H = _T_SAMPLE[1]
 _H_FINE = _H * (_FINE[1] - _FINE[0])
@@ -627,7 +614,7 @@ def _exact_max_rows(cba: list, ks: list) -> list[float]:
                 continue
             if y == 0.0:
                 if 0.0 <= x <= 1.0:
-                    best = max(best, abs(_kappa_scalar(c, b, a, x)))
+                    best = max(best, abs(_nb_kappa_py(c, b, a, x)))
             elif y < 1e-3:
                 best = math.inf
                 break
@@ -933,7 +920,7 @@ class PHPath(Path):
                 comp[0, :] = [-x / g[-1] for x in g[-2::-1]]
                 for r in np.linalg.eigvals(comp).tolist():
                     if abs(r.imag) <= 1e-6 and 0.0 <= r.real <= 1.0:
-                        kmax = max(kmax, abs(_kappa_scalar(c, b, a, r.real)))
+                        kmax = max(kmax, abs(_nb_kappa_py(c, b, a, r.real)))
         return kmax if not math.isnan(kmax) else math.inf
 
     def offset(self, d: float, s: Any) -> np.ndarray:
@@ -2011,7 +1998,8 @@ def _nb_select_one(d0, d1, C, e):
 
 @_jit
 def _nb_kappa_py(c, b, a, t):
-    """:func:`_kappa_scalar` (Python arithmetic, nan as inf)."""
+    """:func:`_kappa_cba` at one parameter, in scalar arithmetic (the same floats as
+    Python's complex arithmetic gives; nan as inf); callable from Python too."""
     ta = t * a
     v = b + ta
     w = c + t * v

@@ -176,11 +176,11 @@ def _dense_max(path, n=20001):
         lo, hi = t[max(i - 1, 0)], t[min(i + 1, n - 1)]
         for _ in range(60):
             m1, m2 = lo + 0.382 * (hi - lo), hi - 0.382 * (hi - lo)
-            if abs(ph._kappa_scalar(c, b, a, m1)) > abs(ph._kappa_scalar(c, b, a, m2)):
+            if abs(ph._nb_kappa_py(c, b, a, m1)) > abs(ph._nb_kappa_py(c, b, a, m2)):
                 hi = m2
             else:
                 lo = m1
-        best = max(best, abs(ph._kappa_scalar(c, b, a, 0.5 * (lo + hi))))
+        best = max(best, abs(ph._nb_kappa_py(c, b, a, 0.5 * (lo + hi))))
     return best
 
 
