@@ -534,3 +534,22 @@ def test_env_under_random_actions_is_the_python_constructions(monkeypatch):
     assert sum(1 for r in slow for e in r[2] if e[1]) > 20       # refusals were met
     assert sum(1 for r in slow for e in r[2] if e[2]) > 100      # and replans
     assert fast == slow
+
+
+def test_compiled_turn_length_is_the_vectorized_one():
+    """The scalar turn length (which the Python construction and the compiled one
+    now share) against the independent NumPy formulation, every case of it."""
+    rng = np.random.default_rng(12)
+    k = 10.0 ** rng.uniform(-3, 1, 4000)
+    sig = k * k * 10.0 ** rng.uniform(-2, 2, 4000)
+    delta = np.where(rng.random(4000) < 0.7, rng.uniform(0, 7, 4000), rng.uniform(0, 1e-2, 4000))
+    delta[:50] = 0.0
+    seen = set()
+    for d, kk, s in zip(delta.tolist(), k.tolist(), sig.tolist()):
+        lc, dc, x, _, radius, mu = C._cc_scalar(kk, s)
+        ref, ok = C._turn_lengths(np.array([d]), kk, lc, dc, x, radius, mu)
+        got = C._turn_length_nb(d, kk, lc, dc, x, radius, mu)
+        assert got == pytest.approx(float(ref[0]), rel=1e-12, abs=1e-12) or got == ref[0]
+        seen.add("regular" if d >= 2 * dc else "straight" if d == 0 else
+                 "small" if ok[0] else "missing")
+    assert seen == {"regular", "straight", "small", "missing"}

@@ -268,3 +268,18 @@ def test_build_via_is_the_generic_construction():
             want = _outcome(Family.build_via, fam, s, w, g, dict(params), lim, only)
             got = _outcome(fam.build_via, s, w, g, dict(params), lim, only)
             assert got == want
+
+
+def test_scalar_kappa_is_the_vectorized_one():
+    """The scalar curvature (which the Python search and the compiled one share)
+    against NumPy's complex formulation at many parameters."""
+    rng = np.random.default_rng(21)
+    for _ in range(300):
+        c, b, a = (complex(*rng.normal(size=2) * 10 ** rng.uniform(-2, 2)) for _ in range(3))
+        t = rng.uniform(0.0, 1.0, 16)
+        ref = np.asarray(ph._kappa_cba(c, b, a, t), dtype=float)
+        got = np.array([ph._nb_kappa_py(c, b, a, float(x)) for x in t])
+        # the numerator is a cross product: rounding relative to its terms' size
+        w, dw = c + t * (b + t * a), b + 2.0 * t * a
+        scale = 2.0 * np.abs(w) * np.abs(dw) / np.abs(w) ** 4
+        assert np.all(np.abs(got - ref) <= 1e-12 * scale)
