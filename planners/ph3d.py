@@ -536,14 +536,7 @@ def _setup_nb(A):
     power coefficients of sigma and of s(t), and the length."""
     A0, A1, A2 = A[0], A[1], A[2]
     h = np.empty((5, 3))
-    P00, P01, P02 = _qiq_nb(A0, A0), _qiq_nb(A0, A1), _qiq_nb(A0, A2)
-    P11, P12, P22 = _qiq_nb(A1, A1), _qiq_nb(A1, A2), _qiq_nb(A2, A2)
-    for j in range(3):
-        h[0, j] = P00[j]
-        h[1, j] = P01[j]
-        h[2, j] = (P02[j] + 2.0 * P11[j]) / 3.0
-        h[3, j] = P12[j]
-        h[4, j] = P22[j]
+    _hodo_nb(A0, A1, A2, _qiq_nb(A0, A2), h)
     sig = np.empty(5)
     sig[0] = _dot_nb(A0, A0)
     sig[1] = _dot_nb(A0, A1)
