@@ -1115,12 +1115,10 @@ def _shortest_nb(start, goal, r, words):
         g = dubins._frame(pl[15], pl[16], pl[17], 0.0, 0.0, 0.0)
         for j in range(words.size):
             w = words[j]
-            segs = dubins._word(g, w, r, r)
-            if segs is None:
+            L2 = _plane_word_len(g, w, r)
+            if L2 == math.inf:
                 continue
-            # _length_table's value: r a + dubins._seg_length
-            a0, mid, a1 = segs
-            L = r * pl[2] + (r * a0 + (mid if w < 4 else r * mid) + r * a1)
+            L = r * pl[2] + L2  # _length_table's value
             if (best < 0 or L < best_len
                     or (L == best_len and (q < best or (q == best and j < best_j)))):
                 best, best_j, best_w, best_len, best_pl = q, j, w, L, pl
@@ -1133,6 +1131,18 @@ def _shortest_nb(start, goal, r, words):
     rows2d, cum2d, _, _ = dubins._leg_chain(pl[15], pl[16], pl[17], t[0], t[1], t[2],
                                             a0, mid, a1, r, r)
     return _finish_nb(start, goal, pl, best, best_w, r, rows2d, cum2d[-1])
+
+
+@njit(cache=True)
+def _plane_word_len(g, w, r):
+    """Length of the in-plane word ``w`` at radius ``r`` in the frame ``g``
+    (``dubins._seg_length`` summed; words 0-3 have a straight middle), inf where
+    the word does not exist."""
+    segs = dubins._word(g, w, r, r)
+    if segs is None:
+        return math.inf
+    a0, mid, a1 = segs
+    return r * a0 + (mid if w < 4 else r * mid) + r * a1
 
 
 @njit(cache=True)
@@ -1151,11 +1161,7 @@ def _length_table_nb(start, goal, r, words, bs, bi):
         g = dubins._frame(pl[15], pl[16], pl[17], 0.0, 0.0, 0.0)
         for j in range(words.size):
             w = words[j]
-            segs = dubins._word(g, w, r, r)
-            if segs is None:
-                continue
-            a0, mid, a1 = segs
-            L = r * a0 + (mid if w < 4 else r * mid) + r * a1
+            L = _plane_word_len(g, w, r)
             if L < math.inf:
                 out[m, 0], out[m, 1], out[m, 2], out[m, 3] = pl[0], pl[1], j, r * pl[2] + L
                 m += 1
