@@ -629,10 +629,12 @@ class Family(ABC):
         return two_legs(self, self.shortest(start, waypoint, limits), leg2, waypoint)
 
 
-def unflyable_leg(kmax: float, limits: Limits) -> NoPathError:
+def unflyable_leg(kmax: float, limits: Limits, exact: bool = True) -> NoPathError:
     """The error of :meth:`Family.build_via` with ``flyable_only`` for a second leg
-    of curvature maximum ``kmax`` (the families' own constructions raise it too)."""
-    return NoPathError(f"the leg from the waypoint is not flyable (max curvature "
+    of curvature maximum ``kmax`` (the families' own constructions raise it too);
+    ``exact=False``: ``kmax`` is a sampled curvature, a lower bound of the maximum."""
+    what = "max curvature" if exact else "max curvature at least"
+    return NoPathError(f"the leg from the waypoint is not flyable ({what} "
                        f"{kmax:.6g} > kappa_max {limits.kappa_max:.6g})")
 
 

@@ -771,6 +771,12 @@ def _quantity_nb(M, S, q, t, D):
     return _abs_tau_nb(cx, cy, cz, cr2, sp, D[6], D[7], D[8], S)
 
 
+# The exact check's samples, and every 32nd of them (both ends among them), the
+# screen that refuses most unflyable legs before the rest are taken.
+_GRID_T = np.linspace(0.0, 1.0, 1025)
+_GRID_SCREEN = _GRID_T[::32].copy()
+
+
 @njit(cache=True, error_model="numpy")
 def _kappa_rows_nb(M, tg, v):
     """Curvatures at the parameters ``tg`` into ``v``: :func:`_quantity_nb` with
@@ -1289,15 +1295,30 @@ def _frame_nb(x0, y0, z0, h0, g0, x1, y1, z1, h1, g1):
 
 
 @njit(cache=True, error_model="numpy")
-def _leg_kmax_nb(x0, y0, z0, h0, g0, x1, y1, z1, h1, g1, m0, m5, ph0, ph1, ph2):
+def _leg_kmax_nb(x0, y0, z0, h0, g0, x1, y1, z1, h1, g1, m0, m5, ph0, ph1, ph2, bound):
     """:func:`_frame_nb` then :func:`_hermite_path_nb`'s status and curvature maximum,
     without its arrays (a refused leg needs no path): ``(frame status, status,
-    kmax)``."""
+    kmax, exact)``.
+
+    A leg whose curvature at one of :data:`_GRID_SCREEN`'s parameters exceeds
+    ``bound`` is refused on that sample (``exact`` False, ``kmax`` the sample):
+    those parameters are among the exact check's samples, evaluated by the same
+    operations, and the exact maximum is at least every sample, so the refusal is
+    the one the exact check makes. Under random env actions nine legs in ten end
+    there, for a thirtieth of the check's samples."""
     fs, f = _frame_nb(x0, y0, z0, h0, g0, x1, y1, z1, h1, g1)
     if fs:
-        return fs, 0, -1.0
-    res = _hermite_path_nb(f[5:8], f[8:11], f[1:5], f[0], m0, m5, ph0, ph1, ph2, True)
-    return 0, res[0], res[1]
+        return fs, 0, -1.0, True
+    res = _hermite_path_nb(f[5:8], f[8:11], f[1:5], f[0], m0, m5, ph0, ph1, ph2, False)
+    if res[0] != 0:
+        return 0, res[0], -1.0, True
+    M, S = res[6], res[7]
+    v = np.empty(_GRID_SCREEN.shape[0])
+    _kappa_rows_nb(M, _GRID_SCREEN, v)
+    for i in range(v.shape[0]):
+        if v[i] > bound:
+            return 0, 0, v[i], False
+    return 0, 0, _refined_max_nb(M, S, _GRID_T, 0), True
 
 
 # Python's entries to the kernels above that other kernels also call and that
@@ -1717,7 +1738,6 @@ _KSCREEN_ORDER = np.array([0, 63] + [i for step in (32, 16, 8, 4, 2, 1)
                                      if i % (2 * step) or step == 32], dtype=np.int64)
 _NORM_ROWS = _bern_norm_rows()
 _T_TAB = np.linspace(0.0, 1.0, 65)
-_GRID_T = np.linspace(0.0, 1.0, 1025)
 
 
 def _poly(c: tuple, t: np.ndarray) -> np.ndarray:
@@ -2086,13 +2106,14 @@ class PH3DFamily(Family):
         a, b = _pose_vals(waypoint, "start"), _pose_vals(goal, "goal")
         km = -1.0
         if flyable_only:
-            fs, status, km = _leg_kmax_nb(*a, *b, m0, m5, *ph)
+            bound = limits.kappa_max * (1 + 1e-9) + 1e-9   # is_flyable's test
+            fs, status, km, exact = _leg_kmax_nb(*a, *b, m0, m5, *ph, bound)
             if fs == 0 and status == 1:
                 raise _no_length()
-            if fs == 0 and status == 0 and km > limits.kappa_max * (1 + 1e-9) + 1e-9:
-                raise unflyable_leg(km, limits)  # is_flyable's test
+            if fs == 0 and status == 0 and km > bound:
+                raise unflyable_leg(km, limits, exact)
         leg2 = _Problem(waypoint, goal).path(m0, m5, ph)
-        if km >= 0.0:
+        if km >= 0.0:   # (exact: a leg that passed the screen)
             leg2.__dict__["_max_kappa"] = km  # the same computation on the same path
         if flyable_only and not leg2.is_flyable(limits):
             raise unflyable_leg(leg2.max_curvature, limits)

@@ -8,6 +8,7 @@ each to the module's general (array, Python) forms on random Hermite data.
 
 import functools
 import math
+import re
 
 import numpy as np
 import pytest
@@ -171,6 +172,46 @@ def _outcome(f, *args):
         return type(e), str(e)
 
 
+_UNFLYABLE = re.compile(r"the leg from the waypoint is not flyable \(max curvature "
+                        r"(at least )?(\S+) > kappa_max (\S+)\)")
+
+
+def _assert_screened_refusal(got, ref):
+    """``got`` refuses where ``ref`` does, on a sample no larger than its maximum."""
+    assert isinstance(got, tuple) and got[0] is ref[0]
+    mg, mr = _UNFLYABLE.fullmatch(got[1]), _UNFLYABLE.fullmatch(ref[1])
+    assert mg and mr and mg[1] and not mr[1] and mg[3] == mr[3]
+    assert float(mr[3]) * (1 - 1e-5) < float(mg[2]) <= float(mr[2]) * (1 + 1e-5)
+
+
+def test_screened_leg_refusal_is_the_exact_check():
+    # the sampled screen refuses exactly the legs whose exact curvature maximum
+    # (the Python path's) breaks the bound, on a value between the bound and it
+    rng = np.random.default_rng(12)
+    screened = exact_refused = passed = 0
+    for _ in range(400):
+        a, b = _pose(rng), _pose(rng)
+        m0, m5 = np.exp(rng.uniform(math.log(0.25), math.log(4.0), 2))
+        phi = ph3d._PHI_SET[rng.integers(len(ph3d._PHI_SET))]
+        try:
+            km = hermite(a, b, m0, m5, phi).max_curvature
+        except ph3d.NoPathError:
+            continue
+        bound = float(km * rng.choice([0.3, 0.9, 0.999, 1.001, 1.5]))
+        fs, status, got, exact = ph3d._leg_kmax_nb(*a, *b, m0, m5, *phi, bound)
+        if fs or status:
+            continue
+        assert (got > bound) == (km > bound)
+        if exact:
+            assert got == km
+            exact_refused += got > bound
+            passed += got <= bound
+        else:
+            assert bound < got <= km
+            screened += 1
+    assert screened >= 100 and passed >= 50 and exact_refused >= 5
+
+
 @pytest.mark.parametrize("flyable_only", [True, False])
 def test_build_via_is_the_generic_construction(flyable_only):
     # the same two legs, params and refusals (type and message) as Family.build_via
@@ -191,8 +232,10 @@ def test_build_via_is_the_generic_construction(flyable_only):
         ref = _outcome(ph3d.Family.build_via, ph3d.FAMILY, s, w, g, dict(params), lim,
                        flyable_only)
         if isinstance(ref, tuple):
-            assert got == ref
             kinds.add(ref[0])
+            if got != ref:   # only a refusal on a sampled curvature may word it otherwise
+                _assert_screened_refusal(got, ref)
+                kinds.add("screened")
             continue
         kinds.add("path")
         assert got.params == ref.params
@@ -329,8 +372,10 @@ def test_shortest_is_flyable_over_the_family_bounds():
         ref = _outcome(functools.partial(ph3d.flyable, m_range=(lo, hi), search_phi=True),
                        a, b, lim.kappa_max, lim.tau_max, lim.climb_max)
         if isinstance(ref, tuple):
-            assert got == ref
             kinds.add(ref[0])
+            if got != ref:   # only a refusal on a sampled curvature may word it otherwise
+                _assert_screened_refusal(got, ref)
+                kinds.add("screened")
             continue
         kinds.add("path")
         assert got.params == ref.params and np.array_equal(got.A, ref.A)
