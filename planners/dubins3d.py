@@ -3,7 +3,8 @@
 The thesis's construction (sec. 3.2-3.4) made well-posed as in curves.md ("3D
 Dubins"): an initial arc of radius r from the start pose, turning towards a
 unit normal n, ends where its position and tangent are coplanar with the goal
-position and tangent; the plane holding both is found by SVD; the planar
+position and tangent; the plane holding both is the normal of the best
+conditioned cross product of the chord and the two tangents; the planar
 manoeuvre is the 2D Dubins word of :mod:`unison.planners.dubins`, rebuilt in 3D.
 The length is thesis eq. 3.5.1, ``L = r a_i + L_2D``.
 
@@ -316,19 +317,45 @@ def _initial_roots(ps, ts, pf, tf, n, r) -> list[float]:
     return sorted({mod2pi(phi + w), mod2pi(phi - w)})
 
 
+def _plane_normal(r0, r1, r2) -> tuple[np.ndarray | None, np.ndarray]:
+    """The unit normal of the plane holding three coplanar 3-vectors, the largest
+    of their pairwise cross products normalized (each spans the plane; the
+    largest is the best conditioned, also when one vector is tiny), and the
+    direction of the largest vector; the normal is None when the three are
+    collinear to 1e-12 (every cross product below 1e-12 times the largest
+    vector's squared norm). :func:`_plane_normal_nb` is the same operations.
+
+    It replaced the null vector of the 3 x 3 SVD: the same planes to rounding
+    (tests/test_speed_dubins3d.py), for 0.1 us instead of LAPACK's 3 us, of
+    which a 3D Dubins replan had made up to four."""
+    rows = (r0, r1, r2)
+    best, N = -1.0, None
+    for i, j in ((0, 1), (0, 2), (1, 2)):
+        c = _cross(rows[i], rows[j])
+        nc = float(np.linalg.norm(c))
+        if nc > best:
+            best, N = nc, c
+    big, u = -1.0, None
+    for v in rows:
+        nv = float(np.linalg.norm(v))
+        if nv > big:
+            big, u = nv, v
+    u = u / big
+    if not best > 1e-12 * big * big:
+        return None, u
+    return N / best, u
+
+
 def _plane(ps, ts, pf, tf, n, a, r) -> _Plane:
     """The plane holding p(a), t(a), pf and tf, with the 2D start in its frame."""
     p1 = ps + r * math.sin(a) * ts + r * (1.0 - math.cos(a)) * n
     t1 = _unit(math.cos(a) * ts + math.sin(a) * n)
     d = p1 - pf
     Ls = float(np.linalg.norm(d)) + TWO_PI * r
-    # SVD rather than a cross product: exact to 1e-14 also when |d| is tiny.
-    _, sv, vt = np.linalg.svd(np.array([d, Ls * t1, Ls * tf]))
-    N = vt[2]
-    if sv[1] <= 1e-12 * sv[0]:
+    N, u = _plane_normal(d, Ls * t1, Ls * tf)
+    if N is None:
         # All collinear: every plane through the line holds them; take the one
         # closest to horizontal so that a level U-turn stays level.
-        u = vt[0]
         zp = np.array([0.0, 0.0, 1.0]) - u[2] * u
         N = _unit(zp) if np.linalg.norm(zp) > 1e-9 else _cross(u, [1.0, 0.0, 0.0])
     # Orient the plane upwards so that horizontal input keeps the 2D word's labels.
@@ -863,6 +890,31 @@ def _initial_roots_nb(ps, ts, pf, tf, n, r):
 
 
 @njit(cache=True)
+def _plane_normal_nb(r0, r1, r2):
+    """:func:`_plane_normal`: (normal, direction of the largest vector, ok), ok
+    False when the three are collinear (the normal then meaningless)."""
+    best = -1.0
+    N = np.zeros(3)
+    for q in range(3):
+        a, b = (r0, r1) if q == 0 else ((r0, r2) if q == 1 else (r1, r2))
+        c = _cross_nb(a, b)
+        nc = _norm(c)
+        if nc > best:
+            best, N = nc, c
+    big = -1.0
+    u = r0
+    for q in range(3):
+        v = r0 if q == 0 else (r1 if q == 1 else r2)
+        nv = _norm(v)
+        if nv > big:
+            big, u = nv, v
+    u = u / big
+    if not best > 1e-12 * big * big:
+        return N, u, False
+    return N / best, u, True
+
+
+@njit(cache=True)
 def _plane_nb(row, ps, ts, pf, tf, n, a, r, sgn, idx):
     """:func:`_plane` into ``row``: ``(sign of n, root index, a, n, e1, e2, N, start2d)``."""
     p1 = ps + r * math.sin(a) * ts + r * (1.0 - math.cos(a)) * n
@@ -870,14 +922,8 @@ def _plane_nb(row, ps, ts, pf, tf, n, a, r, sgn, idx):
     t1 = t1 / _norm(t1)
     d = p1 - pf
     Ls = _norm(d) + TWO_PI * r
-    m = np.empty((3, 3))
-    m[0] = d
-    m[1] = Ls * t1
-    m[2] = Ls * tf
-    _, sv, vt = np.linalg.svd(m)
-    N = vt[2].copy()
-    if sv[1] <= 1e-12 * sv[0]:
-        u = vt[0].copy()
+    N, u, ok = _plane_normal_nb(d, Ls * t1, Ls * tf)
+    if not ok:
         zp = np.empty(3)
         zp[0], zp[1], zp[2] = 0.0 - u[2] * u[0], 0.0 - u[2] * u[1], 1.0 - u[2] * u[2]
         if _norm(zp) > 1e-9:
@@ -936,7 +982,7 @@ def _order_nb(ps, ts, pf, cands, r):
     """The candidates by a lower bound of their length, ``r a + |p(a) - pf|`` (the
     2D word is no shorter than the distance it spans), and those bounds lowered by
     a rounding margin: a candidate whose bound exceeds the best length found so
-    far cannot be shorter, and its plane (an SVD) need not be found."""
+    far cannot be shorter, and its plane need not be found."""
     m = cands.shape[0]
     lb = np.empty(m)
     for q in range(m):

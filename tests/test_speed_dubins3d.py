@@ -2,7 +2,7 @@
 
 ``path``, ``shortest`` and ``Dubins3DFamily.build_via`` run one compiled call per
 leg; ``_path_py`` / ``_shortest_py`` (the initial-arc candidates, the plane by
-SVD and the parts built in Python, the construction checked in
+normal of cross products and the parts built in Python, the construction checked in
 tests/test_dubins3d.py) and the generic ``Family.build_via`` are the references.
 Same existence decision, same params, same length and poses: numpy's BLAS sums
 3-vector dot products with fused multiply-adds on this kind of CPU and the
@@ -196,3 +196,48 @@ def test_length_tables_match_the_python_ones():
             for key in {k for k, _ in ref} | {(1, 1), (-1, 1)}:
                 one = d3._lengths(a, b, r, words, key)
                 assert one == {k: v for k, v in got.items() if k[0] == key}
+
+
+def _coplanar_triples(rng, n):
+    """Coplanar 3-vectors as the planes see them (a chord and two tangents scaled
+    by a length), with tiny chords, parallel and antiparallel tangents among them."""
+    for _ in range(n):
+        e = np.linalg.qr(rng.normal(size=(3, 3)))[0]
+        ang = rng.uniform(-math.pi, math.pi, 3)
+        kind = rng.integers(4)
+        if kind == 1:
+            ang[2] = ang[1]
+        elif kind == 2:
+            ang[2] = ang[1] + math.pi
+        ls = rng.uniform(5.0, 200.0)
+        scale = [10.0 ** rng.uniform(-10, 2), ls, ls]
+        if kind == 3:
+            ang[:] = ang[0]  # all three collinear
+        yield [sc * (math.cos(t) * e[0] + math.sin(t) * e[1]) for sc, t in zip(scale, ang)]
+
+
+def test_plane_normal_is_the_svd_null_vector():
+    # the normal from cross products is the SVD's null vector (up to sign), holds
+    # the three to rounding, and the collinear verdict is the SVD's rank test
+    # away from its threshold; compiled = Python, bit for bit
+    rng = np.random.default_rng(3)
+    flat = 0
+    for rows in _coplanar_triples(rng, 3000):
+        N, u = d3._plane_normal(*rows)
+        Nc, uc, ok = d3._plane_normal_nb(*rows)
+        _, sv, vt = np.linalg.svd(np.array(rows))
+        assert np.array_equal(u, uc) and (N is None) == (not ok)
+        # the two rank tests differ by a factor of order one near their threshold
+        if sv[1] <= 1e-13 * sv[0]:
+            assert N is None
+        elif sv[1] >= 1e-11 * sv[0]:
+            # within the null vector's conditioning, eps sv[0] / sv[1]
+            assert N is not None
+            assert np.linalg.norm(np.cross(N, vt[2])) <= 64 * 2.2e-16 * sv[0] / sv[1]
+        if N is None:   # the line's direction is the SVD's first vector
+            assert abs(abs(u @ vt[0]) - 1.0) < 1e-12
+            flat += 1
+            continue
+        assert np.array_equal(N, Nc) and abs(np.linalg.norm(N) - 1.0) < 1e-15
+        assert np.abs(np.array(rows) @ N).max() <= 1e-12 * sv[0]
+    assert flat >= 500
