@@ -45,7 +45,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from unison.planners.base import Family, Limits, Path, as_pose
+from unison.planners.base import Family, Limits, Path, Pose2D, Pose3D, as_pose
 from unison.planners.waypoints import waypoint_at
 
 CCC_THRESHOLD = 2.0 / 3.0
@@ -112,6 +112,7 @@ class ActionCodec:
         self.family = family
         self.limits = limits
         self.dim = int(dim)
+        self._pose_type = Pose2D if self.dim == 2 else Pose3D
         self.dead_zone = float(dead_zone)
         self.waypoint_scale = float(waypoint_scale)
         self.vertical_scale = float(vertical_scale)
@@ -301,7 +302,11 @@ class ActionCodec:
         if decoded.keep or decoded.params is None:
             raise ValueError("decoded must be a replan, not keep")
         # validated once here: the family functions take poses through unchecked
-        start, goal = as_pose(start, self.dim, "start"), as_pose(goal, self.dim, "goal")
+        P = self._pose_type
+        if type(start) is not P:
+            start = as_pose(start, self.dim, "start")
+        if type(goal) is not P:
+            goal = as_pose(goal, self.dim, "goal")
         if decoded.waypoint is None:
             return self.family.build(start, goal, dict(decoded.params), self.limits)
         offs = self._offsets(decoded, start, goal)

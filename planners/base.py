@@ -140,9 +140,10 @@ class Pose2D:
         """A pose from floats the caller computed from validated ones (no checks:
         curve constructors make several per path on the env's hot path)."""
         p = object.__new__(cls)
-        object.__setattr__(p, "x", x)
-        object.__setattr__(p, "y", y)
-        object.__setattr__(p, "heading", heading)
+        d = p.__dict__   # what the frozen setattr writes, at half its cost
+        d["x"] = x
+        d["y"] = y
+        d["heading"] = heading
         return p
 
     def as_array(self) -> np.ndarray:
@@ -173,11 +174,12 @@ class Pose3D:
         """A pose from floats known to be valid (finite, ``|climb| < pi/2``), without
         the checks: :meth:`Pose2D._trusted`'s reason, in 3D."""
         p = object.__new__(cls)
-        object.__setattr__(p, "x", x)
-        object.__setattr__(p, "y", y)
-        object.__setattr__(p, "z", z)
-        object.__setattr__(p, "heading", heading)
-        object.__setattr__(p, "climb", climb)
+        d = p.__dict__
+        d["x"] = x
+        d["y"] = y
+        d["z"] = z
+        d["heading"] = heading
+        d["climb"] = climb
         return p
 
     def as_array(self) -> np.ndarray:

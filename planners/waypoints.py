@@ -36,9 +36,14 @@ def waypoint_pose(start, goal, offset: float, dim: int = 2, vertical: float = 0.
 def waypoint_at(start, goal, offset: float, dim: int = 2, vertical: float = 0.0):
     """:func:`waypoint_pose` as a pose object, a ``Pose2D`` or ``Pose3D`` by ``dim``
     (what the families take without converting it again)."""
-    offset = check_finite("offset", offset)
-    vertical = check_finite("vertical", vertical)
-    a, b = as_pose(start, dim, "start"), as_pose(goal, dim, "goal")
+    # the env's replans pass floats and pose objects: their checks are one test
+    if type(offset) is not float or not math.isfinite(offset):
+        offset = check_finite("offset", offset)
+    if type(vertical) is not float or not math.isfinite(vertical):
+        vertical = check_finite("vertical", vertical)
+    P = Pose2D if dim == 2 else Pose3D
+    a = start if type(start) is P else as_pose(start, dim, "start")
+    b = goal if type(goal) is P else as_pose(goal, dim, "goal")
     cx, cy = b.x - a.x, b.y - a.y
     d = math.hypot(cx, cy)
     heading = math.atan2(cy, cx) if d > 1e-12 else float(a.heading)
