@@ -890,60 +890,87 @@ def _initial_roots_nb(ps, ts, pf, tf, n, r):
 
 
 @njit(cache=True)
-def _plane_normal_nb(r0, r1, r2):
-    """:func:`_plane_normal`: (normal, direction of the largest vector, ok), ok
-    False when the three are collinear (the normal then meaningless)."""
+def _dot_s(x0, x1, x2, y0, y1, y2):
+    """:func:`_dot` of two 3-vectors given as scalars."""
+    return _fma(x2, y2, _fma(x1, y1, x0 * y0))
+
+
+@njit(cache=True)
+def _cross_s(a0, a1, a2, b0, b1, b2):
+    """:func:`_cross_nb` of two 3-vectors given as scalars."""
+    return a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0
+
+
+@njit(cache=True)
+def _plane_normal_nb(a0, a1, a2, b0, b1, b2, c0, c1, c2):
+    """:func:`_plane_normal` of the vectors ``a, b, c`` given as scalars: ``(normal,
+    direction of the largest vector, ok)``, each vector a 3-tuple, ``ok`` False when
+    the three are collinear (the normal then meaningless)."""
     best = -1.0
-    N = np.zeros(3)
+    N = (0.0, 0.0, 0.0)
     for q in range(3):
-        a, b = (r0, r1) if q == 0 else ((r0, r2) if q == 1 else (r1, r2))
-        c = _cross_nb(a, b)
-        nc = _norm(c)
-        if nc > best:
-            best, N = nc, c
+        if q == 0:
+            x = _cross_s(a0, a1, a2, b0, b1, b2)
+        elif q == 1:
+            x = _cross_s(a0, a1, a2, c0, c1, c2)
+        else:
+            x = _cross_s(b0, b1, b2, c0, c1, c2)
+        nx = math.sqrt(_dot_s(x[0], x[1], x[2], x[0], x[1], x[2]))
+        if nx > best:
+            best, N = nx, x
     big = -1.0
-    u = r0
+    u = (a0, a1, a2)
     for q in range(3):
-        v = r0 if q == 0 else (r1 if q == 1 else r2)
-        nv = _norm(v)
+        v = (a0, a1, a2) if q == 0 else ((b0, b1, b2) if q == 1 else (c0, c1, c2))
+        nv = math.sqrt(_dot_s(v[0], v[1], v[2], v[0], v[1], v[2]))
         if nv > big:
             big, u = nv, v
-    u = u / big
+    u = (u[0] / big, u[1] / big, u[2] / big)
     if not best > 1e-12 * big * big:
         return N, u, False
-    return N / best, u, True
+    return (N[0] / best, N[1] / best, N[2] / best), u, True
 
 
 @njit(cache=True)
 def _plane_nb(row, ps, ts, pf, tf, n, a, r, sgn, idx):
-    """:func:`_plane` into ``row``: ``(sign of n, root index, a, n, e1, e2, N, start2d)``."""
-    p1 = ps + r * math.sin(a) * ts + r * (1.0 - math.cos(a)) * n
-    t1 = math.cos(a) * ts + math.sin(a) * n
-    t1 = t1 / _norm(t1)
-    d = p1 - pf
-    Ls = _norm(d) + TWO_PI * r
-    N, u, ok = _plane_normal_nb(d, Ls * t1, Ls * tf)
+    """:func:`_plane` into ``row``: ``(sign of n, root index, a, n, e1, e2, N, start2d)``.
+
+    The operations of the array form (``p1 = ps + r sin(a) ts + r (1 - cos a) n``,
+    ``t1`` its unit tangent, ``d = p1 - pf``, ...) element by element, in scalars:
+    the same floats without a temporary array each."""
+    rs, rc = r * math.sin(a), r * (1.0 - math.cos(a))
+    ca, sa = math.cos(a), math.sin(a)
+    d0 = ps[0] + rs * ts[0] + rc * n[0] - pf[0]
+    d1 = ps[1] + rs * ts[1] + rc * n[1] - pf[1]
+    d2 = ps[2] + rs * ts[2] + rc * n[2] - pf[2]
+    t0, t1, t2 = ca * ts[0] + sa * n[0], ca * ts[1] + sa * n[1], ca * ts[2] + sa * n[2]
+    nt = math.sqrt(_dot_s(t0, t1, t2, t0, t1, t2))
+    t0, t1, t2 = t0 / nt, t1 / nt, t2 / nt
+    Ls = math.sqrt(_dot_s(d0, d1, d2, d0, d1, d2)) + TWO_PI * r
+    N, u, ok = _plane_normal_nb(d0, d1, d2, Ls * t0, Ls * t1, Ls * t2,
+                                Ls * tf[0], Ls * tf[1], Ls * tf[2])
     if not ok:
-        zp = np.empty(3)
-        zp[0], zp[1], zp[2] = 0.0 - u[2] * u[0], 0.0 - u[2] * u[1], 1.0 - u[2] * u[2]
-        if _norm(zp) > 1e-9:
-            N = zp / _norm(zp)
+        z0, z1, z2 = 0.0 - u[2] * u[0], 0.0 - u[2] * u[1], 1.0 - u[2] * u[2]
+        nz = math.sqrt(_dot_s(z0, z1, z2, z0, z1, z2))
+        if nz > 1e-9:
+            N = (z0 / nz, z1 / nz, z2 / nz)
         else:
-            ex = np.zeros(3)
-            ex[0] = 1.0
-            N = _cross_nb(u, ex)
-    if N[2] < 0.0 or (N[2] == 0.0 and (N[1] < 0.0 or (N[1] == 0.0 and N[0] < 0.0))):
-        N = -N
-    e1 = tf - _dot(tf, N) * N
-    e1 = e1 / _norm(e1)
-    e2 = _cross_nb(N, e1)
+            N = _cross_s(u[0], u[1], u[2], 1.0, 0.0, 0.0)
+    n0, n1, n2 = N
+    if n2 < 0.0 or (n2 == 0.0 and (n1 < 0.0 or (n1 == 0.0 and n0 < 0.0))):
+        n0, n1, n2 = -n0, -n1, -n2
+    k = _dot_s(tf[0], tf[1], tf[2], n0, n1, n2)
+    e0, e1, e2 = tf[0] - k * n0, tf[1] - k * n1, tf[2] - k * n2
+    ne = math.sqrt(_dot_s(e0, e1, e2, e0, e1, e2))
+    e0, e1, e2 = e0 / ne, e1 / ne, e2 / ne
+    f0, f1, f2 = _cross_s(n0, n1, n2, e0, e1, e2)
     row[0], row[1], row[2] = sgn, idx, a
-    row[3:6] = n
-    row[6:9] = e1
-    row[9:12] = e2
-    row[12:15] = N
-    row[15], row[16] = _dot(d, e1), _dot(d, e2)
-    row[17] = math.atan2(_dot(t1, e2), _dot(t1, e1))
+    row[3], row[4], row[5] = n[0], n[1], n[2]
+    row[6], row[7], row[8] = e0, e1, e2
+    row[9], row[10], row[11] = f0, f1, f2
+    row[12], row[13], row[14] = n0, n1, n2
+    row[15], row[16] = _dot_s(d0, d1, d2, e0, e1, e2), _dot_s(d0, d1, d2, f0, f1, f2)
+    row[17] = math.atan2(_dot_s(t0, t1, t2, f0, f1, f2), _dot_s(t0, t1, t2, e0, e1, e2))
 
 
 @njit(cache=True)
@@ -986,9 +1013,13 @@ def _order_nb(ps, ts, pf, cands, r):
     m = cands.shape[0]
     lb = np.empty(m)
     for q in range(m):
-        a, n = cands[q, 2], cands[q, 3:6]
-        p1 = ps + r * math.sin(a) * ts + r * (1.0 - math.cos(a)) * n
-        x = r * a + _norm(p1 - pf)
+        a = cands[q, 2]
+        rs, rc = r * math.sin(a), r * (1.0 - math.cos(a))
+        # |p(a) - pf| as _plane_nb forms it, in scalars
+        d0 = ps[0] + rs * ts[0] + rc * cands[q, 3] - pf[0]
+        d1 = ps[1] + rs * ts[1] + rc * cands[q, 4] - pf[1]
+        d2 = ps[2] + rs * ts[2] + rc * cands[q, 5] - pf[2]
+        x = r * a + math.sqrt(_dot_s(d0, d1, d2, d0, d1, d2))
         lb[q] = x * (1.0 - 1e-9) - 1e-12 * max(1.0, r)
     return np.argsort(lb, kind="mergesort"), lb
 

@@ -224,7 +224,8 @@ def test_plane_normal_is_the_svd_null_vector():
     flat = 0
     for rows in _coplanar_triples(rng, 3000):
         N, u = d3._plane_normal(*rows)
-        Nc, uc, ok = d3._plane_normal_nb(*rows)
+        Nc, uc, ok = d3._plane_normal_nb(*np.concatenate(rows))
+        Nc, uc = np.array(Nc), np.array(uc)
         _, sv, vt = np.linalg.svd(np.array(rows))
         assert np.array_equal(u, uc) and (N is None) == (not ok)
         # the two rank tests differ by a factor of order one near their threshold
