@@ -118,6 +118,11 @@ class ActionCodec:
         self.vertical_scale = float(vertical_scale)
         self.words = tuple(family.words)
         self.turn_words = _is_turn_words(self.words)
+        if self.turn_words:  # decode's table: (first is L, last is L, CCC zone) -> word
+            self._turn_words = {(ls, lf, c): self._turn_word("L" if ls else "R",
+                                                             "L" if lf else "R", c)
+                                for ls in (True, False) for lf in (True, False)
+                                for c in (True, False)}
         self.param_names = tuple(family.param_names)
         bounds = family.param_bounds(limits)
         self.bounds = {n: (float(bounds[n][0]), float(bounds[n][1])) for n in self.param_names}
@@ -177,23 +182,26 @@ class ActionCodec:
             return [-1.0 + (2.0 * i + 1.0) / n]
         return []
 
-    def _units_to_word(self, a: np.ndarray) -> tuple[str | None, int]:
-        """Word from the action's word components and how many components it used."""
+    def _turn_word(self, first: str, last: str, ccc: bool) -> str:
+        """The turn word of first and last turns ``first``, ``last`` (``ccc``: both
+        components beyond the CCC threshold): CCC if asked and the family has it,
+        else CSC, else the family's first word."""
+        if ccc and first == last:
+            w = first + ("R" if first == "L" else "L") + last
+            if w in self.words:
+                return w
+        w = first + "S" + last
+        return w if w in self.words else self.words[0]
+
+    def _units_to_word(self, a, i: int = 0) -> tuple[str | None, int]:
+        """Word from the action's word components ``a[i:]`` and how many it used."""
         if self.turn_words:
-            s, f = float(a[0]), float(a[1])
-            first, last = ("L" if s >= 0.0 else "R"), ("L" if f >= 0.0 else "R")
-            if first == last and min(abs(s), abs(f)) > CCC_THRESHOLD:
-                ccc = first + ("R" if first == "L" else "L") + last
-                if ccc in self.words:
-                    return ccc, 2
-            csc = first + "S" + last
-            if csc in self.words:
-                return csc, 2
-            return self.words[0], 2
+            s, f = float(a[i]), float(a[i + 1])
+            ls, lf = s >= 0.0, f >= 0.0
+            return self._turn_words[ls, lf, ls == lf and min(abs(s), abs(f)) > CCC_THRESHOLD], 2
         if self.words:
             n = len(self.words)
-            i = min(int((float(a[0]) + 1.0) * 0.5 * n), n - 1)
-            return self.words[i], 1
+            return self.words[min(int((float(a[i]) + 1.0) * 0.5 * n), n - 1)], 1
         return None, 0
 
     # -- public API -----------------------------------------------------------------
@@ -263,7 +271,7 @@ class ActionCodec:
         a = [-1.0 if x < -1.0 else 1.0 if x > 1.0 else x for x in v]
         i = 1
         params: dict = {}
-        word, used = self._units_to_word(a[i:])
+        word, used = self._units_to_word(a, i)
         if word is not None:
             params["word"] = word
         i += used

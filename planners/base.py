@@ -661,6 +661,10 @@ class RadiusFamily(Family):
         """``params["word"]`` (one of ``words``) and ``params["radius"]`` (default
         ``r_min``; values within 1e-12 relative of the bounds are snapped onto
         them), or ``ValueError`` naming the bad entry."""
+        if type(params) is dict:  # what the env's codec passes: one test for all checks
+            word, r = params.get("word"), params.get("radius")
+            if type(r) is float and word in self.words and limits.r_min <= r <= limits.radius_max:
+                return word, r
         if not isinstance(params, dict):
             raise ValueError(f"params must be a dict with 'word' and 'radius', got {params!r}")
         word = params.get("word")

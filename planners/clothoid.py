@@ -1459,7 +1459,7 @@ class ClothoidFamily(RadiusFamily):
     sharpness_limited = True  # see Family: CC turns start and end at zero curvature
 
     def build(self, start, goal, params: dict, limits: Limits) -> ClothoidPath:
-        word, radius = self._word_radius(params, limits)
+        word, radius = self.word_and_radius(params, limits)
         if word in _WORD_INDEX:   # path()'s checks hold: validated word, radius, limits
             w = _WORD_INDEX[word]
             return _compiled(as_pose2d(start, "start"), as_pose2d(goal, "goal"), w, w,
@@ -1474,7 +1474,7 @@ class ClothoidFamily(RadiusFamily):
         """:meth:`Family.build_via` in one compiled call (:func:`_via_nb`, the env's
         replans through a waypoint): the same legs, checks and errors in the same
         order, as a :class:`ClothoidViaPath`."""
-        word, radius = self._word_radius(params, limits)
+        word, radius = self.word_and_radius(params, limits)
         w = as_pose2d(waypoint, "waypoint")
         g = as_pose2d(goal, "goal")
         s = as_pose2d(start, "start")
@@ -1498,15 +1498,6 @@ class ClothoidFamily(RadiusFamily):
                   "waypoint": (w.x, w.y, w.heading)}
         return ClothoidViaPath(tab, int(n1), ((len1, km1, (WORDS[int(w1)], k1, sig, a1, b1, seg1)),
                                               (len2, km2, spec2)), params)
-
-    def _word_radius(self, params: Any, limits: Limits) -> tuple[str, float]:
-        """:meth:`word_and_radius`, its checks skipped for what the env's codec passes
-        (a dict with a word and a float radius inside the bounds, returned as is)."""
-        if type(params) is dict:
-            word, r = params.get("word"), params.get("radius")
-            if type(r) is float and word in self.words and limits.r_min <= r <= limits.radius_max:
-                return word, r
-        return self.word_and_radius(params, limits)
 
     def lengthen(self, start, goal, length: float, limits: Limits,
                  rtol: float = 1e-9) -> ClothoidPath:

@@ -13,6 +13,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from unison.planners import clothoid as C
 from unison.planners.base import Limits, NoPathError, PiecewisePath
+from unison.planners.families import get_family
 from unison.planners.kernels import hypot_nb, mod2pi_nb
 from unison.planners.waypoints import via, waypoint_pose
 
@@ -431,27 +432,39 @@ def test_random_replans_leave_no_cyclic_garbage():
     assert found == 0
 
 
-def test_word_and_radius_shortcut_agrees_with_the_checked_one():
+class _Params(dict):
+    """A dict that is not exactly a dict: word_and_radius takes its checked path."""
+
+
+@pytest.mark.parametrize("family", ["dubins", "clothoid", "dubins3d", "airplane"])
+def test_word_and_radius_shortcut_agrees_with_the_checked_one(family):
+    # the shortcut for exact dicts (what the env's codec passes) returns what the
+    # checks return, and every input the checks refuse is refused with their error
+    f = get_family(family)
     lim = Limits(kappa_max=0.5)
-    f = C.FAMILY
     lo, hi = lim.r_min, lim.radius_max
-    cases = [{"word": w, "radius": r} for w in C.WORDS
+    cases = [{"word": w, "radius": r} for w in f.words
              for r in (lo, hi, 7.0, lo * (1 - 1e-13), hi * (1 + 1e-13), 3, np.float64(5.0))]
     cases += [{"word": "LSL"}, {"word": "LRL", "radius": 3.0}, {"radius": 3.0},
               {"word": "LSL", "radius": math.nan}, {"word": "LSL", "radius": lo * 0.5},
-              {"word": "LSL", "radius": "3"}, ("LSL", 3.0)]
+              {"word": "LSL", "radius": "3"}, {"word": "XYZ", "radius": 3.0}]
+    shortcut = 0
     for params in cases:
         got, err = None, None
         try:
-            got = f._word_radius(params, lim)
+            got = f.word_and_radius(params, lim)
         except ValueError as e:
             err = str(e)
         try:
-            ref = f.word_and_radius(params, lim)
+            ref = f.word_and_radius(_Params(params), lim)
         except ValueError as e:
             assert err == str(e)
             continue
         assert err is None and got == ref and type(got[1]) is float
+        shortcut += type(params.get("radius")) is float and lo <= params["radius"] <= hi
+    assert shortcut >= 3 * len(f.words)
+    with pytest.raises(ValueError, match="params must be a dict"):
+        f.word_and_radius(("LSL", 3.0), lim)
 
 
 _coord = st.floats(-1e4, 1e4, allow_nan=False)
