@@ -55,6 +55,7 @@ from .base import (
     check_array,
     check_finite,
     check_positive,
+    geomspace,
     unflyable_leg,
 )
 from .dubins3d import CSC_WORDS, Line3D, _norm, _segments_2d, _word_len
@@ -641,7 +642,7 @@ def _helix_turns(a2, b2, word: str, r: float, target: float, k: int):
     r_hi = max(r, target / (TWO_PI * k)) if k else max(20.0 * r, target)
     if r_hi <= r:
         return None
-    xs = np.geomspace(r, r_hi, _N_SCAN + 1)
+    xs = geomspace(r, r_hi, _N_SCAN + 1)
     wi = dubins.WORDS.index(word)
     vs = _helix_scan(*a2, *b2, wi, float(k), target, xs)
     # the first root _bracket_roots would yield for L(R) + 2 pi k R - target
@@ -660,7 +661,7 @@ def _helix_first(a2, b2, words, r: float, target: float, k: int):
     r_hi = max(r, target / (TWO_PI * k)) if k else max(20.0 * r, target)
     if r_hi <= r:
         return None
-    xs = np.geomspace(r, r_hi, _N_SCAN + 1)
+    xs = geomspace(r, r_hi, _N_SCAN + 1)
     st, j, R = _helix_nb(*a2, *b2, _word_indices(tuple(words)), float(k), target, xs)
     if st < 0:
         raise RuntimeError(f"brentq failed to converge after 200 iterations, value is {R}")

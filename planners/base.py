@@ -120,6 +120,35 @@ def wrap_pi(a):
     return (np.asarray(a) + math.pi) % TWO_PI - math.pi
 
 
+_ARANGES: dict[int, np.ndarray] = {}
+
+
+def geomspace(start: float, stop: float, num: int) -> np.ndarray:
+    """``np.geomspace(start, stop, num)``; for ``0 < start``, ``0 < stop`` and ``num >= 2``
+    numpy's own operations on the same arrays (log10 of 0-d arrays, ``linspace``'s
+    ``arange * step + start`` with its last point set, ``power(10, y)`` and both
+    ends set), so the same floats, without the generic function's conversions
+    (30 us a call here, most of an airplane replan's helix-radius scan)."""
+    if num < 2 or not (start > 0.0 and stop > 0.0):
+        return np.geomspace(start, stop, num)  # (and its errors)
+    ar = _ARANGES.get(num)
+    if ar is None:
+        ar = _ARANGES[num] = np.arange(0, num, dtype=float)
+    ls, le = np.log10(np.array(float(start))), np.log10(np.array(float(stop)))
+    delta = np.subtract(le, ls)
+    step = delta / (num - 1)
+    if step == 0:   # linspace's denormal branch
+        y = ar / (num - 1)
+        y *= delta
+    else:
+        y = ar * step
+    y += ls
+    y[-1] = le
+    out = np.power(10.0, y)
+    out[0], out[-1] = start, stop
+    return out
+
+
 # --------------------------------------------------------------------------- poses
 
 

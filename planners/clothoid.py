@@ -49,6 +49,7 @@ from .base import (
     as_pose2d,
     check_finite,
     check_positive,
+    geomspace,
     mod2pi,
     mod2pi_array,
     unflyable_leg,
@@ -1517,7 +1518,7 @@ class ClothoidFamily(RadiusFamily):
         p0 = as_pose2d(start, "start")
         p1 = as_pose2d(goal, "goal")
         lo, hi = limits.r_min, limits.radius_max
-        radii = np.geomspace(lo, hi, self.grid_points) if hi > lo else np.array([lo, lo])
+        radii = geomspace(lo, hi, self.grid_points) if hi > lo else np.array([lo, lo])
         best: tuple[float, str] | None = None
         for word in WORDS:
             budget = [self.refine_budget]
@@ -1563,7 +1564,7 @@ class ClothoidFamily(RadiusFamily):
                     yield float(radii[i]), float(radii[i + 1]), float(f[i]), float(f[i + 1])
             elif depth < self.refine_depth and (ok[i] or ok[i + 1]) and budget[0] > 0:
                 budget[0] -= 1
-                sub = np.geomspace(radii[i], radii[i + 1], self.refine_points)
+                sub = geomspace(radii[i], radii[i + 1], self.refine_points)
                 yield from self._candidates(word, p0, p1, sub, target, sigma, depth + 1,
                                             budget)
 

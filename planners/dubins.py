@@ -38,6 +38,7 @@ from .base import (
     check_array,
     check_finite,
     check_positive,
+    geomspace,
 )
 
 __all__ = [
@@ -962,7 +963,7 @@ class DubinsFamily(RadiusFamily):
         rtol = check_positive("rtol", rtol)
         lo, hi = limits.r_min, limits.radius_max
         gg = _Goal(s, g)
-        grid = np.geomspace(lo, hi, self.grid_points) if hi > lo else np.array([lo])
+        grid = geomspace(lo, hi, self.grid_points) if hi > lo else np.array([lo])
         cands = []
         for word in self.words:
             radii = np.union1d(grid, _breaks(gg, word, lo, hi))

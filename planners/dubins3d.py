@@ -53,6 +53,7 @@ from .base import (
     check_array,
     check_finite,
     check_positive,
+    geomspace,
     mod2pi,
     unflyable_leg,
 )
@@ -1375,7 +1376,7 @@ class Dubins3DFamily(RadiusFamily):
         a, b = as_pose3d(start, "start"), as_pose3d(goal, "goal")
         target = check_positive("length", length)
         rtol = check_positive("rtol", rtol)
-        radii = np.geomspace(limits.r_min, limits.radius_max, self.n_grid)
+        radii = geomspace(limits.r_min, limits.radius_max, self.n_grid)
         tables = [_lengths(a, b, r, self.words) for r in radii.tolist()]
         keys = sorted({k for t in tables for k in t})
         best: Path | None = None

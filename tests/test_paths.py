@@ -3,7 +3,7 @@
 
 import numpy as np
 import pytest
-from unison.planners.base import Limits, NoPathError
+from unison.planners.base import Limits, NoPathError, geomspace
 from unison.planners.families import FAMILIES_2D, FAMILIES_3D, get_family
 from unison.planners.waypoints import via, waypoint_pose
 
@@ -121,3 +121,20 @@ def test_piecewise_sample_sorted_and_shuffled_agree(name):
         pose2, kappa2 = p.sample(s[order])
         assert np.array_equal(pose[order], pose2)
         assert np.array_equal(kappa[order], kappa2)
+
+
+def test_geomspace_is_numpys():
+    # the shortcut the radius scans use gives numpy's floats, bit for bit, and
+    # numpy's answer (or error) where it does not apply
+    rng = np.random.default_rng(5)
+    for _ in range(3000):
+        a = float(np.exp(rng.uniform(-6, 6)))
+        b = a * float(np.exp(rng.uniform(-9, 9))) if rng.random() < 0.9 else a
+        n = int(rng.choice([2, 3, 20, 65, 129]))
+        assert np.array_equal(geomspace(a, b, n), np.geomspace(a, b, n))
+    assert np.array_equal(geomspace(np.float64(1.5), 1.5 + 1e-15, 65),
+                          np.geomspace(1.5, 1.5 + 1e-15, 65))
+    assert np.array_equal(geomspace(2.0, 8.0, 1), np.geomspace(2.0, 8.0, 1))
+    assert np.array_equal(geomspace(-2.0, -8.0, 5), np.geomspace(-2.0, -8.0, 5))
+    with pytest.raises(ValueError):
+        geomspace(0.0, 1.0, 5)
