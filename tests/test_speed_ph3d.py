@@ -245,6 +245,7 @@ def test_build_via_is_the_generic_construction(flyable_only):
             assert p.max_curvature == q.max_curvature
         assert got.is_flyable(lim) == ref.is_flyable(lim)
     assert kinds >= {"path", ValueError, ph3d.NoPathError}
+    assert ("screened" in kinds) == flyable_only   # the screen runs, and only there
 
 
 def test_compiled_sampling_is_the_general_one():
@@ -372,10 +373,8 @@ def test_shortest_is_flyable_over_the_family_bounds():
         ref = _outcome(functools.partial(ph3d.flyable, m_range=(lo, hi), search_phi=True),
                        a, b, lim.kappa_max, lim.tau_max, lim.climb_max)
         if isinstance(ref, tuple):
+            assert got == ref
             kinds.add(ref[0])
-            if got != ref:   # only a refusal on a sampled curvature may word it otherwise
-                _assert_screened_refusal(got, ref)
-                kinds.add("screened")
             continue
         kinds.add("path")
         assert got.params == ref.params and np.array_equal(got.A, ref.A)
