@@ -43,6 +43,7 @@ from scipy.optimize import brentq
 from . import dubins
 from .base import (
     TWO_PI,
+    LegsPath,
     Limits,
     NoPathError,
     Path,
@@ -180,7 +181,7 @@ class AirplanePath(TablePath):
         return self._eval(s, "_torsion", None)
 
 
-class AirplaneViaPath(TablePath):
+class AirplaneViaPath(LegsPath, TablePath):
     """``start -> waypoint -> goal`` as two :class:`AirplanePath` legs (what
     :meth:`AirplaneFamily.build_via` returns, the path :func:`base.two_legs` makes of
     them): ``parts`` the non-empty legs, ``params`` the second leg's plus
@@ -191,12 +192,7 @@ class AirplaneViaPath(TablePath):
     kind = "airplane"
 
     def __init__(self, legs: tuple, params: dict):
-        self._legs = legs
-        total = 0.0
-        for p in legs:
-            total += p._length
-        self._length = total
-        self.params = params
+        super().__init__(legs, params)
         if len(legs) == 1:
             self._table, self._cum = legs[0]._table, legs[0]._cum
         else:
@@ -204,16 +200,8 @@ class AirplaneViaPath(TablePath):
             self._cum = _running_sum(self._table)
 
     @property
-    def parts(self) -> tuple[Path, ...]:
-        return self._legs
-
-    @property
     def _leaves(self) -> tuple[Path, ...]:
         return tuple(q for p in self._legs for q in p.parts)
-
-    @property
-    def max_curvature(self) -> float:
-        return max(p._kmax for p in self._legs)
 
     @property
     def max_torsion(self) -> float:

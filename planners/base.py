@@ -603,6 +603,29 @@ class TablePath(PiecewisePath):
         return self._table_sampler(self._table, self._cum, s)
 
 
+class LegsPath(PiecewisePath):
+    """A path through a waypoint whose parts are its legs as its family's compiled
+    construction kept them (the non-empty ones), each with ``_length`` and
+    ``_kmax``; the length is their sum in order, as :class:`PiecewisePath` adds
+    its parts. Subclasses sample the legs' tables."""
+
+    def __init__(self, legs: tuple, params: dict):
+        self._legs = legs
+        total = 0.0
+        for p in legs:
+            total += p._length
+        self._length = total
+        self.params = params
+
+    @property
+    def parts(self) -> tuple[Path, ...]:
+        return self._legs
+
+    @property
+    def max_curvature(self) -> float:
+        return max(p._kmax for p in self._legs)
+
+
 # --------------------------------------------------------------------------- families
 
 

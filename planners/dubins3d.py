@@ -41,6 +41,7 @@ from . import dubins
 from .base import (
     TWO_PI,
     Family,
+    LegsPath,
     Limits,
     NoPathError,
     Path,
@@ -462,7 +463,7 @@ def _part_of_row(row: list) -> Path:
     return p
 
 
-class Dubins3DViaPath(PiecewisePath):
+class Dubins3DViaPath(LegsPath):
     """``start -> waypoint -> goal`` as two :class:`Dubins3DPath` legs (what
     :meth:`Dubins3DFamily.build_via` returns, the path :func:`base.two_legs` makes of
     them): ``parts`` the non-empty legs, ``params`` the second leg's plus
@@ -472,21 +473,9 @@ class Dubins3DViaPath(PiecewisePath):
     dim = 3
     kind = "dubins3d"
 
-    def __init__(self, legs: tuple, params: dict):
-        self._legs = legs
-        total = 0.0
-        for p in legs:
-            total += p._length
-        self._length = total
-        self.params = params
-
     @property
     def _leaves(self) -> tuple:
         return (self,)  # as Dubins3DPath._leaves: no reference cycle
-
-    @property
-    def parts(self) -> tuple[Path, ...]:
-        return self._legs
 
     @property
     def _cum(self) -> np.ndarray:
@@ -495,10 +484,6 @@ class Dubins3DViaPath(PiecewisePath):
         for p in self._legs:
             cum.append(cum[-1] + p._length)
         return np.array(cum)
-
-    @property
-    def max_curvature(self) -> float:
-        return max(p._kmax for p in self._legs)
 
     @property
     def max_torsion(self) -> float:
