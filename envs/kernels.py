@@ -16,7 +16,7 @@ import math
 
 import numpy as np
 from numba import njit
-from unison.planners.kernels import sample_chain
+from unison.planners.kernels import sample_chain, step_points, write_rows
 
 
 @njit(cache=True)
@@ -210,36 +210,6 @@ def observe_kernel(pose, remaining, kappa, k0, k1, dt, dist, clearance, visible,
                     v = high[c]
                 out[r, i, c] = v
     return out
-
-
-@njit(cache=True)
-def step_points(j0, j1, ds, length, ends):
-    """Arc lengths ``min(ds j, length)`` for ``j = j0 .. j1 - 1``, then ``length`` if
-    ``ends`` (the end pose, sampled in the same call)."""
-    m = max(j1 - j0, 0)
-    s = np.empty(m + (1 if ends else 0))
-    for q in range(m):
-        s[q] = min(ds * (j0 + q), length)
-    if ends:
-        s[m] = length
-    return s
-
-
-@njit(cache=True)
-def write_rows(pose, kappa, remaining, i, lo, top, hi, length, s, poses, kap):
-    """Rows ``lo .. top - 1`` of UAV ``i`` from the samples at ``s``; rows ``top .. hi - 1``
-    (past the arrival row) hold the last sample, the end pose, at rest."""
-    for q in range(top - lo):
-        for c in range(pose.shape[2]):
-            pose[lo + q, i, c] = poses[q, c]
-        kappa[lo + q, i] = kap[q]
-        remaining[lo + q, i] = length - s[q]
-    last = poses.shape[0] - 1
-    for r in range(max(top, lo), hi):
-        for c in range(pose.shape[2]):
-            pose[r, i, c] = poses[last, c]
-        kappa[r, i] = 0.0
-        remaining[r, i] = 0.0
 
 
 @njit(cache=True)

@@ -160,6 +160,9 @@ class World:
         if chain is not None:  # lines and arcs: points, samples and rows in one call
             fill_chain_rows(chain[0], chain[1], self.pose, self.kappa, self.remaining, i,
                             lo, top, hi, lo - k, ds, length)
+        elif path._fill_rows is not None:  # the path's own compiled sampler, the same
+            path._fill_rows(self.pose, self.kappa, self.remaining, i, lo, top, hi, lo - k,
+                            ds, length, hi > arr + 1)
         else:
             # the end pose rides along in the same (for PH: arc-length inverting)
             # call; the arc lengths are finite and clipped by construction

@@ -60,7 +60,7 @@ from .base import (
     unflyable_leg,
 )
 from .dubins3d import CSC_WORDS, Line3D, _norm, _segments_2d, _word_len
-from .kernels import leaf_local
+from .kernels import leaf_local, step_points, write_rows
 
 DEFAULT_MAX_CLIMB = math.radians(30.0)
 """Climb limit used when none is given (``Limits.climb_max is None``)."""
@@ -337,8 +337,17 @@ def _sample_air(table, cum, s):
     return pose, kappa
 
 
+@njit(cache=True)
+def _fill_air(table, cum, pose, kappa, remaining, i, lo, top, hi, j0, ds, length, ends):
+    """:meth:`Path._fill_rows` by :func:`_sample_air`."""
+    s = step_points(j0, j0 + (top - lo), ds, length, ends)
+    p, k = _sample_air(table, cum, s)
+    write_rows(pose, kappa, remaining, i, lo, top, hi, length, s, p, k)
+
+
 # the sampler and the row reader are defined below the classes they serve
 AirplanePath._table_sampler = AirplaneViaPath._table_sampler = staticmethod(_sample_air)
+AirplanePath._table_filler = AirplaneViaPath._table_filler = staticmethod(_fill_air)
 AirplanePath._part_of_row = staticmethod(_part_of_row)
 
 

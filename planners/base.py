@@ -399,6 +399,12 @@ class Path(ABC):
         path is a planar chain of lines and arcs, else None (the default)."""
         return None
 
+    # ``_fill_rows(pose, kappa, remaining, i, lo, top, hi, j0, ds, length, ends)``:
+    # :func:`~unison.planners.kernels.step_points`, :meth:`_sample` and
+    # :func:`~unison.planners.kernels.write_rows` in one compiled call, for paths
+    # whose sampler is a kernel (None: a simulator makes the three calls itself).
+    _fill_rows: Any = None
+
     @property
     def max_curvature(self) -> float:
         """max |kappa| over the path (subclasses give it in closed form where they can)."""
@@ -577,10 +583,18 @@ class TablePath(PiecewisePath):
     the subclass sets), with ``_cum`` the parts' start arc lengths and total and
     ``_kmax`` the curvature maximum, both set by the subclass at construction. The
     part objects of ``parts`` are made when first read, one per table row, by
-    ``_part_of_row(row)`` (a staticmethod the subclass sets too)."""
+    ``_part_of_row(row)`` (a staticmethod the subclass sets too), and its rows of a
+    stepping simulator's tables by ``_table_filler`` (the same samples)."""
 
     _table_sampler: Any = None
     _part_of_row: Any = None
+    # the sampler fused with the step rows (:meth:`Path._fill_rows`), taking
+    # ``(table, cum)`` first; the subclass sets it with the sampler
+    _table_filler: Any = None
+
+    def _fill_rows(self, pose, kappa, remaining, i, lo, top, hi, j0, ds, length, ends):
+        self._table_filler(self._table, self._cum, pose, kappa, remaining, i, lo, top, hi,
+                           j0, ds, length, ends)
 
     @property
     def parts(self) -> tuple[Path, ...]:

@@ -54,7 +54,7 @@ from .base import (
     mod2pi_array,
     unflyable_leg,
 )
-from .kernels import hypot_nb, mod2pi_nb
+from .kernels import hypot_nb, mod2pi_nb, step_points, write_rows
 
 WORDS: tuple[str, ...] = ("LSL", "LSR", "RSL", "RSR")
 CCC_WORDS: tuple[str, ...] = ("LRL", "RLR")
@@ -1061,6 +1061,14 @@ def _sample_nb(tab, n1, l1, l2, s):
     return pose, kappa
 
 
+@njit(cache=True)
+def _fill_nb(tab, n1, l1, l2, pose, kappa, remaining, i, lo, top, hi, j0, ds, length, ends):
+    """:meth:`Path._fill_rows` of a table of pieces (:func:`_sample_nb`'s arguments)."""
+    s = step_points(j0, j0 + (top - lo), ds, length, ends)
+    p, k = _sample_nb(tab, n1, l1, l2, s)
+    write_rows(pose, kappa, remaining, i, lo, top, hi, length, s, p, k)
+
+
 def _leaf_indices(cum: np.ndarray, n_leaf: int, s: np.ndarray) -> np.ndarray:
     """The leaf of every ``s``, vectorized: the rule of
     :func:`~unison.planners.kernels.leaf_local` and of PiecewisePath."""
@@ -1236,6 +1244,10 @@ class ClothoidViaPath(PiecewisePath):
 
     def _sample(self, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         return _sample_nb(self._tab, self._n1, self._legs[0][0], self._legs[1][0], s)
+
+    def _fill_rows(self, pose, kappa, remaining, i, lo, top, hi, j0, ds, length, ends):
+        _fill_nb(self._tab, self._n1, self._legs[0][0], self._legs[1][0], pose, kappa,
+                 remaining, i, lo, top, hi, j0, ds, length, ends)
 
     def _pose(self, s: np.ndarray) -> np.ndarray:
         return self._sample(s)[0]

@@ -58,7 +58,7 @@ from .base import (
     mod2pi,
     unflyable_leg,
 )
-from .kernels import hypot_nb, leaf_local, mod2pi_nb
+from .kernels import hypot_nb, leaf_local, mod2pi_nb, step_points, write_rows
 
 CSC_WORDS: tuple[str, ...] = ("LSL", "RSR", "LSR", "RSL")
 
@@ -499,6 +499,13 @@ class Dubins3DViaPath(LegsPath):
         return _sample_legs3d(a._table, a._cum, a._length, b._table, b._cum, b._length,
                               len(self._legs), s)
 
+    def _fill_rows(self, pose, kappa, remaining, i, lo, top, hi, j0, ds, length, ends):
+        a = self._legs[0]
+        b = self._legs[-1]
+        _fill_legs3d(a._table, a._cum, a._length, b._table, b._cum, b._length,
+                     len(self._legs), pose, kappa, remaining, i, lo, top, hi, j0, ds, length,
+                     ends)
+
     def _pose(self, s):
         return self._sample(s)[0]
 
@@ -549,8 +556,17 @@ def _sample_chain3d(table, cum, s):
     return pose, kappa
 
 
+@njit(cache=True)
+def _fill_chain3d(table, cum, pose, kappa, remaining, i, lo, top, hi, j0, ds, length, ends):
+    """:meth:`Path._fill_rows` by :func:`_sample_chain3d`."""
+    s = step_points(j0, j0 + (top - lo), ds, length, ends)
+    p, k = _sample_chain3d(table, cum, s)
+    write_rows(pose, kappa, remaining, i, lo, top, hi, length, s, p, k)
+
+
 # the sampler and the row reader are defined below the class they serve
 Dubins3DPath._table_sampler = staticmethod(_sample_chain3d)
+Dubins3DPath._table_filler = staticmethod(_fill_chain3d)
 Dubins3DPath._part_of_row = staticmethod(_part_of_row)
 
 
@@ -570,6 +586,15 @@ def _sample_legs3d(t1, c1, l1, t2, c2, l2, n_legs, s):
         else:
             _chain3d_row(t1, c1, min(max(sq - 0.0, 0.0), l1), pose, kappa, q)
     return pose, kappa
+
+
+@njit(cache=True)
+def _fill_legs3d(t1, c1, l1, t2, c2, l2, n_legs, pose, kappa, remaining, i, lo, top, hi, j0,
+                 ds, length, ends):
+    """:meth:`Path._fill_rows` by :func:`_sample_legs3d`."""
+    s = step_points(j0, j0 + (top - lo), ds, length, ends)
+    p, k = _sample_legs3d(t1, c1, l1, t2, c2, l2, n_legs, s)
+    write_rows(pose, kappa, remaining, i, lo, top, hi, length, s, p, k)
 
 
 def _segments_2d(p2d) -> list[tuple[float, float, float, float, float]]:

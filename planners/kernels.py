@@ -162,3 +162,40 @@ def mod2pi_nb(a):
     if r < 1e-12 or two_pi - r < 1e-12:
         return 0.0
     return r
+
+
+# --------------------------------------------------------------------------- step rows
+#
+# A simulator stepping a path at constant speed samples it at ``s_j = ds j`` and
+# writes the samples into its (step, vehicle) tables; paths whose sampler is
+# compiled do both in one call (``Path._fill_rows``).
+
+
+@njit(cache=True)
+def step_points(j0, j1, ds, length, ends):
+    """Arc lengths ``min(ds j, length)`` for ``j = j0 .. j1 - 1``, then ``length`` if
+    ``ends`` (the end pose, sampled in the same call)."""
+    m = max(j1 - j0, 0)
+    s = np.empty(m + (1 if ends else 0))
+    for q in range(m):
+        s[q] = min(ds * (j0 + q), length)
+    if ends:
+        s[m] = length
+    return s
+
+
+@njit(cache=True)
+def write_rows(pose, kappa, remaining, i, lo, top, hi, length, s, poses, kap):
+    """Rows ``lo .. top - 1`` of UAV ``i`` from the samples at ``s``; rows ``top .. hi - 1``
+    (past the arrival row) hold the last sample, the end pose, at rest."""
+    for q in range(top - lo):
+        for c in range(pose.shape[2]):
+            pose[lo + q, i, c] = poses[q, c]
+        kappa[lo + q, i] = kap[q]
+        remaining[lo + q, i] = length - s[q]
+    last = poses.shape[0] - 1
+    for r in range(max(top, lo), hi):
+        for c in range(pose.shape[2]):
+            pose[r, i, c] = poses[last, c]
+        kappa[r, i] = 0.0
+        remaining[r, i] = 0.0

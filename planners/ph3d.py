@@ -50,6 +50,7 @@ from .base import (
     check_positive,
     unflyable_leg,
 )
+from .kernels import step_points, write_rows
 
 __all__ = [
     "FAMILY",
@@ -1008,6 +1009,14 @@ def _legs_sample_nb(pk0, pk1, cut, s):
 
 
 @njit(cache=True, error_model="numpy")
+def _legs_fill_nb(pk0, pk1, cut, pose, kappa, remaining, i, lo, top, hi, j0, ds, length, ends):
+    """:meth:`Path._fill_rows` by :func:`_legs_sample_nb`."""
+    s = step_points(j0, j0 + (top - lo), ds, length, ends)
+    p, k = _legs_sample_nb(pk0, pk1, cut, s)
+    write_rows(pose, kappa, remaining, i, lo, top, hi, length, s, p, k)
+
+
+@njit(cache=True, error_model="numpy")
 def _pose_kappa_nb(M, p0, t):
     """Poses ``(n, 5)`` and curvatures at parameters ``t`` from the rows of ``M``
     (:attr:`PH3DPath._M`: r', r'', r''', integrated r')."""
@@ -1670,6 +1679,11 @@ class PH3DViaPath(PiecewisePath):
     def _sample(self, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         leg1, leg2 = self._leaves
         return _legs_sample_nb(leg1._packed, leg2._packed, self._cum[1], s)
+
+    def _fill_rows(self, pose, kappa, remaining, i, lo, top, hi, j0, ds, length, ends):
+        leg1, leg2 = self._leaves
+        _legs_fill_nb(leg1._packed, leg2._packed, self._cum[1], pose, kappa, remaining, i,
+                      lo, top, hi, j0, ds, length, ends)
 
     def _pose(self, s: np.ndarray) -> np.ndarray:
         return self._sample(s)[0]

@@ -235,3 +235,44 @@ def test_step_windows_in_reused_buffers_equal_fresh_windows():
             if np.any(a) and f in ("lost_any", "intruding", "arrived", "sensed"):
                 seen.add(f)
     assert {"lost_any", "intruding", "arrived"} <= seen  # the events did happen
+
+
+@pytest.mark.parametrize("family", ["clothoid", "dubins3d", "airplane", "ph3d"])
+def test_fused_row_fill_is_the_three_calls(family):
+    # a path's compiled _fill_rows writes the rows the generic fill writes (step
+    # points, the path's sampler, write_rows), bit for bit, arrival rows included
+    from unison.envs import parallel_env
+    from unison.planners.kernels import step_points, write_rows
+
+    dim = 3 if family in ("dubins3d", "airplane", "ph3d") else 2
+    env = parallel_env(family=family, dim=dim)
+    env.reset(seed=3)
+    codec = env.unwrapped.codec("uav_0")
+    start, goal = env.unwrapped.current_pose("uav_0"), env.unwrapped._targets[0]
+    rng = np.random.default_rng(4)
+    fused, kinds = 0, set()
+    for _ in range(60):
+        a = rng.uniform(-1.0, 1.0, codec.size)
+        a[0] = 1.0
+        try:
+            path = codec.build(start, goal, codec.decode(a))
+        except Exception:   # (an action without a path: nothing to fill)
+            continue
+        kinds.add(type(path).__name__)
+        if path._fill_rows is None:
+            continue
+        length, ds, h, n = path.length, float(rng.uniform(0.05, 1.5)), 40, 3
+        for lo, hi, j0 in ((0, 16, 0), (5, 9, 3), (7, 40, 2), (0, 1, 0)):
+            arr = (lo - j0) + int(math.ceil(length / ds))  # the path taken at step lo - j0
+            top = min(hi, arr + 1)
+            ends = hi > arr + 1
+            tabs = [(np.zeros((h, n, 5 if dim == 3 else 3)), np.zeros((h, n)),
+                     np.zeros((h, n))) for _ in range(2)]
+            path._fill_rows(*tabs[0], 1, lo, top, hi, j0, ds, length, ends)
+            s = step_points(j0, j0 + (top - lo), ds, length, ends)
+            poses, kap = path._sample(s)
+            write_rows(*tabs[1], 1, lo, top, hi, length, s, poses, kap)
+            for x, y in zip(*tabs):
+                assert np.array_equal(x, y)
+        fused += 1
+    assert fused >= 10, kinds
