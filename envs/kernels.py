@@ -16,7 +16,6 @@ import math
 
 import numpy as np
 from numba import njit
-from unison.planners.kernels import sample_chain, step_points, write_rows
 
 
 @njit(cache=True)
@@ -210,12 +209,3 @@ def observe_kernel(pose, remaining, kappa, k0, k1, dt, dist, clearance, visible,
                     v = high[c]
                 out[r, i, c] = v
     return out
-
-
-@njit(cache=True)
-def fill_chain_rows(table, cum, pose, kappa, remaining, i, lo, top, hi, j0, ds, length):
-    """:func:`step_points`, the chain sampler and :func:`write_rows` in one call, for a
-    path that is a planar chain of lines and arcs (the common Dubins case)."""
-    s = step_points(j0, j0 + (top - lo), ds, length, top < hi)
-    poses, kap = sample_chain(table, cum, s)
-    write_rows(pose, kappa, remaining, i, lo, top, hi, length, s, poses, kap)

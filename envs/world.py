@@ -30,7 +30,7 @@ from dataclasses import dataclass
 import numpy as np
 from unison.planners.base import Path
 
-from .kernels import fill_chain_rows, step_points, window_kernel, window_rows, write_rows
+from .kernels import window_kernel, window_rows
 
 # a length within this relative margin of a whole number of steps arrives on that step
 _STEP_SNAP = 1e-9
@@ -156,20 +156,9 @@ class World:
         arr = int(self.arrival_step[i])
         top = min(hi, arr + 1)  # rows on the path; the arrival row samples s >= length
         ds = self._speeds[i] * self.dt
-        chain = path._chain_table()
-        if chain is not None:  # lines and arcs: points, samples and rows in one call
-            fill_chain_rows(chain[0], chain[1], self.pose, self.kappa, self.remaining, i,
-                            lo, top, hi, lo - k, ds, length)
-        elif path._fill_rows is not None:  # the path's own compiled sampler, the same
-            path._fill_rows(self.pose, self.kappa, self.remaining, i, lo, top, hi, lo - k,
-                            ds, length, hi > arr + 1)
-        else:
-            # the end pose rides along in the same (for PH: arc-length inverting)
-            # call; the arc lengths are finite and clipped by construction
-            s = step_points(lo - k, top - k, ds, length, hi > arr + 1)
-            poses, kappa = path._sample(s)
-            write_rows(self.pose, self.kappa, self.remaining, i, lo, top, hi, length, s,
-                       poses, kappa)
+        # the arc lengths are finite and clipped by construction
+        path._fill_rows(self.pose, self.kappa, self.remaining, i, lo, top, hi, lo - k, ds,
+                        length, hi > arr + 1)
         if self.threats:
             pts = self.pose[lo:hi, i, : self.dim]
             for q, th in enumerate(self.threats):

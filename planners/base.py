@@ -20,7 +20,7 @@ from typing import Any
 
 import numpy as np
 
-from .kernels import sample_chain, split_sorted
+from .kernels import fill_chain_rows, sample_chain, split_sorted, step_points, write_rows
 
 TWO_PI = 2.0 * math.pi
 
@@ -399,11 +399,23 @@ class Path(ABC):
         path is a planar chain of lines and arcs, else None (the default)."""
         return None
 
-    # ``_fill_rows(pose, kappa, remaining, i, lo, top, hi, j0, ds, length, ends)``:
-    # :func:`~unison.planners.kernels.step_points`, :meth:`_sample` and
-    # :func:`~unison.planners.kernels.write_rows` in one compiled call, for paths
-    # whose sampler is a kernel (None: a simulator makes the three calls itself).
-    _fill_rows: Any = None
+    def _fill_rows(self, pose, kappa, remaining, i, lo, top, hi, j0, ds, length, ends):
+        """Rows ``lo .. hi - 1`` of vehicle ``i`` in a stepping simulator's tables
+        ``pose, kappa, remaining`` (step, vehicle, ...): the path at arc lengths
+        ``min(ds j, length)``, ``j = j0 ..``, in rows ``lo .. top - 1``, then (``ends``)
+        its end pose at rest (:func:`~unison.planners.kernels.step_points` and
+        :func:`~unison.planners.kernels.write_rows`). One compiled call for a chain
+        of lines and arcs; families whose sampler is compiled override it with one
+        call of theirs, the same rows."""
+        chain = self._chain_table()
+        if chain is not None:
+            fill_chain_rows(chain[0], chain[1], pose, kappa, remaining, i, lo, top, hi, j0,
+                            ds, length)
+            return
+        # the end pose rides along in the same (for PH: arc-length inverting) call
+        s = step_points(j0, j0 + (top - lo), ds, length, ends)
+        poses, kap = self._sample(s)
+        write_rows(pose, kappa, remaining, i, lo, top, hi, length, s, poses, kap)
 
     @property
     def max_curvature(self) -> float:

@@ -199,3 +199,12 @@ def write_rows(pose, kappa, remaining, i, lo, top, hi, length, s, poses, kap):
             pose[r, i, c] = poses[last, c]
         kappa[r, i] = 0.0
         remaining[r, i] = 0.0
+
+
+@njit(cache=True)
+def fill_chain_rows(table, cum, pose, kappa, remaining, i, lo, top, hi, j0, ds, length):
+    """:func:`step_points`, the chain sampler and :func:`write_rows` in one call, for a
+    path that is a planar chain of lines and arcs (the common Dubins case)."""
+    s = step_points(j0, j0 + (top - lo), ds, length, top < hi)
+    poses, kap = sample_chain(table, cum, s)
+    write_rows(pose, kappa, remaining, i, lo, top, hi, length, s, poses, kap)

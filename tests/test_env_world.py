@@ -237,10 +237,11 @@ def test_step_windows_in_reused_buffers_equal_fresh_windows():
     assert {"lost_any", "intruding", "arrived"} <= seen  # the events did happen
 
 
-@pytest.mark.parametrize("family", ["clothoid", "dubins3d", "airplane", "ph3d"])
+@pytest.mark.parametrize("family", ["dubins", "clothoid", "ph", "dubins3d", "airplane", "ph3d"])
 def test_fused_row_fill_is_the_three_calls(family):
-    # a path's compiled _fill_rows writes the rows the generic fill writes (step
-    # points, the path's sampler, write_rows), bit for bit, arrival rows included
+    # every path's _fill_rows (a chain's, a family's compiled one, or the generic
+    # one) writes the rows of step points, the path's sampler and write_rows, bit
+    # for bit, arrival rows included
     from unison.envs import parallel_env
     from unison.planners.kernels import step_points, write_rows
 
@@ -259,8 +260,6 @@ def test_fused_row_fill_is_the_three_calls(family):
         except Exception:   # (an action without a path: nothing to fill)
             continue
         kinds.add(type(path).__name__)
-        if path._fill_rows is None:
-            continue
         length, ds, h, n = path.length, float(rng.uniform(0.05, 1.5)), 40, 3
         for lo, hi, j0 in ((0, 16, 0), (5, 9, 3), (7, 40, 2), (0, 1, 0)):
             arr = (lo - j0) + int(math.ceil(length / ds))  # the path taken at step lo - j0
