@@ -119,7 +119,7 @@ class ActionCodec:
         self.words = tuple(family.words)
         self.turn_words = _is_turn_words(self.words)
         if self.turn_words:  # decode's table: (first is L, last is L, CCC zone) -> word
-            self._turn_words = {(ls, lf, c): self._turn_word("L" if ls else "R",
+            self._turn_table = {(ls, lf, c): self._turn_word("L" if ls else "R",
                                                              "L" if lf else "R", c)
                                 for ls in (True, False) for lf in (True, False)
                                 for c in (True, False)}
@@ -198,7 +198,7 @@ class ActionCodec:
         if self.turn_words:
             s, f = float(a[i]), float(a[i + 1])
             ls, lf = s >= 0.0, f >= 0.0
-            return self._turn_words[ls, lf, ls == lf and min(abs(s), abs(f)) > CCC_THRESHOLD], 2
+            return self._turn_table[ls, lf, ls == lf and min(abs(s), abs(f)) > CCC_THRESHOLD], 2
         if self.words:
             n = len(self.words)
             return self.words[min(int((float(a[i]) + 1.0) * 0.5 * n), n - 1)], 1

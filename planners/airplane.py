@@ -369,7 +369,7 @@ def _arc_end(pose, turn: float, r: float, angle: float) -> tuple[float, float, f
 def _shortest_2d(a2, b2, r: float, words) -> Path:
     """The shortest of ``words`` at radius r, the first of equal ones in ``words``
     order (``min(words, key=dubins.lengths(a2, b2, r).get)``, in one compiled call)."""
-    j, a0, mid, a1 = _first_shortest(*a2, *b2, r, _word_indices(tuple(words)))
+    j, a0, mid, a1 = _first_shortest(*a2, *b2, r, dubins._word_indices(tuple(words)))
     if j < 0:
         raise NoPathError(f"no horizontal Dubins path of words {tuple(words)} with radius {r}")
     return dubins.DubinsPath(Pose2D._trusted(*a2), words[j], (a0, mid, a1), r, r)
@@ -385,18 +385,6 @@ def _path_2d(a2, b2, word: str, r: float) -> Path:
     return dubins.DubinsPath(s, word, segs, r, r)
 
 
-_WORD_INDICES: dict[tuple, np.ndarray] = {}
-
-
-def _word_indices(words: tuple[str, ...]) -> np.ndarray:
-    """Indices in ``dubins.WORDS`` of validated ``words``, cached per tuple."""
-    got = _WORD_INDICES.get(words)
-    if got is None:
-        got = _WORD_INDICES[words] = np.array([dubins.WORDS.index(w) for w in words],
-                                              dtype=np.int64)
-    return got
-
-
 @njit(cache=True)
 def _first_shortest(ax, ay, ah, bx, by, bh, r, words):
     """``(position in words, segments)`` of the shortest word (the first of equal
@@ -410,7 +398,7 @@ def _first_shortest(ax, ay, ah, bx, by, bh, r, words):
         if segs is None:
             continue
         a0, mid, a1 = segs
-        length = r * a0 + (mid if w < 4 else r * mid) + r * a1
+        length = dubins._seg_len_nb(w, a0, mid, a1, r)
         if length < best_len:
             best, best_len, b0, bm, b1 = j, length, a0, mid, a1
     return best, b0, bm, b1
@@ -447,17 +435,6 @@ def _goal_2d(a2, b2):
 
 
 @njit(cache=True)
-def _scan_len(g, w: int, r: float) -> float:
-    """:func:`_word_len` in compiled scans (word index ``w`` of ``dubins.WORDS``)."""
-    segs = dubins._word(g, w, r, r)
-    if segs is None:
-        return math.inf
-    a0, mid, a1 = segs
-    # dubins._seg_length's sum, in its order
-    return r * a0 + (mid if w < 4 else r * mid) + r * a1
-
-
-@njit(cache=True)
 def _pre_turn_scan(ax, ay, ah, bx, by, bh, d, r, w, target, betas):
     """``r beta + L(word after a turn d of angle beta) - target`` over ``betas``: the
     scan of :func:`_pre_turn` in one compiled call (the arithmetic of
@@ -468,7 +445,7 @@ def _pre_turn_scan(ax, ay, ah, bx, by, bh, d, r, w, target, betas):
         h1 = ah + d * be
         x = ax - d * r * math.sin(ah) + d * r * math.sin(h1)
         y = ay + d * r * math.cos(ah) - d * r * math.cos(h1)
-        out[q] = r * be + _scan_len(dubins._frame(x, y, h1, bx, by, bh), w, r) - target
+        out[q] = r * be + dubins._word_len_nb(dubins._frame(x, y, h1, bx, by, bh), w, r) - target
     return out
 
 
@@ -480,7 +457,7 @@ def _helix_scan(ax, ay, ah, bx, by, bh, w, k, target, radii):
     out = np.empty(radii.size)
     for q in range(radii.size):
         R = radii[q]
-        out[q] = _scan_len(g, w, R) + TWO_PI * k * R - target
+        out[q] = dubins._word_len_nb(g, w, R) + TWO_PI * k * R - target
     return out
 
 
@@ -493,9 +470,9 @@ def _scan_f(mode, ax, ay, ah, bx, by, bh, d, r, w, k, target, x):
         h1 = ah + d * x
         px = ax - d * r * math.sin(ah) + d * r * math.sin(h1)
         py = ay + d * r * math.cos(ah) - d * r * math.cos(h1)
-        L = _scan_len(dubins._frame(px, py, h1, bx, by, bh), w, r)
+        L = dubins._word_len_nb(dubins._frame(px, py, h1, bx, by, bh), w, r)
         return r * x + L - target, math.isfinite(L)
-    L = _scan_len(dubins._frame(ax, ay, ah, bx, by, bh), w, x)
+    L = dubins._word_len_nb(dubins._frame(ax, ay, ah, bx, by, bh), w, x)
     return L + TWO_PI * k * x - target, math.isfinite(L)
 
 
@@ -599,7 +576,7 @@ def _pre_turn(a2, b2, r: float, target: float, words, first: str):
     # along the same path until its arc wraps (a jump, no root).
     sides = ("R", "L") if first == "L" else ("L", "R")
     st, i, j, beta = _pre_turn_nb(*a2, *b2, r, target, _TURN[sides[0]],
-                                  _word_indices(tuple(words)), _BETAS)
+                                  dubins._word_indices(tuple(words)), _BETAS)
     if st < 0:
         raise RuntimeError(f"brentq failed to converge after 200 iterations, value is {beta}")
     if st == 0:
@@ -659,7 +636,7 @@ def _helix_first(a2, b2, words, r: float, target: float, k: int):
     if r_hi <= r:
         return None
     xs = geomspace(r, r_hi, _N_SCAN + 1)
-    st, j, R = _helix_nb(*a2, *b2, _word_indices(tuple(words)), float(k), target, xs)
+    st, j, R = _helix_nb(*a2, *b2, dubins._word_indices(tuple(words)), float(k), target, xs)
     if st < 0:
         raise RuntimeError(f"brentq failed to converge after 200 iterations, value is {R}")
     if st == 0:
@@ -838,7 +815,7 @@ def _low(a: Pose3D, b: Pose3D, r: float, g: float, words, single: bool):
     is a low-altitude one, in one compiled call (:func:`_low_nb`); None otherwise
     (also where no word exists: the Python construction then says why)."""
     st, j, table, cum, info = _low_nb(a.x, a.y, a.heading, a.z, b.x, b.y, b.heading, b.z, r,
-                                      g, _word_indices(tuple(words)), single, 2.0)
+                                      g, dubins._word_indices(tuple(words)), single, 2.0)
     if st != 1:
         return None
     l2d, climb, length, kmax, tmax, cmax = info.tolist()

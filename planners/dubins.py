@@ -349,6 +349,37 @@ def _word(g: _GoalFrame, w: int, r0: float, r1: float):
 
 
 @njit(cache=True)
+def _seg_len_nb(w, a0, mid, a1, r):
+    """:func:`_seg_length` of word index ``w`` at a common radius ``r``, compiled:
+    the same sum in its order (words 0-3 have a straight middle)."""
+    return r * a0 + (mid if w < 4 else r * mid) + r * a1
+
+
+@njit(cache=True)
+def _word_len_nb(g, w, r):
+    """Length of word index ``w`` at radius ``r`` in the goal frame ``g`` (inf where
+    the word does not exist): the scans of the 3D families evaluate thousands."""
+    segs = _word(g, w, r, r)
+    if segs is None:
+        return math.inf
+    a0, mid, a1 = segs
+    return _seg_len_nb(w, a0, mid, a1, r)
+
+
+_WORD_INDICES: dict[tuple, np.ndarray] = {}
+
+
+def _word_indices(words: tuple[str, ...]) -> np.ndarray:
+    """Indices in :data:`WORDS` of validated ``words`` (what the compiled searches
+    take), cached per tuple."""
+    got = _WORD_INDICES.get(words)
+    if got is None:
+        got = _WORD_INDICES[words] = np.array([WORDS.index(w) for w in words],
+                                              dtype=np.int64)
+    return got
+
+
+@njit(cache=True)
 def _best_word(g: _GoalFrame, r: float, n_words: int):
     """The shortest of the first ``n_words`` of :data:`WORDS` at radius ``r``:
     ``(index, segments)``, index -1 when none exists. The loop of
@@ -359,8 +390,7 @@ def _best_word(g: _GoalFrame, r: float, n_words: int):
         segs = _word(g, w, r, r)
         if segs is not None:
             a0, mid, a1 = segs
-            # _seg_length's sum, in its order
-            length = r * a0 + (mid if w < 4 else r * mid) + r * a1
+            length = _seg_len_nb(w, a0, mid, a1, r)
             if length < best_len:
                 best, best_len, segs_best = w, length, (a0, mid, a1)
     return best, segs_best

@@ -711,22 +711,10 @@ def shortest(start, goal, radius: float,
         _check_word(w, tuple(dubins.WORDS))
     a, b = as_pose3d(start, "start"), as_pose3d(goal, "goal")
     r = check_positive("radius", radius)
-    got = _shortest_nb(np.array(tuple(a)), np.array(tuple(b)), r, _word_indices(words))
+    got = _shortest_nb(np.array(tuple(a)), np.array(tuple(b)), r, dubins._word_indices(words))
     if got[2][0] == 0.0:
         raise NoPathError(f"no 3D Dubins path of words {words} with radius {r}")
     return _from_kernel(got, (r, r))
-
-
-_WORD_INDICES: dict[tuple, np.ndarray] = {}
-
-
-def _word_indices(words: tuple[str, ...]) -> np.ndarray:
-    """Indices in ``dubins.WORDS`` of validated ``words``, cached per tuple."""
-    got = _WORD_INDICES.get(words)
-    if got is None:
-        got = _WORD_INDICES[words] = np.array([dubins.WORDS.index(w) for w in words],
-                                              dtype=np.int64)
-    return got
 
 
 def _from_kernel(got, radii: tuple[float, float]) -> Dubins3DPath:
@@ -1203,7 +1191,7 @@ def _shortest_nb(start, goal, r, words):
         g = dubins._frame(pl[15], pl[16], pl[17], 0.0, 0.0, 0.0)
         for j in range(words.size):
             w = words[j]
-            L2 = _plane_word_len(g, w, r)
+            L2 = dubins._word_len_nb(g, w, r)
             if L2 == math.inf:
                 continue
             L = r * pl[2] + L2  # _length_table's value
@@ -1222,18 +1210,6 @@ def _shortest_nb(start, goal, r, words):
 
 
 @njit(cache=True)
-def _plane_word_len(g, w, r):
-    """Length of the in-plane word ``w`` at radius ``r`` in the frame ``g``
-    (``dubins._seg_length`` summed; words 0-3 have a straight middle), inf where
-    the word does not exist."""
-    segs = dubins._word(g, w, r, r)
-    if segs is None:
-        return math.inf
-    a0, mid, a1 = segs
-    return r * a0 + (mid if w < 4 else r * mid) + r * a1
-
-
-@njit(cache=True)
 def _length_table_nb(start, goal, r, words, bs, bi):
     """:func:`_length_table` of every candidate (``bs == 0``) or of candidate ``(bs,
     bi)``: rows ``(sign of n, root index, word position, length)`` of the words that
@@ -1249,7 +1225,7 @@ def _length_table_nb(start, goal, r, words, bs, bi):
         g = dubins._frame(pl[15], pl[16], pl[17], 0.0, 0.0, 0.0)
         for j in range(words.size):
             w = words[j]
-            L = _plane_word_len(g, w, r)
+            L = dubins._word_len_nb(g, w, r)
             if L < math.inf:
                 out[m, 0], out[m, 1], out[m, 2], out[m, 3] = pl[0], pl[1], j, r * pl[2] + L
                 m += 1
@@ -1316,7 +1292,7 @@ def _lengths(a: Pose3D, b: Pose3D, r: float, words: tuple[str, ...],
     """``_length_table(dict(_planes(a, b, r)), r, words)`` in one compiled call; with
     ``key``, its entries of that candidate only (the others' planes not found)."""
     bs, bi = (0.0, 0.0) if key is None else (float(key[0]), float(key[1]))
-    rows = _length_table_nb(np.array(tuple(a)), np.array(tuple(b)), r, _word_indices(words),
+    rows = _length_table_nb(np.array(tuple(a)), np.array(tuple(b)), r, dubins._word_indices(words),
                             bs, bi)
     return {((int(sg), int(i)), words[int(j)]): L for sg, i, j, L in rows.tolist()}
 
@@ -1363,7 +1339,7 @@ class Dubins3DFamily(RadiusFamily):
                                      w.x, w.y, w.z, w.heading, w.climb,
                                      g.x, g.y, g.z, g.heading, g.climb,
                                      dubins.WORDS.index(word), r, r_first,
-                                     _word_indices(self.words), limits.kappa_max,
+                                     dubins._word_indices(self.words), limits.kappa_max,
                                      -1.0 if limits.climb_max is None else limits.climb_max,
                                      flyable_only)
         if status == 0:

@@ -1394,6 +1394,18 @@ _S_B, _S_DB = _node_basis(_T_SAMPLE)
 _WIN_EDGE = _EDGE.copy()
 
 
+@_jit_inline
+def _nb_w_dw(w0, w1, w2, B, DB, q):
+    """w(t) and w'(t) of the Bernstein preimage ``w0, w1, w2`` at node ``q`` of the
+    basis rows ``B`` and their derivatives ``DB``: (Re w, Im w, Re w', Im w')."""
+    b0, b1, b2 = B[q, 0], B[q, 1], B[q, 2]
+    d0, d1, d2 = DB[q, 0], DB[q, 1], DB[q, 2]
+    return (b0 * w0.real + b1 * w1.real + b2 * w2.real,
+            b0 * w0.imag + b1 * w1.imag + b2 * w2.imag,
+            d0 * w0.real + d1 * w1.real + d2 * w2.real,
+            d0 * w0.imag + d1 * w1.imag + d2 * w2.imag)
+
+
 @_jit
 def _nb_energy(w0, w1, w2, cap=math.inf):
     """Bending energy sum GL_w N^2 / sigma^3 of one preimage (as :class:`_Batch`),
@@ -1401,12 +1413,7 @@ def _nb_energy(w0, w1, w2, cap=math.inf):
     the rounded partial sums never decrease and the whole sum exceeds it too."""
     e = 0.0
     for q in range(_GL_B.shape[0]):
-        b0, b1, b2 = _GL_B[q, 0], _GL_B[q, 1], _GL_B[q, 2]
-        d0, d1, d2 = _GL_DB[q, 0], _GL_DB[q, 1], _GL_DB[q, 2]
-        wr = b0 * w0.real + b1 * w1.real + b2 * w2.real
-        wi = b0 * w0.imag + b1 * w1.imag + b2 * w2.imag
-        dr = d0 * w0.real + d1 * w1.real + d2 * w2.real
-        di = d0 * w0.imag + d1 * w1.imag + d2 * w2.imag
+        wr, wi, dr, di = _nb_w_dw(w0, w1, w2, _GL_B, _GL_DB, q)
         sig = wr * wr + wi * wi
         x = wr * di - wi * dr
         e += _GL_W[q] * (x * x / (sig * sig * sig))
@@ -1574,12 +1581,7 @@ def _nb_kappa(c, b, a, t):
 @_jit
 def _nb_ksample(w0, w1, w2, q):
     """|kappa| at sample ``q`` of the 33 (inf where not finite)."""
-    b0, b1, b2 = _S_B[q, 0], _S_B[q, 1], _S_B[q, 2]
-    d0, d1, d2 = _S_DB[q, 0], _S_DB[q, 1], _S_DB[q, 2]
-    wr = b0 * w0.real + b1 * w1.real + b2 * w2.real
-    wi = b0 * w0.imag + b1 * w1.imag + b2 * w2.imag
-    dr = d0 * w0.real + d1 * w1.real + d2 * w2.real
-    di = d0 * w0.imag + d1 * w1.imag + d2 * w2.imag
+    wr, wi, dr, di = _nb_w_dw(w0, w1, w2, _S_B, _S_DB, q)
     sig = wr * wr + wi * wi
     k = abs(2.0 * (wr * di - wi * dr) / (sig * sig))
     return k if math.isfinite(k) else math.inf

@@ -254,6 +254,14 @@ def _same_path(p, ref, rng):
         assert np.array_equal(p.pose(s), rp) and np.array_equal(p.curvature(s), rk)
 
 
+def _compiled_outcome(p0, p1, word, k, sig):
+    """(path, error) of the compiled construction: :func:`C.shortest` when ``word``
+    is None, else :func:`C.path` of that word."""
+    if word is None:
+        return _outcome(C.shortest, p0, p1, k, sig)
+    return _outcome(C.path, p0, p1, word, k, sig)
+
+
 @pytest.mark.parametrize("k,sig", _KS)
 def test_compiled_path_is_the_python_construction(k, sig):
     rng = np.random.default_rng(7)
@@ -261,10 +269,7 @@ def test_compiled_path_is_the_python_construction(k, sig):
     built = 0
     for p0, p1 in zip(a, b):
         for word in (None,) + C.WORDS:
-            if word is None:
-                p, err = _outcome(C.shortest, p0, p1, k, sig)
-            else:
-                p, err = _outcome(C.path, p0, p1, word, k, sig)
+            p, err = _compiled_outcome(p0, p1, word, k, sig)
             ref, ref_err = _outcome(_reference_path, p0, p1, word, k, sig)
             assert err == ref_err
             if ref is None:
@@ -479,10 +484,7 @@ def test_property_compiled_path_is_the_python_one(p0, p1, near, k, ratio, word):
     if near:  # a goal close to the start, where small turns and missing words live
         p1 = (p0[0] + p1[0] * 1e-4, p0[1] + p1[1] * 1e-4, p1[2])
     sig = k * k * ratio
-    if word is None:
-        p, err = _outcome(C.shortest, p0, p1, k, sig)
-    else:
-        p, err = _outcome(C.path, p0, p1, word, k, sig)
+    p, err = _compiled_outcome(p0, p1, word, k, sig)
     ref, ref_err = _outcome(_reference_path, p0, p1, word, k, sig)
     assert err == ref_err
     if ref is not None:

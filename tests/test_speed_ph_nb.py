@@ -141,6 +141,17 @@ def _random_hermite(rng):
     return s, g, float(c0), float(c5)
 
 
+def _random_paths(rng, n):
+    """``(index, path)`` of the paths :func:`hermite` builds from ``n`` random
+    draws of :func:`_random_hermite` (draws without one are skipped)."""
+    for i in range(n):
+        s, g, c0, c5 = _random_hermite(rng)
+        try:
+            yield i, ph.hermite(s, g, c0, c5)
+        except ph.NoPathError:
+            continue
+
+
 def test_compiled_hermite_is_the_python_construction():
     rng = np.random.default_rng(5)
     for _ in range(400):
@@ -186,12 +197,7 @@ def _dense_max(path, n=20001):
 
 def test_compiled_curvature_maximum_is_the_eigenvalue_one():
     rng = np.random.default_rng(9)
-    for i in range(400):
-        s, g, c0, c5 = _random_hermite(rng)
-        try:
-            p = ph.hermite(s, g, c0, c5)
-        except ph.NoPathError:
-            continue
+    for i, p in _random_paths(rng, 400):
         want = p._max_curvature_eig()
         # the compiled value (set by hermite) and the one of a fresh constructor
         fresh = ph.PHPath(p.p0, p.w0, p.w1, p.w2, heading0=p._h0)
@@ -219,12 +225,7 @@ def test_stationary_roots_are_found_where_the_sign_changes():
 
 def test_compiled_sampling_is_the_numpy_sampling():
     rng = np.random.default_rng(13)
-    for _ in range(200):
-        s, g, c0, c5 = _random_hermite(rng)
-        try:
-            p = ph.hermite(s, g, c0, c5)
-        except ph.NoPathError:
-            continue
+    for _, p in _random_paths(rng, 200):
         assert np.array_equal(ph._nb_knots(p._s), ph._horner(p._s, ph._T_KNOT))
         q = np.concatenate([[0.0, p.length], rng.uniform(0.0, p.length, 30)])
         t = p._param_of_np(q)
