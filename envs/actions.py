@@ -366,3 +366,156 @@ class ActionCodec:
             raise ValueError(f"discrete action must be an integer in [0, {len(lat) - 1}], "
                              f"got {index!r}")
         return lat[int(f)]
+
+
+# route lattice levels (discrete route actions), in action units past the dead zone
+ROUTE_LEVELS = (0.25, 0.5, 0.75, 1.0)
+
+
+@dataclass(frozen=True)
+class RouteDecoded:
+    """A decoded route (or residual) action.
+
+    ``gate``: the residual's gate component (0 for route actions); ``offsets``:
+    the waypoint's lateral and vertical components past the dead zone, mapped
+    onto ``[-1, 1]`` (``(0, 0)``: no waypoint change); ``params``: the family's
+    parameters the action names (``route_params``), or None: the timing chooses
+    them; ``zero``: every component is exactly 0; ``error``: a non-finite
+    action, treated as zero (keep, or the planner) and reported.
+    """
+
+    gate: float
+    offsets: tuple[float, float]
+    params: dict | None
+    zero: bool
+    error: str = ""
+
+    @property
+    def changes_route(self) -> bool:
+        return self.offsets != (0.0, 0.0) or self.params is not None
+
+
+class RouteCodec:
+    """Route actions: a change from the current path, whose zero keeps it.
+
+    Continuous layout (each in [-1, 1]; ``|a| < dead_zone`` is no change):
+
+    ==========================  ====================================================
+    component                   meaning
+    ==========================  ====================================================
+    ``gate``                    (residual actions only) added twice to the planner's
+                                gate: ``> 0.5`` replans where the planner keeps,
+                                ``< -0.5`` keeps where it replans
+    ``waypoint_offset``         a waypoint ``sign(a) (|a| - dz) / (1 - dz) *
+                                waypoint_scale * chord`` to the left of the chord
+                                midpoint (as :class:`ActionCodec`)
+    ``waypoint_vertical``       (3D) likewise, ``vertical_scale * chord`` up
+    one per ``param_names``     (``route_params`` only) past the dead zone, the
+                                family parameter log-uniform on its bounds, which
+                                then replaces the timing
+    ==========================  ====================================================
+
+    The env builds the route from the UAV's current pose to its target, through
+    the waypoint when there is one, lengthened to arrive at the reference time
+    (the planner's phase 2: ``family.lengthen`` of the leg from the waypoint);
+    where no path reaches that length, the shortest through the route.
+
+    Discrete: ``Discrete(n)``, 0 keeps, then waypoints ordered by how far they
+    depart from the current path (``ROUTE_LEVELS``, left before right; in 3D each
+    level's lateral then vertical pair); :meth:`lattice` lists them.
+    """
+
+    def __init__(self, codec: ActionCodec, dead_zone: float = 0.2, route_params: bool = False,
+                 gate: bool = False):
+        self.codec = codec
+        self.dim = codec.dim
+        self.dead_zone = float(dead_zone)
+        self.route_params = bool(route_params)
+        self.gate = bool(gate)
+        names = (["gate"] if gate else []) + ["waypoint_offset"]
+        names += ["waypoint_vertical"] if self.dim == 3 else []
+        names += list(codec.param_names) if route_params else []
+        self.names = tuple(names)
+        self.size = len(names)
+        self._lattice: np.ndarray | None = None
+
+    def _past(self, a: float) -> float:
+        """``a`` past the dead zone, onto [-1, 1] (0 inside it)."""
+        dz = self.dead_zone
+        if abs(a) < dz:
+            return 0.0
+        return math.copysign((min(abs(a), 1.0) - dz) / (1.0 - dz), a)
+
+    def decode(self, action) -> RouteDecoded:
+        """Decode; a wrong shape raises ``ValueError``, a non-finite component is a
+        zero action with ``error`` set, finite values are clipped to [-1, 1]."""
+        a = np.asarray(action, dtype=float).reshape(-1)
+        if a.size != self.size:
+            raise ValueError(f"action must have {self.size} components {self.names}, "
+                             f"got shape {np.shape(action)}")
+        v = a.tolist()
+        if not math.isfinite(sum(v)):
+            return RouteDecoded(0.0, (0.0, 0.0), None, True,
+                                "non-finite action: treated as the zero action")
+        zero = not any(v)
+        v = [min(max(x, -1.0), 1.0) for x in v]
+        i = 0
+        gate = 0.0
+        if self.gate:
+            gate, i = v[0], 1
+        lat = self._past(v[i])
+        ver = self._past(v[i + 1]) if self.dim == 3 else 0.0
+        i += 2 if self.dim == 3 else 1
+        params = None
+        if self.route_params:
+            got = {}
+            for n, lo, hi in self.codec._ranges:
+                if abs(v[i]) >= self.dead_zone:
+                    got[n] = _unit_to_value(v[i], lo, hi)
+                i += 1
+            if got:  # a parameter not named stays at its lower bound (r_min, c = 1)
+                params = {n: got.get(n, lo) for n, lo, _hi in self.codec._ranges}
+        return RouteDecoded(gate, (lat, ver), params, zero)
+
+    def offsets(self, dec: RouteDecoded, chord: float) -> tuple[float, float]:
+        """The waypoint's lateral and vertical offsets (lengths) for a chord."""
+        c = self.codec
+        return (dec.offsets[0] * c.waypoint_scale * chord,
+                dec.offsets[1] * c.vertical_scale * chord)
+
+    def lattice(self) -> np.ndarray:
+        """Continuous route actions of the discrete mode: row 0 keeps (zero), then
+        the waypoints by increasing departure (``ROUTE_LEVELS`` past the dead zone)."""
+        if self._lattice is None:
+            dz = self.dead_zone
+            rows = [np.zeros(self.size)]
+            g = 1 if self.gate else 0
+            for lev in ROUTE_LEVELS:
+                a = dz + lev * (1.0 - dz)
+                dirs = [(a, 0.0), (-a, 0.0)]
+                if self.dim == 3:
+                    dirs += [(0.0, a), (0.0, -a)]
+                for lat, ver in dirs:
+                    r = np.zeros(self.size)
+                    r[g] = lat
+                    if self.dim == 3:
+                        r[g + 1] = ver
+                    rows.append(r)
+            self._lattice = np.array(rows)
+        return self._lattice
+
+    @property
+    def n_discrete(self) -> int:
+        return len(self.lattice())
+
+    def discrete_to_continuous(self, index) -> np.ndarray:
+        """Row ``index`` of :meth:`lattice`; a bad index raises ``ValueError``."""
+        lat = self.lattice()
+        try:
+            f = float(np.asarray(index).reshape(-1)[0]) if np.size(index) == 1 else math.nan
+        except (TypeError, ValueError):
+            f = math.nan
+        if not math.isfinite(f) or f != int(f) or not 0 <= int(f) < len(lat):
+            raise ValueError(f"discrete action must be an integer in [0, {len(lat) - 1}], "
+                             f"got {index!r}")
+        return lat[int(f)]

@@ -13,7 +13,7 @@ from pettingzoo import ParallelEnv
 from unison.planners.base import Limits, NoPathError, Path, Pose2D, Pose3D, as_pose
 from unison.planners.families import get_family
 
-from .actions import ActionCodec, Decoded
+from .actions import ActionCodec, Decoded, RouteCodec
 from .config import EnvConfig
 from .observations import ObservationModel, state_size
 from .rewards import final_cost, reference_costs
@@ -150,16 +150,22 @@ class SimultaneousArrivalEnv(ParallelEnv):
         self.max_steps = cfg.max_steps
         self._codec_template = self._make_codec(Limits(kappa_max=cfg.kappa_max))
         self._discrete = cfg.action_mode == "discrete"
+        self._reference = cfg.action_reference
+        self._events_mode = cfg.decisions == "events"
+        self._look_steps = max(int(math.ceil(cfg.lookahead / cfg.dt - 1e-9)), 1)
         self._obs_model = ObservationModel(cfg.dim, cfg.n_uavs, cfg.n_threats,
-                                           cfg.k_neighbours, cfg.m_threats)
+                                           cfg.k_neighbours, cfg.m_threats,
+                                           path=cfg.path_observations)
         self._obs_spaces = {a: spaces.Box(self._obs_model.low, self._obs_model.high,
                                           dtype=np.float32) for a in self.possible_agents}
+        template = (self._codec_template if self._reference == "absolute"
+                    else self._make_route_codec(self._codec_template))
         if cfg.action_mode == "continuous":
-            n = self._codec_template.size
+            n = template.size
             self._act_spaces = {a: spaces.Box(-1.0, 1.0, (n,), dtype=np.float32)
                                 for a in self.possible_agents}
         else:
-            n = self._codec_template.n_discrete
+            n = template.n_discrete
             self._act_spaces = {a: spaces.Discrete(n) for a in self.possible_agents}
         self.state_space = spaces.Box(self._obs_model.state_low, self._obs_model.state_high,
                                       dtype=np.float32)
@@ -172,6 +178,8 @@ class SimultaneousArrivalEnv(ParallelEnv):
         self.world: World | None = None
         self.summary: dict | None = None
         self._codecs: list[ActionCodec] | None = None
+        self._route_codecs: list[RouteCodec] | None = None
+        self._baseline = None
 
     # -- PettingZoo API -------------------------------------------------------------
 
@@ -218,6 +226,10 @@ class SimultaneousArrivalEnv(ParallelEnv):
             self._np_random, _ = seeding.np_random(seed)
         pool = cfg.scenario_pool
         sc_seed = int(self._np_random.integers(pool if pool else 2**31 - 1))
+        if options and "scenario_seed" in options:  # other option keys are ignored
+            from unison.planners.base import check_int
+            sc_seed = check_int("options['scenario_seed']", options["scenario_seed"], 0,
+                                2**31 - 2)
         if cfg.scenario is not None:
             key: tuple = ("fixed", self.max_steps)
         else:
@@ -240,6 +252,7 @@ class SimultaneousArrivalEnv(ParallelEnv):
         self.world = w = entry["start_world"].clone()
         w.start()
         self._codecs = entry["codecs"]
+        self._route_codecs = entry["route_codecs"]
         self._obs_model.configure(*entry["obs_args"])
         self._targets = entry["target_poses"]
         self.agents = [a for i, a in enumerate(self.possible_agents) if not w.arrived[i]]
@@ -251,11 +264,25 @@ class SimultaneousArrivalEnv(ParallelEnv):
         self._ended = np.zeros(n, dtype=bool)
         self.summary = None
         self._obs_src, self._obs_vv = None, -1
+        self._decisions = 0
+        self._last_decision = np.zeros(n)
+        self._pblock = np.zeros((n, 6 + cfg.k_neighbours + cfg.m_threats))
+        self._pred_key = None
+        conflict = self._predict()
+        self._pred_prev = conflict.copy()
+        flags = {i: ["conflict"] for i in np.flatnonzero(conflict).tolist()}
+        self._set_flags(flags, revealed=False)
         obs = self._observe(w.win, 0)
         infos = {a: {"reference_arrival_time": self.t_ref, "eta": float(w.arrival_time[i]),
                      "scenario_seed": self.scenario_seed, "planner_ok": entry["plan_ok"]}
                  for i, a in enumerate(self.possible_agents) if a in self.agents}
-        return {a: obs[self.agent_name_mapping[a]] for a in self.agents}, infos
+        out = {a: obs[self.agent_name_mapping[a]] for a in self.agents}
+        self._baseline = None
+        if self._reference == "planner":
+            from .baseline import PlannerBaseline
+            self._baseline = PlannerBaseline(self)
+            self._baseline.reset(self, out, infos)
+        return out, infos
 
     def step(self, actions: dict):
         if not self.agents:
@@ -263,20 +290,42 @@ class SimultaneousArrivalEnv(ParallelEnv):
         if not isinstance(actions, dict):
             raise ValueError(f"actions must be a dict agent -> action, "
                              f"got {type(actions).__name__}")
-        cfg, w, idx = self.config, self.world, self.agent_name_mapping
+        idx = self.agent_name_mapping
         live = self.agents  # replaced, not mutated, at the end of the step
-        n = cfg.n_uavs
+        n = self.config.n_uavs
         # per-UAV values as Python lists: with a handful of UAVs, list arithmetic
         # is several times cheaper than the equivalent small NumPy calls
         replanned = [False] * n
         errors: dict[str, str] = {}
+        notes: dict[str, dict] = {}
+        planned = self._baseline.act(dict.fromkeys(live)) if self._baseline else None
         for a in live:
             act = actions.get(a)
-            if act is None:  # an agent without an action keeps its path
+            if planned is not None:
+                err = self._residual(idx[a], act, planned[a], replanned, notes.setdefault(a, {}))
+            elif act is None:  # an agent without an action keeps its path
                 continue
-            err = self._replan(idx[a], act, replanned)
+            elif self._reference == "route":
+                err = self._route(idx[a], act, replanned, notes.setdefault(a, {}))
+            else:
+                err = self._replan(idx[a], act, replanned)
             if err:
                 errors[a] = err
+        self._decisions += 1
+        if self._events_mode:
+            out = self._run_to_event(live, replanned, errors, notes)
+        else:
+            out = self._one_step(live, replanned, errors, notes)
+        if self.render_mode == "human":
+            self.render()
+        return out
+
+    def _advance(self, replanned: list) -> tuple:
+        """One step of ``dt`` for every UAV: the world moves, the step's penalties and,
+        for the UAVs whose episode ends in it, their final reward are booked.
+        Returns ``(win, j, revealed, rew_l, lost_l, intr_l, arr_l, collided, trunc)``."""
+        cfg, w = self.config, self.world
+        n = cfg.n_uavs
         win, j, revealed = w.step()
         k = w.k
         events = win.events[j]
@@ -315,11 +364,22 @@ class SimultaneousArrivalEnv(ParallelEnv):
                     self._ended[i] = True
                 else:
                     rew_l[i] = rew_l[i] + 0.0  # as the array sum did: a -0.0 becomes 0.0
-        obs = self._observe(win, j)
-        eta_l = w.arrival_time.tolist()
         # at the horizon every live agent is truncated (an arrival in that step is
         # terminated too), so all-agents checks of wrappers see one flag
         trunc = bool(trunc_all and not collided)
+        return win, j, revealed, rew_l, lost_l, intr_l, arr_l, collided, trunc
+
+    def _one_step(self, live, replanned, errors, notes):
+        """``decisions="steps"``: one step of ``dt``."""
+        idx, w = self.agent_name_mapping, self.world
+        win, j, revealed, rew_l, lost_l, intr_l, arr_l, collided, trunc = self._advance(
+            replanned)
+        flags: dict[int, list[str]] = {}
+        if self.config.path_observations:
+            flags = self._new_events([idx[a] for a in live], revealed, periodic=False)
+            self._set_flags(flags, revealed is not None)
+        obs = self._observe(win, j)
+        eta_l = w.arrival_time.tolist()
         observations, rewards, terms, truncs, infos = {}, {}, {}, {}, {}
         for a in live:
             i = idx[a]
@@ -333,18 +393,158 @@ class SimultaneousArrivalEnv(ParallelEnv):
                 info["arrival_time"] = eta_l[i]
             if errors and a in errors:
                 info["replan_error"] = errors[a]
+            if notes.get(a):
+                info.update(notes[a])
         if revealed is not None:
             rev = [int(m) for m in np.nonzero(revealed)[0]]
             for a in live:
                 infos[a]["revealed_threats"] = rev
+        self._finish(live, terms, truncs, infos)
+        return observations, rewards, terms, truncs, infos
+
+    def _run_to_event(self, live, replanned, errors, notes):
+        """``decisions="events"``: steps of ``dt`` until a decision event of a UAV
+        still flying, or until every agent of ``live`` has ended. An agent that ends
+        on the way is reported at the end with its observation, reward sum and
+        flags of the step it ended in."""
+        idx, w, cfg = self.agent_name_mapping, self.world, self.config
+        n = cfg.n_uavs
+        observations, rewards, terms, truncs, infos = {}, {}, {}, {}, {}
+        acc = [0.0] * n
+        lost_any, intr_any = [False] * n, [False] * n
+        revealed_all: list[int] = []
+        going = list(live)
+        inner = 0
+        first = True
+        flags: dict[int, list[str]] = {}
+        while True:
+            win, j, revealed, rew_l, lost_l, intr_l, arr_l, collided, trunc = self._advance(
+                replanned if first else [False] * n)
+            first = False
+            inner += 1
+            for a in going:
+                i = idx[a]
+                acc[i] += rew_l[i]
+                lost_any[i] = lost_any[i] or lost_l[i]
+                intr_any[i] = intr_any[i] or intr_l[i]
+            if revealed is not None:
+                revealed_all += [int(m) for m in np.nonzero(revealed)[0]]
+            ended = [a for a in going if arr_l[idx[a]] or collided or trunc]
+            still = [a for a in going if a not in ended]
+            flags = self._new_events([idx[a] for a in still], revealed, periodic=True)
+            if ended or not still or flags:
+                self._set_flags(flags, revealed is not None)
+                obs = self._observe(win, j)
+                eta_l = w.arrival_time.tolist()
+                for a in ended:
+                    i = idx[a]
+                    observations[a] = obs[i]
+                    terms[a] = arr_l[i] or collided
+                    truncs[a] = trunc
+                    infos[a] = {"eta": eta_l[i], "events": ["end"], "inner_steps": inner}
+                    if arr_l[i]:
+                        infos[a]["arrival_time"] = eta_l[i]
+            going = still
+            if not going or flags:
+                break
+        eta_l = w.arrival_time.tolist()
+        for a in going:
+            i = idx[a]
+            observations[a] = obs[i]
+            terms[a] = truncs[a] = False
+            infos[a] = {"eta": eta_l[i], "events": flags.get(i, []), "inner_steps": inner}
+        for a in live:
+            i = idx[a]
+            rewards[a] = acc[i]
+            info = infos[a]
+            info.update(lost_separation=lost_any[i], intrusion=intr_any[i],
+                        replanned=replanned[i])
+            if errors and a in errors:
+                info["replan_error"] = errors[a]
+            if notes.get(a):
+                info.update(notes[a])
+            if revealed_all:
+                info["revealed_threats"] = list(revealed_all)
+        t = w.t
+        for a in going:
+            self._last_decision[idx[a]] = t
+        self._finish(live, terms, truncs, infos)
+        return observations, rewards, terms, truncs, infos
+
+    def _finish(self, live, terms, truncs, infos) -> None:
         self.agents = [a for a in live if not (terms[a] or truncs[a])]
         if not self.agents:
             self.summary = self._summary()
             for a in live:
                 infos[a]["summary"] = self.summary
-        if self.render_mode == "human":
-            self.render()
-        return observations, rewards, terms, truncs, infos
+
+    # -- decision events and the shared prediction ----------------------------------
+
+    def _predict(self) -> np.ndarray:
+        """The world's prediction at the current step (cached until a path, the
+        visible threats or the step change): fills the path block's columns 3 on
+        and returns the per-UAV predicted loss of separation."""
+        w = self.world
+        key = (w.k, w.path_version, w.visible_version)
+        if key != self._pred_key:
+            self._pred_key = key
+            self._conflict, self._sepm = w.predict(self._look_steps, self.config.k_neighbours,
+                                                   self.config.m_threats, self._pblock)
+        return self._conflict
+
+    def _new_events(self, going: list[int], revealed, periodic: bool) -> dict[int, list[str]]:
+        """Decision events of the flying UAVs ``going`` at the current step: a threat
+        revealed, a loss of separation newly predicted, the decision interval
+        elapsed (``periodic``)."""
+        conflict = self._predict()
+        prev = self._pred_prev
+        self._pred_prev = conflict.copy()
+        interval = self.config.decision_interval
+        t = self.world.t
+        out: dict[int, list[str]] = {}
+        for i in going:
+            names = []
+            if revealed is not None:
+                names.append("threat")
+            if conflict[i] and not prev[i]:
+                names.append("conflict")
+            if periodic and interval is not None and \
+                    t - self._last_decision[i] >= interval - 1e-9 * interval:
+                names.append("periodic")
+            if names:
+                out[i] = names
+        return out
+
+    def _set_flags(self, flags: dict[int, list[str]], revealed: bool) -> None:
+        b = self._pblock
+        b[:, :3] = 0.0
+        for i, names in flags.items():
+            b[i, 0] = "threat" in names
+            b[i, 1] = "conflict" in names
+            b[i, 2] = "periodic" in names
+
+    def predicted_conflict_pairs(self, agents: list[str] | None = None) -> list[tuple[str, str]]:
+        """Pairs ``(a, b)`` of ``agents`` (default: the live ones; ``a`` before ``b``
+        in that order) inside each other's sensor radius now whose remaining paths
+        are predicted to lose separation within ``lookahead`` seconds, every path
+        kept: the prediction of the env's ``conflict`` events and of its path-aware
+        observations."""
+        if self.world is None:
+            raise ValueError("call reset() before predicted_conflict_pairs()")
+        agents = self.agents if agents is None else agents
+        self._predict()
+        w, idx, sepm = self.world, self.agent_name_mapping, self._sepm
+        out = []
+        pos = w.pose[w.k, :, : self.dim]
+        for p in range(len(agents)):
+            for q in range(p + 1, len(agents)):
+                i, j = idx[agents[p]], idx[agents[q]]
+                reach = max(w.sensor_radii[i], w.sensor_radii[j])
+                if float(np.linalg.norm(pos[i] - pos[j])) > reach:
+                    continue
+                if sepm[i, j] < 0.0 or sepm[j, i] < 0.0:
+                    out.append((agents[p], agents[q]))
+        return out
 
     def state(self) -> np.ndarray:
         if self.world is None:
@@ -379,6 +579,23 @@ class SimultaneousArrivalEnv(ParallelEnv):
         c = self.config
         return ActionCodec(self.family, limits, c.dim, dead_zone=c.waypoint_dead_zone,
                            waypoint_scale=c.waypoint_scale, vertical_scale=c.vertical_scale)
+
+    def _make_route_codec(self, codec: ActionCodec) -> RouteCodec:
+        c = self.config
+        return RouteCodec(codec, c.route_dead_zone, c.route_params,
+                          gate=c.action_reference == "planner")
+
+    def keep_action(self, agent: str):
+        """The action that keeps ``agent``'s current path, in this env's action space."""
+        if agent not in self.agent_name_mapping:
+            raise ValueError(f"agent must be one of {self.possible_agents}, got {agent!r}")
+        space = self._act_spaces[agent]
+        if self._discrete:
+            return 0
+        a = np.zeros(space.shape, dtype=np.float32)
+        if self._reference != "route":
+            a[0] = -1.0  # the absolute gate, or the residual's gate closing the planner's
+        return a
 
     def _new_world(self) -> World:
         sc = self.scenario
@@ -440,6 +657,7 @@ class SimultaneousArrivalEnv(ParallelEnv):
             if key not in cache:
                 cache[key] = self._make_codec(u.limits)
             codecs.append(cache[key])
+        route_codecs = [self._make_route_codec(c) for c in codecs]
         starts = plan_paths if cfg.initial_plan == "planner" else shortest
         start_world = self._new_world()
         for i, p in enumerate(starts):
@@ -454,6 +672,7 @@ class SimultaneousArrivalEnv(ParallelEnv):
         entry = {"scenario": sc, "plan": plan, "plan_ok": plan_ok, "t_ref": t_ref,
                  "l_ref": l_ref, "start_world": start_world, "plan_paths": list(plan_paths),
                  "ref_cost": ref_cost, "reference": ref_fig, "codecs": codecs,
+                 "route_codecs": route_codecs,
                  "targets": targets, "target_poses": target_poses,
                  "centre": pts.mean(axis=0), "world_scale": ws,
                  "boxes": boxes}
@@ -492,6 +711,122 @@ class SimultaneousArrivalEnv(ParallelEnv):
         self._replans[i] += 1
         return ""
 
+    def _current(self, i: int):
+        """UAV ``i``'s pose now as a pose object, or None when the table row is broken."""
+        w = self.world
+        row = w.pose[w.k, i].tolist()
+        # rows are sampled from validated paths; a broken one is refused, not trusted
+        if not math.isfinite(sum(row)) or (w.dim == 3 and not abs(row[4]) < 0.5 * math.pi):
+            return None
+        return Pose2D._trusted(*row) if w.dim == 2 else Pose3D._trusted(*row)
+
+    def _route(self, i: int, action, replanned: list, note: dict) -> str:
+        """Apply agent ``i``'s route action (``action_reference="route"``)."""
+        rc = self._route_codecs[i]
+        if self._discrete:
+            if action == 0 and not isinstance(action, bool | float):
+                return ""
+            action = rc.discrete_to_continuous(action)
+        dec = rc.decode(action)
+        if dec.error:
+            return dec.error
+        if not dec.changes_route:
+            return ""
+        return self._build_route(i, dec, 0.0, 0.0, self.t_ref, replanned, note)
+
+    def _residual(self, i: int, action, planned, replanned: list, note: dict) -> str:
+        """Apply agent ``i``'s correction ``action`` of the planner's action
+        ``planned`` (``action_reference="planner"``): zero, or anything that leaves
+        the planner's decision and route as they are, is the planner's action
+        itself; otherwise the gate decides and the route is the planner's waypoint
+        moved by the action's offsets, with the timing kept."""
+        rc = self._route_codecs[i]
+        if action is None:
+            dec = None
+        else:
+            dec = rc.decode(action)
+            if dec.error:
+                note["residual_error"] = dec.error
+                dec = None
+        if dec is None or dec.zero:
+            return self._replan(i, planned, replanned)
+        codec = self._codecs[i]
+        p = codec.decode(planned)
+        planner_replans = not p.keep
+        replans = (1.0 if planner_replans else -1.0) + 2.0 * dec.gate > 0.0
+        note["planner_replans"] = planner_replans
+        if replans == planner_replans and not dec.changes_route:
+            return self._replan(i, planned, replanned)
+        if not replans:
+            return ""
+        off0 = ver0 = 0.0
+        cur = self._current(i)
+        if cur is None:
+            return "the pose table holds an invalid pose, kept the current path"
+        if planner_replans and p.waypoint is not None:
+            off0, ver0 = codec._offsets(p, cur, self._targets[i])
+        t_target = self._baseline.t_target if self._baseline is not None else self.t_ref
+        return self._build_route(i, dec, off0, ver0, t_target, replanned, note)
+
+    def _build_route(self, i: int, dec, off0: float, ver0: float, t_target: float,
+                     replanned: list, note: dict) -> str:
+        """The route ``dec`` (its waypoint offsets added to ``off0``, ``ver0``) from
+        UAV ``i``'s pose to its target, lengthened to arrive at ``t_target`` (the
+        planner's phase 2) unless ``dec`` names the family's parameters; where no
+        path has that length, the shortest through the route (``note`` says so)."""
+        from unison.planners.waypoints import via, waypoint_at
+
+        cur = self._current(i)
+        if cur is None:
+            return "the pose table holds an invalid pose, kept the current path"
+        w, fam = self.world, self.family
+        goal = self._targets[i]
+        codec, rc = self._codecs[i], self._route_codecs[i]
+        limits = codec.limits
+        chord = max(math.hypot(goal.x - cur.x, goal.y - cur.y), 1e-9)
+        d_off, d_ver = rc.offsets(dec, chord)
+        off, ver = off0 + d_off, ver0 + d_ver
+        need = w.speeds[i] * (t_target - w.t)
+        timed = dec.params is None
+        try:
+            if off != 0.0 or ver != 0.0:
+                wp = waypoint_at(cur, goal, float(off), self.dim, float(ver))
+                path = None
+                if timed and need > 0.0:
+                    try:
+                        path = via(fam, cur, wp, goal, None, limits, length=need)
+                    except (NoPathError, ValueError):
+                        path = None
+                if path is None:
+                    params = dec.params or dict(fam.shortest(wp, goal, limits).params)
+                    path = fam.build_via(cur, wp, goal, params, limits, True)
+                path.params["waypoint_offset"] = float(off)
+                if self.dim == 3:
+                    path.params["waypoint_vertical"] = float(ver)
+            else:
+                path = None
+                if timed and need > 0.0:
+                    try:
+                        path = fam.lengthen(cur, goal, need, limits)
+                    except (NoPathError, ValueError):
+                        path = None
+                if path is None:
+                    path = (fam.build(cur, goal, dict(dec.params), limits) if dec.params
+                            else fam.shortest(cur, goal, limits))
+        except (NoPathError, ValueError) as e:
+            return f"no path along the route, kept the current path: {e}"
+        if not path.is_flyable(limits):
+            return (f"route path not flyable (max curvature {path.max_curvature:.6g}), "
+                    "kept the current path")
+        kept = timed and need > 0.0 and abs(path.length - need) <= 1e-6 * max(need, 1.0)
+        note["timing_kept"] = bool(kept)
+        if timed and not kept:
+            note["timing_error"] = float(w.t + path.length / w.speeds[i] - t_target)
+        w.set_path(i, path)
+        replanned[i] = True
+        self._replans[i] += 1
+        return ""
+
     def _observe(self, win, j: int) -> np.ndarray:
         """Observation rows of step ``win.k0 + j``, computed for the rest of the
         window at once and recomputed when the window or the visible threats change."""
@@ -500,7 +835,11 @@ class SimultaneousArrivalEnv(ParallelEnv):
             self._obs_src, self._obs_vv = win, w.visible_version
             self._obs_k0 = win.k0 + j
             self._obs_win = self._obs_model.observe(w, win.k0 + j, win.k1, win.distances[j:])
-        return self._obs_win[win.k0 + j - self._obs_k0]
+        base = self._obs_win[win.k0 + j - self._obs_k0]
+        if not self.config.path_observations:
+            return base
+        self._predict()
+        return np.concatenate([base, self._obs_model.path_block(self._pblock)], axis=1)
 
     def _summary(self) -> dict:
         w = self.world

@@ -17,6 +17,8 @@ THREAT_MODES = ("none", "known", "popup", "mixed")
 # fraction of the generated threats that are pop-up (hidden until sensed)
 POPUP_FRACTION = {"none": 0.0, "known": 0.0, "popup": 1.0, "mixed": 0.5}
 ACTION_MODES = ("continuous", "discrete")
+DECISION_MODES = ("steps", "events")
+ACTION_REFERENCES = ("absolute", "route", "planner")
 INITIAL_PLANS = ("planner", "shortest")
 RENDER_MODES = ("human", "rgb_array")
 
@@ -45,13 +47,32 @@ class EnvConfig:
     Simulation: ``dt`` (s per step), ``max_steps`` (truncation; ``max_cycles`` is
     accepted as its alias by :meth:`from_kwargs`), ``terminate_on_collision``.
 
+    Decisions: ``decisions`` (``steps``: an action every ``dt``; ``events``: one
+    ``env.step`` runs until the next decision event of a live UAV, a threat newly
+    revealed, a loss of separation newly predicted within ``lookahead`` seconds,
+    or ``decision_interval`` seconds since its last decision (None: no periodic
+    decisions); the inner steps' rewards are summed). ``lookahead`` is also the
+    horizon of the predicted separations in the observations.
+
+    Action reference: ``action_reference`` ``absolute`` (the action names a new
+    path outright, :class:`~unison.envs.actions.ActionCodec`), ``route`` (the
+    action is a change of route from the current path, zero keeps, and the env
+    lengthens each replan to arrive at ``T_ref``,
+    :class:`~unison.envs.actions.RouteCodec`) or ``planner`` (the action is a
+    correction of the planner baseline's decision, zero is the planner;
+    continuous only). ``route_params``: route and planner actions also carry the
+    family's parameters (radius, tangent scalings), which then replace the
+    timing; ``route_dead_zone``: |a| below it is no change.
+
     Actions: ``action_mode`` (``continuous | discrete``), ``waypoint_dead_zone``
     (|a| below it means no waypoint), ``waypoint_scale`` (largest lateral
     offset as a fraction of the chord to the target), ``vertical_scale`` (3D,
     likewise for the vertical offset).
 
     Observations: ``k_neighbours`` nearest UAVs and ``m_threats`` nearest visible
-    threats inside the sensor radius.
+    threats inside the sensor radius; ``path_observations`` appends the event
+    flags, each threat slot's clearance of the remaining path and each neighbour
+    slot's predicted separation (:mod:`unison.envs.observations`).
 
     Rewards (see :mod:`unison.envs.rewards`): ``w_arrival`` per second of
     arrival-time error, ``w_separation`` per step of lost separation,
@@ -82,6 +103,13 @@ class EnvConfig:
     dt: float = 0.1
     max_steps: int = 500
     terminate_on_collision: bool = False
+    decisions: str = "steps"
+    decision_interval: float | None = None
+    lookahead: float = 20.0
+    action_reference: str = "absolute"
+    route_params: bool = False
+    route_dead_zone: float = 0.2
+    path_observations: bool = True
     action_mode: str = "continuous"
     waypoint_dead_zone: float = 0.1
     waypoint_scale: float = 1.5
@@ -137,6 +165,26 @@ class EnvConfig:
         if self.action_mode not in ACTION_MODES:
             raise ValueError(f"action_mode must be one of {ACTION_MODES}, "
                              f"got {self.action_mode!r}")
+        if self.decisions not in DECISION_MODES:
+            raise ValueError(f"decisions must be one of {DECISION_MODES}, "
+                             f"got {self.decisions!r}")
+        if self.decision_interval is not None:
+            set_(self, "decision_interval",
+                 check_positive("decision_interval", self.decision_interval))
+        set_(self, "lookahead", check_positive("lookahead", self.lookahead))
+        if self.action_reference not in ACTION_REFERENCES:
+            raise ValueError(f"action_reference must be one of {ACTION_REFERENCES}, "
+                             f"got {self.action_reference!r}")
+        if self.action_reference == "planner" and self.action_mode != "continuous":
+            raise ValueError("action_reference='planner' needs action_mode='continuous' "
+                             "(a residual is an offset in the codec's continuous space)")
+        for f in ("route_params", "path_observations"):
+            if not isinstance(getattr(self, f), bool):
+                raise ValueError(f"{f} must be a bool, got {getattr(self, f)!r}")
+        rdz = check_finite("route_dead_zone", self.route_dead_zone)
+        if not 0.0 < rdz < 1.0:
+            raise ValueError(f"route_dead_zone must lie in (0, 1), got {rdz!r}")
+        set_(self, "route_dead_zone", rdz)
         dz = check_finite("waypoint_dead_zone", self.waypoint_dead_zone)
         if not 0.0 < dz < 1.0:
             raise ValueError(f"waypoint_dead_zone must lie in (0, 1), got {dz!r}")

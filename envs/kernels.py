@@ -209,3 +209,94 @@ def observe_kernel(pose, remaining, kappa, k0, k1, dt, dist, clearance, visible,
                     v = high[c]
                 out[r, i, c] = v
     return out
+
+
+@njit(cache=True)
+def path_kernel(pose, clearance, k, k_h, dim, arrival_step, radii, rsum, visible, sr,
+                k_slots, m_slots, out, conflict, sepm):
+    """What the planner decides from, at step ``k``, for every UAV: the clearance of
+    its remaining path from each visible threat and its predicted separation from
+    each other UAV along their remaining paths, rows ``k + 1 .. k_h`` (the
+    look-ahead) for separation, ``k .. arrival`` for threats (the tables must be
+    filled that far). Writes into ``out`` (N, P) the path block of
+    :mod:`unison.envs.observations` from column 3 on (columns 0-2 are the event
+    flags, left alone), ``conflict`` (N,) a loss of separation predicted for the
+    flying UAV i, and ``sepm`` (N, N) the smallest ``distance - (R_i + R_j)`` over
+    the look-ahead rows in which i flies (inf when none)."""
+    n, m = pose.shape[1], clearance.shape[2]
+    h = pose.shape[0] - 1
+    kk = min(k_slots, n - 1)
+    mm = min(m_slots, m)
+    nb = np.empty(max(kk, 1), dtype=np.int64)
+    tb = np.empty(max(mm, 1), dtype=np.int64)
+    dk = np.empty(n)
+    cl = np.empty(m)
+    thr = np.empty(m)
+    big = 1e300
+    for i in range(n):
+        conflict[i] = False
+        for j in range(n):
+            sepm[i, j] = np.inf
+        for c in range(3, out.shape[1]):
+            out[i, c] = 0.0
+        if arrival_step[i] <= k:
+            continue
+        last = min(k_h, arrival_step[i], h)
+        first = -1
+        for r in range(k + 1, last + 1):
+            for j in range(n):
+                if j == i:
+                    continue
+                acc = 0.0
+                for c in range(dim):
+                    e = pose[r, i, c] - pose[r, j, c]
+                    acc += e * e
+                g = math.sqrt(acc) - rsum[i, j]
+                if g < sepm[i, j]:
+                    sepm[i, j] = g
+                if g < 0.0 and first < 0:
+                    first = r
+        conflict[i] = first >= 0
+        end = min(arrival_step[i], h)
+        tmin = np.inf
+        for q in range(m):
+            thr[q] = np.inf
+            if not visible[q]:
+                continue
+            v = np.inf
+            for r in range(k, end + 1):
+                x = clearance[r, i, q]
+                if x < v:
+                    v = x
+            thr[q] = v - radii[i]
+            if thr[q] < tmin:
+                tmin = thr[q]
+        smin = np.inf
+        for j in range(n):
+            if sepm[i, j] < smin:
+                smin = sepm[i, j]
+        out[i, 3] = min(max(tmin / sr[i], -big), big)
+        out[i, 4] = min(max(smin / sr[i], -big), big)
+        out[i, 5] = 1.0 if first < 0 else (first - k) / max(k_h - k, 1)
+        # neighbour and threat slots in the order of the observation's own slots
+        # (observe_kernel: nearest first within the sensor radius, the same distances)
+        if kk > 0:
+            for j in range(n):
+                if j == i:
+                    dk[j] = np.inf
+                    continue
+                a, b = min(i, j), max(i, j)
+                acc = 0.0
+                for c in range(dim):
+                    e = pose[k, a, c] - pose[k, b, c]
+                    acc += e * e
+                dk[j] = math.sqrt(acc)
+            got = _nearest(dk, sr[i], kk, nb)
+            for slot in range(got):
+                out[i, 6 + slot] = min(max(sepm[i, nb[slot]] / sr[i], -big), big)
+        if mm > 0:
+            for q in range(m):
+                cl[q] = clearance[k, i, q] if visible[q] else np.inf
+            got = _nearest(cl, sr[i], mm, tb)
+            for slot in range(got):
+                out[i, 6 + k_slots + slot] = min(max(thr[tb[slot]] / sr[i], -big), big)

@@ -22,6 +22,20 @@ signed distance is within the sensor radius: ``present``, signed distance /
 heading frame / ``sensor_radius`` (dim values), half-extents / ``sensor_radius``
 (dim values).
 
+With ``path_observations`` (the default), a path block follows, what the
+planner decides from (:func:`unison.envs.kernels.path_kernel`): the event flags
+``threat`` (a threat was revealed in this step), ``conflict`` (a loss of
+separation involving this UAV is newly predicted within the look-ahead),
+``periodic`` (the decision interval has elapsed; events mode only), each 0/1;
+the smallest clearance of the UAV's remaining path from the visible threats,
+``min_q (clearance along the rest of the path) - R_i``, / ``sensor_radius``
+(``BOUND`` when no threat is visible); the smallest predicted separation margin
+``min_j min_s |r_i(s) - r_j(s)| - (R_i + R_j)`` over the look-ahead along both
+UAVs' remaining paths at equal time, / ``sensor_radius`` (negative: a predicted
+loss of separation); the time to the first predicted loss / look-ahead (1: none);
+then one predicted separation margin per neighbour slot and one remaining-path
+clearance margin per threat slot, in the order of those slots (0 when absent).
+
 Global state (``state()``, for centralized critics): per UAV ``flying,
 arrived``, position relative to the scenario centre / ``world_scale``, ``cos,
 sin`` heading (3D: and ``sin`` climb), remaining / ``L_ref``, arrival-time error,
@@ -51,8 +65,13 @@ def threat_size(dim: int) -> int:
     return 2 + 2 * dim
 
 
-def obs_size(dim: int, k: int, m: int) -> int:
-    return own_size(dim) + k * neighbour_size(dim) + m * threat_size(dim)
+def path_size(k: int, m: int) -> int:
+    return 6 + k + m
+
+
+def obs_size(dim: int, k: int, m: int, path: bool = False) -> int:
+    base = own_size(dim) + k * neighbour_size(dim) + m * threat_size(dim)
+    return base + (path_size(k, m) if path else 0)
 
 
 def state_size(dim: int, n_uavs: int, n_threats: int) -> int:
@@ -60,7 +79,8 @@ def state_size(dim: int, n_uavs: int, n_threats: int) -> int:
     return n_uavs * per_uav + n_threats * (3 + 2 * dim) + 1
 
 
-def _bounds_obs(dim: int, k: int, m: int) -> tuple[np.ndarray, np.ndarray]:
+def _bounds_obs(dim: int, k: int, m: int, path: bool = False
+                ) -> tuple[np.ndarray, np.ndarray]:
     b = BOUND
     if dim == 2:
         own_lo = [-b, -b, -1, -1, 0, -b, -b, 0]
@@ -72,8 +92,10 @@ def _bounds_obs(dim: int, k: int, m: int) -> tuple[np.ndarray, np.ndarray]:
     nb_hi = [1] + [b] * dim + [1, 1, b]
     th_lo = [0, -b] + [-b] * dim + [0] * dim
     th_hi = [1, b] + [b] * dim + [b] * dim
-    lo = np.array(own_lo + nb_lo * k + th_lo * m, dtype=np.float32)
-    hi = np.array(own_hi + nb_hi * k + th_hi * m, dtype=np.float32)
+    p_lo = [0, 0, 0, -b, -b, 0] + [-b] * (k + m) if path else []
+    p_hi = [1, 1, 1, b, b, 1] + [b] * (k + m) if path else []
+    lo = np.array(own_lo + nb_lo * k + th_lo * m + p_lo, dtype=np.float32)
+    hi = np.array(own_hi + nb_hi * k + th_hi * m + p_hi, dtype=np.float32)
     return lo, hi
 
 
@@ -96,10 +118,16 @@ class ObservationModel:
     ``t_ref``) and the threats' boxes are set by :meth:`configure` at reset.
     """
 
-    def __init__(self, dim: int, n_uavs: int, n_threats: int, k: int, m: int):
+    def __init__(self, dim: int, n_uavs: int, n_threats: int, k: int, m: int,
+                 path: bool = False):
         self.dim, self.n, self.nt, self.k, self.m = dim, n_uavs, n_threats, k, m
-        self.size = obs_size(dim, k, m)
-        self.low, self.high = _bounds_obs(dim, k, m)
+        self.path = bool(path)
+        self.base_size = obs_size(dim, k, m)
+        self.size = obs_size(dim, k, m, self.path)
+        self.low, self.high = _bounds_obs(dim, k, m, self.path)
+        self._base_low, self._base_high = _bounds_obs(dim, k, m)
+        self._path_low = self.low[self.base_size:].astype(float)
+        self._path_high = self.high[self.base_size:].astype(float)
         self.state_low, self.state_high = _bounds_state(dim, n_uavs, n_threats)
 
     def configure(self, targets: np.ndarray, centre: np.ndarray, world_scale: float,
@@ -129,7 +157,12 @@ class ObservationModel:
                               distances, world.clearance, world.visible,
                               world.arrival_time, self.targets, self._tc, self._ts, self.ws,
                               self.l_ref, self.t_ref, self.r_min, self.sr, self.k, m_slots,
-                              self.t_centre, self.t_half, self.low, self.high)
+                              self.t_centre, self.t_half, self._base_low, self._base_high)
+
+    def path_block(self, raw: np.ndarray) -> np.ndarray:
+        """The path block (N, path_size) float32 from :func:`path_kernel`'s rows,
+        clipped to its bounds."""
+        return np.clip(raw, self._path_low, self._path_high).astype(np.float32)
 
     def state(self, pose: np.ndarray, remaining: np.ndarray, kappa: np.ndarray, t: float,
               eta: np.ndarray, flying: np.ndarray, arrived: np.ndarray, known: np.ndarray,

@@ -30,7 +30,7 @@ from dataclasses import dataclass
 import numpy as np
 from unison.planners.base import Path
 
-from .kernels import window_kernel, window_rows
+from .kernels import path_kernel, window_kernel, window_rows
 
 # a length within this relative margin of a whole number of steps arrives on that step
 _STEP_SNAP = 1e-9
@@ -96,6 +96,7 @@ class World:
         self.known = np.array([bool(getattr(t, "known", True)) for t in self.threats], dtype=bool)
         self.visible = self.known.copy()
         self.visible_version = 0
+        self.path_version = 0  # counts set_path calls: what cached predictions key on
         h, m = self.horizon + 1, len(self.threats)
         self.pose = np.zeros((h, n, self.pose_dim))
         self.kappa = np.zeros((h, n))
@@ -129,6 +130,7 @@ class World:
         v = self._speeds[i]
         n_arr = max(int(math.ceil(length / (v * self.dt) - _STEP_SNAP)), 0)
         self.paths[i] = path
+        self.path_version += 1
         self.path_step[i] = k
         self.filled[i] = k
         self.arrival_step[i] = k + n_arr
@@ -219,6 +221,27 @@ class World:
         window_rows(self.pose, self.clearance, k0, k1, self.dim, self.arrival_step,
                     self.rsum, self.radii, self.sensor_radii, *b)
         return Window(k0, k1, *b)
+
+    def predict(self, lookahead_steps: int, k_slots: int, m_slots: int, out: np.ndarray
+                ) -> tuple[np.ndarray, np.ndarray]:
+        """The prediction the env's decision events, its path-aware observations and
+        the planner baseline share, at the current step with every path kept: the
+        remaining paths' threat clearances and the separations predicted over the
+        next ``lookahead_steps`` steps (:func:`~unison.envs.kernels.path_kernel`,
+        which writes ``out``'s columns 3 on). Returns ``(conflict, sepm)``: a loss
+        of separation predicted for each flying UAV, and the smallest predicted
+        ``distance - (R_i + R_j)`` per pair, over the rows in which i flies."""
+        k = self.k
+        k_h = min(k + max(int(lookahead_steps), 1), self.horizon)
+        flying = self.arrival_step[~self.arrived]
+        end = int(min(flying.max(), self.horizon)) if flying.size else k
+        self.fill(max(k_h, end) + 1)
+        conflict = np.zeros(self.n, dtype=bool)
+        sepm = np.empty((self.n, self.n))
+        path_kernel(self.pose, self.clearance, k, k_h, self.dim, self.arrival_step,
+                    self.radii, self.rsum, self.visible, self.sensor_radii, k_slots, m_slots,
+                    out, conflict, sepm)
+        return conflict, sepm
 
     def _reveal(self, sensed: np.ndarray | None) -> np.ndarray | None:
         if sensed is None:
