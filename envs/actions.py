@@ -407,9 +407,9 @@ class RouteCodec:
                                 gate: ``> 0.5`` replans where the planner keeps,
                                 ``< -0.5`` keeps where it replans
     ``waypoint_offset``         a waypoint ``sign(a) (|a| - dz) / (1 - dz) *
-                                waypoint_scale * chord`` to the left of the chord
-                                midpoint (as :class:`ActionCodec`)
-    ``waypoint_vertical``       (3D) likewise, ``vertical_scale * chord`` up
+                                scale * chord`` to the left of the chord midpoint
+                                (``scale``: the env's ``route_scale``)
+    ``waypoint_vertical``       (3D) likewise, ``scale * chord`` up
     one per ``param_names``     (``route_params`` only) past the dead zone, the
                                 family parameter log-uniform on its bounds, which
                                 then replaces the timing
@@ -426,8 +426,9 @@ class RouteCodec:
     """
 
     def __init__(self, codec: ActionCodec, dead_zone: float = 0.2, route_params: bool = False,
-                 gate: bool = False):
+                 gate: bool = False, scale: float = 0.5):
         self.codec = codec
+        self.scale = float(scale)
         self.dim = codec.dim
         self.dead_zone = float(dead_zone)
         self.route_params = bool(route_params)
@@ -479,9 +480,7 @@ class RouteCodec:
 
     def offsets(self, dec: RouteDecoded, chord: float) -> tuple[float, float]:
         """The waypoint's lateral and vertical offsets (lengths) for a chord."""
-        c = self.codec
-        return (dec.offsets[0] * c.waypoint_scale * chord,
-                dec.offsets[1] * c.vertical_scale * chord)
+        return (dec.offsets[0] * self.scale * chord, dec.offsets[1] * self.scale * chord)
 
     def lattice(self) -> np.ndarray:
         """Continuous route actions of the discrete mode: row 0 keeps (zero), then

@@ -229,7 +229,7 @@ class SimultaneousArrivalEnv(ParallelEnv):
         if options and "scenario_seed" in options:  # other option keys are ignored
             from unison.planners.base import check_int
             sc_seed = check_int("options['scenario_seed']", options["scenario_seed"], 0,
-                                2**31 - 2)
+                                2**32)
         if cfg.scenario is not None:
             key: tuple = ("fixed", self.max_steps)
         else:
@@ -583,7 +583,7 @@ class SimultaneousArrivalEnv(ParallelEnv):
     def _make_route_codec(self, codec: ActionCodec) -> RouteCodec:
         c = self.config
         return RouteCodec(codec, c.route_dead_zone, c.route_params,
-                          gate=c.action_reference == "planner")
+                          gate=c.action_reference == "planner", scale=c.route_scale)
 
     def keep_action(self, agent: str):
         """The action that keeps ``agent``'s current path, in this env's action space."""
@@ -793,10 +793,7 @@ class SimultaneousArrivalEnv(ParallelEnv):
                 wp = waypoint_at(cur, goal, float(off), self.dim, float(ver))
                 path = None
                 if timed and need > 0.0:
-                    try:
-                        path = via(fam, cur, wp, goal, None, limits, length=need)
-                    except (NoPathError, ValueError):
-                        path = None
+                    path = self._timed_via(cur, wp, goal, need, limits)
                 if path is None:
                     params = dec.params or dict(fam.shortest(wp, goal, limits).params)
                     path = fam.build_via(cur, wp, goal, params, limits, True)
@@ -826,6 +823,28 @@ class SimultaneousArrivalEnv(ParallelEnv):
         replanned[i] = True
         self._replans[i] += 1
         return ""
+
+    def _timed_via(self, cur, wp, goal, need: float, limits) -> Path | None:
+        """A path through ``wp`` of length ``need``: the leg from the waypoint
+        lengthened (the planner's construction), else the leg to it; None when
+        neither leg's parameters reach the length (a family's length can jump
+        between words, e.g. Dubins CSC words near alignment)."""
+        from unison.planners.base import two_legs
+        from unison.planners.waypoints import via
+
+        fam = self.family
+        try:
+            return via(fam, cur, wp, goal, None, limits, length=need)
+        except (NoPathError, ValueError):
+            pass
+        try:
+            leg2 = fam.shortest(wp, goal, limits)
+            rest = need - leg2.length
+            if rest <= 0.0:
+                return None
+            return two_legs(fam, fam.lengthen(cur, wp, rest, limits), leg2, wp)
+        except (NoPathError, ValueError):
+            return None
 
     def _observe(self, win, j: int) -> np.ndarray:
         """Observation rows of step ``win.k0 + j``, computed for the rest of the

@@ -62,7 +62,9 @@ class EnvConfig:
     correction of the planner baseline's decision, zero is the planner;
     continuous only). ``route_params``: route and planner actions also carry the
     family's parameters (radius, tangent scalings), which then replace the
-    timing; ``route_dead_zone``: |a| below it is no change.
+    timing; ``route_dead_zone``: |a| below it is no change; ``route_scale``: the
+    largest waypoint offset of a route action, as a fraction of the chord to the
+    target (the timing can absorb small detours, rarely large ones).
 
     Actions: ``action_mode`` (``continuous | discrete``), ``waypoint_dead_zone``
     (|a| below it means no waypoint), ``waypoint_scale`` (largest lateral
@@ -109,6 +111,7 @@ class EnvConfig:
     action_reference: str = "absolute"
     route_params: bool = False
     route_dead_zone: float = 0.2
+    route_scale: float = 0.5
     path_observations: bool = True
     action_mode: str = "continuous"
     waypoint_dead_zone: float = 0.1
@@ -145,7 +148,7 @@ class EnvConfig:
             raise ValueError(f"family must be one of {allowed} for dim={self.dim}, "
                              f"got {self.family!r}")
         for f in ("speed", "kappa_max", "safety_radius", "sensor_radius", "dt",
-                  "waypoint_scale", "vertical_scale"):
+                  "waypoint_scale", "vertical_scale", "route_scale"):
             set_(self, f, check_positive(f, getattr(self, f)))
         if self.sensor_radius <= self.safety_radius:
             raise ValueError(f"sensor_radius must be > safety_radius ({self.safety_radius}), "

@@ -20,6 +20,23 @@ def add_env_arguments(p: argparse.ArgumentParser) -> None:
     g.add_argument("--n-threats", type=int, default=None,
                    help="number of threats (default: the env's)")
     g.add_argument("--action-mode", default="continuous", choices=["continuous", "discrete"])
+    g.add_argument("--decisions", default="events", choices=["events", "steps"],
+                   help="events (default): decide when a threat is revealed, a loss of "
+                        "separation is newly predicted or --decision-interval has passed; "
+                        "steps: every dt")
+    g.add_argument("--decision-interval", default="5", metavar="S",
+                   help="seconds between periodic decisions in events mode ('none': "
+                        "only at threats and predicted conflicts; default 5)")
+    g.add_argument("--lookahead", type=float, default=None, metavar="S",
+                   help="seconds of predicted separation (default: the env's)")
+    g.add_argument("--action-reference", default="route",
+                   choices=["route", "absolute", "planner"],
+                   help="route (default): the action moves the route's waypoint, zero "
+                        "keeps, the env keeps the timing; absolute: the action names a "
+                        "new path; planner: a correction of the planner's decision")
+    g.add_argument("--route-params", action="store_true",
+                   help="route and planner actions also choose the radius or the PH "
+                        "tangent scalings (which then replace the timing)")
     g.add_argument("--initial-plan", default="planner", choices=["planner", "shortest"])
     g.add_argument("--max-steps", type=int, default=None, help="episode limit (default: the env's)")
     g.add_argument("--scenario-pool", type=int, default=0,
@@ -45,7 +62,15 @@ def env_config(args: argparse.Namespace) -> dict[str, Any]:
         "n_uavs": args.n_uavs,
         "action_mode": args.action_mode,
         "initial_plan": args.initial_plan,
+        "decisions": args.decisions,
+        "action_reference": args.action_reference,
     }
+    if args.decisions == "events":
+        cfg["decision_interval"] = _interval(args.decision_interval)
+    if args.lookahead is not None:
+        cfg["lookahead"] = args.lookahead
+    if args.route_params:
+        cfg["route_params"] = True
     if args.n_threats is not None:
         cfg["n_threats"] = args.n_threats
     if args.max_steps is not None:
@@ -58,6 +83,19 @@ def env_config(args: argparse.Namespace) -> dict[str, Any]:
         if getattr(args, w, None) is not None:
             cfg[w] = getattr(args, w)
     return cfg
+
+
+def _interval(text: str) -> float | None:
+    if str(text).strip().lower() in ("none", "off", "0"):
+        return None
+    try:
+        v = float(text)
+    except ValueError:
+        raise ValueError(f"--decision-interval must be a number of seconds or 'none', "
+                         f"got {text!r}") from None
+    if not v > 0.0:
+        raise ValueError(f"--decision-interval must be > 0 seconds or 'none', got {text!r}")
+    return v
 
 
 def make_env_kwargs(cfg: dict[str, Any]) -> dict[str, Any]:

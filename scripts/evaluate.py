@@ -1,7 +1,19 @@
 """``unison evaluate``: policies on the same seeded scenarios, one table, one JSON, one plot.
 
 Each policy plays episodes ``seed, seed + 1, ..., seed + K - 1`` of the same env
-configuration, so every policy meets the same scenarios. Per episode: the
+configuration, so every policy meets the same scenarios. By default those
+scenarios are *held out*: generated from the scenario seeds ``HELD_OUT_BASE +
+seed + k``, which no training env draws (a pool of K scenarios uses the seeds
+``0 .. K-1``, a fresh scenario per episode a seed below ``HELD_OUT_BASE``), so
+a learned policy is measured on scenarios it never trained on. Giving
+``--scenario-pool K`` evaluates on the training pool instead (memorisation, not
+replanning), and ``results.json`` says which.
+
+Each policy acts through its own interface: a run directory's env keeps the
+decision mode, action reference and observation options it was trained with
+(:data:`INTERFACE_KEYS`), the planner acts with absolute actions, and keep and
+random use the flags given here. The scenario, its threats and the reward
+weights are those of the flags for every policy, so the returns compare. Per episode: the
 arrival-time spread, collisions (steps with lost separation), intrusions (steps
 with a safety circle inside a threat), the path-length excess over the planner's
 reference (relative, mean over UAVs) and the return (mean over UAVs). The table
@@ -20,28 +32,69 @@ import numpy as np
 from .envargs import add_env_arguments, env_config, make_env_kwargs
 from .files import atomic_write_json
 
-METRICS = ("spread", "collisions", "intrusions", "length_excess", "return")
+METRICS = ("spread", "collisions", "intrusions", "length_excess", "return", "decisions")
+#: scenario seeds of held-out evaluation start here: the env's generator draws
+#: fresh scenario seeds below it (``integers(2**31 - 1)``) and pools below K
+HELD_OUT_BASE = 2**31 - 1
+#: the env options that make a policy's interface (a trained policy keeps its own)
+INTERFACE_KEYS = ("decisions", "decision_interval", "lookahead", "action_reference",
+                  "route_params", "route_dead_zone", "path_observations", "action_mode",
+                  "waypoint_dead_zone", "waypoint_scale", "vertical_scale", "k_neighbours",
+                  "m_threats")
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     add_env_arguments(p)
     g = p.add_argument_group("evaluation")
     g.add_argument("--policy", action="append", default=None,
-                   help="'planner', 'random' or a run directory from 'unison train'; "
-                        "may be given several times (default: planner and random)")
+                   help="'keep', 'planner', 'random' or a run directory from 'unison "
+                        "train'; may be given several times (default: keep, planner and "
+                        "random)")
     g.add_argument("--episodes", type=int, default=20)
     g.add_argument("--seed", type=int, default=0)
     g.add_argument("--out", default=None, help="folder for results.json and results.png")
 
 
-def make_agent(spec: str, env: Any, seed: int):
-    from unison.agents import PlannerAgent, RandomAgent, SB3Agent
+BUILTIN = ("keep", "planner", "random")
 
+
+def make_agent(spec: str, env: Any, seed: int):
+    from unison.agents import KeepAgent, PlannerAgent, RandomAgent, SB3Agent
+
+    if spec == "keep":
+        return KeepAgent()
     if spec == "planner":
         return PlannerAgent(env)
     if spec == "random":
         return RandomAgent(seed=seed)
     return SB3Agent(spec)
+
+
+def policy_env_kwargs(cfg: dict[str, Any], spec: str) -> tuple[dict[str, Any], dict]:
+    """``parallel_env`` keywords for policy ``spec`` on the scenarios of ``cfg``, and
+    the policy's training config (empty for the built-in policies)."""
+    kw = make_env_kwargs(cfg)
+    run_cfg: dict = {}
+    if spec == "planner":
+        kw["action_reference"] = "absolute"
+    elif spec not in BUILTIN:
+        from unison.agents.sb3_agent import resolve_model
+
+        _, run_cfg = resolve_model(spec)
+        trained = run_cfg.get("env", {})
+        kw.update({k: trained[k] for k in INTERFACE_KEYS if k in trained})
+    return kw, run_cfg
+
+
+def training_scenarios(run_cfg: dict) -> str:
+    """Which scenario seeds a run trained on, in words (for ``results.json``)."""
+    env = run_cfg.get("env", {})
+    if env.get("scenario"):
+        return f"the fixed scenario {env['scenario']}"
+    pool = int(env.get("scenario_pool", 0) or 0)
+    if pool:
+        return f"the pool of scenario seeds 0..{pool - 1}"
+    return f"a fresh scenario per episode, seeds drawn below {HELD_OUT_BASE}"
 
 
 def ci95(values) -> float:
@@ -69,28 +122,47 @@ def episode_metrics(result: dict[str, Any]) -> dict[str, float]:
         "intrusions": float(summary["intrusions"]),
         "length_excess": float(np.mean((lengths - ref_len) / ref_len)),
         "return": float(np.mean(list(result["returns"].values()))),
+        "decisions": float(result["steps"]),
     }
 
 
 def evaluate(cfg: dict[str, Any], policies: list[str], episodes: int = 20, seed: int = 0,
              ) -> dict[str, dict[str, Any]]:
-    """Run every policy on the same ``episodes`` seeded scenarios; returns
-    ``{policy: {metric_mean, metric_ci95, ..., episodes: [...]}}``."""
+    """Run every policy on the same ``episodes`` seeded scenarios (held out unless
+    ``cfg`` names a pool or a scenario); returns ``{policy: {metric_mean,
+    metric_ci95, ..., episodes: [...], scenarios: {...}}}``."""
     from unison.agents.base import run_episode
     from unison.envs import parallel_env
 
     if episodes < 1:
         raise ValueError(f"episodes must be >= 1, got {episodes}")
-    kw = make_env_kwargs(cfg)
+    held_out = not cfg.get("scenario") and not cfg.get("scenario_pool")
+    first = HELD_OUT_BASE + seed
+    if held_out:
+        scen = {"held_out": True, "seeds": [first, first + episodes - 1],
+                "note": "scenario seeds no training env draws"}
+    elif cfg.get("scenario"):
+        scen = {"held_out": False, "scenario": str(cfg["scenario"])}
+    else:
+        scen = {"held_out": False, "pool": [0, int(cfg["scenario_pool"]) - 1],
+                "note": "the training pool: measures memorisation, not replanning"}
     results: dict[str, dict[str, Any]] = {}
     for spec in policies:
+        kw, run_cfg = policy_env_kwargs(cfg, spec)
         env = parallel_env(**kw)
         agent = make_agent(spec, env, seed)
-        per_ep = [episode_metrics(run_episode(env, agent, seed=seed + k))
-                  for k in range(episodes)]
+        per_ep = []
+        for k in range(episodes):
+            opts = {"scenario_seed": first + k} if held_out else None
+            per_ep.append(episode_metrics(run_episode(env, agent, seed=seed + k, options=opts)))
         env.close()
-        name = spec if spec in ("planner", "random") else Path(spec).name
-        row: dict[str, Any] = {"policy": spec, "episodes": per_ep, "n_episodes": episodes}
+        name = spec if spec in BUILTIN else Path(spec).name
+        row: dict[str, Any] = {"policy": spec, "episodes": per_ep, "n_episodes": episodes,
+                               "scenarios": dict(scen),
+                               "interface": {k: kw[k] for k in INTERFACE_KEYS if k in kw}}
+        if run_cfg:
+            row["trained_on"] = training_scenarios(run_cfg)
+            row["training_timesteps"] = run_cfg.get("timesteps")
         for m in METRICS:
             vals = [e[m] for e in per_ep]
             row[f"{m}_mean"] = float(np.mean(vals))
@@ -132,7 +204,7 @@ def bar_plot(results: dict[str, dict[str, Any]], path: str | Path) -> Path:
 
 def run(args: argparse.Namespace) -> int:
     cfg = env_config(args)
-    policies = args.policy or ["planner", "random"]
+    policies = args.policy or ["keep", "planner", "random"]
     results = evaluate(cfg, policies, episodes=args.episodes, seed=args.seed)
     print(format_table(results))
     if args.out:

@@ -71,7 +71,54 @@ def _expected(env, agent: str) -> np.ndarray:
                      *(0.5 * (hi - lo) / sr)])
     tw = 2 + 2 * d
     tb = [x for r in rows for x in r] + [0.0] * tw * (env.config.m_threats - len(rows))
-    return np.array(own + nb + tb)
+    out = own + nb + tb
+    if env.config.path_observations:
+        out += _expected_path(env, i, [j for _, j in nbs[: env.config.k_neighbours]],
+                              [q for _, q in ths[: env.config.m_threats]])
+    return np.array(out)
+
+
+def _positions(env, j: int, rows: np.ndarray) -> np.ndarray:
+    """UAV j's positions at steps ``rows``, from its path object (not the tables)."""
+    w = env.world
+    path = w.paths[j]
+    s = (rows - w.path_step[j]) * w.speeds[j] * env.config.dt
+    return path.positions(np.clip(s, 0.0, path.length))
+
+
+def _expected_path(env, i: int, nb_slots: list[int], th_slots: list[int]) -> list[float]:
+    """The path block (columns 3 on; the event flags are taken as given) of UAV i,
+    from its and the others' path objects and the threats' distance functions."""
+    w, sc, cfg = env.world, env.scenario, env.config
+    k, n = w.k, sc.n_uavs
+    sr, r_i = sc.uavs[i].sensor_radius, sc.uavs[i].safety_radius
+    look = int(math.ceil(cfg.lookahead / cfg.dt - 1e-9))
+    k_h = min(k + look, w.horizon)
+    end = min(int(w.arrival_step[i]), w.horizon)
+    rows = np.arange(k + 1, min(k_h, end) + 1)
+    sepm = np.full(n, np.inf)
+    first = None
+    if rows.size:
+        mine = _positions(env, i, rows)
+        for j in range(n):
+            if j == i:
+                continue
+            g = np.linalg.norm(mine - _positions(env, j, rows), axis=1) - (
+                r_i + sc.uavs[j].safety_radius)
+            sepm[j] = g.min()
+            hit = np.flatnonzero(g < 0.0)
+            if hit.size and (first is None or rows[hit[0]] < first):
+                first = int(rows[hit[0]])
+    thr = np.full(len(sc.threats), np.inf)
+    pts = _positions(env, i, np.arange(k, end + 1))
+    for q, threat in enumerate(sc.threats):
+        if w.visible[q]:
+            thr[q] = float(np.min(threat.distance(pts))) - r_i
+    own = [thr.min() / sr if thr.size else np.inf, sepm.min() / sr,
+           1.0 if first is None else (first - k) / max(k_h - k, 1)]
+    nbv = [sepm[j] / sr for j in nb_slots] + [0.0] * (cfg.k_neighbours - len(nb_slots))
+    thv = [thr[q] / sr for q in th_slots] + [0.0] * (cfg.m_threats - len(th_slots))
+    return [math.nan] * 3 + own + nbv + thv
 
 
 @pytest.mark.parametrize("family,dim", [("dubins", 2), ("ph", 2), ("dubins3d", 3)])
@@ -87,6 +134,10 @@ def test_every_column_matches_its_definition(family, dim):
         for a in env.agents:
             exp = _expected(env, a)
             lo, hi = env.observation_space(a).low, env.observation_space(a).high
+            flags = slice(exp.size - (6 + k + env.config.m_threats), None)
+            exp[flags][:3] = obs[a][flags][:3]  # the event flags: tested with the events
+            # float32 observations of quantities up to BOUND: 1e-5 is a few ulps of them,
+            # and the path sampled at the world's step points agrees to rounding
             np.testing.assert_allclose(obs[a], np.clip(exp, lo, hi), rtol=1e-5, atol=1e-5,
                                        err_msg=f"{family} step {step} {a}")
             seen["neighbours"] += int(exp[own:own + k * width:width].sum())

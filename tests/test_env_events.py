@@ -1,0 +1,343 @@
+"""Decision epochs, route actions and residual actions on the planner.
+
+- conformance (PettingZoo's own test utilities) in both decision modes, every
+  family, continuous and discrete, absolute and route actions;
+- an events-mode step is the sum of the steps it spans: the same episode flown in
+  steps mode gives the same summary, and keeping the plan returns exactly 0;
+- every event is recomputed here from the scenario, the path objects and the
+  threats (not from the env's prediction);
+- a route replan through a waypoint arrives at the reference time and passes the
+  waypoint; zero keeps; the discrete lattice is ordered by departure;
+- the residual's zero is the planner: the same summaries and returns as
+  :class:`PlannerAgent`.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+
+import numpy as np
+import pytest
+from pettingzoo.test import parallel_api_test, render_test
+from pettingzoo.utils.conversions import parallel_to_aec
+from unison.agents import KeepAgent, PlannerAgent, RandomAgent
+from unison.agents.base import run_episode
+from unison.envs import parallel_env
+from unison.envs.sb3 import ParallelVecEnv
+from unison.planners.scenario import UAV, Circle, Scenario
+from unison.planners.scenarios import generate
+
+CASES = {"dubins": (2, 1), "clothoid": (2, 3), "ph": (2, 1), "dubins3d": (3, 3),
+         "airplane": (3, 1), "ph3d": (3, 1)}
+POPUP = {"threats": "popup", "n_threats": 2, "n_uavs": 2}
+_SC: dict = {}
+
+
+def scenario(family: str, n: int = 3, n_threats: int = 2):
+    dim, seed = CASES[family]
+    key = (family, n, n_threats)
+    if key not in _SC:
+        _SC[key] = generate(n, dim=dim, seed=seed, n_threats=n_threats, popup_fraction=1.0,
+                            safety_radius=0.5, sensor_radius=6.0)
+    return _SC[key]
+
+
+class Zero:
+    """The zero action for every agent (route: keep; residual: the planner)."""
+
+    def reset(self, env, observations, infos=None):
+        self.env = env
+
+    def act(self, observations):
+        return {a: np.zeros(self.env.action_space(a).shape, dtype=np.float32)
+                for a in observations}
+
+
+@pytest.mark.parametrize("family", list(CASES))
+@pytest.mark.parametrize("mode,reference", [("continuous", "absolute"), ("discrete", "route"),
+                                            ("continuous", "route"),
+                                            ("continuous", "planner")])
+def test_events_mode_conformance(family, mode, reference):
+    env = parallel_env(scenario=scenario(family), family=family, action_mode=mode,
+                       decisions="events", decision_interval=2.0, action_reference=reference)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        parallel_api_test(env, num_cycles=30)
+    env.reset(seed=1)
+    while env.agents:  # observations in their space, finite rewards, the spans reported
+        acts = {a: env.action_space(a).sample() for a in env.agents}
+        obs, rew, term, trunc, infos = env.step(acts)
+        for a in obs:
+            assert env.observation_space(a).contains(obs[a]), (a, obs[a])
+            assert math.isfinite(rew[a])
+            assert infos[a]["inner_steps"] >= 1 and isinstance(infos[a]["events"], list)
+
+
+@pytest.mark.parametrize("family", ["dubins", "ph3d"])
+def test_events_mode_renders(family):
+    def fn(render_mode=None):
+        return parallel_to_aec(parallel_env(scenario=scenario(family), family=family,
+                                            decisions="events", render_mode=render_mode,
+                                            render_size=(160, 120)))
+
+    render_test(fn)
+
+
+@pytest.mark.parametrize("reference", ["absolute", "route", "planner"])
+def test_events_mode_is_deterministic_and_vectorizes(reference):
+    kw = dict(POPUP, decisions="events", decision_interval=3.0, action_reference=reference)
+
+    def rollout():
+        env = parallel_env(**kw)
+        agent = RandomAgent(seed=4)
+        out = []
+        for ep in range(3):
+            r = run_episode(env, agent, seed=10 + ep)
+            out.append((r["steps"], r["summary"]["returns"], r["summary"]["eta"]))
+        return out
+
+    assert rollout() == rollout()  # the same machine and install: bit for bit
+    venv = ParallelVecEnv([lambda: parallel_env(**kw)] * 2)
+    venv.seed(0)
+    obs = venv.reset()
+    assert obs.shape == (4, *venv.observation_space.shape)
+    for _ in range(20):
+        obs, rew, done, infos = venv.step(np.stack([venv.action_space.sample()
+                                                    for _ in range(4)]))
+        assert np.all(np.isfinite(rew)) and obs.shape[0] == 4
+    venv.close()
+
+
+@pytest.mark.parametrize("family", ["dubins", "clothoid", "dubins3d"])
+@pytest.mark.parametrize("reference", ["absolute", "route"])
+def test_keeping_returns_exactly_zero_in_both_modes(family, reference):
+    for decisions in ("steps", "events"):
+        env = parallel_env(scenario=scenario(family, n=3), family=family,
+                           decisions=decisions, decision_interval=1.0,
+                           action_reference=reference)
+        for seed in range(3):
+            r = run_episode(env, KeepAgent(), seed=seed)
+            assert all(v == 0.0 for v in r["returns"].values()), (decisions, r["returns"])
+            assert r["summary"]["returns"] == [0.0] * 3
+
+
+def test_an_events_step_is_the_sum_of_the_steps_it_spans():
+    """The planner flown in both modes: same summary; the rewards of an events-mode
+    episode add up to its returns, and its inner steps to the world's steps."""
+    for seed in range(6):
+        a = parallel_env(**POPUP)
+        ra = run_episode(a, PlannerAgent(a), seed=seed)
+        b = parallel_env(decisions="events", **POPUP)
+        obs, infos = b.reset(seed=seed)
+        agent = PlannerAgent(b)
+        agent.reset(b, obs, infos)
+        spans = dict.fromkeys(b.possible_agents, 0)
+        total = dict.fromkeys(b.possible_agents, 0.0)
+        decisions = 0
+        while b.agents:
+            obs, rew, term, trunc, infos = b.step(agent.act(obs))
+            decisions += 1
+            for x in rew:
+                total[x] += rew[x]
+                spans[x] += infos[x]["inner_steps"]
+        sa, sb = ra["summary"], b.summary
+        for key in ("returns", "arrival_times", "collisions", "intrusions", "replans",
+                    "steps"):
+            assert sa[key] == sb[key], (seed, key, sa[key], sb[key])
+        assert [total[x] for x in b.possible_agents] == pytest.approx(sb["returns"],
+                                                                      abs=1e-9)
+        assert max(spans.values()) == sb["steps"]
+        assert decisions <= ra["steps"] / 10, (decisions, ra["steps"])
+
+
+def _independent_conflict(env, i: int) -> bool:
+    """A loss of separation of flying UAV i within the look-ahead, every path kept,
+    from the path objects (not the world's tables)."""
+    w, sc, cfg = env.world, env.scenario, env.config
+    k = w.k
+    look = int(math.ceil(cfg.lookahead / cfg.dt - 1e-9))
+    end = min(k + look, w.horizon, int(w.arrival_step[i]))
+    rows = np.arange(k + 1, end + 1)
+    if not rows.size:
+        return False
+
+    def pos(j):
+        p = w.paths[j]
+        s = (rows - w.path_step[j]) * w.speeds[j] * cfg.dt
+        return p.positions(np.clip(s, 0.0, p.length))
+
+    mine = pos(i)
+    for j in range(sc.n_uavs):
+        if j != i:
+            d = np.linalg.norm(mine - pos(j), axis=1)
+            if np.any(d < sc.uavs[i].safety_radius + sc.uavs[j].safety_radius):
+                return True
+    return False
+
+
+def crossing() -> Scenario:
+    """Two UAVs whose straight paths cross at the same time (a loss of separation
+    that a short look-ahead predicts mid-flight), a third beside them, and two
+    pop-up threats on the third's way."""
+    u = dict(speed=1.0, kappa_max=0.5, safety_radius=1.0, sensor_radius=6.0)
+    return Scenario(uavs=(UAV(start=(0.0, 0.0, 0.0), target=(30.0, 0.0, 0.0), **u),
+                          UAV(start=(15.0, -15.0, math.pi / 2), target=(15.0, 15.0, math.pi / 2),
+                              **u),
+                          UAV(start=(0.0, 20.0, 0.0), target=(30.0, 20.0, 0.0), **u)),
+                    threats=(Circle(center=(12.0, 25.0), radius=1.0, known=False),
+                             Circle(center=(22.0, 16.0), radius=1.0, known=False)))
+
+
+def test_events_are_what_happened():
+    """Each epoch's events recomputed: a threat revealed in its last inner step, a
+    loss of separation newly predicted, the interval elapsed; and no epoch is
+    missed: stepping the same actions in steps mode finds an event exactly at
+    each epoch's end."""
+    interval = 4.0
+    seen = set()
+    for seed in range(2):
+        kw = dict(scenario=crossing(), initial_plan="shortest", lookahead=5.0)
+        ev = parallel_env(decisions="events", decision_interval=interval, **kw)
+        st = parallel_env(**kw)
+        ev.reset(seed=seed)
+        st.reset(seed=seed)
+        last = 0.0
+        prev = {i: _independent_conflict(st, i) for i in range(3)}
+        while ev.agents:
+            _, _, _, _, infos = ev.step({})
+            # the steps-mode twin, one dt at a time, with the same (keep) actions
+            while True:
+                _, _, _, _, sinf = st.step({})
+                now = {i: _independent_conflict(st, i) if a in st.agents else False
+                       for i, a in enumerate(st.possible_agents)}
+                rev = any("revealed_threats" in x for x in sinf.values())
+                flying = [i for i, a in enumerate(st.possible_agents) if a in st.agents]
+                want = {}
+                for i in flying:
+                    names = (["threat"] if rev else []) + (
+                        ["conflict"] if now[i] and not prev[i] else [])
+                    if st.world.t - last >= interval * (1 - 1e-9):
+                        names.append("periodic")
+                    if names:
+                        want[st.possible_agents[i]] = names
+                prev = now
+                if want or not st.agents or st.world.k == ev.world.k:
+                    break
+            assert st.world.k == ev.world.k
+            got = {a: infos[a]["events"] for a in ev.agents if infos[a]["events"]}
+            assert got == {a: v for a, v in want.items() if a in ev.agents}, (seed, got, want)
+            for names in got.values():
+                seen.update(names)
+            if got:
+                last = ev.world.t
+    assert seen == {"threat", "conflict", "periodic"}, seen
+
+
+def test_route_zero_keeps_and_a_waypoint_keeps_the_timing():
+    env = parallel_env(decisions="events", action_reference="route", **POPUP)
+    rc_names = None
+    kept = 0
+    for seed in range(20):
+        obs, _ = env.reset(seed=seed)
+        rc_names = env._route_codecs[0].names
+        a = env.agents[seed % 2]  # the reference UAV has no slack for a detour
+        i = env.agent_name_mapping[a]
+        before = env.current_path(a)
+        env.step({x: np.zeros(env.action_space(x).shape) for x in env.agents})
+        assert env.current_path(a) is before  # zero kept the path
+        if a not in env.agents:
+            continue
+        act = np.zeros(env.action_space(a).shape)
+        act[0] = 0.25
+        cur = env.current_pose(a)
+        _, _, _, _, infos = env.step({a: act})
+        path = env.current_path(a)
+        if not infos[a]["replanned"]:
+            continue
+        wp = np.array(path.params["waypoint"])
+        # the waypoint is on the path: its pose at the first leg's end
+        s1 = path.parts[0].length
+        np.testing.assert_allclose(path.pose(np.array([s1]))[0, :2], wp[:2], atol=1e-9)
+        # left of the chord by (0.25 - dz) / (1 - dz) * route_scale * chord
+        tgt = np.array(list(env.scenario.uavs[i].target))
+        chord = np.hypot(*(tgt[:2] - cur[:2]))
+        dz, scale = env.config.route_dead_zone, env.config.route_scale
+        off = (0.25 - dz) / (1 - dz) * scale * chord
+        assert path.params["waypoint_offset"] == pytest.approx(off, rel=1e-12)
+        if infos[a]["timing_kept"]:
+            kept += 1
+            # the replan started at the epoch's time: it arrives at T_ref
+            t0 = env.world.path_step[i] * env.config.dt
+            assert t0 + path.length / env.scenario.uavs[i].speed == pytest.approx(env.t_ref,
+                                                                                  rel=1e-8)
+        else:  # no path of that length through the waypoint: the shortest through it
+            short = env.family.shortest(path.params["waypoint"], tuple(tgt),
+                                        env.codec(a).limits)
+            assert path.parts[1].length == pytest.approx(short.length, rel=1e-12)
+            assert infos[a]["timing_error"] != 0.0
+    assert rc_names == ("waypoint_offset",)
+    assert kept >= 3
+
+
+def test_route_lattice_keeps_first_and_orders_by_departure():
+    env = parallel_env(action_mode="discrete", action_reference="route", dim=3)
+    env.reset(seed=0)
+    lat = env._route_codecs[0].lattice()
+    assert env.action_space("uav_0").n == len(lat)
+    assert not lat[0].any()
+    size = np.abs(lat).max(axis=1)
+    assert np.all(np.diff(size) >= 0.0) and np.all(size[1:] > env.config.route_dead_zone)
+
+
+@pytest.mark.parametrize("decisions", ["steps", "events"])
+def test_residual_zero_is_the_planner(decisions):
+    for seed in range(5):
+        a = parallel_env(decisions=decisions, **POPUP)
+        ra = run_episode(a, PlannerAgent(a), seed=seed)
+        b = parallel_env(decisions=decisions, action_reference="planner", **POPUP)
+        rb = run_episode(b, Zero(), seed=seed)
+        assert rb["summary"] == ra["summary"], seed
+        assert rb["returns"] == ra["returns"]
+
+
+def test_residual_overrides_every_planner_decision():
+    """Where the planner replans, a gate residual of -1 keeps (the return is then
+    the plan's, 0); where it keeps, +1 with an offset replans through a waypoint."""
+    overrode = replanned = 0
+    for seed in range(12):
+        env = parallel_env(decisions="events", action_reference="planner", **POPUP)
+        obs, _ = env.reset(seed=seed)
+        while env.agents:
+            acts = {}
+            for x in env.agents:
+                r = np.zeros(env.action_space(x).shape)
+                r[0], r[1] = 1.0, 0.5
+                acts[x] = r
+            _, _, _, _, infos = env.step(acts)
+            for x, inf in infos.items():
+                if inf.get("planner_replans") is False and inf["replanned"]:
+                    replanned += 1
+                    assert "waypoint_offset" in env.current_path(x).params
+        k = run_episode(env, KeepAgent(), seed=seed)
+        assert k["summary"]["returns"] == [0.0, 0.0]
+        p = parallel_env(decisions="events", **POPUP)
+        if any(run_episode(p, PlannerAgent(p), seed=seed)["summary"]["replans"]):
+            overrode += 1
+    assert replanned > 0 and overrode > 0
+
+
+def test_new_options_are_validated():
+    for kw, what in [({"decisions": "sometimes"}, "decisions"),
+                     ({"decision_interval": 0.0}, "decision_interval"),
+                     ({"lookahead": -1.0}, "lookahead"),
+                     ({"action_reference": "relative"}, "action_reference"),
+                     ({"action_reference": "planner", "action_mode": "discrete"},
+                      "action_reference"),
+                     ({"route_dead_zone": 1.0}, "route_dead_zone"),
+                     ({"route_params": 1}, "route_params")]:
+        with pytest.raises(ValueError, match=what):
+            parallel_env(**kw)
+    env = parallel_env()
+    with pytest.raises(ValueError, match="scenario_seed"):
+        env.reset(seed=0, options={"scenario_seed": -3})
