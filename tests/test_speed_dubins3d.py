@@ -4,18 +4,22 @@
 leg; ``_path_py`` / ``_shortest_py`` (the initial-arc candidates, the plane by
 normal of cross products and the parts built in Python, the construction checked in
 tests/test_dubins3d.py) and the generic ``Family.build_via`` are the references.
-Same existence decision, same params, same length and poses: numpy's BLAS sums
-3-vector dot products with fused multiply-adds on this kind of CPU and the
-compiled code repeats that, so floats are compared to 1e-12 here (bit for bit
-where the CPU fuses, as it does in the measured runs).
+Same existence decision and the same path as geometry (tests/geometry.py), to a
+tolerance: the compiled 3-vector dot product always fuses its multiply-adds,
+numpy's BLAS does or does not depending on the CPU, so the floats differ in the
+last bits on some machines, and where two candidates or words tie, or the plane is
+vertical (its "upwards" orientation, hence which side is L, decided by the sign
+of a rounding error), either may be returned.
 """
 
 from __future__ import annotations
 
 import math
+from fractions import Fraction
 
 import numpy as np
 import pytest
+from geometry import EPS, geometry_gap, is_path_between, significant_max_curvature
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from unison.planners import Limits, NoPathError
@@ -34,27 +38,52 @@ def close(x, y, tol=1e-12) -> bool:
     return x.shape == y.shape and bool(np.all(np.abs(x - y) <= tol * (1.0 + np.abs(y))))
 
 
+# The construction's square roots (acos of the coplanarity condition, the 2D words'
+# sqrt(d^2 - 4 r^2)) turn a last-bit difference of their argument into one of
+# sqrt(eps) ~ 1.5e-8 relative where their argument is at a double root (tangent
+# initial arcs, words at the edge of existence); elsewhere the two agree to ~1e-13.
+TOL = 8.0 * math.sqrt(EPS)
+MIRROR = {"LSL": "RSR", "RSR": "LSL", "LSR": "RSL", "RSL": "LSR", "LRL": "RLR", "RLR": "LRL"}
+
+
 def same_params(p: dict, q: dict) -> None:
+    """The same path's params. Not compared: the initial-arc normal and branch key
+    (where the chord is zero or along the tangent the normal's sign is that of a
+    rounding error, which relabels the same candidates) and the word (words whose
+    arcs have rounding length are one curve: a zero-length LSL is an LSR)."""
     assert p.keys() == q.keys()
-    for k in p:
-        if isinstance(q[k], float | tuple) and k not in ("branch", "radii", "waypoint"):
-            assert close(p[k], q[k]), k
-        else:
-            assert p[k] == q[k], k
+    assert p["radius"] == q["radius"] and p["radii"] == q["radii"]
+    for k in ("initial_angle", "length_2d", "max_climb"):
+        assert abs(p[k] - q[k]) <= TOL * (1.0 + abs(q[k])), k
 
 
 def same_path(p, q) -> None:
+    """The same curve (length, sampled positions, tangents and curvature) and the
+    same params, to TOL; the part types are not compared, a zero-length part is a
+    Line3D or an Arc3D by rounding."""
+    assert geometry_gap(p, q, 33) <= TOL
     same_params(p.params, q.params)
-    assert close(p.length, q.length)
-    assert close(p.max_curvature, q.max_curvature) and close(p.max_climb, q.max_climb)
+    kp, kq = significant_max_curvature(p, TOL), significant_max_curvature(q, TOL)
+    assert abs(kp - kq) <= TOL * kq
+    assert abs(p.max_climb - q.max_climb) <= TOL * (1.0 + q.max_climb)
     assert p.max_torsion == q.max_torsion == 0.0
-    assert [type(a) for a in p.parts] == [type(b) for b in q.parts]
-    for a, b in zip(p.parts, q.parts):
-        assert close(a.length, b.length) and close(a.start, b.start) and close(a.end, b.end)
-    s = np.linspace(0.0, p.length, 33)
-    assert close(p.pose(s), q.pose(s), 1e-10) and close(p.curvature(s), q.curvature(s))
-    rev = s[::-1].copy()  # unsorted queries take the other branch of the leaf search
-    assert close(p.pose(rev), q.pose(rev), 1e-10)
+
+
+def same_or_tied(p, q, a, b, r_min, mirror=None) -> None:
+    """``p`` is the reference ``q`` (same_path), or the two tie: two candidates or
+    words of one length (either is the answer: then ``p`` must be a valid path of
+    that length), or a vertical plane whose orientation rounding decided, where
+    ``p`` is the reference's path of the ``mirror`` word."""
+    if geometry_gap(p, q, 33) <= TOL:
+        same_path(p, q)
+        return
+    if mirror is not None and abs(q.params["plane_normal"][2]) <= TOL:
+        q = mirror
+        if geometry_gap(p, q, 33) <= TOL:
+            assert p.params["length_2d"] == pytest.approx(q.params["length_2d"], rel=TOL)
+            return
+    assert abs(p.length - q.length) <= TOL * max(1.0, q.length)
+    assert is_path_between(p, a, b, r_min, TOL)
 
 
 def outcome(f, *args, **kw):
@@ -75,7 +104,7 @@ def test_path_matches_the_python_construction(a, b, word, r, same_pos):
     if isinstance(q, str):
         assert p == q
     else:
-        same_path(p, q)
+        same_or_tied(p, q, a, b, r, outcome(d3._path_py, a, b, MIRROR[word], r))
 
 
 @settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
@@ -87,15 +116,12 @@ def test_shortest_matches_the_python_construction(a, b, r, words):
     if isinstance(q, str):
         assert p == q
     else:
-        same_path(p, q)
+        same_or_tied(p, q, a, b, r)
 
 
-def test_random_pairs_bit_for_bit_where_numpy_fuses():
-    """On a CPU whose BLAS fuses (checked on the data), every float is the same."""
+def test_random_pairs_hold_the_same_part_tables():
+    """Away from ties (random poses), the same parts row for row, to TOL."""
     rng = np.random.default_rng(4)
-    u, v = rng.normal(size=(200, 3)), rng.normal(size=(200, 3))
-    if any(float(x @ y) != d3._dot(x, y) for x, y in zip(u, v)):
-        pytest.skip("numpy's dot does not fuse here: compared to 1e-12 above")
     for _ in range(300):
         a = (*rng.uniform(-30, 30, 3), rng.uniform(-4, 4), rng.uniform(-0.6, 0.6))
         b = (*rng.uniform(-30, 30, 3), rng.uniform(-4, 4), rng.uniform(-0.6, 0.6))
@@ -106,8 +132,9 @@ def test_random_pairs_bit_for_bit_where_numpy_fuses():
             if isinstance(q, str):
                 assert p == q
                 continue
-            assert p.length == q.length and p.params == q.params
-            assert np.array_equal(p._table, q._table) and np.array_equal(p._cum, q._cum)
+            assert p.params["word"] == q.params["word"]
+            assert p.params["branch"] == q.params["branch"]
+            assert close(p._table, q._table, TOL) and close(p._cum, q._cum, TOL)
 
 
 def test_branches_and_radii_follow_the_reference():
@@ -164,16 +191,29 @@ def test_build_via_bad_input_names_the_argument():
         d3.FAMILY.build_via(a, (10, 5, 2, 0, 0), b, {"word": "LSL", "radius": 0.2}, lim)
 
 
-def test_compiled_helpers_match_numpy_and_cpython():
+def test_compiled_helpers_match_exact_arithmetic_and_cpython():
+    # _dot / _norm against the exact rational value: any order of the three
+    # products, fused or not, is within gamma_3 ~ 1.5 eps of it relative to
+    # sum |v_i w_i| (Higham, Accuracy and Stability, 3.1); numpy's v @ w is held to
+    # the same bound, as the twin the Python construction uses.
     rng = np.random.default_rng(0)
-    for _ in range(20000):
+    for _ in range(5000):
         v = rng.normal(size=3) * 10.0 ** rng.uniform(-8, 8)
-        w = rng.normal(size=3)
-        x, y = float(v[0]), float(w[0] * 10.0 ** rng.uniform(-8, 8))
+        w = rng.normal(size=3) * 10.0 ** rng.uniform(-8, 8)
+        exact = sum(Fraction(x) * Fraction(y) for x, y in zip(v.tolist(), w.tolist()))
+        bound = 1.5 * EPS * float(np.abs(v) @ np.abs(w))
+        assert abs(Fraction(d3._dot(v, w)) - exact) <= Fraction(bound)
+        assert abs(Fraction(float(v @ w)) - exact) <= Fraction(bound)
+        # sqrt adds half an ulp and halves the sum's relative error
+        nv = math.sqrt(float(sum(Fraction(x) ** 2 for x in v.tolist())))
+        assert abs(d3._norm(v) - nv) <= 1.5 * EPS * nv
+    # hypot_nb repeats CPython's algorithm: IEEE operations only, each correctly
+    # rounded and none contracted (numba fuses no multiply-add unless asked), and
+    # the exact products of dl_mul, so the same bits on every x86-64 CPU
+    for _ in range(20000):
+        x = float(rng.normal() * 10.0 ** rng.uniform(-8, 8))
+        y = float(rng.normal() * 10.0 ** rng.uniform(-8, 8))
         assert hypot_nb(x, y) == math.hypot(x, y)
-        assert close(d3._dot(v, w), float(v @ w), 1e-15) or abs(float(v @ w)) < 1e-8 * float(
-            np.linalg.norm(v) * np.linalg.norm(w))
-        assert close(d3._norm(v), float(np.linalg.norm(v)), 1e-15)
     for x, y in [(0.0, 0.0), (0.0, -3.0), (5e-324, 1e-310), (1e300, 1e300), (3.0, 4.0)]:
         assert hypot_nb(x, y) == math.hypot(x, y)
 
@@ -219,15 +259,33 @@ def _coplanar_triples(rng, n):
 def test_plane_normal_is_the_svd_null_vector():
     # the normal from cross products is the SVD's null vector (up to sign), holds
     # the three to rounding, and the collinear verdict is the SVD's rank test
-    # away from its threshold; compiled = Python, bit for bit
+    # away from its threshold; compiled = Python to rounding: the same cross
+    # products, normalized by norms that differ by the fusing of their sums
+    # (within 1.5 eps each, see the helpers' test), so 4 eps on unit vectors
     rng = np.random.default_rng(3)
     flat = 0
     for rows in _coplanar_triples(rng, 3000):
         N, u = d3._plane_normal(*rows)
         Nc, uc, ok = d3._plane_normal_nb(*np.concatenate(rows))
+        # N up to sign: _plane orients it upwards afterwards, and where two cross
+        # products tie in norm with opposite signs (antiparallel tangents)
+        # rounding picks the largest; u is the direction of a largest vector, which
+        # two of equal norm (both tangents scaled by one length) tie for
         Nc, uc = np.array(Nc), np.array(uc)
+        if N is not None and Nc @ N < 0.0:
+            Nc = -Nc
         _, sv, vt = np.linalg.svd(np.array(rows))
-        assert np.array_equal(u, uc) and (N is None) == (not ok)
+        norms = np.linalg.norm(rows, axis=1)
+        for dirn in (u, uc):
+            assert min(np.abs(dirn - v / nv).max() for v, nv in zip(rows, norms)
+                       if nv >= norms.max() * (1 - 4 * EPS)) <= 4 * EPS
+        if (N is None) != (not ok):
+            # the verdict "largest cross product <= 1e-12 |largest vector|^2" met
+            # within the norms' rounding: a tie, either answer is right
+            ratio = max(np.linalg.norm(np.cross(rows[i], rows[j]))
+                        for i, j in ((0, 1), (0, 2), (1, 2))) / max(map(np.linalg.norm, rows)) ** 2
+            assert abs(ratio - 1e-12) <= 1e-12 * 8 * EPS
+            continue
         # the two rank tests differ by a factor of order one near their threshold
         if sv[1] <= 1e-13 * sv[0]:
             assert N is None
@@ -236,9 +294,9 @@ def test_plane_normal_is_the_svd_null_vector():
             assert N is not None
             assert np.linalg.norm(np.cross(N, vt[2])) <= 64 * 2.2e-16 * sv[0] / sv[1]
         if N is None:   # the line's direction is the SVD's first vector
-            assert abs(abs(u @ vt[0]) - 1.0) < 1e-12
+            assert abs(abs(u @ vt[0]) - 1.0) < 1e-12 and abs(abs(uc @ vt[0]) - 1.0) < 1e-12
             flat += 1
             continue
-        assert np.array_equal(N, Nc) and abs(np.linalg.norm(N) - 1.0) < 1e-15
+        assert np.abs(N - Nc).max() <= 4 * EPS and abs(np.linalg.norm(N) - 1.0) < 1e-15
         assert np.abs(np.array(rows) @ N).max() <= 1e-12 * sv[0]
     assert flat >= 500
