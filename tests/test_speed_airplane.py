@@ -7,7 +7,8 @@ searches used before is the reference: same root, bit for bit, or none in both.
 Paths are tables lifted and sampled by compiled loops (``_lift_nb``,
 ``_sample_air``): the reference is the :class:`Helix` / :class:`Line3D` parts of
 ``_lift`` in a :class:`PiecewisePath`, and the generic ``Family.build_via`` for
-the paths through a waypoint.
+the paths through a waypoint, equal to the rounding of a norm and of the
+trigonometry (``same_path``), which depend on the CPU and BLAS.
 """
 
 from __future__ import annotations
@@ -16,6 +17,7 @@ import math
 
 import numpy as np
 import pytest
+from geometry import EPS, geometry_gap
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from unison.planners import NoPathError, dubins
@@ -119,24 +121,38 @@ def close(x, y, tol=1e-12) -> bool:
     return x.shape == y.shape and bool(np.all(np.abs(x - y) <= tol * (1.0 + np.abs(y))))
 
 
+# The compiled lift normalizes a line's direction by a fused dot product, the
+# Python Line3D by numpy's norm, which fuses or not by CPU and BLAS: the unit
+# vector differs by up to ~4 eps a component, its climb asin(z) by that over
+# cos(climb) (at most ~6 for the climbs here), the rest of a table row not at all;
+# 64 eps covers it with margin.
+TABLE_TOL = 64 * EPS
+# The samplers: the compiled one uses libm's trigonometry, numpy's arrays may use
+# SIMD versions differing in the last bit, times path lengths of ~100.
+POSE_TOL = 1e-11
+
+
 def same_path(p, q) -> None:
-    """Same params, length, maxima and parts; poses and curvature at sorted and
-    unsorted arc lengths to 1e-11 (the compiled sampler uses libm's trigonometry,
-    numpy's arrays may use SIMD versions differing in the last bit)."""
-    assert repr(p.params) == repr(q.params)
-    assert p.length == q.length and np.array_equal(p._cum, q._cum)
-    assert (p.max_curvature, p.max_torsion, p.max_climb) == (
-        q.max_curvature, q.max_torsion, q.max_climb)
+    """Same params, length, maxima and parts to TABLE_TOL; the same curve (sampled
+    positions, tangents, curvature at sorted and unsorted arc lengths) to POSE_TOL;
+    torsion samples to POSE_TOL."""
+    assert p.params.keys() == q.params.keys()
+    for k, v in q.params.items():  # the climb is atan2 of a 2D length summed either way
+        assert close(p.params[k], v, TABLE_TOL) if isinstance(v, float) else p.params[k] == v, k
+    assert close(p.length, q.length, TABLE_TOL) and close(p._cum, q._cum, TABLE_TOL)
+    assert close((p.max_curvature, p.max_torsion, p.max_climb),
+                 (q.max_curvature, q.max_torsion, q.max_climb), TABLE_TOL)
     assert [type(a) for a in p.parts] == [type(b) for b in q.parts]
     assert [type(a) for a in p._leaves] == [type(b) for b in q._leaves]
     for a, b in zip(p._leaves, q._leaves):
         assert vars(a).keys() == vars(b).keys()
         for k, v in vars(a).items():
-            assert np.array_equal(v, vars(b)[k]) if isinstance(v, np.ndarray) else v == vars(b)[k]
+            w = vars(b)[k]
+            assert close(v, w, TABLE_TOL) if isinstance(w, float | np.ndarray) else v == w, k
+    assert geometry_gap(p, q, 41) <= POSE_TOL
     s = np.linspace(0.0, p.length, 41)
     for ss in (s, s[::-1].copy()):
-        assert close(p.pose(ss), q.pose(ss), 1e-11)
-        assert close(p.curvature(ss), q.curvature(ss)) and close(p.torsion(ss), q.torsion(ss))
+        assert close(p.torsion(ss), q.torsion(ss), POSE_TOL)
 
 
 @settings(max_examples=120, deadline=None, suppress_health_check=[HealthCheck.too_slow])
