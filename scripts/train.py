@@ -29,12 +29,41 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    "sub-env per UAV)")
     g.add_argument("--checkpoint-every", type=int, default=10_000,
                    help="agent-steps between checkpoints")
-    g.add_argument("--n-steps", type=int, default=256,
-                   help="PPO: rollout steps per sub-env before each update")
-    g.add_argument("--batch-size", type=int, default=256, help="minibatch size")
+    g.add_argument("--n-steps", type=int, default=DEFAULTS["n_steps"],
+                   help="PPO: rollout steps (decisions) per sub-env before each update")
+    g.add_argument("--batch-size", type=int, default=DEFAULTS["batch_size"],
+                   help="minibatch size")
+    g.add_argument("--learning-rate", type=float, default=DEFAULTS["learning_rate"])
+    g.add_argument("--gamma", type=float, default=DEFAULTS["gamma"],
+                   help="discount per decision")
+    g.add_argument("--ent-coef", type=float, default=DEFAULTS["ent_coef"])
+    g.add_argument("--n-epochs", type=int, default=DEFAULTS["n_epochs"])
+    g.add_argument("--log-std-init", type=float, default=DEFAULTS["log_std_init"],
+                   help="PPO (continuous): initial log standard deviation of the policy; "
+                        "below 0 the first rollouts stay near the zero action (keep, or "
+                        "the planner for residual actions)")
+    g.add_argument("--net-arch", default=DEFAULTS["net_arch"],
+                   help="hidden layer sizes of the policy and value networks, e.g. 64,64")
     g.add_argument("--resume", default=None, help="checkpoint .zip to continue from")
     g.add_argument("--no-progress", action="store_true", help="no progress bar")
     g.add_argument("--out", required=True, help="run directory")
+
+
+#: PPO defaults of ``unison train``, from the sweep the README reports
+DEFAULTS: dict[str, Any] = {"n_steps": 256, "batch_size": 256, "learning_rate": 3e-4,
+                            "gamma": 0.99, "ent_coef": 0.0, "n_epochs": 10,
+                            "log_std_init": -1.0, "net_arch": "64,64"}
+
+
+def _net_arch(text: str) -> list[int]:
+    try:
+        sizes = [int(x) for x in str(text).split(",") if x.strip()]
+    except ValueError:
+        sizes = []
+    if not sizes or min(sizes) < 1:
+        raise ValueError(f"--net-arch must be comma-separated layer sizes >= 1, e.g. 64,64; "
+                         f"got {text!r}")
+    return sizes
 
 
 def make_vec_env(cfg: dict[str, Any], n_envs: int):
@@ -111,9 +140,19 @@ def run(args: argparse.Namespace) -> int:
     cfg = env_config(args)
     if args.n_steps < 1 or args.batch_size < 1:
         raise ValueError("--n-steps and --batch-size must be >= 1")
-    kwargs = {"batch_size": args.batch_size}
+    for name in ("learning_rate", "gamma"):
+        v = getattr(args, name)
+        if not 0.0 < v <= 1.0:
+            raise ValueError(f"--{name.replace('_', '-')} must lie in (0, 1], got {v}")
+    if args.ent_coef < 0.0 or args.n_epochs < 1:
+        raise ValueError("--ent-coef must be >= 0 and --n-epochs >= 1")
+    kwargs: dict[str, Any] = {"batch_size": args.batch_size,
+                              "learning_rate": args.learning_rate, "gamma": args.gamma,
+                              "policy_kwargs": {"net_arch": _net_arch(args.net_arch)}}
     if args.algo == "ppo":
-        kwargs["n_steps"] = args.n_steps
+        kwargs.update(n_steps=args.n_steps, ent_coef=args.ent_coef, n_epochs=args.n_epochs)
+        if args.action_mode == "continuous":
+            kwargs["policy_kwargs"]["log_std_init"] = args.log_std_init
     train(cfg, args.out, algo=args.algo, timesteps=args.timesteps, seed=args.seed,
           n_envs=args.n_envs, checkpoint_every=args.checkpoint_every, resume=args.resume,
           progress_bar=not args.no_progress, algo_kwargs=kwargs)

@@ -67,8 +67,9 @@ def test_damaged_or_missing_models_give_clear_errors(tmp_path):
 
 
 def test_evaluate_runs_every_policy_on_the_same_seeds():
-    res = evaluate(TINY, ["planner", "random"], episodes=3, seed=10)
-    assert set(res) == {"planner", "random"}
+    res = evaluate(TINY, ["keep", "planner", "random"], episodes=3, seed=10)
+    assert set(res) == {"keep", "planner", "random"}
+    assert res["keep"]["return_mean"] == 0.0 and res["keep"]["return_ci95"] == 0.0
     for row in res.values():
         for key in ("return_mean", "return_ci95", "spread_mean", "collisions_mean",
                     "intrusions_mean"):
@@ -78,6 +79,46 @@ def test_evaluate_runs_every_policy_on_the_same_seeds():
     assert res["random"]["return_mean"] == pytest.approx(np.mean([e["return"] for e in eps]))
     # The planner in free space: together, at its own reference.
     assert res["planner"]["spread_mean"] < 1e-6
+
+
+def test_evaluation_is_held_out_and_each_policy_keeps_its_interface(tmp_path):
+    """Scenario seeds outside every training range, the same for every policy; a
+    trained run acts through the interface it was trained with."""
+    from unison.scripts.evaluate import HELD_OUT_BASE
+
+    cfg = dict(TINY, threats="popup", n_threats=2, decisions="events",
+               action_reference="route", scenario_pool=4)
+    train(cfg, tmp_path, timesteps=256, seed=0, n_envs=1,
+          algo_kwargs={"n_steps": 64, "batch_size": 64, "n_epochs": 1})
+    plain = dict(TINY, threats="popup", n_threats=2)
+    res = evaluate(plain, [str(tmp_path), "keep", "planner"], episodes=2, seed=5)
+    for row in res.values():
+        assert row["scenarios"] == {"held_out": True, "note": row["scenarios"]["note"],
+                                    "seeds": [HELD_OUT_BASE + 5, HELD_OUT_BASE + 6]}
+    run = res[tmp_path.name]
+    assert run["interface"]["decisions"] == "events"
+    assert run["interface"]["action_reference"] == "route"
+    assert run["trained_on"] == "the pool of scenario seeds 0..3"
+    assert res["planner"]["interface"]["action_reference"] == "absolute"
+    # the same scenarios: the planner's reference arrival times agree across rows
+    env = parallel_env(**plain)
+    obs, infos = env.reset(seed=5, options={"scenario_seed": HELD_OUT_BASE + 5})
+    assert infos[env.agents[0]]["scenario_seed"] == HELD_OUT_BASE + 5
+    on_pool = evaluate(dict(plain, scenario_pool=4), ["keep"], episodes=2, seed=5)
+    assert on_pool["keep"]["scenarios"]["held_out"] is False
+
+
+@pytest.mark.slow
+def test_events_route_ppo_beats_random(tmp_path):
+    cfg = {"family": "dubins", "dim": 2, "threats": "popup", "n_threats": 2, "n_uavs": 2,
+           "decisions": "events", "decision_interval": 5.0, "action_reference": "route"}
+    train(cfg, tmp_path, timesteps=20_000, seed=0, n_envs=4,
+          algo_kwargs={"n_steps": 256, "batch_size": 256,
+                       "policy_kwargs": {"log_std_init": -1.0}})
+    res = evaluate(cfg, [str(tmp_path), "random"], episodes=40, seed=0)  # held out
+    learned, rnd = res[tmp_path.name], res["random"]
+    margin = learned["return_mean"] - rnd["return_mean"]
+    assert margin > learned["return_ci95"] + rnd["return_ci95"], (learned, rnd)
 
 
 @pytest.mark.slow
