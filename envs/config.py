@@ -94,7 +94,7 @@ class EnvConfig:
     w_timeout: float = 10.0
     w_replan: float = 0.0
     render_mode: str | None = None
-    render_size: tuple[int, int] = (480, 480)
+    render_size: tuple[int, int] = (800, 800)
     plan_cache_size: int = 64
     scenario_pool: int = 0
 

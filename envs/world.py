@@ -96,6 +96,9 @@ class World:
         self.known = np.array([bool(getattr(t, "known", True)) for t in self.threats], dtype=bool)
         self.visible = self.known.copy()
         self.visible_version = 0
+        # when each pop-up threat was revealed (s; nan while hidden, 0 for known ones), so
+        # a rendering can say so without having watched every step
+        self.revealed_at = np.where(self.known, 0.0, np.nan)
         h, m = self.horizon + 1, len(self.threats)
         self.pose = np.zeros((h, n, self.pose_dim))
         self.kappa = np.zeros((h, n))
@@ -170,8 +173,8 @@ class World:
         that a reset restarts from tables sampled once."""
         c = object.__new__(World)
         c.__dict__.update(self.__dict__)
-        for name in ("pose", "kappa", "remaining", "clearance", "visible", "path_step",
-                     "filled", "arrival_step", "arrival_time", "arrived"):
+        for name in ("pose", "kappa", "remaining", "clearance", "visible", "revealed_at",
+                     "path_step", "filled", "arrival_step", "arrival_time", "arrived"):
             setattr(c, name, getattr(self, name).copy())
         c.paths = list(self.paths)
         c._bufs = None  # a copy steps on its own: it must not write into our windows
@@ -226,6 +229,7 @@ class World:
         new = sensed & ~self.visible
         if new.any():
             self.visible |= new
+            self.revealed_at[new] = self.t
             self.visible_version += 1
             return new
         return None

@@ -55,15 +55,26 @@ def format_summary(s: dict) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
+    from .startup import CompileNotice
+
+    if args.frames < 2:
+        raise ValueError(f"--frames must be >= 2 (the first and the last), got {args.frames}")
     out = Path(args.out)
-    rows = figures.curve_table()
-    print("Shortest flyable paths between the demo poses "
-          f"{figures.DEMO_START} -> {figures.DEMO_GOAL}, kappa_max = {figures.DEMO_KAPPA_MAX}:")
-    print(figures.format_rows(rows))
-    print(f"wrote {figures.fig_curves(out, rows)}")
-    print(f"\nThe default scenario (3 UAVs, Dubins, {args.threats} threats, seed {args.seed}), "
-          "planned and flown by the planner baseline:")
-    got = fly(out, args.seed, args.threats, args.frames)
+    with CompileNotice() as notice:
+        with notice.stage("the three curve families"):
+            rows = figures.curve_table()
+        print("Shortest flyable paths between the demo poses "
+              f"{figures.format_value(figures.DEMO_START)} -> "
+              f"{figures.format_value(figures.DEMO_GOAL)}, "
+              f"kappa_max = {figures.DEMO_KAPPA_MAX}:")
+        print(figures.format_rows(rows))
+        with notice.stage("curves_2d.png"):
+            print(f"wrote {figures.fig_curves(out, rows)}", flush=True)
+        threats = "no threats" if args.threats == "none" else f"{args.threats} threats"
+        print(f"\nThe default scenario (3 UAVs, Dubins, {threats}, seed {args.seed}), "
+              "planned and flown by the planner baseline:", flush=True)
+        with notice.stage("planning, flying and drawing the episode"):
+            got = fly(out, args.seed, args.threats, args.frames)
     print(format_summary(got["summary"]))
     print(f"wrote {out / 'episode.png'} and {out / 'episode.gif'}")
     return 0

@@ -766,9 +766,26 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
+def format_value(v, digits: int = 4) -> str:
+    """``v`` for a reader: floats (also inside tuples and lists) to ``digits``
+    significant digits, anything else as ``str``."""
+    if isinstance(v, bool) or not isinstance(v, (float, int, tuple, list, np.floating)):
+        return str(v)
+    if isinstance(v, (tuple, list)):
+        return "(" + ", ".join(format_value(x, digits) for x in v) + ")"
+    if isinstance(v, int):
+        return str(v)
+    return f"{float(v):.{digits}g}"
+
+
+def format_params(params: dict, digits: int = 4) -> str:
+    """A path's parameters as ``name=value`` pairs, floats to ``digits`` significant digits."""
+    return ", ".join(f"{k}={format_value(v, digits)}" for k, v in params.items())
+
+
 def format_rows(rows: list[dict]) -> str:
     lines = [f"{'family':<10}{'length':>12}{'max |kappa|':>14}  params"]
     for r in rows:
-        params = {k: (round(v, 6) if isinstance(v, float) else v) for k, v in r["params"].items()}
-        lines.append(f"{r['family']:<10}{r['length']:>12.6f}{r['max_curvature']:>14.6f}  {params}")
+        lines.append(f"{r['family']:<10}{r['length']:>12.6f}{r['max_curvature']:>14.6f}  "
+                     f"{format_params(r['params'])}")
     return "\n".join(lines)

@@ -12,6 +12,8 @@ import argparse
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from .envargs import add_env_arguments, env_config, make_env_kwargs
 
 
@@ -20,28 +22,51 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--policy", default="planner",
                    help="'planner', 'random' or a run directory from 'unison train'")
     p.add_argument("--seed", type=int, default=0, help="episode seed")
-    p.add_argument("--frames", type=int, default=60, help="frames in the video (about)")
+    p.add_argument("--frames", type=int, default=60,
+                   help="frames in the video, the first and last step included")
     p.add_argument("--fps", type=int, default=10)
     p.add_argument("--out", default="out/episode.gif", help="video file (.gif or .mp4)")
 
 
 def record_episode(env: Any, agent: Any, seed: int, n_frames: int = 60) -> list:
-    """Play one episode and return about ``n_frames`` RGB frames, the last one
-    always included. ``env`` must have ``render_mode="rgb_array"``."""
-    if n_frames < 1:
-        raise ValueError(f"n_frames must be >= 1, got {n_frames}")
+    """Play one episode and return ``n_frames`` RGB frames spread evenly over it, the
+    first (step 0) and the last (the end of the episode) included; an episode of
+    fewer steps gives one frame per step. ``env`` must have
+    ``render_mode="rgb_array"``.
+
+    The episode is played twice: once by ``agent`` to learn its length and the
+    extent of the flight, then again from the same seed with the recorded actions
+    (the env is deterministic), rendering only the chosen steps. So the frames are
+    exactly as many as asked and the renderer's view, fixed before the first
+    frame, holds every path the episode draws."""
+    if isinstance(n_frames, bool) or int(n_frames) != n_frames or n_frames < 1:
+        raise ValueError(f"n_frames must be an integer >= 1, got {n_frames!r}")
     obs, infos = env.reset(seed=seed)
     agent.reset(env, obs, infos)
-    frames = [env.render()]
-    expected = max(int(env.t_ref / env.config.dt), 1)
-    every = max(expected // n_frames, 1)
-    k = 0
+    actions = []
     limit = 10 * env.max_steps + 10
-    while env.agents and k < limit:
-        obs, *_ = env.step(agent.act(obs))
-        k += 1
-        if k % every == 0 or not env.agents:
+    while env.agents and len(actions) < limit:
+        act = agent.act(obs)
+        # a policy may hand out views of a buffer it reuses
+        actions.append({a: v.copy() if isinstance(v, np.ndarray) else v
+                        for a, v in act.items()})
+        obs, *_ = env.step(act)
+    n_steps = len(actions)
+    env.render()  # the view now covers the whole flight, before the first frame is drawn
+    if n_frames == 1:
+        wanted = {n_steps}
+    else:
+        wanted = set(np.round(np.linspace(0, n_steps, int(n_frames))).astype(int).tolist())
+    env.reset(seed=seed)
+    frames = []
+    for k in range(n_steps + 1):
+        if k in wanted:
             frames.append(env.render())
+        if k == n_steps or not env.agents:
+            break
+        env.step(actions[k])
+    if k < n_steps:  # the replay ended early: still end on its last step
+        frames.append(env.render())
     return frames
 
 
@@ -58,7 +83,8 @@ def write_video(frames: list, path: str | Path, fps: int = 10) -> Path:
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(f".{path.stem}.tmp{suffix}")
     if suffix == ".gif":
-        imageio.mimsave(tmp, frames, duration=1.0 / fps, loop=0)
+        # imageio's GIF writer takes the frame duration in milliseconds
+        imageio.mimsave(tmp, frames, duration=1000.0 / fps, loop=0)
     else:
         try:
             imageio.mimsave(tmp, frames, fps=fps)
