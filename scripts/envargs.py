@@ -66,13 +66,10 @@ def make_env_kwargs(cfg: dict[str, Any]) -> dict[str, Any]:
     kw = dict(cfg)
     scen = kw.get("scenario")
     if isinstance(scen, str):
-        from unison.planners import scenarios
-        from unison.planners.scenario import Scenario
+        from .plan import load_scenario
 
-        if scen in scenarios.NAMES:
-            kw["scenario"] = scenarios.named(scen)
-        else:
-            kw["scenario"] = Scenario.load(scen)
+        # the same checks and wording as 'unison plan --scenario'
+        kw["scenario"] = load_scenario(scen)
         kw["n_uavs"] = kw["scenario"].n_uavs
         kw["dim"] = kw["scenario"].dim
     return kw

@@ -41,7 +41,13 @@ def make_agent(spec: str, env: Any, seed: int):
         return PlannerAgent(env)
     if spec == "random":
         return RandomAgent(seed=seed)
-    return SB3Agent(spec)
+    try:
+        return SB3Agent(spec)
+    except ValueError as e:
+        # the library names its own argument; the user typed --policy
+        msg = str(e).removeprefix("model_path: ")
+        raise ValueError(f"--policy: {msg}; the built-in policies are 'planner' and "
+                         f"'random'") from None
 
 
 def ci95(values) -> float:
@@ -99,34 +105,67 @@ def evaluate(cfg: dict[str, Any], policies: list[str], episodes: int = 20, seed:
     return results
 
 
+#: units of the metrics, for the table's headers and the plot's axes
+UNITS = {"spread": "s", "collisions": "pair-steps", "intrusions": "steps",
+         "length_excess": "relative", "return": "per UAV"}
+#: metrics that cannot be negative: their intervals are clipped at 0
+NON_NEGATIVE = ("spread", "collisions", "intrusions")
+
+
 def format_table(results: dict[str, dict[str, Any]]) -> str:
-    head = f"{'policy':<16}" + "".join(f"{m:>24}" for m in METRICS)
-    lines = [head, "-" * len(head)]
-    for name, r in results.items():
-        cells = "".join(f"{r[m + '_mean']:>13.4g} ± {r[m + '_ci95']:<8.3g}" for m in METRICS)
-        lines.append(f"{name:<16}{cells}")
-    return "\n".join(lines)
+    """One row per policy: ``mean ± half-width`` per metric, every column as wide as
+    its widest entry (header included) and right-aligned under its header."""
+    head = ["policy", *(f"{m} ({UNITS[m]})" if m in UNITS else m for m in METRICS)]
+    rows = [[str(name), *(f"{r[m + '_mean']:.4g} ± {r[m + '_ci95']:.3g}" for m in METRICS)]
+            for name, r in results.items()]
+    widths = [max(len(row[c]) for row in [head, *rows]) for c in range(len(head))]
+
+    def line(cells: list[str]) -> str:
+        return cells[0].ljust(widths[0]) + "".join(
+            "   " + cell.rjust(w) for cell, w in zip(cells[1:], widths[1:]))
+
+    out = [line(head)]
+    out.append("-" * len(out[0]))
+    out += [line(row) for row in rows]
+    return "\n".join(out)
+
+
+def error_bars(results: dict[str, dict[str, Any]], metric: str) -> np.ndarray:
+    """(2, n_policies) lower and upper error-bar lengths of ``metric``: the 95 %
+    half-width, the lower one cut so that a non-negative metric's bar stops at 0."""
+    means = np.array([r[f"{metric}_mean"] for r in results.values()], dtype=float)
+    ci = np.array([r[f"{metric}_ci95"] for r in results.values()], dtype=float)
+    lower = np.minimum(ci, np.maximum(means, 0.0)) if metric in NON_NEGATIVE else ci
+    return np.stack([lower, ci])
+
+
+def bar_figure(results: dict[str, dict[str, Any]]):
+    """The figure of :func:`bar_plot` (one panel per metric), not saved."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    names = list(results)
+    fig = Figure(figsize=(3.4 * len(METRICS), 3.6))
+    FigureCanvasAgg(fig)
+    axes = fig.subplots(1, len(METRICS))
+    for ax, m in zip(axes, METRICS):
+        means = [results[n][f"{m}_mean"] for n in names]
+        ax.bar(names, means, yerr=error_bars(results, m), capsize=4, color="C0")
+        ax.set_title(m)
+        ax.set_ylabel(f"{m} ({UNITS[m]})" if m in UNITS else m)
+        ax.set_xlabel("policy")
+        ax.axhline(0.0, color="0.3", lw=0.6)
+        ax.tick_params(axis="x", rotation=30)
+    fig.suptitle("mean over the episodes, with 95 % intervals", fontsize=10)
+    fig.tight_layout()
+    return fig
 
 
 def bar_plot(results: dict[str, dict[str, Any]], path: str | Path) -> Path:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    names = list(results)
-    fig, axes = plt.subplots(1, len(METRICS), figsize=(3.2 * len(METRICS), 3.2))
-    for ax, m in zip(axes, METRICS):
-        means = [results[n][f"{m}_mean"] for n in names]
-        errs = [results[n][f"{m}_ci95"] for n in names]
-        ax.bar(names, means, yerr=errs, capsize=4, color="C0")
-        ax.set_title(m)
-        ax.tick_params(axis="x", rotation=30)
-    fig.tight_layout()
+    fig = bar_figure(results)
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=100)
-    plt.close(fig)
     return path
 
 

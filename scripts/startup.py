@@ -30,8 +30,10 @@ class CompileNotice:
     def __init__(self, stream: TextIO | None = None):
         self.stream = stream
         self.compiled = 0
+        self.seconds = 0.0  # spent compiling (outermost compilations only)
         self.announced = False
         self._depth = 0
+        self._t0 = 0.0
         self._listener = None
 
     def _print(self, text: str) -> None:
@@ -46,9 +48,12 @@ class CompileNotice:
             if not self.announced:
                 self.announced = True
                 self._print(HEADER)
+            self._t0 = time.perf_counter()
 
     def _on_end(self) -> None:
         self._depth = max(self._depth - 1, 0)
+        if self._depth == 0:
+            self.seconds += time.perf_counter() - self._t0
 
     def __enter__(self) -> CompileNotice:
         from numba.core import event
@@ -75,10 +80,11 @@ class CompileNotice:
 
     @contextmanager
     def stage(self, name: str):
-        """After the block, one line ``  name: N kernels, T s`` if it compiled any."""
-        before, t0 = self.compiled, time.perf_counter()
+        """After the block, one line ``  name: N kernels compiled in T s`` (T the
+        compiling time, not the block's) if it compiled any."""
+        n0, s0 = self.compiled, self.seconds
         yield
-        n = self.compiled - before
+        n = self.compiled - n0
         if n:
-            self._print(f"  {name}: {n} kernel{'s' if n != 1 else ''} compiled, "
-                        f"{time.perf_counter() - t0:.1f} s")
+            self._print(f"  {name}: {n} kernel{'s' if n != 1 else ''} compiled in "
+                        f"{self.seconds - s0:.1f} s")

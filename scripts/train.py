@@ -11,6 +11,7 @@ from __future__ import annotations
 import argparse
 import json
 import re
+import sys
 from pathlib import Path
 from typing import Any
 
@@ -99,7 +100,17 @@ def train(cfg: dict[str, Any], out: str | Path, *, algo: str = "ppo", timesteps:
     meta = {"env": cfg, "algo": algo, "seed": seed, "timesteps": timesteps, "n_envs": n_envs,
             "algo_kwargs": algo_kwargs or {}, "format": 1}
     atomic_write_json(out / "config.json", meta)
-    model.learn(total_timesteps=max(timesteps - done, 1), reset_num_timesteps=not resume,
+    # PPO collects whole rollouts (n_steps per sub-env), SAC one step of every sub-env,
+    # before it checks the budget: ask for what will be trained, so the progress bar's
+    # total is the count it ends at
+    chunk = getattr(model, "n_steps", 1) * venv.num_envs
+    asked = max(timesteps - done, 1)
+    steps = -(-asked // chunk) * chunk
+    if steps != asked and progress_bar:
+        print(f"{algo.upper()} trains in whole rollouts of {chunk:,} agent-steps "
+              f"({chunk // venv.num_envs} x {venv.num_envs} sub-envs): {steps:,} agent-steps "
+              f"for the {asked:,} asked", file=sys.stderr, flush=True)
+    model.learn(total_timesteps=steps, reset_num_timesteps=not resume,
                 callback=_checkpoint_callback(out, checkpoint_every, venv.num_envs),
                 progress_bar=progress_bar, tb_log_name=algo)
     atomic_save_model(model, out / "model.zip")
@@ -114,9 +125,12 @@ def run(args: argparse.Namespace) -> int:
     kwargs = {"batch_size": args.batch_size}
     if args.algo == "ppo":
         kwargs["n_steps"] = args.n_steps
-    train(cfg, args.out, algo=args.algo, timesteps=args.timesteps, seed=args.seed,
-          n_envs=args.n_envs, checkpoint_every=args.checkpoint_every, resume=args.resume,
-          progress_bar=not args.no_progress, algo_kwargs=kwargs)
+    from .startup import CompileNotice
+
+    with CompileNotice() as notice, notice.stage("envs, model and training"):
+        train(cfg, args.out, algo=args.algo, timesteps=args.timesteps, seed=args.seed,
+              n_envs=args.n_envs, checkpoint_every=args.checkpoint_every, resume=args.resume,
+              progress_bar=not args.no_progress, algo_kwargs=kwargs)
     print(json.dumps({"model": str(Path(args.out) / "model.zip"),
                       "config": str(Path(args.out) / "config.json")}))
     return 0
