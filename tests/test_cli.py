@@ -43,10 +43,18 @@ def test_demo_prints_the_table_and_writes_the_figure(tmp_path):
     assert w > 400 and h > 200
     # The flown episode: the summary table, its last frame and the animation.
     assert "arrival spread" in r.stdout and "uav_2" in r.stdout
-    w, h = png_size(tmp_path / "episode.png")
-    assert w >= 200 and h >= 200
+    assert "no threats" in r.stdout and "none threats" not in r.stdout
+    assert png_size(tmp_path / "episode.png") == (800, 800)
     gif = (tmp_path / "episode.gif").read_bytes()
     assert gif[:6] in (b"GIF87a", b"GIF89a") and gif.count(b"\x21\xf9\x04") >= 2
+    from PIL import Image
+
+    # --frames defaults to 40, shown at the env's 10 frames per second
+    with Image.open(tmp_path / "episode.gif") as im:
+        assert im.n_frames == 40 and im.size == (800, 800)
+        for k in range(im.n_frames):
+            im.seek(k)
+            assert im.info["duration"] == 100
 
 
 @pytest.mark.parametrize("args", [["demo", "--bogus"], ["no-such-command"]])
@@ -61,6 +69,7 @@ def test_render_writes_an_animated_gif(tmp_path):
     r = run_cli("render", "--policy", "random", "--n-uavs", "2", "--max-steps", "30",
                 "--frames", "5", "--out", str(out))
     assert r.returncode == 0, r.stderr
+    assert "(5 frames)" in r.stdout
     data = out.read_bytes()
     # GIF header, and one graphic-control block per frame (>= 2 frames)
     assert data[:6] in (b"GIF87a", b"GIF89a") and data.count(b"\x21\xf9\x04") >= 2

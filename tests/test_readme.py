@@ -55,6 +55,9 @@ def test_readme_has_the_two_commands_and_the_torch_note():
     assert "pip install torch==2.13.0" in TEXT and "CUDA" in TEXT
     assert any("unison demo" in b for b in SH_BLOCKS)
     assert any("pytest" in b for b in SH_BLOCKS)
+    # the silent first run is explained next to the commands, before the next section
+    two = TEXT.split("## Two commands", 1)[1].split("\n## ", 1)[0]
+    assert "compiles the numba kernels" in two
 
 
 @pytest.mark.parametrize("i", range(len(PY_BLOCKS)))
