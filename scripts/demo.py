@@ -61,8 +61,10 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError(f"--frames must be >= 2 (the first and the last), got {args.frames}")
     out = Path(args.out)
     with CompileNotice() as notice:
-        with notice.stage("the three curve families"):
-            rows = figures.curve_table()
+        rows = []
+        for family in ("dubins", "clothoid", "ph"):  # one stage each: most of the compiling
+            with notice.stage(f"{family} paths"):
+                rows += figures.curve_table(families=(family,))
         print("Shortest flyable paths between the demo poses "
               f"{figures.format_value(figures.DEMO_START)} -> "
               f"{figures.format_value(figures.DEMO_GOAL)}, "
