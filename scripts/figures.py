@@ -100,13 +100,13 @@ def fig_curves(out_dir: str | Path, rows: list[dict] | None = None) -> Path:
     ax_k.axhline(DEMO_KAPPA_MAX, color="grey", ls="--", lw=0.8, label="±kappa_max")
     ax_k.axhline(-DEMO_KAPPA_MAX, color="grey", ls="--", lw=0.8)
     ax_p.set_aspect("equal")
-    ax_p.set_title("flyable paths")
-    ax_p.set_xlabel("x")
-    ax_p.set_ylabel("y")
+    ax_p.set_title("flyable paths (start: circle, goal: square, arrows: headings)")
+    ax_p.set_xlabel("x (units)")
+    ax_p.set_ylabel("y (units)")
     _legend(ax_p, fontsize=8)
     ax_k.set_title("curvature versus arc length")
-    ax_k.set_xlabel("s")
-    ax_k.set_ylabel("kappa")
+    ax_k.set_xlabel("arc length s (units)")
+    ax_k.set_ylabel("curvature kappa (1/units)")
     _legend(ax_k, fontsize=8)
     fig.tight_layout()
     return _save(fig, out_dir, "curves_2d.png")
@@ -766,9 +766,26 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
+def format_value(v, digits: int = 4) -> str:
+    """``v`` for a reader: floats (also inside tuples and lists) to ``digits``
+    significant digits, anything else as ``str``."""
+    if isinstance(v, bool) or not isinstance(v, (float, int, tuple, list, np.floating)):
+        return str(v)
+    if isinstance(v, (tuple, list)):
+        return "(" + ", ".join(format_value(x, digits) for x in v) + ")"
+    if isinstance(v, int):
+        return str(v)
+    return f"{float(v):.{digits}g}"
+
+
+def format_params(params: dict, digits: int = 4) -> str:
+    """A path's parameters as ``name=value`` pairs, floats to ``digits`` significant digits."""
+    return ", ".join(f"{k}={format_value(v, digits)}" for k, v in params.items())
+
+
 def format_rows(rows: list[dict]) -> str:
     lines = [f"{'family':<10}{'length':>12}{'max |kappa|':>14}  params"]
     for r in rows:
-        params = {k: (round(v, 6) if isinstance(v, float) else v) for k, v in r["params"].items()}
-        lines.append(f"{r['family']:<10}{r['length']:>12.6f}{r['max_curvature']:>14.6f}  {params}")
+        lines.append(f"{r['family']:<10}{r['length']:>12.6f}{r['max_curvature']:>14.6f}  "
+                     f"{format_params(r['params'])}")
     return "\n".join(lines)
