@@ -774,7 +774,7 @@ class SimultaneousArrivalEnv(ParallelEnv):
         UAV ``i``'s pose to its target, lengthened to arrive at ``t_target`` (the
         planner's phase 2) unless ``dec`` names the family's parameters; where no
         path has that length, the shortest through the route (``note`` says so)."""
-        from unison.planners.waypoints import via, waypoint_at
+        from unison.planners.waypoints import waypoint_at
 
         cur = self._current(i)
         if cur is None:

@@ -80,3 +80,18 @@ def is_path_between(p, a, b, r_min: float, tol: float) -> bool:
     return bool(np.abs(ends[:, :dim] - want[:, :dim]).max() <= tol * scale
                 and np.abs(tangents(ends) - tangents(want)).max() <= tol
                 and p.max_curvature <= (1.0 + tol) / r_min)
+
+
+def within(x, y, tol: float, scale=None) -> bool:
+    """``x`` and ``y`` of one shape agree to ``tol`` times ``scale`` elementwise
+    (default ``1 + |y|``: relative, absolute near zero); non-finite entries must be
+    equal (the same infinities and NaNs in the same places)."""
+    x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
+    if x.shape != y.shape:
+        return False
+    fin = np.isfinite(y)
+    if not np.array_equal(np.isfinite(x), fin) or not np.array_equal(x[~fin], y[~fin],
+                                                                      equal_nan=True):
+        return False
+    s = 1.0 + np.abs(y) if scale is None else np.broadcast_to(np.asarray(scale, float), y.shape)
+    return bool(np.all(np.abs(x[fin] - y[fin]) <= tol * s[fin]))

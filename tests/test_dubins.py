@@ -8,6 +8,7 @@ import re
 
 import numpy as np
 import pytest
+from geometry import EPS, geometry_gap, is_path_between, within
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from unison.planners import Limits, NoPathError
@@ -595,8 +596,17 @@ def test_bench_curves_smoke():
 
 
 def test_build_via_is_the_generic_two_leg_path():
-    """The compiled two-leg construction gives, bit for bit, the path (or the error)
-    of the generic ``Family.build_via``: shortest to the waypoint, then the word."""
+    """The compiled two-leg construction gives the path (or the error) of the generic
+    ``Family.build_via``: shortest to the waypoint, then the word. The compiled
+    words (_via_chain) and the Python ones (_WORD_FN) are the same formulas, the
+    same bits on one machine, but libm and numpy may round them differently on
+    another, so the two are compared as geometry (tests/geometry.py) to TOL: the
+    words' square roots sqrt(d^2 - 4 r^2) turn a last-bit difference into one of
+    sqrt(eps) relative at a word's edge of existence, 8 sqrt(eps) covers it (as in
+    test_speed_dubins3d.py); elsewhere they agree to ~1e-13. Where two words of the
+    first leg tie in length within TOL either is the shortest: then the leg must
+    be a valid path of that length and the second leg the same."""
+    tol = 8.0 * math.sqrt(EPS)
     fam, lim = D.FAMILY, Limits(kappa_max=1.0)
     rng = np.random.default_rng(7)
     paths = 0
@@ -612,12 +622,24 @@ def test_build_via_is_the_generic_two_leg_path():
                 fam.build_via(a, w, g, params, lim)
             continue
         got = fam.build_via(a, w, g, params, lim)
-        s = np.linspace(-1.0, ref.length + 1.0, 41)
-        assert got.params == ref.params and got.length == ref.length
-        assert got.max_curvature == ref.max_curvature and got.kind == ref.kind
-        assert np.array_equal(got.sample(s)[0], ref.sample(s)[0])
-        assert np.array_equal(got.curvature(s), ref.curvature(s))
-        assert [p.params for p in got.parts] == [p.params for p in ref.parts]
-        assert np.array_equal(got._cum, ref._cum)
+        assert got.kind == ref.kind and len(got.parts) == len(ref.parts)
+        assert got.params["waypoint"] == ref.params["waypoint"]
+        p2, q2 = got.parts[-1], ref.parts[-1]  # (no first leg where w = a)
+        p1, q1 = (got.parts[0], ref.parts[0]) if len(ref.parts) == 2 else (p2, q2)
+        # the second leg: the word asked for, at the radius asked for (exact inputs)
+        assert p2.params["word"] == q2.params["word"] and p2.params["radii"] == q2.params["radii"]
+        assert geometry_gap(p2, q2, 21) <= tol
+        assert within(p2.params["segments"], q2.params["segments"], tol)
+        if p1.params["word"] != q1.params["word"]:  # a tie of shortest words
+            assert abs(p1.length - q1.length) <= tol * max(1.0, q1.length)
+            assert is_path_between(p1, a, w, lim.r_min, tol)
+            continue
+        assert geometry_gap(p1, q1, 21) <= tol
+        assert within(p1.params["segments"], q1.params["segments"], tol)
+        assert geometry_gap(got, ref, 41) <= tol and within(got._cum, ref._cum, tol)
+        assert within(got.max_curvature, ref.max_curvature, tol)
+        # outside the path: clamped to its end poses
+        s = np.array([-1.0, ref.length + 1.0])
+        assert within(got.sample(s)[0], ref.sample(s)[0], tol)
         paths += 1
     assert paths > 200

@@ -3,7 +3,8 @@
 The medium-altitude inserted turn and the high-altitude helix radius are found by
 ``_first_root`` (scipy's brentq loop compiled, on the scans' own arithmetic);
 ``_bracket_roots`` with ``scipy.optimize.brentq`` on the Python functions the
-searches used before is the reference: same root, bit for bit, or none in both.
+searches used before is the reference: the same root to brentq's tolerance and the
+functions' rounding (``same_root``), or none in both.
 Paths are tables lifted and sampled by compiled loops (``_lift_nb``,
 ``_sample_air``): the reference is the :class:`Helix` / :class:`Line3D` parts of
 ``_lift`` in a :class:`PiecewisePath`, and the generic ``Family.build_via`` for
@@ -17,7 +18,7 @@ import math
 
 import numpy as np
 import pytest
-from geometry import EPS, geometry_gap
+from geometry import EPS, geometry_gap, within
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from unison.planners import NoPathError, dubins
@@ -32,6 +33,36 @@ def _pairs(seed: int, n: int):
         a2 = (*rng.uniform(-15, 15, 2), rng.uniform(-4, 4))
         b2 = (*rng.uniform(-15, 15, 2), rng.uniform(-4, 4))
         yield a2, b2, float(rng.uniform(0.5, 4.0)), float(rng.uniform(0.0, 1.0))
+
+
+# Words' segments from a root: the Dubins formulas' square roots turn a last-bit
+# difference of their argument into one of sqrt(eps) ~ 1.5e-8 relative where the
+# argument is at a double root (a word at its edge of existence), as in
+# test_speed_dubins3d.py; elsewhere the two agree to ~1e-13.
+SEG_TOL = 8.0 * math.sqrt(EPS)
+
+
+def same_root(got, ref, f, xs, scale, xtol):
+    """``got`` (compiled) is the root ``ref`` (scipy on the Python ``f``) finds in the
+    grid ``xs``. The compiled scan and brentq are the Python function's IEEE
+    operations and libm calls in the same order, so on one machine the two are the
+    same bits (``got == ref``), but the two functions may round differently on
+    another (the Python frame and word lengths against the compiled ones). brentq
+    stops within ``xtol + 4 eps |x|`` of a sign change of its own function, so two
+    results farther apart than twice that must both be that close to a sign
+    change of ``f``: ``f`` at ``got`` plus and minus twice the stop changes sign or
+    is zero to ``f``'s rounding (64 eps of ``scale``, its largest term), in the
+    same grid interval as ``ref`` (the first root of the scan)."""
+    assert (got is None) == (ref is None)
+    if got is None or got == ref:
+        return
+    w = 2.0 * (xtol + 4 * EPS * abs(ref))
+    if abs(got - ref) <= w:
+        return
+    i = int(np.searchsorted(xs, ref, side="right")) - 1
+    assert xs[max(i, 0)] <= got <= xs[min(i + 1, xs.size - 1)]
+    lo, hi = f(max(got - w, xs[0])), f(min(got + w, xs[-1]))
+    assert lo * hi <= 0.0 or abs(f(got)) <= 64 * EPS * scale, (got, ref)
 
 
 def test_pre_turn_root_matches_scipy_brentq():
@@ -52,7 +83,7 @@ def test_pre_turn_root_matches_scipy_brentq():
 
                 ref = next(ap._bracket_roots(h, betas, vals, target), None)
                 got = ap._first_root(0, a2, b2, d, r, wi, 0.0, target, betas, vals, target)
-                assert got == ref
+                same_root(got, ref, h, betas, target, 1e-15 * TWO_PI)
                 found += ref is not None
     assert found > 100  # the comparison is not only of "no root"
 
@@ -78,7 +109,7 @@ def test_helix_root_matches_scipy_brentq(k):
 
             ref = next(ap._bracket_roots(f, xs, vs, target), None)
             got = ap._first_root(1, a2, b2, 0.0, r, wi, float(k), target, xs, vs, target)
-            assert got == ref
+            same_root(got, ref, f, xs, target, 1e-15 * r_hi)
             found += ref is not None
     assert found > 50
 
@@ -223,10 +254,16 @@ def test_horizontal_shortcuts_match_dubins():
                 with pytest.raises(NoPathError, match="no horizontal Dubins path"):
                     ap._shortest_2d(a2, b2, r, words)
                 continue
+            # the compiled word lengths (_first_shortest) against the Python ones
+            # (dubins.lengths): the same word and path to SEG_TOL, or another word
+            # of a length tied within it (either is the shortest)
             p = ap._shortest_2d(a2, b2, r, words)
-            assert p.params["word"] == w
             q = dubins.path(a2, b2, w, radius=r)
-            assert p.length == q.length and np.array_equal(p._chain[0], q._chain[0])
+            if p.params["word"] != w:
+                assert abs(ls[p.params["word"]] - ls[w]) <= SEG_TOL * (1.0 + ls[w])
+                q = dubins.path(a2, b2, p.params["word"], radius=r)
+            assert geometry_gap(p, q, 17) <= SEG_TOL
+            assert within(p._chain[0], q._chain[0], SEG_TOL, 1.0 + q.length)
         for w in ap.CSC_WORDS:
             try:
                 q = dubins.path(a2, b2, w, radius=r)
@@ -234,6 +271,7 @@ def test_horizontal_shortcuts_match_dubins():
                 with pytest.raises(NoPathError, match=str(e)[:30]):
                     ap._path_2d(a2, b2, w, r)
                 continue
+            # exact: both build the word by dubins._WORD_FN, one implementation
             p = ap._path_2d(a2, b2, w, r)
             assert p.length == q.length and np.array_equal(p._chain[0], q._chain[0])
 
@@ -278,6 +316,8 @@ def test_helix_first_is_the_first_word_that_succeeds():
                 if got is not None:
                     ref = (w, *got)
                     break
+            # exact: both are the compiled scans and roots (_helix_scan,
+            # _first_root_nb) on the same grid, one implementation with itself
             assert ap._helix_first(a2, b2, ap.CSC_WORDS, r, target, k) == ref
             found += ref is not None
     assert found > 100
@@ -310,6 +350,22 @@ def test_pre_turn_search_matches_the_per_word_loop():
                 l2d = min(ap._word_len(ap._goal_2d(a2, b2), w, r) for w in ap.CSC_WORDS)
                 target = l2d + u * TWO_PI * r
                 ref = _pre_turn_reference(a2, b2, r, target, words, first)
-                assert ap._pre_turn(a2, b2, r, target, words, first) == ref
+                got = ap._pre_turn(a2, b2, r, target, words, first)
                 found += ref is not None
+                assert (got is None) == (ref is None)
+                if got is None or got == ref:   # (the same bits on one machine)
+                    continue
+                # the same side and word, the same root (same_root, as above) and
+                # the segments it gives to SEG_TOL; a root only one of the two
+                # accepts (f within rounding of the acceptance bound) is not met
+                assert got[1][0] == ref[1][0] and got[2] == ref[2]
+                d, w, beta = ap._TURN[ref[1][0]], ref[2], ref[1][1]
+
+                def h(x, d=d, w=w, r=r, a2=a2, b2=b2, target=target):
+                    return r * x + ap._len_2d(ap._arc_end(a2, d, r, x), b2, w, r) - target
+
+                betas = np.linspace(0.0, TWO_PI, ap._N_SCAN + 1)
+                same_root(got[1][1], beta, h, betas, target, 1e-15 * TWO_PI)
+                assert len(got[0]) == len(ref[0])
+                assert within(got[0], ref[0], SEG_TOL, 1.0 + target)
     assert found > 200
