@@ -1,8 +1,12 @@
 """The compiled PH search (planners/ph.py, ``_nb_*``) against the numpy one.
 
 The compiled steps must choose what :func:`ph._search` chooses and hand back
-the same preimage bits: the search breaks ties between equal lengths on them,
-and the winning preimage is the path the env flies.
+the same preimage bits on one machine: the search breaks ties between equal
+lengths on them, and the winning preimage is the path the env flies. Across
+machines numpy's complex product fuses its multiply-adds or not (its SIMD loop
+with FMA, its scalar loop without) and its exp and matrix products round by CPU
+and BLAS, so the compiled values are compared to tolerances that follow from
+each computation, and the choices exactly where no tie is within them.
 """
 
 import cmath
@@ -10,6 +14,7 @@ import math
 
 import numpy as np
 import pytest
+from geometry import EPS, within
 from unison.planners import ph
 from unison.planners.base import as_pose2d
 
@@ -25,9 +30,18 @@ def test_complex_product_and_modulus_are_numpys():
     a[:50] = 0.0
     b[50:100] = b[50:100].real
     prod = np.array([ph._cmul(x, y) for x, y in zip(a.tolist(), b.tolist())])
-    assert np.array_equal(prod.view(np.float64), (a * b).view(np.float64))
+    # each part a c - b d with one rounding of a product fused or not: each within
+    # eps (|a c| + |b d|) of the exact value, so the two within twice that (equal
+    # where numpy's loop fuses, as on AVX2 and AVX-512 CPUs)
+    ref = a * b
+    re_terms = np.abs(a.real * b.real) + np.abs(a.imag * b.imag)
+    im_terms = np.abs(a.real * b.imag) + np.abs(a.imag * b.real)
+    assert within(prod.real, ref.real, 2 * EPS, re_terms)
+    assert within(prod.imag, ref.imag, 2 * EPS, im_terms)
+    # the modulus: libm's hypot (numpy's) and big sqrt(1 + r^2) are each within
+    # ~2 ulps of |z|, so 4 eps relative
     mod = np.array([ph._cabs(x) for x in a.tolist()])
-    assert np.array_equal(mod, np.abs(a))
+    assert within(mod, np.abs(a), 4 * EPS, np.abs(a))
     assert ph._cabs(complex(math.inf, 1.0)) == math.inf
     assert ph._cabs(0j) == 0.0
 
@@ -43,17 +57,30 @@ def _data(rng, n):
     return c0, c5, np.exp(1j * a0), np.exp(1j * a1)
 
 
-def test_compiled_batch_is_the_numpy_batch_bit_for_bit():
+PRE_TOL = 8.0 * math.sqrt(EPS)
+
+
+def test_compiled_batch_is_the_numpy_batch():
     rng = np.random.default_rng(11)
     c0, c5, u0, u1 = _data(rng, 4000)
     for i in range(0, c0.size, 100):
         s = slice(i, i + 100)
         bt = ph._Batch(c0[s] * u0[i], c5[s] * u1[i])
         W, cba, idx, ok, length = ph._nb_batch(c0[s], c5[s], complex(u0[i]), complex(u1[i]))
+        # the verdicts and choices exactly: they change only where an energy is
+        # within rounding of the 1e-9 tie margin or a cusp of its threshold, which
+        # these data do not meet (they are the same bits on this machine)
         assert np.array_equal(ok, bt.ok)
         assert np.array_equal(idx[ok], bt.idx[ok])
-        assert np.array_equal(W[ok].view(np.float64), bt.w[ok].view(np.float64))
-        assert np.array_equal(length, bt.length)
+        # the preimages: complex square roots of base +- cross, which turn a
+        # last-bit difference into one of sqrt(eps) relative where the argument
+        # vanishes (a double root of the quartic), 8 sqrt(eps) of the preimage's
+        # size; the closed-form lengths are sums of squares of them, as well
+        # conditioned relative to the length
+        size = np.abs(bt.w[ok]).max(axis=1, keepdims=True)
+        assert within(W[ok].view(np.float64), bt.w[ok].view(np.float64), PRE_TOL,
+                      np.repeat(size, 6, axis=1))
+        assert within(length, bt.length, PRE_TOL, bt.length)
         rows = np.flatnonzero(ok)
         ks = np.empty((rows.size, ph._N_SAMPLE))
         kc = np.array([ph._nb_coarse(W[r], ks[j]) for j, r in enumerate(rows)])
@@ -90,9 +117,12 @@ def test_compiled_search_is_the_numpy_search(seed):
             assert kg == pytest.approx(kw, rel=1e-12)
         else:
             assert got is not None
+            # the scalings are grid values and the index a choice: exact (a tie of
+            # lengths within rounding could choose another; not met in these data)
             assert got[:2] == want[:2] and got[5] == want[5]
+            size = max(abs(complex(y)) for y in want[2:5])
             for x, y in zip(got[2:5], want[2:5]):
-                assert complex(x) == complex(y)
+                assert abs(complex(x) - complex(y)) <= PRE_TOL * size
 
 
 def test_flyable_keeps_its_results():
@@ -162,11 +192,23 @@ def test_compiled_hermite_is_the_python_construction():
                 ph.hermite(s, g, c0, c5)
             continue
         got = ph.hermite(s, g, c0, c5)
-        assert (got.w0, got.w1, got.w2, got.p0) == (want.w0, want.w1, want.w2, want.p0)
-        assert got.length == want.length and got.params == want.params
-        assert got._h0 == want._h0 and got._wc == want._wc
+        # the inputs and the choice exactly (params: c0, c5, the solution index;
+        # p0 and the heading are copied), the preimages and what follows from
+        # them to PRE_TOL (the compiled selection against the Python one, see
+        # the batch test), relative to each quantity's largest entry
+        assert got.p0 == want.p0 and got._h0 == want._h0 and got.params == want.params
+        size = max(abs(want.w0), abs(want.w1), abs(want.w2))
+        for x, y in ((got.w0, want.w0), (got.w1, want.w1), (got.w2, want.w2)):
+            assert abs(x - y) <= PRE_TOL * size
+        assert within(got.length, want.length, PRE_TOL, want.length)
+        wc = np.array(want._wc, dtype=complex).view(np.float64)
+        assert within(np.array(got._wc, dtype=complex).view(np.float64), wc, PRE_TOL,
+                      np.abs(wc).max())
         for name in ("_sig", "_s", "_r", "_wca"):
-            assert np.array_equal(getattr(got, name), getattr(want, name))
+            x, y = np.asarray(getattr(got, name)), np.asarray(getattr(want, name))
+            if np.iscomplexobj(y):
+                x, y = x.view(np.float64), y.view(np.float64)
+            assert within(x, y, PRE_TOL, np.abs(y).max()), name
 
 
 def test_compiled_hermite_refuses_as_before():
