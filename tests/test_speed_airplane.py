@@ -48,11 +48,13 @@ def same_root(got, ref, f, xs, scale, xtol):
     operations and libm calls in the same order, so on one machine the two are the
     same bits (``got == ref``), but the two functions may round differently on
     another (the Python frame and word lengths against the compiled ones). brentq
-    stops within ``xtol + 4 eps |x|`` of a sign change of its own function, so two
-    results farther apart than twice that must both be that close to a sign
-    change of ``f``: ``f`` at ``got`` plus and minus twice the stop changes sign or
-    is zero to ``f``'s rounding (64 eps of ``scale``, its largest term), in the
-    same grid interval as ``ref`` (the first root of the scan)."""
+    stops within ``w = 2 (xtol + 4 eps |x|)`` of a sign change of its own function,
+    so two results farther apart than ``w`` must be in the same grid interval
+    (the scan's first root) and ``got`` a root of ``f`` to that and the two
+    functions' difference: ``|f(got)| <= |f'| w + 64 eps scale`` (``scale`` the
+    size of f's largest term, 64 eps its rounding with margin), ``|f'|`` by a
+    central difference over ``1e-7`` (well above f's rounding, well below its
+    curvature's scale)."""
     assert (got is None) == (ref is None)
     if got is None or got == ref:
         return
@@ -61,8 +63,9 @@ def same_root(got, ref, f, xs, scale, xtol):
         return
     i = int(np.searchsorted(xs, ref, side="right")) - 1
     assert xs[max(i, 0)] <= got <= xs[min(i + 1, xs.size - 1)]
-    lo, hi = f(max(got - w, xs[0])), f(min(got + w, xs[-1]))
-    assert lo * hi <= 0.0 or abs(f(got)) <= 64 * EPS * scale, (got, ref)
+    a, b = max(got - 1e-7, xs[0]), min(got + 1e-7, xs[-1])
+    slope = abs(f(b) - f(a)) / (b - a)
+    assert abs(f(got)) <= slope * w + 64 * EPS * scale, (got, ref)
 
 
 def test_pre_turn_root_matches_scipy_brentq():
