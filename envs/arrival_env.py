@@ -180,6 +180,9 @@ class SimultaneousArrivalEnv(ParallelEnv):
         self._codecs: list[ActionCodec] | None = None
         self._route_codecs: list[RouteCodec] | None = None
         self._baseline = None
+        #: called with the env after every step of ``dt`` (events mode: inside
+        #: ``step``), e.g. to draw video frames at simulation time, not at decisions
+        self.on_world_step = None
 
     # -- PettingZoo API -------------------------------------------------------------
 
@@ -367,6 +370,8 @@ class SimultaneousArrivalEnv(ParallelEnv):
         # at the horizon every live agent is truncated (an arrival in that step is
         # terminated too), so all-agents checks of wrappers see one flag
         trunc = bool(trunc_all and not collided)
+        if self.on_world_step is not None:
+            self.on_world_step(self)
         return win, j, revealed, rew_l, lost_l, intr_l, arr_l, collided, trunc
 
     def _one_step(self, live, replanned, errors, notes):

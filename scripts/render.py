@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 
-from .envargs import add_env_arguments, env_config, make_env_kwargs
+from .envargs import add_env_arguments, env_config
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -51,7 +51,7 @@ def record_episode(env: Any, agent: Any, seed: int, n_frames: int = 60) -> list:
         actions.append({a: v.copy() if isinstance(v, np.ndarray) else v
                         for a, v in act.items()})
         obs, *_ = env.step(act)
-    n_steps = len(actions)
+    n_steps = int(env.world.k)  # steps of dt: in events mode a step spans several
     env.render()  # the view now covers the whole flight, before the first frame is drawn
     if n_frames == 1:
         wanted = {n_steps}
@@ -59,13 +59,21 @@ def record_episode(env: Any, agent: Any, seed: int, n_frames: int = 60) -> list:
         wanted = set(np.round(np.linspace(0, n_steps, int(n_frames))).astype(int).tolist())
     env.reset(seed=seed)
     frames = []
-    for k in range(n_steps + 1):
-        if k in wanted:
-            frames.append(env.render())
-        if k == n_steps or not env.agents:
-            break
-        env.step(actions[k])
-    if k < n_steps:  # the replay ended early: still end on its last step
+
+    def draw(e):
+        if e.world.k in wanted:
+            frames.append(e.render())
+
+    draw(env)
+    env.on_world_step = draw
+    try:
+        for act in actions:
+            if not env.agents:
+                break
+            env.step(act)
+    finally:
+        env.on_world_step = None
+    if env.world.k < n_steps or len(frames) == 0:  # the replay ended early: still end on it
         frames.append(env.render())
     return frames
 
@@ -99,9 +107,12 @@ def write_video(frames: list, path: str | Path, fps: int = 10) -> Path:
 def run(args: argparse.Namespace) -> int:
     from unison.envs import parallel_env
 
-    from .evaluate import make_agent
+    from .evaluate import make_agent, policy_env_kwargs
 
-    kw = make_env_kwargs(env_config(args))
+    suffix = Path(args.out).suffix.lower()
+    if suffix not in (".gif", ".mp4"):
+        raise ValueError(f"--out must end in .gif or .mp4, got {args.out!r}")
+    kw, _ = policy_env_kwargs(env_config(args), args.policy)  # the policy's own interface
     kw["render_mode"] = "rgb_array"
     env = parallel_env(**kw)
     agent = make_agent(args.policy, env, args.seed)
