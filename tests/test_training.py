@@ -69,7 +69,11 @@ def test_damaged_or_missing_models_give_clear_errors(tmp_path):
 def test_evaluate_runs_every_policy_on_the_same_seeds():
     res = evaluate(TINY, ["keep", "planner", "random"], episodes=3, seed=10)
     assert set(res) == {"keep", "planner", "random"}
-    assert res["keep"]["return_mean"] == 0.0 and res["keep"]["return_ci95"] == 0.0
+    # keeping the planner's plan is the zero of the return (here the UAVs start on
+    # their shortest paths instead, which the plan beats)
+    on_plan = evaluate(dict(TINY, initial_plan="planner"), ["keep"], episodes=3, seed=10)
+    assert on_plan["keep"]["return_mean"] == 0.0 and on_plan["keep"]["return_ci95"] == 0.0
+    assert res["keep"]["return_mean"] <= 0.0
     for row in res.values():
         for key in ("return_mean", "return_ci95", "spread_mean", "collisions_mean",
                     "intrusions_mean"):
