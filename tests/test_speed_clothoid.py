@@ -1,6 +1,17 @@
 """The fast paths of the clothoid family agree with the generic code they replace:
 ClothoidPath's own constructor with PiecewisePath's, the one-pass sampler with the
-pieces' own evaluation, the scalar word evaluation with the vectorized one."""
+pieces' own evaluation, the scalar word evaluation with the vectorized one.
+
+The compiled kernels evaluate scipy's Fresnel formulas (cephes' fresnl) with the
+same operations, so on one machine they give scipy's bits; but scipy's C may be
+built to fuse multiply-adds where numba does not (or the reverse), so the two are
+compared to the rounding of those formulas (``fresnel_tol``), and everything
+built from them (word data, pieces, tables, sampled paths, the env's record) to
+that rounding carried through sums and products of positions and lengths of a
+few tens (``TOL``). Word choices, refusals and their messages are compared
+exactly: they change only where a length ties or a margin is met within that
+rounding, which these data do not meet.
+"""
 
 from __future__ import annotations
 
@@ -9,6 +20,7 @@ import math
 import mpmath as mp
 import numpy as np
 import pytest
+from geometry import EPS, geometry_gap, within
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from unison.planners import clothoid as C
@@ -52,6 +64,7 @@ def test_constructor_matches_piecewise_path():
                     assert getattr(p, k) == getattr(ref, k), k
                 assert ref._leaves == p.parts and p._leaves == (p,)
                 assert "_leaves" not in vars(p)  # no reference cycle
+                # the same parts summed in the same order, the same maxima: exact
                 assert np.array_equal(p._cum, ref._cum)
                 assert p.max_curvature == ref.max_curvature
 
@@ -65,8 +78,14 @@ def test_one_pass_sampler_matches_pieces(k, sig):
                   np.concatenate([p._cum, p._cum[::-1]])):
             pose, kappa = p.sample(s)
             rp, rk = ref.sample(s)
-            # the same formulas and Fresnel values (scipy's, per piece): the same bits
-            assert np.array_equal(pose, rp) and np.array_equal(kappa, rk)
+            # the same formulas, the Fresnel values compiled or scipy's (per piece):
+            # to their rounding (fresnel_tol) in positions of size ~10, POSE_TOL;
+            # the curvature k0 + sigma u is the same subtraction, product and sum
+            # in both (numpy's separate ufuncs, numba's uncontracted code: nothing
+            # to fuse), so the same bits
+            assert _pose_gap(pose, rp) <= POSE_TOL * max(1.0, p.length)
+            assert np.array_equal(kappa, rk)
+            # pose and curvature are sample's columns: the same code
             assert np.array_equal(p.pose(s), pose) and np.array_equal(p.curvature(s), kappa)
         assert p.max_curvature == max(q.max_curvature for q in p.parts)
         assert np.all(p.torsion([0.0, p.length]) == 0.0)
@@ -132,9 +151,15 @@ def test_legs_through_a_waypoint_sample_as_their_pieces():
 # --------------------------------------------------------------------------- compiled core
 
 
-def _bits_equal(a, b):
-    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
-    return a.shape == b.shape and np.array_equal(a, b)
+# Word data, pieces and tables against the Python construction: positions and
+# lengths of up to a few tens (span 6 to 20, turn radii up to 1 / 0.2), built by
+# sums and products from the Fresnel values (fresnel_tol: below 1e-13, ~160 eps
+# relative at worst) times sqrt(pi / sigma) <= 6 and from libm's trigonometry:
+# 1e-12 relative to 1 + |value| is ~4500 eps, that rounding with a
+# magnification of ~30 to spare. Sampled paths: POSE_TOL, as geometry_gap measures
+# (relative to the length), the same margin.
+TOL = 1e-12
+POSE_TOL = 1e-12
 
 
 def _arguments(rng, n):
@@ -172,14 +197,57 @@ def _mod2pi2(a, b):
     return mod2pi_nb(a)
 
 
-def test_compiled_fresnel_is_scipys_bit_for_bit():
+def _horner_cond(t, coef, monic=False):
+    """|p(t)| and sum |c_k| |t|^k of cephes' polynomial (``monic``: p1evl's implicit
+    leading 1): Horner's value differs from the exact one by at most n eps times
+    the second (2n with separate roundings, n fused), n the number of steps."""
+    v, a = (np.ones_like(t), np.ones_like(t)) if monic else (np.zeros_like(t),) * 2
+    for c in coef:
+        v, a = v * t + c, a * np.abs(t) + abs(c)
+    return np.abs(v), a
+
+
+def fresnel_tol(z):
+    """(tol C, tol S): how far two evaluations of cephes' fresnl at ``z`` may be
+    apart that round the same operations with or without fused multiply-adds.
+    Small |z| (x^2 < 2.5625): x^k P(t) / Q(t), t = x^4, each Horner sum within
+    2 n eps of its absolute terms (n steps), so the ratio within eps (2 n_P
+    cond_P + 2 n_Q cond_Q + 4) relative (cond = absolute terms over |value|, at
+    most 12 here). Larger: 1/2 + (f s - g c) / (pi x) with f, g ratios of positive
+    series (condition 1, ~22 steps each: 2 * 2 * 22 eps relative, and 2 eps of the
+    products, fused or not), s, c the same libm values: 128 eps of the terms 1/2
+    and (|f| + |g|) / (pi x) <= 1 / x. Beyond 36974: 1/2 + s / (pi x), one
+    multiply-add: 4 eps."""
+    x = np.abs(np.asarray(z, dtype=float))
+    with np.errstate(all="ignore"):
+        t = (x * x) ** 2
+        rel_s = 4.0 * EPS * np.ones_like(x)
+        rel_c = 4.0 * EPS * np.ones_like(x)
+        for coef, monic, rel in ((C._FR_SN, False, rel_s), (C._FR_SD, True, rel_s),
+                                 (C._FR_CN, False, rel_c), (C._FR_CD, False, rel_c)):
+            v, a = _horner_cond(t, coef, monic)
+            rel += 2 * (len(coef) + monic) * EPS * np.where(v > 0, a / v, np.inf)
+        small = x * x < 2.5625
+        big = 128.0 * EPS * (0.5 + 1.0 / x)
+        far = np.where(x > 36974.0, 4.0 * EPS, big)
+        cv, sv = (np.abs(v) for v in _fresnel_many(np.asarray(z, dtype=float)))
+        tc = np.where(small, rel_c * cv, far)
+        ts = np.where(small, rel_s * sv, far)
+    return tc, ts
+
+
+def test_compiled_fresnel_is_scipys():
     from scipy.special import fresnel
 
     z = _arguments(np.random.default_rng(0), 200_000)
     s, c = fresnel(z)
     mc, ms = _fresnel_many(z)
-    # (1e300: nan from both, x^2 overflows)
-    assert np.array_equal(mc, c, equal_nan=True) and np.array_equal(ms, s, equal_nan=True)
+    # the same formulas, rounded with or without fused multiply-adds (on this
+    # machine the same bits): to fresnel_tol, absolute (1e300: nan from both, x^2
+    # overflows; +-inf: +-1/2 from both, compared exactly)
+    tc, ts = fresnel_tol(z)
+    assert within(mc, c, 1.0, tc) and within(ms, s, 1.0, ts)
+    assert fresnel_tol(np.array([0.0]))[0][0] == 0.0 and np.all(tc < 1e-13)
     # and a value to ~1e-15 that was not computed by either (mpmath, 30 digits)
     mp.mp.dps = 30
     for z in (1.0, -3.5, 50.3, 4e4):
@@ -197,6 +265,9 @@ def test_compiled_hypot_and_mod2pi_are_pythons():
     b = rng.normal(size=n) * np.exp(rng.uniform(-40, 40, n))
     a = np.concatenate([a, rng.normal(size=n), [0.0, 3e-320, 1e-310, 1e308, -2.0, 0.0]])
     b = np.concatenate([b, rng.normal(size=n), [0.0, 1e-321, 2e-310, 1e308, 0.0, -5.0]])
+    # exact: CPython's hypot is a fixed sequence of correctly rounded operations and
+    # exact (Dekker) products, which hypot_nb repeats and nothing can fuse; mod2pi
+    # is an exact fmod and one addition
     assert np.array_equal(_scalar_many(_hypot2, a, b),
                           [math.hypot(x, y) for x, y in zip(a.tolist(), b.tolist())])
     t = np.concatenate([rng.uniform(-50, 50, n), [0.0, -0.0, 1e-13, -1e-13, 2 * math.pi,
@@ -211,15 +282,22 @@ _KS = [(1.0, 1.0), (0.5, 0.1), (2.0, 10.0), (0.2, 5.0), (1.0, 0.7), (0.5, 0.25)]
 def test_compiled_word_choice_is_csc_words(k, sig):
     a, b = _pairs(400, int(100 * k + sig), span=8.0)
     cc = C._cc_nb(k, sig)
-    assert cc == C._cc_scalar(k, sig)
+    assert within(cc, C._cc_scalar(k, sig), TOL)
     for p0, p1 in zip(a.tolist(), b.tolist()):
         q0, q1 = C.Pose2D(*p0), C.Pose2D(*p1)
         for lo, hi in ((0, 3), (0, 0), (1, 1), (2, 2), (3, 3), (1, 3)):
             w, *data = C._csc_nb(*p0, *p1, k, *cc, lo, hi)
             ref_w, ref = C._csc_words(q0, q1, k, sig, C.WORDS[lo:hi + 1])
-            assert C.WORDS[w] == ref_w
-            assert data[0] == ref[0] and data[1] == ref[1]
-            assert _bits_equal(data[2:], ref[2:])
+            if C.WORDS[w] != ref_w:
+                # a tie of two words within rounding: the other word is as short
+                other = C._csc_scalar(q0, q1, C.WORDS[w], k, sig)
+                assert within(other[0], ref[0], TOL), (C.WORDS[w], ref_w)
+                continue
+            assert data[1] == ref[1] and within(data[0], ref[0], TOL)
+            # the deflections are mod 2 pi: compared on the circle
+            for x, y in zip(data[2:4], ref[2:4]):
+                assert abs(math.remainder(x - y, 2 * math.pi)) <= TOL * (1 + abs(y))
+            assert within(data[4], ref[4], TOL)
 
 
 def _reference_path(p0, p1, word, k, sig):
@@ -230,8 +308,14 @@ def _reference_path(p0, p1, word, k, sig):
     return C._build(q0, q1, best_w, k, sig, data)
 
 
-def _seg_key(q):
-    return (q._start, q.k0, q.sigma, q._length, q._mode, q._fc, q._end)
+def _same_pieces(ps, qs):
+    """The pieces of two constructions: the same modes, their floats (start, k0,
+    sigma, length, Fresnel constants, end) to TOL."""
+    assert [q._mode for q in ps] == [q._mode for q in qs]
+    for a, b in zip(ps, qs, strict=True):
+        ka = (*a._start, a.k0, a.sigma, a._length, *a._fc, *a._end)
+        kb = (*b._start, b.k0, b.sigma, b._length, *b._fc, *b._end)
+        assert within(ka, kb, TOL), (ka, kb)
 
 
 def _outcome(f, *args):
@@ -241,17 +325,43 @@ def _outcome(f, *args):
         return None, str(e)
 
 
+def _same_params(p, q):
+    """The same keys and words, the floats to TOL (the legs' params of a via path
+    are dicts again)."""
+    assert p.keys() == q.keys()
+    for k, v in q.items():
+        if isinstance(v, dict):
+            _same_params(p[k], v)
+        elif isinstance(v, float):
+            assert within(p[k], v, TOL), k
+        else:
+            assert p[k] == v, k
+
+
 def _same_path(p, ref, rng):
     assert type(p) is type(ref) or isinstance(ref, PiecewisePath)
-    assert p.length == ref.length and p.params == ref.params
-    assert p.max_curvature == ref.max_curvature
-    s_sorted = np.linspace(0.0, ref.length, 97)
+    assert within(p.length, ref.length, TOL)
+    _same_params(p.params, ref.params)
+    assert within(p.max_curvature, ref.max_curvature, TOL)
+    # the same curve: positions, tangents, curvature (geometry_gap skips the
+    # curvature at piece boundaries, whose side rounding decides)
+    assert geometry_gap(p, ref, 97) <= POSE_TOL
     s_rand = rng.uniform(-1.0, ref.length + 1.0, 33)
-    for s in (s_sorted, s_rand, ref._cum):
+    for s in (s_rand, ref._cum):
         pose, kappa = p.sample(s)
-        rp, rk = ref.sample(s)
-        assert np.array_equal(pose, rp) and np.array_equal(kappa, rk)
-        assert np.array_equal(p.pose(s), rp) and np.array_equal(p.curvature(s), rk)
+        # pose and curvature are sample's columns: the same code, the same bits
+        assert np.array_equal(p.pose(s), pose) and np.array_equal(p.curvature(s), kappa)
+        gap = _pose_gap(pose, ref.sample(s)[0]) / max(1.0, ref.length)
+        assert gap <= POSE_TOL, gap
+
+
+def _pose_gap(P, Q):
+    """The largest difference of sampled positions and unit tangents (headings
+    compared as directions, pi and -pi alike)."""
+    from geometry import tangents
+
+    return max(float(np.abs(P[:, :2] - Q[:, :2]).max()),
+               float(np.abs(tangents(P) - tangents(Q)).max()))
 
 
 def _compiled_outcome(p0, p1, word, k, sig):
@@ -277,9 +387,9 @@ def test_compiled_path_is_the_python_construction(k, sig):
             built += 1
             assert not isinstance(p.__dict__.get("_parts"), tuple)  # the compiled route
             _same_path(p, ref, rng)
-            # the pieces made on demand are the Python construction's, bit for bit
-            assert list(map(_seg_key, p.parts)) == list(map(_seg_key, ref.parts))
-            assert np.array_equal(p._table(), ref._table())
+            # the pieces made on demand are the Python construction's, to TOL
+            _same_pieces(p.parts, ref.parts)
+            assert within(p._table(), ref._table(), TOL)
     assert built > 100
 
 
@@ -352,10 +462,10 @@ def test_build_via_is_the_generic_two_leg_path(kappa_max, sigma_max):
                 built += 1
                 assert isinstance(p, C.ClothoidViaPath)
                 _same_path(p, ref, rng)
-                assert np.array_equal(p._cum, ref._cum) and p.kind == ref.kind
+                assert within(p._cum, ref._cum, TOL) and p.kind == ref.kind
                 for leg, rleg in zip(p.parts, ref.parts, strict=True):
                     _same_path(leg, rleg, rng)
-                    assert list(map(_seg_key, leg.parts)) == list(map(_seg_key, rleg.parts))
+                    _same_pieces(leg.parts, rleg.parts)
                 assert np.all(p.torsion([0.0, p.length]) == 0.0)
     assert built > 100
 
@@ -400,9 +510,9 @@ def test_build_via_with_general_regime_pieces_falls_back():
             continue
         built += 1
         assert not isinstance(p, C.ClothoidViaPath)
-        assert p.length == ref.length and p.params == ref.params
-        s = p.grid(201)
-        assert np.array_equal(p.pose(s), ref.pose(s))
+        assert within(p.length, ref.length, TOL)
+        _same_params(p.params, ref.params)
+        assert geometry_gap(p, ref, 201) <= POSE_TOL
     assert built
 
 
@@ -535,10 +645,14 @@ def test_env_under_random_actions_is_the_python_constructions(monkeypatch):
                 env.reset(seed=k % 3)
             obs, rew, _, _, infos = env.step({a: space.sample() for a in env.agents})
             w = env.unwrapped.world
-            rec.append(([(a, o.tobytes()) for a, o in sorted(obs.items())], sorted(rew.items()),
-                        [(a, i.get("replan_error"), i.get("replanned")) for a, i in
-                         sorted(infos.items())], w.pose[w.k].tobytes(),
-                        w.arrival_time.tobytes()))
+            # the events exactly, the numbers (observations, rewards, poses,
+            # arrival times) apart
+            events = (sorted(obs), sorted(rew), [(a, i.get("replan_error"), i.get("replanned"))
+                                                 for a, i in sorted(infos.items())])
+            nums = np.concatenate([*(obs[a].ravel() for a in sorted(obs)),
+                                   [rew[a] for a in sorted(rew)], w.pose[w.k].ravel(),
+                                   w.arrival_time.ravel()])
+            rec.append((events, nums))
         return rec
 
     fast = run()
@@ -546,9 +660,17 @@ def test_env_under_random_actions_is_the_python_constructions(monkeypatch):
     monkeypatch.setattr(C.ClothoidFamily, "build_via", Family.build_via)
     monkeypatch.setattr(C.ClothoidPath, "_sample", _piece_by_piece)
     slow = run()
-    assert sum(1 for r in slow for e in r[2] if e[1]) > 20       # refusals were met
-    assert sum(1 for r in slow for e in r[2] if e[2]) > 100      # and replans
-    assert fast == slow
+    assert sum(1 for r in slow for e in r[0][2] if e[1]) > 20       # refusals were met
+    assert sum(1 for r in slow for e in r[0][2] if e[2]) > 100      # and replans
+    # the refusals, their messages (floats to 6 digits) and the replans exactly: a
+    # refusal or an arrival moves only where its margin is within rounding, not met
+    # here; the numbers are poses flown along paths equal to POSE_TOL of lengths
+    # of up to ~100 and what the env computes from them (differences, distances,
+    # times of size ~100 at most): 1e-10 of 1 + |value| (the same bits on one
+    # machine)
+    for k, ((ev, num), (rev, rnum)) in enumerate(zip(fast, slow, strict=True)):
+        assert ev == rev, k
+        assert within(num, rnum, 1e-10), k
 
 
 def test_compiled_turn_length_is_the_vectorized_one():
