@@ -4,12 +4,22 @@ The search (planners/ph.py) tests cusps on the least-energy candidate only,
 estimates the curvature of the few points that can win, and settles a step by
 the exact curvature maximum where that suffices. These tests hold each
 shortcut to the direct computation on random and degenerate Hermite data.
+
+Two computations of one value in numpy round alike on one machine but not
+necessarily on another: numpy's complex product fuses its multiply-adds in its
+SIMD loop and not in its scalar one, and which loop an array of some length or
+stride takes depends on the CPU. So values are compared to the rounding that
+follows from each computation, choices exactly where no tie is within it, and a
+cusp verdict may differ only where the tested modulus is within rounding of its
+threshold.
 """
 
+import cmath
 import math
 
 import numpy as np
 import pytest
+from geometry import EPS, within
 from unison.planners import ph
 from unison.planners.base import Limits, as_pose2d
 
@@ -50,13 +60,31 @@ def test_batch_selection_matches_the_rule_on_all_four():
     bt = ph._Batch(d0, d1)
     assert np.array_equal(bt.ok, ok)
     assert np.array_equal(bt.idx[ok], idx[ok])
-    # the closed-form lengths are the same bits: the search's ties depend on them
-    assert np.array_equal(bt.length[ok], length[ok])
+    # the choices exactly (a tie within rounding of the 1e-9 margin would change
+    # them; not met in these data). The closed-form lengths: sums of |w_i|^2 and
+    # Re(w_i conj w_j), the products fused or not by the loop a strided (the
+    # reference's) or contiguous (the batch's) array takes, each within 2 eps of
+    # |w_i| |w_j|; the same sums after that, a few eps more: 8 eps of
+    # (|w0| + |w1| + |w2|)^2 / 5, which bounds every term (on one machine the same
+    # bits, which the search's ties rely on)
+    w = ph._candidates(d0, d1)[np.arange(d0.size), idx][ok]
+    scale = np.abs(w).sum(axis=1) ** 2 / 5.0
+    assert within(bt.length[ok], length[ok], 8 * EPS, scale)
+
+
+# The preimages: w1 = -3/4 (w0 + w2) +- 1/4 sqrt(base +- cross), cross = 10 w0 w2 a
+# complex product fused or not (a one-element array and the batch's rows may take
+# different loops of numpy's), within 2 eps of its terms; the square root turns that
+# into sqrt(eps) of the preimage's size where base +- cross vanishes (a double
+# root): 8 sqrt(eps) of the largest |w_i|.
+PRE_TOL = 8.0 * math.sqrt(EPS)
 
 
 def test_one_row_selection_is_the_batch_selection():
-    # hermite's scalar path must give the search's preimages bit for bit, so
-    # that building a path from the scalings the search returned reproduces it
+    # hermite's scalar path gives the search's preimages (bit for bit on one
+    # machine, so that building a path from the scalings the search returned
+    # reproduces it; to PRE_TOL across machines), and its choice exactly (a tie of
+    # energies within rounding of the 1e-9 margin would change it; not met here)
     rng = np.random.default_rng(11)
     d0, d1 = _data(rng, 3000)
     bt = ph._Batch(d0, d1)
@@ -67,7 +95,9 @@ def test_one_row_selection_is_the_batch_selection():
             continue
         assert bt.ok[i]
         assert sel[3] == bt.idx[i]
-        assert np.array_equal(np.array(sel[:3]), bt.w[i])
+        size = np.abs(bt.w[i]).max()
+        assert within(np.array(sel[:3]).view(np.float64), bt.w[i].view(np.float64),
+                      PRE_TOL, size)
 
 
 def test_scalar_cusp_test_is_the_batch_one():
@@ -79,7 +109,26 @@ def test_scalar_cusp_test_is_the_batch_one():
     with np.errstate(all="ignore"):
         bad, _, _ = ph._cusps(W)
     assert bad.any() and not bad.all()
-    assert [ph._cusp_scalar(*map(complex, w)) for w in W] == bad.tolist()
+    got = np.array([ph._cusp_scalar(*map(complex, w)) for w in W])
+    # the verdict is |w(t)| <= 1e-8 (|w0| + |w1| + |w2|) at t = 0, 1 and the real
+    # parts of w's roots (clipped to [0, 1]). Python's and numpy's arithmetic round
+    # w's coefficients and |w(t)| within a few eps of d = sum |w_i| each (16 eps d
+    # with margin); that moves a root r by d_w = 16 eps d over |w'(r)| =
+    # |sqrt(b^2 - 4ac)| at a simple root, by sqrt(d_w / |a|) at a double root
+    # (whichever is smaller), and |w(t)| by that times |w'(t)| = |b + 2 a t|. A
+    # verdict may differ only where the tested modulus is within that of the
+    # threshold.
+    for j in np.flatnonzero(got != bad):
+        w = W[j]
+        size = np.abs(w).sum()
+        c, b, a = ph._power(*w)
+        dw = 16 * EPS * size
+        dt = min(dw / abs(cmath.sqrt(b * b - 4 * a * c)) if b * b != 4 * a * c else math.inf,
+                 math.sqrt(dw / abs(a)) if a else math.inf, 1.0)
+        ts = (*ph._near_roots_scalar(c, b, a), 0.0, 1.0)
+        assert any(abs(abs(c + t * (b + t * a)) - ph._CUSP_TOL * size)
+                   <= dw + dt * abs(b + 2.0 * a * t) for t in ts), j
+    assert np.count_nonzero(got != bad) <= 0.01 * got.size
 
 
 def test_hermite_rebuilds_the_flyable_path():
