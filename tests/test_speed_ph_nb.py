@@ -140,8 +140,12 @@ def test_flyable_keeps_its_results():
         tg = ph._Tangents(s, g)
         best, _ = ph._search(tg, abs(tg.chord), ph.C_LO, 4.0, 10, 3)
         if p.params["c0"] == best[0]:   # else the outer loop tightened the bound
-            assert p.params["c5"] == best[1]
-            assert p.w0 == cmath.sqrt(tg.chord) * complex(best[2])
+            assert p.params["c5"] == best[1]   # a grid value: exact
+            # w0 = sqrt(chord) sqrt(c0 u0): numba's and numpy's complex square roots
+            # of a number away from zero (|c0 u0| = c0 >= C_LO), each within 2 ulps,
+            # and a complex product fused or not (2 eps of its terms): 8 eps of |w0|
+            want = cmath.sqrt(tg.chord) * complex(best[2])
+            assert abs(p.w0 - want) <= 8 * EPS * abs(want)
         assert p.max_curvature <= 1.0 * (1 + 1e-12)
 
 
@@ -243,7 +247,15 @@ def test_compiled_curvature_maximum_is_the_eigenvalue_one():
         want = p._max_curvature_eig()
         # the compiled value (set by hermite) and the one of a fresh constructor
         fresh = ph.PHPath(p.p0, p.w0, p.w1, p.w2, heading0=p._h0)
-        assert fresh.max_curvature == p.max_curvature
+        # both by _nb_kmax: c, b, a the same bits (differences and doublings of the
+        # same w, nothing to fuse), sigma's coefficients by complex products in
+        # CPython's C or in numba, which a compiler may fuse or not (2 eps of their
+        # terms). They enter only the stationary equation g, whose roots move by
+        # that over |g'|, where |kappa| is stationary: its maximum moves by second
+        # order, plus the rounding of kappa at a moved root (a few eps): 64 eps of
+        # |kappa| + 1 / length (straight paths: both rounding noise of zero)
+        assert within(fresh.max_curvature, p.max_curvature, 64 * EPS,
+                      abs(p.max_curvature) + 1.0 / p.length)
         # straight paths: both are rounding noise of a zero curvature
         assert p.max_curvature == pytest.approx(want, rel=1e-12, abs=1e-12)
         if i % 8 == 0:
@@ -268,15 +280,37 @@ def test_stationary_roots_are_found_where_the_sign_changes():
 def test_compiled_sampling_is_the_numpy_sampling():
     rng = np.random.default_rng(13)
     for _, p in _random_paths(rng, 200):
+        # exact: Horner with real coefficients at real knots, the same products and
+        # sums in the same order, as numpy's separate ufuncs (nothing to fuse) and
+        # numba's code (no contraction without fastmath) round them
         assert np.array_equal(ph._nb_knots(p._s), ph._horner(p._s, ph._T_KNOT))
         q = np.concatenate([[0.0, p.length], rng.uniform(0.0, p.length, 30)])
-        t = p._param_of_np(q)
-        assert np.array_equal(p._param_of(q), t)
+        # the inverse of s(t): Newton from np.interp's start, numba's own
+        # implementation against numpy's C (a multiply-add its compiler may
+        # fuse), so another start; both stop within ftol = 1e-14 L of the root in
+        # s (or at a step <= 1e-15, converging quadratically), s rounded to ~16 eps
+        # L: t within 2 (1e-14 + 16 eps) L / s'(t) + 2e-15
+        t = p._param_of(q)
+        ref_t = p._param_of_np(q)
+        speed = ph._horner(p._sig, ref_t)
+        assert within(t, ref_t, 1.0, 2.0 * (1e-14 + 16 * EPS) * p.length / speed + 2e-15)
+        # the poses at the compiled t: positions exact (the Horner sum of r(t) in
+        # complex products by a real t, whose zero imaginary part makes each product
+        # exact fused or not, then the same sums); the heading 2 arg(w conj(w0))
+        # and kappa's Im(conj(w) w') by full complex products, fused (numba's
+        # _cmul, numpy's SIMD loop) or not (numpy's scalar loop): arg within 4 eps,
+        # the heading 2 arg + h0 within 16 eps of 1 + |h| (compared mod 2 pi);
+        # kappa within 8 eps of 2 |w| |w'| / |w|^4, its terms' size
         pose, kappa = p._pose_t(t, kappa=True)
         got_pose, got_kappa = p._sample(q)
-        assert np.array_equal(got_pose, pose)
-        assert np.array_equal(got_kappa, kappa)
-        assert np.array_equal(p.pose(q), pose)
+        assert np.array_equal(got_pose[:, :2], pose[:, :2])
+        dh = np.remainder(got_pose[:, 2] - pose[:, 2] + np.pi, 2 * np.pi) - np.pi
+        assert np.all(np.abs(dh) <= 16 * EPS * (1 + np.abs(pose[:, 2])))
+        c, b, a = p._wc
+        w, dw = c + t * (b + t * a), b + 2.0 * t * a
+        assert within(got_kappa, kappa, 8 * EPS, 2.0 * np.abs(dw) / np.abs(w) ** 3)
+        # pose is sample's column: the same code, the same bits
+        assert np.array_equal(p.pose(q), got_pose)
         # and the arc length of the parameters is the query
         np.testing.assert_allclose(p.arc_length(t), q, rtol=0, atol=1e-12 * p.length)
 
