@@ -4,6 +4,14 @@ The env's replans through a waypoint build a leg, test it for flyability and,
 when it passes, search the shortest flyable leg to the waypoint and sample the
 two-leg path. planners/ph3d.py does these in compiled loops; these tests hold
 each to the module's general (array, Python) forms on random Hermite data.
+
+Most of those forms run the same compiled kernels as the shortcuts (the ``*_py_nb``
+wrappers, ``_cands_py_nb``, ``_refined_max_gen_nb``): the same code on the same
+inputs, or the same floating-point operations in the same order, as numba rounds
+them without fastmath (no fused multiply-adds, no reassociation), are the same
+bits on any machine, and are compared exactly, each with a comment saying which
+of the two it is. Where the reference is another implementation (the Python
+construction's math.hypot and quaternion arithmetic), to a tolerance.
 """
 
 import functools
@@ -43,6 +51,8 @@ def test_curvature_sample_loop_is_the_general_evaluation():
         ph3d._kappa_rows_nb(p._M, t, v)
         D = np.empty(12)
         ref = np.array([ph3d._quantity_nb(p._M, p._S, 0, x, D) for x in t])
+        # exact: the same operations in the same order, both compiled by numba
+        # without fastmath (a vectorized loop neither fuses nor reassociates)
         assert np.array_equal(v, ref)
         k = p._shape_t(t, tau=False)[0]
         assert np.allclose(v, k, rtol=1e-9, atol=0.0)
@@ -84,6 +94,9 @@ def test_compiled_frame_is_the_python_one():
             b = (a[0] + rng.choice([-1.0, 1.0]) * rng.uniform(1e-3, 50), a[1], a[2], *b[3:])
         prob = ph3d._Problem(a, b)
         p0, _, c, q, R, t0, t1 = ph3d._data(a, b)
+        # exact: p0 is copied; c is sqrt(dx dx + dy dy + dz dz) by the same
+        # correctly rounded operations in CPython (one at a time, nothing to fuse)
+        # and in numba's uncontracted code
         assert prob.p0 == p0 and prob.c == c
         assert np.allclose(prob.q, q, rtol=0.0, atol=1e-15)
         assert np.allclose(prob.t0, t0, rtol=0.0, atol=1e-15)
@@ -129,8 +142,10 @@ def test_compiled_construction_is_the_python_one():
             assert np.allclose(p.A, ref.A, rtol=0.0, atol=1e-13 * np.max(np.abs(ref.A)))
             assert p.length == pytest.approx(ref.length, rel=1e-13)
             assert p.max_curvature == pytest.approx(ref.max_curvature, rel=1e-9)
+            # exact: both by _hermite_path_nb on the same inputs
             assert np.array_equal(p.control_points, hermite(a, b, m0, m5, ph).control_points)
-        # the maximum computed along with the path is the path's own
+        # the maximum computed along with the path is the path's own (the same
+        # compiled refinement of the same path: exact)
         assert prob.path(m0, m5, ph, True).max_curvature == p._refined_max(0)
         n += 1
 
@@ -159,6 +174,10 @@ def test_compiled_search_is_the_python_search():
                 none += 1
                 continue
             found += 1
+            # exact: _search runs the same compiled kernels (_cands_py_nb,
+            # _next_ok_nb, prob.path) on the same numpy grids and ranks by a stable
+            # argsort of the same lengths, so the same scalings, then the same
+            # construction and exact check on them
             assert p.params == q.params
             assert np.array_equal(p.A, q.A)
             assert p.max_curvature == q.max_curvature and p.is_flyable(lim)
@@ -203,6 +222,8 @@ def test_screened_leg_refusal_is_the_exact_check():
             continue
         assert (got > bound) == (km > bound)
         if exact:
+            # exact: the leg by _hermite_path_nb and its maximum by the same
+            # compiled refinement as hermite's path
             assert got == km
             exact_refused += got > bound
             passed += got <= bound
@@ -238,6 +259,9 @@ def test_build_via_is_the_generic_construction(flyable_only):
                 kinds.add("screened")
             continue
         kinds.add("path")
+        # exact: Family.build_via's legs come from FAMILY.build and
+        # FAMILY.shortest, the same compiled construction and search on the same
+        # inputs as the one-call build_via
         assert got.params == ref.params
         assert len(got.parts) == len(ref.parts)
         for p, q in zip(got.parts, ref.parts):
@@ -254,10 +278,14 @@ def test_compiled_sampling_is_the_general_one():
     for p in _random_paths(rng, 200):
         s_tab = ph3d._poly(tuple(p._s_pow.tolist()), ph3d._T_TAB)
         s_tab[0], s_tab[-1] = 0.0, p.length
+        # exact: Horner with real coefficients at real knots, the same products and
+        # sums in the same order in numpy's separate ufuncs (nothing to fuse) and in
+        # numba's uncontracted code
         assert np.array_equal(p._tab[1], s_tab)
         s = np.sort(rng.uniform(0.0, p.length, 40))
         pose, kappa = p._sample(s)
         ref_pose, ref_kappa = ph3d._pose_kappa_py_nb(p._M, p.p0, p._t_of_s(s))
+        # exact: the fused sampler calls the same compiled inversion and evaluation
         assert np.array_equal(pose, ref_pose) and np.array_equal(kappa, ref_kappa)
         # and the arc length is met: s(t) at the returned parameters
         assert np.allclose(p.arclength_t(p._t_of_s(s)), s, rtol=0.0, atol=1e-12 * p.length)
@@ -267,6 +295,7 @@ def test_one_pass_curvature_maximum_is_the_two_pass_one():
     # the same local maxima refined in the same order from the same largest sample
     rng = np.random.default_rng(13)
     paths = _random_paths(rng, 300)
+    # exact: both compiled, the same samples and refinement steps in the same order
     for p in paths:
         for tg in (ph3d._GRID_T, np.linspace(0.0, 1.0, 9)):
             assert (ph3d._refined_max_nb(p._M, p._S, tg, 0)
@@ -298,6 +327,9 @@ def test_via_path_samples_as_the_generic_two_part_path():
         L = ref.length
         s = np.concatenate([np.sort(rng.uniform(0.0, L, 30)), [0.0, a.length, L],
                             np.nextafter(a.length, [0.0, L])])
+        # exact: both sample each leg by the same compiled code at the same local
+        # arc lengths (one subtraction of the first leg's length), and add the same
+        # two lengths
         for q in (np.sort(s), s, np.array([a.length]), np.array([0.5 * a.length])):
             got, want = via._sample(q), ref._sample(q)
             assert np.array_equal(got[0], want[0]) and np.array_equal(got[1], want[1])
@@ -347,6 +379,7 @@ def test_curvature_screen_order_keeps_the_verdicts():
             got = ph3d._next_pass_nb(np.array([k]), 0, P, W, flen, done, ok, E,
                                      ph3d._KSCREEN_ORDER, kc) == 0
             ph3d._hodo_nb(P[k, 0], P[k, 1], P[k, 2], W[k], H)
+            # exact: the same compiled ratio of the same hodograph
             assert got == (ph3d._ratio_nb(H, flen[k], E, order, NR, R2, kc, tc, smax, False)
                            <= 1.0)
             done[:] = False
@@ -377,5 +410,6 @@ def test_shortest_is_flyable_over_the_family_bounds():
             kinds.add(ref[0])
             continue
         kinds.add("path")
+        # exact: FAMILY.shortest is flyable's compiled search on the same bounds
         assert got.params == ref.params and np.array_equal(got.A, ref.A)
     assert kinds == {"path", ph3d.NoPathError}
