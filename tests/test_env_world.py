@@ -55,6 +55,7 @@ def test_window_distances_hand_case():
     for i, (x, y) in enumerate([(0.0, 0.0), (3.0, 4.0), (0.0, 1.0)]):
         w.set_path(i, Line(x, y, 0.0, 5.0), 0)  # all three fly along +x
     d = w.window(0, 3).distances
+    # exact: sqrt(3^2 + 4^2) and sqrt(0^2 + 1^2) of exact squares, correctly rounded
     for row in d:
         assert row[0, 1] == 5.0 and row[1, 0] == 5.0 and row[0, 2] == 1.0
         assert row[1, 2] == pytest.approx(math.hypot(3, 3))
@@ -115,6 +116,9 @@ def test_lost_separation_by_hand():
             lost_steps.append(k)
         assert win.min_distance[j] == pytest.approx(math.sqrt(2) * abs(5 - k * dt), abs=1e-12)
     ts = np.array(lost_steps) * dt
+    # the verdicts exactly: no step is within rounding of the threshold (the world's
+    # distance and this formula differ by an ulp or so)
+    assert min(abs(math.sqrt(2) * abs(5 - k * dt) - 1.0) for k in range(1, 100)) > 1e-6
     expect = [k for k in range(1, 100) if math.sqrt(2) * abs(5 - k * dt) < 1.0]
     assert lost_steps == expect and ts.min() > 5 - 1 / math.sqrt(2)
 
@@ -129,6 +133,10 @@ def test_intrusion_and_popup_reveal_by_hand():
     w.set_path(0, Line(0.0, 0.0, 0.0, 20.0), 0)
     w.start()
     assert not w.visible[0]
+    # the verdicts exactly: no step is within rounding of either threshold (the
+    # world's distance is sqrt(dx^2 + dy^2), an ulp or so from math.hypot)
+    for limit in (1.6, 4.0):
+        assert min(abs(math.hypot(k * dt - 10, 1.5) - limit) for k in range(1, 400)) > 1e-6
     revealed_at, intr = None, []
     for k in range(1, 400):
         win, j, rev = w.step()
@@ -159,6 +167,7 @@ def test_window_matches_step_by_step():
 
     full = make().window(1, 130)
     w = make()
+    # exact: the same compiled row kernel on the same pose rows
     for k in range(1, 131):
         win, j, _ = w.step()
         r = k - 1
@@ -202,6 +211,8 @@ def test_rows_filled_on_demand_are_the_path_at_every_step_point(kind):
             s = min(speeds[i] * dt * (k - k0), p.length)
             at_rest = k > w.arrival_step[i]
             assert w.pose[k, i] == pytest.approx(p.pose(s)[0], abs=1e-12)
+            # exact: a line's or an arc's curvature is a constant of its part, at
+            # the same s (step_points' (v dt) j, the same product as here)
             assert w.kappa[k, i] == (0.0 if at_rest else p.curvature(s)[0])
             assert w.remaining[k, i] == pytest.approx(p.length - s, abs=1e-12)
 
@@ -229,6 +240,7 @@ def test_step_windows_in_reused_buffers_equal_fresh_windows():
             w.set_path(i, Line(x, y, h + rng.uniform(-0.6, 0.6), rng.uniform(0.0, 8.0)))
         fresh = w.window(k, 1)
         win, j, _ = w.step()
+        # exact: the same compiled kernels on the same pose rows
         for f in fields:
             a, b = getattr(win, f)[j], getattr(fresh, f)[0]
             assert np.array_equal(a, b), (k, f)
@@ -271,6 +283,7 @@ def test_fused_row_fill_is_the_three_calls(family):
             s = step_points(j0, j0 + (top - lo), ds, length, ends)
             poses, kap = path._sample(s)
             write_rows(*tabs[1], 1, lo, top, hi, length, s, poses, kap)
+            # exact: the fused fills call the same samplers on the same step points
             for x, y in zip(*tabs):
                 assert np.array_equal(x, y)
         fused += 1

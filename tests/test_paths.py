@@ -46,7 +46,9 @@ def test_sample_is_pose_and_curvature(name):
         s_random = rng.uniform(-1.0, p.length + 1.0, 60)
         for s in (s_sorted, s_random):
             pose, kappa = p.sample(s)
-            # the same arithmetic, so the same bits
+            # exact on any machine: pose and curvature are sample's columns, or the
+            # same compiled kernels or part evaluations on the same arc lengths
+            # (each family's _pose and _curvature take its _sample's route)
             assert np.array_equal(pose, p.pose(s))
             assert np.array_equal(kappa, p.curvature(s))
         one_pose, one_kappa = p.sample(p.length / 3)
@@ -99,6 +101,8 @@ def test_split_sorted_matches_searchsorted_and_clip():
         for i in range(n_leaf):
             lo, hi = cuts[i], cuts[i + 1]
             ref = np.minimum(np.maximum(s[lo:hi] - cum[i], 0.0), lengths[i])
+            # exact: one subtraction and two clips, the same correctly rounded
+            # operations in both
             assert np.array_equal(local[lo:hi], ref)
         if n > 1:
             shuffled = rng.permutation(s)
@@ -119,13 +123,18 @@ def test_piecewise_sample_sorted_and_shuffled_agree(name):
         order = rng.permutation(40)
         pose, kappa = p.sample(s)
         pose2, kappa2 = p.sample(s[order])
+        # exact: the same code; each query is evaluated by itself (compiled scalar
+        # loops, elementwise operations), so its position among the others does
+        # not change its rounding
         assert np.array_equal(pose[order], pose2)
         assert np.array_equal(kappa[order], kappa2)
 
 
 def test_geomspace_is_numpys():
     # the shortcut the radius scans use gives numpy's floats, bit for bit, and
-    # numpy's answer (or error) where it does not apply
+    # numpy's answer (or error) where it does not apply: exact on any machine, as
+    # both run the same numpy calls (log10 of 0-d arrays, arange * step + start,
+    # power(10, y) on arrays of the same length) of the one numpy installed
     rng = np.random.default_rng(5)
     for _ in range(3000):
         a = float(np.exp(rng.uniform(-6, 6)))
