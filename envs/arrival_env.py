@@ -271,6 +271,7 @@ class SimultaneousArrivalEnv(ParallelEnv):
         self._last_decision = np.zeros(n)
         self._pblock = np.zeros((n, 6 + cfg.k_neighbours + cfg.m_threats))
         self._pred_key = None
+        self._timeline = None
         conflict = self._predict()
         self._pred_prev = conflict.copy()
         flags = {i: ["conflict"] for i in np.flatnonzero(conflict).tolist()}
@@ -436,7 +437,8 @@ class SimultaneousArrivalEnv(ParallelEnv):
                 revealed_all += [int(m) for m in np.nonzero(revealed)[0]]
             ended = [a for a in going if arr_l[idx[a]] or collided or trunc]
             still = [a for a in going if a not in ended]
-            flags = self._new_events([idx[a] for a in still], revealed, periodic=True)
+            flags = self._new_events([idx[a] for a in still], revealed, periodic=True,
+                                     replanned=replanned if inner == 1 else None)
             if ended or not still or flags:
                 self._set_flags(flags, revealed is not None)
                 obs = self._observe(win, j)
@@ -497,11 +499,30 @@ class SimultaneousArrivalEnv(ParallelEnv):
                                                    self.config.m_threats, self._pblock)
         return self._conflict
 
-    def _new_events(self, going: list[int], revealed, periodic: bool) -> dict[int, list[str]]:
+    def _conflicts_now(self) -> np.ndarray:
+        """:meth:`_predict`'s per-UAV conflict, from a timeline made once per path
+        change: with every path kept, the rows of lost separation are fixed, so the
+        prediction at each later step is a sliding-window sum over them (the same
+        comparisons, ``distance < R_i + R_j`` in the rows where UAV i flies, as the
+        path kernel's ``distance - (R_i + R_j) < 0``)."""
+        w = self.world
+        if self._timeline is None or self._timeline[0] != w.path_version:
+            win = w.window(w.k + 1, w.horizon - w.k)
+            cs = np.zeros((win.k1 - win.k0 + 1, w.n), dtype=np.int64)
+            np.cumsum(win.lost_any[: win.k1 - win.k0], axis=0, out=cs[1:])
+            self._timeline = (w.path_version, win.k0 - 1, cs)
+        _, base, cs = self._timeline
+        k = w.k
+        hi = min(k + self._look_steps, w.horizon) - base
+        return cs[hi] - cs[k - base] > 0
+
+    def _new_events(self, going: list[int], revealed, periodic: bool,
+                    replanned: list | None = None) -> dict[int, list[str]]:
         """Decision events of the flying UAVs ``going`` at the current step: a threat
         revealed, a loss of separation newly predicted, the decision interval
-        elapsed (``periodic``)."""
-        conflict = self._predict()
+        elapsed (``periodic``), and for the UAVs that have just ``replanned``, a
+        new path that still meets a visible threat (``blocked``)."""
+        conflict = self._conflicts_now()
         prev = self._pred_prev
         self._pred_prev = conflict.copy()
         interval = self.config.decision_interval
@@ -516,15 +537,27 @@ class SimultaneousArrivalEnv(ParallelEnv):
             if periodic and interval is not None and \
                     t - self._last_decision[i] >= interval - 1e-9 * interval:
                 names.append("periodic")
+            if replanned is not None and replanned[i] and self._meets_threat(i):
+                names.append("blocked")
             if names:
                 out[i] = names
         return out
+
+    def _meets_threat(self, i: int) -> bool:
+        """UAV ``i``'s remaining path meets a visible threat (its tables are filled
+        to its arrival by the conflict timeline)."""
+        w = self.world
+        vis = np.flatnonzero(w.visible)
+        if not vis.size:
+            return False
+        end = min(int(w.arrival_step[i]), w.horizon)
+        return bool(w.clearance[w.k: end + 1, i][:, vis].min() < w.radii[i])
 
     def _set_flags(self, flags: dict[int, list[str]], revealed: bool) -> None:
         b = self._pblock
         b[:, :3] = 0.0
         for i, names in flags.items():
-            b[i, 0] = "threat" in names
+            b[i, 0] = "threat" in names or "blocked" in names
             b[i, 1] = "conflict" in names
             b[i, 2] = "periodic" in names
 

@@ -50,7 +50,8 @@ class EnvConfig:
     Decisions: ``decisions`` (``steps``: an action every ``dt``; ``events``: one
     ``env.step`` runs until the next decision event of a live UAV, a threat newly
     revealed, a loss of separation newly predicted within ``lookahead`` seconds,
-    or ``decision_interval`` seconds since its last decision (None: no periodic
+    a path it has just chosen that still meets a visible threat (``blocked``), or
+    ``decision_interval`` seconds since its last decision (None: no periodic
     decisions); the inner steps' rewards are summed). ``lookahead`` is also the
     horizon of the predicted separations in the observations.
 

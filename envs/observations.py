@@ -24,7 +24,8 @@ heading frame / ``sensor_radius`` (dim values), half-extents / ``sensor_radius``
 
 With ``path_observations`` (the default), a path block follows, what the
 planner decides from (:func:`unison.envs.kernels.path_kernel`): the event flags
-``threat`` (a threat was revealed in this step), ``conflict`` (a loss of
+``threat`` (a threat was revealed in this step or, in events mode, the UAV's
+path chosen at the last decision still meets a visible one), ``conflict`` (a loss of
 separation involving this UAV is newly predicted within the look-ahead),
 ``periodic`` (the decision interval has elapsed; events mode only), each 0/1;
 the smallest clearance of the UAV's remaining path from the visible threats,

@@ -341,3 +341,38 @@ def test_new_options_are_validated():
     env = parallel_env()
     with pytest.raises(ValueError, match="scenario_seed"):
         env.reset(seed=0, options={"scenario_seed": -3})
+
+
+def test_a_new_path_through_a_visible_threat_is_a_decision_event():
+    """``blocked`` exactly when the path a UAV just chose meets a visible threat:
+    recomputed from the path object and the threats' distance functions."""
+    seen = {True: 0, False: 0}
+    rng = np.random.default_rng(0)
+    for seed in range(12):
+        env = parallel_env(decisions="events", action_reference="route", threats="known",
+                           n_threats=3, n_uavs=2)
+        env.reset(seed=seed)
+        while env.agents:
+            acts = {a: rng.uniform(-1, 1, env.action_space(a).shape) for a in env.agents}
+            _, _, _, _, infos = env.step(acts)
+            for a, inf in infos.items():
+                if not inf["replanned"] or a not in env.agents:
+                    continue
+                i = env.agent_name_mapping[a]
+                path, r = env.current_path(a), env.scenario.uavs[i].safety_radius
+                # where it was after the first step of dt on the new path
+                s0 = env.world.path_s(i) - (inf["inner_steps"] - 1) * env.config.dt * \
+                    env.scenario.uavs[i].speed
+                s = np.append(np.arange(s0, path.length, r / 8.0), path.length)
+                pts = path.positions(s)
+                hits = any(float(np.min(t.distance(pts))) < r for t in env.visible_threats())
+                blocked = "blocked" in inf["events"]
+                # the sampled check may miss a graze shallower than the sampling step
+                if blocked != hits:
+                    assert blocked and not hits
+                    d = min(float(np.min(t.distance(pts))) for t in env.visible_threats())
+                    assert d < r * 1.01
+                seen[blocked] += 1
+                if blocked:
+                    assert inf["inner_steps"] == 1
+    assert seen[True] > 0 and seen[False] > 0, seen
