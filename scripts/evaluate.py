@@ -179,7 +179,38 @@ def evaluate(cfg: dict[str, Any], policies: list[str], episodes: int = 20, seed:
             row[f"{m}_mean"] = float(np.mean(vals))
             row[f"{m}_ci95"] = ci95(vals)
         results[name] = row
+    add_paired_differences(results)
     return results
+
+
+def add_paired_differences(results: dict[str, dict[str, Any]],
+                           against: tuple[str, ...] = ("planner", "keep")) -> None:
+    """Per policy, its return minus that of ``planner`` (and ``keep``) on the same
+    episodes, as ``return_minus_<ref>_mean`` / ``_ci95``: the scenarios' own spread
+    of returns (most of each interval above) cancels in the differences, so these
+    say whether one policy beats another on the same scenarios."""
+    for ref in against:
+        if ref not in results:
+            continue
+        base = [e["return"] for e in results[ref]["episodes"]]
+        for name, row in results.items():
+            if name == ref:
+                continue
+            d = [e["return"] - b for e, b in zip(row["episodes"], base)]
+            row[f"return_minus_{ref}_mean"] = float(np.mean(d))
+            row[f"return_minus_{ref}_ci95"] = ci95(d)
+
+
+def format_differences(results: dict[str, dict[str, Any]]) -> str:
+    """The paired differences of :func:`add_paired_differences`, one line each."""
+    lines = []
+    for name, row in results.items():
+        for ref in ("planner", "keep"):
+            key = f"return_minus_{ref}"
+            if key + "_mean" in row:
+                lines.append(f"{name} - {ref}: {row[key + '_mean']:+.4g} ± "
+                             f"{row[key + '_ci95']:.3g} (return per UAV, same episodes)")
+    return "\n".join(lines)
 
 
 #: units of the metrics, for the table's headers and the plot's axes
@@ -251,6 +282,9 @@ def run(args: argparse.Namespace) -> int:
     policies = args.policy or ["keep", "planner", "random"]
     results = evaluate(cfg, policies, episodes=args.episodes, seed=args.seed)
     print(format_table(results))
+    diffs = format_differences(results)
+    if diffs:
+        print("paired differences:\n" + diffs)
     if args.out:
         out = Path(args.out)
         for row in results.values():

@@ -38,7 +38,7 @@ def relocate(args: list[str], tmp: Path) -> list[str]:
     """Output folders under ``tmp`` (``runs/x`` -> ``tmp/runs/x``)."""
     out = list(args)
     for i, a in enumerate(out):
-        if out[i - 1] in ("--out", "--policy") and a not in ("planner", "random"):
+        if out[i - 1] in ("--out", "--policy") and a not in ("keep", "planner", "random"):
             out[i] = str(tmp / a)
     return out
 

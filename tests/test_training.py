@@ -81,6 +81,10 @@ def test_evaluate_runs_every_policy_on_the_same_seeds():
     # Independent recomputation of one row from its episodes.
     eps = res["random"]["episodes"]
     assert res["random"]["return_mean"] == pytest.approx(np.mean([e["return"] for e in eps]))
+    # Paired differences recomputed from the episodes.
+    d = [r["return"] - p["return"] for r, p in zip(eps, res["planner"]["episodes"])]
+    assert res["random"]["return_minus_planner_mean"] == pytest.approx(np.mean(d))
+    assert "return_minus_keep_mean" in res["planner"]
     # The planner in free space: together, at its own reference.
     assert res["planner"]["spread_mean"] < 1e-6
 
