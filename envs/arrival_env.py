@@ -155,7 +155,8 @@ class SimultaneousArrivalEnv(ParallelEnv):
         self._look_steps = max(int(math.ceil(cfg.lookahead / cfg.dt - 1e-9)), 1)
         self._obs_model = ObservationModel(cfg.dim, cfg.n_uavs, cfg.n_threats,
                                            cfg.k_neighbours, cfg.m_threats,
-                                           path=cfg.path_observations)
+                                           path=cfg.path_observations,
+                                           planner=cfg.action_reference == "planner")
         self._obs_spaces = {a: spaces.Box(self._obs_model.low, self._obs_model.high,
                                           dtype=np.float32) for a in self.possible_agents}
         template = (self._codec_template if self._reference == "absolute"
@@ -286,7 +287,31 @@ class SimultaneousArrivalEnv(ParallelEnv):
             from .baseline import PlannerBaseline
             self._baseline = PlannerBaseline(self)
             self._baseline.reset(self, out, infos)
+            self._planner_decides(out)
         return out, infos
+
+    def _planner_decides(self, observations: dict) -> None:
+        """The planner's decision for the live agents now, kept for the next step
+        (the residual's reference) and shown in their observations: whether it
+        replans, and its waypoint's offsets / the chord to the target."""
+        self._planned = planned = self._baseline.act(dict.fromkeys(self.agents))
+        for a in self.agents:
+            i = self.agent_name_mapping[a]
+            codec = self._codecs[i]
+            p = codec.decode(planned[a])
+            block = np.zeros(self.dim, dtype=np.float32)
+            cur = self._current(i)
+            if not p.keep:
+                block[0] = 1.0
+                if p.waypoint is not None and cur is not None:
+                    goal = self._targets[i]
+                    chord = max(math.hypot(goal.x - cur.x, goal.y - cur.y), 1e-9)
+                    off, ver = codec._offsets(p, cur, goal)
+                    block[1] = off / chord
+                    if self.dim == 3:
+                        block[2] = ver / chord
+            lo, hi = self._obs_model.planner_bounds
+            observations[a] = np.concatenate([observations[a], np.clip(block, lo, hi)])
 
     def step(self, actions: dict):
         if not self.agents:
@@ -302,7 +327,7 @@ class SimultaneousArrivalEnv(ParallelEnv):
         replanned = [False] * n
         errors: dict[str, str] = {}
         notes: dict[str, dict] = {}
-        planned = self._baseline.act(dict.fromkeys(live)) if self._baseline else None
+        planned = self._planned if self._baseline else None
         for a in live:
             act = actions.get(a)
             if planned is not None:
@@ -320,6 +345,13 @@ class SimultaneousArrivalEnv(ParallelEnv):
             out = self._run_to_event(live, replanned, errors, notes)
         else:
             out = self._one_step(live, replanned, errors, notes)
+        if self._baseline is not None:
+            obs = out[0]
+            ended = {a: obs.pop(a) for a in list(obs) if a not in self.agents}
+            if self.agents:
+                self._planner_decides(obs)
+            for a, o in ended.items():  # a last observation: no decision follows
+                obs[a] = np.concatenate([o, np.zeros(self.dim, dtype=np.float32)])
         if self.render_mode == "human":
             self.render()
         return out

@@ -37,6 +37,11 @@ loss of separation); the time to the first predicted loss / look-ahead (1: none)
 then one predicted separation margin per neighbour slot and one remaining-path
 clearance margin per threat slot, in the order of those slots (0 when absent).
 
+With residual actions (``action_reference="planner"``) a planner block ends the
+observation: what the planner baseline decides at this epoch, ``replans`` (0/1)
+and its waypoint's lateral (3D: and vertical) offset / the chord to the target
+(0 without a waypoint).
+
 Global state (``state()``, for centralized critics): per UAV ``flying,
 arrived``, position relative to the scenario centre / ``world_scale``, ``cos,
 sin`` heading (3D: and ``sin`` climb), remaining / ``L_ref``, arrival-time error,
@@ -120,15 +125,22 @@ class ObservationModel:
     """
 
     def __init__(self, dim: int, n_uavs: int, n_threats: int, k: int, m: int,
-                 path: bool = False):
+                 path: bool = False, planner: bool = False):
         self.dim, self.n, self.nt, self.k, self.m = dim, n_uavs, n_threats, k, m
         self.path = bool(path)
         self.base_size = obs_size(dim, k, m)
-        self.size = obs_size(dim, k, m, self.path)
+        self.size = obs_size(dim, k, m, self.path) + (dim if planner else 0)
         self.low, self.high = _bounds_obs(dim, k, m, self.path)
+        b = BOUND
+        self.planner_bounds = (np.array([0.0] + [-b] * (dim - 1), dtype=np.float32),
+                               np.array([1.0] + [b] * (dim - 1), dtype=np.float32))
+        if planner:
+            self.low = np.concatenate([self.low, self.planner_bounds[0]])
+            self.high = np.concatenate([self.high, self.planner_bounds[1]])
         self._base_low, self._base_high = _bounds_obs(dim, k, m)
-        self._path_low = self.low[self.base_size:].astype(float)
-        self._path_high = self.high[self.base_size:].astype(float)
+        end = obs_size(dim, k, m, self.path)
+        self._path_low = self.low[self.base_size:end].astype(float)
+        self._path_high = self.high[self.base_size:end].astype(float)
         self.state_low, self.state_high = _bounds_state(dim, n_uavs, n_threats)
 
     def configure(self, targets: np.ndarray, centre: np.ndarray, world_scale: float,

@@ -376,3 +376,34 @@ def test_a_new_path_through_a_visible_threat_is_a_decision_event():
                 if blocked:
                     assert inf["inner_steps"] == 1
     assert seen[True] > 0 and seen[False] > 0, seen
+
+
+def test_the_residual_observation_shows_the_planner_decision():
+    """The residual's observation ends with what the planner will do at this epoch:
+    compared with PlannerAgent's own actions in a twin env with absolute actions."""
+    replans = 0
+    for seed in range(6):
+        a = parallel_env(decisions="events", **POPUP)
+        b = parallel_env(decisions="events", action_reference="planner", **POPUP)
+        oa, ia = a.reset(seed=seed)
+        ob, _ = b.reset(seed=seed)
+        agent = PlannerAgent(a)
+        agent.reset(a, oa, ia)
+        assert b.observation_space("uav_0").shape[0] == a.observation_space("uav_0").shape[0] + 2
+        while a.agents:
+            acts = agent.act(oa)
+            for x in a.agents:
+                block = ob[x][-2:]
+                dec = a.codec(x).decode(acts[x])
+                assert block[0] == (0.0 if dec.keep else 1.0)
+                if not dec.keep:
+                    replans += 1
+                    cur, tgt = a.current_pose(x), np.array(list(a.scenario.uavs[
+                        a.agent_name_mapping[x]].target))
+                    chord = np.hypot(*(tgt[:2] - cur[:2]))
+                    off = a.codec(x).waypoint_offsets(dec, cur, tgt)
+                    want = 0.0 if off is None else off[0] / chord
+                    assert block[1] == pytest.approx(want, rel=1e-6, abs=1e-6)
+            oa, *_ = a.step(acts)
+            ob, *_ = b.step({x: np.zeros(2) for x in b.agents})
+    assert replans > 0
