@@ -470,7 +470,8 @@ class SimultaneousArrivalEnv(ParallelEnv):
             ended = [a for a in going if arr_l[idx[a]] or collided or trunc]
             still = [a for a in going if a not in ended]
             flags = self._new_events([idx[a] for a in still], revealed, periodic=True,
-                                     replanned=replanned if inner == 1 else None)
+                                     replanned=replanned if inner == 1 and
+                                     cfg.blocked_events else None)
             if ended or not still or flags:
                 self._set_flags(flags, revealed is not None)
                 obs = self._observe(win, j)

@@ -50,7 +50,8 @@ class EnvConfig:
     Decisions: ``decisions`` (``steps``: an action every ``dt``; ``events``: one
     ``env.step`` runs until the next decision event of a live UAV, a threat newly
     revealed, a loss of separation newly predicted within ``lookahead`` seconds,
-    a path it has just chosen that still meets a visible threat (``blocked``), or
+    with ``blocked_events`` a path it has just chosen that still meets a visible
+    threat (``blocked``: a second try, at the price of more decisions), or
     ``decision_interval`` seconds since its last decision (None: no periodic
     decisions); the inner steps' rewards are summed). ``lookahead`` is also the
     horizon of the predicted separations in the observations.
@@ -114,6 +115,7 @@ class EnvConfig:
     route_dead_zone: float = 0.2
     route_scale: float = 0.5
     path_observations: bool = True
+    blocked_events: bool = False
     action_mode: str = "continuous"
     waypoint_dead_zone: float = 0.1
     waypoint_scale: float = 1.5
@@ -182,7 +184,7 @@ class EnvConfig:
         if self.action_reference == "planner" and self.action_mode != "continuous":
             raise ValueError("action_reference='planner' needs action_mode='continuous' "
                              "(a residual is an offset in the codec's continuous space)")
-        for f in ("route_params", "path_observations"):
+        for f in ("route_params", "path_observations", "blocked_events"):
             if not isinstance(getattr(self, f), bool):
                 raise ValueError(f"{f} must be a bool, got {getattr(self, f)!r}")
         rdz = check_finite("route_dead_zone", self.route_dead_zone)

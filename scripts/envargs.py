@@ -24,9 +24,9 @@ def add_env_arguments(p: argparse.ArgumentParser) -> None:
                    help="events (default): decide when a threat is revealed, a loss of "
                         "separation is newly predicted or --decision-interval has passed; "
                         "steps: every dt")
-    g.add_argument("--decision-interval", default="5", metavar="S",
-                   help="seconds between periodic decisions in events mode ('none': "
-                        "only at threats and predicted conflicts; default 5)")
+    g.add_argument("--decision-interval", default="none", metavar="S",
+                   help="seconds between periodic decisions in events mode (default "
+                        "'none': only at revealed threats and predicted conflicts)")
     g.add_argument("--lookahead", type=float, default=None, metavar="S",
                    help="seconds of predicted separation (default: the env's)")
     g.add_argument("--action-reference", default="route",

@@ -350,7 +350,7 @@ def test_a_new_path_through_a_visible_threat_is_a_decision_event():
     rng = np.random.default_rng(0)
     for seed in range(12):
         env = parallel_env(decisions="events", action_reference="route", threats="known",
-                           n_threats=3, n_uavs=2)
+                           n_threats=3, n_uavs=2, blocked_events=True)
         env.reset(seed=seed)
         while env.agents:
             acts = {a: rng.uniform(-1, 1, env.action_space(a).shape) for a in env.agents}
@@ -367,6 +367,8 @@ def test_a_new_path_through_a_visible_threat_is_a_decision_event():
                 pts = path.positions(s)
                 hits = any(float(np.min(t.distance(pts))) < r for t in env.visible_threats())
                 blocked = "blocked" in inf["events"]
+                off = parallel_env(decisions="events", action_reference="route", n_uavs=2)
+                assert not off.config.blocked_events
                 # the sampled check may miss a graze shallower than the sampling step
                 if blocked != hits:
                     assert blocked and not hits
