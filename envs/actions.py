@@ -100,7 +100,31 @@ KEEP = Decoded(keep=True)
 NON_FINITE = Decoded(keep=True, error="non-finite action: kept the current path")
 
 
-class ActionCodec:
+class _Lattice:
+    """The discrete mode of a codec whose :meth:`lattice` lists its continuous
+    actions, row 0 keeping the path."""
+
+    def lattice(self) -> np.ndarray:
+        raise NotImplementedError
+
+    @property
+    def n_discrete(self) -> int:
+        return len(self.lattice())
+
+    def discrete_to_continuous(self, index) -> np.ndarray:
+        """Row ``index`` of :meth:`lattice`; a bad index raises ``ValueError``."""
+        lat = self.lattice()
+        try:
+            f = float(np.asarray(index).reshape(-1)[0]) if np.size(index) == 1 else math.nan
+        except (TypeError, ValueError):
+            f = math.nan
+        if not math.isfinite(f) or f != int(f) or not 0 <= int(f) < len(lat):
+            raise ValueError(f"discrete action must be an integer in [0, {len(lat) - 1}], "
+                             f"got {index!r}")
+        return lat[int(f)]
+
+
+class ActionCodec(_Lattice):
     """Encode path parameters as normalized actions and decode actions back.
 
     One codec per (family, limits): bounds come from ``family.param_bounds(limits)``.
@@ -351,22 +375,6 @@ class ActionCodec:
             self._lattice = np.array(rows)
         return self._lattice
 
-    @property
-    def n_discrete(self) -> int:
-        return len(self.lattice())
-
-    def discrete_to_continuous(self, index) -> np.ndarray:
-        """Row ``index`` of :meth:`lattice`; a bad index raises ``ValueError``."""
-        lat = self.lattice()
-        try:
-            f = float(np.asarray(index).reshape(-1)[0]) if np.size(index) == 1 else math.nan
-        except (TypeError, ValueError):
-            f = math.nan
-        if not math.isfinite(f) or f != int(f) or not 0 <= int(f) < len(lat):
-            raise ValueError(f"discrete action must be an integer in [0, {len(lat) - 1}], "
-                             f"got {index!r}")
-        return lat[int(f)]
-
 
 # route lattice levels (discrete route actions), in action units past the dead zone
 ROUTE_LEVELS = (0.25, 0.5, 0.75, 1.0)
@@ -395,7 +403,7 @@ class RouteDecoded:
         return self.offsets != (0.0, 0.0) or self.params is not None
 
 
-class RouteCodec:
+class RouteCodec(_Lattice):
     """Route actions: a change from the current path, whose zero keeps it.
 
     Continuous layout (each in [-1, 1]; ``|a| < dead_zone`` is no change):
@@ -502,19 +510,3 @@ class RouteCodec:
                     rows.append(r)
             self._lattice = np.array(rows)
         return self._lattice
-
-    @property
-    def n_discrete(self) -> int:
-        return len(self.lattice())
-
-    def discrete_to_continuous(self, index) -> np.ndarray:
-        """Row ``index`` of :meth:`lattice`; a bad index raises ``ValueError``."""
-        lat = self.lattice()
-        try:
-            f = float(np.asarray(index).reshape(-1)[0]) if np.size(index) == 1 else math.nan
-        except (TypeError, ValueError):
-            f = math.nan
-        if not math.isfinite(f) or f != int(f) or not 0 <= int(f) < len(lat):
-            raise ValueError(f"discrete action must be an integer in [0, {len(lat) - 1}], "
-                             f"got {index!r}")
-        return lat[int(f)]
