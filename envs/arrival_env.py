@@ -75,6 +75,22 @@ class SimultaneousArrivalEnv(ParallelEnv):
     Discrete: ``Discrete(n)``, 0 = keep, 1.. a lattice of the same parameters
     (``ActionCodec.lattice``).
 
+    Route actions (``action_reference="route"``, :class:`~unison.envs.actions.RouteCodec`):
+    ``Box(-1, 1)`` of ``[waypoint_offset]`` (3D: ``+ waypoint_vertical``; with
+    ``route_params`` the family's parameters follow). Zero keeps the path; past
+    ``route_dead_zone`` the UAV replans from its pose through a waypoint that far
+    beside the chord to its target (at most ``route_scale`` times the chord), and
+    the env lengthens the new path so that the UAV still arrives at ``T_ref``
+    (the planner's phase 2); where no path of that length exists, it flies the
+    shortest through that route and ``infos[agent]["timing_kept"]`` is False.
+    Discrete: 0 keeps, then waypoints by increasing departure.
+
+    Residual actions (``action_reference="planner"``): ``[gate, waypoint_offset,
+    ...]``, a correction of what :class:`~unison.envs.baseline.PlannerBaseline`
+    decides at this step; zero is the planner's own action, exactly. ``gate``
+    beyond +-0.5 turns the planner's keep into a replan or its replan into a
+    keep; the offsets move the planner's waypoint, the timing kept as above.
+
     If the decoded path does not exist (``NoPathError``) or is not flyable, the UAV
     keeps its current path and ``infos[agent]["replan_error"]`` says why. An action
     with a NaN or inf component is treated as *keep* and reported the same way;
@@ -89,6 +105,12 @@ class SimultaneousArrivalEnv(ParallelEnv):
     and the ``m_threats`` nearest known or revealed threats inside the sensor
     radius (padded, with presence flags). ``state()`` gives the global picture
     (all UAVs and threats) in ``state_space``.
+
+    With ``path_observations`` a path block follows: event flags, the remaining
+    path's clearance from each visible threat and the separation predicted from
+    each neighbour along both remaining paths (what the planner decides from);
+    residual actions add the planner's decision. ``predicted_conflict_pairs()``
+    exposes the same prediction.
 
     ## Rewards
 
@@ -106,6 +128,17 @@ class SimultaneousArrivalEnv(ParallelEnv):
     with a seed drawn from the env's generator (seeded by ``reset(seed=...)``).
     With ``initial_plan="planner"`` every UAV starts on the coordinated plan; with
     ``"shortest"`` on its family's shortest flyable path to its target.
+
+    ## Decisions
+
+    ``decisions="steps"``: one ``step`` is one ``dt``. ``decisions="events"``: one
+    ``step`` applies the actions, then runs steps of ``dt`` until a decision event
+    of a UAV still flying (a threat revealed; a loss of separation newly
+    predicted within ``lookahead``; ``decision_interval`` elapsed; optionally a
+    new path still meeting a visible threat) or until every agent has ended. The
+    rewards of those steps are summed, so a return is the same ``C_ref - C``;
+    ``infos[agent]["events"]`` names the events, ``["inner_steps"]`` the steps
+    spanned. An agent that ends on the way is reported at the end of the step.
 
     ## Episode End
 
