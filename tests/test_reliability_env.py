@@ -481,3 +481,40 @@ def test_action_mix_is_seeded_by_its_rng():
         for agent in a:
             assert np.array_equal(a[agent], b[agent])
     assert space.np_random.bit_generator.state == state
+
+
+# ------------------------------------------------- decision epochs, routes, residuals
+
+@pytest.mark.parametrize("family", list(FAMILIES))
+@pytest.mark.parametrize("reference", ["route", "planner"])
+def test_events_mode_survives_extreme_actions(family, reference):
+    """Events mode with route and residual actions, under random and extreme actions
+    (+-1, +-1e30, NaN, inf): observations in their space, finite rewards, infos and
+    states, agents leaving once, and the rewards adding up to the summary's returns
+    (the inner steps' rewards are summed, none lost)."""
+    rng = np.random.default_rng(11)
+    env = make_env(family, "mixed", n_uavs=3, max_steps=40, dt=0.5, decisions="events",
+                   decision_interval=3.0, action_reference=reference)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        for ep in range(3):
+            obs, _ = env.reset(seed=ep)
+            total = dict.fromkeys(env.possible_agents, 0.0)
+            gone: set = set()
+            for _ in range(env.max_steps + 1):
+                if not env.agents:
+                    break
+                live = set(env.agents)
+                acts = {a: extreme_action(rng, env.action_space(a), False) for a in live}
+                obs, rew, terms, truncs, infos = env.step(acts)
+                assert set(obs) == live and not (set(obs) & gone)
+                for a in live:
+                    assert env.observation_space(a).contains(obs[a]), (family, a)
+                    assert math.isfinite(rew[a])
+                    total[a] += rew[a]
+                all_finite(infos, "events infos")
+                assert np.all(np.isfinite(env.state()))
+                gone |= live - set(env.agents)
+            assert not env.agents
+            assert [total[a] for a in env.possible_agents] == pytest.approx(
+                env.summary["returns"], abs=1e-9)
