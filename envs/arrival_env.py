@@ -10,8 +10,18 @@ import numpy as np
 from gymnasium import spaces
 from gymnasium.utils import seeding
 from pettingzoo import ParallelEnv
-from unison.planners.base import Limits, NoPathError, Path, Pose2D, Pose3D, as_pose
+from unison.planners.base import (
+    Limits,
+    NoPathError,
+    Path,
+    Pose2D,
+    Pose3D,
+    as_pose,
+    check_int,
+    two_legs,
+)
 from unison.planners.families import get_family
+from unison.planners.waypoints import via, waypoint_at
 
 from .actions import ActionCodec, Decoded, RouteCodec
 from .config import EnvConfig
@@ -264,7 +274,6 @@ class SimultaneousArrivalEnv(ParallelEnv):
         pool = cfg.scenario_pool
         sc_seed = int(self._np_random.integers(pool if pool else 2**31 - 1))
         if options and "scenario_seed" in options:  # other option keys are ignored
-            from unison.planners.base import check_int
             sc_seed = check_int("options['scenario_seed']", options["scenario_seed"], 0,
                                 2**32)
         if cfg.scenario is not None:
@@ -309,7 +318,7 @@ class SimultaneousArrivalEnv(ParallelEnv):
         conflict = self._predict()
         self._pred_prev = conflict.copy()
         flags = {i: ["conflict"] for i in np.flatnonzero(conflict).tolist()}
-        self._set_flags(flags, revealed=False)
+        self._set_flags(flags)
         obs = self._observe(w.win, 0)
         infos = {a: {"reference_arrival_time": self.t_ref, "eta": float(w.arrival_time[i]),
                      "scenario_seed": self.scenario_seed, "planner_ok": entry["plan_ok"]}
@@ -448,7 +457,7 @@ class SimultaneousArrivalEnv(ParallelEnv):
         flags: dict[int, list[str]] = {}
         if self.config.path_observations:
             flags = self._new_events([idx[a] for a in live], revealed, periodic=False)
-            self._set_flags(flags, revealed is not None)
+            self._set_flags(flags)
         obs = self._observe(win, j)
         eta_l = w.arrival_time.tolist()
         observations, rewards, terms, truncs, infos = {}, {}, {}, {}, {}
@@ -506,7 +515,7 @@ class SimultaneousArrivalEnv(ParallelEnv):
                                      replanned=replanned if inner == 1 and
                                      cfg.blocked_events else None)
             if ended or not still or flags:
-                self._set_flags(flags, revealed is not None)
+                self._set_flags(flags)
                 obs = self._observe(win, j)
                 eta_l = w.arrival_time.tolist()
                 for a in ended:
@@ -619,7 +628,7 @@ class SimultaneousArrivalEnv(ParallelEnv):
         end = min(int(w.arrival_step[i]), w.horizon)
         return bool(w.clearance[w.k: end + 1, i][:, vis].min() < w.radii[i])
 
-    def _set_flags(self, flags: dict[int, list[str]], revealed: bool) -> None:
+    def _set_flags(self, flags: dict[int, list[str]]) -> None:
         b = self._pblock
         b[:, :3] = 0.0
         for i, names in flags.items():
@@ -797,11 +806,10 @@ class SimultaneousArrivalEnv(ParallelEnv):
         if dec.keep:
             return dec.error
         w = self.world
-        row = w.pose[w.k, i].tolist()
-        # rows are sampled from validated paths; a broken one is refused, not trusted
-        if not math.isfinite(sum(row)) or (w.dim == 3 and not abs(row[4]) < 0.5 * math.pi):
-            return f"the pose table holds an invalid pose {row}, kept the current path"
-        cur = Pose2D._trusted(*row) if w.dim == 2 else Pose3D._trusted(*row)
+        cur = self._current(i)
+        if cur is None:
+            return (f"the pose table holds an invalid pose {w.pose[w.k, i].tolist()}, kept "
+                    "the current path")
         goal = self._targets[i]  # a pose object: validated once, at _prepare
         try:
             path = codec.build(cur, goal, dec, flyable_only=True)
@@ -870,17 +878,15 @@ class SimultaneousArrivalEnv(ParallelEnv):
         if planner_replans and p.waypoint is not None:
             off0, ver0 = codec._offsets(p, cur, self._targets[i])
         t_target = self._baseline.t_target if self._baseline is not None else self.t_ref
-        return self._build_route(i, dec, off0, ver0, t_target, replanned, note)
+        return self._build_route(i, dec, off0, ver0, t_target, replanned, note, cur)
 
     def _build_route(self, i: int, dec, off0: float, ver0: float, t_target: float,
-                     replanned: list, note: dict) -> str:
+                     replanned: list, note: dict, cur=None) -> str:
         """The route ``dec`` (its waypoint offsets added to ``off0``, ``ver0``) from
         UAV ``i``'s pose to its target, lengthened to arrive at ``t_target`` (the
         planner's phase 2) unless ``dec`` names the family's parameters; where no
         path has that length, the shortest through the route (``note`` says so)."""
-        from unison.planners.waypoints import waypoint_at
-
-        cur = self._current(i)
+        cur = cur if cur is not None else self._current(i)
         if cur is None:
             return "the pose table holds an invalid pose, kept the current path"
         w, fam = self.world, self.family
@@ -933,9 +939,6 @@ class SimultaneousArrivalEnv(ParallelEnv):
         lengthened (the planner's construction), else the leg to it; None when
         neither leg's parameters reach the length (a family's length can jump
         between words, e.g. Dubins CSC words near alignment)."""
-        from unison.planners.base import two_legs
-        from unison.planners.waypoints import via
-
         fam = self.family
         try:
             return via(fam, cur, wp, goal, None, limits, length=need)

@@ -58,6 +58,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 BUILTIN = ("keep", "planner", "random")
 
 
+def _policy_error(e: ValueError) -> ValueError:
+    """The library names its own argument; the user typed --policy."""
+    msg = str(e).removeprefix("model_path: ")
+    return ValueError(f"--policy: {msg}; the built-in policies are {', '.join(BUILTIN)}")
+
+
 def make_agent(spec: str, env: Any, seed: int):
     from unison.agents import KeepAgent, PlannerAgent, RandomAgent, SB3Agent
 
@@ -70,10 +76,7 @@ def make_agent(spec: str, env: Any, seed: int):
     try:
         return SB3Agent(spec)
     except ValueError as e:
-        # the library names its own argument; the user typed --policy
-        msg = str(e).removeprefix("model_path: ")
-        raise ValueError(f"--policy: {msg}; the built-in policies are {', '.join(BUILTIN)}"
-                         ) from None
+        raise _policy_error(e) from None
 
 
 def policy_env_kwargs(cfg: dict[str, Any], spec: str) -> tuple[dict[str, Any], dict]:
@@ -88,10 +91,8 @@ def policy_env_kwargs(cfg: dict[str, Any], spec: str) -> tuple[dict[str, Any], d
 
         try:
             _, run_cfg = resolve_model(spec)
-        except ValueError as e:  # the library names its argument; the user typed --policy
-            msg = str(e).removeprefix("model_path: ")
-            raise ValueError(f"--policy: {msg}; the built-in policies are "
-                             f"{', '.join(BUILTIN)}") from None
+        except ValueError as e:
+            raise _policy_error(e) from None
         trained = run_cfg.get("env", {})
         kw.update({k: trained[k] for k in INTERFACE_KEYS if k in trained})
     return kw, run_cfg

@@ -78,6 +78,13 @@ def record_episode(env: Any, agent: Any, seed: int, n_frames: int = 60) -> list:
     return frames
 
 
+def _check_suffix(path: Path) -> str:
+    suffix = path.suffix.lower()
+    if suffix not in (".gif", ".mp4"):
+        raise ValueError(f"--out must end in .gif or .mp4, got {path.name!r}")
+    return suffix
+
+
 def write_video(frames: list, path: str | Path, fps: int = 10) -> Path:
     """GIF (always) or MP4 (with imageio-ffmpeg), written through a temporary file."""
     import imageio.v2 as imageio
@@ -85,9 +92,7 @@ def write_video(frames: list, path: str | Path, fps: int = 10) -> Path:
     if fps < 1:
         raise ValueError(f"fps must be >= 1, got {fps}")
     path = Path(path)
-    suffix = path.suffix.lower()
-    if suffix not in (".gif", ".mp4"):
-        raise ValueError(f"--out must end in .gif or .mp4, got {path.name!r}")
+    suffix = _check_suffix(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(f".{path.stem}.tmp{suffix}")
     if suffix == ".gif":
@@ -109,9 +114,7 @@ def run(args: argparse.Namespace) -> int:
 
     from .evaluate import make_agent, policy_env_kwargs
 
-    suffix = Path(args.out).suffix.lower()
-    if suffix not in (".gif", ".mp4"):
-        raise ValueError(f"--out must end in .gif or .mp4, got {args.out!r}")
+    _check_suffix(Path(args.out))  # before the episode is played, not after
     kw, _ = policy_env_kwargs(env_config(args), args.policy)  # the policy's own interface
     kw["render_mode"] = "rgb_array"
     env = parallel_env(**kw)
