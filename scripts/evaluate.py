@@ -264,6 +264,8 @@ def bar_figure(results: dict[str, dict[str, Any]]):
         ax.set_ylabel(f"{m} ({UNITS[m]})" if m in UNITS else m)
         ax.set_xlabel("policy")
         ax.axhline(0.0, color="0.3", lw=0.6)
+        if m in NON_NEGATIVE:  # a count axis never shows negative values, even all-zero
+            ax.set_ylim(bottom=0.0, top=max(ax.get_ylim()[1], 1.0))
         ax.tick_params(axis="x", rotation=30)
     fig.suptitle("mean over the episodes, with 95 % intervals", fontsize=10)
     fig.tight_layout()

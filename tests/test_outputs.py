@@ -231,6 +231,8 @@ def test_error_bars_of_counts_stop_at_zero_read_back_from_the_plot():
         np.testing.assert_allclose(highs, means + cis)
         if m in NON_NEGATIVE:
             assert lows.min() >= 0.0
+            # a count axis shows no negative values, even when every count is 0
+            assert ax.get_ylim()[0] == 0.0 and ax.get_ylim()[1] >= 1.0
         else:
             np.testing.assert_allclose(lows, means - cis)
         assert "(" in ax.get_ylabel() and ax.get_xlabel() == "policy"
