@@ -25,7 +25,7 @@ from unison.planners.waypoints import via, waypoint_at
 
 from .actions import ActionCodec, Decoded, RouteCodec
 from .config import EnvConfig
-from .observations import ObservationModel, state_size
+from .observations import ObservationModel, route_preview, state_size
 from .rewards import final_cost, reference_costs
 from .world import World
 
@@ -196,14 +196,20 @@ class SimultaneousArrivalEnv(ParallelEnv):
         self._reference = cfg.action_reference
         self._events_mode = cfg.decisions == "events"
         self._look_steps = max(int(math.ceil(cfg.lookahead / cfg.dt - 1e-9)), 1)
+        template = (self._codec_template if self._reference == "absolute"
+                    else self._make_route_codec(self._codec_template))
+        # the preview's routes: the discrete route actions after keep, as offsets
+        self._preview_units = (np.array([template.decode(r).offsets
+                                         for r in template.lattice()[1:]])
+                               if cfg.route_preview else None)
         self._obs_model = ObservationModel(cfg.dim, cfg.n_uavs, cfg.n_threats,
                                            cfg.k_neighbours, cfg.m_threats,
                                            path=cfg.path_observations,
-                                           planner=cfg.action_reference == "planner")
+                                           planner=cfg.action_reference == "planner",
+                                           preview=0 if self._preview_units is None
+                                           else len(self._preview_units))
         self._obs_spaces = {a: spaces.Box(self._obs_model.low, self._obs_model.high,
                                           dtype=np.float32) for a in self.possible_agents}
-        template = (self._codec_template if self._reference == "absolute"
-                    else self._make_route_codec(self._codec_template))
         if cfg.action_mode == "continuous":
             n = template.size
             self._act_spaces = {a: spaces.Box(-1.0, 1.0, (n,), dtype=np.float32)
@@ -318,6 +324,9 @@ class SimultaneousArrivalEnv(ParallelEnv):
         conflict = self._predict()
         self._pred_prev = conflict.copy()
         flags = {i: ["conflict"] for i in np.flatnonzero(conflict).tolist()}
+        if (w.visible & ~w.known).any():  # pop-ups inside a sensor at the start are news
+            for i in np.flatnonzero(~w.arrived).tolist():
+                flags.setdefault(i, []).append("threat")
         self._set_flags(flags)
         obs = self._observe(w.win, 0)
         infos = {a: {"reference_arrival_time": self.t_ref, "eta": float(w.arrival_time[i]),
@@ -962,10 +971,24 @@ class SimultaneousArrivalEnv(ParallelEnv):
             self._obs_k0 = win.k0 + j
             self._obs_win = self._obs_model.observe(w, win.k0 + j, win.k1, win.distances[j:])
         base = self._obs_win[win.k0 + j - self._obs_k0]
-        if not self.config.path_observations:
-            return base
-        self._predict()
-        return np.concatenate([base, self._obs_model.path_block(self._pblock)], axis=1)
+        parts = [base]
+        if self.config.path_observations:
+            self._predict()
+            parts.append(self._obs_model.path_block(self._pblock))
+        if self._preview_units is not None:
+            parts.append(self._preview().astype(np.float32))
+        return parts[0] if len(parts) == 1 else np.concatenate(parts, axis=1)
+
+    def _preview(self) -> np.ndarray:
+        """The route preview block (:func:`route_preview`) of every UAV now."""
+        w, cfg = self.world, self.config
+        pose = w.pose[w.k]
+        d = self.dim
+        flying = ~w.arrived
+        need = w.speeds * (self.t_ref - w.t)
+        return route_preview(pose[:, :d], self._obs_model.targets[:, :d], pose[:, d], flying,
+                             self._preview_units, cfg.route_scale, w.radii, w.sensor_radii,
+                             need, self.l_ref, self.visible_threats(), d)
 
     def _summary(self) -> dict:
         w = self.world

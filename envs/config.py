@@ -76,7 +76,10 @@ class EnvConfig:
     Observations: ``k_neighbours`` nearest UAVs and ``m_threats`` nearest visible
     threats inside the sensor radius; ``path_observations`` appends the event
     flags, each threat slot's clearance of the remaining path and each neighbour
-    slot's predicted separation (:mod:`unison.envs.observations`).
+    slot's predicted separation (:mod:`unison.envs.observations`);
+    ``route_preview`` (route and residual actions) appends, for each discrete route
+    action, its route's clearance from the visible threats and its length against
+    the timing, as a polyline through its waypoint.
 
     Rewards (see :mod:`unison.envs.rewards`): ``w_arrival`` per second of
     arrival-time error, ``w_separation`` per step of lost separation,
@@ -115,6 +118,7 @@ class EnvConfig:
     route_dead_zone: float = 0.2
     route_scale: float = 0.5
     path_observations: bool = True
+    route_preview: bool = False
     blocked_events: bool = False
     action_mode: str = "continuous"
     waypoint_dead_zone: float = 0.1
@@ -184,9 +188,12 @@ class EnvConfig:
         if self.action_reference == "planner" and self.action_mode != "continuous":
             raise ValueError("action_reference='planner' needs action_mode='continuous' "
                              "(a residual is an offset in the codec's continuous space)")
-        for f in ("route_params", "path_observations", "blocked_events"):
+        for f in ("route_params", "path_observations", "route_preview", "blocked_events"):
             if not isinstance(getattr(self, f), bool):
                 raise ValueError(f"{f} must be a bool, got {getattr(self, f)!r}")
+        if self.route_preview and self.action_reference == "absolute":
+            raise ValueError("route_preview=True previews route actions: it needs "
+                             "action_reference='route' or 'planner', got 'absolute'")
         rdz = check_finite("route_dead_zone", self.route_dead_zone)
         if not 0.0 < rdz < 1.0:
             raise ValueError(f"route_dead_zone must lie in (0, 1), got {rdz!r}")

@@ -37,6 +37,18 @@ loss of separation); the time to the first predicted loss / look-ahead (1: none)
 then one predicted separation margin per neighbour slot and one remaining-path
 clearance margin per threat slot, in the order of those slots (0 when absent).
 
+With ``route_preview`` (route and residual actions), a preview block follows:
+for each discrete route action after keep (:meth:`RouteCodec.lattice`, in its
+order), where that route would take the UAV, drawn as the polyline from its
+position through the action's waypoint to its target (the turns left out): its
+clearance margin ``min (distance to the visible threats) - R_i`` /
+``sensor_radius`` (``BOUND`` when no threat is visible; sampled ``max(R_i / 2, leg / 256)``
+apart, so at most half that above the polyline's true margin), and
+its length minus the path length the UAV needs to arrive at the reference time,
+/ ``L_ref`` (positive: the route cannot arrive in time). Rows of UAVs not flying
+are zero. It is what the planner learns by building its candidates, at the cost
+of a polyline per action.
+
 With residual actions (``action_reference="planner"``) a planner block ends the
 observation: what the planner baseline decides at this epoch, ``replans`` (0/1)
 and its waypoint's lateral (3D: and vertical) offset / the chord to the target
@@ -73,6 +85,10 @@ def threat_size(dim: int) -> int:
 
 def path_size(k: int, m: int) -> int:
     return 6 + k + m
+
+
+def preview_size(n_routes: int) -> int:
+    return 2 * n_routes
 
 
 def obs_size(dim: int, k: int, m: int, path: bool = False) -> int:
@@ -125,13 +141,18 @@ class ObservationModel:
     """
 
     def __init__(self, dim: int, n_uavs: int, n_threats: int, k: int, m: int,
-                 path: bool = False, planner: bool = False):
+                 path: bool = False, planner: bool = False, preview: int = 0):
         self.dim, self.n, self.nt, self.k, self.m = dim, n_uavs, n_threats, k, m
         self.path = bool(path)
         self.base_size = obs_size(dim, k, m)
-        self.size = obs_size(dim, k, m, self.path) + (dim if planner else 0)
+        self.size = (obs_size(dim, k, m, self.path) + preview_size(preview)
+                     + (dim if planner else 0))
         self.low, self.high = _bounds_obs(dim, k, m, self.path)
         b = BOUND
+        if preview:
+            wide = np.full(preview_size(preview), b, dtype=np.float32)
+            self.low = np.concatenate([self.low, -wide])
+            self.high = np.concatenate([self.high, wide])
         self.planner_bounds = (np.array([0.0] + [-b] * (dim - 1), dtype=np.float32),
                                np.array([1.0] + [b] * (dim - 1), dtype=np.float32))
         if planner:
@@ -201,3 +222,58 @@ class ObservationModel:
         s = np.concatenate(parts)
         np.clip(s, self.state_low, self.state_high, out=s)
         return s.astype(np.float32)
+
+
+#: bound on the samples per polyline leg of the route preview: its spacing is
+#: R_i / 2 up to legs of 128 R_i, then leg / 256
+PREVIEW_MAX_SAMPLES = 256
+
+
+def route_preview(pos: np.ndarray, goals: np.ndarray, heading: np.ndarray,
+                  flying: np.ndarray, units: np.ndarray, scale: float, radii: np.ndarray,
+                  sensor_radii: np.ndarray, need: np.ndarray, l_ref: float, threats,
+                  dim: int) -> np.ndarray:
+    """The route preview block (N, 2 C), layout in the module docstring.
+
+    ``pos``, ``goals`` (N, dim) positions; ``heading`` (N,) (the chord's direction
+    when the UAV sits on its target, as :func:`unison.planners.waypoints.waypoint_at`
+    takes it); ``units`` (C, 2) the routes' lateral and vertical waypoint offsets in
+    units of ``scale`` chords (:meth:`RouteCodec.decode` of the lattice rows);
+    ``need`` (N,) the path length each UAV needs to arrive at the reference time;
+    ``threats`` the visible threats, objects with ``distance(points) -> (n,)``.
+    """
+    n, c = len(pos), len(units)
+    out = np.zeros((n, c, 2))
+    rows = np.flatnonzero(flying)
+    if not rows.size or not c:
+        return out.reshape(n, 2 * c)
+    p0, g = pos[rows, :dim], goals[rows, :dim]
+    cx, cy = g[:, 0] - p0[:, 0], g[:, 1] - p0[:, 1]
+    chord = np.hypot(cx, cy)
+    # waypoint_at's frame: the chord's normal, the heading's when the chord vanishes
+    h = np.where(chord > 1e-12, np.arctan2(cy, cx), heading[rows])
+    normal = np.stack([-np.sin(h), np.cos(h)], axis=1)
+    reach = scale * np.maximum(chord, 1e-9)
+    wp = np.repeat((0.5 * (p0 + g))[:, None, :], c, axis=1)  # (n', C, dim)
+    wp[:, :, :2] += (units[None, :, 0] * reach[:, None])[:, :, None] * normal[:, None, :]
+    if dim == 3:
+        wp[:, :, 2] += units[None, :, 1] * reach[:, None]
+    leg1 = np.linalg.norm(wp - p0[:, None, :], axis=2)
+    leg2 = np.linalg.norm(g[:, None, :] - wp, axis=2)
+    out[rows, :, 1] = (leg1 + leg2 - need[rows, None]) / l_ref
+    if not threats:
+        out[rows, :, 0] = BOUND
+    else:
+        r = radii[rows]
+        longest = float(max(leg1.max(), leg2.max()))
+        samples = int(min(max(np.ceil(longest / (0.5 * float(r.min()))), 1),
+                          PREVIEW_MAX_SAMPLES))
+        f = np.linspace(0.0, 1.0, samples + 1)[None, None, :, None]
+        pts = np.concatenate([p0[:, None, None, :] + f * (wp - p0[:, None, :])[:, :, None],
+                              wp[:, :, None] + f * (g[:, None, :] - wp)[:, :, None]], axis=2)
+        flat = pts.reshape(-1, dim)
+        clear = np.min([t.distance(flat) for t in threats], axis=0)
+        clear = clear.reshape(len(rows), c, -1).min(axis=2)
+        out[rows, :, 0] = (clear - r[:, None]) / sensor_radii[rows, None]
+    np.clip(out, -BOUND, BOUND, out=out)
+    return out.reshape(n, 2 * c)

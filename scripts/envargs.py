@@ -37,6 +37,10 @@ def add_env_arguments(p: argparse.ArgumentParser) -> None:
     g.add_argument("--route-params", action="store_true",
                    help="route and planner actions also choose the radius or the PH "
                         "tangent scalings (which then replace the timing)")
+    g.add_argument("--route-preview", action=argparse.BooleanOptionalAction, default=False,
+                   help="route and planner actions: observe, for each discrete route "
+                        "action, its route's clearance from the visible threats and its "
+                        "length against the timing")
     g.add_argument("--initial-plan", default="planner", choices=["planner", "shortest"])
     g.add_argument("--max-steps", type=int, default=None, help="episode limit (default: the env's)")
     g.add_argument("--scenario-pool", type=int, default=0,
@@ -71,6 +75,8 @@ def env_config(args: argparse.Namespace) -> dict[str, Any]:
         cfg["lookahead"] = args.lookahead
     if args.route_params:
         cfg["route_params"] = True
+    if getattr(args, "route_preview", False) and args.action_reference != "absolute":
+        cfg["route_preview"] = True
     if args.n_threats is not None:
         cfg["n_threats"] = args.n_threats
     if args.max_steps is not None:

@@ -38,7 +38,8 @@ METRICS = ("spread", "collisions", "intrusions", "length_excess", "return", "dec
 HELD_OUT_BASE = 2**31 - 1
 #: the env options that make a policy's interface (a trained policy keeps its own)
 INTERFACE_KEYS = ("decisions", "decision_interval", "lookahead", "action_reference",
-                  "route_params", "route_dead_zone", "path_observations", "action_mode",
+                  "route_params", "route_dead_zone", "path_observations", "route_preview",
+                  "action_mode",
                   "waypoint_dead_zone", "waypoint_scale", "vertical_scale", "k_neighbours",
                   "m_threats")
 
@@ -94,7 +95,11 @@ def policy_env_kwargs(cfg: dict[str, Any], spec: str) -> tuple[dict[str, Any], d
         except ValueError as e:
             raise _policy_error(e) from None
         trained = run_cfg.get("env", {})
-        kw.update({k: trained[k] for k in INTERFACE_KEYS if k in trained})
+        for k in INTERFACE_KEYS:  # what the run did not set is the env's default
+            if k in trained:
+                kw[k] = trained[k]
+            else:
+                kw.pop(k, None)
     return kw, run_cfg
 
 

@@ -24,6 +24,7 @@ from pettingzoo.utils.conversions import parallel_to_aec
 from unison.agents import KeepAgent, PlannerAgent, RandomAgent
 from unison.agents.base import run_episode
 from unison.envs import parallel_env
+from unison.envs.observations import BOUND, obs_size
 from unison.envs.sb3 import ParallelVecEnv
 from unison.planners.scenario import UAV, Circle, Scenario
 from unison.planners.scenarios import generate
@@ -409,3 +410,87 @@ def test_the_residual_observation_shows_the_planner_decision():
             oa, *_ = a.step(acts)
             ob, *_ = b.step({x: np.zeros(2) for x in b.agents})
     assert replans > 0
+
+
+def _dense_margin(points: list, threats, r: float) -> float:
+    """Clearance margin of the polyline ``points`` from ``threats``, sampled 4000
+    times per leg (an independent, much finer sampling than the env's)."""
+    f = np.linspace(0.0, 1.0, 4001)[:, None]
+    pts = np.concatenate([a + f * (b - a) for a, b in zip(points[:-1], points[1:])])
+    return min(float(np.min(t.distance(pts))) for t in threats) - r
+
+
+@pytest.mark.parametrize("family,dim", [("dubins", 2), ("dubins3d", 3)])
+def test_route_preview_shows_each_discrete_route(family, dim):
+    """Each preview pair is recomputed from the path that the env builds for that
+    discrete route action: its waypoint, the UAV's pose and target, the threats'
+    distance functions, densely sampled."""
+    kw = dict(family=family, dim=dim, n_uavs=2, threats="known", n_threats=3,
+              sensor_radius=8.0, decisions="events", action_mode="discrete",
+              action_reference="route", route_preview=True)
+    env = parallel_env(**kw)
+    obs, _ = env.reset(seed=4)
+    agent = env.agents[0]
+    n_routes = env.action_space(agent).n - 1
+    assert n_routes == (8 if dim == 2 else 16)
+    preview = obs[agent][-2 * n_routes:].reshape(n_routes, 2)
+    w = env.world
+    cur = w.pose[0, 0, :dim].copy()
+    goal = env.scenario.uavs[0].target.as_array()[:dim]
+    r, sr = env.scenario.uavs[0].safety_radius, env.scenario.uavs[0].sensor_radius
+    need = w.speeds[0] * env.t_ref
+    threats = env.visible_threats()
+    assert threats
+    probe = parallel_env(**kw)
+    for k in range(1, n_routes + 1):
+        probe.reset(seed=4)
+        probe.step({a: (k if a == agent else 0) for a in probe.agents})
+        wp = np.asarray(probe.world.paths[0].params["waypoint"], dtype=float)[:dim]
+        legs = np.linalg.norm(wp - cur) + np.linalg.norm(goal - wp)
+        # float32 observations of values O(1): 1e-5 is a few of their ulps
+        assert preview[k - 1, 1] == pytest.approx((legs - need) / env.l_ref, abs=1e-5)
+        exact = _dense_margin([cur, wp, goal], threats, r) / sr
+        # the env samples each leg max(R / 2, leg / 256) apart: its minimum is at
+        # most half a spacing (1-Lipschitz distances) above the true one
+        spacing = max(0.5 * r, max(np.linalg.norm(wp - cur), np.linalg.norm(goal - wp)) / 256)
+        slack = 0.5 * spacing / sr + 1e-5
+        assert exact - 1e-5 <= preview[k - 1, 0] <= min(exact, BOUND) + slack, (k, exact)
+    # the routes differ: the preview tells them apart
+    assert np.ptp(preview[:, 0]) > 0.05 and np.ptp(preview[:, 1]) > 0.05
+
+
+def test_route_preview_without_threats_and_its_validation():
+    env = parallel_env(n_uavs=2, threats="none", decisions="events",
+                       action_reference="route", route_preview=True)
+    obs, _ = env.reset(seed=0)
+    for a, o in obs.items():
+        assert env.observation_space(a).contains(o)
+        assert np.all(o[-16::2] == BOUND)  # no threat visible: clear by the bound
+    plain = parallel_env(n_uavs=2, threats="none", decisions="events",
+                         action_reference="route")
+    assert env.observation_space("uav_0").shape[0] == \
+        plain.observation_space("uav_0").shape[0] + 16
+    with pytest.raises(ValueError, match="route_preview"):
+        parallel_env(route_preview=True)  # absolute actions: nothing to preview
+    with pytest.raises(ValueError, match="route_preview"):
+        parallel_env(route_preview=1, action_reference="route")
+
+
+def test_popups_inside_a_sensor_at_reset_are_flagged():
+    """A pop-up threat already inside a sensor radius when the episode starts is
+    news, as a revealed one is later: the reset observation flags it."""
+    seen = {True: 0, False: 0}
+    for seed in range(60):
+        env = parallel_env(n_uavs=2, threats="popup", n_threats=2, sensor_radius=8.0,
+                           decisions="events", action_reference="route")
+        obs, _ = env.reset(seed=seed)
+        sc = env.scenario
+        start = np.array([u.start.as_array()[:2] for u in sc.uavs])
+        near = any(not t.known and float(np.min(t.distance(start) - [u.sensor_radius
+                                                                    for u in sc.uavs])) <= 0
+                   for t in sc.threats)
+        flag_col = obs_size(2, env.config.k_neighbours, env.config.m_threats)
+        flags = {a: o[flag_col] for a, o in obs.items()}
+        assert all(v == float(near) for v in flags.values()), (seed, near, flags)
+        seen[near] += 1
+    assert seen[True] and seen[False], seen
