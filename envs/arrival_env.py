@@ -119,8 +119,10 @@ class SimultaneousArrivalEnv(ParallelEnv):
     With ``path_observations`` a path block follows: event flags, the remaining
     path's clearance from each visible threat and the separation predicted from
     each neighbour along both remaining paths (what the planner decides from);
-    residual actions add the planner's decision. ``predicted_conflict_pairs()``
-    exposes the same prediction.
+    ``route_preview`` (route and residual actions) adds, for each discrete route
+    action, its route's clearance from the visible threats and its length against
+    the timing (a polyline through its waypoint); residual actions add the
+    planner's decision. ``predicted_conflict_pairs()`` exposes the same prediction.
 
     ## Rewards
 
