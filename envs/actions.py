@@ -114,14 +114,19 @@ class _Lattice:
     def discrete_to_continuous(self, index) -> np.ndarray:
         """Row ``index`` of :meth:`lattice`; a bad index raises ``ValueError``."""
         lat = self.lattice()
-        try:
-            f = float(np.asarray(index).reshape(-1)[0]) if np.size(index) == 1 else math.nan
-        except (TypeError, ValueError):
-            f = math.nan
-        if not math.isfinite(f) or f != int(f) or not 0 <= int(f) < len(lat):
-            raise ValueError(f"discrete action must be an integer in [0, {len(lat) - 1}], "
-                             f"got {index!r}")
-        return lat[int(f)]
+        return lat[discrete_index(index, len(lat))]
+
+
+def discrete_index(index, n: int) -> int:
+    """``index`` as an int in ``[0, n)`` (a Python or NumPy integer, or a
+    one-element array of one); anything else raises ``ValueError``."""
+    try:
+        f = float(np.asarray(index).reshape(-1)[0]) if np.size(index) == 1 else math.nan
+    except (TypeError, ValueError):
+        f = math.nan
+    if not math.isfinite(f) or f != int(f) or not 0 <= int(f) < n:
+        raise ValueError(f"discrete action must be an integer in [0, {n - 1}], got {index!r}")
+    return int(f)
 
 
 class ActionCodec(_Lattice):

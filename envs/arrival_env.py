@@ -23,7 +23,7 @@ from unison.planners.base import (
 from unison.planners.families import get_family
 from unison.planners.waypoints import via, waypoint_at
 
-from .actions import ActionCodec, Decoded, RouteCodec
+from .actions import ActionCodec, Decoded, RouteCodec, discrete_index
 from .config import EnvConfig
 from .observations import ObservationModel, route_preview, state_size
 from .rewards import final_cost, reference_costs
@@ -217,7 +217,8 @@ class SimultaneousArrivalEnv(ParallelEnv):
             self._act_spaces = {a: spaces.Box(-1.0, 1.0, (n,), dtype=np.float32)
                                 for a in self.possible_agents}
         else:
-            n = template.n_discrete
+            # residual: the planner's action, keep, then the route lattice after keep
+            n = template.n_discrete + (1 if self._reference == "planner" else 0)
             self._act_spaces = {a: spaces.Discrete(n) for a in self.possible_agents}
         self.state_space = spaces.Box(self._obs_model.state_low, self._obs_model.state_high,
                                       dtype=np.float32)
@@ -813,6 +814,11 @@ class SimultaneousArrivalEnv(ParallelEnv):
             if action == 0 and not isinstance(action, bool | float):
                 return ""
             action = codec.discrete_to_continuous(action)
+        return self._absolute(i, action, replanned)
+
+    def _absolute(self, i: int, action, replanned: list) -> str:
+        """Apply the continuous absolute action ``action`` of agent ``i``."""
+        codec = self._codecs[i]
         dec: Decoded = codec.decode(action)
         if dec.keep:
             return dec.error
@@ -864,6 +870,9 @@ class SimultaneousArrivalEnv(ParallelEnv):
         itself; otherwise the gate decides and the route is the planner's waypoint
         moved by the action's offsets, with the timing kept."""
         rc = self._route_codecs[i]
+        codec = self._codecs[i]
+        if self._discrete:
+            return self._residual_discrete(i, action, planned, replanned, note)
         if action is None:
             dec = None
         else:
@@ -872,14 +881,13 @@ class SimultaneousArrivalEnv(ParallelEnv):
                 note["residual_error"] = dec.error
                 dec = None
         if dec is None or dec.zero:
-            return self._replan(i, planned, replanned)
-        codec = self._codecs[i]
+            return self._absolute(i, planned, replanned)
         p = codec.decode(planned)
         planner_replans = not p.keep
         replans = (1.0 if planner_replans else -1.0) + 2.0 * dec.gate > 0.0
         note["planner_replans"] = planner_replans
         if replans == planner_replans and not dec.changes_route:
-            return self._replan(i, planned, replanned)
+            return self._absolute(i, planned, replanned)
         if not replans:
             return ""
         off0 = ver0 = 0.0
@@ -890,6 +898,21 @@ class SimultaneousArrivalEnv(ParallelEnv):
             off0, ver0 = codec._offsets(p, cur, self._targets[i])
         t_target = self._baseline.t_target if self._baseline is not None else self.t_ref
         return self._build_route(i, dec, off0, ver0, t_target, replanned, note, cur)
+
+    def _residual_discrete(self, i: int, action, planned, replanned: list,
+                           note: dict) -> str:
+        """Discrete residual: 0 the planner's action, 1 keep the current path, then
+        the route lattice after its zero (from the current pose, not moved from the
+        planner's waypoint), with the timing kept to the planner's arrival time."""
+        note["planner_replans"] = not self._codecs[i].decode(planned).keep
+        rc = self._route_codecs[i]
+        index = 0 if action is None else discrete_index(action, rc.n_discrete + 1)
+        if index == 0:
+            return self._absolute(i, planned, replanned)
+        if index == 1:
+            return ""
+        dec = rc.decode(rc.lattice()[index - 1])
+        return self._build_route(i, dec, 0.0, 0.0, self._baseline.t_target, replanned, note)
 
     def _build_route(self, i: int, dec, off0: float, ver0: float, t_target: float,
                      replanned: list, note: dict, cur=None) -> str:

@@ -89,6 +89,13 @@ class PlannerBaseline:
         self.replans: list[dict] = []
         self.t_target = math.nan
 
+    @property
+    def _discrete(self) -> bool:
+        # a residual's reference is the exact (continuous) decision, whatever the
+        # env's action mode: the discrete lattice would be a coarser planner
+        cfg = self.env.config
+        return cfg.action_mode == "discrete" and cfg.action_reference == "absolute"
+
     # -- episode ----------------------------------------------------------------------
 
     def reset(self, env, observations, infos=None) -> None:
@@ -223,7 +230,7 @@ class PlannerBaseline:
     # -- replanning -------------------------------------------------------------------
 
     def _keep(self, a: str):
-        if self.env.config.action_mode == "discrete":
+        if self._discrete:
             return 0
         action = np.zeros(self.env.codec(a).size)
         action[0] = KEEP_CONTINUOUS_GATE
@@ -232,7 +239,7 @@ class PlannerBaseline:
     def _encode(self, a: str, path: Path, start, goal):
         """The env action that rebuilds ``path`` from ``start`` (continuous mode), or
         None when the path's parameters are outside what actions express."""
-        if self.env.config.action_mode == "discrete":
+        if self._discrete:
             return None
         try:
             return self.env.codec(a).encode(path.params, start=start, goal=goal)
@@ -333,7 +340,7 @@ class PlannerBaseline:
         u = env.scenario.uavs[i]
         cur = tuple(float(v) for v in env.current_pose(a))
         goal = tuple(float(v) for v in u.target)
-        if env.config.action_mode == "discrete":
+        if self._discrete:
             return self._replan_discrete(a, cur, goal, need)
         best = None
         for path, area, _off in self._candidates(a, cur, goal, need):

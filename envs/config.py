@@ -185,9 +185,6 @@ class EnvConfig:
         if self.action_reference not in ACTION_REFERENCES:
             raise ValueError(f"action_reference must be one of {ACTION_REFERENCES}, "
                              f"got {self.action_reference!r}")
-        if self.action_reference == "planner" and self.action_mode != "continuous":
-            raise ValueError("action_reference='planner' needs action_mode='continuous' "
-                             "(a residual is an offset in the codec's continuous space)")
         for f in ("route_params", "path_observations", "route_preview", "blocked_events"):
             if not isinstance(getattr(self, f), bool):
                 raise ValueError(f"{f} must be a bool, got {getattr(self, f)!r}")
