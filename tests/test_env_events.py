@@ -58,7 +58,8 @@ class Zero:
 @pytest.mark.parametrize("family", list(CASES))
 @pytest.mark.parametrize("mode,reference", [("continuous", "absolute"), ("discrete", "route"),
                                             ("continuous", "route"),
-                                            ("continuous", "planner")])
+                                            ("continuous", "planner"),
+                                            ("discrete", "planner")])
 def test_events_mode_conformance(family, mode, reference):
     env = parallel_env(scenario=scenario(family), family=family, action_mode=mode,
                        decisions="events", decision_interval=2.0, action_reference=reference)
@@ -291,12 +292,14 @@ def test_route_lattice_keeps_first_and_orders_by_departure():
     assert np.all(np.diff(size) >= 0.0) and np.all(size[1:] > env.config.route_dead_zone)
 
 
-@pytest.mark.parametrize("decisions", ["steps", "events"])
-def test_residual_zero_is_the_planner(decisions):
+@pytest.mark.parametrize("decisions,mode", [("steps", "continuous"), ("events", "continuous"),
+                                            ("events", "discrete")])
+def test_residual_zero_is_the_planner(decisions, mode):
     for seed in range(5):
         a = parallel_env(decisions=decisions, **POPUP)
         ra = run_episode(a, PlannerAgent(a), seed=seed)
-        b = parallel_env(decisions=decisions, action_reference="planner", **POPUP)
+        b = parallel_env(decisions=decisions, action_reference="planner", action_mode=mode,
+                         **POPUP)
         rb = run_episode(b, Zero(), seed=seed)
         assert rb["summary"] == ra["summary"], seed
         assert rb["returns"] == ra["returns"]
@@ -333,8 +336,7 @@ def test_new_options_are_validated():
                      ({"decision_interval": 0.0}, "decision_interval"),
                      ({"lookahead": -1.0}, "lookahead"),
                      ({"action_reference": "relative"}, "action_reference"),
-                     ({"action_reference": "planner", "action_mode": "discrete"},
-                      "action_reference"),
+                     ({"route_preview": True}, "route_preview"),
                      ({"route_dead_zone": 1.0}, "route_dead_zone"),
                      ({"route_params": 1}, "route_params")]:
         with pytest.raises(ValueError, match=what):
@@ -494,3 +496,33 @@ def test_popups_inside_a_sensor_at_reset_are_flagged():
         assert all(v == float(near) for v in flags.values()), (seed, near, flags)
         seen[near] += 1
     assert seen[True] and seen[False], seen
+
+
+def test_discrete_residual_keeps_or_flies_a_route_of_the_lattice():
+    """Discrete residual: 1 keeps whatever the planner decides (the return is then
+    the plan's, 0); k >= 2 flies the route of the discrete route action k - 1, the
+    same path as a route env builds for it, from the same pose."""
+    kw = dict(decisions="events", action_mode="discrete", **POPUP)
+    for seed in range(4):
+        env = parallel_env(action_reference="planner", **kw)
+        env.reset(seed=seed)
+        while env.agents:
+            env.step({a: 1 for a in env.agents})
+        assert env.summary["returns"] == [0.0, 0.0] and env.summary["replans"] == [0, 0]
+    res = parallel_env(action_reference="planner", **kw)
+    route = parallel_env(action_reference="route", **kw)
+    n = route.action_space("uav_0").n
+    assert res.action_space("uav_0").n == n + 1
+    for k in (1, n // 2, n - 1):
+        res.reset(seed=2)
+        route.reset(seed=2)
+        _, _, _, _, ri = res.step({a: (k + 1 if a == "uav_0" else 0) for a in res.agents})
+        route.step({a: (k if a == "uav_0" else 0) for a in route.agents})
+        got, want = res.current_path("uav_0"), route.current_path("uav_0")
+        assert ri["uav_0"]["replanned"]
+        assert got.params["waypoint"] == want.params["waypoint"]
+        # both lengthened to the same arrival time (the planner's is T_ref at the start)
+        assert got.length == pytest.approx(want.length, rel=1e-9)
+    with pytest.raises(ValueError, match="integer in"):
+        res.reset(seed=0)
+        res.step({a: n + 1 for a in res.agents})
