@@ -100,6 +100,10 @@ class SimultaneousArrivalEnv(ParallelEnv):
     decides at this step; zero is the planner's own action, exactly. ``gate``
     beyond +-0.5 turns the planner's keep into a replan or its replan into a
     keep; the offsets move the planner's waypoint, the timing kept as above.
+    Discrete: ``Discrete(n + 1)``, 0 the planner's action, 1 keep the current
+    path, then the ``n - 1`` routes of the discrete route actions (from the UAV's
+    pose, not moved from the planner's waypoint), timed to the planner's arrival
+    time.
 
     If the decoded path does not exist (``NoPathError``) or is not flyable, the UAV
     keeps its current path and ``infos[agent]["replan_error"]`` says why. An action

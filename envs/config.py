@@ -61,8 +61,8 @@ class EnvConfig:
     action is a change of route from the current path, zero keeps, and the env
     lengthens each replan to arrive at ``T_ref``,
     :class:`~unison.envs.actions.RouteCodec`) or ``planner`` (the action is a
-    correction of the planner baseline's decision, zero is the planner;
-    continuous only). ``route_params``: route and planner actions also carry the
+    correction of the planner baseline's decision, zero is the planner; discrete:
+    the planner's action, keep, or one of the discrete route actions). ``route_params``: route and planner actions also carry the
     family's parameters (radius, tangent scalings), which then replace the
     timing; ``route_dead_zone``: |a| below it is no change; ``route_scale``: the
     largest waypoint offset of a route action, as a fraction of the chord to the
