@@ -14,8 +14,8 @@ Public API: :class:`ClothoidSegment` (one piece, curvature ``k0 + sigma s``),
 :func:`shortest_lengths` (vectorized), :class:`ClothoidPath`,
 :class:`ClothoidViaPath` (two legs through a waypoint) and :data:`FAMILY`.
 Besides the four CSC words, :func:`path` also builds the CCC words LRL / RLR (three
-CC turns meeting where the curvature passes through zero); the family and the
-env's actions use CSC only.
+CC turns meeting where the curvature passes through zero); :func:`shortest`, the
+family and the env's actions use all six (CSC alone misses near goals).
 
 The CSC paths the env asks for on every replan (``path``, ``shortest``, the
 family's ``build`` and ``build_via``) come from compiled kernels that choose the
@@ -620,9 +620,10 @@ def lengths(starts: Any, goals: Any, word: str, kappa: Any, sigma: Any) -> np.nd
 
 
 def shortest_lengths(starts: Any, goals: Any, kappa: Any, sigma: Any) -> np.ndarray:
-    """Length of the shortest CSC CC path for each start/goal pair (arrays as in
-    :func:`lengths`); ``inf`` where no word exists. Vectorized."""
-    return np.min([lengths(starts, goals, w, kappa, sigma) for w in WORDS], axis=0)
+    """Length of the shortest CC path (all six words, as :func:`shortest`) for each
+    start/goal pair (arrays as in :func:`lengths`); ``inf`` where no word exists.
+    Vectorized."""
+    return np.min([lengths(starts, goals, w, kappa, sigma) for w in ALL_WORDS], axis=0)
 
 
 # --------------------------------------------------------------------------- paths
@@ -859,6 +860,42 @@ def _csc_nb(x0, y0, th0, x1, y1, th1, kappa, lc, dc, x, y, radius, mu, w_lo, w_h
             have = True
             best_w, b_len, b_ok, b_d1, b_d2, b_seg = w, length, ok, delta1, delta2, seg
     return best_w, b_len, b_ok, b_d1, b_d2, b_seg
+
+
+@njit(cache=True)
+def _ccc_nb(x0, y0, th0, x1, y1, th1, s, kappa, lc, dc, x, y, radius, mu):
+    """:func:`_ccc_arrays` for one pose pair (``s`` the outer turns' sign), compiled:
+    ``(length, ok, delta1, delta2, delta3)`` of the shorter middle circle, length inf
+    where neither exists."""
+    c0, n0 = math.cos(th0), math.sin(th0)
+    c1, n1 = math.cos(th1), math.sin(th1)
+    ax, ay = x0 + c0 * x - n0 * s * y, y0 + n0 * x + c0 * s * y
+    bx, by = x1 - c1 * x - n1 * s * y, y1 - n1 * x + c1 * s * y
+    d = hypot_nb(bx - ax, by - ay)
+    phi = math.atan2(by - ay, bx - ax)
+    exists = d <= 4.0 * radius * (1 + 1e-12)
+    q = d / (4.0 * radius)
+    gamma = math.acos(-1.0 if -1.0 > q else 1.0 if q > 1.0 else q)
+    tilt = 0.5 * math.pi - mu
+    b_len, b_ok, b1, b2, b3 = math.inf, False, 0.0, 0.0, 0.0
+    for i in range(2):
+        side = 1.0 if i == 0 else -1.0
+        mx = ax + 2.0 * radius * math.cos(phi + side * gamma)
+        my = ay + 2.0 * radius * math.sin(phi + side * gamma)
+        th_a = math.atan2(my - ay, mx - ax) + s * tilt
+        th_b = math.atan2(by - my, bx - mx) - s * tilt
+        e1 = mod2pi_nb(s * (th_a - th0))
+        e2 = mod2pi_nb(-s * (th_b - th_a))
+        e3 = mod2pi_nb(s * (th1 - th_b))
+        length = math.inf
+        if exists:
+            length = (_turn_length_nb(e1, kappa, lc, dc, x, radius, mu)
+                      + _turn_length_nb(e2, kappa, lc, dc, x, radius, mu)
+                      + _turn_length_nb(e3, kappa, lc, dc, x, radius, mu))
+        if i == 0 or length < b_len:
+            b_len, b1, b2, b3 = length, e1, e2, e3
+        b_ok = b_ok or length < math.inf
+    return b_len, b_ok, b1, b2, b3
 
 
 # statuses of the compiled construction, turned into the Python one's outcome
@@ -1399,10 +1436,9 @@ def _word_scalar(word: str, p0: Pose2D, p1: Pose2D, kappa: float, sigma: float) 
     """``(length, ok, delta1, delta2, seg_or_delta3)`` of any word for one pose pair."""
     if word not in CCC_WORDS:
         return _csc_scalar(p0, p1, word, kappa, sigma)
-    w = _word_arrays(word, p0.as_array()[None, :], p1.as_array()[None, :],
-                     np.array([kappa]), np.array([sigma]))
-    return (float(w["length"][0]), bool(w["ok"][0]), float(w["delta1"][0]),
-            float(w["delta2"][0]), float(w["delta3"][0]))
+    lc, dc, x, y, radius, mu = _cc_scalar(kappa, sigma)
+    return _ccc_nb(p0.x, p0.y, p0.heading, p1.x, p1.y, p1.heading, TURN[word[0]], kappa,
+                   lc, dc, x, y, radius, mu)
 
 
 def _build(p0: Pose2D, p1: Pose2D, word: str, kappa: float, sigma: float,
@@ -1432,20 +1468,44 @@ def _build(p0: Pose2D, p1: Pose2D, word: str, kappa: float, sigma: float,
                                 "straight": seg})
 
 
+def _shortest_ccc(p0: Pose2D, p1: Pose2D, kappa: float, sigma: float) -> tuple[str, tuple]:
+    """The first shortest of LRL / RLR and its :func:`_word_scalar` data."""
+    best_w, best = CCC_WORDS[0], _word_scalar(CCC_WORDS[0], p0, p1, kappa, sigma)
+    for w in CCC_WORDS[1:]:
+        data = _word_scalar(w, p0, p1, kappa, sigma)
+        if data[0] < best[0]:
+            best_w, best = w, data
+    return best_w, best
+
+
 def shortest(start: Any, goal: Any, kappa_max: float, sigma_max: float,
-             words: tuple[str, ...] = WORDS) -> ClothoidPath:
-    """The shortest CC path over ``words`` (default the four CSC words; pass
-    :data:`ALL_WORDS` to include LRL / RLR); :class:`NoPathError` if none exists."""
+             words: tuple[str, ...] = ALL_WORDS) -> ClothoidPath:
+    """The shortest CC path over ``words`` (default all six; the CSC words alone do
+    not reach a goal whose CC circles overlap the start's, e.g. one closer than a
+    turn radius); :class:`NoPathError` if none exists."""
     p0 = as_pose2d(start, "start")
     p1 = as_pose2d(goal, "goal")
     kappa_max = check_positive("kappa_max", kappa_max)
     sigma_max = check_positive("sigma_max", sigma_max)
-    if words is not WORDS:
+    if words is not ALL_WORDS:
         if isinstance(words, str) or not words:
             raise ValueError(f"words must be a non-empty tuple of words, got {words!r}")
         words = tuple(_check_word(w) for w in words)
     if words == WORDS:
         return _compiled(p0, p1, 0, len(WORDS) - 1, kappa_max, sigma_max)
+    if words == ALL_WORDS:
+        # CCC exists only for CC circles within 4 R (_ccc): far goals pay one
+        # compiled call for it; a CCC word, when shorter, is built by the Python pieces
+        ccc_w, ccc = _shortest_ccc(p0, p1, kappa_max, sigma_max)
+        if not ccc[0] < math.inf:
+            return _compiled(p0, p1, 0, len(WORDS) - 1, kappa_max, sigma_max)
+        try:
+            csc = _compiled(p0, p1, 0, len(WORDS) - 1, kappa_max, sigma_max)
+        except NoPathError:
+            csc = None
+        if csc is not None and csc.length <= ccc[0]:
+            return csc
+        return _build(p0, p1, ccc_w, kappa_max, sigma_max, ccc)
     # the first word of least length, as min() over the words picks it
     if any(w in CCC_WORDS for w in words):
         best_w, best = None, None
@@ -1467,7 +1527,9 @@ class ClothoidFamily(RadiusFamily):
 
     name = "clothoid"
     dim = 2
-    words = WORDS
+    # the CCC words too: near goals have no CSC path (the CC circles overlap), and
+    # the env's actions name them in the codec's CCC zone
+    words = ALL_WORDS
     grid_points = 257      # radii scanned per word by :meth:`lengthen`
     sharpness_limited = True  # see Family: CC turns start and end at zero curvature
 
@@ -1492,6 +1554,8 @@ class ClothoidFamily(RadiusFamily):
         g = as_pose2d(goal, "goal")
         s = as_pose2d(start, "start")
         k2, k1, sig = 1.0 / radius, limits.kappa_max, limits.sigma_max
+        if word in CCC_WORDS:   # the compiled legs are CSC
+            return super().build_via(s, w, g, params, limits, flyable_only)
         tab, info = _via_nb(s.x, s.y, s.heading, w.x, w.y, w.heading, g.x, g.y, g.heading,
                             _WORD_INDEX[word], k2, k1, sig, bool(flyable_only), k1)
         (status, leg, w2, a2, b2, seg2, len2, km2, bad2,
@@ -1500,9 +1564,14 @@ class ClothoidFamily(RadiusFamily):
             return super().build_via(s, w, g, params, limits, flyable_only)
         if status == _UNFLYABLE:
             raise unflyable_leg(km2, limits)
+        if status != _OK and leg == 2.0:
+            raise _refusal(int(status), word, w, g, k2, sig, bad2)
+        # the first leg is the shortest over all words: a CCC word where it is
+        # shorter than the compiled CSC leg, or where that leg does not exist
+        ccc = _shortest_ccc(s, w, k1, sig)[1][0]
+        if ccc < math.inf and (status != _OK or ccc < len1):
+            return super().build_via(s, w, g, params, limits, flyable_only)
         if status != _OK:
-            if leg == 2.0:
-                raise _refusal(int(status), word, w, g, k2, sig, bad2)
             raise _refusal(int(status), WORDS[int(w1)], s, w, k1, sig, bad1)
         spec2 = (word, k2, sig, a2, b2, seg2)
         # _csc_params of the second leg, plus the waypoint
@@ -1532,7 +1601,7 @@ class ClothoidFamily(RadiusFamily):
         lo, hi = limits.r_min, limits.radius_max
         radii = geomspace(lo, hi, self.grid_points) if hi > lo else np.array([lo, lo])
         best: tuple[float, str] | None = None
-        for word in WORDS:
+        for word in self.words:
             budget = [self.refine_budget]
             for ra, rb, fa, fb in self._candidates(word, p0, p1, radii, target,
                                                    limits.sigma_max, 0, budget):
@@ -1568,8 +1637,10 @@ class ClothoidFamily(RadiusFamily):
                          np.broadcast_to(p1.as_array(), (n, 3)), 1.0 / radii,
                          np.full(n, sigma))
         ok, f = w["ok"], w["length"] - target
-        cont = (ok[:-1] & ok[1:] & (np.abs(np.diff(w["delta1"])) < math.pi)
-                & (np.abs(np.diff(w["delta2"])) < math.pi))
+        cont = ok[:-1] & ok[1:]
+        for turn in ("delta1", "delta2", "delta3"):   # delta3: CCC words
+            if turn in w:
+                cont &= np.abs(np.diff(w[turn])) < math.pi
         for i in range(n - 1):
             if cont[i]:
                 if f[i] * f[i + 1] <= 0.0:

@@ -413,8 +413,8 @@ def test_ccc_large_sharpness_tends_to_dubins(word):
 def test_shortest_with_ccc_words_never_longer():
     a, b = random_pairs(40, seed=19, span=3.0)
     for p0, p1 in zip(a, b):
-        csc = C.shortest(p0, p1, 1.0, 1.0)
-        both = C.shortest(p0, p1, 1.0, 1.0, words=C.ALL_WORDS)
+        csc = C.shortest(p0, p1, 1.0, 1.0, words=C.WORDS)
+        both = C.shortest(p0, p1, 1.0, 1.0)
         assert both.length <= csc.length * (1 + 1e-12)
         assert pose_err(both.end, p1) < 1e-9
 
@@ -422,11 +422,11 @@ def test_shortest_with_ccc_words_never_longer():
 def test_shortest_is_min_over_words_and_batch_lengths_agree():
     a, b = random_pairs(40, seed=9)
     k, sig = 1.0, 0.8
-    batch = {w: C.lengths(a, b, w, k, sig) for w in WORDS}
+    batch = {w: C.lengths(a, b, w, k, sig) for w in ALL}
     batch_best = C.shortest_lengths(a, b, k, sig)
     for i, (p0, p1) in enumerate(zip(a, b)):
         per_word = {}
-        for w in WORDS:
+        for w in ALL:
             try:
                 per_word[w] = C.path(p0, p1, w, k, sig).length
             except NoPathError:
@@ -526,7 +526,7 @@ def test_property_closure_or_nopath(pair, word, k, sig):
 def test_family_interface():
     lim = Limits(kappa_max=0.5)
     f = C.FAMILY
-    assert f.name == "clothoid" and f.dim == 2 and f.words == WORDS
+    assert f.name == "clothoid" and f.dim == 2 and f.words == ALL
     assert f.param_names == ("radius",)
     assert f.param_bounds(lim) == {"radius": (2.0, lim.radius_max)}
     p = f.build((0, 0, 0), (20, 10, 1), {"word": "RSL", "radius": 3.0}, lim)
@@ -610,8 +610,6 @@ def test_family_lengthen_with_small_turns_beats_bisection_pitfall():
 @pytest.mark.parametrize("call,name", [
     (lambda: C.path((0, 0, 0), (1, 1, 0), "LSS", 1, 1), "word"),
     (lambda: C.shortest((0, 0, 0), (1, 1, 0), 1, 1, words="LSL"), "words"),
-    (lambda: C.FAMILY.build((0, 0, 0), (1, 1, 0), {"word": "LRL", "radius": 2.0},
-                            Limits(1.0)), "word"),
     (lambda: C.path((0, 0, 0), (1, 1, 0), "LSL", 0.0, 1), "kappa"),
     (lambda: C.path((0, 0, 0), (1, 1, 0), "LSL", 1, -1), "sigma"),
     (lambda: C.path((0, 0), (1, 1, 0), "LSL", 1, 1), "start"),

@@ -300,11 +300,16 @@ def test_compiled_word_choice_is_csc_words(k, sig):
             assert within(data[4], ref[4], TOL)
 
 
-def _reference_path(p0, p1, word, k, sig):
-    """The path of the Python construction (pieces by ClothoidSegment)."""
+def _reference_path(p0, p1, word, k, sig, words=C.WORDS):
+    """The path of the Python construction (pieces by ClothoidSegment): ``word``, or
+    the first shortest of ``words`` (the CSC words, or all six) when it is None."""
     q0, q1 = C.Pose2D(*p0), C.Pose2D(*p1)
-    words = C.WORDS if word is None else (word,)
-    best_w, data = C._csc_words(q0, q1, k, sig, words)
+    if word in C.CCC_WORDS:
+        return C._build(q0, q1, word, k, sig, C._word_scalar(word, q0, q1, k, sig))
+    cands = [C._csc_words(q0, q1, k, sig, C.WORDS if word is None else (word,))]
+    if word is None and words == C.ALL_WORDS:
+        cands += [(w, C._word_scalar(w, q0, q1, k, sig)) for w in C.CCC_WORDS]
+    best_w, data = min(cands, key=lambda c: c[1][0])   # the first of least length
     return C._build(q0, q1, best_w, k, sig, data)
 
 
@@ -368,7 +373,7 @@ def _compiled_outcome(p0, p1, word, k, sig):
     """(path, error) of the compiled construction: :func:`C.shortest` when ``word``
     is None, else :func:`C.path` of that word."""
     if word is None:
-        return _outcome(C.shortest, p0, p1, k, sig)
+        return _outcome(C.shortest, p0, p1, k, sig, C.WORDS)
     return _outcome(C.path, p0, p1, word, k, sig)
 
 
@@ -417,7 +422,7 @@ def test_general_regime_pieces_fall_back_to_the_python_pieces():
     a, b = _pairs(5, 21, span=10.0)
     built = 0
     for p0, p1 in zip(a, b):
-        p, err = _outcome(C.shortest, p0, p1, k, sig)
+        p, err = _outcome(C.shortest, p0, p1, k, sig, C.WORDS)
         ref, ref_err = _outcome(_reference_path, p0, p1, None, k, sig)
         assert err == ref_err
         if p is None:
@@ -437,7 +442,7 @@ def _generic_via(start, wp, goal, params, lim, flyable_only):
     leg2 = _reference_path(wp, goal, word, 1.0 / r, lim.sigma_max)
     if flyable_only and not leg2.is_flyable(lim):
         raise NoPathError("not flyable")
-    leg1 = _reference_path(start, wp, None, lim.kappa_max, lim.sigma_max)
+    leg1 = _reference_path(start, wp, None, lim.kappa_max, lim.sigma_max, C.ALL_WORDS)
     return two_legs(C.FAMILY, leg1, leg2, wp)
 
 
@@ -449,7 +454,7 @@ def test_build_via_is_the_generic_two_leg_path(kappa_max, sigma_max):
     built = 0
     for p0, p1 in zip(a, b):
         wp = waypoint_pose(p0, p1, rng.uniform(-8, 8))
-        for word in C.WORDS:
+        for word in C.ALL_WORDS:
             params = {"word": word, "radius": float(rng.uniform(lim.r_min, lim.radius_max))}
             for fo in (False, True):
                 p, err = _outcome(C.FAMILY.build_via, p0, wp, p1, params, lim, fo)
@@ -460,7 +465,9 @@ def test_build_via_is_the_generic_two_leg_path(kappa_max, sigma_max):
                 if ref is None:
                     continue
                 built += 1
-                assert isinstance(p, C.ClothoidViaPath)
+                # the compiled legs where the first is CSC, the generic ones otherwise
+                assert isinstance(p, C.ClothoidViaPath) == (
+                    ref.parts[0].params["word"] in C.WORDS and word in C.WORDS)
                 _same_path(p, ref, rng)
                 assert within(p._cum, ref._cum, TOL) and p.kind == ref.kind
                 for leg, rleg in zip(p.parts, ref.parts, strict=True):
@@ -474,7 +481,7 @@ def test_build_via_errors_are_the_generic_ones():
     lim = Limits(kappa_max=1.0)
     f = C.FAMILY
     good = {"word": "LSL", "radius": 2.0}
-    for bad, name in (({"word": "LRL"}, "word"), ({"word": "LSL", "radius": 0.1}, "radius")):
+    for bad, name in (({"word": "LSS"}, "word"), ({"word": "LSL", "radius": 0.1}, "radius")):
         with pytest.raises(ValueError, match=name):
             f.build_via((0, 0, 0), (5, 5, 0), (10, 0, 0), bad, lim)
     for pose_args, name in ((((0, 0, np.nan), (5, 5, 0), (10, 0, 0)), "start"),
