@@ -240,6 +240,10 @@ class ActionCodec(_Lattice):
         """
         if not isinstance(params, dict):
             raise ValueError(f"params must be a dict, got {type(params).__name__}")
+        if "legs" in params:
+            raise ValueError(f"params describe a chain of {len(params['legs'])} legs "
+                             "(planners.chains), which no single action expresses: fly "
+                             "the path itself")
         a = [1.0]
         if self.words:
             word = params.get("word")

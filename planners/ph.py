@@ -38,6 +38,7 @@ from numba.core import types
 from numba.extending import intrinsic
 from scipy.optimize import brentq
 
+from . import chains
 from .base import (
     Family,
     Limits,
@@ -1180,9 +1181,14 @@ class PHFamily(Family):
         """
         return {"c0": (C_LO, limits.scale_max), "c5": (C_LO, limits.scale_max)}
 
-    def build(self, start, goal, params: dict, limits: Limits) -> PHPath:
-        """:func:`hermite` with ``params["c0"], params["c5"]`` (default 1). The path is
-        returned whether or not it is flyable: callers check ``is_flyable(limits)``."""
+    def build(self, start, goal, params: dict, limits: Limits) -> Path:
+        """:func:`hermite` with ``params["c0"], params["c5"]`` (default 1); with
+        ``params["legs"]`` (a chain's, see :meth:`shortest`) the chain of those legs.
+        The path is returned whether or not it is flyable: callers check
+        ``is_flyable(limits)``."""
+        if isinstance(params, dict) and "legs" in params:
+            return chains.rebuild(self, start, goal, params, limits,
+                                  lambda a, b, p: _from_fields(*self._build_fields(a, b, p)))
         return _from_fields(*self._build_fields(start, goal, params))
 
     @staticmethod
@@ -1197,6 +1203,8 @@ class PHFamily(Family):
         order), refusing an unflyable leg from the waypoint on its compiled
         curvature maximum before its path object is made: the env's random
         waypoint actions end there three times in four."""
+        if isinstance(params, dict) and "legs" in params:   # a chain from the waypoint
+            return super().build_via(start, waypoint, goal, params, limits, flyable_only)
         fields = self._build_fields(waypoint, goal, params)
         kmax = fields[2][6]
         if flyable_only and kmax > limits.kappa_max * (1 + 1e-9) + 1e-9:   # is_flyable
@@ -1204,10 +1212,17 @@ class PHFamily(Family):
         leg2 = _from_fields(*fields)
         return two_legs(self, self.shortest(start, waypoint, limits), leg2, waypoint)
 
-    def shortest(self, start, goal, limits: Limits) -> PHPath:
-        """:func:`flyable` over the family's parameter bounds."""
+    def shortest(self, start, goal, limits: Limits) -> Path:
+        """:func:`flyable` over the family's parameter bounds; where no one quintic
+        is flyable (near goals, sharp turns), a :class:`~unison.planners.chains.ChainPath`
+        of such quintics through poses along a Dubins guide (:func:`chains.chain`)."""
         lo, hi = self.param_bounds(limits)["c0"]
-        return flyable(start, goal, limits.kappa_max, c_lo=lo, c_hi=hi)
+        try:
+            return flyable(start, goal, limits.kappa_max, c_lo=lo, c_hi=hi)
+        except NoPathError:
+            pass
+        return chains.chain(self, as_pose2d(start, "start"), as_pose2d(goal, "goal"), limits,
+                            lambda a, b: flyable(a, b, limits.kappa_max, c_lo=lo, c_hi=hi))
 
     def lengthen(self, start, goal, length: float, limits: Limits,
                  rtol: float = 1e-9) -> PHPath:
@@ -1232,6 +1247,9 @@ class PHFamily(Family):
                               f"PH path, {L0:.9g}")
         if length <= L0 * (1.0 + rtol):
             return base
+        if isinstance(base, chains.ChainPath):
+            return chains.lengthen(self, start, goal, base, length, limits, rtol,
+                                   lambda a, b, n: self.lengthen(a, b, n, limits, rtol))
         lo, hi = self.param_bounds(limits)["c0"]
         a, b = math.log(lo), math.log(hi)
         u0, u5 = math.log(base.params["c0"]), math.log(base.params["c5"])

@@ -36,6 +36,7 @@ import numpy as np
 from numba import njit
 from scipy.optimize import brentq
 
+from . import chains
 from .base import (
     Family,
     Limits,
@@ -2091,7 +2092,11 @@ class PH3DFamily(Family):
         family) and the free angles of ``params["word"]``; without a word, those of
         ``params["phi"]`` if present, else the default. A ``phi`` that contradicts
         the word is a ``ValueError``; other keys (e.g. ``"waypoint"``) are ignored.
-        The path is returned whether or not it is flyable."""
+        With ``params["legs"]`` (a chain's, see :meth:`shortest`) the chain of those
+        legs. The path is returned whether or not it is flyable."""
+        if isinstance(params, dict) and "legs" in params:
+            return chains.rebuild(self, start, goal, params, limits,
+                                  lambda a, b, p: hermite(a, b, *self._leg_args(p)))
         return hermite(start, goal, *self._leg_args(params))
 
     def _leg_args(self, params: dict) -> tuple:
@@ -2115,6 +2120,8 @@ class PH3DFamily(Family):
         order). With ``flyable_only`` the second leg's curvature maximum comes from
         one compiled call (:func:`_kmax_nb`) and a leg it refuses is never made into
         a path: under random env actions most are refused."""
+        if isinstance(params, dict) and "legs" in params:   # a chain from the waypoint
+            return super().build_via(start, waypoint, goal, params, limits, flyable_only)
         m0, m5, ph = self._leg_args(params)
         m0, m5, ph = _scaling("m0", m0), _scaling("m5", m5), _check_phi(ph)
         a, b = _pose_vals(waypoint, "start"), _pose_vals(goal, "goal")
@@ -2134,12 +2141,26 @@ class PH3DFamily(Family):
         leg1 = self.shortest(start, waypoint, limits)
         p = dict(leg2.params)  # two_legs' params
         p["waypoint"] = tuple(as_pose(waypoint, 3))
+        if isinstance(leg1, chains.ChainPath):   # PH3DViaPath samples two quintics
+            return PiecewisePath([leg1, leg2], kind=self.name, params=p)
         return PH3DViaPath([leg1, leg2], kind=self.name, params=p)
 
     def shortest(self, start, goal, limits: Limits) -> PH3DPath:
         """:func:`flyable` with the limits' curvature, torsion and climb bounds over
         :meth:`param_bounds`; the default free angles first, the other words only
-        when no path exists with them, so ``params["word"]`` is usually the first."""
+        when no path exists with them, so ``params["word"]`` is usually the first.
+        Where no one quintic meets the bounds (near goals, sharp turns), a
+        :class:`~unison.planners.chains.ChainPath` of such quintics through poses
+        along a 3D Dubins guide (:func:`chains.chain`)."""
+        try:
+            return self._single(start, goal, limits)
+        except NoPathError:
+            pass
+        return chains.chain(self, as_pose3d(start, "start"), as_pose3d(goal, "goal"), limits,
+                            lambda a, b: self._single(a, b, limits))
+
+    def _single(self, start, goal, limits: Limits) -> PH3DPath:
+        """The shortest single quintic of :meth:`shortest`."""
         lo, hi = self.param_bounds(limits)["m0"]
         if type(limits) is Limits and hi <= M_RANGE[1]:
             # flyable's checks of these bounds are the ones Limits made
@@ -2168,6 +2189,9 @@ class PH3DFamily(Family):
         if length < base.length:
             raise NoPathError(f"length {length:.9g} is below the shortest flyable PH path "
                               f"({base.length:.9g})")
+        if isinstance(base, chains.ChainPath):
+            return chains.lengthen(self, start, goal, base, length, limits, rtol,
+                                   lambda a, b, n: self.lengthen(a, b, n, limits, rtol))
         prob = _Problem(start, goal)
         lo, hi = self.param_bounds(limits)["m0"]
         others = [p for p in _PHI_SET if p != base.params["phi"]]

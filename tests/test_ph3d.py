@@ -24,6 +24,7 @@ from scipy.integrate import quad
 from scipy.optimize import minimize_scalar
 from unison.envs.actions import ActionCodec
 from unison.planners import Limits, NoPathError, get_family, ph3d
+from unison.planners.chains import ChainPath
 from unison.planners.ph3d import FAMILY, PH3DPath, flyable, hermite
 from unison.planners.scenarios import generate, named
 from unison.planners.waypoints import via
@@ -860,9 +861,11 @@ FALLBACK_LIM = Limits(kappa_max=0.2, tau_max=0.2)
 
 
 def rebuilt(start, goal, path, limits):
-    """``path`` made again from its word and scalings alone; a waypoint path as
-    ``planners.waypoints.via`` makes it, the first leg the family's shortest."""
-    keys = {k: path.params[k] for k in ("word", "m0", "m5")}
+    """``path`` made again from its word and scalings alone (a chain from its guide
+    radius and legs); a waypoint path as ``planners.waypoints.via`` makes it, the
+    first leg the family's shortest."""
+    names = ("guide_radius", "legs") if "legs" in path.params else ("word", "m0", "m5")
+    keys = {k: path.params[k] for k in names}
     if "waypoint" not in path.params:
         return FAMILY.build(start, goal, keys, limits)
     return via(FAMILY, start, path.params["waypoint"], goal, keys, limits)
@@ -899,6 +902,11 @@ def check_family_paths_rebuild(n_pairs, seed, min_fallbacks):
         except NoPathError:
             pass
         for p in paths:
+            if isinstance(p, ChainPath):   # no single quintic: no env action names it
+                same_path(p, rebuilt(a, b, p, FALLBACK_LIM))
+                with pytest.raises(ValueError, match="chain"):
+                    replayed(a, b, p, FALLBACK_LIM)
+                continue
             assert p.params["word"] in FAMILY.words
             assert p.params["phi"] == ph3d.PHI_WORDS[p.params["word"]]
             q = rebuilt(a, b, p, FALLBACK_LIM)
@@ -935,8 +943,16 @@ def check_plan_rebuilds(sc):
     for u, p in zip(sc.uavs, pl.paths):
         assert p is not None
         same_path(p, rebuilt(u.start, u.target, p, u.limits), n=1001)
+        if "legs" in p.params:   # the leg from the waypoint is a chain: no action
+            continue
         if in_reach(u, p):
-            same_path(p, replayed(u.start, u.target, p, u.limits), n=1001)
+            # A chain's arc legs are symmetric data whose two mirror-image scalings
+            # (m0, m5) and (m5, m0) tie in length: the waypoint the codec recomputes
+            # from its offsets, one rounding away, may pick the other; the path then
+            # stays within 1e-3 of a unit-scale chord and has the same length.
+            chained = any(isinstance(q, ChainPath) for q in getattr(p, "parts", ()))
+            same_path(p, replayed(u.start, u.target, p, u.limits), n=1001,
+                      atol=1e-3 if chained else 1e-9)
     return pl
 
 

@@ -22,6 +22,12 @@ import pytest
 from geometry import EPS, within
 from unison.planners import ph
 from unison.planners.base import Limits, as_pose2d
+from unison.planners.chains import ChainPath
+
+
+def _quintics(path):
+    """The single quintics of a family path: itself, or a chain's legs."""
+    return path.parts if isinstance(path, ChainPath) else (path,)
 
 
 def _data(rng, n):
@@ -141,12 +147,13 @@ def test_hermite_rebuilds_the_flyable_path():
             p = ph.FAMILY.shortest(start, goal, lim)
         except ph.NoPathError:
             continue
-        q = ph.FAMILY.build(start, goal, p.params, lim)
-        # the same solution; the preimage to rounding only (params hold exp of the
-        # search's log scalings by math.exp, the batch took numpy's)
-        assert q.params["solution"] == p.params["solution"]
-        for a, b in zip(q.preimage, p.preimage):
-            assert abs(a - b) <= 1e-12 * abs(b)
+        for leg in _quintics(p):
+            q = ph.FAMILY.build(leg.start, leg.end, leg.params, lim)
+            # the same solution; the preimage to rounding only (params hold exp of the
+            # search's log scalings by math.exp, the batch took numpy's)
+            assert q.params["solution"] == leg.params["solution"]
+            for a, b in zip(q.preimage, leg.preimage):
+                assert abs(a - b) <= 1e-12 * abs(b)
 
 
 def test_exact_cusp_is_rejected_in_a_batch():
@@ -221,7 +228,8 @@ def test_arc_length_inversion_is_tight_everywhere():
             p = ph.FAMILY.shortest((0.0, 0.0, rng.uniform(-3, 3)), goal, lim)
         except ph.NoPathError:
             continue
-        s = np.concatenate([np.linspace(0.0, p.length, 301), [p.length, 0.0]])
-        t = p.param_of(s)
-        assert np.all((t >= 0.0) & (t <= 1.0))
-        assert np.max(np.abs(p.arc_length(t) - s)) <= 1e-12 * p.length
+        for leg in _quintics(p):
+            s = np.concatenate([np.linspace(0.0, leg.length, 301), [leg.length, 0.0]])
+            t = leg.param_of(s)
+            assert np.all((t >= 0.0) & (t <= 1.0))
+            assert np.max(np.abs(leg.arc_length(t) - s)) <= 1e-12 * leg.length

@@ -21,6 +21,7 @@ import re
 import numpy as np
 import pytest
 from unison.planners import ph3d
+from unison.planners.chains import ChainPath
 from unison.planners.ph3d import hermite
 
 
@@ -263,12 +264,15 @@ def test_build_via_is_the_generic_construction(flyable_only):
         # FAMILY.shortest, the same compiled construction and search on the same
         # inputs as the one-call build_via
         assert got.params == ref.params
-        assert len(got.parts) == len(ref.parts)
-        for p, q in zip(got.parts, ref.parts):
+        # the quintics, a chain's legs among them (a first leg through a near waypoint)
+        assert len(got._leaves) == len(ref._leaves)
+        for p, q in zip(got._leaves, ref._leaves):
             assert p.params == q.params and np.array_equal(p.A, q.A)
             assert p.max_curvature == q.max_curvature
         assert got.is_flyable(lim) == ref.is_flyable(lim)
-    assert kinds >= {"path", ValueError, ph3d.NoPathError}
+    # NoPathError: an unflyable leg from the waypoint (the first leg, the family's
+    # shortest, a chain where one quintic fails, is no longer refused)
+    assert kinds >= {"path", ValueError} | ({ph3d.NoPathError} if flyable_only else set())
     assert ("screened" in kinds) == flyable_only   # the screen runs, and only there
 
 
@@ -406,10 +410,17 @@ def test_shortest_is_flyable_over_the_family_bounds():
         ref = _outcome(functools.partial(ph3d.flyable, m_range=(lo, hi), search_phi=True),
                        a, b, lim.kappa_max, lim.tau_max, lim.climb_max)
         if isinstance(ref, tuple):
-            assert got == ref
-            kinds.add(ref[0])
+            # no single quintic: the family's chain of them, flyable, ending at b
+            # (or, with a climb bound its guide may break, the chain's refusal)
+            if isinstance(got, tuple):
+                assert got[0] is ph3d.NoPathError and "chain" in got[1]
+                kinds.add("refused")
+            else:
+                assert isinstance(got, ChainPath) and got.is_flyable(lim)
+                assert np.abs(got.end[:3] - np.array(b[:3])).max() <= 1e-9 * (1 + got.length)
+                kinds.add("chain")
             continue
         kinds.add("path")
         # exact: FAMILY.shortest is flyable's compiled search on the same bounds
         assert got.params == ref.params and np.array_equal(got.A, ref.A)
-    assert kinds == {"path", ph3d.NoPathError}
+    assert kinds >= {"path", "chain"}

@@ -320,7 +320,8 @@ def _outcome(f, *args):
         p = f(*args)
     except (ph.NoPathError, ValueError) as e:
         return type(e), str(e)
-    legs = [(q.w0, q.w1, q.w2, q.p0, q.length, q.params) for q in p.parts]
+    # the quintics, a chain's legs among them (a first leg through a near waypoint)
+    legs = [(q.w0, q.w1, q.w2, q.p0, q.length, q.params) for q in p._leaves]
     return type(p), p.length, p.params, p.kind, legs
 
 
