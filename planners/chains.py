@@ -73,22 +73,24 @@ def guide_poses(start, goal, radius: float, dim: int) -> list[tuple]:
     return [tuple(start), *inner, tuple(goal)]
 
 
+def chain_at(family: Family, start, goal, radius: float,
+             single: Callable[[tuple, tuple], Path]) -> ChainPath:
+    """The chain of ``single(a, b)`` legs (the family's one-curve shortest, raising
+    :class:`NoPathError`) along the guide of ``radius``."""
+    poses = guide_poses(start, goal, radius, family.dim)
+    return ChainPath(family, [single(a, b) for a, b in zip(poses[:-1], poses[1:])], radius)
+
+
 def chain(family: Family, start, goal, limits: Limits,
           single: Callable[[tuple, tuple], Path]) -> ChainPath:
-    """The chain of ``single(a, b)`` legs (the family's one-curve shortest, raising
-    :class:`NoPathError`) along the guide of the first radius of
-    ``RADIUS_FACTORS * r_min`` whose every leg exists; :class:`NoPathError` if
-    none."""
+    """:func:`chain_at` the first radius of ``RADIUS_FACTORS * r_min`` whose every
+    leg exists; :class:`NoPathError` if none."""
     why = ""
     for f in RADIUS_FACTORS:
-        r = f * limits.r_min
-        poses = guide_poses(start, goal, r, family.dim)
         try:
-            legs = [single(a, b) for a, b in zip(poses[:-1], poses[1:])]
+            return chain_at(family, start, goal, f * limits.r_min, single)
         except NoPathError as e:
             why = str(e)
-            continue
-        return ChainPath(family, legs, r)
     raise NoPathError(f"no chain of {family.name} legs along Dubins guides of radius "
                       f"{RADIUS_FACTORS} x r_min from {tuple(start)} to {tuple(goal)}: {why}")
 
@@ -107,23 +109,72 @@ def rebuild(family: Family, start, goal, params: dict, limits: Limits,
                      r)
 
 
-def lengthen(family: Family, start, goal, base: ChainPath, length: float, limits: Limits,
-             rtol: float, leg_lengthen: Callable[[tuple, tuple, float], Path]) -> ChainPath:
-    """``base`` with one leg lengthened (``leg_lengthen(a, b, leg length)``) so that
-    the chain has ``length``: the longest legs tried first (the most room in their
-    scalings), each once."""
-    poses = guide_poses(start, goal, base.params["guide_radius"], family.dim)
-    legs = list(base.parts)
-    if len(legs) != len(poses) - 1:   # (an empty leg was dropped: keep them all)
-        raise NoPathError("the chain's legs do not match its guide")
-    extra = float(length) - base.length
-    for i in sorted(range(len(legs)), key=lambda j: -legs[j].length):
+#: Guide radii :func:`lengthen` scans (geometric, r_min * RADIUS_FACTORS[0] to
+#: radius_max), bisections of a bracketing pair, and the most a chain's legs are
+#: stretched together: a quintic between poses of a guide lengthens by 1-2 %
+#: within the curvature bound, so the guide radius does the rest.
+LENGTHEN_RADII = 9
+LENGTHEN_BISECTIONS = 30
+LEG_STRETCH = 1.01
+
+
+def lengthen(family: Family, start, goal, length: float, limits: Limits, rtol: float,
+             single: Callable[[tuple, tuple], Path],
+             leg_lengthen: Callable[[tuple, tuple, float], Path]) -> ChainPath:
+    """A chain of ``length``: the guide radius bracketed on a geometric scan and
+    bisected (the chain's shortest length grows with it, with jumps where the
+    guide's word changes) until the chain at it is at most ``LEG_STRETCH`` short,
+    then every leg lengthened (``leg_lengthen(a, b, leg length)``) by the same
+    factor, so that their sum has ``length``. :class:`NoPathError` if no radius
+    gives such a chain."""
+    def at(r: float) -> ChainPath | None:
         try:
-            new = leg_lengthen(poses[i], poses[i + 1], legs[i].length + extra)
+            return chain_at(family, start, goal, r, single)
         except NoPathError:
+            return None
+
+    def stretched(c: ChainPath) -> ChainPath | None:
+        f = length / c.length
+        if f > LEG_STRETCH:
+            return None
+        poses = guide_poses(start, goal, c.params["guide_radius"], family.dim)
+        try:
+            legs = [leg_lengthen(a, b, f * q.length)
+                    for a, b, q in zip(poses[:-1], poses[1:], c.parts, strict=True)]
+        except (NoPathError, ValueError):
+            return None
+        out = ChainPath(family, legs, c.params["guide_radius"])
+        ok = abs(out.length - length) <= rtol * length and out.is_flyable(limits)
+        return out if ok else None
+
+    lo_r = RADIUS_FACTORS[0] * limits.r_min
+    radii = np.geomspace(lo_r, max(limits.radius_max, lo_r), LENGTHEN_RADII).tolist()
+    below: tuple[float, ChainPath] | None = None
+    for r in radii:
+        c = at(r)
+        if c is None:
             continue
-        out = ChainPath(family, legs[:i] + [new] + legs[i + 1:], base.params["guide_radius"])
-        if abs(out.length - length) <= rtol * length and out.is_flyable(limits):
-            return out
-    raise NoPathError(f"no leg of the {family.name} chain reaches the length "
-                      f"{length:.9g} (shortest {base.length:.9g})")
+        if c.length <= length:
+            below = (r, c)
+            got = stretched(c)
+            if got is not None:
+                return got
+            continue
+        if below is None:
+            continue
+        lo, hi = below[0], r
+        for _ in range(LENGTHEN_BISECTIONS):
+            mid = math.sqrt(lo * hi)
+            cm = at(mid)
+            if cm is None:
+                break
+            if cm.length > length:
+                hi = mid
+                continue
+            lo = mid
+            got = stretched(cm)
+            if got is not None:
+                return got
+        below = None
+    raise NoPathError(f"no chain of {family.name} legs has length {length:.9g} for guide "
+                      f"radii in [{lo_r:.6g}, {limits.radius_max:.6g}]")

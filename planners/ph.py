@@ -1248,8 +1248,11 @@ class PHFamily(Family):
         if length <= L0 * (1.0 + rtol):
             return base
         if isinstance(base, chains.ChainPath):
-            return chains.lengthen(self, start, goal, base, length, limits, rtol,
-                                   lambda a, b, n: self.lengthen(a, b, n, limits, rtol))
+            lo, hi = self.param_bounds(limits)["c0"]
+            return chains.lengthen(
+                self, start, goal, length, limits, rtol,
+                lambda a, b: flyable(a, b, limits.kappa_max, c_lo=lo, c_hi=hi),
+                lambda a, b, n: self.lengthen(a, b, n, limits, rtol))
         lo, hi = self.param_bounds(limits)["c0"]
         a, b = math.log(lo), math.log(hi)
         u0, u5 = math.log(base.params["c0"]), math.log(base.params["c5"])

@@ -2190,7 +2190,8 @@ class PH3DFamily(Family):
             raise NoPathError(f"length {length:.9g} is below the shortest flyable PH path "
                               f"({base.length:.9g})")
         if isinstance(base, chains.ChainPath):
-            return chains.lengthen(self, start, goal, base, length, limits, rtol,
+            return chains.lengthen(self, start, goal, length, limits, rtol,
+                                   lambda a, b: self._single(a, b, limits),
                                    lambda a, b, n: self.lengthen(a, b, n, limits, rtol))
         prob = _Problem(start, goal)
         lo, hi = self.param_bounds(limits)["m0"]
