@@ -10,7 +10,9 @@ in closed form; :func:`hermite` keeps the one of least bending energy.
 The tangent magnitudes are the thesis's tangent scalings (eq. 2.4.16) made
 scale-free: ``|d0| = c0 |p5 - p0|``, ``|d1| = c5 |p5 - p0|``. :func:`flyable`
 searches ``(c0, c5)`` for the shortest path whose curvature respects a bound
-(thesis sec. 2.4.1), and :data:`FAMILY` exposes the family to the coordinator.
+(thesis sec. 2.4.1), and :data:`FAMILY` exposes the family to the coordinator;
+where no one quintic is flyable, its ``shortest`` is a chain of quintics along a
+Dubins guide (:mod:`~unison.planners.chains`).
 
 All Hermite work happens in the canonical frame of the chord (``p0 = 0``,
 ``p5 = 1``), where the search is scale-free; world paths follow by the similarity

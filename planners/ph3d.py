@@ -20,8 +20,11 @@ curvature (and torsion, climb) bounds, as sec. 3.7.1 does by lengthening the end
 tangents; when the default angles give none, it tries the other entries of a
 fixed table of free angles, :data:`PHI_WORDS`. ``FAMILY`` is the hook for the
 coordinator and the env's action codec: its words are that table's entries and
-its parameters ``m0, m5``, so every path it returns is rebuilt by ``build`` from
-``params["word"], params["m0"], params["m5"]``, i.e. by an env action.
+its parameters ``m0, m5``, so every single quintic it returns is rebuilt by
+``build`` from ``params["word"], params["m0"], params["m5"]``, i.e. by an env
+action. Where no single quintic meets the bounds, ``shortest`` returns a chain of
+them along a 3D Dubins guide (:mod:`~unison.planners.chains`), which ``build``
+rebuilds from its params but no env action names.
 
 Quaternions are arrays ``(..., 4)`` ordered ``(w, x, y, z)``; vectors ``(..., 3)``.
 """
@@ -2073,9 +2076,11 @@ def _flyable(prob: _Problem, limits: Limits, lo: float, hi: float, n_grid: int, 
 class PH3DFamily(Family):
     """The spatial PH family as the coordinator and the env's action codec see it:
     words the free-angle choices of :data:`PHI_WORDS` (the default first),
-    parameters the tangent scalings ``m0, m5`` (thesis eq. 3.7.19). Every path
-    :meth:`shortest` and :meth:`lengthen` return carries its word, and :meth:`build`
-    with that word and its ``m0, m5`` makes the same path."""
+    parameters the tangent scalings ``m0, m5`` (thesis eq. 3.7.19). Every single
+    quintic :meth:`shortest` and :meth:`lengthen` return carries its word, and
+    :meth:`build` with that word and its ``m0, m5`` makes the same path; a chain of
+    quintics (where no single one is flyable) carries its guide radius and its
+    legs' parameters, which :meth:`build` takes too, but no env action."""
 
     name = "ph3d"
     dim = 3

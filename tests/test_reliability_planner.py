@@ -19,6 +19,7 @@ from independent import no_hang as _no_hang
 from independent import threat_distance
 from unison.planners import UAV, Box, Circle, Cylinder, Rect, Scenario, plan
 from unison.planners import scenarios as gen
+from unison.planners.base import NoPathError
 from unison.planners.coordination import PlanConfig
 
 PI = math.pi
@@ -196,9 +197,17 @@ def test_goal_at_the_start_position_ph(family):
     run(sc, family)
 
 
-def test_failed_plan_figures_are_finite():
-    # UAV 0 has no PH path (its target is at its start): the plan fails, says why,
-    # reports UAV 1's path, and no figure is NaN (a missing length is None).
+def test_failed_plan_figures_are_finite(monkeypatch):
+    # UAV 0 has no PH path (its target is at its start, turned: no single quintic
+    # reaches it, nor one through a waypoint, and the chains of quintics that
+    # would are switched off): the plan fails, says why, reports UAV 1's path, and
+    # no figure is NaN (a missing length is None).
+    from unison.planners import chains
+
+    def no_chain(*args):
+        raise NoPathError("chains switched off")
+
+    monkeypatch.setattr(chains, "chain", no_chain)
     sc = Scenario((u2((0.0, 0.0, 0.0), (0.0, 0.0, 1.0)),
                    u2((0.0, 10.0, 0.0), (20.0, 10.0, 0.0))))
     p = run(sc, "ph")
