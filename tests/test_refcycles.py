@@ -30,7 +30,11 @@ def _run(env, steps: int) -> None:
 @pytest.mark.parametrize("family", FAMILIES)
 def test_random_replans_leave_no_cyclic_garbage(family):
     env = parallel_env(n_uavs=3, dim=2 if family in FAMILIES_2D else 3, family=family)
-    env.reset(seed=0)
+    # every seed _run resets to planned once (cached): the planner's root finding
+    # (scipy's brentq wraps its function in a self-referring closure) stays out of
+    # the count, which is about the paths the replans make
+    for seed in (2, 1, 0):
+        env.reset(seed=seed)
     for a in env.possible_agents:
         env.action_space(a).seed(1)
     _run(env, 50)  # first calls: compiled kernels load, caches fill
