@@ -10,7 +10,9 @@ in closed form; :func:`hermite` keeps the one of least bending energy.
 The tangent magnitudes are the thesis's tangent scalings (eq. 2.4.16) made
 scale-free: ``|d0| = c0 |p5 - p0|``, ``|d1| = c5 |p5 - p0|``. :func:`flyable`
 searches ``(c0, c5)`` for the shortest path whose curvature respects a bound
-(thesis sec. 2.4.1), and :data:`FAMILY` exposes the family to the coordinator.
+(thesis sec. 2.4.1), and :data:`FAMILY` exposes the family to the coordinator;
+where no one quintic is flyable, its ``shortest`` is a chain of quintics along a
+Dubins guide (:mod:`~unison.planners.chains`).
 
 All Hermite work happens in the canonical frame of the chord (``p0 = 0``,
 ``p5 = 1``), where the search is scale-free; world paths follow by the similarity
@@ -38,6 +40,7 @@ from numba.core import types
 from numba.extending import intrinsic
 from scipy.optimize import brentq
 
+from . import chains
 from .base import (
     Family,
     Limits,
@@ -1180,9 +1183,14 @@ class PHFamily(Family):
         """
         return {"c0": (C_LO, limits.scale_max), "c5": (C_LO, limits.scale_max)}
 
-    def build(self, start, goal, params: dict, limits: Limits) -> PHPath:
-        """:func:`hermite` with ``params["c0"], params["c5"]`` (default 1). The path is
-        returned whether or not it is flyable: callers check ``is_flyable(limits)``."""
+    def build(self, start, goal, params: dict, limits: Limits) -> Path:
+        """:func:`hermite` with ``params["c0"], params["c5"]`` (default 1); with
+        ``params["legs"]`` (a chain's, see :meth:`shortest`) the chain of those legs.
+        The path is returned whether or not it is flyable: callers check
+        ``is_flyable(limits)``."""
+        if isinstance(params, dict) and "legs" in params:
+            return chains.rebuild(self, start, goal, params, limits,
+                                  lambda a, b, p: _from_fields(*self._build_fields(a, b, p)))
         return _from_fields(*self._build_fields(start, goal, params))
 
     @staticmethod
@@ -1197,6 +1205,8 @@ class PHFamily(Family):
         order), refusing an unflyable leg from the waypoint on its compiled
         curvature maximum before its path object is made: the env's random
         waypoint actions end there three times in four."""
+        if isinstance(params, dict) and "legs" in params:   # a chain from the waypoint
+            return super().build_via(start, waypoint, goal, params, limits, flyable_only)
         fields = self._build_fields(waypoint, goal, params)
         kmax = fields[2][6]
         if flyable_only and kmax > limits.kappa_max * (1 + 1e-9) + 1e-9:   # is_flyable
@@ -1204,10 +1214,17 @@ class PHFamily(Family):
         leg2 = _from_fields(*fields)
         return two_legs(self, self.shortest(start, waypoint, limits), leg2, waypoint)
 
-    def shortest(self, start, goal, limits: Limits) -> PHPath:
-        """:func:`flyable` over the family's parameter bounds."""
+    def shortest(self, start, goal, limits: Limits) -> Path:
+        """:func:`flyable` over the family's parameter bounds; where no one quintic
+        is flyable (near goals, sharp turns), a :class:`~unison.planners.chains.ChainPath`
+        of such quintics through poses along a Dubins guide (:func:`chains.chain`)."""
         lo, hi = self.param_bounds(limits)["c0"]
-        return flyable(start, goal, limits.kappa_max, c_lo=lo, c_hi=hi)
+        try:
+            return flyable(start, goal, limits.kappa_max, c_lo=lo, c_hi=hi)
+        except NoPathError:
+            pass
+        return chains.chain(self, as_pose2d(start, "start"), as_pose2d(goal, "goal"), limits,
+                            lambda a, b: flyable(a, b, limits.kappa_max, c_lo=lo, c_hi=hi))
 
     def lengthen(self, start, goal, length: float, limits: Limits,
                  rtol: float = 1e-9) -> PHPath:
@@ -1232,6 +1249,12 @@ class PHFamily(Family):
                               f"PH path, {L0:.9g}")
         if length <= L0 * (1.0 + rtol):
             return base
+        if isinstance(base, chains.ChainPath):
+            lo, hi = self.param_bounds(limits)["c0"]
+            return chains.lengthen(
+                self, start, goal, length, limits, rtol,
+                lambda a, b: flyable(a, b, limits.kappa_max, c_lo=lo, c_hi=hi),
+                lambda a, b, n: self.lengthen(a, b, n, limits, rtol))
         lo, hi = self.param_bounds(limits)["c0"]
         a, b = math.log(lo), math.log(hi)
         u0, u5 = math.log(base.params["c0"]), math.log(base.params["c5"])

@@ -20,8 +20,11 @@ curvature (and torsion, climb) bounds, as sec. 3.7.1 does by lengthening the end
 tangents; when the default angles give none, it tries the other entries of a
 fixed table of free angles, :data:`PHI_WORDS`. ``FAMILY`` is the hook for the
 coordinator and the env's action codec: its words are that table's entries and
-its parameters ``m0, m5``, so every path it returns is rebuilt by ``build`` from
-``params["word"], params["m0"], params["m5"]``, i.e. by an env action.
+its parameters ``m0, m5``, so every single quintic it returns is rebuilt by
+``build`` from ``params["word"], params["m0"], params["m5"]``, i.e. by an env
+action. Where no single quintic meets the bounds, ``shortest`` returns a chain of
+them along a 3D Dubins guide (:mod:`~unison.planners.chains`), which ``build``
+rebuilds from its params but no env action names.
 
 Quaternions are arrays ``(..., 4)`` ordered ``(w, x, y, z)``; vectors ``(..., 3)``.
 """
@@ -36,6 +39,7 @@ import numpy as np
 from numba import njit
 from scipy.optimize import brentq
 
+from . import chains
 from .base import (
     Family,
     Limits,
@@ -2072,9 +2076,11 @@ def _flyable(prob: _Problem, limits: Limits, lo: float, hi: float, n_grid: int, 
 class PH3DFamily(Family):
     """The spatial PH family as the coordinator and the env's action codec see it:
     words the free-angle choices of :data:`PHI_WORDS` (the default first),
-    parameters the tangent scalings ``m0, m5`` (thesis eq. 3.7.19). Every path
-    :meth:`shortest` and :meth:`lengthen` return carries its word, and :meth:`build`
-    with that word and its ``m0, m5`` makes the same path."""
+    parameters the tangent scalings ``m0, m5`` (thesis eq. 3.7.19). Every single
+    quintic :meth:`shortest` and :meth:`lengthen` return carries its word, and
+    :meth:`build` with that word and its ``m0, m5`` makes the same path; a chain of
+    quintics (where no single one is flyable) carries its guide radius and its
+    legs' parameters, which :meth:`build` takes too, but no env action."""
 
     name = "ph3d"
     dim = 3
@@ -2091,7 +2097,11 @@ class PH3DFamily(Family):
         family) and the free angles of ``params["word"]``; without a word, those of
         ``params["phi"]`` if present, else the default. A ``phi`` that contradicts
         the word is a ``ValueError``; other keys (e.g. ``"waypoint"``) are ignored.
-        The path is returned whether or not it is flyable."""
+        With ``params["legs"]`` (a chain's, see :meth:`shortest`) the chain of those
+        legs. The path is returned whether or not it is flyable."""
+        if isinstance(params, dict) and "legs" in params:
+            return chains.rebuild(self, start, goal, params, limits,
+                                  lambda a, b, p: hermite(a, b, *self._leg_args(p)))
         return hermite(start, goal, *self._leg_args(params))
 
     def _leg_args(self, params: dict) -> tuple:
@@ -2115,6 +2125,8 @@ class PH3DFamily(Family):
         order). With ``flyable_only`` the second leg's curvature maximum comes from
         one compiled call (:func:`_kmax_nb`) and a leg it refuses is never made into
         a path: under random env actions most are refused."""
+        if isinstance(params, dict) and "legs" in params:   # a chain from the waypoint
+            return super().build_via(start, waypoint, goal, params, limits, flyable_only)
         m0, m5, ph = self._leg_args(params)
         m0, m5, ph = _scaling("m0", m0), _scaling("m5", m5), _check_phi(ph)
         a, b = _pose_vals(waypoint, "start"), _pose_vals(goal, "goal")
@@ -2134,12 +2146,26 @@ class PH3DFamily(Family):
         leg1 = self.shortest(start, waypoint, limits)
         p = dict(leg2.params)  # two_legs' params
         p["waypoint"] = tuple(as_pose(waypoint, 3))
+        if isinstance(leg1, chains.ChainPath):   # PH3DViaPath samples two quintics
+            return PiecewisePath([leg1, leg2], kind=self.name, params=p)
         return PH3DViaPath([leg1, leg2], kind=self.name, params=p)
 
     def shortest(self, start, goal, limits: Limits) -> PH3DPath:
         """:func:`flyable` with the limits' curvature, torsion and climb bounds over
         :meth:`param_bounds`; the default free angles first, the other words only
-        when no path exists with them, so ``params["word"]`` is usually the first."""
+        when no path exists with them, so ``params["word"]`` is usually the first.
+        Where no one quintic meets the bounds (near goals, sharp turns), a
+        :class:`~unison.planners.chains.ChainPath` of such quintics through poses
+        along a 3D Dubins guide (:func:`chains.chain`)."""
+        try:
+            return self._single(start, goal, limits)
+        except NoPathError:
+            pass
+        return chains.chain(self, as_pose3d(start, "start"), as_pose3d(goal, "goal"), limits,
+                            lambda a, b: self._single(a, b, limits))
+
+    def _single(self, start, goal, limits: Limits) -> PH3DPath:
+        """The shortest single quintic of :meth:`shortest`."""
         lo, hi = self.param_bounds(limits)["m0"]
         if type(limits) is Limits and hi <= M_RANGE[1]:
             # flyable's checks of these bounds are the ones Limits made
@@ -2168,6 +2194,10 @@ class PH3DFamily(Family):
         if length < base.length:
             raise NoPathError(f"length {length:.9g} is below the shortest flyable PH path "
                               f"({base.length:.9g})")
+        if isinstance(base, chains.ChainPath):
+            return chains.lengthen(self, start, goal, length, limits, rtol,
+                                   lambda a, b: self._single(a, b, limits),
+                                   lambda a, b, n: self.lengthen(a, b, n, limits, rtol))
         prob = _Problem(start, goal)
         lo, hi = self.param_bounds(limits)["m0"]
         others = [p for p in _PHI_SET if p != base.params["phi"]]
