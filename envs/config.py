@@ -62,11 +62,12 @@ class EnvConfig:
     lengthens each replan to arrive at ``T_ref``,
     :class:`~unison.envs.actions.RouteCodec`) or ``planner`` (the action is a
     correction of the planner baseline's decision, zero is the planner; discrete:
-    the planner's action, keep, or one of the discrete route actions). ``route_params``: route and planner actions also carry the
-    family's parameters (radius, tangent scalings), which then replace the
-    timing; ``route_dead_zone``: |a| below it is no change; ``route_scale``: the
-    largest waypoint offset of a route action, as a fraction of the chord to the
-    target (the timing can absorb small detours, rarely large ones).
+    the planner's action, keep, or one of the discrete route actions).
+    ``route_params``: route and planner actions also carry the family's parameters
+    (radius, tangent scalings), which then replace the timing;
+    ``route_dead_zone``: |a| below it is no change; ``route_scale``: the largest
+    waypoint offset of a route action, as a fraction of the chord to the target
+    (the timing can absorb small detours, rarely large ones).
 
     Actions: ``action_mode`` (``continuous | discrete``), ``waypoint_dead_zone``
     (|a| below it means no waypoint), ``waypoint_scale`` (largest lateral

@@ -19,7 +19,10 @@ def add_env_arguments(p: argparse.ArgumentParser) -> None:
     g.add_argument("--n-uavs", type=int, default=3)
     g.add_argument("--n-threats", type=int, default=None,
                    help="number of threats (default: the env's)")
-    g.add_argument("--action-mode", default="continuous", choices=["continuous", "discrete"])
+    g.add_argument("--action-mode", default=None, choices=["continuous", "discrete"],
+                   help="default: discrete with route and planner actions (a choice among "
+                        "routes, which PPO learned best: see the README's sweep), "
+                        "continuous with absolute ones")
     g.add_argument("--decisions", default="events", choices=["events", "steps"],
                    help="events (default): decide when a threat is revealed, a loss of "
                         "separation is newly predicted or --decision-interval has passed; "
@@ -37,10 +40,10 @@ def add_env_arguments(p: argparse.ArgumentParser) -> None:
     g.add_argument("--route-params", action="store_true",
                    help="route and planner actions also choose the radius or the PH "
                         "tangent scalings (which then replace the timing)")
-    g.add_argument("--route-preview", action=argparse.BooleanOptionalAction, default=False,
+    g.add_argument("--route-preview", action=argparse.BooleanOptionalAction, default=True,
                    help="route and planner actions: observe, for each discrete route "
                         "action, its route's clearance from the visible threats and its "
-                        "length against the timing")
+                        "length against the timing (default: on)")
     g.add_argument("--initial-plan", default="planner", choices=["planner", "shortest"])
     g.add_argument("--max-steps", type=int, default=None, help="episode limit (default: the env's)")
     g.add_argument("--scenario-pool", type=int, default=0,
@@ -64,7 +67,8 @@ def env_config(args: argparse.Namespace) -> dict[str, Any]:
         "dim": 3 if args.family in FAMILIES_3D else 2,
         "threats": args.threats,
         "n_uavs": args.n_uavs,
-        "action_mode": args.action_mode,
+        "action_mode": args.action_mode or ("continuous" if args.action_reference == "absolute"
+                                            else "discrete"),
         "initial_plan": args.initial_plan,
         "decisions": args.decisions,
         "action_reference": args.action_reference,

@@ -11,8 +11,8 @@ replanning), and ``results.json`` says which.
 
 Each policy acts through its own interface: a run directory's env keeps the
 decision mode, action reference and observation options it was trained with
-(:data:`INTERFACE_KEYS`), the planner acts with absolute actions, and keep and
-random use the flags given here. The scenario, its threats and the reward
+(:data:`INTERFACE_KEYS`), the planner acts with absolute continuous actions, and keep
+and random use the flags given here. The scenario, its threats and the reward
 weights are those of the flags for every policy, so the returns compare. Per episode: the
 arrival-time spread, collisions (steps with lost separation), intrusions (steps
 with a safety circle inside a threat), the path-length excess over the planner's
@@ -85,8 +85,9 @@ def policy_env_kwargs(cfg: dict[str, Any], spec: str) -> tuple[dict[str, Any], d
     the policy's training config (empty for the built-in policies)."""
     kw = make_env_kwargs(cfg)
     run_cfg: dict = {}
-    if spec == "planner":
-        kw["action_reference"] = "absolute"
+    if spec == "planner":  # its exact decision: absolute, continuous parameters
+        kw.update(action_reference="absolute", action_mode="continuous")
+        kw.pop("route_preview", None)
     elif spec not in BUILTIN:
         from unison.agents.sb3_agent import resolve_model
 

@@ -148,6 +148,8 @@ def train(cfg: dict[str, Any], out: str | Path, *, algo: str = "ppo", timesteps:
 
 
 def run(args: argparse.Namespace) -> int:
+    if args.algo == "sac" and args.action_mode is None:
+        args.action_mode = "continuous"  # SAC has no discrete actions
     cfg = env_config(args)
     if args.n_steps < 1 or args.batch_size < 1:
         raise ValueError("--n-steps and --batch-size must be >= 1")
@@ -162,7 +164,7 @@ def run(args: argparse.Namespace) -> int:
                               "policy_kwargs": {"net_arch": _net_arch(args.net_arch)}}
     if args.algo == "ppo":
         kwargs.update(n_steps=args.n_steps, ent_coef=args.ent_coef, n_epochs=args.n_epochs)
-        if args.action_mode == "continuous":
+        if cfg["action_mode"] == "continuous":
             kwargs["policy_kwargs"]["log_std_init"] = args.log_std_init
     from .startup import CompileNotice
 

@@ -95,10 +95,12 @@ def test_evaluation_is_held_out_and_each_policy_keeps_its_interface(tmp_path):
     from unison.scripts.evaluate import HELD_OUT_BASE
 
     cfg = dict(TINY, threats="popup", n_threats=2, decisions="events",
-               action_reference="route", scenario_pool=4)
+               action_reference="route", scenario_pool=4, route_preview=True)
     train(cfg, tmp_path, timesteps=256, seed=0, n_envs=1,
           algo_kwargs={"n_steps": 64, "batch_size": 64, "n_epochs": 1})
-    plain = dict(TINY, threats="popup", n_threats=2)
+    # the flags of the other rows: discrete route actions without the preview
+    plain = dict(TINY, threats="popup", n_threats=2, action_reference="route",
+                 action_mode="discrete")
     res = evaluate(plain, [str(tmp_path), "keep", "planner"], episodes=2, seed=5)
     for row in res.values():
         assert row["scenarios"] == {"held_out": True, "note": row["scenarios"]["note"],
@@ -107,7 +109,12 @@ def test_evaluation_is_held_out_and_each_policy_keeps_its_interface(tmp_path):
     assert run["interface"]["decisions"] == "events"
     assert run["interface"]["action_reference"] == "route"
     assert run["trained_on"] == "the pool of scenario seeds 0..3"
+    assert run["interface"]["route_preview"] is True
+    assert run["interface"]["action_mode"] == "continuous"
+    # the planner decides in exact parameters whatever the flags' action mode
     assert res["planner"]["interface"]["action_reference"] == "absolute"
+    assert res["planner"]["interface"]["action_mode"] == "continuous"
+    assert res["keep"]["interface"]["action_mode"] == "discrete"
     # the same scenarios: the planner's reference arrival times agree across rows
     env = parallel_env(**plain)
     obs, infos = env.reset(seed=5, options={"scenario_seed": HELD_OUT_BASE + 5})
