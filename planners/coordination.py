@@ -73,6 +73,7 @@ from .waypoints import via, waypoint_pose
 __all__ = ["Plan", "PlanConfig", "plan", "turn_apart_conflicts"]
 
 _MAX_SCREEN_SAMPLES = 2_000_000  # bound on the samples of one replanning screen
+_WINDOW = 8                      # time steps per box of the replanning screen's pruning
 # bounded work of the turn-apart proof (_Coordinator._turn_apart), per pair
 _BOUND_TIMES = 48                # times at which the bound is tried
 _BOUND_DIRECTIONS = 720          # directions of its first maximization
@@ -265,6 +266,14 @@ class _Coordinator:
                                     speed=float(uav.speed), radius=float(uav.safety_radius),
                                     dim=scenario.dim))
         self.equal_speeds = len({u.speed for u in self.u}) <= 1
+        self._rmax = max(u.radius for u in self.u)
+        boxes = [t.aabb() for t in self.known]
+        self._threat_boxes = tuple(np.array([b[k] for b in boxes], dtype=float).reshape(
+            len(boxes), scenario.dim) for k in (0, 1))
+        n, dim = len(self.u), scenario.dim
+        # _path_boxes: lo, hi, has a path, the path each row was computed for
+        self._table = (np.zeros((n, dim)), np.zeros((n, dim)), np.zeros(n, dtype=bool),
+                       [None] * n)
         # the team's common detour (_grow): a fitted waypoint left of every chord
         self.formation = _Option("fit", offset=1.0)
 
@@ -681,17 +690,29 @@ class _Coordinator:
         u = self.u[i]
         self.safety_checks += 1
         n_threat = self._threat_conflicts(p, u.radius)
-        rmax = max(o.radius for o in self.u)
-        lo, hi = self._box(p, u.radius + rmax)
-        nbrs = []
-        for k, o in enumerate(self.u):
-            if k == i or o.path is None:
-                continue
-            olo, ohi = self._box(o.path, 0.0)
-            if k == partner or (np.all(lo <= ohi) and np.all(olo <= hi)):
-                nbrs.append(k)
+        lo, hi = self._box(p, u.radius + self._rmax)
+        olo, ohi, has = self._path_boxes()
+        meet = has & np.all(lo <= ohi, axis=1) & np.all(olo <= hi, axis=1)
+        if partner is not None:
+            meet[partner] = has[partner]
+        meet[i] = False
+        nbrs = np.flatnonzero(meet).tolist()
         hits = self._pair_conflicts(i, p, nbrs) if nbrs else []
         return len(hits) + len(self.u) * n_threat, partner in hits
+
+    def _path_boxes(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The boxes (:meth:`_box`, no pad) of every UAV's current path as (N, dim)
+        arrays, and which UAVs have a path: one vectorized test then screens a
+        candidate against the whole team. Only the rows of paths changed since the
+        last call are computed again."""
+        lo, hi, has, of = self._table
+        for k, u in enumerate(self.u):
+            if u.path is not of[k]:
+                of[k] = u.path
+                has[k] = u.path is not None
+                if has[k]:
+                    lo[k], hi[k] = self._box(u.path, 0.0)
+        return lo, hi, has
 
     def _threat_conflicts(self, p: Path, radius: float) -> int:
         """Known threats that may come within ``radius`` of ``p``: a threat's
@@ -705,28 +726,35 @@ class _Coordinator:
         h = float(s[1] - s[0])
         pos = p.positions(s)
         lo, hi = pos.min(axis=0) - radius - h, pos.max(axis=0) + radius + h
+        tlo, thi = self._threat_boxes
         n = 0
-        for t in self.known:
-            tlo, thi = t.aabb()
-            if np.any(np.asarray(tlo) > hi) or np.any(np.asarray(thi) < lo):
-                continue
-            d = t.distance(pos)
+        for k in np.flatnonzero(np.all(tlo <= hi, axis=1) & np.all(thi >= lo, axis=1)):
+            d = self.known[k].distance(pos)
             if float((0.5 * (d[1:] + d[:-1])).min()) - 0.5 * h < radius:
                 n += 1
         return n
 
-    def _samples(self, p: Path, speed: float, dt: float, k: int) -> np.ndarray:
-        """Positions of ``p`` flown at ``speed`` at times 0, dt, ..., k dt (cached
-        for the current paths, which are sampled again and again)."""
+    def _samples(self, p: Path, speed: float, dt: float,
+                 k: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Positions of ``p`` flown at ``speed`` at times 0, dt, ..., k dt, and their
+        boxes per window of ``_WINDOW`` steps (cached for the current paths, which
+        are sampled again and again)."""
         key = (id(p), speed, dt, k)
         hit = self._pos.get(key)
         if hit is not None and hit[0] is p:
             return hit[1]
-        pos = p.positions(speed * dt * np.arange(k + 1))
+        out = self._sampled(p, speed, dt, k)
         if len(self._pos) > 4 * len(self.u) + 64:
             self._pos.clear()
-        self._pos[key] = (p, pos)
-        return pos
+        self._pos[key] = (p, out)
+        return out
+
+    @staticmethod
+    def _sampled(p: Path, speed: float, dt: float,
+                 k: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        pos = p.positions(speed * dt * np.arange(k + 1))
+        wlo, whi = _safety._window_boxes(pos[None], _WINDOW)
+        return pos, wlo[0], whi[0]
 
     def _pair_conflicts(self, i: int, p: Path, nbrs: list[int]) -> list[int]:
         """Neighbours whose equal-time separation from ``p`` falls below the sum of
@@ -744,11 +772,22 @@ class _Coordinator:
         t_end = max([p.length / u.speed] + [self.u[k].path.length / self.u[k].speed
                                              for k in nbrs])
         kk = int(math.ceil(t_end / dt))
-        own = p.positions(u.speed * dt * np.arange(kk + 1))
+        own, lo, hi = self._sampled(p, u.speed, dt, kk)  # a candidate: not cached
+        samples = [self._samples(self.u[k].path, self.u[k].speed, dt, kk) for k in nbrs]
+        # Per time window, how far apart the two UAVs' boxes are on some axis: a
+        # lower bound of every sampled separation in that window. A neighbour
+        # farther than the requirement plus the Lipschitz slack in every window
+        # passes the sampled bound below (the factor: room for rounding), so it
+        # is no conflict and its samples are never compared one by one
+        gap = np.maximum(np.stack([x[1] for x in samples]) - hi,
+                         lo - np.stack([x[2] for x in samples])).max(axis=2).min(axis=1)
+        rad = np.array([self.u[k].radius for k in nbrs])
+        spd = np.array([self.u[k].speed for k in nbrs])
+        near = gap <= (u.radius + rad + 0.5 * (u.speed + spd) * dt) * (1.0 + 1e-9)
         hits = []
-        for k in nbrs:
-            o = self.u[k]
-            d = np.linalg.norm(own - self._samples(o.path, o.speed, dt, kk), axis=1)
+        for m in np.flatnonzero(near):
+            k, o = nbrs[m], self.u[nbrs[m]]
+            d = np.linalg.norm(own - samples[m][0], axis=1)
             lb = 0.5 * (d[1:] + d[:-1]) - 0.5 * (u.speed + o.speed) * dt
             need = u.radius + o.radius
             if (lb.min() if lb.size else d.min()) >= need:
@@ -928,8 +967,12 @@ class _Coordinator:
                 (np.arange(coarse.shape[1]) * span)[None, :, None],
                 (len(self.u), coarse.shape[1], 1))], axis=2).reshape(-1, dim + 1)
             pairs = cKDTree(pts).query_pairs(reach, output_type="ndarray")
-            ij = np.unique(pairs // coarse.shape[1], axis=0) if pairs.size else pairs
-            ij = ij[ij[:, 0] != ij[:, 1]] if ij.size else ij
+            # the UAV pairs, each once, in order (one integer key per pair: a row-wise
+            # unique of the (sample, sample) pairs sorts far more)
+            n = len(self.u)
+            key = np.unique(pairs // coarse.shape[1] @ np.array([n, 1]))
+            ij = np.column_stack([key // n, key % n])
+            ij = ij[ij[:, 0] != ij[:, 1]]
             if ij.size == 0:
                 return f
             dist = np.empty(len(ij))
@@ -990,29 +1033,34 @@ class _Coordinator:
         in time after departure or before arrival (:meth:`_turn_apart`)."""
         dim = self.sc.dim
         radii = np.array([u.radius for u in self.u])
-        need = radii[:, None] + radii[None, :]
         for name, pts in (("starts", [u.start for u in self.u]),
                           ("targets", [u.goal for u in self.u])):
             xyz = np.array([list(p)[:dim] for p in pts], dtype=float)
-            # sort-and-sweep on x keeps this O(N log N) for spread-out fleets
-            order = np.argsort(xyz[:, 0])
-            reach = 2.0 * radii.max()
-            for a_pos, a in enumerate(order):
-                for b in order[a_pos + 1:]:
-                    if xyz[b, 0] - xyz[a, 0] >= reach:
-                        break
-                    d = float(np.linalg.norm(xyz[a] - xyz[b]))
-                    if d < need[a, b]:
-                        i, j = sorted((int(a), int(b)))
-                        return (f"the {name} of UAVs {i} and {j} are {d:.6g} apart, less than "
-                                f"the sum of their safety radii {need[a, b]:.6g}")
+            # the pairs within the largest sum of radii, from a KD-tree (a lattice's
+            # columns would make a sweep on x quadratic; the radius has room for
+            # rounding), in the order a sweep on x meets them; the first too close
+            ij = cKDTree(xyz).query_pairs(2.0 * radii.max() * (1.0 + 1e-9),
+                                          output_type="ndarray")
+            rank = np.empty(len(xyz), dtype=np.intp)
+            rank[np.argsort(xyz[:, 0])] = np.arange(len(xyz))
+            ra, rb = rank[ij[:, 0]], rank[ij[:, 1]]
+            for i, j in ij[np.lexsort((np.maximum(ra, rb), np.minimum(ra, rb)))]:
+                a, b = (i, j) if rank[i] < rank[j] else (j, i)
+                d, need = float(np.linalg.norm(xyz[a] - xyz[b])), radii[a] + radii[b]
+                if d < need:
+                    i, j = sorted((int(a), int(b)))
+                    return (f"the {name} of UAVs {i} and {j} are {d:.6g} apart, less than "
+                            f"the sum of their safety radii {need:.6g}")
+        ends = np.array([[list(u.start)[:dim], list(u.goal)[:dim]] for u in self.u],
+                        dtype=float)
         for k, t in zip(self.known_index, self.known):
-            for i, u in enumerate(self.u):
-                for name, p in (("start", u.start), ("target", u.goal)):
-                    c = float(t.distance(np.array([list(p)[:dim]], dtype=float))[0]) - u.radius
-                    if c < 0.0:
-                        return (f"the {name} of UAV {i} is within its safety radius of "
-                                f"threat {k} (clearance {c:.6g})")
+            # every start and target at once: the first too close in UAV order
+            c = t.distance(ends.reshape(-1, dim)).reshape(-1, 2) - radii[:, None]
+            bad = np.flatnonzero(c.ravel() < 0.0)
+            if bad.size:
+                i, e = divmod(int(bad[0]), 2)
+                return (f"the {('start', 'target')[e]} of UAV {i} is within its safety "
+                        f"radius of threat {k} (clearance {float(c[i, e]):.6g})")
         return self._turn_apart() if dim == 2 else ""
 
     def _turn_apart(self) -> str:

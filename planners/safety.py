@@ -643,6 +643,49 @@ def _window_boxes(P: np.ndarray, w: int) -> tuple[np.ndarray, np.ndarray]:
     return lo, hi
 
 
+def overlapping_boxes(lo: Any, hi: Any, groups: Any = None) -> tuple[np.ndarray, np.ndarray]:
+    """Every pair ``i < j`` of the closed axis-aligned boxes ``[lo[i], hi[i]]``
+    (n, dim) that overlap on every axis, and, with ``groups`` (n integers), are
+    in the same group: ``(I, J)`` sorted by ``(i, j)``, as an all-pairs test
+    would list them.
+
+    A spatial index instead of all n^2 pairs: boxes overlap only if their centres
+    are at most the sum of their half-widths apart on each axis, so with each
+    axis scaled by its largest half-width, overlapping boxes have centres within
+    Chebyshev distance 2; a KD-tree lists those (a group is one more coordinate,
+    groups set farther apart than that), and the exact test on lo/hi decides.
+    The work grows with the pairs listed: boxes of similar sizes give few more
+    than overlap, one box far larger than the others brings back many.
+    """
+    lo = np.asarray(lo, dtype=float)
+    hi = np.asarray(hi, dtype=float)
+    if lo.ndim != 2 or lo.shape[0] == 0 or not np.all(np.isfinite(lo)):
+        raise ValueError(f"lo must be a non-empty finite (n, dim) array, got shape {lo.shape}")
+    if hi.shape != lo.shape or not np.all(np.isfinite(hi)) or np.any(hi < lo):
+        raise ValueError(f"hi must be a finite array of the shape of lo {lo.shape}, "
+                         f"with hi >= lo, got shape {hi.shape}")
+    n = lo.shape[0]
+    half = 0.5 * (hi - lo)
+    scale = half.max(axis=0)
+    scale[scale <= 0.0] = 1.0
+    X = 0.5 * (lo + hi) / scale
+    # rounding of the centres and the scaling, far above it
+    r = 2.0 * (1.0 + 1e-9) + 1e-9 * float(np.abs(X).max())
+    if groups is not None:
+        g = np.asarray(groups)
+        if g.shape != (n,) or not np.issubdtype(g.dtype, np.integer):
+            raise ValueError(f"groups must be {n} integers, got {groups!r:.80}")
+        X = np.column_stack([X, (g - g.min()) * (4.0 * r)])
+    ij = cKDTree(X).query_pairs(r, p=np.inf, output_type="ndarray")
+    if ij.size == 0:
+        return np.zeros(0, dtype=np.intp), np.zeros(0, dtype=np.intp)
+    ij = ij[np.all((lo[ij[:, 0]] <= hi[ij[:, 1]]) & (lo[ij[:, 1]] <= hi[ij[:, 0]]), axis=1)]
+    if groups is not None:
+        ij = ij[g[ij[:, 0]] == g[ij[:, 1]]]
+    key = np.unique(np.minimum(ij[:, 0], ij[:, 1]) * n + np.maximum(ij[:, 0], ij[:, 1]))
+    return key // n, key % n
+
+
 def check(paths: Sequence[Path], radii: Any, threats: Sequence = (), known_only: bool = True,
           *, speeds: Any = None, step: float | None = None,
           window: int = 8) -> SafetyReport:
@@ -681,21 +724,20 @@ def check(paths: Sequence[Path], radii: Any, threats: Sequence = (), known_only:
     P = np.stack([p.positions(vi * t) for p, vi in zip(ps, v)])      # (N, M, dim)
     pad = R + 0.5 * v * dt  # a point between samples is within v dt / 2 of one
 
-    # -- pairs: whole-path boxes, then per time window
+    # -- pairs: those whose boxes of some one time window meet (a window's box lies
+    # inside the whole path's, so no whole-path test is needed first), found by
+    # the spatial index over all (path, window) boxes, never all pairs
     lo_all, hi_all = P.min(axis=1) - pad[:, None], P.max(axis=1) + pad[:, None]
-    I, J = np.triu_indices(n, 1)
-    cand = np.all((lo_all[I] <= hi_all[J]) & (lo_all[J] <= hi_all[I]), axis=1)
-    I, J = I[cand], J[cand]
-    if I.size:
-        wlo, whi = _window_boxes(P, window)
-        wlo, whi = wlo - pad[:, None, None], whi + pad[:, None, None]
-        keep = np.zeros(I.size, dtype=bool)
-        chunk = max(1, 2_000_000 // (wlo.shape[1] * wlo.shape[2]))
-        for c in range(0, I.size, chunk):
-            a, b = I[c: c + chunk], J[c: c + chunk]
-            ov = np.all((wlo[a] <= whi[b]) & (wlo[b] <= whi[a]), axis=2)
-            keep[c: c + chunk] = ov.any(axis=1)
-        I, J = I[keep], J[keep]
+    wlo, whi = _window_boxes(P, window)
+    n_win, dim = wlo.shape[1], wlo.shape[2]
+    I, J = overlapping_boxes((wlo - pad[:, None, None]).reshape(-1, dim),
+                             (whi + pad[:, None, None]).reshape(-1, dim),
+                             groups=np.tile(np.arange(n_win), n))
+    # box k is window k % n_win of path k // n_win; one box per path and window,
+    # so the paths of a pair differ, in order, and a pair meeting in several
+    # windows is listed once
+    pk = np.unique(I // n_win * n + J // n_win)
+    I, J = pk // n, pk % n
     n_pruned = n * (n - 1) // 2 - int(I.size)
 
     pairs = _pair_reports(ps, I, J, R, v, t, P, dt, step)
