@@ -160,6 +160,12 @@ def _run_plan(args):
     return bench_plan(seed=args.seed, repeats=args.repeats, **kw)
 
 
+def _run_scale(args):
+    from unison.scripts.bench_plan import bench_scale
+
+    return bench_scale(seed=args.seed, repeats=args.repeats)
+
+
 def _run_env(args):
     from unison.scripts.bench_env import bench_env
 
@@ -168,7 +174,8 @@ def _run_env(args):
 
 
 #: name -> function(parsed args)
-BENCHES: dict[str, Callable] = {"curves": _run_curves, "plan": _run_plan, "env": _run_env}
+BENCHES: dict[str, Callable] = {"curves": _run_curves, "plan": _run_plan, "scale": _run_scale,
+                                "env": _run_env}
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:

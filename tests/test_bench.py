@@ -22,3 +22,17 @@ def test_bench_env_reports_medians_of_its_rounds(capsys):
     assert fig["random_ratio"] == pytest.approx(np.median([r[3] / r[0] for r in rounds]))
     assert fig["keep"] == pytest.approx(np.median([r[1] for r in rounds]))
     assert "medians of 3 rounds" in capsys.readouterr().out
+
+
+def test_bench_scale_rows_and_ratio(capsys):
+    from unison.scripts.bench_plan import bench_plan, bench_scale
+
+    out = bench_scale(ns=(3, 6), threat_uavs=4, n_threats=1)
+    assert [r["n"] for r in out["free"]] == [3, 6] and out["threats"][0]["n_threats"] == 1
+    assert out["ratio"] == pytest.approx(out["free"][1]["time"] / out["free"][0]["time"])
+    assert all(r["us_per_uav_length"] > 0 for r in out["free"] + out["threats"])
+    assert "6 / 3 free-space UAVs" in capsys.readouterr().out
+    with pytest.raises(ValueError, match="repeats"):
+        bench_plan((3,), repeats=0)
+    with pytest.raises(ValueError, match="n_threats"):
+        bench_plan((3,), n_threats=-1)
