@@ -599,9 +599,18 @@ class _Coordinator:
         leg1 = a[None, None, :dim] + f[None] * (wps[:, None, :] - a[None, None, :dim])
         leg2 = wps[:, None, :] + f[None] * (b[None, None, :dim] - wps[:, None, :])
         pts = np.concatenate([leg1, leg2], axis=1).reshape(-1, dim)
+        # the threats nearest the points' box first: a threat's distance from
+        # points outside its box is at least the gap between the boxes, so once
+        # that gap exceeds every minimum found (the factor: room for rounding),
+        # that threat and all farther ones change none of them
+        tlo, thi = self._threat_boxes
+        gap = np.linalg.norm(np.maximum(np.maximum(tlo - pts.max(axis=0),
+                                                   pts.min(axis=0) - thi), 0.0), axis=1)
         out = np.full(h.size, np.inf)
-        for t in self.known:
-            out = np.minimum(out, t.distance(pts).reshape(h.size, -1).min(axis=1))
+        for k in np.argsort(gap, kind="stable"):
+            if gap[k] > max(float(out.max()), 0.0) * (1.0 + 1e-9) + 1e-12:
+                break
+            out = np.minimum(out, self.known[k].distance(pts).reshape(h.size, -1).min(axis=1))
         return out - u.radius
 
     def _may_clear(self, u: _UAVState, opt: _Option, length: float) -> bool:
