@@ -172,3 +172,26 @@ def test_replanning_screen_finds_the_conflicts_of_an_all_pairs_search(rng):
                 n_hits, meets = co._conflicts_and_partner(i, p, partner=(i + 1) % (n - 1))
                 assert n_hits == len(want)
                 assert meets == ((i + 1) % (n - 1) in want)
+
+
+def test_waypoint_screen_clearances_equal_those_of_every_threat(rng):
+    from unison.planners.scenario import Circle, Rect
+
+    fam = DubinsFamily()
+    threats = []
+    for _ in range(25):
+        c = rng.uniform(-30.0, 30.0, 2)
+        threats.append(Rect(tuple(c), tuple(c + rng.uniform(0.5, 4.0, 2))) if rng.random() < 0.5
+                       else Circle(tuple(c), float(rng.uniform(0.5, 3.0))))
+    uavs = tuple(UAV((*rng.uniform(-35.0, 35.0, 2), 0.0), (*rng.uniform(-35.0, 35.0, 2), 1.0))
+                 for _ in range(8))
+    co = _Coordinator(Scenario(uavs, tuple(threats)), fam, PlanConfig())
+    every = _Coordinator(Scenario(uavs, tuple(threats)), fam, PlanConfig())
+    n = len(threats)
+    # boxes without bounds: no threat is ever passed over
+    every._threat_boxes = (np.full((n, 2), -np.inf), np.full((n, 2), np.inf))
+    h = np.concatenate([np.linspace(-40.0, 40.0, 81), [0.0]])
+    for u, v in zip(co.u, every.u):
+        assert np.array_equal(co._clear_profile(u, h), every._clear_profile(v, h))
+        for x in h[::4]:  # one offset, as the screen of one candidate asks
+            assert co._clear_profile(u, x[None]) == every._clear_profile(v, x[None])
