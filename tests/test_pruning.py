@@ -127,25 +127,22 @@ def test_check_examines_and_fails_the_pairs_of_an_all_pairs_search(rng, speeds):
 
 def screen_one_by_one(co, i, p):
     """The replanning screen's verdict for every other UAV, no box and no window
-    pruning: sampled separations at a common step, their Lipschitz bound, then the
-    refined minimum."""
+    pruning: a conflict where the equal-time separation, sampled at the screen's
+    common step or refined between samples, falls below the sum of the radii."""
     u = co.u[i]
     others = [k for k in range(len(co.u)) if k != i and co.u[k].path is not None]
-    dt = min([u.radius] + [co.u[k].radius for k in others]) / (
-        8.0 * max([u.speed] + [co.u[k].speed for k in others]))
-    t_end = max([p.length / u.speed] + [co.u[k].path.length / co.u[k].speed for k in others])
-    kk = int(np.ceil(t_end / dt))
-    own = p.positions(u.speed * dt * np.arange(kk + 1))
+    dt = min(co.u[k].radius for k in [i] + others) / (
+        8.0 * max(co.u[k].speed for k in [i] + others))
+    end = max(q.length / co.u[k].speed for k, q in [(i, p)] + [(k, co.u[k].path) for k in others])
+    times = dt * np.arange(int(np.ceil(end / dt)) + 1)
     hits = []
     for k in others:
         o = co.u[k]
-        d = np.linalg.norm(own - o.path.positions(o.speed * dt * np.arange(kk + 1)), axis=1)
-        lb = 0.5 * (d[1:] + d[:-1]) - 0.5 * (u.speed + o.speed) * dt
-        need = u.radius + o.radius
-        if (lb.min() if lb.size else d.min()) >= need:
-            continue
-        if d.min() < need or S.min_equal_time_separation(
-                p, o.path, dt, speed_a=u.speed, speed_b=o.speed)[0] < need:
+        sampled = np.linalg.norm(p.positions(u.speed * times)
+                                 - o.path.positions(o.speed * times), axis=1).min()
+        refined = S.min_equal_time_separation(p, o.path, dt, speed_a=u.speed,
+                                              speed_b=o.speed)[0]
+        if min(sampled, refined) < u.radius + o.radius:
             hits.append(k)
     return hits
 
