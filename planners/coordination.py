@@ -736,10 +736,23 @@ class _Coordinator:
         pos = p.positions(s)
         lo, hi = pos.min(axis=0) - radius - h, pos.max(axis=0) + radius + h
         tlo, thi = self._threat_boxes
+        wlo, whi = (b[0] for b in _safety._window_boxes(pos[None], _WINDOW))
         n = 0
         for k in np.flatnonzero(np.all(tlo <= hi, axis=1) & np.all(thi >= lo, axis=1)):
-            d = self.known[k].distance(pos)
-            if float((0.5 * (d[1:] + d[:-1])).min()) - 0.5 * h < radius:
+            # only the sample intervals of windows whose box comes within the radius
+            # and half a step of the threat's box can fall below: the threat is at
+            # least that gap from every point outside its box (the factor: room for
+            # rounding); the windows hold every interval, both ends included
+            gap = np.linalg.norm(np.maximum(np.maximum(tlo[k] - whi, wlo - thi[k]), 0.0),
+                                 axis=1)
+            near = np.repeat(gap <= (radius + 0.5 * h) * (1.0 + 1e-9), _WINDOW)[: len(pos) - 1]
+            iv = np.flatnonzero(near)
+            if iv.size == 0:
+                continue
+            d = np.full(len(pos), np.inf)
+            at = np.union1d(iv, iv + 1)
+            d[at] = self.known[k].distance(pos[at])
+            if float((0.5 * (d[iv + 1] + d[iv])).min()) - 0.5 * h < radius:
                 n += 1
         return n
 

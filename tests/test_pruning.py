@@ -192,3 +192,32 @@ def test_waypoint_screen_clearances_equal_those_of_every_threat(rng):
         assert np.array_equal(co._clear_profile(u, h), every._clear_profile(v, h))
         for x in h[::4]:  # one offset, as the screen of one candidate asks
             assert co._clear_profile(u, x[None]) == every._clear_profile(v, x[None])
+
+
+def test_threat_screen_counts_the_threats_of_a_search_over_every_sample(rng):
+    from unison.planners.scenario import Circle, Rect
+
+    fam = DubinsFamily()
+    threats = []
+    for _ in range(30):
+        c = rng.uniform(-25.0, 25.0, 2)
+        threats.append(Rect(tuple(c), tuple(c + rng.uniform(0.5, 5.0, 2))) if rng.random() < 0.5
+                       else Circle(tuple(c), float(rng.uniform(0.5, 3.0))))
+    uavs = tuple(UAV((0.0, 0.0, 0.0), (1.0, 0.0, 0.0)) for _ in range(2))
+    co = _Coordinator(Scenario(uavs, tuple(threats)), fam, PlanConfig())
+    counts = []
+    for _ in range(60):
+        s = (*rng.uniform(-30.0, 30.0, 2), rng.uniform(-np.pi, np.pi))
+        g = (*rng.uniform(-30.0, 30.0, 2), rng.uniform(-np.pi, np.pi))
+        p = fam.shortest(s, g, Limits(kappa_max=1.0))
+        radius = float(rng.uniform(0.3, 2.0))
+        # every threat, every sample: the mean of two neighbouring samples' distances
+        # less half a step bounds the distance between them (1-Lipschitz)
+        k = max(int(np.ceil(8.0 * p.length / radius)), 1)
+        arc = np.linspace(0.0, p.length, k + 1)
+        pos = p.positions(arc)
+        want = sum(1 for t in threats if (0.5 * (t.distance(pos)[1:] + t.distance(pos)[:-1])).min()
+                   - 0.5 * (arc[1] - arc[0]) < radius)
+        assert co._threat_conflicts(p, radius) == want
+        counts.append(want)
+    assert 0 < np.mean(counts) < len(threats)  # the draw has near and far threats
