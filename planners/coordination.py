@@ -801,8 +801,12 @@ class _Coordinator:
         # farther than the requirement plus the Lipschitz slack in every window
         # passes the sampled bound below (the factor: room for rounding), so it
         # is no conflict and its samples are never compared one by one
-        gap = np.maximum(np.stack([x[1] for x in samples]) - hi,
-                         lo - np.stack([x[2] for x in samples])).max(axis=2).min(axis=1)
+        sep = np.maximum(np.stack([x[1] for x in samples]) - hi,
+                         lo - np.stack([x[2] for x in samples]))
+        gap = sep[..., 0]
+        for a in range(1, sep.shape[2]):  # elementwise: a reduction over 2-3 is slow
+            gap = np.maximum(gap, sep[..., a])
+        gap = gap.min(axis=1)
         rad = np.array([self.u[k].radius for k in nbrs])
         spd = np.array([self.u[k].speed for k in nbrs])
         near = gap <= (u.radius + rad + 0.5 * (u.speed + spd) * dt) * (1.0 + 1e-9)
