@@ -20,7 +20,7 @@ COMMANDS = {
     "evaluate": ("evaluate", "policies against the planner and random on the same seeds"),
     "render": ("render", "write a video of one episode of a policy"),
     "figures": ("figures", "regenerate the figure gallery"),
-    "bench": ("bench", "run the benchmarks (curves, plan, env)"),
+    "bench": ("bench", "run the benchmarks (curves, plan, scale, env)"),
 }
 
 
