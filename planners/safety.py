@@ -26,9 +26,10 @@ constant separation), to ~1e-9 on smooth pieces. Minima above the threshold
 may be reported as sampled values, within one grid step of the truth.
 
 :func:`check` samples all paths once on a common time grid into an (N, M, dim)
-array, prunes pairs whose whole-path and then per-time-window bounding boxes,
-inflated by the radii, never overlap (such pairs are safe and get no record),
-bounds the remaining pairs' separations from the grid in numpy batches, and
+array, takes the pairs whose per-time-window bounding boxes, inflated by the
+radii, overlap in some window from a KD-tree over all (path, window) boxes
+(:func:`overlapping_boxes`, not all N^2 pairs; the other pairs are safe and get
+no record), bounds their separations from the grid in numpy batches, and
 refines all of them in one batch, with one path evaluation per path and step.
 """
 
