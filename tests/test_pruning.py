@@ -10,7 +10,7 @@ from unison.planners import Limits
 from unison.planners import safety as S
 from unison.planners.coordination import PlanConfig, _Coordinator
 from unison.planners.dubins import DubinsFamily
-from unison.planners.scenario import UAV, Scenario
+from unison.planners.scenario import UAV, Circle, Rect, Scenario
 
 
 def all_pairs_overlapping(lo, hi, groups=None):
@@ -171,15 +171,19 @@ def test_replanning_screen_finds_the_conflicts_of_an_all_pairs_search(rng):
                 assert meets == ((i + 1) % (n - 1) in want)
 
 
-def test_waypoint_screen_clearances_equal_those_of_every_threat(rng):
-    from unison.planners.scenario import Circle, Rect
+def random_threats(rng, n, span):
+    """Rectangles and discs of a few units, anywhere in [-span, span]^2."""
+    out = []
+    for _ in range(n):
+        c = rng.uniform(-span, span, 2)
+        out.append(Rect(tuple(c), tuple(c + rng.uniform(0.5, 5.0, 2))) if rng.random() < 0.5
+                   else Circle(tuple(c), float(rng.uniform(0.5, 3.0))))
+    return out
 
+
+def test_waypoint_screen_clearances_equal_those_of_every_threat(rng):
     fam = DubinsFamily()
-    threats = []
-    for _ in range(25):
-        c = rng.uniform(-30.0, 30.0, 2)
-        threats.append(Rect(tuple(c), tuple(c + rng.uniform(0.5, 4.0, 2))) if rng.random() < 0.5
-                       else Circle(tuple(c), float(rng.uniform(0.5, 3.0))))
+    threats = random_threats(rng, 25, 30.0)
     uavs = tuple(UAV((*rng.uniform(-35.0, 35.0, 2), 0.0), (*rng.uniform(-35.0, 35.0, 2), 1.0))
                  for _ in range(8))
     co = _Coordinator(Scenario(uavs, tuple(threats)), fam, PlanConfig())
@@ -195,14 +199,8 @@ def test_waypoint_screen_clearances_equal_those_of_every_threat(rng):
 
 
 def test_threat_screen_counts_the_threats_of_a_search_over_every_sample(rng):
-    from unison.planners.scenario import Circle, Rect
-
     fam = DubinsFamily()
-    threats = []
-    for _ in range(30):
-        c = rng.uniform(-25.0, 25.0, 2)
-        threats.append(Rect(tuple(c), tuple(c + rng.uniform(0.5, 5.0, 2))) if rng.random() < 0.5
-                       else Circle(tuple(c), float(rng.uniform(0.5, 3.0))))
+    threats = random_threats(rng, 30, 25.0)
     uavs = tuple(UAV((0.0, 0.0, 0.0), (1.0, 0.0, 0.0)) for _ in range(2))
     co = _Coordinator(Scenario(uavs, tuple(threats)), fam, PlanConfig())
     counts = []
