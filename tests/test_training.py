@@ -137,6 +137,25 @@ def test_events_route_ppo_beats_random(tmp_path):
 
 
 @pytest.mark.slow
+def test_the_command_lines_defaults_learn_to_beat_keep_and_random(tmp_path):
+    """Discrete routes with the route preview, decisions at events (what
+    ``unison train`` uses): a short run beats random routes and keeping the plan
+    on held-out scenarios, beyond both intervals."""
+    cfg = {"family": "dubins", "dim": 2, "threats": "popup", "n_threats": 2, "n_uavs": 2,
+           "decisions": "events", "action_reference": "route", "action_mode": "discrete",
+           "route_preview": True}
+    # 50k decisions: on the development machine +4.6 +- 3.0 against keep's 0
+    train(cfg, tmp_path, timesteps=50_000, seed=0, n_envs=4,
+          algo_kwargs={"n_steps": 256, "batch_size": 256})
+    res = evaluate(cfg, [str(tmp_path), "random", "keep"], episodes=100, seed=0)
+    learned = res[tmp_path.name]
+    for other in ("random", "keep"):
+        margin = learned["return_mean"] - res[other]["return_mean"]
+        assert margin > learned["return_ci95"] + res[other]["return_ci95"], (learned,
+                                                                              res[other])
+
+
+@pytest.mark.slow
 def test_ppo_beats_random_on_popup_threats(tmp_path):
     cfg = {"family": "dubins", "dim": 2, "threats": "popup", "n_threats": 2, "n_uavs": 2,
            "max_steps": 120, "action_mode": "discrete", "initial_plan": "planner",
