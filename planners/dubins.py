@@ -238,6 +238,17 @@ def _frame(sx: float, sy: float, sh: float, gx: float, gy: float, gh: float) -> 
     return _GoalFrame(x, y, phi, sphi, omc)
 
 
+@njit(cache=True, inline="always", error_model="numpy")
+def _m2p(a):
+    """``a mod 2 pi`` for the batch kernel and :func:`_word_lengths` (scalars or arrays).
+
+    Floor form (``np.mod`` is several times slower). Shifting by the snap before
+    the floor maps values within 1e-12 below 2 pi to within 1e-12 below 0, the
+    one-sided snapping of :func:`_arc_angle` without a comparison.
+    """
+    return a - np.floor(a * _INV_2PI + _SNAP_TURNS) * TWO_PI
+
+
 @njit(cache=True)
 def _arc_angle(a: float) -> float:
     """``a`` mod 2 pi in [0, 2 pi), an angle within 1e-12 below 2 pi taken as 0.
@@ -247,10 +258,9 @@ def _arc_angle(a: float) -> float:
     spurious full loop (curves.md); angles just above 0 are real tiny arcs (a
     goal 1e-12 ahead turns by 5e-13 twice on LSR/RSL) and are kept. The float
     operations are those of the batch kernel's :func:`_m2p`, so that both
-    decide a snap at the threshold alike.
+    decide a snap at the threshold alike (it is that function).
     """
-    f = math.floor(a * _INV_2PI + _SNAP_TURNS)
-    return max(a - f * TWO_PI, 0.0)
+    return max(_m2p(a), 0.0)
 
 
 @njit(cache=True)
@@ -702,113 +712,183 @@ def shortest(start, goal, radius: float) -> DubinsPath:
 # --------------------------------------------------------------------------- batch
 
 
-_CHUNK = 16384  # rows per kernel call: temporaries stay in cache, call overhead small
+# The batch kernel's transcendentals as polynomials in plain arithmetic: a call to
+# libm's atan2 or sin keeps LLVM from vectorizing the loop, and numba's vector
+# versions need SVML, which pip's llvmlite lacks (numpy's own vector tan and
+# arctan2 exist for AVX-512 only, so an AVX2 CPU ran them one element at a time).
+# Coefficients are Cephes' atan and fdlibm's sin/cos kernels (errors of about an
+# ulp, as between two libms).
+_ATAN_P = (-8.750608600031904122785e-1, -1.615753718733365076637e1,
+           -7.500855792314704667340e1, -1.228866684490136173410e2,
+           -6.485021904942025371773e1)
+_ATAN_Q = (2.485846490142306297962e1, 1.650270098316988542046e2,
+           4.328810604912902668951e2, 4.853903996359136964868e2,
+           1.945506571482613964425e2)
+_PIO2_1 = 1.57079632673412561417e+00   # pi/2 in three parts: k * part is exact for
+_PIO2_2 = 6.07710050630396597660e-11   # |k| < 2^20, so the reduction below is exact
+_PIO2_3 = 2.02226624879595063154e-21   # to rounding for |a| < _SINCOS_MAX
+_SINCOS_MAX = 1e5
 
 
-def _m2p(a: np.ndarray) -> np.ndarray:
-    """In-place ``a mod 2 pi`` for the batch kernel.
+@njit(cache=True, inline="always", error_model="numpy")
+def _atan2_poly(y, x):
+    """``atan2(y, x)`` without a branch; ``(0, 0)`` gives 0 (signed as ``y``)."""
+    ax, ay = abs(x), abs(y)
+    hi = max(ax, ay)
+    lo = min(ax, ay)
+    t = lo / hi if hi > 0.0 else 0.0
+    big = t > 0.66  # Cephes' split: atan(t) = pi/4 + atan((t - 1) / (t + 1))
+    u = (t - 1.0) / (t + 1.0) if big else t
+    z = u * u
+    p = (((_ATAN_P[0] * z + _ATAN_P[1]) * z + _ATAN_P[2]) * z + _ATAN_P[3]) * z + _ATAN_P[4]
+    q = ((((z + _ATAN_Q[0]) * z + _ATAN_Q[1]) * z + _ATAN_Q[2]) * z + _ATAN_Q[3]) * z \
+        + _ATAN_Q[4]
+    a = u + u * (z * p / q)
+    if big:
+        a += 0.25 * math.pi + 3.061616997868383e-17
+    if ay > ax:
+        a = (0.5 * math.pi + 6.123233995736766e-17) - a
+    if x < 0.0:
+        a = (math.pi + 1.2246467991473532e-16) - a
+    return math.copysign(a, y)
 
-    Floor form (``np.mod`` is several times slower). Shifting by the snap before
-    the floor maps values within 1e-12 below 2 pi to within 1e-12 below 0, the
-    one-sided snapping of :func:`_arc_angle` without a comparison.
-    """
-    f = a * _INV_2PI
-    f += _SNAP_TURNS
-    np.floor(f, out=f)
-    f *= TWO_PI
-    a -= f
-    return a
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _sincos_poly(a):
+    """``(sin a, cos a)`` for ``|a| < _SINCOS_MAX`` (the caller redoes larger angles)."""
+    k = np.floor(a * (2.0 / math.pi) + 0.5)
+    r = ((a - k * _PIO2_1) - k * _PIO2_2) - k * _PIO2_3
+    z = r * r
+    s = r + r * z * (-1.66666666666666324348e-01 + z * (8.33333333332248946124e-03 + z * (
+        -1.98412698298579493134e-04 + z * (2.75573137070700676789e-06 + z * (
+            -2.50507602534068634195e-08 + z * 1.58969099521155010221e-10)))))
+    hz = 0.5 * z
+    w = 1.0 - hz
+    c = w + (((1.0 - w) - hz) + z * z * (4.16666666666666019037e-02 + z * (
+        -1.38888888888741095749e-03 + z * (2.48015872894767294178e-05 + z * (
+            -2.75573143513906633035e-07 + z * (2.08757232129817482790e-09 + z * (
+                -1.13596475577881948265e-11)))))))
+    m = k - 4.0 * np.floor(0.25 * k)  # the quadrant, 0 .. 3, as a float
+    if m == 1.0 or m == 3.0:
+        s, c = c, s
+    if m >= 2.0:
+        s = -s
+    if m == 1.0 or m == 2.0:
+        c = -c
+    return s, c
 
 
-def _batch_kernel(S: np.ndarray, G: np.ndarray, r, out: np.ndarray) -> None:
-    """Shortest Dubins length for rows of ``S``, ``G`` (m, 3) into ``out``.
+@njit(cache=True, inline="always", error_model="numpy")
+def _batch_row(dx, dy, s0, c0, sh, ch, phi, r):
+    """Shortest Dubins length from the row's offset ``(dx, dy)``, the start heading's
+    sine and cosine, the half heading change's and the change ``phi`` itself.
 
     The formulas of :func:`_csc` and :func:`_ccc` at r0 = r1 = 1 after dividing
-    positions by r. sin/cos come from t = tan(a/2) (numpy vectorizes tan, not
-    sin/cos): cos = (1 - t^2)/(1 + t^2), sin = 2t/(1 + t^2), 1 - cos = 2t^2/(1 + t^2).
-    CCC words are evaluated only on the rows whose centres are within 4 r.
+    positions by r; 1 - cos(phi) as 2 sin^2(phi/2), exact for small phi. Every word
+    is evaluated on every row (CCC words too, then masked): no branch splits the
+    vectorized loop.
     """
-    th0 = S[:, 2]
-    t = np.tan(0.5 * th0)
-    t2 = t * t
-    w = 1.0 / (1.0 + t2)
-    w /= r
-    c0 = (1.0 - t2) * w
-    s0 = (2.0 * w) * t
-    dx = G[:, 0] - S[:, 0]
-    dy = G[:, 1] - S[:, 1]
-    x = c0 * dx
-    x += s0 * dy
-    y = c0 * dy
-    y -= s0 * dx
-    phi = G[:, 2] - th0
-    t = np.tan(0.5 * phi)
-    t2 = t * t
-    w = 2.0 / (1.0 + t2)
-    sp = w * t
-    omc = w * t2
-    ccc_max = 4.0 * (1.0 + _EXIST)
+    x = (c0 * dx + s0 * dy) / r
+    y = (c0 * dy - s0 * dx) / r
+    sp = 2.0 * sh * ch
+    omc = 2.0 * sh * sh
     snap_d = 2.0 * _SNAP_D
-
+    nonexist = -4.0 * _EXIST
     # LSL: v = c1L - c0L, k = 0
     vx = x - sp
     vy = y - omc
-    d_l = np.sqrt(vx * vx + vy * vy)
-    psi_l = np.arctan2(vy, vx)
-    psi_l *= d_l > snap_d
-    best = _m2p(psi_l.copy())
-    best += _m2p(phi - psi_l)
-    best += d_l
+    d_l = math.sqrt(vx * vx + vy * vy)
+    psi_l = _atan2_poly(vy, vx) if d_l > snap_d else 0.0
+    best = _m2p(psi_l) + _m2p(phi - psi_l) + d_l
     # RSL: v = c1L - c0R, k = +2
     l2 = vx * vx + vy * (vy + 4.0)  # D^2 - k^2 factored, as in _csc
-    vy += 2.0
-    ll = np.sqrt(np.maximum(l2, 0.0))
-    h = np.arctan2(ll * vy - 2.0 * vx, ll * vx + 2.0 * vy)
-    L = _m2p(-h)
-    L += _m2p(phi - h)
-    L += ll
-    np.copyto(L, np.inf, where=l2 < -4.0 * _EXIST)
-    np.minimum(best, L, out=best)
+    wy = vy + 2.0
+    ll = math.sqrt(max(l2, 0.0))
+    h = _atan2_poly(ll * wy - 2.0 * vx, ll * vx + 2.0 * wy)
+    L = _m2p(-h) + _m2p(phi - h) + ll
+    if l2 >= nonexist:
+        best = min(best, L)
     # RSR: v = c1R - c0R, k = 0
     vx = x + sp
     vy = y + omc
-    d_r = np.sqrt(vx * vx + vy * vy)
-    psi_r = np.arctan2(vy, vx)
-    psi_r *= d_r > snap_d
-    L = _m2p(-psi_r)
-    L += _m2p(psi_r - phi)
-    L += d_r
-    np.minimum(best, L, out=best)
+    d_r = math.sqrt(vx * vx + vy * vy)
+    psi_r = _atan2_poly(vy, vx) if d_r > snap_d else 0.0
+    best = min(best, _m2p(-psi_r) + _m2p(psi_r - phi) + d_r)
     # LSR: v = c1R - c0L, k = -2
     l2 = vx * vx + vy * (vy - 4.0)
-    vy -= 2.0
-    ll = np.sqrt(np.maximum(l2, 0.0))
-    h = np.arctan2(ll * vy + 2.0 * vx, ll * vx - 2.0 * vy)
-    L = _m2p(h.copy())
-    L += _m2p(h - phi)
-    L += ll
-    np.copyto(L, np.inf, where=l2 < -4.0 * _EXIST)
-    np.minimum(best, L, out=best)
-    # LRL (outer circles left) and RLR (right), on the rows where they exist
-    for d, psi, sign in ((d_l, psi_l, 1.0), (d_r, psi_r, -1.0)):
-        idx = np.flatnonzero(d <= ccc_max)
-        if idx.size:
-            q = np.arcsin(np.minimum(0.25 * d[idx], 1.0))
-            ps = sign * psi[idx]
-            L = _m2p(ps + (math.pi - q))
-            L += _m2p(sign * phi[idx] - ps - (math.pi + q))
-            L += TWO_PI - 2.0 * q
-            best[idx] = np.minimum(best[idx], L)
+    wy = vy - 2.0
+    ll = math.sqrt(max(l2, 0.0))
+    h = _atan2_poly(ll * wy + 2.0 * vx, ll * vx - 2.0 * wy)
+    L = _m2p(h) + _m2p(h - phi) + ll
+    if l2 >= nonexist:
+        best = min(best, L)
+    # LRL (outer circles left) and RLR (right), where the centres are within 4 r:
+    # q = asin(u) as atan2(u, sqrt((1 - u)(1 + u))), whose 1 - u is exact near 1
+    ccc_max = 4.0 * (1.0 + _EXIST)
+    u = min(0.25 * d_l, 1.0)
+    q = _atan2_poly(u, math.sqrt((1.0 - u) * (1.0 + u)))
+    L = _m2p(psi_l + (math.pi - q)) + _m2p(phi - psi_l - (math.pi + q)) + (TWO_PI - 2.0 * q)
+    if d_l <= ccc_max:
+        best = min(best, L)
+    u = min(0.25 * d_r, 1.0)
+    q = _atan2_poly(u, math.sqrt((1.0 - u) * (1.0 + u)))
+    L = _m2p(-psi_r + (math.pi - q)) + _m2p(-phi + psi_r - (math.pi + q)) \
+        + (TWO_PI - 2.0 * q)
+    if d_r <= ccc_max:
+        best = min(best, L)
     # the snapped angles may be -1e-12: lengths stay >= 0
-    np.maximum(best, 0.0, out=best)
-    np.multiply(best, r, out=out)
+    return max(best, 0.0) * r
+
+
+_BLOCK = 512  # rows copied into columns at a time: the columns stay in L1
+
+
+# error_model="numpy": no ZeroDivisionError test per division, a branch that kept the
+# loop from vectorizing (a zero divisor is excluded by the formulas, or selected away)
+@njit(cache=True, error_model="numpy")
+def _batch_kernel(S, G, R, out):
+    """:func:`_batch_row` for each row of ``S``, ``G`` (n, 3) into ``out``; ``R`` holds
+    one radius per row, or one for all.
+
+    Each block of rows is first copied into contiguous columns: read with a stride
+    of 3 inside the vectorized loop, the rows made LLVM gather every operand, which
+    cost more than the arithmetic. The polynomial sine and cosine serve headings
+    below ``_SINCOS_MAX``; the rare rows beyond are redone with libm in a scalar
+    loop, so that the main one stays vectorizable."""
+    n = S.shape[0]
+    one = R.shape[0] == 1
+    col = np.empty((5, _BLOCK))
+    far = 0
+    for b0 in range(0, n, _BLOCK):
+        m = min(_BLOCK, n - b0)
+        for q in range(m):
+            i = b0 + q
+            col[0, q] = G[i, 0] - S[i, 0]
+            col[1, q] = G[i, 1] - S[i, 1]
+            col[2, q] = S[i, 2]
+            col[3, q] = G[i, 2] - S[i, 2]
+            col[4, q] = R[0] if one else R[i]
+        dx, dy, th, ph, rr = col[0], col[1], col[2], col[3], col[4]
+        for q in range(m):
+            s0, c0 = _sincos_poly(th[q])
+            sh, ch = _sincos_poly(0.5 * ph[q])
+            out[b0 + q] = _batch_row(dx[q], dy[q], s0, c0, sh, ch, ph[q], rr[q])
+            far += max(abs(th[q]), abs(0.5 * ph[q])) >= _SINCOS_MAX
+    if far:
+        for i in range(n):
+            th0 = S[i, 2]
+            phi = G[i, 2] - th0
+            if max(abs(th0), abs(0.5 * phi)) >= _SINCOS_MAX:
+                out[i] = _batch_row(G[i, 0] - S[i, 0], G[i, 1] - S[i, 1], math.sin(th0),
+                                    math.cos(th0), math.sin(0.5 * phi), math.cos(0.5 * phi),
+                                    phi, R[0] if one else R[i])
 
 
 def shortest_lengths(starts, goals, radius) -> np.ndarray:
     """Shortest Dubins length (all six words) for each row of ``starts``, ``goals``.
 
     ``starts`` and ``goals`` are (n, 3) arrays of ``(x, y, heading)``; ``radius``
-    a scalar or an (n,) array. Vectorized and chunked (no Python loop per pose);
+    a scalar or an (n,) array. One compiled, vectorized loop;
     agrees with :func:`shortest` to rounding.
     """
     S = check_array("starts", starts, (3,))
@@ -819,19 +899,16 @@ def shortest_lengths(starts, goals, radius) -> np.ndarray:
     n = S.shape[0]
     R = check_array("radius", radius)
     if R.ndim == 0:
-        r_all = float(R)
-        if r_all <= 0.0:
+        if R <= 0.0:
             raise ValueError(f"radius must be > 0, got {radius!r}")
     elif R.shape == (n,):
         if np.any(R <= 0.0):
             raise ValueError("radius must be > 0 everywhere")
-        r_all = None
     else:
         raise ValueError(f"radius must be a scalar or shape ({n},), got {R.shape}")
     out = np.empty(n)
-    for i in range(0, n, _CHUNK):
-        j = min(i + _CHUNK, n)
-        _batch_kernel(S[i:j], G[i:j], r_all if r_all is not None else R[i:j], out[i:j])
+    _batch_kernel(np.ascontiguousarray(S), np.ascontiguousarray(G),
+                  np.ascontiguousarray(R.reshape(-1)), out)
     return out
 
 

@@ -346,13 +346,28 @@ def test_batch_matches_scalar_random_and_degenerate():
         assert np.all(np.isfinite(b)) and np.all(b >= 0)
 
 
-def test_batch_empty_and_chunk_boundaries():
+def test_batch_empty_and_block_boundaries():
     assert D.shortest_lengths(np.zeros((0, 3)), np.zeros((0, 3)), 1.0).shape == (0,)
-    S, G = random_pairs(D._CHUNK + 7, 7)
+    S, G = random_pairs(2 * D._BLOCK + 7, 7)
     b = D.shortest_lengths(S, G, 1.5)
-    idx = [0, D._CHUNK - 1, D._CHUNK, D._CHUNK + 6]
+    idx = [0, D._BLOCK - 1, D._BLOCK, 2 * D._BLOCK + 6]
     for i in idx:
         assert b[i] == pytest.approx(D.shortest(S[i], G[i], 1.5).length, rel=1e-12)
+
+
+def test_batch_far_headings_take_the_libm_rows():
+    """Headings past the polynomial sine's range (the kernel redoes those rows with
+    libm) give the lengths of the same headings reduced, to the reduction's rounding;
+    rows in range beside them keep their values."""
+    S, G = random_pairs(300, 8)
+    want = D.shortest_lengths(S, G, 1.0)
+    S2, G2 = S.copy(), G.copy()
+    turns = 2.0 * PI * np.round(np.linspace(0.0, 1e6, 300) / (2.0 * PI))
+    S2[::2, 2] += turns[::2]
+    G2[::2, 2] += turns[::2]
+    got = D.shortest_lengths(S2, G2, 1.0)
+    np.testing.assert_allclose(got, want, rtol=0, atol=1e-8)
+    np.testing.assert_allclose(got[1::2], want[1::2], rtol=1e-15, atol=0)
 
 
 # ------------------------------------------------------------ hypothesis
