@@ -195,8 +195,9 @@ class ObservationModel:
 
     def path_block(self, raw: np.ndarray) -> np.ndarray:
         """The path block (N, path_size) float32 from :func:`path_kernel`'s rows,
-        clipped to its bounds."""
-        return np.clip(raw, self._path_low, self._path_high).astype(np.float32)
+        clipped to its bounds (np.clip's own values; its Python wrapper cost a
+        third of this call, once per step with path observations on)."""
+        return np.minimum(np.maximum(raw, self._path_low), self._path_high).astype(np.float32)
 
     def state(self, pose: np.ndarray, remaining: np.ndarray, kappa: np.ndarray, t: float,
               eta: np.ndarray, flying: np.ndarray, arrived: np.ndarray, known: np.ndarray,

@@ -236,8 +236,12 @@ class World:
         ``distance - (R_i + R_j)`` per pair, over the rows in which i flies."""
         k = self.k
         k_h = min(k + max(int(lookahead_steps), 1), self.horizon)
-        flying = self.arrival_step[~self.arrived]
-        end = int(min(flying.max(), self.horizon)) if flying.size else k
+        # the last arrival among the flying, in scalars: three NumPy calls on N
+        # elements cost more than this loop, once per step with path observations on
+        end = k
+        for a, done in zip(self.arrival_step.tolist(), self.arrived.tolist()):
+            if not done:
+                end = max(end, min(a, self.horizon))
         self.fill(max(k_h, end) + 1)
         conflict = np.zeros(self.n, dtype=bool)
         sepm = np.empty((self.n, self.n))

@@ -44,19 +44,50 @@ def _mean_us(fn: Callable, pairs) -> tuple[float, int]:
     return (time.perf_counter() - t0) / max(len(pairs), 1) * 1e6, fails
 
 
-def _batch_rate(n: int, seed: int, repeats: int) -> float:
+def _batch_rate(n: int, seed: int, repeats: int) -> tuple[float, float | None]:
+    """(our batch rate, OMPL's rate) in pose pairs per second, best of ``repeats``
+    rounds that time both in turn; OMPL's ``DubinsStateSpace.distance`` (the same
+    shortest length) is called once per pair on states made beforehand, on the first
+    20,000 pairs; None without the ``ompl`` package (the ``bench`` extra)."""
     from unison.planners import dubins
 
     rng = np.random.default_rng(seed)
     S = _random_poses(rng, n, 2, 10.0)
     G = _random_poses(rng, n, 2, 10.0)
     dubins.shortest_lengths(S[:1000], G[:1000], 1.0)  # warm-up
-    best = math.inf
+    anchor = _ompl_distance(S[:20000], G[:20000])
+    best, best_ompl = math.inf, math.inf
     for _ in range(max(1, repeats)):
         t0 = time.perf_counter()
         dubins.shortest_lengths(S, G, 1.0)
         best = min(best, time.perf_counter() - t0)
-    return n / best
+        if anchor is not None:
+            t0 = time.perf_counter()
+            anchor()
+            best_ompl = min(best_ompl, (time.perf_counter() - t0) / min(n, 20000))
+    return n / best, (1.0 / best_ompl if anchor is not None else None)
+
+
+def _ompl_distance(S: np.ndarray, G: np.ndarray) -> Callable | None:
+    """A call that computes OMPL's Dubins distance (r = 1) for each row pair, or None
+    where OMPL does not import."""
+    try:
+        from ompl import base as ob
+    except ImportError:
+        return None
+    space = ob.DubinsStateSpace(1.0)
+    states = []
+    for rows in (S, G):
+        col = []
+        for x, y, h in rows.tolist():
+            st = space.allocState()
+            st.setX(x)
+            st.setY(y)
+            st.setYaw(h)
+            col.append(st)
+        states.append(col)
+    dist = space.distance
+    return lambda: [dist(a, b) for a, b in zip(*states)]
 
 
 def bench_curves(n_batch: int = 1_000_000, n_pairs: int = 300, n_lengthen: int = 50,
@@ -66,7 +97,8 @@ def bench_curves(n_batch: int = 1_000_000, n_pairs: int = 300, n_lengthen: int =
 
     * ``dubins_batch_per_s``: :func:`dubins.shortest_lengths` on ``n_batch``
       random pose pairs (positions in a 20 r box, any headings, r = 1; best of
-      ``repeats``), plus the scalar ``dubins.shortest`` rate for comparison;
+      ``repeats``), plus the scalar ``dubins.shortest`` rate and, with OMPL
+      installed, OMPL's per-call rate (``ompl_per_s``; goal: the batch 10x it);
     * per family that imports: mean microseconds of ``FAMILY.shortest`` over
       ``n_pairs`` random pairs, of ``FAMILY.lengthen`` to 1.3 x the shortest
       length over ``n_lengthen`` pairs, and for ``ph`` / ``ph3d`` of ``flyable``;
@@ -79,8 +111,9 @@ def bench_curves(n_batch: int = 1_000_000, n_pairs: int = 300, n_lengthen: int =
     except Exception as e:  # pragma: no cover - reported, not fatal
         print_fn(f"dubins batch: skipped, module does not import ({e!r})")
     else:
-        rate = _batch_rate(int(n_batch), seed, repeats)
+        rate, ompl = _batch_rate(int(n_batch), seed, repeats)
         out["dubins_batch_per_s"] = rate
+        out["ompl_per_s"] = ompl
         S, G = _random_poses(rng, 2000, 2, 10.0), _random_poses(rng, 2000, 2, 10.0)
         t0 = time.perf_counter()
         for s, g in zip(S, G):
@@ -88,6 +121,9 @@ def bench_curves(n_batch: int = 1_000_000, n_pairs: int = 300, n_lengthen: int =
         out["dubins_scalar_per_s"] = len(S) / (time.perf_counter() - t0)
         print_fn(f"dubins batch shortest lengths: {rate / 1e6:.2f} M/s (n = {n_batch:,}); "
                  f"scalar dubins.shortest: {out['dubins_scalar_per_s'] / 1e3:.1f} k/s")
+        print_fn(f"OMPL DubinsStateSpace.distance, one call per pair: {ompl / 1e6:.2f} M/s; "
+                 f"batch / OMPL: {rate / ompl:.1f}x (goal: 10x)" if ompl is not None else
+                 "OMPL: skipped (pip install -e '.[bench]')")
 
     print_fn(f"{'family':<10}{'shortest us':>13}{'fails':>7}{'lengthen us':>13}{'fails':>7}"
              f"{'flyable us':>12}{'fails':>7}")
