@@ -736,9 +736,12 @@ def _atan2_poly(y, x):
     ax, ay = abs(x), abs(y)
     hi = max(ax, ay)
     lo = min(ax, ay)
-    t = lo / hi if hi > 0.0 else 0.0
-    big = t > 0.66  # Cephes' split: atan(t) = pi/4 + atan((t - 1) / (t + 1))
-    u = (t - 1.0) / (t + 1.0) if big else t
+    # t = lo / hi; Cephes' split atan(t) = pi/4 + atan((t - 1) / (t + 1)) above 0.66,
+    # there as (lo - hi) / (lo + hi): one division where AVX2's are slow
+    big = lo > 0.66 * hi
+    num = lo - hi if big else lo
+    den = lo + hi if big else hi
+    u = num / den if hi > 0.0 else 0.0
     z = u * u
     p = (((_ATAN_P[0] * z + _ATAN_P[1]) * z + _ATAN_P[2]) * z + _ATAN_P[3]) * z + _ATAN_P[4]
     q = ((((z + _ATAN_Q[0]) * z + _ATAN_Q[1]) * z + _ATAN_Q[2]) * z + _ATAN_Q[3]) * z \
