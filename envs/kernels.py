@@ -233,30 +233,39 @@ def path_kernel(pose, clearance, k, k_h, dim, arrival_step, radii, rsum, visible
     cl = np.empty(m)
     thr = np.empty(m)
     big = 1e300
+    last = np.empty(n, dtype=np.int64)   # UAV i's look-ahead rows: k + 1 .. last[i]
+    first = np.full(n, -1, dtype=np.int64)
+    top = k
     for i in range(n):
         conflict[i] = False
         for j in range(n):
             sepm[i, j] = np.inf
         for c in range(3, out.shape[1]):
             out[i, c] = 0.0
-        if arrival_step[i] <= k:
-            continue
-        last = min(k_h, arrival_step[i], h)
-        first = -1
-        for r in range(k + 1, last + 1):
-            for j in range(n):
-                if j == i:
+        last[i] = min(k_h, arrival_step[i], h) if arrival_step[i] > k else k
+        top = max(top, last[i])
+    # each pair's distance once per row, booked for whichever of the two flies in it:
+    # the same value as from either side (the same squares, summed alike)
+    for r in range(k + 1, top + 1):
+        for i in range(n):
+            for j in range(i + 1, n):
+                if r > last[i] and r > last[j]:
                     continue
                 acc = 0.0
                 for c in range(dim):
                     e = pose[r, i, c] - pose[r, j, c]
                     acc += e * e
                 g = math.sqrt(acc) - rsum[i, j]
-                if g < sepm[i, j]:
-                    sepm[i, j] = g
-                if g < 0.0 and first < 0:
-                    first = r
-        conflict[i] = first >= 0
+                for a, b in ((i, j), (j, i)):
+                    if r <= last[a]:
+                        if g < sepm[a, b]:
+                            sepm[a, b] = g
+                        if g < 0.0 and first[a] < 0:
+                            first[a] = r
+    for i in range(n):
+        if arrival_step[i] <= k:
+            continue
+        conflict[i] = first[i] >= 0
         end = min(arrival_step[i], h)
         tmin = np.inf
         for q in range(m):
@@ -277,7 +286,7 @@ def path_kernel(pose, clearance, k, k_h, dim, arrival_step, radii, rsum, visible
                 smin = sepm[i, j]
         out[i, 3] = min(max(tmin / sr[i], -big), big)
         out[i, 4] = min(max(smin / sr[i], -big), big)
-        out[i, 5] = 1.0 if first < 0 else (first - k) / max(k_h - k, 1)
+        out[i, 5] = 1.0 if first[i] < 0 else (first[i] - k) / max(k_h - k, 1)
         # neighbour and threat slots in the order of the observation's own slots
         # (observe_kernel: nearest first within the sensor radius, the same distances)
         if kk > 0:
