@@ -932,24 +932,42 @@ def word_lengths(start, goal, word: str, radii) -> tuple[np.ndarray, np.ndarray,
 
 
 def _word_lengths(gg: _GoalFrame, word: str, r: np.ndarray):
-    s0, s1 = _TURN[word[0]], _TURN[word[2]]
-    k = (s1 - s0) * r
-    vx = gg.x - s1 * r * gg.sphi
-    wy = gg.y - s1 * r * gg.omc
-    vy = wy + k
-    d2 = vx * vx + vy * vy
-    l2 = vx * vx + wy * (wy + 2.0 * k)
-    ok = l2 >= -_EXIST * (2.0 * r) ** 2
-    ll = np.sqrt(np.maximum(l2, 0.0))
-    h = np.arctan2(ll * vy - k * vx, ll * vx + k * vy)
-    h[np.sqrt(d2) <= _SNAP_D * 2.0 * r] = 0.0
-    a0 = _m2p(s0 * h)
-    a1 = _m2p(s1 * (gg.phi - h))
-    L = np.where(ok, r * (a0 + a1) + ll, np.inf)
+    return _word_lengths_nb(gg.x, gg.y, gg.phi, gg.sphi, gg.omc, float(_TURN[word[0]]),
+                            float(_TURN[word[2]]), np.ascontiguousarray(r, dtype=float))
+
+
+@njit(cache=True)
+def _word_lengths_nb(x, y, phi, sphi, omc, s0, s1, r):
+    """:func:`_csc` at one common radius for every ``r``: ``(L, a0, a1)``, L inf
+    where the word does not exist (thesis eqs. 2.1.13-2.1.23)."""
+    n = r.size
+    L, a0, a1 = np.empty(n), np.empty(n), np.empty(n)
+    for i in range(n):
+        ri = r[i]
+        k = (s1 - s0) * ri
+        vx = x - s1 * ri * sphi
+        wy = y - s1 * ri * omc
+        vy = wy + k
+        l2 = vx * vx + wy * (wy + 2.0 * k)
+        ll = math.sqrt(max(l2, 0.0))
+        h = math.atan2(ll * vy - k * vx, ll * vx + k * vy)
+        if math.sqrt(vx * vx + vy * vy) <= _SNAP_D * 2.0 * ri:
+            h = 0.0
+        a0[i] = _m2p(s0 * h)
+        a1[i] = _m2p(s1 * (phi - h))
+        L[i] = ri * (a0[i] + a1[i]) + ll if l2 >= -_EXIST * (2.0 * ri) ** 2 else np.inf
     return L, a0, a1
 
 
 def _breaks(gg: _GoalFrame, word: str, lo: float, hi: float) -> np.ndarray:
+    """Radii in (lo, hi) that split L(r) of a CSC word into continuous pieces
+    (:func:`_breaks_nb`)."""
+    return _breaks_nb(gg.x, gg.y, gg.phi, gg.sphi, gg.omc, float(_TURN[word[0]]),
+                      float(_TURN[word[2]]), lo, hi)
+
+
+@njit(cache=True)
+def _breaks_nb(x, y, phi, sphi, omc, s0, s1, lo, hi):
     """Radii in (lo, hi) that split L(r) of a CSC word into continuous pieces.
 
     Besides the tangency radii (:func:`_existence_bounds`), L jumps by 2 pi r
@@ -961,54 +979,109 @@ def _breaks(gg: _GoalFrame, word: str, lo: float, hi: float) -> np.ndarray:
     r (1 -+ 1e-9), so that the jump, and the angles within the 1e-12 snap of
     2 pi next to it, fall in a sliver left out.
     """
-    s0, s1 = _TURN[word[0]], _TURN[word[2]]
-    px, py = gg.x, gg.y
-    qx, qy = -s1 * gg.sphi, -s1 * gg.omc + (s1 - s0)
-    K = float(s1 - s0)
-    jumps = []
-    for u in (0.0, gg.phi):
+    px, py = x, y
+    qx, qy = -s1 * sphi, -s1 * omc + (s1 - s0)
+    K = s1 - s0
+    out = np.empty(9)
+    m = 0
+    for u in (0.0, phi):
         nx, ny = -math.sin(u), math.cos(u)
         den = K - (qx * nx + qy * ny)
         if abs(den) > 1e-15:
             r = (px * nx + py * ny) / den
             if (px + r * qx) * ny - (py + r * qy) * nx >= 0.0:  # v . u >= 0: on the line
-                jumps.append(r)
-    extra = []
+                out[m], out[m + 1] = r * (1.0 - 1e-9), r * (1.0 + 1e-9)
+                m += 2
     qq = qx * qx + qy * qy
     if K == 0.0 and qq > 0.0:
         # closest approach of the centres: h turns fast (by pi if they meet)
         r = -(px * qx + py * qy) / qq
-        extra.append(r)
+        out[m] = r
+        m += 1
         if math.hypot(px + r * qx, py + r * qy) <= 1e-9 * max(1.0, abs(r)):
-            jumps.append(r)
-    near = np.array(jumps, dtype=float)
-    near = np.concatenate([near * (1.0 - 1e-9), near * (1.0 + 1e-9)])
-    out = np.concatenate([near, extra, _existence_bounds(gg, word, lo, hi)])
-    return out[(out > lo) & (out < hi)]
+            out[m], out[m + 1] = r * (1.0 - 1e-9), r * (1.0 + 1e-9)
+            m += 2
+    m = _existence_bounds_nb(x, y, sphi, omc, s0, s1, lo, hi, out, m)
+    got = out[:m]
+    return got[(got > lo) & (got < hi)]
 
 
 def _existence_bounds(gg: _GoalFrame, word: str, lo: float, hi: float) -> np.ndarray:
-    """Common radii in [lo, hi] where a CSC word starts or stops existing.
+    """Common radii in [lo, hi] where a CSC word starts or stops existing
+    (:func:`_existence_bounds_nb`)."""
+    out = np.empty(2)
+    m = _existence_bounds_nb(gg.x, gg.y, gg.sphi, gg.omc, float(_TURN[word[0]]),
+                             float(_TURN[word[2]]), lo, hi, out, 0)
+    return out[:m]
+
+
+@njit(cache=True)
+def _existence_bounds_nb(x, y, sphi, omc, s0, s1, lo, hi, out, m):
+    """Writes into ``out[m:]`` the common radii in (lo, hi) where a CSC word starts
+    or stops existing; returns the new count.
 
     With one radius r, D^2 - k^2 = A r^2 + B r + C is a quadratic in r (the
     centres move linearly with r): its real roots are the tangency radii of
     thesis eq. 2.1.5.
     """
-    s0, s1 = _TURN[word[0]], _TURN[word[2]]
-    e = -s1 * gg.omc
+    e = -s1 * omc
     f = e + 2.0 * (s1 - s0)
-    A = gg.sphi ** 2 + e * f
-    B = -2.0 * s1 * gg.x * gg.sphi + (e + f) * gg.y
-    C = gg.x ** 2 + gg.y ** 2
+    A = sphi ** 2 + e * f
+    B = -2.0 * s1 * x * sphi + (e + f) * y
+    C = x ** 2 + y ** 2
+    roots = np.empty(2)
+    nr = 0
     if abs(A) <= 1e-14 * (abs(B) + abs(C)):
-        roots = [-C / B] if B != 0.0 else []
+        if B != 0.0:
+            roots[0] = -C / B
+            nr = 1
     else:
         disc = B * B - 4.0 * A * C
-        if disc < 0.0:
-            return np.empty(0)
-        q = -0.5 * (B + math.copysign(math.sqrt(disc), B))
-        roots = [q / A] + ([C / q] if q != 0.0 else [])
-    return np.array([x for x in roots if lo < x < hi])
+        if disc >= 0.0:
+            q = -0.5 * (B + math.copysign(math.sqrt(disc), B))
+            roots[0] = q / A
+            nr = 1
+            if q != 0.0:
+                roots[1] = C / q
+                nr = 2
+    for j in range(nr):
+        if lo < roots[j] < hi:
+            out[m] = roots[j]
+            m += 1
+    return m
+
+
+@njit(cache=True)
+def _scan_word(x, y, phi, sphi, omc, s0, s1, grid, lo, hi, target, rtol):
+    """Intervals ``(a, b)`` of common radius over which one word exists, L(r) is
+    continuous and L - target changes sign, over ``grid`` and the word's
+    :func:`_breaks_nb`; then ``(r, r)`` where a radius already has the length
+    to ``rtol`` (the target is often L(r_min) itself). Each in increasing radius.
+
+    With the breaks among the radii the word exists throughout an interval whose
+    ends it exists at, and no arc wraps inside; the test that no arc angle moves
+    by more than pi across an interval is kept as a guard: such an interval is
+    dropped, never solved across a jump.
+    """
+    radii = np.unique(np.concatenate((grid, _breaks_nb(x, y, phi, sphi, omc, s0, s1,
+                                                       lo, hi))))
+    L, a0, a1 = _word_lengths_nb(x, y, phi, sphi, omc, s0, s1, radii)
+    n = radii.size
+    a, b = np.empty(2 * n), np.empty(2 * n)
+    m = 0
+    for i in range(n - 1):
+        if not (np.isfinite(L[i]) and np.isfinite(L[i + 1])):
+            continue
+        if abs(a0[i + 1] - a0[i]) >= math.pi or abs(a1[i + 1] - a1[i]) >= math.pi:
+            continue  # an arc wrapped: never solved across a jump
+        if (L[i] - target) * (L[i + 1] - target) <= 0.0:
+            a[m], b[m] = radii[i], radii[i + 1]
+            m += 1
+    for i in range(n):
+        if np.isfinite(L[i]) and abs(L[i] - target) <= 0.5 * rtol * target:
+            a[m], b[m] = radii[i], radii[i]
+            m += 1
+    return a[:m], b[:m]
 
 
 # --------------------------------------------------------------------------- family
@@ -1076,8 +1149,9 @@ class DubinsFamily(RadiusFamily):
         grid = geomspace(lo, hi, self.grid_points) if hi > lo else np.array([lo])
         cands = []
         for word in self.words:
-            radii = np.union1d(grid, _breaks(gg, word, lo, hi))
-            cands += [(a, b, word) for a, b in _brackets(gg, word, radii, target, rtol)]
+            a, b = _scan_word(gg.x, gg.y, gg.phi, gg.sphi, gg.omc, float(_TURN[word[0]]),
+                              float(_TURN[word[2]]), grid, lo, hi, target, rtol)
+            cands += [(x, y, word) for x, y in zip(a.tolist(), b.tolist())]
         cands.sort()
         best = None
         for a, b, word in cands:
@@ -1090,28 +1164,6 @@ class DubinsFamily(RadiusFamily):
             raise NoPathError(f"no CSC word reaches length {target:.6g} with radius in "
                               f"[{lo:.6g}, {hi:.6g}]")
         return path(s, g, best[1], radius=best[0])
-
-
-def _brackets(gg: _GoalFrame, word: str, radii: np.ndarray, target: float, rtol: float) -> list:
-    """Intervals ``(a, b)`` of common radius over which ``word`` exists, L(r) is
-    continuous and L - target changes sign; ``(r, r)`` where a grid radius
-    already has the length to ``rtol`` (the target is often L(r_min) itself).
-
-    ``radii`` must include :func:`_breaks`, so that the word exists throughout
-    an interval whose ends it exists at and no arc wraps inside. The test that
-    no arc angle moves by more than pi across an interval is kept as a guard:
-    such an interval is dropped, never solved across a jump.
-    """
-    L, a0, a1 = _word_lengths(gg, word, radii)
-    ok = np.isfinite(L)
-    f = np.where(ok, L - target, 1.0)
-    both = ok[:-1] & ok[1:]
-    cont = (np.abs(np.diff(a0)) < math.pi) & (np.abs(np.diff(a1)) < math.pi)
-    out = [(float(radii[i]), float(radii[i + 1]))
-           for i in np.flatnonzero(both & cont & (f[:-1] * f[1:] <= 0.0))]
-    out += [(float(radii[i]), float(radii[i]))
-            for i in np.flatnonzero(ok & (np.abs(f) <= 0.5 * rtol * target))]
-    return out
 
 
 def _solve(gg: _GoalFrame, word: str, a: float, b: float, target: float,
