@@ -20,7 +20,7 @@ from fractions import Fraction
 import numpy as np
 import pytest
 from geometry import EPS, geometry_gap, is_path_between, significant_max_curvature
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 from unison.planners import Limits, NoPathError
 from unison.planners import dubins3d as d3
@@ -110,13 +110,22 @@ def test_path_matches_the_python_construction(a, b, word, r, same_pos):
 @settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(a=_pose, b=_pose, r=st.floats(0.3, 30),
        words=st.sampled_from([None, d3.CSC_WORDS, ("RSL",), ("LRL", "LSL")]))
+# one position, climbs apart: a vertical plane, whose orientation rounding decides
+@example(a=(0.0, 0.0, 0.0, 3.2109375, 0.3), b=(0.0, 0.0, 0.0, 3.2109375, 0.0), r=1.0,
+         words=("LRL", "LSL"))
 def test_shortest_matches_the_python_construction(a, b, r, words):
     p, q = outcome(d3.shortest, a, b, r, words), outcome(d3._shortest_py, a, b, r, words)
     assert type(p) is type(q)
     if isinstance(q, str):
         assert p == q
     else:
-        same_or_tied(p, q, a, b, r)
+        # in a vertical plane left and right swap with the normal's sign: a subset
+        # of the words may then be answered by the reference's mirrored subset
+        mirror = None
+        if words is not None:
+            mirror = outcome(d3._shortest_py, a, b, r, tuple(MIRROR[w] for w in words))
+            mirror = None if isinstance(mirror, str) else mirror
+        same_or_tied(p, q, a, b, r, mirror)
 
 
 def test_random_pairs_hold_the_same_part_tables():
