@@ -1,10 +1,23 @@
-"""Shared test helpers: minimal straight-line and circular-arc paths on base.Path."""
+"""Shared test helpers: minimal straight-line and circular-arc paths on base.Path.
+
+Hypothesis draws the same examples on every run and machine (``derandomize``):
+the suite a newcomer runs is the suite CI ran. ``HYPOTHESIS_PROFILE=explore``
+draws fresh random examples, more of them, to hunt for new failing cases; a
+case found that way belongs in its test as an ``@example``.
+"""
 
 from __future__ import annotations
 
+import os
+
 import numpy as np
 import pytest
+from hypothesis import settings
 from unison.planners.base import Path
+
+settings.register_profile("repeatable", derandomize=True)
+settings.register_profile("explore", derandomize=False, max_examples=500)
+settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "repeatable"))
 
 
 class Line(Path):
