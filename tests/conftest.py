@@ -12,12 +12,16 @@ import os
 
 import numpy as np
 import pytest
-from hypothesis import settings
 from unison.planners.base import Path
 
-settings.register_profile("repeatable", derandomize=True)
-settings.register_profile("explore", derandomize=False, max_examples=500)
-settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "repeatable"))
+try:  # the dev extra has it; the RLlib stage's own venv does not, nor need it
+    from hypothesis import settings
+except ImportError:
+    settings = None
+if settings is not None:
+    settings.register_profile("repeatable", derandomize=True)
+    settings.register_profile("explore", derandomize=False, max_examples=500)
+    settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "repeatable"))
 
 
 class Line(Path):
