@@ -204,16 +204,14 @@ class SimultaneousArrivalEnv(ParallelEnv):
         self._look_steps = max(int(math.ceil(cfg.lookahead / cfg.dt - 1e-9)), 1)
         template = (self._codec_template if self._reference == "absolute"
                     else self._make_route_codec(self._codec_template))
-        # the preview's routes: the discrete route actions after keep, as offsets
-        self._preview_units = (np.array([template.decode(r).offsets
-                                         for r in template.lattice()[1:]])
-                               if cfg.route_preview else None)
+        # the preview's routes: the discrete route actions after keep, decoded
+        self._preview_routes = ([template.decode(r) for r in template.lattice()[1:]]
+                                if cfg.route_preview else [])
         self._obs_model = ObservationModel(cfg.dim, cfg.n_uavs, cfg.n_threats,
                                            cfg.k_neighbours, cfg.m_threats,
                                            path=cfg.path_observations,
                                            planner=cfg.action_reference == "planner",
-                                           preview=0 if self._preview_units is None
-                                           else len(self._preview_units))
+                                           preview=len(self._preview_routes))
         self._obs_spaces = {a: spaces.Box(self._obs_model.low, self._obs_model.high,
                                           dtype=np.float32) for a in self.possible_agents}
         if cfg.action_mode == "continuous":
@@ -873,10 +871,9 @@ class SimultaneousArrivalEnv(ParallelEnv):
         the planner's decision and route as they are, is the planner's action
         itself; otherwise the gate decides and the route is the planner's waypoint
         moved by the action's offsets, with the timing kept."""
-        rc = self._route_codecs[i]
-        codec = self._codecs[i]
         if self._discrete:
             return self._residual_discrete(i, action, planned, replanned, note)
+        rc, codec = self._route_codecs[i], self._codecs[i]
         if action is None:
             dec = None
         else:
@@ -1004,20 +1001,29 @@ class SimultaneousArrivalEnv(ParallelEnv):
         if self.config.path_observations:
             self._predict()
             parts.append(self._obs_model.path_block(self._pblock))
-        if self._preview_units is not None:
+        if self._preview_routes:
             parts.append(self._preview().astype(np.float32))
         return parts[0] if len(parts) == 1 else np.concatenate(parts, axis=1)
 
     def _preview(self) -> np.ndarray:
-        """The route preview block (:func:`route_preview`) of every UAV now."""
-        w, cfg = self.world, self.config
-        pose = w.pose[w.k]
-        d = self.dim
+        """The route preview block (:func:`route_preview`) of every UAV now: each
+        route's waypoint as :meth:`_build_route` places it."""
+        w, d = self.world, self.dim
+        routes = self._preview_routes
         flying = ~w.arrived
-        need = w.speeds * (self.t_ref - w.t)
-        return route_preview(pose[:, :d], self._obs_model.targets[:, :d], pose[:, d], flying,
-                             self._preview_units, cfg.route_scale, w.radii, w.sensor_radii,
-                             need, self.l_ref, self.visible_threats(), d)
+        wps = np.zeros((w.n, len(routes), d))
+        for i in np.flatnonzero(flying).tolist():
+            cur, goal, rc = self._current(i), self._targets[i], self._route_codecs[i]
+            if cur is None:  # a broken pose row: no route is built from it
+                flying[i] = False
+                continue
+            chord = max(math.hypot(goal.x - cur.x, goal.y - cur.y), 1e-9)
+            for c, dec in enumerate(routes):
+                off, ver = rc.offsets(dec, chord)
+                wps[i, c] = waypoint_at(cur, goal, off, d, ver).as_array()[:d]
+        return route_preview(w.pose[w.k, :, :d], wps, self._obs_model.targets[:, :d], flying,
+                             w.radii, w.sensor_radii, w.speeds * (self.t_ref - w.t),
+                             self.l_ref, self.visible_threats(), d)
 
     def _summary(self) -> dict:
         w = self.world

@@ -230,35 +230,22 @@ class ObservationModel:
 PREVIEW_MAX_SAMPLES = 256
 
 
-def route_preview(pos: np.ndarray, goals: np.ndarray, heading: np.ndarray,
-                  flying: np.ndarray, units: np.ndarray, scale: float, radii: np.ndarray,
-                  sensor_radii: np.ndarray, need: np.ndarray, l_ref: float, threats,
-                  dim: int) -> np.ndarray:
+def route_preview(pos: np.ndarray, wps: np.ndarray, goals: np.ndarray, flying: np.ndarray,
+                  radii: np.ndarray, sensor_radii: np.ndarray, need: np.ndarray,
+                  l_ref: float, threats, dim: int) -> np.ndarray:
     """The route preview block (N, 2 C), layout in the module docstring.
 
-    ``pos``, ``goals`` (N, dim) positions; ``heading`` (N,) (the chord's direction
-    when the UAV sits on its target, as :func:`unison.planners.waypoints.waypoint_at`
-    takes it); ``units`` (C, 2) the routes' lateral and vertical waypoint offsets in
-    units of ``scale`` chords (:meth:`RouteCodec.decode` of the lattice rows);
-    ``need`` (N,) the path length each UAV needs to arrive at the reference time;
-    ``threats`` the visible threats, objects with ``distance(points) -> (n,)``.
+    ``pos``, ``goals`` (N, dim) positions; ``wps`` (N, C, dim) each route's
+    waypoint; ``flying`` (N,) the rows to fill (the others stay 0); ``need`` (N,)
+    the path length each UAV needs to arrive at the reference time; ``threats`` the
+    visible threats, objects with ``distance(points) -> (n,)``.
     """
-    n, c = len(pos), len(units)
+    n, c = wps.shape[0], wps.shape[1]
     out = np.zeros((n, c, 2))
     rows = np.flatnonzero(flying)
     if not rows.size or not c:
         return out.reshape(n, 2 * c)
-    p0, g = pos[rows, :dim], goals[rows, :dim]
-    cx, cy = g[:, 0] - p0[:, 0], g[:, 1] - p0[:, 1]
-    chord = np.hypot(cx, cy)
-    # waypoint_at's frame: the chord's normal, the heading's when the chord vanishes
-    h = np.where(chord > 1e-12, np.arctan2(cy, cx), heading[rows])
-    normal = np.stack([-np.sin(h), np.cos(h)], axis=1)
-    reach = scale * np.maximum(chord, 1e-9)
-    wp = np.repeat((0.5 * (p0 + g))[:, None, :], c, axis=1)  # (n', C, dim)
-    wp[:, :, :2] += (units[None, :, 0] * reach[:, None])[:, :, None] * normal[:, None, :]
-    if dim == 3:
-        wp[:, :, 2] += units[None, :, 1] * reach[:, None]
+    p0, g, wp = pos[rows, :dim], goals[rows, :dim], wps[rows]
     leg1 = np.linalg.norm(wp - p0[:, None, :], axis=2)
     leg2 = np.linalg.norm(g[:, None, :] - wp, axis=2)
     out[rows, :, 1] = (leg1 + leg2 - need[rows, None]) / l_ref

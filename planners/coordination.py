@@ -111,6 +111,13 @@ def _turn_integral(alpha, s, kappa, sigma) -> np.ndarray:
     return out + np.where(b > s1, (np.sin(alpha - d1) - np.sin(alpha - g_b)) / kappa, 0.0)
 
 
+def _box_gap(lo: np.ndarray, hi: np.ndarray, lo2: np.ndarray, hi2: np.ndarray) -> np.ndarray:
+    """Euclidean gap between the boxes ``[lo, hi]`` (n, dim) and the box ``[lo2, hi2]``
+    (0 where they meet): a lower bound of the distance between any points of the
+    two, so of a 1-Lipschitz distance function's drop from one box to the other."""
+    return np.linalg.norm(np.maximum(np.maximum(lo2 - hi, lo - hi2), 0.0), axis=1)
+
+
 # --------------------------------------------------------------------------- config / result
 
 
@@ -604,8 +611,7 @@ class _Coordinator:
         # that gap exceeds every minimum found (the factor: room for rounding),
         # that threat and all farther ones change none of them
         tlo, thi = self._threat_boxes
-        gap = np.linalg.norm(np.maximum(np.maximum(tlo - pts.max(axis=0),
-                                                   pts.min(axis=0) - thi), 0.0), axis=1)
+        gap = _box_gap(tlo, thi, pts.min(axis=0), pts.max(axis=0))
         out = np.full(h.size, np.inf)
         for k in np.argsort(gap, kind="stable"):
             if gap[k] > max(float(out.max()), 0.0) * (1.0 + 1e-9) + 1e-12:
@@ -743,8 +749,7 @@ class _Coordinator:
             # and half a step of the threat's box can fall below: the threat is at
             # least that gap from every point outside its box (the factor: room for
             # rounding); the windows hold every interval, both ends included
-            gap = np.linalg.norm(np.maximum(np.maximum(tlo[k] - whi, wlo - thi[k]), 0.0),
-                                 axis=1)
+            gap = _box_gap(wlo, whi, tlo[k], thi[k])
             near = np.repeat(gap <= (radius + 0.5 * h) * (1.0 + 1e-9), _WINDOW)[: len(pos) - 1]
             iv = np.flatnonzero(near)
             if iv.size == 0:

@@ -932,42 +932,32 @@ def word_lengths(start, goal, word: str, radii) -> tuple[np.ndarray, np.ndarray,
 
 
 def _word_lengths(gg: _GoalFrame, word: str, r: np.ndarray):
-    return _word_lengths_nb(gg.x, gg.y, gg.phi, gg.sphi, gg.omc, float(_TURN[word[0]]),
-                            float(_TURN[word[2]]), np.ascontiguousarray(r, dtype=float))
+    return _word_lengths_nb(gg, _TURN[word[0]], _TURN[word[2]],
+                            np.ascontiguousarray(r, dtype=float))
 
 
 @njit(cache=True)
-def _word_lengths_nb(x, y, phi, sphi, omc, s0, s1, r):
+def _word_lengths_nb(g: _GoalFrame, s0: int, s1: int, r: np.ndarray):
     """:func:`_csc` at one common radius for every ``r``: ``(L, a0, a1)``, L inf
-    where the word does not exist (thesis eqs. 2.1.13-2.1.23)."""
+    (and the angles 0) where the word does not exist."""
     n = r.size
-    L, a0, a1 = np.empty(n), np.empty(n), np.empty(n)
+    L, a0, a1 = np.full(n, np.inf), np.zeros(n), np.zeros(n)
     for i in range(n):
-        ri = r[i]
-        k = (s1 - s0) * ri
-        vx = x - s1 * ri * sphi
-        wy = y - s1 * ri * omc
-        vy = wy + k
-        l2 = vx * vx + wy * (wy + 2.0 * k)
-        ll = math.sqrt(max(l2, 0.0))
-        h = math.atan2(ll * vy - k * vx, ll * vx + k * vy)
-        if math.sqrt(vx * vx + vy * vy) <= _SNAP_D * 2.0 * ri:
-            h = 0.0
-        a0[i] = _m2p(s0 * h)
-        a1[i] = _m2p(s1 * (phi - h))
-        L[i] = ri * (a0[i] + a1[i]) + ll if l2 >= -_EXIST * (2.0 * ri) ** 2 else np.inf
+        segs = _csc(g, s0, s1, r[i], r[i])
+        if segs is not None:
+            a0[i], ll, a1[i] = segs
+            L[i] = r[i] * (a0[i] + a1[i]) + ll
     return L, a0, a1
 
 
 def _breaks(gg: _GoalFrame, word: str, lo: float, hi: float) -> np.ndarray:
     """Radii in (lo, hi) that split L(r) of a CSC word into continuous pieces
     (:func:`_breaks_nb`)."""
-    return _breaks_nb(gg.x, gg.y, gg.phi, gg.sphi, gg.omc, float(_TURN[word[0]]),
-                      float(_TURN[word[2]]), lo, hi)
+    return _breaks_nb(gg, _TURN[word[0]], _TURN[word[2]], lo, hi)
 
 
 @njit(cache=True)
-def _breaks_nb(x, y, phi, sphi, omc, s0, s1, lo, hi):
+def _breaks_nb(g: _GoalFrame, s0: int, s1: int, lo: float, hi: float):
     """Radii in (lo, hi) that split L(r) of a CSC word into continuous pieces.
 
     Besides the tangency radii (:func:`_existence_bounds`), L jumps by 2 pi r
@@ -979,12 +969,12 @@ def _breaks_nb(x, y, phi, sphi, omc, s0, s1, lo, hi):
     r (1 -+ 1e-9), so that the jump, and the angles within the 1e-12 snap of
     2 pi next to it, fall in a sliver left out.
     """
-    px, py = x, y
-    qx, qy = -s1 * sphi, -s1 * omc + (s1 - s0)
-    K = s1 - s0
+    px, py = g.x, g.y
+    qx, qy = -s1 * g.sphi, -s1 * g.omc + (s1 - s0)
+    K = float(s1 - s0)
     out = np.empty(9)
     m = 0
-    for u in (0.0, phi):
+    for u in (0.0, g.phi):
         nx, ny = -math.sin(u), math.cos(u)
         den = K - (qx * nx + qy * ny)
         if abs(den) > 1e-15:
@@ -1001,7 +991,7 @@ def _breaks_nb(x, y, phi, sphi, omc, s0, s1, lo, hi):
         if math.hypot(px + r * qx, py + r * qy) <= 1e-9 * max(1.0, abs(r)):
             out[m], out[m + 1] = r * (1.0 - 1e-9), r * (1.0 + 1e-9)
             m += 2
-    m = _existence_bounds_nb(x, y, sphi, omc, s0, s1, lo, hi, out, m)
+    m = _existence_bounds_nb(g, s0, s1, lo, hi, out, m)
     got = out[:m]
     return got[(got > lo) & (got < hi)]
 
@@ -1010,13 +1000,13 @@ def _existence_bounds(gg: _GoalFrame, word: str, lo: float, hi: float) -> np.nda
     """Common radii in [lo, hi] where a CSC word starts or stops existing
     (:func:`_existence_bounds_nb`)."""
     out = np.empty(2)
-    m = _existence_bounds_nb(gg.x, gg.y, gg.sphi, gg.omc, float(_TURN[word[0]]),
-                             float(_TURN[word[2]]), lo, hi, out, 0)
+    m = _existence_bounds_nb(gg, _TURN[word[0]], _TURN[word[2]], lo, hi, out, 0)
     return out[:m]
 
 
 @njit(cache=True)
-def _existence_bounds_nb(x, y, sphi, omc, s0, s1, lo, hi, out, m):
+def _existence_bounds_nb(g: _GoalFrame, s0: int, s1: int, lo: float, hi: float,
+                         out: np.ndarray, m: int) -> int:
     """Writes into ``out[m:]`` the common radii in (lo, hi) where a CSC word starts
     or stops existing; returns the new count.
 
@@ -1024,11 +1014,11 @@ def _existence_bounds_nb(x, y, sphi, omc, s0, s1, lo, hi, out, m):
     centres move linearly with r): its real roots are the tangency radii of
     thesis eq. 2.1.5.
     """
-    e = -s1 * omc
+    e = -s1 * g.omc
     f = e + 2.0 * (s1 - s0)
-    A = sphi ** 2 + e * f
-    B = -2.0 * s1 * x * sphi + (e + f) * y
-    C = x ** 2 + y ** 2
+    A = g.sphi ** 2 + e * f
+    B = -2.0 * s1 * g.x * g.sphi + (e + f) * g.y
+    C = g.x ** 2 + g.y ** 2
     roots = np.empty(2)
     nr = 0
     if abs(A) <= 1e-14 * (abs(B) + abs(C)):
@@ -1052,7 +1042,8 @@ def _existence_bounds_nb(x, y, sphi, omc, s0, s1, lo, hi, out, m):
 
 
 @njit(cache=True)
-def _scan_word(x, y, phi, sphi, omc, s0, s1, grid, lo, hi, target, rtol):
+def _scan_word(g: _GoalFrame, s0: int, s1: int, grid: np.ndarray, lo: float, hi: float,
+               target: float, rtol: float):
     """Intervals ``(a, b)`` of common radius over which one word exists, L(r) is
     continuous and L - target changes sign, over ``grid`` and the word's
     :func:`_breaks_nb`; then ``(r, r)`` where a radius already has the length
@@ -1063,9 +1054,8 @@ def _scan_word(x, y, phi, sphi, omc, s0, s1, grid, lo, hi, target, rtol):
     by more than pi across an interval is kept as a guard: such an interval is
     dropped, never solved across a jump.
     """
-    radii = np.unique(np.concatenate((grid, _breaks_nb(x, y, phi, sphi, omc, s0, s1,
-                                                       lo, hi))))
-    L, a0, a1 = _word_lengths_nb(x, y, phi, sphi, omc, s0, s1, radii)
+    radii = np.unique(np.concatenate((grid, _breaks_nb(g, s0, s1, lo, hi))))
+    L, a0, a1 = _word_lengths_nb(g, s0, s1, radii)
     n = radii.size
     a, b = np.empty(2 * n), np.empty(2 * n)
     m = 0
@@ -1149,8 +1139,7 @@ class DubinsFamily(RadiusFamily):
         grid = geomspace(lo, hi, self.grid_points) if hi > lo else np.array([lo])
         cands = []
         for word in self.words:
-            a, b = _scan_word(gg.x, gg.y, gg.phi, gg.sphi, gg.omc, float(_TURN[word[0]]),
-                              float(_TURN[word[2]]), grid, lo, hi, target, rtol)
+            a, b = _scan_word(gg, _TURN[word[0]], _TURN[word[2]], grid, lo, hi, target, rtol)
             cands += [(x, y, word) for x, y in zip(a.tolist(), b.tolist())]
         cands.sort()
         best = None
