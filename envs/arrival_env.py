@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 from collections import OrderedDict
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
@@ -136,7 +137,10 @@ class SimultaneousArrivalEnv(ParallelEnv):
     ``C_ref - w_arrival |t_arrival - T_ref| (- w_timeout if it did not arrive)``,
     where ``C_ref`` is the cost the planner's plan incurs under the same terms.
     An episode return is ``C_ref - C``: positive exactly when the policy beat the
-    planner; keeping the planner's plan (``initial_plan="planner"``) returns 0.
+    planner's plan; keeping that plan (``initial_plan="planner"``) returns 0.
+    With ``return_reference="planner"``, ``C_ref`` is instead the cost of the
+    planner baseline's own episode in the scenario, so the planner returns 0 (a
+    baseline for training residuals: the two differ by a constant per scenario).
 
     ## Starting State
 
@@ -226,6 +230,7 @@ class SimultaneousArrivalEnv(ParallelEnv):
                                       dtype=np.float32)
         assert self.state_space.shape == (state_size(cfg.dim, cfg.n_uavs, cfg.n_threats),)
         self._np_random: np.random.Generator | None = None
+        self._planner_twin: SimultaneousArrivalEnv | None = None
         self._plan_cache: OrderedDict = OrderedDict()
         self._renderer = None
         self.scenario = None
@@ -448,7 +453,7 @@ class SimultaneousArrivalEnv(ParallelEnv):
         if True in ending:
             times = np.where(w.arrived, w.arrival_time, w.t + w.remaining[k] / w.speeds)
             fc = final_cost(cfg, w.arrived, times, self.t_ref).tolist()
-            ref = self._entry["ref_cost"].tolist()
+            ref = self._entry["score_cost"].tolist()
             for i in range(n):
                 if ending[i]:
                     cost[i] += fc[i]
@@ -718,7 +723,7 @@ class SimultaneousArrivalEnv(ParallelEnv):
             raise ValueError(f"agent must be one of {self.possible_agents}, got {agent!r}")
         space = self._act_spaces[agent]
         if self._discrete:
-            return 0
+            return 1 if self._reference == "planner" else 0  # a residual's 0 is the planner's
         a = np.zeros(space.shape, dtype=np.float32)
         if self._reference != "route":
             a[0] = -1.0  # the absolute gate, or the residual's gate closing the planner's
@@ -803,6 +808,9 @@ class SimultaneousArrivalEnv(ParallelEnv):
                  "targets": targets, "target_poses": target_poses,
                  "centre": pts.mean(axis=0), "world_scale": ws,
                  "boxes": boxes}
+        # what a return is measured against (EnvConfig.return_reference)
+        entry["score_cost"] = (ref_cost if cfg.return_reference == "plan"
+                               else self._planner_costs(sc_seed))
         entry["obs_args"] = (targets, entry["centre"], ws, l_ref, t_ref, speeds,
                              np.array([u.limits.r_min for u in sc.uavs]),
                              np.array([u.sensor_radius for u in sc.uavs]), boxes)
@@ -1025,6 +1033,28 @@ class SimultaneousArrivalEnv(ParallelEnv):
                              w.radii, w.sensor_radii, w.speeds * (self.t_ref - w.t),
                              self.l_ref, self.visible_threats(), d)
 
+    def _planner_costs(self, sc_seed: int) -> np.ndarray:
+        """Per-UAV cost of the planner baseline's episode in scenario ``sc_seed``
+        (``return_reference="planner"``), flown in a twin env whose interface is
+        the planner's own (absolute continuous actions) and whose dynamics are this
+        env's: nothing in an episode is random once its scenario is drawn."""
+        from .baseline import PlannerBaseline
+
+        if self._planner_twin is None:
+            self._planner_twin = SimultaneousArrivalEnv(replace(
+                self.config, action_reference="absolute", action_mode="continuous",
+                route_preview=False, return_reference="plan", render_mode=None,
+                plan_cache_size=0))
+        twin = self._planner_twin
+        obs, infos = twin.reset(seed=0, options={"scenario_seed": sc_seed})
+        agent = PlannerBaseline(twin)
+        agent.reset(twin, obs, infos)
+        for _ in range(twin.max_steps + 1):  # an episode has at most max_steps steps
+            if not twin.agents:
+                break
+            obs = twin.step(agent.act(obs))[0]
+        return np.array(twin._cost, dtype=float)
+
     def _summary(self) -> dict:
         w = self.world
         arr = w.arrived
@@ -1032,7 +1062,7 @@ class SimultaneousArrivalEnv(ParallelEnv):
         # a UAV still flying counts with its estimated arrival time (now + remaining / v)
         est = np.where(arr, w.arrival_time, w.t + w.remaining[w.k] / w.speeds)
         flown = w.speeds * np.where(arr, w.arrival_time, w.t)
-        ret = self._entry["ref_cost"] - np.array(self._cost)
+        ret = self._entry["score_cost"] - np.array(self._cost)
         return {
             "arrival_times": times,
             "eta": [float(t) for t in est],

@@ -19,6 +19,7 @@ POPUP_FRACTION = {"none": 0.0, "known": 0.0, "popup": 1.0, "mixed": 0.5}
 ACTION_MODES = ("continuous", "discrete")
 DECISION_MODES = ("steps", "events")
 ACTION_REFERENCES = ("absolute", "route", "planner")
+RETURN_REFERENCES = ("plan", "planner")
 INITIAL_PLANS = ("planner", "shortest")
 RENDER_MODES = ("human", "rgb_array")
 
@@ -85,7 +86,14 @@ class EnvConfig:
     Rewards (see :mod:`unison.envs.rewards`): ``w_arrival`` per second of
     arrival-time error, ``w_separation`` per step of lost separation,
     ``w_intrusion`` per step of threat intrusion, ``w_timeout`` for not arriving,
-    ``w_replan`` per accepted replan.
+    ``w_replan`` per accepted replan. ``return_reference`` is the cost a return is
+    measured against: ``"plan"`` (default) the coordinated plan flown unchanged
+    (keeping returns 0), ``"planner"`` the planner baseline's own episode in the
+    same scenario (the planner returns 0; one extra planner episode per new
+    scenario, cached with its plan). The two differ by a constant per scenario, so
+    the policy gradient's expectation is the same; ``"planner"`` takes the
+    scenario's spread of returns out of training a residual (its advantages are
+    what it gains over the planner). Evaluation reports ``"plan"`` returns.
 
     Scenario pool: ``scenario_pool`` = K > 0 draws every generated scenario from the
     seeds ``0 .. K-1`` (the env's generator picks one per reset), so that training
@@ -132,6 +140,7 @@ class EnvConfig:
     w_intrusion: float = 1.0
     w_timeout: float = 10.0
     w_replan: float = 0.0
+    return_reference: str = "plan"
     render_mode: str | None = None
     render_size: tuple[int, int] = (800, 800)
     plan_cache_size: int = 64
@@ -207,6 +216,9 @@ class EnvConfig:
             if v < 0.0:
                 raise ValueError(f"{f} must be >= 0, got {v!r}")
             set_(self, f, v)
+        if self.return_reference not in RETURN_REFERENCES:
+            raise ValueError(f"return_reference must be one of {RETURN_REFERENCES}, "
+                             f"got {self.return_reference!r}")
         if self.render_mode is not None and self.render_mode not in RENDER_MODES:
             raise ValueError(f"render_mode must be None or one of {RENDER_MODES}, "
                              f"got {self.render_mode!r}")

@@ -15,6 +15,8 @@ import sys
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from .envargs import add_env_arguments, env_config, make_env_kwargs
 from .files import atomic_save_model, atomic_write_json
 
@@ -45,6 +47,15 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                         "the planner for residual actions)")
     g.add_argument("--net-arch", default=DEFAULTS["net_arch"],
                    help="hidden layer sizes of the policy and value networks, e.g. 64,64")
+    g.add_argument("--action-prior", default=None,
+                   help="discrete actions: the untrained policy's probabilities of actions "
+                        "0, 1, ... as 'P0,P1,...' (the rest shared by the other actions); "
+                        "'none' for uniform")
+    g.add_argument("--return-reference", default=None, choices=["plan", "planner"],
+                   help="what training returns are measured against: the plan flown "
+                        "unchanged, or the planner baseline's episode (default: planner "
+                        "for --action-reference planner, else plan); evaluation always "
+                        "reports returns against the plan")
     g.add_argument("--resume", default=None, help="checkpoint .zip to continue from")
     g.add_argument("--no-progress", action="store_true", help="no progress bar")
     g.add_argument("--out", required=True, help="run directory")
@@ -95,11 +106,43 @@ def _checkpoint_callback(out: Path, every: int, num_envs: int):
     return AtomicCheckpoint()
 
 
+def set_action_prior(model, prior) -> None:
+    """Start a discrete policy at the action probabilities ``prior`` for actions ``0 ..
+    len(prior) - 1``, the remaining mass shared evenly by the others.
+
+    A residual starts at its reference (residual RL: the untrained correction is
+    zero). With uniform logits a residual's first policy takes the planner's action
+    1 time in ``n`` and learns, before anything else, that a random route is worse
+    than the planner; the rarely visited states where another action is better are
+    then never tried. SB3's action head starts with weights of gain 0.01, so its
+    output is its bias, set here to the prior's log-probabilities."""
+    import torch
+    from gymnasium import spaces
+
+    space = model.action_space
+    if not isinstance(space, spaces.Discrete):
+        raise ValueError(f"action_prior needs discrete actions, the env's are {space}")
+    p = np.asarray(prior, dtype=float)
+    n = int(space.n)
+    if p.size >= n or (p <= 0).any() or p.sum() >= 1.0:
+        raise ValueError(f"action_prior: expected fewer than {n} probabilities, each > 0, "
+                         f"summing below 1 (the rest go to the other actions), got {list(prior)}")
+    full = np.full(n, (1.0 - p.sum()) / (n - p.size))
+    full[: p.size] = p
+    head = model.policy.action_net
+    with torch.no_grad():
+        head.bias.copy_(torch.as_tensor(np.log(full), dtype=head.bias.dtype))
+
+
 def train(cfg: dict[str, Any], out: str | Path, *, algo: str = "ppo", timesteps: int = 100_000,
           seed: int = 0, n_envs: int = 4, checkpoint_every: int = 10_000,
           resume: str | None = None, progress_bar: bool = False,
-          algo_kwargs: dict | None = None):
-    """Train and save; returns the model. See the module docstring for the files."""
+          algo_kwargs: dict | None = None, action_prior: tuple[float, ...] = ()):
+    """Train and save; returns the model. See the module docstring for the files.
+
+    ``action_prior`` (discrete actions, PPO): the untrained policy's probabilities of
+    actions ``0, 1, ...``, the rest shared evenly by the other actions (see
+    :func:`set_action_prior`)."""
     import stable_baselines3 as sb3
 
     if timesteps < 1:
@@ -126,8 +169,12 @@ def train(cfg: dict[str, Any], out: str | Path, *, algo: str = "ppo", timesteps:
         kwargs = dict(algo_kwargs or {})
         model = cls("MlpPolicy", venv, seed=seed, device="cpu", verbose=0,
                     tensorboard_log=str(out / "tb"), **kwargs)
+        if action_prior:
+            set_action_prior(model, action_prior)
     meta = {"env": cfg, "algo": algo, "seed": seed, "timesteps": timesteps, "n_envs": n_envs,
             "algo_kwargs": algo_kwargs or {}, "format": 1}
+    if action_prior:
+        meta["action_prior"] = list(action_prior)
     atomic_write_json(out / "config.json", meta)
     # PPO collects whole rollouts (n_steps per sub-env), SAC one step of every sub-env,
     # before it checks the budget: ask for what will be trained, so the progress bar's
@@ -147,10 +194,24 @@ def train(cfg: dict[str, Any], out: str | Path, *, algo: str = "ppo", timesteps:
     return model
 
 
+def _action_prior(text: str | None) -> tuple[float, ...]:
+    if text is None or text.strip().lower() == "none":
+        return ()
+    try:
+        return tuple(float(v) for v in text.split(","))
+    except ValueError:
+        raise ValueError(f"--action-prior: expected probabilities like '0.6,0.2', "
+                         f"got {text!r}") from None
+
+
 def run(args: argparse.Namespace) -> int:
     if args.algo == "sac" and args.action_mode is None:
         args.action_mode = "continuous"  # SAC has no discrete actions
     cfg = env_config(args)
+    ret_ref = args.return_reference or ("planner" if args.action_reference == "planner"
+                                        else "plan")
+    if ret_ref != "plan":
+        cfg["return_reference"] = ret_ref
     if args.n_steps < 1 or args.batch_size < 1:
         raise ValueError("--n-steps and --batch-size must be >= 1")
     for name in ("learning_rate", "gamma"):
@@ -166,12 +227,14 @@ def run(args: argparse.Namespace) -> int:
         kwargs.update(n_steps=args.n_steps, ent_coef=args.ent_coef, n_epochs=args.n_epochs)
         if cfg["action_mode"] == "continuous":
             kwargs["policy_kwargs"]["log_std_init"] = args.log_std_init
+    prior = _action_prior(args.action_prior)
     from .startup import CompileNotice
 
     with CompileNotice() as notice, notice.stage("envs, model and training"):
         train(cfg, args.out, algo=args.algo, timesteps=args.timesteps, seed=args.seed,
               n_envs=args.n_envs, checkpoint_every=args.checkpoint_every, resume=args.resume,
-              progress_bar=not args.no_progress, algo_kwargs=kwargs)
+              progress_bar=not args.no_progress, algo_kwargs=kwargs,
+              action_prior=prior)
     print(json.dumps({"model": str(Path(args.out) / "model.zip"),
                       "config": str(Path(args.out) / "config.json")}))
     return 0

@@ -305,6 +305,28 @@ def test_residual_zero_is_the_planner(decisions, mode):
         assert rb["returns"] == ra["returns"]
 
 
+@pytest.mark.parametrize("reference", ["planner", "route"])
+def test_returns_against_the_planner_differ_by_the_planners_return(reference):
+    """``return_reference="planner"`` measures returns against the planner baseline's
+    own episode: the planner (for a residual, its zero action) returns 0, and any
+    policy's return is its return against the plan minus the planner's, scenario by
+    scenario (a constant per scenario; sums of the same few terms, so within 1e-9)."""
+    for seed in range(4):
+        plan_env = parallel_env(decisions="events", **POPUP)
+        planner = list(run_episode(plan_env, PlannerAgent(plan_env), seed=seed)["returns"].values())
+        keep_plan = list(run_episode(plan_env, KeepAgent(), seed=seed)["returns"].values())
+        env = parallel_env(decisions="events", action_reference=reference,
+                           action_mode="discrete", return_reference="planner", **POPUP)
+        keep = list(run_episode(env, KeepAgent(), seed=seed)["returns"].values())
+        assert keep_plan == pytest.approx([0.0, 0.0], abs=0.0)
+        assert keep == pytest.approx([-r for r in planner], abs=1e-9), seed
+        if reference == "planner":
+            zero = list(run_episode(env, Zero(), seed=seed)["returns"].values())
+            assert zero == pytest.approx([0.0, 0.0], abs=1e-9), seed
+    with pytest.raises(ValueError, match="return_reference"):
+        parallel_env(return_reference="keep")
+
+
 def test_residual_overrides_every_planner_decision():
     """Where the planner replans, a gate residual of -1 keeps (the return is then
     the plan's, 0); where it keeps, +1 with an offset replans through a waypoint."""

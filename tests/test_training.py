@@ -167,3 +167,33 @@ def test_ppo_beats_random_on_popup_threats(tmp_path):
     learned, rnd = res[tmp_path.name], res["random"]
     margin = learned["return_mean"] - rnd["return_mean"]
     assert margin > learned["return_ci95"] + rnd["return_ci95"], (learned, rnd)
+
+
+def test_action_prior_sets_the_untrained_policys_probabilities():
+    import stable_baselines3 as sb3
+    import torch
+    from unison.scripts.train import make_vec_env, set_action_prior
+
+    cfg = {"family": "dubins", "dim": 2, "threats": "popup", "n_threats": 2, "n_uavs": 2,
+           "action_mode": "discrete", "action_reference": "planner"}
+    venv = make_vec_env(cfg, 1)
+    model = sb3.PPO("MlpPolicy", venv, seed=0, device="cpu", n_steps=64, batch_size=64)
+    set_action_prior(model, (0.6, 0.2))
+    n = venv.action_space.n
+    want = np.full(n, 0.2 / (n - 2))
+    want[:2] = 0.6, 0.2
+    obs = venv.reset()
+    with torch.no_grad():
+        p = model.policy.get_distribution(torch.as_tensor(obs)).distribution.probs.numpy()
+    # The head's weights are orthogonal with gain 0.01 (rows of norm <= 0.01) on 64
+    # tanh features (norm <= 8): each logit is its bias within 0.08, so each
+    # log-probability is the prior's within 0.16.
+    assert np.all(np.abs(np.log(p) - np.log(want)) <= 0.16)
+    for bad in [(0.7, 0.4), (0.5, 0.0), tuple([0.01] * n)]:
+        with pytest.raises(ValueError, match="action_prior"):
+            set_action_prior(model, bad)
+    cont = sb3.PPO("MlpPolicy", make_vec_env(dict(cfg, action_mode="continuous"), 1),
+                   device="cpu", n_steps=64, batch_size=64)
+    with pytest.raises(ValueError, match="discrete"):
+        set_action_prior(cont, (0.5,))
+    venv.close()
