@@ -50,7 +50,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     g.add_argument("--action-prior", default=None,
                    help="discrete actions: the untrained policy's probabilities of actions "
                         "0, 1, ... as 'P0,P1,...' (the rest shared by the other actions); "
-                        "'none' for uniform")
+                        "'none' for uniform (default: 0.4,0.4 for a discrete residual, "
+                        "its planner and keep actions; else uniform)")
     g.add_argument("--return-reference", default=None, choices=["plan", "planner"],
                    help="what training returns are measured against: the plan flown "
                         "unchanged, or the planner baseline's episode (default: planner "
@@ -194,14 +195,23 @@ def train(cfg: dict[str, Any], out: str | Path, *, algo: str = "ppo", timesteps:
     return model
 
 
+#: a discrete residual's untrained policy: the planner's action and keep, 0.4 each
+#: (the README's residual sweep: uniform logits never tried keeping)
+RESIDUAL_PRIOR = "0.4,0.4"
+
+
 def _action_prior(text: str | None) -> tuple[float, ...]:
     if text is None or text.strip().lower() == "none":
         return ()
     try:
-        return tuple(float(v) for v in text.split(","))
+        p = tuple(float(v) for v in text.split(","))
     except ValueError:
-        raise ValueError(f"--action-prior: expected probabilities like '0.6,0.2', "
-                         f"got {text!r}") from None
+        p = ()
+    if not p or not all(0.0 < v < 1.0 for v in p) or sum(p) >= 1.0:
+        raise ValueError(f"--action-prior: expected probabilities like '0.4,0.4', each in "
+                         f"(0, 1) and summing below 1 (the rest go to the other actions), "
+                         f"or 'none'; got {text!r}")
+    return p
 
 
 def run(args: argparse.Namespace) -> int:
@@ -227,7 +237,10 @@ def run(args: argparse.Namespace) -> int:
         kwargs.update(n_steps=args.n_steps, ent_coef=args.ent_coef, n_epochs=args.n_epochs)
         if cfg["action_mode"] == "continuous":
             kwargs["policy_kwargs"]["log_std_init"] = args.log_std_init
-    prior = _action_prior(args.action_prior)
+    text = args.action_prior
+    if text is None and args.action_reference == "planner" and cfg["action_mode"] == "discrete":
+        text = RESIDUAL_PRIOR
+    prior = _action_prior(text)
     from .startup import CompileNotice
 
     with CompileNotice() as notice, notice.stage("envs, model and training"):

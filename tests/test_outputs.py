@@ -5,6 +5,7 @@ that wrote it (PIL for the GIF, matplotlib artists for the plots, text columns).
 from __future__ import annotations
 
 import io
+import json
 import math
 import re
 
@@ -305,3 +306,25 @@ def test_a_missing_policy_names_the_flag(tmp_path):
     r = run_cli("evaluate", "--policy", str(tmp_path / "nonexistent"), "--episodes", "1")
     assert r.returncode == 2 and "Traceback" not in r.stderr
     assert "--policy" in r.stderr and "model_path" not in r.stderr
+
+
+def test_a_residual_run_starts_at_the_planner_and_is_scored_against_it(tmp_path):
+    """``unison train --action-reference planner`` records the residual's defaults:
+    returns against the planner's episode, and a prior on the planner and keep;
+    uniform logits can be asked for."""
+    base = ["train", "--threats", "popup", "--n-uavs", "2", "--action-reference", "planner",
+            "--timesteps", "64", "--n-steps", "32", "--batch-size", "32", "--n-envs", "1",
+            "--no-progress"]
+    r = run_cli(*base, "--out", str(tmp_path / "a"))
+    assert r.returncode == 0, r.stderr
+    cfg = json.loads((tmp_path / "a" / "config.json").read_text())
+    assert cfg["env"]["return_reference"] == "planner"
+    assert cfg["action_prior"] == [0.4, 0.4]
+    r = run_cli(*base, "--action-prior", "none", "--return-reference", "plan",
+                "--out", str(tmp_path / "b"))
+    assert r.returncode == 0, r.stderr
+    cfg = json.loads((tmp_path / "b" / "config.json").read_text())
+    assert "action_prior" not in cfg and "return_reference" not in cfg["env"]
+    r = run_cli(*base, "--action-prior", "0.9,0.3", "--out", str(tmp_path / "c"))
+    assert r.returncode == 2 and "Traceback" not in r.stderr
+    assert "--action-prior: expected" in r.stderr
