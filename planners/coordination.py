@@ -57,7 +57,7 @@ zero curvature with bounded sharpness (``sharpness_limited``, the clothoids).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -68,6 +68,7 @@ from scipy.special import fresnel
 from . import safety as _safety
 from .base import Family, Limits, NoPathError, Path, PiecewisePath, check_int
 from .families import get_family
+from .routes import VisibilityGraph, footprints
 from .waypoints import via, waypoint_pose
 
 __all__ = ["Plan", "PlanConfig", "plan", "turn_apart_conflicts"]
@@ -149,10 +150,14 @@ class PlanConfig:
     scan_points: int = 25
     waypoint_fractions: tuple[float, ...] = (0.3, 0.55, 0.8)
     threat_margins: tuple[float, ...] = (0.0, 1.0, 2.5, 4.0, 6.0)
+    clutter: bool = True
+    route_margins: tuple[float, ...] = (0.5, 1.5)
+    route_alternatives: int = 3
 
     def __post_init__(self) -> None:
         for name, lo in (("max_iterations", 1), ("max_local", 0), ("max_candidates", 1),
-                         ("patience", 1), ("max_growths", 0), ("scan_points", 3)):
+                         ("patience", 1), ("max_growths", 0), ("scan_points", 3),
+                         ("route_alternatives", 0)):
             object.__setattr__(self, name, check_int(name, getattr(self, name), lo))
         if not (isinstance(self.rtol, float | int) and 0.0 < self.rtol <= 1e-3):
             raise ValueError(f"rtol must lie in (0, 1e-3], got {self.rtol!r}")
@@ -166,6 +171,13 @@ class PlanConfig:
                              f"got {self.waypoint_fractions!r}")
         if not all(m >= 0.0 for m in self.threat_margins):
             raise ValueError(f"threat_margins must be numbers >= 0, got {self.threat_margins!r}")
+        if not isinstance(self.clutter, bool):
+            raise ValueError(f"clutter must be True or False, got {self.clutter!r}")
+        if not (isinstance(self.route_margins, tuple) and self.route_margins and all(
+                isinstance(m, float | int) and math.isfinite(m) and m >= 0.0
+                for m in self.route_margins)):
+            raise ValueError("route_margins must be a non-empty tuple of numbers >= 0, "
+                             f"got {self.route_margins!r}")
 
 
 @dataclass(frozen=True)
@@ -218,10 +230,15 @@ class _Option:
     active: tuple[str, ...] = ()
     offset: float = 0.0
     vertical: float = 0.0
+    route: tuple[tuple[float, ...], ...] = ()
+    leg: int = -1
 
     def describe(self) -> dict:
         if self.kind == "auto":
             return {"kind": "auto"}
+        if self.kind == "route":
+            return {"kind": "route", "waypoints": [list(w) for w in self.route],
+                    "lengthened_leg": self.leg}
         if self.kind == "word":
             return {"kind": "word", "word": self.word, "active": list(self.active)}
         if self.kind == "fit":
@@ -256,8 +273,13 @@ class _UAVState:
 
 
 class _Coordinator:
-    def __init__(self, scenario, family: Family, cfg: PlanConfig):
+    def __init__(self, scenario, family: Family, cfg: PlanConfig, routes: bool = False):
         self.sc, self.fam, self.cfg = scenario, family, cfg
+        # the route pass (see run): visibility-graph routes around the threats
+        self.routes = bool(routes)
+        self._graphs: dict[float, VisibilityGraph] = {}
+        self._footprints = None
+        self.end = ""  # how the last _run ended: "", "impossible", "failed"
         self.known = tuple(t for t in scenario.threats if getattr(t, "known", True))
         self.known_index = [i for i, t in enumerate(scenario.threats) if getattr(t, "known", True)]
         self.bounds: dict[int, dict] = {}
@@ -311,6 +333,8 @@ class _Coordinator:
                 m = self._via_min(u, opt.offset, opt.vertical)
             elif opt.kind == "fit":
                 m = self._via_min(u, math.copysign(self._fit_h0(u, opt), opt.offset), 0.0)
+            elif opt.kind == "route":
+                m = sum(leg.length for leg in self._route_legs(u, opt))
             else:
                 lengths = self._scan(u, opt)[1]
                 if np.any(np.isfinite(lengths)):
@@ -336,6 +360,8 @@ class _Coordinator:
             p = self._solve_word(u, opt, length)
         elif opt.kind == "fit":
             p = self._fit_waypoint(u, opt, length)
+        elif opt.kind == "route":
+            p = self._route_path(u, opt, length)
         else:
             wp, leg1, leg2 = self._legs(u, opt.offset, opt.vertical)
             m = leg1.length + leg2.length
@@ -384,6 +410,117 @@ class _Coordinator:
     def _via_min(self, u: _UAVState, offset: float, vertical: float) -> float:
         _, leg1, leg2 = self._legs(u, offset, vertical)
         return leg1.length + leg2.length
+
+    # -- routes of several waypoints around the threats (the route pass) ----------------
+
+    def _route_legs(self, u: _UAVState, opt: _Option) -> list[Path]:
+        """The family's shortest legs start -> each waypoint of ``opt.route`` ->
+        target, cached per route (every leg choice of a route shares them)."""
+        key = ("route", opt.route)
+        hit = u.min_cache.get(key)
+        if hit is None:
+            poses = [u.start, *opt.route, u.goal]
+            try:
+                hit = [self._flyable(self._shortest(u, a, b), u)
+                       for a, b in zip(poses[:-1], poses[1:])]
+            except (NoPathError, ValueError) as e:
+                hit = str(e)
+            u.min_cache[key] = hit
+        if isinstance(hit, str):
+            raise NoPathError(hit)
+        return hit
+
+    def _route_path(self, u: _UAVState, opt: _Option, length: float) -> Path:
+        """The route's legs with the length beyond their sum given to one leg
+        (:meth:`Family.lengthen`, eq. 4.3.3 on that leg alone): ``opt.leg`` first,
+        then the others, longest first (at most three tries). Which leg takes the
+        length is when the UAV spends it, so the leg choices of one route are its
+        retimings: a loiter early or late changes who is where at equal time."""
+        legs = self._route_legs(u, opt)
+        m = sum(leg.length for leg in legs)
+        poses = [u.start, *opt.route, u.goal]
+        parts = None
+        if self._within(m, length):
+            parts = list(legs)
+        elif length < m:
+            raise NoPathError(f"length {length:.9g} is below the {m:.9g} of the shortest "
+                              "legs of the route")
+        else:
+            first = opt.leg % len(legs)
+            order = [first] + sorted((k for k in range(len(legs)) if k != first),
+                                     key=lambda k: -legs[k].length)
+            for k in order[:3]:
+                self.family_calls += 1
+                try:
+                    q = self.fam.lengthen(poses[k], poses[k + 1], legs[k].length + length - m,
+                                          u.limits, self.cfg.rtol)
+                except (NoPathError, ValueError):
+                    continue
+                cand = legs[:k] + [q] + legs[k + 1:]
+                if self._within(sum(c.length for c in cand), length) and q.is_flyable(u.limits):
+                    parts = cand
+                    break
+        if parts is None:
+            raise NoPathError(f"no leg of the route lengthens it to {length:.9g}")
+        params = dict(parts[-1].params)
+        params["route"] = tuple(tuple(float(v) for v in w) for w in opt.route)
+        params["legs"] = tuple(dict(q.params) for q in parts)
+        return PiecewisePath(parts, kind=self.fam.name, params=params)
+
+    def _graph(self, pad: float) -> VisibilityGraph:
+        """The visibility graph of the known threats grown by ``pad``, one per pad
+        and plan (its corner-to-corner part is the same for every UAV)."""
+        g = self._graphs.get(pad)
+        if g is None:
+            if self._footprints is None:
+                self._footprints = footprints(self.known)
+            g = self._graphs[pad] = VisibilityGraph(self._footprints, pad)
+        return g
+
+    def _route_poses(self, u: _UAVState, poly: np.ndarray) -> tuple[tuple[float, ...], ...]:
+        """Waypoint poses at the inner corners of a route ``poly`` (k, 2): heading
+        the bisector of the route's directions in and out, so that both legs turn
+        half the corner each (and stay outside the grown footprint, whose polygon
+        the corner is on); in 3D at the altitude interpolated along the route, level
+        (the waypoints of :func:`waypoint_pose` are level too)."""
+        seg = np.diff(poly, axis=0)
+        ln = np.linalg.norm(seg, axis=1)
+        unit = seg / np.maximum(ln, 1e-300)[:, None]
+        bis = unit[:-1] + unit[1:]
+        head = np.arctan2(bis[:, 1], bis[:, 0])
+        out = []
+        if u.dim == 2:
+            for (x, y), h in zip(poly[1:-1], head):
+                out.append((float(x), float(y), float(h)))
+        else:
+            za, zb = float(u.start.z), float(u.goal.z)
+            frac = np.cumsum(ln)[:-1] / max(float(ln.sum()), 1e-300)
+            for (x, y), h, f in zip(poly[1:-1], head, frac):
+                out.append((float(x), float(y), za + float(f) * (zb - za), float(h), 0.0))
+        return tuple(out)
+
+    def _route_options(self, u: _UAVState) -> list[_Option]:
+        """Routes around the known threats (:mod:`unison.planners.routes`), for each
+        pad (the safety radius and ``route_margins`` turn radii: the legs' turns
+        swing a little beyond the corners' polygons) and each alternative, in order
+        of the route's length; each route with its length given to the last leg,
+        the first, or the middle one (its retimings, :meth:`_route_path`)."""
+        if not self.known:
+            return []
+        a = (float(u.start.x), float(u.start.y))
+        b = (float(u.goal.x), float(u.goal.y))
+        found = []
+        for m in self.cfg.route_margins:
+            pad = 1.02 * u.radius + float(m) * u.limits.r_min
+            for poly in self._graph(pad).routes(a, b, self.cfg.route_alternatives):
+                found.append((float(np.linalg.norm(np.diff(poly, axis=0), axis=1).sum()),
+                              self._route_poses(u, poly)))
+        found.sort(key=lambda x: x[0])
+        opts = []
+        for _, wps in found:
+            for leg in dict.fromkeys((-1, 0, (len(wps) + 1) // 2)):
+                opts.append(_Option("route", route=wps, leg=leg))
+        return list(dict.fromkeys(opts))
 
     def _fit_h0(self, u: _UAVState, opt: _Option) -> float:
         """The smallest offset a fitted waypoint may take: ``|opt.offset|`` (for a
@@ -1050,12 +1187,17 @@ class _Coordinator:
             opts = self._clearing_waypoints(u) + self._word_options()
             for box in boxes:
                 opts += self._threat_waypoints(u, box)
-            return opts
+            return (self._route_options(u) + opts) if self.routes else opts
         other = self.u[partner]
         s_other = float(c.s_at) * (1.0 if self.equal_speeds else other.speed)
         point = other.path.positions(s_other)[0]
         side = self._side_away(u, point)
-        return self._word_options() + self._spread_waypoints(u, u.speed * T, side)
+        opts = self._word_options() + self._spread_waypoints(u, u.speed * T, side)
+        if self.routes and u.option.kind == "route":
+            # a routed UAV keeps clear of the threats by its route: its retimings
+            # (the length spent on another leg) and the other routes first
+            return self._route_options(u) + opts
+        return opts
 
     def impossible(self) -> str:
         """What no plan can fix: at departure every UAV is at its start and at the
@@ -1212,6 +1354,36 @@ class _Coordinator:
         return best
 
     def run(self) -> Plan:
+        """The plan: the thesis's replanning (:meth:`_run`); where that leaves
+        conflicts and known threats exist (and ``PlanConfig.clutter``), a second
+        pass that starts every UAV whose shortest path meets a threat on a route of
+        several waypoints around the threats (:meth:`_route_options`) and offers
+        routes to every replanning. A plan the first pass makes is returned as it
+        is: the second pass only ever replaces a failure."""
+        first = self._run()
+        if first.ok or self.end == "impossible" or not self.cfg.clutter or not self.known:
+            return first
+        other = _Coordinator(self.sc, self.fam, self.cfg, routes=True)
+        second = other._run()
+        routed = sorted({s["uav"] for s in other.steps if s.get("action") == "route"})
+        info = {"first_pass": first.reason, "route_pass": second.reason,
+                "routed_uavs": routed, "route_pass_steps": len(other.steps),
+                "family_calls": self.family_calls + other.family_calls}
+        if second.ok:
+            second.report["clutter"] = info
+            second.report["family_calls"] = info["family_calls"]
+            return second
+        # neither pass made it: the one with fewer conflicts left, saying what both tried
+        def left(p: Plan) -> float:
+            return len(p.safety.conflicts()) if p.safety is not None else math.inf
+
+        best = second if left(second) < left(first) else first
+        best.report["clutter"] = info
+        reason = (f"{best.reason} [thesis replanning: {first.reason}; then routes of "
+                  f"several waypoints around the threats for UAVs {routed}: {second.reason}]")
+        return replace(best, reason=reason)
+
+    def _run(self) -> Plan:
         cfg = self.cfg
         for i, u in enumerate(self.u):
             try:
@@ -1224,6 +1396,7 @@ class _Coordinator:
                                    "reason": f"no direct path: {e}"})
         why = self.impossible()
         if why:  # report the shortest paths, unequal as they are, with the reason
+            self.end = "impossible"
             for u in self.u:
                 u.path = u.shortest
             T = max((u.path.length / u.speed for u in self.u if u.path is not None),
@@ -1237,7 +1410,11 @@ class _Coordinator:
                 u.path = u.shortest
             T = max((u.path.length / u.speed for u in self.u if u.path is not None),
                     default=0.0)
+            self.end = "impossible"
             return self._result(T, False, f"no flyable path for UAVs {bad}", 0, None)
+        if self.routes:
+            self._start_on_routes()
+            times = [self.min_length(u, u.option) / u.speed for u in self.u]
         T = max(times)  # eq. 4.3.2, in time
         growths, rep, it, since = 0, None, 0, 0
         while it < cfg.max_iterations:
@@ -1323,6 +1500,22 @@ class _Coordinator:
             detail = "some paths do not have the common length"
         return self._result(T, False, f"iteration limit {cfg.max_iterations} reached; "
                                       f"still failing: {detail}", it, rep)
+
+    def _start_on_routes(self) -> None:
+        """The route pass's first paths: every UAV whose shortest path the threat
+        screen finds near a known threat takes the shortest route around the
+        threats that has a path (the reference length, eq. 4.3.2, then counts the
+        detours from the start, instead of growing detour by detour)."""
+        for i, u in enumerate(self.u):
+            if u.shortest is None or self._threat_conflicts(u.shortest, u.radius) == 0:
+                continue
+            for opt in self._route_options(u)[:9]:
+                if math.isfinite(self.min_length(u, opt)):
+                    u.option, u.for_threat = opt, True
+                    self.steps.append({"iteration": 0, "uav": i, "action": "route",
+                                       "option": opt.describe(),
+                                       "reason": "the shortest path meets a known threat"})
+                    break
 
     def _pair_order(self, i: int, j: int) -> list[tuple[int, int]]:
         """The UAV with fewer replans first; on a tie the later one (the earlier

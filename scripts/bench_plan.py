@@ -18,11 +18,11 @@ import argparse
 import time
 from collections.abc import Sequence
 
-from unison.planners import scenarios
+from unison.planners import safety, scenarios
 from unison.planners.base import check_int
 from unison.planners.coordination import plan
 
-__all__ = ["bench_plan", "bench_scale"]
+__all__ = ["CLUTTER_CASES", "bench_clutter", "bench_plan", "bench_scale", "check_plan"]
 
 
 def bench_plan(ns: Sequence[int] = (10, 30, 100, 300),
@@ -84,6 +84,78 @@ def bench_scale(seed: int = 0, repeats: int = 1, ns: Sequence[int] = (100, 300, 
              f"{threat_uavs} UAVs among {n_threats} threats: {cluttered[0]['time']:.2f} s, "
              f"ok {cluttered[0]['ok']}")
     return {"free": free, "threats": cluttered, "ratio": ratio}
+
+
+#: The clutter targets of issue 17 (family, N UAVs), each among 5 threats.
+CLUTTER_CASES: tuple[tuple[str, int], ...] = (
+    ("dubins", 10), ("clothoid", 10), ("ph", 10), ("dubins", 30), ("ph", 30),
+    ("dubins3d", 10), ("ph3d", 10))
+
+
+def check_plan(p, sc, rtol: float = 1e-9) -> str:
+    """'' when the plan ``p`` of ``sc`` holds, judged without the coordinator's own
+    verdict: one path per UAV, every path flyable, equal arrival times to ``rtol``
+    and a fresh :func:`~unison.planners.safety.check` on a grid 4x finer than its
+    default (equal-time separation, eq. 4.2.1, and threat clearance, eq. 5.1.1);
+    else what fails."""
+    if any(q is None for q in p.paths):
+        return "a UAV has no path"
+    bad = [i for i, (q, u) in enumerate(zip(p.paths, sc.uavs)) if not q.is_flyable(u.limits)]
+    if bad:
+        return f"not flyable: UAVs {bad}"
+    times = [q.length / u.speed for q, u in zip(p.paths, sc.uavs)]
+    if max(times) - min(times) > 2.0 * rtol * max(times):
+        return f"arrival times differ by {max(times) - min(times):.3g}"
+    step = min(u.safety_radius for u in sc.uavs) / 16.0
+    rep = safety.check(list(p.paths), [u.safety_radius for u in sc.uavs], sc.threats,
+                       known_only=True, speeds=[u.speed for u in sc.uavs], step=step)
+    c = rep.conflicts()
+    return f"{len(c)} conflicts" if c else ""
+
+
+def bench_clutter(cases=CLUTTER_CASES, seeds: Sequence[int] = range(100, 120),
+                  n_threats: int = 5, config=None, print_fn=print) -> list[dict]:
+    """For each (family, N) of ``cases``: plan ``generate(N, seed=s, n_threats=...)``
+    for every seed, and report the share of plans that are ``ok`` and pass
+    :func:`check_plan`, the mean and worst time per plan, and what the failures
+    are (``threat``: some UAV meets a threat; ``pair``: separation conflicts only;
+    ``other``: no path of the common length, ...). Returns one row per case, with
+    the failing seeds and their reasons."""
+    n_threats = check_int("n_threats", n_threats, 0)
+    seeds = [check_int("seeds", s, 0) for s in seeds]
+    if not seeds:
+        raise ValueError("seeds must hold at least one seed")
+    plan(scenarios.generate(n_uavs=5, seed=0), "dubins")  # compiled kernels, not timed
+    rows = []
+    print_fn(f"{'family':<10}{'N':>5}{'thr':>5}{'seeds':>7}{'ok+check':>10}{'mean s':>9}"
+             f"{'max s':>8}{'threat':>8}{'pair':>6}{'other':>7}")
+    for fam, n in cases:
+        dim = 3 if fam in ("dubins3d", "airplane", "ph3d") else 2
+        good, times, kinds, fails = 0, [], {"threat": 0, "pair": 0, "other": 0}, []
+        for s in seeds:
+            sc = scenarios.generate(n_uavs=int(n), dim=dim, seed=s, n_threats=n_threats)
+            t0 = time.perf_counter()
+            p = plan(sc, fam, config=config)
+            times.append(time.perf_counter() - t0)
+            why = check_plan(p, sc) if p.ok else p.reason
+            if p.ok and not why:
+                good += 1
+                continue
+            fails.append((s, why))
+            if "threat" in why:
+                kinds["threat"] += 1
+            elif "separation" in why:
+                kinds["pair"] += 1
+            else:
+                kinds["other"] += 1
+        row = {"family": fam, "n": int(n), "n_threats": n_threats, "seeds": len(seeds),
+               "ok": good, "rate": good / len(seeds), "mean_time": sum(times) / len(times),
+               "max_time": max(times), **kinds, "failures": fails}
+        rows.append(row)
+        print_fn(f"{fam:<10}{n:>5}{n_threats:>5}{len(seeds):>7}{row['rate']:>9.0%} "
+                 f"{row['mean_time']:>9.3f}{row['max_time']:>8.2f}{kinds['threat']:>8}"
+                 f"{kinds['pair']:>6}{kinds['other']:>7}")
+    return rows
 
 
 def main(argv: Sequence[str] | None = None) -> None:
