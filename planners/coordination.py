@@ -450,22 +450,52 @@ class _Coordinator:
             order = [first] + sorted((k for k in range(len(legs)) if k != first),
                                      key=lambda k: -legs[k].length)
             for k in order[:3]:
-                self.family_calls += 1
-                try:
-                    q = self.fam.lengthen(poses[k], poses[k + 1], legs[k].length + length - m,
-                                          u.limits, self.cfg.rtol)
-                except (NoPathError, ValueError):
+                q = self._lengthen_leg(u, poses[k], poses[k + 1], legs[k].length + length - m)
+                if q is None:
                     continue
                 cand = legs[:k] + [q] + legs[k + 1:]
-                if self._within(sum(c.length for c in cand), length) and q.is_flyable(u.limits):
+                if self._within(sum(c.length for c in cand), length):
                     parts = cand
                     break
         if parts is None:
             raise NoPathError(f"no leg of the route lengthens it to {length:.9g}")
-        params = dict(parts[-1].params)
+        # the legs' own waypoint entries are relative to their legs, not to the UAV's
+        # chord (waypoint_pose): the route's waypoints are the record
+        params = {k: v for k, v in parts[-1].params.items() if not k.startswith("waypoint")}
         params["route"] = tuple(tuple(float(v) for v in w) for w in opt.route)
         params["legs"] = tuple(dict(q.params) for q in parts)
         return PiecewisePath(parts, kind=self.fam.name, params=params)
+
+    def _lengthen_leg(self, u: _UAVState, a, b, length: float) -> Path | None:
+        """One leg a -> b of ``length``: the family's own lengthening (eq. 4.3.3),
+        else a fitted waypoint beside the leg (:meth:`_fit_waypoint` on the leg as
+        if it were a UAV's chord; a PH quintic lengthens by a few per cent only),
+        on the side farther from the known threats first. None if neither works."""
+        self.family_calls += 1
+        try:
+            q = self.fam.lengthen(a, b, length, u.limits, self.cfg.rtol)
+            if q.is_flyable(u.limits) and self._within(q.length, length):
+                return q
+        except (NoPathError, ValueError):
+            pass
+        leg = _UAVState(start=a, goal=b, limits=u.limits, speed=u.speed, radius=u.radius,
+                        dim=u.dim)
+        _, _, d, n = self._chord(leg)
+        h = 0.5 * math.sqrt(max(length * length - d * d, 0.0))
+        mid = 0.5 * (np.array(list(a)[:2], dtype=float) + np.array(list(b)[:2], dtype=float))
+        sides = [1.0, -1.0]
+        if self._footprints is not None and len(self._footprints):
+            clear = {sg: float(self._footprints.distance(mid + sg * h * n).min())
+                     for sg in sides}
+            sides = sorted(sides, key=lambda sg: -clear[sg])
+        for sg in sides:
+            try:
+                q = self._fit_waypoint(leg, _Option("fit", offset=sg), length)
+            except (NoPathError, ValueError):
+                continue
+            if q.is_flyable(u.limits):
+                return q
+        return None
 
     def _graph(self, pad: float) -> VisibilityGraph:
         """The visibility graph of the known threats grown by ``pad``, one per pad

@@ -142,9 +142,10 @@ def bench_clutter(cases=CLUTTER_CASES, seeds: Sequence[int] = range(100, 120),
                 good += 1
                 continue
             fails.append((s, why))
-            if "threat" in why:
+            left = p.safety.conflicts() if p.safety is not None else []
+            if any(hasattr(c, "threat_index") for c in left):
                 kinds["threat"] += 1
-            elif "separation" in why:
+            elif left:
                 kinds["pair"] += 1
             else:
                 kinds["other"] += 1
