@@ -273,10 +273,12 @@ class _UAVState:
 
 
 class _Coordinator:
-    def __init__(self, scenario, family: Family, cfg: PlanConfig, routes: bool = False):
+    def __init__(self, scenario, family: Family, cfg: PlanConfig, mode: str = "thesis"):
         self.sc, self.fam, self.cfg = scenario, family, cfg
-        # the route pass (see run): visibility-graph routes around the threats
-        self.routes = bool(routes)
+        # the passes of run: "thesis" replanning, then with visibility-graph
+        # "routes" around the threats, then "prioritized" (UAVs placed one by one)
+        self.mode = mode
+        self.routes = mode != "thesis"
         self._graphs: dict[float, VisibilityGraph] = {}
         self._footprints = None
         self.end = ""  # how the last _run ended: "", "impossible", "failed"
@@ -529,7 +531,7 @@ class _Coordinator:
                 out.append((float(x), float(y), za + float(f) * (zb - za), float(h), 0.0))
         return tuple(out)
 
-    def _route_options(self, u: _UAVState) -> list[_Option]:
+    def _route_options(self, u: _UAVState, lanes: tuple[int, ...] = (0,)) -> list[_Option]:
         """Routes around the known threats (:mod:`unison.planners.routes`), for each
         pad (the safety radius and ``route_margins`` turn radii: the legs' turns
         swing a little beyond the corners' polygons) and each alternative, in order
@@ -540,14 +542,16 @@ class _Coordinator:
         a = (float(u.start.x), float(u.start.y))
         b = (float(u.goal.x), float(u.goal.y))
         found = []
-        for m in self.cfg.route_margins:
-            pad = 1.02 * u.radius + float(m) * u.limits.r_min
-            for poly in self._graph(pad).routes(a, b, self.cfg.route_alternatives):
-                found.append((float(np.linalg.norm(np.diff(poly, axis=0), axis=1).sum()),
-                              self._route_poses(u, poly)))
-        found.sort(key=lambda x: x[0])
+        for lane in lanes:
+            for m in self.cfg.route_margins:
+                pad = 1.02 * u.radius * (1.0 + 2.0 * lane) + float(m) * u.limits.r_min
+                for poly in self._graph(pad).routes(a, b, self.cfg.route_alternatives):
+                    found.append((lane, float(np.linalg.norm(np.diff(poly, axis=0),
+                                                             axis=1).sum()),
+                                  self._route_poses(u, poly)))
+        found.sort(key=lambda x: x[:2])
         opts = []
-        for _, wps in found:
+        for _, _, wps in found:
             for leg in dict.fromkeys((-1, 0, (len(wps) + 1) // 2)):
                 opts.append(_Option("route", route=wps, leg=leg))
         return list(dict.fromkeys(opts))
@@ -1385,33 +1389,185 @@ class _Coordinator:
 
     def run(self) -> Plan:
         """The plan: the thesis's replanning (:meth:`_run`); where that leaves
-        conflicts and known threats exist (and ``PlanConfig.clutter``), a second
-        pass that starts every UAV whose shortest path meets a threat on a route of
-        several waypoints around the threats (:meth:`_route_options`) and offers
-        routes to every replanning. A plan the first pass makes is returned as it
-        is: the second pass only ever replaces a failure."""
+        conflicts and known threats exist (and ``PlanConfig.clutter``), two more
+        passes, each from scratch: the *route pass* starts every UAV whose
+        shortest path meets a threat on a route of several waypoints around the
+        threats (:meth:`_route_options`) and offers routes to every replanning;
+        the *prioritized pass* places the UAVs one by one (:meth:`_prioritized`).
+        The first ok plan is returned; a plan the first pass makes is returned as
+        it is (the later passes only ever replace a failure, so every plan of the
+        thesis's method is unchanged). When none is ok, the one with the fewest
+        conflicts left, its reason saying what each pass left."""
         first = self._run()
         if first.ok or self.end == "impossible" or not self.cfg.clutter or not self.known:
             return first
-        other = _Coordinator(self.sc, self.fam, self.cfg, routes=True)
-        second = other._run()
-        routed = sorted({s["uav"] for s in other.steps if s.get("action") == "route"})
-        info = {"first_pass": first.reason, "route_pass": second.reason,
-                "routed_uavs": routed, "route_pass_steps": len(other.steps),
-                "family_calls": self.family_calls + other.family_calls}
-        if second.ok:
-            second.report["clutter"] = info
-            second.report["family_calls"] = info["family_calls"]
-            return second
-        # neither pass made it: the one with fewer conflicts left, saying what both tried
+        info = {"first_pass": first.reason, "family_calls": self.family_calls}
+        tried = [first]
+        for mode, key in (("routes", "route_pass"), ("prioritized", "prioritized_pass")):
+            other = _Coordinator(self.sc, self.fam, self.cfg, mode=mode)
+            p = other._run()
+            tried.append(p)
+            info[key] = p.reason
+            info["family_calls"] += other.family_calls
+            if mode == "routes":
+                info["routed_uavs"] = sorted({s["uav"] for s in other.steps
+                                              if s.get("action") == "route"})
+            if p.ok:
+                p.report["clutter"] = info
+                p.report["family_calls"] = info["family_calls"]
+                return p
+
+        # no pass made it: the one with fewest conflicts left, saying what each tried
         def left(p: Plan) -> float:
             return len(p.safety.conflicts()) if p.safety is not None else math.inf
 
-        best = second if left(second) < left(first) else first
+        best = min(tried, key=left)
         best.report["clutter"] = info
         reason = (f"{best.reason} [thesis replanning: {first.reason}; then routes of "
-                  f"several waypoints around the threats for UAVs {routed}: {second.reason}]")
+                  f"several waypoints around the threats for UAVs {info['routed_uavs']}: "
+                  f"{info['route_pass']}; then the UAVs placed one by one on such routes "
+                  f"and detours: {info['prioritized_pass']}]")
         return replace(best, reason=reason)
+
+    def _prioritized(self, T: float) -> Plan:
+        """Prioritized planning (a pass after the thesis's replanning and the route
+        pass): the UAVs are placed one at a time at the common length, those whose
+        shortest path meets a threat first, each on the first of its candidates
+        (:meth:`_place_candidates`) that the screens find clear of the threats and
+        of every UAV placed before it; when one finds none, the common time grows
+        (step vii of algorithm 4.4) and all are placed again, at most
+        ``max_growths`` times. The safety test decides."""
+        cfg = self.cfg
+        n = len(self.u)
+        first = [i for i, u in enumerate(self.u) if u.for_threat]
+        order = first + [i for i in range(n) if not self.u[i].for_threat]
+        rep, reason, it = None, "", 0
+        for g in range(cfg.max_growths + 1):
+            bumps = [0] * n
+            for _ in range(2 * n + 1):  # bounded: each UAV moves ahead at most twice
+                it += 1
+                for u in self.u:
+                    u.path = None
+                stuck, blockers = None, set()
+                for i in order:
+                    blockers = self._place(i, T, it)
+                    if blockers is not None and not self._eject(i, blockers, T, it, 3):
+                        stuck = i
+                        break
+                if stuck is None or not blockers or bumps[stuck] >= 2:
+                    break
+                # the UAV that could not be placed goes before those that blocked
+                # it (they yield: placed after it, they have the same candidates)
+                bumps[stuck] += 1
+                order.remove(stuck)
+                order.insert(min(order.index(b) for b in blockers), stuck)
+                self.steps.append({"iteration": it, "uav": stuck, "action": "yield",
+                                   "reason": f"UAVs {sorted(blockers)} yield to it"})
+            if stuck is None:
+                rep = self._check()
+                conflicts = rep.conflicts()
+                if not conflicts:
+                    return self._result(T, True, "", it, rep)
+                reason = f"{len(conflicts)} conflicts remain: {self._describe(conflicts)}"
+            else:
+                rep = None
+                reason = (f"UAV {stuck} has no candidate path of the common length clear "
+                          "of the threats and of the UAVs placed before it")
+            if g == cfg.max_growths:
+                break
+            T *= cfg.formation_growth if g == 0 else cfg.growth
+            self.steps.append({"iteration": it, "uav": None, "action": "grow",
+                               "reason": reason, "arrival_time": T})
+        for u in self.u:  # the UAVs never placed: their own option, for the report
+            if u.path is None:
+                try:
+                    u.path = self.realize(u, u.option, u.speed * T)
+                except (NoPathError, ValueError):
+                    u.path = None
+        return self._result(T, False, reason, it, rep)
+
+    def _eject(self, i: int, blockers: set[int], T: float, it: int, depth: int) -> bool:
+        """An ejection chain: the (one or two) placed UAVs that block UAV ``i`` are
+        taken out, ``i`` is placed, and they are placed again around it (each in
+        turn ejecting its own blockers, ``depth`` levels at most). True when all
+        found places; else the blockers' paths are restored and ``i`` is not placed."""
+        if not blockers or len(blockers) > 2 or depth <= 0:
+            return False
+        saved = {b: (self.u[b].option, self.u[b].path) for b in blockers}
+        for b in blockers:
+            self.u[b].path = None
+        if self._place(i, T, it) is None:
+            if all((r := self._place(b, T, it)) is None
+                   or self._eject(b, r - {i}, T, it, depth - 1) for b in sorted(blockers)):
+                self.steps.append({"iteration": it, "uav": i, "action": "yield",
+                                   "reason": f"UAVs {sorted(blockers)} placed again around it"})
+                return True
+        self.u[i].path = None
+        for b, (opt, path) in saved.items():
+            self.u[b].option, self.u[b].path = opt, path
+        return False
+
+    def _place(self, i: int, T: float, it: int) -> set[int] | None:
+        """UAV ``i`` on its first candidate at length ``speed * T`` clear of the
+        threats and of the UAVs already placed (the others have no path, so the
+        screens do not see them): None. Else the placed UAVs that the best
+        threat-clear candidate (fewest conflicts) meets, empty when every
+        candidate within the budget meets a threat or none exists."""
+        u = self.u[i]
+        L = u.speed * T
+        budget = 3 * self.cfg.max_candidates
+        best: tuple[int, list[int]] | None = None
+        for opt in self._place_candidates(u, L):
+            if budget <= 0:
+                break
+            if not self._may_clear(u, opt, L):
+                continue
+            budget -= 1
+            m = self.min_length(u, opt)
+            if not (math.isfinite(m) and m <= L * (1 + self.cfg.rtol)):
+                continue
+            key = ("placed", opt, L)  # the same candidates again after a reordering
+            p = u.min_cache.get(key)
+            if p is None:
+                try:
+                    p = self.realize(u, opt, L)
+                except (NoPathError, ValueError):
+                    p = False
+                u.min_cache[key] = p
+            if p is False:
+                continue
+            self.safety_checks += 1
+            if self._threat_conflicts(p, u.radius):
+                continue
+            lo, hi = self._box(p, u.radius + self._rmax)
+            olo, ohi, has = self._path_boxes()
+            meet = has & np.all(lo <= ohi, axis=1) & np.all(olo <= hi, axis=1)
+            meet[i] = False
+            nbrs = np.flatnonzero(meet).tolist()
+            hits = self._pair_conflicts(i, p, nbrs) if nbrs else []
+            if not hits:
+                u.option, u.path = opt, p
+                self.steps.append({"iteration": it, "uav": i, "action": opt.kind,
+                                   "option": opt.describe(), "reason": "placed"})
+                return None
+            if best is None or len(hits) < best[0]:
+                best = (len(hits), hits)
+        return set(best[1]) if best is not None else set()
+
+    def _place_candidates(self, u: _UAVState, L: float) -> list[_Option]:
+        """A UAV's candidates for :meth:`_place`: one that meets a threat, its routes
+        (in lanes: pads one safety diameter apart, so that UAVs around one threat
+        need not share its corners), then the threat waypoints; any other, the
+        team's common detour first (translates of its neighbours' detours), its
+        own lengthening, the other side, the words and the spread waypoints."""
+        free = [self.formation, _AUTO, _Option("fit", offset=-1.0)] + self._word_options() \
+            + self._spread_waypoints(u, L, 1.0)
+        if u.for_threat:
+            opts = [u.option] + self._route_options(u, lanes=(0, 1, 2)) \
+                + self._clearing_waypoints(u) + free
+        else:
+            opts = free + self._route_options(u) + self._clearing_waypoints(u)
+        return list(dict.fromkeys(opts))
 
     def _run(self) -> Plan:
         cfg = self.cfg
@@ -1446,6 +1602,8 @@ class _Coordinator:
             self._start_on_routes()
             times = [self.min_length(u, u.option) / u.speed for u in self.u]
         T = max(times)  # eq. 4.3.2, in time
+        if self.mode == "prioritized":
+            return self._prioritized(T)
         growths, rep, it, since = 0, None, 0, 0
         while it < cfg.max_iterations:
             it += 1
