@@ -80,6 +80,7 @@ _BOUND_TIMES = 48                # times at which the bound is tried
 _BOUND_DIRECTIONS = 720          # directions of its first maximization
 _BOUND_CELLS = 64                # cells searched again at most, per time
 _BOUND_SPLIT = 32                # sub-directions per cell searched again
+_PRIORITY_RESTARTS = 8           # reorderings of the prioritized pass per common length
 
 
 def _turn_integral(alpha, s, kappa, sigma) -> np.ndarray:
@@ -539,6 +540,9 @@ class _Coordinator:
         the first, or the middle one (its retimings, :meth:`_route_path`)."""
         if not self.known:
             return []
+        key = ("routes", lanes)  # asked again at every replanning of the UAV
+        if key in u.min_cache:
+            return u.min_cache[key]
         a = (float(u.start.x), float(u.start.y))
         b = (float(u.goal.x), float(u.goal.y))
         found = []
@@ -554,7 +558,8 @@ class _Coordinator:
         for _, _, wps in found:
             for leg in dict.fromkeys((-1, 0, (len(wps) + 1) // 2)):
                 opts.append(_Option("route", route=wps, leg=leg))
-        return list(dict.fromkeys(opts))
+        u.min_cache[key] = list(dict.fromkeys(opts))
+        return u.min_cache[key]
 
     def _fit_h0(self, u: _UAVState, opt: _Option) -> float:
         """The smallest offset a fitted waypoint may take: ``|opt.offset|`` (for a
@@ -1444,7 +1449,7 @@ class _Coordinator:
         rep, reason, it = None, "", 0
         for g in range(cfg.max_growths + 1):
             bumps = [0] * n
-            for _ in range(2 * n + 1):  # bounded: each UAV moves ahead at most twice
+            for _ in range(_PRIORITY_RESTARTS):  # bounded: and each UAV moves ahead twice
                 it += 1
                 for u in self.u:
                     u.path = None
@@ -1560,13 +1565,15 @@ class _Coordinator:
         need not share its corners), then the threat waypoints; any other, the
         team's common detour first (translates of its neighbours' detours), its
         own lengthening, the other side, the words and the spread waypoints."""
-        free = [self.formation, _AUTO, _Option("fit", offset=-1.0)] + self._word_options() \
+        free = [_AUTO, self.formation, _Option("fit", offset=-1.0)] + self._word_options() \
             + self._spread_waypoints(u, L, 1.0)
         if u.for_threat:
             opts = [u.option] + self._route_options(u, lanes=(0, 1, 2)) \
                 + self._clearing_waypoints(u) + free
         else:
-            opts = free + self._route_options(u) + self._clearing_waypoints(u)
+            # a free UAV beside a threat passes it in an outer lane, around the UAVs
+            # routed along it (its chord clears the inner pads: no route there)
+            opts = free + self._route_options(u, lanes=(1, 2, 3)) + self._clearing_waypoints(u)
         return list(dict.fromkeys(opts))
 
     def _run(self) -> Plan:
