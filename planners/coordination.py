@@ -37,6 +37,23 @@ keep every pair apart. Translated chords give translated detours, so the
 fleet's spacing is kept. Nothing is claimed from the prediction: the safety
 test decides, and local replanning continues from there.
 
+Clutter (issue 17). Among several threats one intermediate waypoint is often not
+enough: the detour around one threat runs into the next, or into a neighbour.
+Where the method above leaves conflicts (and only there: every plan it makes is
+returned unchanged; ``PlanConfig(clutter=False)`` switches this off), two more
+passes start from scratch. The *route pass* puts every UAV whose shortest path
+meets a known threat on a route of several waypoints, the shortest polyline of a
+visibility graph of the threats grown by the safety radius and a margin for the
+turns (:mod:`unison.planners.routes`), flown as the family's own shortest legs
+between the route's corners with the length beyond them given to one leg (which
+one is the route's timing, so the leg choices are its retimings), and offers
+those routes to every replanning. The *prioritized pass* places the UAVs one at a
+time, the threatened first, each on its first candidate clear of the threats and
+of the UAVs placed before it, routes in lanes one safety diameter apart; a UAV
+that finds none has the placed UAVs that block it placed again around it (an
+ejection chain: they yield), else the common time grows. The safety test decides
+every pass; the plan's reason then says what each pass left.
+
 Unequal speeds (a generalization the thesis does not make): equal arrival *time*
 T means ``length_i = speed_i * T``; the reference is the UAV with the largest
 shortest time ``min_length_i / speed_i``, and the separation test is made at equal
@@ -283,6 +300,7 @@ class _Coordinator:
         self._graphs: dict[float, VisibilityGraph] = {}
         self._footprints = None
         self.end = ""  # how the last _run ended: "", "impossible", "failed"
+        self._own_first = False  # the prioritized pass's order of a free UAV's candidates
         self.known = tuple(t for t in scenario.threats if getattr(t, "known", True))
         self.known_index = [i for i, t in enumerate(scenario.threats) if getattr(t, "known", True)]
         self.bounds: dict[int, dict] = {}
@@ -1447,7 +1465,12 @@ class _Coordinator:
         first = [i for i, u in enumerate(self.u) if u.for_threat]
         order = first + [i for i in range(n) if not self.u[i].for_threat]
         rep, reason, it = None, "", 0
-        for g in range(cfg.max_growths + 1):
+        # per common length, the free UAVs' candidates in two orders: the team's
+        # common detour first (translates keep a fleet's spacing), then their own
+        # lengthening first (small bulges at the ends, nearer the chord)
+        levels = [(g, own) for g in range(cfg.max_growths + 1) for own in (False, True)]
+        for g, own in levels:
+            self._own_first = own
             bumps = [0] * n
             for _ in range(_PRIORITY_RESTARTS):  # bounded: and each UAV moves ahead twice
                 it += 1
@@ -1478,8 +1501,10 @@ class _Coordinator:
                 rep = None
                 reason = (f"UAV {stuck} has no candidate path of the common length clear "
                           "of the threats and of the UAVs placed before it")
-            if g == cfg.max_growths:
+            if g == cfg.max_growths and own:
                 break
+            if not own:
+                continue
             T *= cfg.formation_growth if g == 0 else cfg.growth
             self.steps.append({"iteration": it, "uav": None, "action": "grow",
                                "reason": reason, "arrival_time": T})
@@ -1565,7 +1590,8 @@ class _Coordinator:
         need not share its corners), then the threat waypoints; any other, the
         team's common detour first (translates of its neighbours' detours), its
         own lengthening, the other side, the words and the spread waypoints."""
-        free = [_AUTO, self.formation, _Option("fit", offset=-1.0)] + self._word_options() \
+        first = [_AUTO, self.formation] if self._own_first else [self.formation, _AUTO]
+        free = first + [_Option("fit", offset=-1.0)] + self._word_options() \
             + self._spread_waypoints(u, L, 1.0)
         if u.for_threat:
             opts = [u.option] + self._route_options(u, lanes=(0, 1, 2)) \
@@ -1573,7 +1599,7 @@ class _Coordinator:
         else:
             # a free UAV beside a threat passes it in an outer lane, around the UAVs
             # routed along it (its chord clears the inner pads: no route there)
-            opts = free + self._route_options(u, lanes=(1, 2, 3)) + self._clearing_waypoints(u)
+            opts = free + self._clearing_waypoints(u) + self._route_options(u, lanes=(1, 2, 3))
         return list(dict.fromkeys(opts))
 
     def _run(self) -> Plan:

@@ -91,13 +91,23 @@ def test_route_pass_solves_a_plan_the_thesis_replanning_leaves_failing():
 
 
 def test_failing_plan_reports_what_remains_and_what_was_tried():
-    sc = scenarios.generate(10, seed=102, n_threats=5)
-    p = plan(sc, "dubins")
-    if p.ok:
-        pytest.skip("solved: nothing to report")
-    assert "conflicts remain" in p.reason and "routes of several waypoints" in p.reason
+    """A UAV walled in by four known threats (its start clear of them): no pass can
+    plan it, and the reason says what each pass left."""
+    from unison.planners.scenario import UAV, Scenario
+
+    walls = (Rect((-6.0, -6.0), (6.0, -4.0)), Rect((-6.0, 4.0), (6.0, 6.0)),
+             Rect((-6.0, -4.0), (-4.0, 4.0)), Rect((4.0, -4.0), (6.0, 4.0)))
+    uavs = (UAV((0.0, 0.0, 0.0), (40.0, 0.0, 0.0), safety_radius=1.0),
+            UAV((0.0, 20.0, 0.0), (40.0, 20.0, 0.0), safety_radius=1.0))
+    sc = Scenario(uavs, walls)
+    p = plan(sc, "dubins", config=PlanConfig(max_growths=1, max_iterations=8))
+    assert not p.ok
+    assert "meets threat" in p.reason
+    assert "thesis replanning" in p.reason and "routes of several waypoints" in p.reason
+    assert "placed one by one" in p.reason
     info = p.report["clutter"]
-    assert info["first_pass"] and info["route_pass"]
+    assert info["first_pass"] and info["route_pass"] and info["prioritized_pass"]
+    assert all(L is None or math.isfinite(L) for L in p.lengths)
 
 
 def _env_scenarios(n: int):
