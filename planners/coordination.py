@@ -1473,6 +1473,8 @@ class _Coordinator:
             self._own_first = own
             bumps = [0] * n
             for _ in range(_PRIORITY_RESTARTS):  # bounded: and each UAV moves ahead twice
+                if it >= cfg.max_iterations:
+                    break
                 it += 1
                 for u in self.u:
                     u.path = None
@@ -1501,7 +1503,7 @@ class _Coordinator:
                 rep = None
                 reason = (f"UAV {stuck} has no candidate path of the common length clear "
                           "of the threats and of the UAVs placed before it")
-            if g == cfg.max_growths and own:
+            if (g == cfg.max_growths and own) or it >= cfg.max_iterations:
                 break
             if not own:
                 continue

@@ -151,11 +151,20 @@ def test_endpoint_inside_a_3d_threat_is_reported():
 
 
 def test_a_wall_across_every_route_fails_honestly():
+    """A wall 2000 long across both chords: the thesis's replanning (one waypoint
+    beside the threat) fails honestly; the route pass goes around the wall's end,
+    a plan the independent verifier accepts."""
+    from verify import verify_plan
+
     sc = Scenario((u2((0.0, 0.0, 0.0), (40.0, 0.0, 0.0)),
                    u2((0.0, 10.0, 0.0), (40.0, 10.0, 0.0))),
                   (Rect((15.0, -1e3), (25.0, 1e3)),))
-    p = run(sc, "dubins")
+    p = plan(sc, "dubins", config=PlanConfig(clutter=False))
     assert not p.ok and "threat" in p.reason
+    p = run(sc, "dubins")
+    assert p.ok and min(p.lengths) > 2000.0
+    v = verify_plan(p, sc)
+    assert v.ok, v.failures
 
 
 @pytest.mark.parametrize("family", FAM2)
