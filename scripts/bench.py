@@ -202,6 +202,13 @@ def _run_scale(args):
     return bench_scale(seed=args.seed, repeats=args.repeats)
 
 
+def _run_clutter(args):
+    from unison.scripts.bench_plan import CLUTTER_CASES, bench_clutter
+
+    cases = [c for c in CLUTTER_CASES if not args.families or c[0] in args.families]
+    return bench_clutter(cases, seeds=range(100, 100 + args.seeds))
+
+
 def _run_env(args):
     from unison.scripts.bench_env import bench_env
 
@@ -211,7 +218,7 @@ def _run_env(args):
 
 #: name -> function(parsed args)
 BENCHES: dict[str, Callable] = {"curves": _run_curves, "plan": _run_plan, "scale": _run_scale,
-                                "env": _run_env}
+                                "env": _run_env, "clutter": _run_clutter}
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -228,6 +235,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="curve families to time (default: all that import)")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--seeds", type=int, default=20,
+                        help="clutter: generated scenarios per case (seeds 100, 101, ...)")
 
 
 def run(args) -> int:

@@ -9,7 +9,11 @@ threats in one run; the goal is at most 15x the time of 100 UAVs for 1000. The
 generator's fleets fly farther as they grow (the gap between the lattices grows
 with their height, ~sqrt(N)), so the last column, the time per UAV and unit of
 path length, is what pair pruning keeps flat: the sampled tests cost in
-proportion to N times the path length.
+proportion to N times the path length. :func:`bench_clutter` (``unison bench
+clutter``) plans the generated scenarios among 5 threats of
+:data:`CLUTTER_CASES` over seeds 100, 101, ... and reports the share of plans
+that are ok and pass :func:`check_plan` (goal: 95 %), the time per plan, and
+whether the failures are threat or separation conflicts.
 """
 
 from __future__ import annotations

@@ -36,3 +36,14 @@ def test_bench_scale_rows_and_ratio(capsys):
         bench_plan((3,), repeats=0)
     with pytest.raises(ValueError, match="n_threats"):
         bench_plan((3,), n_threats=-1)
+
+
+def test_bench_clutter_counts_ok_plans_that_pass_the_check(capsys):
+    from unison.scripts.bench_plan import bench_clutter
+
+    rows = bench_clutter([("dubins", 4)], seeds=[100], n_threats=2)
+    assert len(rows) == 1 and rows[0]["seeds"] == 1
+    assert rows[0]["ok"] + len(rows[0]["failures"]) == 1
+    assert "ok+check" in capsys.readouterr().out
+    with pytest.raises(ValueError, match="seeds"):
+        bench_clutter([("dubins", 4)], seeds=[])
