@@ -1815,6 +1815,22 @@ class _Coordinator:
                     "clear": bool(tr.clear)})
         if not all(p is not None for p in paths):
             ok = False
+        if not ok:
+            # what is left, as data (the reason says it in words), and what was tried:
+            # the replanning steps by kind of option, per UAV
+            report["remaining"] = [
+                {"uav": c.uav, "threat": c.threat_index, "clearance": float(c.clearance)}
+                if hasattr(c, "threat_index") else
+                {"uavs": (c.i, c.j), "separation": float(c.equal_time_min),
+                 "required": float(c.required)}
+                for c in (rep.conflicts() if rep is not None else [])]
+            tried: dict[int, dict[str, int]] = {}
+            for st in self.steps:
+                if st.get("uav") is not None:
+                    kinds = tried.setdefault(int(st["uav"]), {})
+                    kinds[st["action"]] = kinds.get(st["action"], 0) + 1
+            report["tried"] = tried
+            report["growths"] = sum(1 for st in self.steps if st.get("action") == "grow")
         return Plan(paths=paths, family=self.fam.name,
                     length=lengths[ref] if paths and paths[ref] is not None else 0.0,
                     arrival_time=float(T) if math.isfinite(T) else 0.0,

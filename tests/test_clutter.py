@@ -107,6 +107,14 @@ def test_failing_plan_reports_what_remains_and_what_was_tried():
     assert "placed one by one" in p.reason
     info = p.report["clutter"]
     assert info["first_pass"] and info["route_pass"] and info["prioritized_pass"]
+    # the conflicts left, as data, agree with an independent safety check of the paths
+    left = p.report["remaining"]
+    assert left and any(c.get("uav") == 0 for c in left)
+    from unison.planners import safety
+    if all(q is not None for q in p.paths):
+        fresh = safety.check(list(p.paths), 1.0, sc.threats).conflicts()
+        assert len(fresh) == len(left)
+    assert 0 in p.report["tried"]
     assert all(L is None or math.isfinite(L) for L in p.lengths)
 
 
