@@ -1470,12 +1470,12 @@ class _Coordinator:
         # lengthening first (small bulges at the ends, nearer the chord)
         levels = [(g, own) for g in range(cfg.max_growths + 1) for own in (False, True)]
         for g, own in levels:
+            # an iteration is one level (a common length, an order of candidates):
+            # its rounds of placements are bounded by _PRIORITY_RESTARTS
             self._own_first = own
             bumps = [0] * n
+            it += 1
             for _ in range(_PRIORITY_RESTARTS):  # bounded: and each UAV moves ahead twice
-                if it >= cfg.max_iterations:
-                    break
-                it += 1
                 for u in self.u:
                     u.path = None
                 stuck, blockers = None, set()
