@@ -839,6 +839,8 @@ class _Coordinator:
         reached by moving the waypoint out) before fixed ones."""
         if not self.known:
             return []
+        if "clearing" in u.min_cache:  # a function of the UAV and the threats alone
+            return u.min_cache["clearing"]
         _, _, d, _ = self._chord(u)
         rm = max(u.limits.r_min, 1e-9)
         hmax = max(2.0 * d, 4.0 * u.radius + 8.0 * rm)
@@ -853,6 +855,7 @@ class _Coordinator:
                     opts += [_Option("fit", offset=h), _Option("waypoint", offset=h)]
         opts = list(dict.fromkeys(opts))
         opts.sort(key=lambda o: (abs(o.offset), o.kind != "fit"))
+        u.min_cache["clearing"] = opts
         return opts
 
     def _spread_waypoints(self, u: _UAVState, length: float, side: float) -> list[_Option]:
@@ -1558,18 +1561,20 @@ class _Coordinator:
             m = self.min_length(u, opt)
             if not (math.isfinite(m) and m <= L * (1 + self.cfg.rtol)):
                 continue
-            key = ("placed", opt, L)  # the same candidates again after a reordering
+            # the same candidates again after a reordering: the path and its threat
+            # screen (fixed threats) are kept, only the UAVs placed around it change
+            key = ("placed", opt, L)
             p = u.min_cache.get(key)
             if p is None:
                 try:
                     p = self.realize(u, opt, L)
+                    self.safety_checks += 1
+                    if self._threat_conflicts(p, u.radius):
+                        p = False
                 except (NoPathError, ValueError):
                     p = False
                 u.min_cache[key] = p
             if p is False:
-                continue
-            self.safety_checks += 1
-            if self._threat_conflicts(p, u.radius):
                 continue
             lo, hi = self._box(p, u.radius + self._rmax)
             olo, ohi, has = self._path_boxes()
