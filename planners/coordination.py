@@ -154,7 +154,13 @@ class PlanConfig:
     ``scan_points`` the grid on which a word's parameter is scanned to bracket a
     length; ``waypoint_fractions`` where pair-conflict
     waypoints go, as fractions of the offset at which the two straight chords to
-    and from the waypoint alone have the reference length.
+    and from the waypoint alone have the reference length. ``clutter`` turns
+    on the route and prioritized passes where the thesis's replanning leaves
+    conflicts among known threats (see the module docstring; plans it makes are
+    never changed); ``route_margins`` are the turn radii added to the safety
+    radius to grow the threats for the routes' visibility graph, one graph per
+    margin; ``route_alternatives`` how many routes besides the shortest pass a
+    threat of the shortest on its other side.
     """
 
     max_iterations: int = 40

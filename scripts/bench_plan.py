@@ -129,7 +129,9 @@ def bench_clutter(cases=CLUTTER_CASES, seeds: Sequence[int] = range(100, 120),
     seeds = [check_int("seeds", s, 0) for s in seeds]
     if not seeds:
         raise ValueError("seeds must hold at least one seed")
-    plan(scenarios.generate(n_uavs=5, seed=0), "dubins")  # compiled kernels, not timed
+    for fam in dict.fromkeys(f for f, _ in cases):  # each family's compiled kernels, untimed
+        plan(scenarios.generate(n_uavs=3, dim=3 if fam in ("dubins3d", "airplane", "ph3d")
+                                else 2, seed=0), fam)
     rows = []
     print_fn(f"{'family':<10}{'N':>5}{'thr':>5}{'seeds':>7}{'ok+check':>10}{'mean s':>9}"
              f"{'max s':>8}{'threat':>8}{'pair':>6}{'other':>7}")
