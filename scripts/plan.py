@@ -181,6 +181,8 @@ def _params_token(params: dict | None, names: tuple[str, ...]) -> str:
         bits.append(f"wp={params['waypoint_offset']:+.6g}")
         if "waypoint_vertical" in params and params["waypoint_vertical"]:
             bits.append(f"wpz={params['waypoint_vertical']:+.6g}")
+    if "route" in params:  # a route of several waypoints around the threats (its last leg above)
+        bits.append(f"route={len(params['route'])}wp")
     return ",".join(bits) or "-"
 
 
