@@ -1556,7 +1556,10 @@ class _Coordinator:
         candidate within the budget meets a threat or none exists."""
         u = self.u[i]
         L = u.speed * T
-        budget = 3 * self.cfg.max_candidates
+        # a UAV placed among placed ones has fewer ways out than one replanned
+        # alone: more of its candidates are tried (6x gave 6 of 10 30-UAV Dubins
+        # plans among threats where 3x gave 5, 10x no more)
+        budget = 6 * self.cfg.max_candidates
         best: tuple[int, list[int]] | None = None
         for opt in self._place_candidates(u, L):
             if budget <= 0:
