@@ -37,6 +37,23 @@ keep every pair apart. Translated chords give translated detours, so the
 fleet's spacing is kept. Nothing is claimed from the prediction: the safety
 test decides, and local replanning continues from there.
 
+Clutter (issue 17). Among several threats one intermediate waypoint is often not
+enough: the detour around one threat runs into the next, or into a neighbour.
+Where the method above leaves conflicts (and only there: every plan it makes is
+returned unchanged; ``PlanConfig(clutter=False)`` switches this off), two more
+passes start from scratch. The *route pass* puts every UAV whose shortest path
+meets a known threat on a route of several waypoints, the shortest polyline of a
+visibility graph of the threats grown by the safety radius and a margin for the
+turns (:mod:`unison.planners.routes`), flown as the family's own shortest legs
+between the route's corners with the length beyond them given to one leg (which
+one is the route's timing, so the leg choices are its retimings), and offers
+those routes to every replanning. The *prioritized pass* places the UAVs one at a
+time, the threatened first, each on its first candidate clear of the threats and
+of the UAVs placed before it, routes in lanes one safety diameter apart; a UAV
+that finds none has the placed UAVs that block it placed again around it (an
+ejection chain: they yield), else the common time grows. The safety test decides
+every pass; the plan's reason then says what each pass left.
+
 Unequal speeds (a generalization the thesis does not make): equal arrival *time*
 T means ``length_i = speed_i * T``; the reference is the UAV with the largest
 shortest time ``min_length_i / speed_i``, and the separation test is made at equal
@@ -57,7 +74,7 @@ zero curvature with bounded sharpness (``sharpness_limited``, the clothoids).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -68,6 +85,7 @@ from scipy.special import fresnel
 from . import safety as _safety
 from .base import Family, Limits, NoPathError, Path, PiecewisePath, check_int
 from .families import get_family
+from .routes import VisibilityGraph, footprints
 from .waypoints import via, waypoint_pose
 
 __all__ = ["Plan", "PlanConfig", "plan", "turn_apart_conflicts"]
@@ -79,6 +97,7 @@ _BOUND_TIMES = 48                # times at which the bound is tried
 _BOUND_DIRECTIONS = 720          # directions of its first maximization
 _BOUND_CELLS = 64                # cells searched again at most, per time
 _BOUND_SPLIT = 32                # sub-directions per cell searched again
+_PRIORITY_RESTARTS = 8           # reorderings of the prioritized pass per common length
 
 
 def _turn_integral(alpha, s, kappa, sigma) -> np.ndarray:
@@ -135,7 +154,13 @@ class PlanConfig:
     ``scan_points`` the grid on which a word's parameter is scanned to bracket a
     length; ``waypoint_fractions`` where pair-conflict
     waypoints go, as fractions of the offset at which the two straight chords to
-    and from the waypoint alone have the reference length.
+    and from the waypoint alone have the reference length. ``clutter`` turns
+    on the route and prioritized passes where the thesis's replanning leaves
+    conflicts among known threats (see the module docstring; plans it makes are
+    never changed); ``route_margins`` are the turn radii added to the safety
+    radius to grow the threats for the routes' visibility graph, one graph per
+    margin; ``route_alternatives`` how many routes besides the shortest pass a
+    threat of the shortest on its other side.
     """
 
     max_iterations: int = 40
@@ -149,10 +174,14 @@ class PlanConfig:
     scan_points: int = 25
     waypoint_fractions: tuple[float, ...] = (0.3, 0.55, 0.8)
     threat_margins: tuple[float, ...] = (0.0, 1.0, 2.5, 4.0, 6.0)
+    clutter: bool = True
+    route_margins: tuple[float, ...] = (0.5, 1.5)
+    route_alternatives: int = 3
 
     def __post_init__(self) -> None:
         for name, lo in (("max_iterations", 1), ("max_local", 0), ("max_candidates", 1),
-                         ("patience", 1), ("max_growths", 0), ("scan_points", 3)):
+                         ("patience", 1), ("max_growths", 0), ("scan_points", 3),
+                         ("route_alternatives", 0)):
             object.__setattr__(self, name, check_int(name, getattr(self, name), lo))
         if not (isinstance(self.rtol, float | int) and 0.0 < self.rtol <= 1e-3):
             raise ValueError(f"rtol must lie in (0, 1e-3], got {self.rtol!r}")
@@ -166,6 +195,13 @@ class PlanConfig:
                              f"got {self.waypoint_fractions!r}")
         if not all(m >= 0.0 for m in self.threat_margins):
             raise ValueError(f"threat_margins must be numbers >= 0, got {self.threat_margins!r}")
+        if not isinstance(self.clutter, bool):
+            raise ValueError(f"clutter must be True or False, got {self.clutter!r}")
+        if not (isinstance(self.route_margins, tuple) and self.route_margins and all(
+                isinstance(m, float | int) and math.isfinite(m) and m >= 0.0
+                for m in self.route_margins)):
+            raise ValueError("route_margins must be a non-empty tuple of numbers >= 0, "
+                             f"got {self.route_margins!r}")
 
 
 @dataclass(frozen=True)
@@ -218,10 +254,15 @@ class _Option:
     active: tuple[str, ...] = ()
     offset: float = 0.0
     vertical: float = 0.0
+    route: tuple[tuple[float, ...], ...] = ()
+    leg: int = -1
 
     def describe(self) -> dict:
         if self.kind == "auto":
             return {"kind": "auto"}
+        if self.kind == "route":
+            return {"kind": "route", "waypoints": [list(w) for w in self.route],
+                    "lengthened_leg": self.leg}
         if self.kind == "word":
             return {"kind": "word", "word": self.word, "active": list(self.active)}
         if self.kind == "fit":
@@ -256,8 +297,16 @@ class _UAVState:
 
 
 class _Coordinator:
-    def __init__(self, scenario, family: Family, cfg: PlanConfig):
+    def __init__(self, scenario, family: Family, cfg: PlanConfig, mode: str = "thesis"):
         self.sc, self.fam, self.cfg = scenario, family, cfg
+        # the passes of run: "thesis" replanning, then with visibility-graph
+        # "routes" around the threats, then "prioritized" (UAVs placed one by one)
+        self.mode = mode
+        self.routes = mode != "thesis"
+        self._graphs: dict[float, VisibilityGraph] = {}
+        self._footprints = None
+        self.end = ""  # how the last _run ended: "", "impossible", "failed"
+        self._own_first = False  # the prioritized pass's order of a free UAV's candidates
         self.known = tuple(t for t in scenario.threats if getattr(t, "known", True))
         self.known_index = [i for i, t in enumerate(scenario.threats) if getattr(t, "known", True)]
         self.bounds: dict[int, dict] = {}
@@ -311,6 +360,8 @@ class _Coordinator:
                 m = self._via_min(u, opt.offset, opt.vertical)
             elif opt.kind == "fit":
                 m = self._via_min(u, math.copysign(self._fit_h0(u, opt), opt.offset), 0.0)
+            elif opt.kind == "route":
+                m = sum(leg.length for leg in self._route_legs(u, opt))
             else:
                 lengths = self._scan(u, opt)[1]
                 if np.any(np.isfinite(lengths)):
@@ -336,6 +387,8 @@ class _Coordinator:
             p = self._solve_word(u, opt, length)
         elif opt.kind == "fit":
             p = self._fit_waypoint(u, opt, length)
+        elif opt.kind == "route":
+            p = self._route_path(u, opt, length)
         else:
             wp, leg1, leg2 = self._legs(u, opt.offset, opt.vertical)
             m = leg1.length + leg2.length
@@ -384,6 +437,153 @@ class _Coordinator:
     def _via_min(self, u: _UAVState, offset: float, vertical: float) -> float:
         _, leg1, leg2 = self._legs(u, offset, vertical)
         return leg1.length + leg2.length
+
+    # -- routes of several waypoints around the threats (the route pass) ----------------
+
+    def _route_legs(self, u: _UAVState, opt: _Option) -> list[Path]:
+        """The family's shortest legs start -> each waypoint of ``opt.route`` ->
+        target, cached per route (every leg choice of a route shares them)."""
+        key = ("route", opt.route)
+        hit = u.min_cache.get(key)
+        if hit is None:
+            poses = [u.start, *opt.route, u.goal]
+            try:
+                hit = [self._flyable(self._shortest(u, a, b), u)
+                       for a, b in zip(poses[:-1], poses[1:])]
+            except (NoPathError, ValueError) as e:
+                hit = str(e)
+            u.min_cache[key] = hit
+        if isinstance(hit, str):
+            raise NoPathError(hit)
+        return hit
+
+    def _route_path(self, u: _UAVState, opt: _Option, length: float) -> Path:
+        """The route's legs with the length beyond their sum given to one leg
+        (:meth:`Family.lengthen`, eq. 4.3.3 on that leg alone): ``opt.leg`` first,
+        then the others, longest first (at most three tries). Which leg takes the
+        length is when the UAV spends it, so the leg choices of one route are its
+        retimings: a loiter early or late changes who is where at equal time."""
+        legs = self._route_legs(u, opt)
+        m = sum(leg.length for leg in legs)
+        poses = [u.start, *opt.route, u.goal]
+        parts = None
+        if self._within(m, length):
+            parts = list(legs)
+        elif length < m:
+            raise NoPathError(f"length {length:.9g} is below the {m:.9g} of the shortest "
+                              "legs of the route")
+        else:
+            first = opt.leg % len(legs)
+            order = [first] + sorted((k for k in range(len(legs)) if k != first),
+                                     key=lambda k: -legs[k].length)
+            for k in order[:3]:
+                q = self._lengthen_leg(u, poses[k], poses[k + 1], legs[k].length + length - m)
+                if q is None:
+                    continue
+                cand = legs[:k] + [q] + legs[k + 1:]
+                if self._within(sum(c.length for c in cand), length):
+                    parts = cand
+                    break
+        if parts is None:
+            raise NoPathError(f"no leg of the route lengthens it to {length:.9g}")
+        # the legs' own waypoint entries are relative to their legs, not to the UAV's
+        # chord (waypoint_pose): the route's waypoints are the record
+        params = {k: v for k, v in parts[-1].params.items() if not k.startswith("waypoint")}
+        params["route"] = tuple(tuple(float(v) for v in w) for w in opt.route)
+        params["legs"] = tuple(dict(q.params) for q in parts)
+        return PiecewisePath(parts, kind=self.fam.name, params=params)
+
+    def _lengthen_leg(self, u: _UAVState, a, b, length: float) -> Path | None:
+        """One leg a -> b of ``length``: the family's own lengthening (eq. 4.3.3),
+        else a fitted waypoint beside the leg (:meth:`_fit_waypoint` on the leg as
+        if it were a UAV's chord; a PH quintic lengthens by a few per cent only),
+        on the side farther from the known threats first. None if neither works."""
+        self.family_calls += 1
+        try:
+            q = self.fam.lengthen(a, b, length, u.limits, self.cfg.rtol)
+            if q.is_flyable(u.limits) and self._within(q.length, length):
+                return q
+        except (NoPathError, ValueError):
+            pass
+        leg = _UAVState(start=a, goal=b, limits=u.limits, speed=u.speed, radius=u.radius,
+                        dim=u.dim)
+        _, _, d, n = self._chord(leg)
+        h = 0.5 * math.sqrt(max(length * length - d * d, 0.0))
+        mid = 0.5 * (np.array(list(a)[:2], dtype=float) + np.array(list(b)[:2], dtype=float))
+        sides = [1.0, -1.0]
+        if self._footprints is not None and len(self._footprints):
+            clear = {sg: float(self._footprints.distance(mid + sg * h * n).min())
+                     for sg in sides}
+            sides = sorted(sides, key=lambda sg: -clear[sg])
+        for sg in sides:
+            try:
+                q = self._fit_waypoint(leg, _Option("fit", offset=sg), length)
+            except (NoPathError, ValueError):
+                continue
+            if q.is_flyable(u.limits):
+                return q
+        return None
+
+    def _graph(self, pad: float) -> VisibilityGraph:
+        """The visibility graph of the known threats grown by ``pad``, one per pad
+        and plan (its corner-to-corner part is the same for every UAV)."""
+        g = self._graphs.get(pad)
+        if g is None:
+            if self._footprints is None:
+                self._footprints = footprints(self.known)
+            g = self._graphs[pad] = VisibilityGraph(self._footprints, pad)
+        return g
+
+    def _route_poses(self, u: _UAVState, poly: np.ndarray) -> tuple[tuple[float, ...], ...]:
+        """Waypoint poses at the inner corners of a route ``poly`` (k, 2): heading
+        the bisector of the route's directions in and out, so that both legs turn
+        half the corner each (and stay outside the grown footprint, whose polygon
+        the corner is on); in 3D at the altitude interpolated along the route, level
+        (the waypoints of :func:`waypoint_pose` are level too)."""
+        seg = np.diff(poly, axis=0)
+        ln = np.linalg.norm(seg, axis=1)
+        unit = seg / np.maximum(ln, 1e-300)[:, None]
+        bis = unit[:-1] + unit[1:]
+        head = np.arctan2(bis[:, 1], bis[:, 0])
+        out = []
+        if u.dim == 2:
+            for (x, y), h in zip(poly[1:-1], head):
+                out.append((float(x), float(y), float(h)))
+        else:
+            za, zb = float(u.start.z), float(u.goal.z)
+            frac = np.cumsum(ln)[:-1] / max(float(ln.sum()), 1e-300)
+            for (x, y), h, f in zip(poly[1:-1], head, frac):
+                out.append((float(x), float(y), za + float(f) * (zb - za), float(h), 0.0))
+        return tuple(out)
+
+    def _route_options(self, u: _UAVState, lanes: tuple[int, ...] = (0,)) -> list[_Option]:
+        """Routes around the known threats (:mod:`unison.planners.routes`), for each
+        pad (the safety radius and ``route_margins`` turn radii: the legs' turns
+        swing a little beyond the corners' polygons) and each alternative, in order
+        of the route's length; each route with its length given to the last leg,
+        the first, or the middle one (its retimings, :meth:`_route_path`)."""
+        if not self.known:
+            return []
+        key = ("routes", lanes)  # asked again at every replanning of the UAV
+        if key in u.min_cache:
+            return u.min_cache[key]
+        a = (float(u.start.x), float(u.start.y))
+        b = (float(u.goal.x), float(u.goal.y))
+        found = []
+        for lane in lanes:
+            for m in self.cfg.route_margins:
+                pad = 1.02 * u.radius * (1.0 + 2.0 * lane) + float(m) * u.limits.r_min
+                for poly in self._graph(pad).routes(a, b, self.cfg.route_alternatives):
+                    found.append((lane, float(np.linalg.norm(np.diff(poly, axis=0),
+                                                             axis=1).sum()),
+                                  self._route_poses(u, poly)))
+        found.sort(key=lambda x: x[:2])
+        opts = []
+        for _, _, wps in found:
+            for leg in dict.fromkeys((-1, 0, (len(wps) + 1) // 2)):
+                opts.append(_Option("route", route=wps, leg=leg))
+        u.min_cache[key] = list(dict.fromkeys(opts))
+        return u.min_cache[key]
 
     def _fit_h0(self, u: _UAVState, opt: _Option) -> float:
         """The smallest offset a fitted waypoint may take: ``|opt.offset|`` (for a
@@ -645,6 +845,8 @@ class _Coordinator:
         reached by moving the waypoint out) before fixed ones."""
         if not self.known:
             return []
+        if "clearing" in u.min_cache:  # a function of the UAV and the threats alone
+            return u.min_cache["clearing"]
         _, _, d, _ = self._chord(u)
         rm = max(u.limits.r_min, 1e-9)
         hmax = max(2.0 * d, 4.0 * u.radius + 8.0 * rm)
@@ -659,6 +861,7 @@ class _Coordinator:
                     opts += [_Option("fit", offset=h), _Option("waypoint", offset=h)]
         opts = list(dict.fromkeys(opts))
         opts.sort(key=lambda o: (abs(o.offset), o.kind != "fit"))
+        u.min_cache["clearing"] = opts
         return opts
 
     def _spread_waypoints(self, u: _UAVState, length: float, side: float) -> list[_Option]:
@@ -1050,12 +1253,17 @@ class _Coordinator:
             opts = self._clearing_waypoints(u) + self._word_options()
             for box in boxes:
                 opts += self._threat_waypoints(u, box)
-            return opts
+            return (self._route_options(u) + opts) if self.routes else opts
         other = self.u[partner]
         s_other = float(c.s_at) * (1.0 if self.equal_speeds else other.speed)
         point = other.path.positions(s_other)[0]
         side = self._side_away(u, point)
-        return self._word_options() + self._spread_waypoints(u, u.speed * T, side)
+        opts = self._word_options() + self._spread_waypoints(u, u.speed * T, side)
+        if self.routes and u.option.kind == "route":
+            # a routed UAV keeps clear of the threats by its route: its retimings
+            # (the length spent on another leg) and the other routes first
+            return self._route_options(u) + opts
+        return opts
 
     def impossible(self) -> str:
         """What no plan can fix: at departure every UAV is at its start and at the
@@ -1212,6 +1420,205 @@ class _Coordinator:
         return best
 
     def run(self) -> Plan:
+        """The plan: the thesis's replanning (:meth:`_run`); where that leaves
+        conflicts and known threats exist (and ``PlanConfig.clutter``), two more
+        passes, each from scratch: the *route pass* starts every UAV whose
+        shortest path meets a threat on a route of several waypoints around the
+        threats (:meth:`_route_options`) and offers routes to every replanning;
+        the *prioritized pass* places the UAVs one by one (:meth:`_prioritized`).
+        The first ok plan is returned; a plan the first pass makes is returned as
+        it is (the later passes only ever replace a failure, so every plan of the
+        thesis's method is unchanged). When none is ok, the one with the fewest
+        conflicts left, its reason saying what each pass left."""
+        first = self._run()
+        if first.ok or self.end == "impossible" or not self.cfg.clutter or not self.known:
+            return first
+        info = {"first_pass": first.reason, "family_calls": self.family_calls}
+        tried = [first]
+        for mode, key in (("routes", "route_pass"), ("prioritized", "prioritized_pass")):
+            other = _Coordinator(self.sc, self.fam, self.cfg, mode=mode)
+            p = other._run()
+            tried.append(p)
+            info[key] = p.reason
+            info["family_calls"] += other.family_calls
+            if mode == "routes":
+                info["routed_uavs"] = sorted({s["uav"] for s in other.steps
+                                              if s.get("action") == "route"})
+            if p.ok:
+                p.report["clutter"] = info
+                p.report["family_calls"] = info["family_calls"]
+                return p
+
+        # no pass made it: the one with fewest conflicts left, saying what each tried
+        def left(p: Plan) -> float:
+            return len(p.safety.conflicts()) if p.safety is not None else math.inf
+
+        best = min(tried, key=left)
+        best.report["clutter"] = info
+        reason = (f"{best.reason} [thesis replanning: {first.reason}; then routes of "
+                  f"several waypoints around the threats for UAVs {info['routed_uavs']}: "
+                  f"{info['route_pass']}; then the UAVs placed one by one on such routes "
+                  f"and detours: {info['prioritized_pass']}]")
+        return replace(best, reason=reason)
+
+    def _prioritized(self, T: float) -> Plan:
+        """Prioritized planning (a pass after the thesis's replanning and the route
+        pass): the UAVs are placed one at a time at the common length, those whose
+        shortest path meets a threat first, each on the first of its candidates
+        (:meth:`_place_candidates`) that the screens find clear of the threats and
+        of every UAV placed before it; when one finds none, the common time grows
+        (step vii of algorithm 4.4) and all are placed again, at most
+        ``max_growths`` times. The safety test decides."""
+        cfg = self.cfg
+        n = len(self.u)
+        first = [i for i, u in enumerate(self.u) if u.for_threat]
+        order = first + [i for i in range(n) if not self.u[i].for_threat]
+        rep, reason, it = None, "", 0
+        # per common length, the free UAVs' candidates in two orders: the team's
+        # common detour first (translates keep a fleet's spacing), then their own
+        # lengthening first (small bulges at the ends, nearer the chord)
+        levels = [(g, own) for g in range(cfg.max_growths + 1) for own in (False, True)]
+        for g, own in levels:
+            # an iteration is one level (a common length, an order of candidates):
+            # its rounds of placements are bounded by _PRIORITY_RESTARTS
+            self._own_first = own
+            bumps = [0] * n
+            it += 1
+            for _ in range(_PRIORITY_RESTARTS):  # bounded: and each UAV moves ahead twice
+                for u in self.u:
+                    u.path = None
+                stuck, blockers = None, set()
+                for i in order:
+                    blockers = self._place(i, T, it)
+                    if blockers is not None and not self._eject(i, blockers, T, it, 3):
+                        stuck = i
+                        break
+                if stuck is None or not blockers or bumps[stuck] >= 2:
+                    break
+                # the UAV that could not be placed goes before those that blocked
+                # it (they yield: placed after it, they have the same candidates)
+                bumps[stuck] += 1
+                order.remove(stuck)
+                order.insert(min(order.index(b) for b in blockers), stuck)
+                self.steps.append({"iteration": it, "uav": stuck, "action": "yield",
+                                   "reason": f"UAVs {sorted(blockers)} yield to it"})
+            if stuck is None:
+                rep = self._check()
+                conflicts = rep.conflicts()
+                if not conflicts:
+                    return self._result(T, True, "", it, rep)
+                reason = f"{len(conflicts)} conflicts remain: {self._describe(conflicts)}"
+            else:
+                rep = None
+                reason = (f"UAV {stuck} has no candidate path of the common length clear "
+                          "of the threats and of the UAVs placed before it")
+            if (g == cfg.max_growths and own) or it >= cfg.max_iterations:
+                break
+            if not own:
+                continue
+            T *= cfg.formation_growth if g == 0 else cfg.growth
+            self.steps.append({"iteration": it, "uav": None, "action": "grow",
+                               "reason": reason, "arrival_time": T})
+        for u in self.u:  # the UAVs never placed: their own option, for the report
+            if u.path is None:
+                try:
+                    u.path = self.realize(u, u.option, u.speed * T)
+                except (NoPathError, ValueError):
+                    u.path = None
+        return self._result(T, False, reason, it, rep)
+
+    def _eject(self, i: int, blockers: set[int], T: float, it: int, depth: int) -> bool:
+        """An ejection chain: the (one or two) placed UAVs that block UAV ``i`` are
+        taken out, ``i`` is placed, and they are placed again around it (each in
+        turn ejecting its own blockers, ``depth`` levels at most). True when all
+        found places; else the blockers' paths are restored and ``i`` is not placed."""
+        if not blockers or len(blockers) > 2 or depth <= 0:
+            return False
+        saved = {b: (self.u[b].option, self.u[b].path) for b in blockers}
+        for b in blockers:
+            self.u[b].path = None
+        if self._place(i, T, it) is None:
+            if all((r := self._place(b, T, it)) is None
+                   or self._eject(b, r - {i}, T, it, depth - 1) for b in sorted(blockers)):
+                self.steps.append({"iteration": it, "uav": i, "action": "yield",
+                                   "reason": f"UAVs {sorted(blockers)} placed again around it"})
+                return True
+        self.u[i].path = None
+        for b, (opt, path) in saved.items():
+            self.u[b].option, self.u[b].path = opt, path
+        return False
+
+    def _place(self, i: int, T: float, it: int) -> set[int] | None:
+        """UAV ``i`` on its first candidate at length ``speed * T`` clear of the
+        threats and of the UAVs already placed (the others have no path, so the
+        screens do not see them): None. Else the placed UAVs that the best
+        threat-clear candidate (fewest conflicts) meets, empty when every
+        candidate within the budget meets a threat or none exists."""
+        u = self.u[i]
+        L = u.speed * T
+        # a UAV placed among placed ones has fewer ways out than one replanned
+        # alone: more of its candidates are tried (6x gave 6 of 10 30-UAV Dubins
+        # plans among threats where 3x gave 5, 10x no more)
+        budget = 6 * self.cfg.max_candidates
+        best: tuple[int, list[int]] | None = None
+        for opt in self._place_candidates(u, L):
+            if budget <= 0:
+                break
+            if not self._may_clear(u, opt, L):
+                continue
+            budget -= 1
+            m = self.min_length(u, opt)
+            if not (math.isfinite(m) and m <= L * (1 + self.cfg.rtol)):
+                continue
+            # the same candidates again after a reordering: the path and its threat
+            # screen (fixed threats) are kept, only the UAVs placed around it change
+            key = ("placed", opt, L)
+            p = u.min_cache.get(key)
+            if p is None:
+                try:
+                    p = self.realize(u, opt, L)
+                    self.safety_checks += 1
+                    if self._threat_conflicts(p, u.radius):
+                        p = False
+                except (NoPathError, ValueError):
+                    p = False
+                u.min_cache[key] = p
+            if p is False:
+                continue
+            lo, hi = self._box(p, u.radius + self._rmax)
+            olo, ohi, has = self._path_boxes()
+            meet = has & np.all(lo <= ohi, axis=1) & np.all(olo <= hi, axis=1)
+            meet[i] = False
+            nbrs = np.flatnonzero(meet).tolist()
+            hits = self._pair_conflicts(i, p, nbrs) if nbrs else []
+            if not hits:
+                u.option, u.path = opt, p
+                self.steps.append({"iteration": it, "uav": i, "action": opt.kind,
+                                   "option": opt.describe(), "reason": "placed"})
+                return None
+            if best is None or len(hits) < best[0]:
+                best = (len(hits), hits)
+        return set(best[1]) if best is not None else set()
+
+    def _place_candidates(self, u: _UAVState, L: float) -> list[_Option]:
+        """A UAV's candidates for :meth:`_place`: one that meets a threat, its routes
+        (in lanes: pads one safety diameter apart, so that UAVs around one threat
+        need not share its corners), then the threat waypoints; any other, the
+        team's common detour first (translates of its neighbours' detours), its
+        own lengthening, the other side, the words and the spread waypoints."""
+        first = [_AUTO, self.formation] if self._own_first else [self.formation, _AUTO]
+        free = first + [_Option("fit", offset=-1.0)] + self._word_options() \
+            + self._spread_waypoints(u, L, 1.0)
+        if u.for_threat:
+            opts = [u.option] + self._route_options(u, lanes=(0, 1, 2)) \
+                + self._clearing_waypoints(u) + free
+        else:
+            # a free UAV beside a threat passes it in an outer lane, around the UAVs
+            # routed along it (its chord clears the inner pads: no route there)
+            opts = free + self._clearing_waypoints(u) + self._route_options(u, lanes=(1, 2, 3))
+        return list(dict.fromkeys(opts))
+
+    def _run(self) -> Plan:
         cfg = self.cfg
         for i, u in enumerate(self.u):
             try:
@@ -1224,6 +1631,7 @@ class _Coordinator:
                                    "reason": f"no direct path: {e}"})
         why = self.impossible()
         if why:  # report the shortest paths, unequal as they are, with the reason
+            self.end = "impossible"
             for u in self.u:
                 u.path = u.shortest
             T = max((u.path.length / u.speed for u in self.u if u.path is not None),
@@ -1237,8 +1645,14 @@ class _Coordinator:
                 u.path = u.shortest
             T = max((u.path.length / u.speed for u in self.u if u.path is not None),
                     default=0.0)
+            self.end = "impossible"
             return self._result(T, False, f"no flyable path for UAVs {bad}", 0, None)
+        if self.routes:
+            self._start_on_routes()
+            times = [self.min_length(u, u.option) / u.speed for u in self.u]
         T = max(times)  # eq. 4.3.2, in time
+        if self.mode == "prioritized":
+            return self._prioritized(T)
         growths, rep, it, since = 0, None, 0, 0
         while it < cfg.max_iterations:
             it += 1
@@ -1324,6 +1738,22 @@ class _Coordinator:
         return self._result(T, False, f"iteration limit {cfg.max_iterations} reached; "
                                       f"still failing: {detail}", it, rep)
 
+    def _start_on_routes(self) -> None:
+        """The route pass's first paths: every UAV whose shortest path the threat
+        screen finds near a known threat takes the shortest route around the
+        threats that has a path (the reference length, eq. 4.3.2, then counts the
+        detours from the start, instead of growing detour by detour)."""
+        for i, u in enumerate(self.u):
+            if u.shortest is None or self._threat_conflicts(u.shortest, u.radius) == 0:
+                continue
+            for opt in self._route_options(u)[:9]:
+                if math.isfinite(self.min_length(u, opt)):
+                    u.option, u.for_threat = opt, True
+                    self.steps.append({"iteration": 0, "uav": i, "action": "route",
+                                       "option": opt.describe(),
+                                       "reason": "the shortest path meets a known threat"})
+                    break
+
     def _pair_order(self, i: int, j: int) -> list[tuple[int, int]]:
         """The UAV with fewer replans first; on a tie the later one (the earlier
         keeps its path, as in the thesis's replanning of the non-reference UAV)."""
@@ -1399,6 +1829,22 @@ class _Coordinator:
                     "clear": bool(tr.clear)})
         if not all(p is not None for p in paths):
             ok = False
+        if not ok:
+            # what is left, as data (the reason says it in words), and what was tried:
+            # the replanning steps by kind of option, per UAV
+            report["remaining"] = [
+                {"uav": c.uav, "threat": c.threat_index, "clearance": float(c.clearance)}
+                if hasattr(c, "threat_index") else
+                {"uavs": (c.i, c.j), "separation": float(c.equal_time_min),
+                 "required": float(c.required)}
+                for c in (rep.conflicts() if rep is not None else [])]
+            tried: dict[int, dict[str, int]] = {}
+            for st in self.steps:
+                if st.get("uav") is not None:
+                    kinds = tried.setdefault(int(st["uav"]), {})
+                    kinds[st["action"]] = kinds.get(st["action"], 0) + 1
+            report["tried"] = tried
+            report["growths"] = sum(1 for st in self.steps if st.get("action") == "grow")
         return Plan(paths=paths, family=self.fam.name,
                     length=lengths[ref] if paths and paths[ref] is not None else 0.0,
                     arrival_time=float(T) if math.isfinite(T) else 0.0,
