@@ -328,10 +328,9 @@ class SimultaneousArrivalEnv(ParallelEnv):
         self._obs_src, self._obs_vv = None, -1
         self._decisions = 0
         self._last_decision = np.zeros(n)
-        self._pblock = np.zeros((n, 6 + cfg.k_neighbours + cfg.m_threats))
-        self._pred_key = None
-        self._timeline = None
-        conflict = self._predict()
+        self._pred = None
+        self._flags: dict[int, list[str]] = {}
+        conflict = self._conflicts_now()
         self._pred_prev = conflict.copy()
         flags = {i: ["conflict"] for i in np.flatnonzero(conflict).tolist()}
         if (w.visible & ~w.known).any():  # pop-ups inside a sensor at the start are news
@@ -581,34 +580,30 @@ class SimultaneousArrivalEnv(ParallelEnv):
 
     # -- decision events and the shared prediction ----------------------------------
 
-    def _predict(self) -> np.ndarray:
-        """The world's prediction at the current step (cached until a path, the
-        visible threats or the step change): fills the path block's columns 3 on
-        and returns the per-UAV predicted loss of separation."""
+    def _prediction(self) -> int:
+        """The row of the current step in the world's prediction
+        (:meth:`World.predict`), made for the rest of the world's step window at once
+        and cached until a path or the visible threats change or the steps leave it
+        (``self._pred``: path and visibility versions, first step, end step, then
+        the prediction's arrays). It replaces a prediction made afresh every step."""
         w = self.world
-        key = (w.k, w.path_version, w.visible_version)
-        if key != self._pred_key:
-            self._pred_key = key
-            self._conflict, self._sepm = w.predict(self._look_steps, self.config.k_neighbours,
-                                                   self.config.m_threats, self._pblock)
-        return self._conflict
+        k = w.k
+        win = w.win
+        k1 = win.k1 if win is not None and win.k0 <= k < win.k1 else k + 1
+        p = self._pred
+        if (p is None or p[0] != w.path_version or p[1] != w.visible_version
+                or not p[2] <= k or p[3] < k1):
+            cfg = self.config
+            p = self._pred = (w.path_version, w.visible_version, k, k1,
+                              *w.predict(k1, self._look_steps, cfg.k_neighbours,
+                                         cfg.m_threats))
+        return k - p[2]
 
     def _conflicts_now(self) -> np.ndarray:
-        """:meth:`_predict`'s per-UAV conflict, from a timeline made once per path
-        change: with every path kept, the rows of lost separation are fixed, so the
-        prediction at each later step is a sliding-window sum over them (the same
-        comparisons, ``distance < R_i + R_j`` in the rows where UAV i flies, as the
-        path kernel's ``distance - (R_i + R_j) < 0``)."""
-        w = self.world
-        if self._timeline is None or self._timeline[0] != w.path_version:
-            win = w.window(w.k + 1, w.horizon - w.k)
-            cs = np.zeros((win.k1 - win.k0 + 1, w.n), dtype=np.int64)
-            np.cumsum(win.lost_any[: win.k1 - win.k0], axis=0, out=cs[1:])
-            self._timeline = (w.path_version, win.k0 - 1, cs)
-        _, base, cs = self._timeline
-        k = w.k
-        hi = min(k + self._look_steps, w.horizon) - base
-        return cs[hi] - cs[k - base] > 0
+        """The per-UAV predicted loss of separation at the current step (a row of
+        the cached prediction; do not write to it)."""
+        r = self._prediction()
+        return self._pred[5][r]
 
     def _new_events(self, going: list[int], revealed, periodic: bool,
                     replanned: list | None = None) -> dict[int, list[str]]:
@@ -618,7 +613,7 @@ class SimultaneousArrivalEnv(ParallelEnv):
         new path that still meets a visible threat (``blocked``)."""
         conflict = self._conflicts_now()
         prev = self._pred_prev
-        self._pred_prev = conflict.copy()
+        self._pred_prev = conflict
         interval = self.config.decision_interval
         t = self.world.t
         out: dict[int, list[str]] = {}
@@ -639,7 +634,7 @@ class SimultaneousArrivalEnv(ParallelEnv):
 
     def _meets_threat(self, i: int) -> bool:
         """UAV ``i``'s remaining path meets a visible threat (its tables are filled
-        to its arrival by the conflict timeline)."""
+        to its arrival by the prediction of :meth:`_conflicts_now`)."""
         w = self.world
         vis = np.flatnonzero(w.visible)
         if not vis.size:
@@ -648,12 +643,9 @@ class SimultaneousArrivalEnv(ParallelEnv):
         return bool(w.clearance[w.k: end + 1, i][:, vis].min() < w.radii[i])
 
     def _set_flags(self, flags: dict[int, list[str]]) -> None:
-        b = self._pblock
-        b[:, :3] = 0.0
-        for i, names in flags.items():
-            b[i, 0] = "threat" in names or "blocked" in names
-            b[i, 1] = "conflict" in names
-            b[i, 2] = "periodic" in names
+        """The event flags of the current step, written into its observation row by
+        :meth:`_observe`."""
+        self._flags = flags
 
     def predicted_conflict_pairs(self, agents: list[str] | None = None) -> list[tuple[str, str]]:
         """Pairs ``(a, b)`` of ``agents`` (default: the live ones; ``a`` before ``b``
@@ -664,8 +656,8 @@ class SimultaneousArrivalEnv(ParallelEnv):
         if self.world is None:
             raise ValueError("call reset() before predicted_conflict_pairs()")
         agents = self.agents if agents is None else agents
-        self._predict()
-        w, idx, sepm = self.world, self.agent_name_mapping, self._sepm
+        r = self._prediction()
+        w, idx, sepm = self.world, self.agent_name_mapping, self._pred[6][r]
         out = []
         pos = w.pose[w.k, :, : self.dim]
         for p in range(len(agents)):
@@ -998,17 +990,28 @@ class SimultaneousArrivalEnv(ParallelEnv):
 
     def _observe(self, win, j: int) -> np.ndarray:
         """Observation rows of step ``win.k0 + j``, computed for the rest of the
-        window at once and recomputed when the window or the visible threats change."""
+        window at once (with the path block: the prediction's rows of the same steps)
+        and recomputed when the window or the visible threats change. The step's
+        event flags are written into its row here, once: each row is one step's."""
         w = self.world
+        path = self.config.path_observations
         if self._obs_src is not win or self._obs_vv != w.visible_version:
             self._obs_src, self._obs_vv = win, w.visible_version
-            self._obs_k0 = win.k0 + j
-            self._obs_win = self._obs_model.observe(w, win.k0 + j, win.k1, win.distances[j:])
+            k = self._obs_k0 = win.k0 + j
+            rows = self._obs_model.observe(w, k, win.k1, win.distances[j:])
+            if path:
+                r = self._prediction()
+                block = self._obs_model.path_block(self._pred[4][r: r + win.k1 - k])
+                rows = np.concatenate([rows, block], axis=2)
+            self._obs_win = rows
         base = self._obs_win[win.k0 + j - self._obs_k0]
+        if path and self._flags:
+            c = self._obs_model.base_size
+            for i, names in self._flags.items():
+                base[i, c] = "threat" in names or "blocked" in names
+                base[i, c + 1] = "conflict" in names
+                base[i, c + 2] = "periodic" in names
         parts = [base]
-        if self.config.path_observations:
-            self._predict()
-            parts.append(self._obs_model.path_block(self._pblock))
         if self._preview_routes:
             parts.append(self._preview().astype(np.float32))
         return parts[0] if len(parts) == 1 else np.concatenate(parts, axis=1)

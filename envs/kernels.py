@@ -212,100 +212,178 @@ def observe_kernel(pose, remaining, kappa, k0, k1, dt, dist, clearance, visible,
 
 
 @njit(cache=True)
-def path_kernel(pose, clearance, k, k_h, dim, arrival_step, radii, rsum, visible, sr,
-                k_slots, m_slots, out, conflict, sepm):
-    """What the planner decides from, at step ``k``, for every UAV: the clearance of
-    its remaining path from each visible threat and its predicted separation from
-    each other UAV along their remaining paths, rows ``k + 1 .. k_h`` (the
-    look-ahead) for separation, ``k .. arrival`` for threats (the tables must be
-    filled that far). Writes into ``out`` (N, P) the path block of
-    :mod:`unison.envs.observations` from column 3 on (columns 0-2 are the event
-    flags, left alone), ``conflict`` (N,) a loss of separation predicted for the
-    flying UAV i, and ``sepm`` (N, N) the smallest ``distance - (R_i + R_j)`` over
-    the look-ahead rows in which i flies (inf when none)."""
+def predict_rows(pose, clearance, k0, k1, look, dim, arrival_step, radii, rsum, visible, sr,
+                 k_slots, m_slots):
+    """What the planner decides from, at each step ``k = k0 .. k1 - 1`` (row ``t`` is
+    step ``k0 + t``) with every path kept, for every UAV: the clearance of its
+    remaining path from each visible threat and its predicted separation from each
+    other UAV along their remaining paths, rows ``k + 1 .. min(k + look, arrival,
+    horizon)`` (the look-ahead) for separation, ``k .. arrival`` for threats (the
+    tables must be filled that far). Returns ``(block, conflict, sepm)``: ``block``
+    (T, N, 6 + k_slots + m_slots) the path block of :mod:`unison.envs.observations`
+    from column 3 on (columns 0-2, the event flags, are 0), ``conflict`` (T, N) a loss
+    of separation predicted for the flying UAV i, ``sepm`` (T, N, N) the smallest
+    ``distance - (R_i + R_j)`` over the look-ahead rows in which i flies (inf when
+    none). Rows of UAVs not flying are 0 (``sepm`` inf).
+
+    The look-ahead windows of consecutive steps overlap in all but one row, so the
+    minima over them are sliding-window minima (van Herk / Gil-Werman: blocks of
+    ``look`` rows from ``k0 + 1``, a suffix minimum inside each block and a prefix
+    minimum inside the next; a window either spans ``look`` rows or ends at the
+    UAV's last row, so it is one suffix or a suffix and a prefix), and the first
+    predicted loss is a next-row lookup: a window of T steps costs about ``T +
+    look`` rows per pair instead of ``T * look`` (this replaces ``path_kernel``,
+    which searched each step's window afresh). A minimum does not depend on the
+    order it is taken in: the values are those of the search, bit for bit."""
+    T = k1 - k0
     n, m = pose.shape[1], clearance.shape[2]
     h = pose.shape[0] - 1
+    L = max(look, 1)
+    P = 6 + k_slots + m_slots
     kk = min(k_slots, n - 1)
     mm = min(m_slots, m)
-    nb = np.empty(max(kk, 1), dtype=np.int64)
-    tb = np.empty(max(mm, 1), dtype=np.int64)
-    dk = np.empty(n)
-    cl = np.empty(m)
-    thr = np.empty(m)
+    block = np.zeros((T, n, P))
+    conflict = np.zeros((T, n), dtype=np.bool_)
+    sepm = np.full((T, n, n), np.inf)
     big = 1e300
-    last = np.empty(n, dtype=np.int64)   # UAV i's look-ahead rows: k + 1 .. last[i]
-    first = np.full(n, -1, dtype=np.int64)
-    top = k
+    s0 = k0 + 1
+    # UAV a's look-ahead rows over the window's steps: s0 .. last[a]
+    last = np.empty(n, dtype=np.int64)
+    top = k0
+    for a in range(n):
+        last[a] = min(k1 - 1 + L, arrival_step[a], h)
+        top = max(top, last[a])
+    nr = max(top - s0 + 1, 0)
+    g = np.empty(nr + 1)
+    suf = np.empty(nr + 1)
+    pre = np.empty(nr + 1)
+    lost = np.zeros((nr + 1, n), dtype=np.bool_)  # row s0 + x: a loss involving a
     for i in range(n):
-        conflict[i] = False
-        for j in range(n):
-            sepm[i, j] = np.inf
-        for c in range(3, out.shape[1]):
-            out[i, c] = 0.0
-        last[i] = min(k_h, arrival_step[i], h) if arrival_step[i] > k else k
-        top = max(top, last[i])
-    # each pair's distance once per row, booked for whichever of the two flies in it:
-    # the same value as from either side (the same squares, summed alike)
-    for r in range(k + 1, top + 1):
-        for i in range(n):
-            for j in range(i + 1, n):
-                if r > last[i] and r > last[j]:
-                    continue
+        for j in range(i + 1, n):
+            hi_ij = max(last[i], last[j])
+            if hi_ij < s0:
+                continue
+            # each pair's distance once per row (the same squares, summed alike, from
+            # either side), booked for whichever of the two flies in it
+            for r in range(s0, hi_ij + 1):
                 acc = 0.0
                 for c in range(dim):
                     e = pose[r, i, c] - pose[r, j, c]
                     acc += e * e
-                g = math.sqrt(acc) - rsum[i, j]
-                for a, b in ((i, j), (j, i)):
-                    if r <= last[a]:
-                        if g < sepm[a, b]:
-                            sepm[a, b] = g
-                        if g < 0.0 and first[a] < 0:
-                            first[a] = r
+                x = math.sqrt(acc) - rsum[i, j]
+                g[r - s0] = x
+                if x < 0.0:
+                    if r <= last[i]:
+                        lost[r - s0, i] = True
+                    if r <= last[j]:
+                        lost[r - s0, j] = True
+            # prefix minima inside blocks 1, 2, ...: a window's end is never in block 0
+            # unless it starts in it too
+            for r in range(s0 + L, hi_ij + 1):
+                x = g[r - s0]
+                if (r - s0) % L == 0 or x < pre[r - 1 - s0]:
+                    pre[r - s0] = x
+                else:
+                    pre[r - s0] = pre[r - 1 - s0]
+            for a, b in ((i, j), (j, i)):
+                la = last[a]
+                if la < s0:
+                    continue
+                # suffix minima inside the blocks the windows start in, cut at row la
+                top_lo = min(k1, la)  # the last window start
+                end = min(la, s0 + ((top_lo - s0) // L + 1) * L - 1)
+                for r in range(end, s0 - 1, -1):
+                    x = g[r - s0]
+                    if r == end or (r - s0 + 1) % L == 0 or x < suf[r + 1 - s0]:
+                        suf[r - s0] = x
+                    else:
+                        suf[r - s0] = suf[r + 1 - s0]
+                for t in range(T):
+                    k = k0 + t
+                    if arrival_step[a] <= k:
+                        continue
+                    lo = k + 1
+                    hi = min(k + L, arrival_step[a], h)
+                    if lo > hi:
+                        continue
+                    v = suf[lo - s0]
+                    if (lo - s0) // L != (hi - s0) // L and pre[hi - s0] < v:
+                        v = pre[hi - s0]
+                    sepm[t, a, b] = v
+    nxt = np.empty(nr + 2, dtype=np.int64)
+    thr = np.empty(m)
+    cs = np.empty((h + 2, m))
+    nb = np.empty(max(kk, 1), dtype=np.int64)
+    tb = np.empty(max(mm, 1), dtype=np.int64)
+    dk = np.empty(n)
+    cl = np.empty(m)
     for i in range(n):
-        if arrival_step[i] <= k:
+        if arrival_step[i] <= k0:
             continue
-        conflict[i] = first[i] >= 0
+        # the first predicted loss at or after each row, and the smallest clearance
+        # of each visible threat from each row to the arrival
+        li = last[i] - s0  # >= -1: a flying UAV's last row is at least k0
+        nxt[li + 1] = -1
+        for x in range(li, -1, -1):
+            nxt[x] = s0 + x if lost[x, i] else nxt[x + 1]
         end = min(arrival_step[i], h)
-        tmin = np.inf
         for q in range(m):
-            thr[q] = np.inf
             if not visible[q]:
                 continue
             v = np.inf
-            for r in range(k, end + 1):
+            for r in range(end, k0 - 1, -1):
                 x = clearance[r, i, q]
                 if x < v:
                     v = x
-            thr[q] = v - radii[i]
-            if thr[q] < tmin:
-                tmin = thr[q]
-        smin = np.inf
-        for j in range(n):
-            if sepm[i, j] < smin:
-                smin = sepm[i, j]
-        out[i, 3] = min(max(tmin / sr[i], -big), big)
-        out[i, 4] = min(max(smin / sr[i], -big), big)
-        out[i, 5] = 1.0 if first[i] < 0 else (first[i] - k) / max(k_h - k, 1)
-        # neighbour and threat slots in the order of the observation's own slots
-        # (observe_kernel: nearest first within the sensor radius, the same distances)
-        if kk > 0:
-            for j in range(n):
-                if j == i:
-                    dk[j] = np.inf
-                    continue
-                a, b = min(i, j), max(i, j)
-                acc = 0.0
-                for c in range(dim):
-                    e = pose[k, a, c] - pose[k, b, c]
-                    acc += e * e
-                dk[j] = math.sqrt(acc)
-            got = _nearest(dk, sr[i], kk, nb)
-            for slot in range(got):
-                out[i, 6 + slot] = min(max(sepm[i, nb[slot]] / sr[i], -big), big)
-        if mm > 0:
+                cs[r, q] = v
+        for t in range(T):
+            k = k0 + t
+            if arrival_step[i] <= k:
+                break
+            k_h = min(k + L, h)
+            lo = k + 1
+            hi = min(k_h, arrival_step[i])
+            first = -1
+            if lo <= hi:
+                f = nxt[lo - s0]
+                if f >= 0 and f <= hi:
+                    first = f
+            conflict[t, i] = first >= 0
+            tmin = np.inf
             for q in range(m):
-                cl[q] = clearance[k, i, q] if visible[q] else np.inf
-            got = _nearest(cl, sr[i], mm, tb)
-            for slot in range(got):
-                out[i, 6 + k_slots + slot] = min(max(thr[tb[slot]] / sr[i], -big), big)
+                thr[q] = np.inf
+                if visible[q]:
+                    thr[q] = cs[k, q] - radii[i]
+                    if thr[q] < tmin:
+                        tmin = thr[q]
+            smin = np.inf
+            for j in range(n):
+                if sepm[t, i, j] < smin:
+                    smin = sepm[t, i, j]
+            out = block[t, i]
+            out[3] = min(max(tmin / sr[i], -big), big)
+            out[4] = min(max(smin / sr[i], -big), big)
+            out[5] = 1.0 if first < 0 else (first - k) / max(k_h - k, 1)
+            # neighbour and threat slots in the order of the observation's own slots
+            # (observe_kernel: nearest first within the sensor radius, the same distances)
+            if kk > 0:
+                for j in range(n):
+                    if j == i:
+                        dk[j] = np.inf
+                        continue
+                    a, b = min(i, j), max(i, j)
+                    acc = 0.0
+                    for c in range(dim):
+                        e = pose[k, a, c] - pose[k, b, c]
+                        acc += e * e
+                    dk[j] = math.sqrt(acc)
+                got = _nearest(dk, sr[i], kk, nb)
+                for slot in range(got):
+                    out[6 + slot] = min(max(sepm[t, i, nb[slot]] / sr[i], -big), big)
+            if mm > 0:
+                for q in range(m):
+                    cl[q] = clearance[k, i, q] if visible[q] else np.inf
+                got = _nearest(cl, sr[i], mm, tb)
+                for slot in range(got):
+                    out[6 + k_slots + slot] = min(max(thr[tb[slot]] / sr[i], -big), big)
+    return block, conflict, sepm

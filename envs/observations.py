@@ -23,7 +23,7 @@ heading frame / ``sensor_radius`` (dim values), half-extents / ``sensor_radius``
 (dim values).
 
 With ``path_observations`` (the default), a path block follows, what the
-planner decides from (:func:`unison.envs.kernels.path_kernel`): the event flags
+planner decides from (:func:`unison.envs.kernels.predict_rows`): the event flags
 ``threat`` (a threat was revealed in this step or, in events mode, the UAV's
 path chosen at the last decision still meets a visible one), ``conflict`` (a loss of
 separation involving this UAV is newly predicted within the look-ahead),
@@ -194,7 +194,7 @@ class ObservationModel:
                               self.t_centre, self.t_half, self._base_low, self._base_high)
 
     def path_block(self, raw: np.ndarray) -> np.ndarray:
-        """The path block (N, path_size) float32 from :func:`path_kernel`'s rows,
+        """The path block (..., path_size) float32 from :func:`predict_rows`'s rows,
         clipped to its bounds (np.clip's own values; its Python wrapper cost a
         third of this call, once per step with path observations on)."""
         return np.minimum(np.maximum(raw, self._path_low), self._path_high).astype(np.float32)

@@ -30,7 +30,7 @@ from dataclasses import dataclass
 import numpy as np
 from unison.planners.base import Path
 
-from .kernels import path_kernel, window_kernel, window_rows
+from .kernels import predict_rows, window_kernel, window_rows
 
 # a length within this relative margin of a whole number of steps arrives on that step
 _STEP_SNAP = 1e-9
@@ -225,30 +225,31 @@ class World:
                     self.rsum, self.radii, self.sensor_radii, *b)
         return Window(k0, k1, *b)
 
-    def predict(self, lookahead_steps: int, k_slots: int, m_slots: int, out: np.ndarray
-                ) -> tuple[np.ndarray, np.ndarray]:
+    def predict(self, k1: int, lookahead_steps: int, k_slots: int, m_slots: int
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The prediction the env's decision events, its path-aware observations and
-        the planner baseline share, at the current step with every path kept: the
-        remaining paths' threat clearances and the separations predicted over the
-        next ``lookahead_steps`` steps (:func:`~unison.envs.kernels.path_kernel`,
-        which writes ``out``'s columns 3 on). Returns ``(conflict, sepm)``: a loss
+        the planner baseline share, at the steps from now to ``k1 - 1`` with every
+        path kept: the remaining paths' threat clearances and the separations
+        predicted over the next ``lookahead_steps`` steps
+        (:func:`~unison.envs.kernels.predict_rows`, row ``t`` is step ``k + t``).
+        Returns ``(block, conflict, sepm)``: the path block from column 3 on, a loss
         of separation predicted for each flying UAV, and the smallest predicted
-        ``distance - (R_i + R_j)`` per pair, over the rows in which i flies."""
+        ``distance - (R_i + R_j)`` per pair, over the rows in which i flies. Made for
+        a window of steps at once: the look-ahead windows of consecutive steps
+        share all but one row."""
         k = self.k
-        k_h = min(k + max(int(lookahead_steps), 1), self.horizon)
+        k1 = min(max(int(k1), k + 1), self.horizon + 1)
+        look = max(int(lookahead_steps), 1)
         # the last arrival among the flying, in scalars: three NumPy calls on N
-        # elements cost more than this loop, once per step with path observations on
+        # elements cost more than this loop
         end = k
         for a, done in zip(self.arrival_step.tolist(), self.arrived.tolist()):
             if not done:
                 end = max(end, min(a, self.horizon))
-        self.fill(max(k_h, end) + 1)
-        conflict = np.zeros(self.n, dtype=bool)
-        sepm = np.empty((self.n, self.n))
-        path_kernel(self.pose, self.clearance, k, k_h, self.dim, self.arrival_step,
-                    self.radii, self.rsum, self.visible, self.sensor_radii, k_slots, m_slots,
-                    out, conflict, sepm)
-        return conflict, sepm
+        self.fill(max(min(k1 - 1 + look, self.horizon), end) + 1)
+        return predict_rows(self.pose, self.clearance, k, k1, look, self.dim,
+                            self.arrival_step, self.radii, self.rsum, self.visible,
+                            self.sensor_radii, k_slots, m_slots)
 
     def _reveal(self, sensed: np.ndarray | None) -> np.ndarray | None:
         if sensed is None:

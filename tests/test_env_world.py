@@ -288,3 +288,90 @@ def test_fused_row_fill_is_the_three_calls(family):
                 assert np.array_equal(x, y)
         fused += 1
     assert fused >= 10, kinds
+
+
+def _brute_prediction(w, k, look, k_slots, m_slots):
+    """The prediction at step ``k`` searched row by row from the world's tables
+    (filled by the caller): for each flying UAV i and other UAV j the smallest
+    ``|r_i - r_j| - (R_i + R_j)`` over rows ``k + 1 .. min(k + look, arrival_i,
+    horizon)``, the first of those rows with a negative margin to any j, the
+    smallest clearance of each visible threat over rows ``k .. arrival_i``, and the
+    path block's columns 3 on (slots nearest first within the sensor radius)."""
+    n, m, H = w.n, len(w.threats), w.horizon
+    P = 6 + k_slots + m_slots
+    block, conflict, sepm = np.zeros((n, P)), np.zeros(n, dtype=bool), np.full((n, n), np.inf)
+    k_h = min(k + look, H)
+    for i in range(n):
+        arr = int(w.arrival_step[i])
+        if arr <= k:
+            continue
+        hi = min(k_h, arr)
+        first = None
+        for r in range(k + 1, hi + 1):
+            for j in range(n):
+                if j == i:
+                    continue
+                d = w.pose[r, i, :w.dim] - w.pose[r, j, :w.dim]
+                g = math.sqrt(float(d @ d)) - w.rsum[i, j]
+                sepm[i, j] = min(sepm[i, j], g)
+                if g < 0 and first is None:
+                    first = r
+        conflict[i] = first is not None
+        sr = w.sensor_radii[i]
+        thr = [w.clearance[k: min(arr, H) + 1, i, q].min() - w.radii[i] if w.visible[q]
+               else math.inf for q in range(m)]
+        block[i, 3] = min(thr, default=math.inf) / sr
+        block[i, 4] = sepm[i].min() / sr
+        block[i, 5] = 1.0 if first is None else (first - k) / max(k_h - k, 1)
+        near = sorted((float(np.linalg.norm(w.pose[k, j, :w.dim] - w.pose[k, i, :w.dim])), j)
+                      for j in range(n) if j != i)
+        near = [j for d, j in near if d <= sr][:k_slots]
+        for s, j in enumerate(near):
+            block[i, 6 + s] = sepm[i, j] / sr
+        seen = sorted((w.clearance[k, i, q], q) for q in range(m) if w.visible[q])
+        seen = [q for c, q in seen if c <= sr][:m_slots]
+        for s, q in enumerate(seen):
+            block[i, 6 + k_slots + s] = thr[q] / sr
+    block = np.clip(block, -1e300, 1e300)
+    return block, conflict, sepm
+
+
+@pytest.mark.parametrize("look", [1, 3, 17, 400])
+def test_window_prediction_equals_a_search_at_every_step(look):
+    """:meth:`World.predict` makes a window of steps at once from sliding-window
+    minima; every row equals the prediction searched afresh at its step (one
+    minimum per pair and row range, the first loss, each threat's clearance to the
+    arrival), with replans at random steps, windows longer and shorter than the
+    look-ahead, UAVs arriving inside it and steps up to the horizon."""
+    rng = np.random.default_rng(11)
+    dt, H = 0.1, 140
+    threats = [Circle((4.0, 0.6), 0.5, known=True), Circle((2.0, -1.0), 0.8, known=False),
+               Circle((6.0, 2.0), 0.4, known=True)]
+    w = World(2, dt, H, [1.0, 1.0, 1.3, 0.9], [0.4, 0.4, 0.5, 0.3], [1.5, 3.0, 2.0, 9.0],
+              threats)
+    w.visible[1] = True  # a revealed pop-up, and one threat kept hidden below
+    w.visible[2] = False
+    for i, p in enumerate([Line(0.0, 0.0, 0.0, 9.0), Line(0.0, 0.7, 0.0, 12.0),
+                           Arc(2.0, 6.0), Line(5.0, -1.0, 2.5, 7.0)]):
+        w.set_path(i, p, 0)
+    w.start()
+    checked = losses = 0
+    for k in range(0, H):
+        if k and rng.random() < 0.15:
+            i = int(rng.integers(4))
+            if not w.arrived[i]:
+                x, y, h = w.current_pose(i)
+                w.set_path(i, Line(x, y, h + rng.uniform(-0.8, 0.8), rng.uniform(0.0, 9.0)))
+        if k % 5 == 0 or k > H - 3:
+            k1 = min(k + int(rng.integers(1, 70)), H + 1)
+            block, conflict, sepm = w.predict(k1, look, 3, 2)
+            assert block.shape == (k1 - k, 4, 6 + 3 + 2)
+            for t in range(k1 - k):
+                b, c, s = _brute_prediction(w, k + t, look, 3, 2)
+                np.testing.assert_array_equal(conflict[t], c)
+                np.testing.assert_allclose(sepm[t], s, rtol=1e-12, atol=0.0)
+                np.testing.assert_allclose(block[t], b, rtol=1e-12, atol=0.0)
+                checked += 1
+                losses += int(c.sum())
+        w.step()
+    assert checked > 500 and losses > 0  # rows were compared, and losses predicted
