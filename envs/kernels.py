@@ -88,27 +88,28 @@ def window_rows(pose, clearance, k0, k1, dim, arrival_step, rsum, radii, sensor_
 
 @njit(cache=True)
 def _nearest(values, limit, count, order):
-    """Write into ``order`` the indices of the ``count`` smallest ``values`` that are
-    <= ``limit`` (ties: lower index first, as a stable sort); return how many."""
+    """Write into ``order`` the indices of the ``count`` smallest finite ``values``
+    that are <= ``limit`` (ties: lower index first, as a stable sort); return how
+    many. One pass that keeps them sorted by insertion (it replaced ``count``
+    passes, each searching the values for the next smallest)."""
+    if count <= 0:
+        return 0
     taken = 0
-    nv = values.shape[0]
-    for slot in range(count):
-        best = -1
-        bv = np.inf
-        for q in range(nv):
-            v = values[q]
-            if v <= limit and v < bv:
-                used = False
-                for p in range(taken):
-                    if order[p] == q:
-                        used = True
-                        break
-                if not used:
-                    best, bv = q, v
-        if best < 0:
-            break
-        order[slot] = best
-        taken += 1
+    for q in range(values.shape[0]):
+        v = values[q]
+        if not (v <= limit and v < np.inf):
+            continue
+        if taken == count:
+            if not v < values[order[count - 1]]:
+                continue
+            p = count - 1  # the largest kept one drops out
+        else:
+            p = taken
+            taken += 1
+        while p > 0 and values[order[p - 1]] > v:
+            order[p] = order[p - 1]
+            p -= 1
+        order[p] = q
     return taken
 
 
@@ -254,69 +255,100 @@ def predict_rows(pose, clearance, k0, k1, look, dim, arrival_step, radii, rsum, 
         last[a] = min(k1 - 1 + L, arrival_step[a], h)
         top = max(top, last[a])
     nr = max(top - s0 + 1, 0)
+    # the positions of rows s0 .. top, UAV-major, so that a pair's distances over
+    # its rows are one contiguous (vectorized) loop
+    pos = np.empty((n, dim, nr))
+    for x in range(nr):
+        for a in range(n):
+            for c in range(dim):
+                pos[a, c, x] = pose[s0 + x, a, c]
     g = np.empty(nr + 1)
     suf = np.empty(nr + 1)
     pre = np.empty(nr + 1)
     lost = np.zeros((nr + 1, n), dtype=np.bool_)  # row s0 + x: a loss involving a
     for i in range(n):
         for j in range(i + 1, n):
-            hi_ij = max(last[i], last[j])
-            if hi_ij < s0:
+            nij = max(last[i], last[j]) - s0 + 1
+            if nij <= 0:
                 continue
-            # each pair's distance once per row (the same squares, summed alike, from
-            # either side), booked for whichever of the two flies in it
-            for r in range(s0, hi_ij + 1):
-                acc = 0.0
-                for c in range(dim):
-                    e = pose[r, i, c] - pose[r, j, c]
-                    acc += e * e
-                x = math.sqrt(acc) - rsum[i, j]
-                g[r - s0] = x
-                if x < 0.0:
-                    if r <= last[i]:
-                        lost[r - s0, i] = True
-                    if r <= last[j]:
-                        lost[r - s0, j] = True
-            # prefix minima inside blocks 1, 2, ...: a window's end is never in block 0
-            # unless it starts in it too
-            for r in range(s0 + L, hi_ij + 1):
-                x = g[r - s0]
-                if (r - s0) % L == 0 or x < pre[r - 1 - s0]:
-                    pre[r - s0] = x
-                else:
-                    pre[r - s0] = pre[r - 1 - s0]
+            # each pair's distance once per row (the same squares, summed alike, as
+            # from either side), booked for whichever of the two flies in it
+            rs = rsum[i, j]
+            if dim == 2:
+                for x in range(nij):
+                    e0 = pos[i, 0, x] - pos[j, 0, x]
+                    e1 = pos[i, 1, x] - pos[j, 1, x]
+                    g[x] = math.sqrt(e0 * e0 + e1 * e1) - rs
+            else:
+                for x in range(nij):
+                    e0 = pos[i, 0, x] - pos[j, 0, x]
+                    e1 = pos[i, 1, x] - pos[j, 1, x]
+                    e2 = pos[i, 2, x] - pos[j, 2, x]
+                    g[x] = math.sqrt(e0 * e0 + e1 * e1 + e2 * e2) - rs
+            li, lj = last[i] - s0, last[j] - s0
+            for x in range(nij):
+                if g[x] < 0.0:
+                    if x <= li:
+                        lost[x, i] = True
+                    if x <= lj:
+                        lost[x, j] = True
+            # prefix minima inside blocks 1, 2, ... (offsets from s0 L, 2L, ...): a
+            # window's end is never in block 0 unless it starts in it too
+            for b0 in range(L, nij, L):
+                v = np.inf
+                for x in range(b0, min(b0 + L, nij)):
+                    if g[x] < v:
+                        v = g[x]
+                    pre[x] = v
+            done = -1  # the cut of the suffix minima in suf, when shared by the two sides
             for a, b in ((i, j), (j, i)):
-                la = last[a]
-                if la < s0:
+                la = last[a] - s0
+                if la < 0:
                     continue
                 # suffix minima inside the blocks the windows start in, cut at row la
-                top_lo = min(k1, la)  # the last window start
-                end = min(la, s0 + ((top_lo - s0) // L + 1) * L - 1)
-                for r in range(end, s0 - 1, -1):
-                    x = g[r - s0]
-                    if r == end or (r - s0 + 1) % L == 0 or x < suf[r + 1 - s0]:
-                        suf[r - s0] = x
-                    else:
-                        suf[r - s0] = suf[r + 1 - s0]
+                top_lo = min(k1 - s0, la)  # the last window start
+                end = min(la, (top_lo // L + 1) * L - 1)
+                if end != done:
+                    be = end
+                    for b0 in range((top_lo // L) * L, -1, -L):
+                        v = np.inf
+                        for x in range(be, b0 - 1, -1):
+                            if g[x] < v:
+                                v = g[x]
+                            suf[x] = v
+                        be = b0 - 1
+                    done = end
                 for t in range(T):
                     k = k0 + t
                     if arrival_step[a] <= k:
-                        continue
-                    lo = k + 1
-                    hi = min(k + L, arrival_step[a], h)
+                        break
+                    lo = k + 1 - s0  # = t
+                    hi = min(k + L, arrival_step[a], h) - s0
                     if lo > hi:
                         continue
-                    v = suf[lo - s0]
-                    if (lo - s0) // L != (hi - s0) // L and pre[hi - s0] < v:
-                        v = pre[hi - s0]
+                    v = suf[lo]
+                    if hi >= (lo // L + 1) * L and pre[hi] < v:
+                        v = pre[hi]
                     sepm[t, a, b] = v
     nxt = np.empty(nr + 2, dtype=np.int64)
     thr = np.empty(m)
     cs = np.empty((h + 2, m))
     nb = np.empty(max(kk, 1), dtype=np.int64)
     tb = np.empty(max(mm, 1), dtype=np.int64)
-    dk = np.empty(n)
     cl = np.empty(m)
+    # the distances at each step, for the neighbour slots (those of window_rows: the
+    # same squares, summed alike, inf on the diagonal)
+    dd = np.empty((T if kk > 0 else 0, n, n))
+    for t in range(dd.shape[0]):
+        k = k0 + t
+        for i in range(n):
+            dd[t, i, i] = np.inf
+            for j in range(i + 1, n):
+                acc = 0.0
+                for c in range(dim):
+                    e = pose[k, i, c] - pose[k, j, c]
+                    acc += e * e
+                dd[t, i, j] = dd[t, j, i] = math.sqrt(acc)
     for i in range(n):
         if arrival_step[i] <= k0:
             continue
@@ -367,17 +399,7 @@ def predict_rows(pose, clearance, k0, k1, look, dim, arrival_step, radii, rsum, 
             # neighbour and threat slots in the order of the observation's own slots
             # (observe_kernel: nearest first within the sensor radius, the same distances)
             if kk > 0:
-                for j in range(n):
-                    if j == i:
-                        dk[j] = np.inf
-                        continue
-                    a, b = min(i, j), max(i, j)
-                    acc = 0.0
-                    for c in range(dim):
-                        e = pose[k, a, c] - pose[k, b, c]
-                        acc += e * e
-                    dk[j] = math.sqrt(acc)
-                got = _nearest(dk, sr[i], kk, nb)
+                got = _nearest(dd[t, i], sr[i], kk, nb)
                 for slot in range(got):
                     out[6 + slot] = min(max(sepm[t, i, nb[slot]] / sr[i], -big), big)
             if mm > 0:
