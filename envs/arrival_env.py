@@ -331,8 +331,8 @@ class SimultaneousArrivalEnv(ParallelEnv):
         self._pred = None
         self._flags: dict[int, list[str]] = {}
         conflict = self._conflicts_now()
-        self._pred_prev = conflict.copy()
-        flags = {i: ["conflict"] for i in np.flatnonzero(conflict).tolist()}
+        self._pred_prev = conflict
+        flags = {i: ["conflict"] for i, c in enumerate(conflict) if c}
         if (w.visible & ~w.known).any():  # pop-ups inside a sensor at the start are news
             for i in np.flatnonzero(~w.arrived).tolist():
                 flags.setdefault(i, []).append("threat")
@@ -388,7 +388,19 @@ class SimultaneousArrivalEnv(ParallelEnv):
         errors: dict[str, str] = {}
         notes: dict[str, dict] = {}
         planned = self._planned if self._baseline else None
-        for a in live:
+        if planned is None and self._reference == "absolute" and not self._discrete:
+            # the keeps of every agent at once (ActionCodec.keeps; the codecs share
+            # the family's layout), then a decode for each of the others
+            acts = [actions.get(a) for a in live]
+            for a, act, kept in zip(live, acts, self._codecs[0].keeps(acts)):
+                if not kept and act is not None:
+                    err = self._absolute(idx[a], act, replanned)
+                    if err:
+                        errors[a] = err
+            live_acts = ()
+        else:
+            live_acts = live
+        for a in live_acts:
             act = actions.get(a)
             if planned is not None:
                 err = self._residual(idx[a], act, planned[a], replanned, notes.setdefault(a, {}))
@@ -491,7 +503,7 @@ class SimultaneousArrivalEnv(ParallelEnv):
                 info["arrival_time"] = eta_l[i]
             if errors and a in errors:
                 info["replan_error"] = errors[a]
-            if notes.get(a):
+            if notes and notes.get(a):  # absolute actions leave no notes
                 info.update(notes[a])
         if revealed is not None:
             rev = [int(m) for m in np.nonzero(revealed)[0]]
@@ -591,19 +603,19 @@ class SimultaneousArrivalEnv(ParallelEnv):
         win = w.win
         k1 = win.k1 if win is not None and win.k0 <= k < win.k1 else k + 1
         p = self._pred
-        if (p is None or p[0] != w.path_version or p[1] != w.visible_version
-                or not p[2] <= k or p[3] < k1):
+        if (p is None or p[2] > k or p[3] < k1 or p[0] != w.path_version
+                or p[1] != w.visible_version):
             cfg = self.config
             p = self._pred = (w.path_version, w.visible_version, k, k1,
                               *w.predict(k1, self._look_steps, cfg.k_neighbours,
                                          cfg.m_threats))
         return k - p[2]
 
-    def _conflicts_now(self) -> np.ndarray:
+    def _conflicts_now(self) -> list[bool]:
         """The per-UAV predicted loss of separation at the current step (a row of
-        the cached prediction; do not write to it)."""
+        the cached prediction), as a list: the events compare it with the last."""
         r = self._prediction()
-        return self._pred[5][r]
+        return self._pred[5][r].tolist()
 
     def _new_events(self, going: list[int], revealed, periodic: bool,
                     replanned: list | None = None) -> dict[int, list[str]]:
@@ -615,6 +627,9 @@ class SimultaneousArrivalEnv(ParallelEnv):
         prev = self._pred_prev
         self._pred_prev = conflict
         interval = self.config.decision_interval
+        if (conflict == prev and revealed is None and replanned is None
+                and (not periodic or interval is None)):
+            return {}  # nothing newly predicted and no other event can be: most steps
         t = self.world.t
         out: dict[int, list[str]] = {}
         for i in going:
@@ -1011,10 +1026,9 @@ class SimultaneousArrivalEnv(ParallelEnv):
                 base[i, c] = "threat" in names or "blocked" in names
                 base[i, c + 1] = "conflict" in names
                 base[i, c + 2] = "periodic" in names
-        parts = [base]
-        if self._preview_routes:
-            parts.append(self._preview().astype(np.float32))
-        return parts[0] if len(parts) == 1 else np.concatenate(parts, axis=1)
+        if not self._preview_routes:
+            return base
+        return np.concatenate([base, self._preview().astype(np.float32)], axis=1)
 
     def _preview(self) -> np.ndarray:
         """The route preview block (:func:`route_preview`) of every UAV now: each

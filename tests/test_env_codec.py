@@ -199,3 +199,39 @@ def test_flyable_only_refuses_exactly_the_unflyable_waypoint_paths(family):
             refused += 1
     # radius families are flyable at every radius in their bounds; PH scalings are not
     assert kept > 0 and (refused > 0 or family != "ph")
+
+
+@pytest.mark.parametrize("name", ["dubins", "ph", "dubins3d"])
+def test_keeps_is_decode_returning_keep(name):
+    """:meth:`ActionCodec.keeps` (the env's batched test of every agent-step) says
+    True only for actions that :meth:`decode` keeps without an error, and for every
+    such action given as an array of the codec's shape."""
+    from unison.envs.actions import KEEP
+
+    c = codec(name)
+    n = c.size
+    rng = np.random.default_rng(3)
+    cases: list = [None, [-1.0] * n, np.zeros(n), np.full(n, -1.0, np.float32),
+                   np.full((1, n), -1.0), np.full(n + 1, -1.0), np.array([-1] * n),
+                   np.full(n, np.nan), np.r_[-1.0, np.inf, np.zeros(n - 2)],
+                   np.r_[0.0, np.full(n - 1, 7.0)], np.r_[1e-9, np.zeros(n - 1)],
+                   np.r_[-1e308, np.full(n - 1, -1e308)]]
+    cases += [rng.uniform(-1.5, 1.5, n).astype(dt) for dt in (np.float32, np.float64)
+              for _ in range(40)]
+    kept = c.keeps(cases)
+    assert len(kept) == len(cases)
+    for a, k in zip(cases, kept):
+        if a is None:
+            assert not k
+            continue
+        try:
+            d = c.decode(a)
+        except ValueError:
+            assert not k
+            continue
+        plain_keep = d is KEEP
+        if k:
+            assert plain_keep, a
+        elif type(a) is np.ndarray and a.shape == (n,):
+            assert not plain_keep, a  # an array of the right shape: keeps decides alone
+    assert any(kept) and not all(kept)
