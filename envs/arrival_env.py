@@ -391,7 +391,7 @@ class SimultaneousArrivalEnv(ParallelEnv):
         if planned is None and self._reference == "absolute" and not self._discrete:
             # the keeps of every agent at once (ActionCodec.keeps; the codecs share
             # the family's layout), then a decode for each of the others
-            acts = [actions.get(a) for a in live]
+            acts = list(map(actions.get, live))  # (a comprehension's frame costs more)
             for a, act, kept in zip(live, acts, self._codecs[0].keeps(acts)):
                 if not kept and act is not None:
                     err = self._absolute(idx[a], act, replanned)
@@ -486,7 +486,7 @@ class SimultaneousArrivalEnv(ParallelEnv):
             replanned)
         flags: dict[int, list[str]] = {}
         if self.config.path_observations:
-            flags = self._new_events([idx[a] for a in live], revealed, periodic=False)
+            flags = self._new_events(live, revealed, periodic=False)
             self._set_flags(flags)
         obs = self._observe(win, j)
         eta_l = w.arrival_time.tolist()
@@ -509,7 +509,7 @@ class SimultaneousArrivalEnv(ParallelEnv):
             rev = [int(m) for m in np.nonzero(revealed)[0]]
             for a in live:
                 infos[a]["revealed_threats"] = rev
-        self._finish(live, terms, truncs, infos)
+        self._finish(live, terms, truncs, infos, collided or trunc or True in arr_l)
         return observations, rewards, terms, truncs, infos
 
     def _run_to_event(self, live, replanned, errors, notes):
@@ -541,7 +541,7 @@ class SimultaneousArrivalEnv(ParallelEnv):
                 revealed_all += [int(m) for m in np.nonzero(revealed)[0]]
             ended = [a for a in going if arr_l[idx[a]] or collided or trunc]
             still = [a for a in going if a not in ended]
-            flags = self._new_events([idx[a] for a in still], revealed, periodic=True,
+            flags = self._new_events(still, revealed, periodic=True,
                                      replanned=replanned if inner == 1 and
                                      cfg.blocked_events else None)
             if ended or not still or flags:
@@ -583,8 +583,9 @@ class SimultaneousArrivalEnv(ParallelEnv):
         self._finish(live, terms, truncs, infos)
         return observations, rewards, terms, truncs, infos
 
-    def _finish(self, live, terms, truncs, infos) -> None:
-        self.agents = [a for a in live if not (terms[a] or truncs[a])]
+    def _finish(self, live, terms, truncs, infos, ended: bool = True) -> None:
+        """``ended`` False: no agent of ``live`` terminated or was truncated."""
+        self.agents = [a for a in live if not (terms[a] or truncs[a])] if ended else live[:]
         if not self.agents:
             self.summary = self._summary()
             for a in live:
@@ -617,12 +618,12 @@ class SimultaneousArrivalEnv(ParallelEnv):
         r = self._prediction()
         return self._pred[5][r].tolist()
 
-    def _new_events(self, going: list[int], revealed, periodic: bool,
+    def _new_events(self, going: list[str], revealed, periodic: bool,
                     replanned: list | None = None) -> dict[int, list[str]]:
-        """Decision events of the flying UAVs ``going`` at the current step: a threat
-        revealed, a loss of separation newly predicted, the decision interval
-        elapsed (``periodic``), and for the UAVs that have just ``replanned``, a
-        new path that still meets a visible threat (``blocked``)."""
+        """Decision events (by UAV index) of the flying agents ``going`` at the
+        current step: a threat revealed, a loss of separation newly predicted, the
+        decision interval elapsed (``periodic``), and for the UAVs that have just
+        ``replanned``, a new path that still meets a visible threat (``blocked``)."""
         conflict = self._conflicts_now()
         prev = self._pred_prev
         self._pred_prev = conflict
@@ -632,7 +633,8 @@ class SimultaneousArrivalEnv(ParallelEnv):
             return {}  # nothing newly predicted and no other event can be: most steps
         t = self.world.t
         out: dict[int, list[str]] = {}
-        for i in going:
+        idx = self.agent_name_mapping
+        for i in [idx[a] for a in going]:
             names = []
             if revealed is not None:
                 names.append("threat")
