@@ -1015,12 +1015,11 @@ class SimultaneousArrivalEnv(ParallelEnv):
         if self._obs_src is not win or self._obs_vv != w.visible_version:
             self._obs_src, self._obs_vv = win, w.visible_version
             k = self._obs_k0 = win.k0 + j
-            rows = self._obs_model.observe(w, k, win.k1, win.distances[j:])
+            block = None
             if path:
                 r = self._prediction()
-                block = self._obs_model.path_block(self._pred[4][r: r + win.k1 - k])
-                rows = np.concatenate([rows, block], axis=2)
-            self._obs_win = rows
+                block = self._pred[4][r: r + win.k1 - k]
+            self._obs_win = self._obs_model.observe(w, k, win.k1, win.distances[j:], block)
         base = self._obs_win[win.k0 + j - self._obs_k0]
         if path and self._flags:
             c = self._obs_model.base_size

@@ -116,19 +116,23 @@ def _nearest(values, limit, count, order):
 @njit(cache=True)
 def observe_kernel(pose, remaining, kappa, k0, k1, dt, dist, clearance, visible,
                    arrival_time, targets, tcos, tsin, ws, l_ref, t_ref, r_min, sr, k_slots,
-                   m_slots, t_centre, t_half, low, high):
-    """Observation rows (T, N, size) float32 of steps ``k0 .. k1 - 1`` (T = k1 - k0),
-    from the world's tables (row ``k`` is step ``k``) and ``dist`` (row ``r`` is step
-    ``k0 + r``); the layout of :mod:`unison.envs.observations` (its module docstring
-    documents every column)."""
+                   m_slots, t_centre, t_half, low, high, path, path_low, path_high):
+    """Observation rows (T, N, size + P) float32 of steps ``k0 .. k1 - 1`` (T = k1 -
+    k0), from the world's tables (row ``k`` is step ``k``) and ``dist`` (row ``r`` is
+    step ``k0 + r``); the layout of :mod:`unison.envs.observations` (its module
+    docstring documents every column). ``path`` (T, N, P) is the path block
+    (:func:`predict_rows`; P = 0 without one), clipped here to ``path_low ..
+    path_high`` in float64 and then rounded to float32, as the NumPy clip and
+    ``astype`` it replaced did."""
     T, n = k1 - k0, pose.shape[1]
     d = 2 if pose.shape[2] == 3 else 3
     size = low.shape[0]
+    P = path.shape[2]
     own = 8 if d == 2 else 10
     ns = 1 + d + 2 + 1
     ts = 2 + 2 * d
     base = own + k_slots * ns
-    out = np.zeros((T, n, size), dtype=np.float32)
+    out = np.zeros((T, n, size + P), dtype=np.float32)
     row = np.zeros(size)
     kk = min(k_slots, n - 1)
     mm = min(m_slots, clearance.shape[2])
@@ -209,6 +213,14 @@ def observe_kernel(pose, remaining, kappa, k0, k1, dt, dist, clearance, visible,
                 elif v > high[c]:
                     v = high[c]
                 out[r, i, c] = v
+            for c in range(P):
+                # np.minimum(np.maximum(x, lo), hi): NaN stays NaN
+                v = path[r, i, c]
+                if v < path_low[c]:
+                    v = path_low[c]
+                if v > path_high[c]:
+                    v = path_high[c]
+                out[r, i, size + c] = v
     return out
 
 

@@ -69,6 +69,7 @@ import numpy as np
 from .kernels import observe_kernel
 
 BOUND = 10.0
+_NO_PATH = np.zeros((0, 0, 0))  # observe's path block when there is none
 
 
 def own_size(dim: int) -> int:
@@ -182,22 +183,22 @@ class ObservationModel:
         th = self.targets[:, d]
         self._tc, self._ts = np.cos(th), np.sin(th)
 
-    def observe(self, world, k0: int, k1: int, distances: np.ndarray) -> np.ndarray:
+    def observe(self, world, k0: int, k1: int, distances: np.ndarray,
+                path: np.ndarray | None = None) -> np.ndarray:
         """Observations of all N UAVs at steps ``k0 .. k1 - 1``: (T, N, size) float32,
         from the world's tables, ``distances`` (at least T rows, N, N; row ``r`` is step
-        ``k0 + r``) and its visible threats."""
+        ``k0 + r``) and its visible threats; ``path`` (T, N, path_size) the path block
+        (:func:`~unison.envs.kernels.predict_rows`'s rows, the event flags 0), clipped
+        to its bounds (None without path observations)."""
         m_slots = self.m if self.nt else 0
+        if path is None:
+            path = _NO_PATH
         return observe_kernel(world.pose, world.remaining, world.kappa, k0, k1, world.dt,
                               distances, world.clearance, world.visible,
                               world.arrival_time, self.targets, self._tc, self._ts, self.ws,
                               self.l_ref, self.t_ref, self.r_min, self.sr, self.k, m_slots,
-                              self.t_centre, self.t_half, self._base_low, self._base_high)
-
-    def path_block(self, raw: np.ndarray) -> np.ndarray:
-        """The path block (..., path_size) float32 from :func:`predict_rows`'s rows,
-        clipped to its bounds (np.clip's own values; its Python wrapper cost a
-        third of this call, once per step with path observations on)."""
-        return np.minimum(np.maximum(raw, self._path_low), self._path_high).astype(np.float32)
+                              self.t_centre, self.t_half, self._base_low, self._base_high,
+                              path, self._path_low, self._path_high)
 
     def state(self, pose: np.ndarray, remaining: np.ndarray, kappa: np.ndarray, t: float,
               eta: np.ndarray, flying: np.ndarray, arrived: np.ndarray, known: np.ndarray,
