@@ -330,16 +330,19 @@ def predict_rows(pose, clearance, k0, k1, look, dim, arrival_step, radii, rsum, 
                             suf[x] = v
                         be = b0 - 1
                     done = end
+                bend = L - 1  # the last row of the block of the window's start
                 for t in range(T):
                     k = k0 + t
                     if arrival_step[a] <= k:
                         break
                     lo = k + 1 - s0  # = t
+                    if lo > bend:
+                        bend += L
                     hi = min(k + L, arrival_step[a], h) - s0
                     if lo > hi:
                         continue
                     v = suf[lo]
-                    if hi >= (lo // L + 1) * L and pre[hi] < v:
+                    if hi > bend and pre[hi] < v:
                         v = pre[hi]
                     sepm[t, a, b] = v
     nxt = np.empty(nr + 2, dtype=np.int64)
@@ -404,20 +407,20 @@ def predict_rows(pose, clearance, k0, k1, look, dim, arrival_step, radii, rsum, 
             for j in range(n):
                 if sepm[t, i, j] < smin:
                     smin = sepm[t, i, j]
-            out = block[t, i]
-            out[3] = min(max(tmin / sr[i], -big), big)
-            out[4] = min(max(smin / sr[i], -big), big)
-            out[5] = 1.0 if first < 0 else (first - k) / max(k_h - k, 1)
+            block[t, i, 3] = min(max(tmin / sr[i], -big), big)
+            block[t, i, 4] = min(max(smin / sr[i], -big), big)
+            block[t, i, 5] = 1.0 if first < 0 else (first - k) / max(k_h - k, 1)
             # neighbour and threat slots in the order of the observation's own slots
             # (observe_kernel: nearest first within the sensor radius, the same distances)
             if kk > 0:
                 got = _nearest(dd[t, i], sr[i], kk, nb)
                 for slot in range(got):
-                    out[6 + slot] = min(max(sepm[t, i, nb[slot]] / sr[i], -big), big)
+                    block[t, i, 6 + slot] = min(max(sepm[t, i, nb[slot]] / sr[i], -big), big)
             if mm > 0:
                 for q in range(m):
                     cl[q] = clearance[k, i, q] if visible[q] else np.inf
                 got = _nearest(cl, sr[i], mm, tb)
                 for slot in range(got):
-                    out[6 + k_slots + slot] = min(max(thr[tb[slot]] / sr[i], -big), big)
+                    block[t, i, 6 + k_slots + slot] = min(max(thr[tb[slot]] / sr[i], -big),
+                                                          big)
     return block, conflict, sepm
