@@ -280,22 +280,21 @@ class ActionCodec(_Lattice):
             a += [0.0] * (2 if self.dim == 3 else 1)
         return np.clip(np.array(a, dtype=float), -1.0, 1.0)
 
-    def keeps(self, actions: list) -> list[bool]:
-        """For each of ``actions`` (any object, None too), True when it is an array of
-        this codec's shape whose components are finite and whose gate is <= 0: an
-        action :meth:`decode` turns into ``KEEP`` by the same tests, in the same
-        order (False leaves the action to :meth:`decode`, which may keep it too, or
-        refuse it). Every agent of a step at once: most agent-steps keep, and one
-        call per step costs less than a decode per agent."""
+    def to_decode(self, actions: list) -> list[int]:
+        """The positions in ``actions`` (any objects, None too) that :meth:`decode`
+        must see: all but the arrays of this codec's shape whose components are
+        finite and whose gate is <= 0, which it would turn into ``KEEP`` by these
+        same tests, in this order. Every agent of a step at once: most agent-steps
+        keep, and one call per step costs less than a decode per agent."""
         shape = (self.size,)
         isfinite = math.isfinite
         out = []
-        for a in actions:
+        for p, a in enumerate(actions):
             if type(a) is np.ndarray and a.shape == shape:
                 v = a.tolist()
-                out.append(isfinite(sum(v)) and v[0] <= 0.0)
-            else:
-                out.append(False)
+                if isfinite(sum(v)) and v[0] <= 0.0:
+                    continue
+            out.append(p)
         return out
 
     def decode(self, action) -> Decoded:
@@ -314,7 +313,7 @@ class ActionCodec(_Lattice):
         # scalars from here on: a handful of components, where numpy's per-call cost
         # would dominate. A float sum is finite exactly when every component is
         # (float32 inputs cannot overflow it).
-        v = a.tolist()  # (the tests of keeps, which must stay these)
+        v = a.tolist()  # (the tests of to_decode, which must stay these)
         if not math.isfinite(sum(v)):
             return NON_FINITE
         if v[0] <= 0.0:

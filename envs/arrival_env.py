@@ -389,11 +389,13 @@ class SimultaneousArrivalEnv(ParallelEnv):
         notes: dict[str, dict] = {}
         planned = self._planned if self._baseline else None
         if planned is None and self._reference == "absolute" and not self._discrete:
-            # the keeps of every agent at once (ActionCodec.keeps; the codecs share
-            # the family's layout), then a decode for each of the others
+            # the keeps of every agent at once (ActionCodec.to_decode; the codecs
+            # share the family's layout), then a decode for each of the others
             acts = list(map(actions.get, live))  # (a comprehension's frame costs more)
-            for a, act, kept in zip(live, acts, self._codecs[0].keeps(acts)):
-                if not kept and act is not None:
+            for p in self._codecs[0].to_decode(acts):
+                act = acts[p]
+                if act is not None:  # an agent without an action keeps its path
+                    a = live[p]
                     err = self._absolute(idx[a], act, replanned)
                     if err:
                         errors[a] = err

@@ -202,9 +202,9 @@ def test_flyable_only_refuses_exactly_the_unflyable_waypoint_paths(family):
 
 
 @pytest.mark.parametrize("name", ["dubins", "ph", "dubins3d"])
-def test_keeps_is_decode_returning_keep(name):
-    """:meth:`ActionCodec.keeps` (the env's batched test of every agent-step) says
-    True only for actions that :meth:`decode` keeps without an error, and for every
+def test_to_decode_leaves_out_only_what_decode_keeps(name):
+    """:meth:`ActionCodec.to_decode` (the env's batched test of every agent-step)
+    leaves out only actions that :meth:`decode` keeps without an error, and every
     such action given as an array of the codec's shape."""
     from unison.envs.actions import KEEP
 
@@ -218,20 +218,20 @@ def test_keeps_is_decode_returning_keep(name):
                    np.r_[-1e308, np.full(n - 1, -1e308)]]
     cases += [rng.uniform(-1.5, 1.5, n).astype(dt) for dt in (np.float32, np.float64)
               for _ in range(40)]
-    kept = c.keeps(cases)
-    assert len(kept) == len(cases)
-    for a, k in zip(cases, kept):
+    todo = c.to_decode(cases)
+    assert todo == sorted(set(todo))
+    for p, a in enumerate(cases):
+        kept = p not in todo
         if a is None:
-            assert not k
+            assert not kept
             continue
         try:
             d = c.decode(a)
         except ValueError:
-            assert not k
+            assert not kept
             continue
-        plain_keep = d is KEEP
-        if k:
-            assert plain_keep, a
+        if kept:
+            assert d is KEEP, a
         elif type(a) is np.ndarray and a.shape == (n,):
-            assert not plain_keep, a  # an array of the right shape: keeps decides alone
-    assert any(kept) and not all(kept)
+            assert d is not KEEP, a  # an array of the right shape: to_decode decides alone
+    assert 0 < len(todo) < len(cases)
