@@ -336,23 +336,55 @@ def _brute_prediction(w, k, look, k_slots, m_slots):
     return block, conflict, sepm
 
 
-@pytest.mark.parametrize("look", [1, 3, 17, 400])
-def test_window_prediction_equals_a_search_at_every_step(look):
+class Line3(Path):
+    """Straight 3D path from (x0, y0, z0) with heading th and climb g (closed form)."""
+
+    def __init__(self, x0, y0, z0, th, g, length):
+        self.p0, self.th, self.g, self._L = (x0, y0, z0), th, g, float(length)
+        self.params, self.kind, self.dim = {}, "line3", 3
+
+    @property
+    def length(self):
+        return self._L
+
+    def _pose(self, s):
+        c = math.cos(self.g)
+        return np.column_stack([self.p0[0] + s * c * math.cos(self.th),
+                                self.p0[1] + s * c * math.sin(self.th),
+                                self.p0[2] + s * math.sin(self.g),
+                                np.full_like(s, self.th), np.full_like(s, self.g)])
+
+    def _curvature(self, s):
+        return np.zeros_like(s)
+
+
+@pytest.mark.parametrize("dim,look", [(2, 1), (2, 3), (2, 17), (2, 400), (3, 5), (3, 60)])
+def test_window_prediction_equals_a_search_at_every_step(dim, look):
     """:meth:`World.predict` makes a window of steps at once from sliding-window
     minima; every row equals the prediction searched afresh at its step (one
     minimum per pair and row range, the first loss, each threat's clearance to the
     arrival), with replans at random steps, windows longer and shorter than the
     look-ahead, UAVs arriving inside it and steps up to the horizon."""
+    from unison.planners.scenario import Cylinder
+
     rng = np.random.default_rng(11)
     dt, H = 0.1, 140
-    threats = [Circle((4.0, 0.6), 0.5, known=True), Circle((2.0, -1.0), 0.8, known=False),
-               Circle((6.0, 2.0), 0.4, known=True)]
-    w = World(2, dt, H, [1.0, 1.0, 1.3, 0.9], [0.4, 0.4, 0.5, 0.3], [1.5, 3.0, 2.0, 9.0],
+    if dim == 2:
+        threats = [Circle((4.0, 0.6), 0.5, known=True), Circle((2.0, -1.0), 0.8, known=False),
+                   Circle((6.0, 2.0), 0.4, known=True)]
+        paths = [Line(0.0, 0.0, 0.0, 9.0), Line(0.0, 0.7, 0.0, 12.0), Arc(2.0, 6.0),
+                 Line(5.0, -1.0, 2.5, 7.0)]
+    else:
+        threats = [Cylinder((4.0, 0.6), 0.5, -1.0, 0.5, known=True),
+                   Cylinder((2.0, -1.0), 0.8, 0.0, 2.0, known=False),
+                   Cylinder((6.0, 2.0), 0.4, -5.0, 5.0, known=True)]
+        paths = [Line3(0.0, 0.0, 0.0, 0.0, 0.05, 9.0), Line3(0.0, 0.7, 0.3, 0.0, -0.05, 12.0),
+                 Line3(1.0, -1.0, 0.0, 0.6, 0.0, 6.0), Line3(5.0, -1.0, 0.5, 2.5, 0.1, 7.0)]
+    w = World(dim, dt, H, [1.0, 1.0, 1.3, 0.9], [0.4, 0.4, 0.5, 0.3], [1.5, 3.0, 2.0, 9.0],
               threats)
     w.visible[1] = True  # a revealed pop-up, and one threat kept hidden below
     w.visible[2] = False
-    for i, p in enumerate([Line(0.0, 0.0, 0.0, 9.0), Line(0.0, 0.7, 0.0, 12.0),
-                           Arc(2.0, 6.0), Line(5.0, -1.0, 2.5, 7.0)]):
+    for i, p in enumerate(paths):
         w.set_path(i, p, 0)
     w.start()
     checked = losses = 0
@@ -360,8 +392,11 @@ def test_window_prediction_equals_a_search_at_every_step(look):
         if k and rng.random() < 0.15:
             i = int(rng.integers(4))
             if not w.arrived[i]:
-                x, y, h = w.current_pose(i)
-                w.set_path(i, Line(x, y, h + rng.uniform(-0.8, 0.8), rng.uniform(0.0, 9.0)))
+                pose = w.current_pose(i)
+                th = pose[dim] + rng.uniform(-0.8, 0.8)
+                length = rng.uniform(0.0, 9.0)
+                w.set_path(i, Line(pose[0], pose[1], th, length) if dim == 2 else
+                           Line3(*pose[:3], th, pose[4] + rng.uniform(-0.1, 0.1), length))
         if k % 5 == 0 or k > H - 3:
             k1 = min(k + int(rng.integers(1, 70)), H + 1)
             block, conflict, sepm = w.predict(k1, look, 3, 2)
