@@ -88,46 +88,51 @@ def window_rows(pose, clearance, k0, k1, dim, arrival_step, rsum, radii, sensor_
 
 @njit(cache=True)
 def _nearest(values, limit, count, order):
-    """Write into ``order`` the indices of the ``count`` smallest ``values`` that are
-    <= ``limit`` (ties: lower index first, as a stable sort); return how many."""
+    """Write into ``order`` the indices of the ``count`` smallest finite ``values``
+    that are <= ``limit`` (ties: lower index first, as a stable sort); return how
+    many. One pass that keeps them sorted by insertion (it replaced ``count``
+    passes, each searching the values for the next smallest)."""
+    if count <= 0:
+        return 0
     taken = 0
-    nv = values.shape[0]
-    for slot in range(count):
-        best = -1
-        bv = np.inf
-        for q in range(nv):
-            v = values[q]
-            if v <= limit and v < bv:
-                used = False
-                for p in range(taken):
-                    if order[p] == q:
-                        used = True
-                        break
-                if not used:
-                    best, bv = q, v
-        if best < 0:
-            break
-        order[slot] = best
-        taken += 1
+    for q in range(values.shape[0]):
+        v = values[q]
+        if not (v <= limit and v < np.inf):
+            continue
+        if taken == count:
+            if not v < values[order[count - 1]]:
+                continue
+            p = count - 1  # the largest kept one drops out
+        else:
+            p = taken
+            taken += 1
+        while p > 0 and values[order[p - 1]] > v:
+            order[p] = order[p - 1]
+            p -= 1
+        order[p] = q
     return taken
 
 
 @njit(cache=True)
 def observe_kernel(pose, remaining, kappa, k0, k1, dt, dist, clearance, visible,
                    arrival_time, targets, tcos, tsin, ws, l_ref, t_ref, r_min, sr, k_slots,
-                   m_slots, t_centre, t_half, low, high):
-    """Observation rows (T, N, size) float32 of steps ``k0 .. k1 - 1`` (T = k1 - k0),
-    from the world's tables (row ``k`` is step ``k``) and ``dist`` (row ``r`` is step
-    ``k0 + r``); the layout of :mod:`unison.envs.observations` (its module docstring
-    documents every column)."""
+                   m_slots, t_centre, t_half, low, high, path, path_low, path_high):
+    """Observation rows (T, N, size + P) float32 of steps ``k0 .. k1 - 1`` (T = k1 -
+    k0), from the world's tables (row ``k`` is step ``k``) and ``dist`` (row ``r`` is
+    step ``k0 + r``); the layout of :mod:`unison.envs.observations` (its module
+    docstring documents every column). ``path`` (T, N, P) is the path block
+    (:func:`predict_rows`; P = 0 without one), clipped here to ``path_low ..
+    path_high`` in float64 and then rounded to float32, as the NumPy clip and
+    ``astype`` it replaced did."""
     T, n = k1 - k0, pose.shape[1]
     d = 2 if pose.shape[2] == 3 else 3
     size = low.shape[0]
+    P = path.shape[2]
     own = 8 if d == 2 else 10
     ns = 1 + d + 2 + 1
     ts = 2 + 2 * d
     base = own + k_slots * ns
-    out = np.zeros((T, n, size), dtype=np.float32)
+    out = np.zeros((T, n, size + P), dtype=np.float32)
     row = np.zeros(size)
     kk = min(k_slots, n - 1)
     mm = min(m_slots, clearance.shape[2])
@@ -208,104 +213,214 @@ def observe_kernel(pose, remaining, kappa, k0, k1, dt, dist, clearance, visible,
                 elif v > high[c]:
                     v = high[c]
                 out[r, i, c] = v
+            for c in range(P):
+                # np.minimum(np.maximum(x, lo), hi): NaN stays NaN
+                v = path[r, i, c]
+                if v < path_low[c]:
+                    v = path_low[c]
+                if v > path_high[c]:
+                    v = path_high[c]
+                out[r, i, size + c] = v
     return out
 
 
 @njit(cache=True)
-def path_kernel(pose, clearance, k, k_h, dim, arrival_step, radii, rsum, visible, sr,
-                k_slots, m_slots, out, conflict, sepm):
-    """What the planner decides from, at step ``k``, for every UAV: the clearance of
-    its remaining path from each visible threat and its predicted separation from
-    each other UAV along their remaining paths, rows ``k + 1 .. k_h`` (the
-    look-ahead) for separation, ``k .. arrival`` for threats (the tables must be
-    filled that far). Writes into ``out`` (N, P) the path block of
-    :mod:`unison.envs.observations` from column 3 on (columns 0-2 are the event
-    flags, left alone), ``conflict`` (N,) a loss of separation predicted for the
-    flying UAV i, and ``sepm`` (N, N) the smallest ``distance - (R_i + R_j)`` over
-    the look-ahead rows in which i flies (inf when none)."""
+def predict_rows(pose, clearance, k0, k1, look, dim, arrival_step, radii, rsum, visible, sr,
+                 k_slots, m_slots):
+    """What the planner decides from, at each step ``k = k0 .. k1 - 1`` (row ``t`` is
+    step ``k0 + t``) with every path kept, for every UAV: the clearance of its
+    remaining path from each visible threat and its predicted separation from each
+    other UAV along their remaining paths, rows ``k + 1 .. min(k + look, arrival,
+    horizon)`` (the look-ahead) for separation, ``k .. arrival`` for threats (the
+    tables must be filled that far). Returns ``(block, conflict, sepm)``: ``block``
+    (T, N, 6 + k_slots + m_slots) the path block of :mod:`unison.envs.observations`
+    from column 3 on (columns 0-2, the event flags, are 0), ``conflict`` (T, N) a loss
+    of separation predicted for the flying UAV i, ``sepm`` (T, N, N) the smallest
+    ``distance - (R_i + R_j)`` over the look-ahead rows in which i flies (inf when
+    none). Rows of UAVs not flying are 0 (``sepm`` inf).
+
+    The look-ahead windows of consecutive steps overlap in all but one row, so the
+    minima over them are sliding-window minima (van Herk / Gil-Werman: blocks of
+    ``look`` rows from ``k0 + 1``, a suffix minimum inside each block and a prefix
+    minimum inside the next; a window either spans ``look`` rows or ends at the
+    UAV's last row, so it is one suffix or a suffix and a prefix), and the first
+    predicted loss is a next-row lookup: a window of T steps costs about ``T +
+    look`` rows per pair instead of ``T * look`` (this replaces ``path_kernel``,
+    which searched each step's window afresh). A minimum does not depend on the
+    order it is taken in: the values are those of the search, bit for bit."""
+    T = k1 - k0
     n, m = pose.shape[1], clearance.shape[2]
     h = pose.shape[0] - 1
+    L = max(look, 1)
+    P = 6 + k_slots + m_slots
     kk = min(k_slots, n - 1)
     mm = min(m_slots, m)
+    block = np.zeros((T, n, P))
+    conflict = np.zeros((T, n), dtype=np.bool_)
+    sepm = np.full((T, n, n), np.inf)
+    big = 1e300
+    s0 = k0 + 1
+    # UAV a's look-ahead rows over the window's steps: s0 .. last[a]
+    last = np.empty(n, dtype=np.int64)
+    top = k0
+    for a in range(n):
+        last[a] = min(k1 - 1 + L, arrival_step[a], h)
+        top = max(top, last[a])
+    nr = max(top - s0 + 1, 0)
+    # the positions of rows s0 .. top, UAV-major, so that a pair's distances over
+    # its rows are one contiguous (vectorized) loop
+    pos = np.empty((n, dim, nr))
+    for x in range(nr):
+        for a in range(n):
+            for c in range(dim):
+                pos[a, c, x] = pose[s0 + x, a, c]
+    g = np.empty(nr + 1)
+    suf = np.empty(nr + 1)
+    pre = np.empty(nr + 1)
+    lost = np.zeros((nr + 1, n), dtype=np.bool_)  # row s0 + x: a loss involving a
+    for i in range(n):
+        for j in range(i + 1, n):
+            nij = max(last[i], last[j]) - s0 + 1
+            if nij <= 0:
+                continue
+            # each pair's distance once per row (the same squares, summed alike, as
+            # from either side), booked for whichever of the two flies in it
+            rs = rsum[i, j]
+            if dim == 2:
+                for x in range(nij):
+                    e0 = pos[i, 0, x] - pos[j, 0, x]
+                    e1 = pos[i, 1, x] - pos[j, 1, x]
+                    g[x] = math.sqrt(e0 * e0 + e1 * e1) - rs
+            else:
+                for x in range(nij):
+                    e0 = pos[i, 0, x] - pos[j, 0, x]
+                    e1 = pos[i, 1, x] - pos[j, 1, x]
+                    e2 = pos[i, 2, x] - pos[j, 2, x]
+                    g[x] = math.sqrt(e0 * e0 + e1 * e1 + e2 * e2) - rs
+            li, lj = last[i] - s0, last[j] - s0
+            for x in range(nij):
+                if g[x] < 0.0:
+                    if x <= li:
+                        lost[x, i] = True
+                    if x <= lj:
+                        lost[x, j] = True
+            # prefix minima inside blocks 1, 2, ... (offsets from s0 L, 2L, ...): a
+            # window's end is never in block 0 unless it starts in it too
+            for b0 in range(L, nij, L):
+                v = np.inf
+                for x in range(b0, min(b0 + L, nij)):
+                    if g[x] < v:
+                        v = g[x]
+                    pre[x] = v
+            done = -1  # the cut of the suffix minima in suf, when shared by the two sides
+            for a, b in ((i, j), (j, i)):
+                la = last[a] - s0
+                if la < 0:
+                    continue
+                # suffix minima inside the blocks the windows start in, cut at row la
+                top_lo = min(k1 - s0, la)  # the last window start
+                end = min(la, (top_lo // L + 1) * L - 1)
+                if end != done:
+                    be = end
+                    for b0 in range((top_lo // L) * L, -1, -L):
+                        v = np.inf
+                        for x in range(be, b0 - 1, -1):
+                            if g[x] < v:
+                                v = g[x]
+                            suf[x] = v
+                        be = b0 - 1
+                    done = end
+                bend = L - 1  # the last row of the block of the window's start
+                for t in range(T):
+                    k = k0 + t
+                    if arrival_step[a] <= k:
+                        break
+                    lo = k + 1 - s0  # = t
+                    if lo > bend:
+                        bend += L
+                    hi = min(k + L, arrival_step[a], h) - s0
+                    if lo > hi:
+                        continue
+                    v = suf[lo]
+                    if hi > bend and pre[hi] < v:
+                        v = pre[hi]
+                    sepm[t, a, b] = v
+    nxt = np.empty(nr + 2, dtype=np.int64)
+    thr = np.empty(m)
+    cs = np.empty((h + 2, m))
     nb = np.empty(max(kk, 1), dtype=np.int64)
     tb = np.empty(max(mm, 1), dtype=np.int64)
-    dk = np.empty(n)
     cl = np.empty(m)
-    thr = np.empty(m)
-    big = 1e300
-    last = np.empty(n, dtype=np.int64)   # UAV i's look-ahead rows: k + 1 .. last[i]
-    first = np.full(n, -1, dtype=np.int64)
-    top = k
-    for i in range(n):
-        conflict[i] = False
-        for j in range(n):
-            sepm[i, j] = np.inf
-        for c in range(3, out.shape[1]):
-            out[i, c] = 0.0
-        last[i] = min(k_h, arrival_step[i], h) if arrival_step[i] > k else k
-        top = max(top, last[i])
-    # each pair's distance once per row, booked for whichever of the two flies in it:
-    # the same value as from either side (the same squares, summed alike)
-    for r in range(k + 1, top + 1):
+    # the distances at each step, for the neighbour slots (those of window_rows: the
+    # same squares, summed alike, inf on the diagonal)
+    dd = np.empty((T if kk > 0 else 0, n, n))
+    for t in range(dd.shape[0]):
+        k = k0 + t
         for i in range(n):
+            dd[t, i, i] = np.inf
             for j in range(i + 1, n):
-                if r > last[i] and r > last[j]:
-                    continue
                 acc = 0.0
                 for c in range(dim):
-                    e = pose[r, i, c] - pose[r, j, c]
+                    e = pose[k, i, c] - pose[k, j, c]
                     acc += e * e
-                g = math.sqrt(acc) - rsum[i, j]
-                for a, b in ((i, j), (j, i)):
-                    if r <= last[a]:
-                        if g < sepm[a, b]:
-                            sepm[a, b] = g
-                        if g < 0.0 and first[a] < 0:
-                            first[a] = r
+                dd[t, i, j] = dd[t, j, i] = math.sqrt(acc)
     for i in range(n):
-        if arrival_step[i] <= k:
+        if arrival_step[i] <= k0:
             continue
-        conflict[i] = first[i] >= 0
+        # the first predicted loss at or after each row, and the smallest clearance
+        # of each visible threat from each row to the arrival
+        li = last[i] - s0  # >= -1: a flying UAV's last row is at least k0
+        nxt[li + 1] = -1
+        for x in range(li, -1, -1):
+            nxt[x] = s0 + x if lost[x, i] else nxt[x + 1]
         end = min(arrival_step[i], h)
-        tmin = np.inf
         for q in range(m):
-            thr[q] = np.inf
             if not visible[q]:
                 continue
             v = np.inf
-            for r in range(k, end + 1):
+            for r in range(end, k0 - 1, -1):
                 x = clearance[r, i, q]
                 if x < v:
                     v = x
-            thr[q] = v - radii[i]
-            if thr[q] < tmin:
-                tmin = thr[q]
-        smin = np.inf
-        for j in range(n):
-            if sepm[i, j] < smin:
-                smin = sepm[i, j]
-        out[i, 3] = min(max(tmin / sr[i], -big), big)
-        out[i, 4] = min(max(smin / sr[i], -big), big)
-        out[i, 5] = 1.0 if first[i] < 0 else (first[i] - k) / max(k_h - k, 1)
-        # neighbour and threat slots in the order of the observation's own slots
-        # (observe_kernel: nearest first within the sensor radius, the same distances)
-        if kk > 0:
-            for j in range(n):
-                if j == i:
-                    dk[j] = np.inf
-                    continue
-                a, b = min(i, j), max(i, j)
-                acc = 0.0
-                for c in range(dim):
-                    e = pose[k, a, c] - pose[k, b, c]
-                    acc += e * e
-                dk[j] = math.sqrt(acc)
-            got = _nearest(dk, sr[i], kk, nb)
-            for slot in range(got):
-                out[i, 6 + slot] = min(max(sepm[i, nb[slot]] / sr[i], -big), big)
-        if mm > 0:
+                cs[r, q] = v
+        for t in range(T):
+            k = k0 + t
+            if arrival_step[i] <= k:
+                break
+            k_h = min(k + L, h)
+            lo = k + 1
+            hi = min(k_h, arrival_step[i])
+            first = -1
+            if lo <= hi:
+                f = nxt[lo - s0]
+                if f >= 0 and f <= hi:
+                    first = f
+            conflict[t, i] = first >= 0
+            tmin = np.inf
             for q in range(m):
-                cl[q] = clearance[k, i, q] if visible[q] else np.inf
-            got = _nearest(cl, sr[i], mm, tb)
-            for slot in range(got):
-                out[i, 6 + k_slots + slot] = min(max(thr[tb[slot]] / sr[i], -big), big)
+                thr[q] = np.inf
+                if visible[q]:
+                    thr[q] = cs[k, q] - radii[i]
+                    if thr[q] < tmin:
+                        tmin = thr[q]
+            smin = np.inf
+            for j in range(n):
+                if sepm[t, i, j] < smin:
+                    smin = sepm[t, i, j]
+            block[t, i, 3] = min(max(tmin / sr[i], -big), big)
+            block[t, i, 4] = min(max(smin / sr[i], -big), big)
+            block[t, i, 5] = 1.0 if first < 0 else (first - k) / max(k_h - k, 1)
+            # neighbour and threat slots in the order of the observation's own slots
+            # (observe_kernel: nearest first within the sensor radius, the same distances)
+            if kk > 0:
+                got = _nearest(dd[t, i], sr[i], kk, nb)
+                for slot in range(got):
+                    block[t, i, 6 + slot] = min(max(sepm[t, i, nb[slot]] / sr[i], -big), big)
+            if mm > 0:
+                for q in range(m):
+                    cl[q] = clearance[k, i, q] if visible[q] else np.inf
+                got = _nearest(cl, sr[i], mm, tb)
+                for slot in range(got):
+                    block[t, i, 6 + k_slots + slot] = min(max(thr[tb[slot]] / sr[i], -big),
+                                                          big)
+    return block, conflict, sepm

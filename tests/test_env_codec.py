@@ -199,3 +199,39 @@ def test_flyable_only_refuses_exactly_the_unflyable_waypoint_paths(family):
             refused += 1
     # radius families are flyable at every radius in their bounds; PH scalings are not
     assert kept > 0 and (refused > 0 or family != "ph")
+
+
+@pytest.mark.parametrize("name", ["dubins", "ph", "dubins3d"])
+def test_to_decode_leaves_out_only_what_decode_keeps(name):
+    """:meth:`ActionCodec.to_decode` (the env's batched test of every agent-step)
+    leaves out only actions that :meth:`decode` keeps without an error, and every
+    such action given as an array of the codec's shape."""
+    from unison.envs.actions import KEEP
+
+    c = codec(name)
+    n = c.size
+    rng = np.random.default_rng(3)
+    cases: list = [None, [-1.0] * n, np.zeros(n), np.full(n, -1.0, np.float32),
+                   np.full((1, n), -1.0), np.full(n + 1, -1.0), np.array([-1] * n),
+                   np.full(n, np.nan), np.r_[-1.0, np.inf, np.zeros(n - 2)],
+                   np.r_[0.0, np.full(n - 1, 7.0)], np.r_[1e-9, np.zeros(n - 1)],
+                   np.r_[-1e308, np.full(n - 1, -1e308)]]
+    cases += [rng.uniform(-1.5, 1.5, n).astype(dt) for dt in (np.float32, np.float64)
+              for _ in range(40)]
+    todo = c.to_decode(cases)
+    assert todo == sorted(set(todo))
+    for p, a in enumerate(cases):
+        kept = p not in todo
+        if a is None:
+            assert not kept
+            continue
+        try:
+            d = c.decode(a)
+        except ValueError:
+            assert not kept
+            continue
+        if kept:
+            assert d is KEEP, a
+        elif type(a) is np.ndarray and a.shape == (n,):
+            assert d is not KEEP, a  # an array of the right shape: to_decode decides alone
+    assert 0 < len(todo) < len(cases)
