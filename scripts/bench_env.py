@@ -16,8 +16,10 @@ actions) under the same loop. Actions are drawn beforehand from the action
 spaces for both, so that neither rate includes sampling. Episodes reset
 whenever they end; resets cycle through ``n_scenarios`` generated scenarios
 whose plans are computed once in an untimed warm-up (their planning time is
-printed separately: it is the planner's cost, not the simulator's). Goals: at
-least 5x MPE's rate with 3 UAVs and 10x with 10 UAVs. ``--repeats R`` prints
+printed separately: it is the planner's cost, not the simulator's). Goals, under
+the mix: at least 25x MPE's rate with 3 UAVs and 60x with 10 UAVs (uniformly
+random replans on half of all steps are no load a user runs: their old goal, 5x
+and 10x, is retired). ``--repeats R`` prints
 medians over R rounds (``unison bench env`` uses its ``--repeats``, default 3).
 """
 
@@ -93,8 +95,8 @@ def bench_env(sizes: Sequence[int] = (3, 10), families: Sequence[str] | None = N
           f"action, the rest keep; {seconds:g} s per figure"
           + (f", medians of {repeats} rounds" if repeats > 1 else ""))
     for n in sizes:
-        goal = 5.0 if n <= 3 else 10.0
-        print(f"\n{n} UAVs (goal: {goal:g}x MPE; MPE re-measured next to each family, "
+        goal = 25.0 if n <= 3 else 60.0
+        print(f"\n{n} UAVs (goal: {goal:g}x MPE under the mix; MPE re-measured next to each family, "
               "since the machine's load drifts)")
         print(f"  {'family':9s} {'MPE':>7s} {'keep':>8s} {'x MPE':>6s} {'mix':>8s} {'x MPE':>6s} "
               f"{'random':>8s} {'x MPE':>6s} {'mix replans/step':>16s} {'planning s':>10s}")
