@@ -414,11 +414,20 @@ class _Coordinator:
         """The waypoint and the two shortest legs through it, cached per offset: the
         fit's bracket, Brent and the final path ask for the same offsets again."""
         key = ("legs", float(offset), float(vertical))
+        # the waypoint outside the memo's guard: a bad offset is the caller's error
+        wp = None if key in u.min_cache else waypoint_pose(u.start, u.goal, offset, u.dim,
+                                                            vertical)
+        return self._memo(u, key, lambda: (wp, self._shortest(u, u.start, wp),
+                                           self._shortest(u, wp, u.goal)))
+
+    @staticmethod
+    def _memo(u: _UAVState, key: tuple, build):
+        """``build()`` once per UAV and key; a leg that does not exist is remembered
+        as its message and raised again as NoPathError at every ask."""
         hit = u.min_cache.get(key)
         if hit is None:
-            wp = waypoint_pose(u.start, u.goal, offset, u.dim, vertical)
             try:
-                hit = (wp, self._shortest(u, u.start, wp), self._shortest(u, wp, u.goal))
+                hit = build()
             except (NoPathError, ValueError) as e:
                 hit = str(e)
             u.min_cache[key] = hit
@@ -443,19 +452,10 @@ class _Coordinator:
     def _route_legs(self, u: _UAVState, opt: _Option) -> list[Path]:
         """The family's shortest legs start -> each waypoint of ``opt.route`` ->
         target, cached per route (every leg choice of a route shares them)."""
-        key = ("route", opt.route)
-        hit = u.min_cache.get(key)
-        if hit is None:
-            poses = [u.start, *opt.route, u.goal]
-            try:
-                hit = [self._flyable(self._shortest(u, a, b), u)
-                       for a, b in zip(poses[:-1], poses[1:])]
-            except (NoPathError, ValueError) as e:
-                hit = str(e)
-            u.min_cache[key] = hit
-        if isinstance(hit, str):
-            raise NoPathError(hit)
-        return hit
+        poses = [u.start, *opt.route, u.goal]
+        return self._memo(u, ("route", opt.route),
+                          lambda: [self._flyable(self._shortest(u, a, b), u)
+                                   for a, b in zip(poses[:-1], poses[1:])])
 
     def _route_path(self, u: _UAVState, opt: _Option, length: float) -> Path:
         """The route's legs with the length beyond their sum given to one leg
