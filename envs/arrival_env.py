@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from bisect import bisect_right
 from collections import OrderedDict
 from dataclasses import replace
 from typing import Any
@@ -329,6 +330,7 @@ class SimultaneousArrivalEnv(ParallelEnv):
         self._decisions = 0
         self._last_decision = np.zeros(n)
         self._pred = None
+        self._quiet = None
         self._flags: dict[int, list[str]] = {}
         conflict = self._conflicts_now()
         self._pred_prev = conflict
@@ -529,6 +531,8 @@ class SimultaneousArrivalEnv(ParallelEnv):
         inner = 0
         first = True
         flags: dict[int, list[str]] = {}
+        # a callback sees every step: then no step is skipped
+        bulk = self.on_world_step is None
         while True:
             win, j, revealed, rew_l, lost_l, intr_l, arr_l, collided, trunc = self._advance(
                 replanned if first else [False] * n)
@@ -561,6 +565,8 @@ class SimultaneousArrivalEnv(ParallelEnv):
             going = still
             if not going or flags:
                 break
+            if bulk:
+                inner += self._skip_quiet(going)
         eta_l = w.arrival_time.tolist()
         for a in going:
             i = idx[a]
@@ -584,6 +590,74 @@ class SimultaneousArrivalEnv(ParallelEnv):
             self._last_decision[idx[a]] = t
         self._finish(live, terms, truncs, infos)
         return observations, rewards, terms, truncs, infos
+
+    def _skip_quiet(self, going: list[str]) -> int:
+        """Advance the world over the steps after the current one in which nothing
+        happens for :meth:`_run_to_event`, in bulk; returns how many.
+
+        A quiet step is one the per-step loop would book as nothing: no penalty, no
+        arrival, no reveal, no change of the predicted conflicts, no periodic event
+        of an agent of ``going``, before ``max_steps``. It adds ``0.0`` to every
+        reward sum (exact), leaves the flags and the cost untouched and changes only
+        ``world.k`` and the smallest separation seen. Only steps inside both the
+        current step window and the cached prediction are skipped, so the windows
+        and predictions are made at the same steps, with the same arguments, as the
+        per-step loop makes them (a table filled in other chunks could differ in
+        its last bits). The quiet steps are found from the window's and the
+        prediction's arrays, once per window, prediction, visibility and set of
+        agents (``self._quiet``), then by bisection."""
+        w = self.world
+        k = w.k
+        win, p = w.win, self._pred
+        if (win is None or p is None or not win.k0 <= k < win.k1 or not p[2] <= k < p[3]
+                or p[0] != w.path_version or p[1] != w.visible_version):
+            return 0
+        q = self._quiet
+        # the periodic events depend on the last decisions, which every decision moves
+        last = None if self.config.decision_interval is None else self._last_decision.tolist()
+        if not (q is not None and q[0] is win and q[1] is p and q[2] == going
+                and q[3] == self.max_steps and q[4] <= k and q[6] == last):
+            q = self._quiet = self._quiet_steps(going)
+        busy = q[5]
+        nxt = busy[bisect_right(busy, k)]  # the next busy step (or the range's end)
+        s = nxt - k - 1
+        if s > 0:
+            j0 = k + 1 - win.k0
+            # the smallest separation over the skipped rows, as the loop's running
+            # minimum takes it (fmin: a nan never replaces a number there either)
+            mind = float(np.fmin.reduce(win.min_distance[j0: j0 + s]))
+            if mind < self._min_sep:
+                self._min_sep = mind
+            w.k = k + s
+        return s
+
+    def _quiet_steps(self, going: list[str]) -> tuple:
+        """The cache of :meth:`_skip_quiet`: ``(window, prediction, going, max_steps,
+        first step, busy)``, ``busy`` the sorted steps after the current one, inside
+        the window and the prediction, at which the per-step loop must run (see
+        :meth:`_skip_quiet`), then the first step past them."""
+        w, cfg = self.world, self.config
+        k, win, p = w.k, w.win, self._pred
+        hi = min(win.k1, p[3], self.max_steps)  # steps k + 1 .. hi - 1 may be skipped
+        j0, j1 = k + 1 - win.k0, hi - win.k0
+        busy = win.events[j0:j1] | win.arrivals[j0:j1]
+        if w.threats:  # a pop-up threat revealed
+            busy |= (win.sensed[j0:j1] & ~w.visible).any(axis=1)
+        # the predicted conflicts change (against the previous step's row, as
+        # _new_events compares them; the current step's row is _pred_prev)
+        c = p[5][k - p[2]: hi - p[2]]
+        busy |= (c[1:] != c[:-1]).any(axis=1)
+        interval = cfg.decision_interval
+        if interval is not None and going:
+            # _new_events' periodic test, elementwise in the same float operations
+            # (t = k dt, a product, as World.t)
+            t = np.arange(k + 1, hi) * w.dt
+            last = self._last_decision[[self.agent_name_mapping[a] for a in going]]
+            busy |= ((t[:, None] - last[None, :]) >= interval - 1e-9 * interval).any(axis=1)
+        steps = (np.flatnonzero(busy) + (k + 1)).tolist()
+        steps.append(hi)
+        last = None if interval is None else self._last_decision.tolist()
+        return (win, p, list(going), self.max_steps, k, steps, last)
 
     def _finish(self, live, terms, truncs, infos, ended: bool = True) -> None:
         """``ended`` False: no agent of ``live`` terminated or was truncated."""

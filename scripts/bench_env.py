@@ -96,8 +96,8 @@ def bench_env(sizes: Sequence[int] = (3, 10), families: Sequence[str] | None = N
           + (f", medians of {repeats} rounds" if repeats > 1 else ""))
     for n in sizes:
         goal = 25.0 if n <= 3 else 60.0
-        print(f"\n{n} UAVs (goal: {goal:g}x MPE under the mix; MPE re-measured next to each family, "
-              "since the machine's load drifts)")
+        print(f"\n{n} UAVs (goal: {goal:g}x MPE under the mix; MPE re-measured next to "
+              "each family, since the machine's load drifts)")
         print(f"  {'family':9s} {'MPE':>7s} {'keep':>8s} {'x MPE':>6s} {'mix':>8s} {'x MPE':>6s} "
               f"{'random':>8s} {'x MPE':>6s} {'mix replans/step':>16s} {'planning s':>10s}")
         for fam in families:
