@@ -638,7 +638,8 @@ class SimultaneousArrivalEnv(ParallelEnv):
         :meth:`_skip_quiet`), then the first step past them."""
         w, cfg = self.world, self.config
         k, win, p = w.k, w.win, self._pred
-        hi = min(win.k1, p[3], self.max_steps)  # steps k + 1 .. hi - 1 may be skipped
+        # steps k + 1 .. hi - 1 may be skipped (none if max_steps was lowered below k)
+        hi = max(min(win.k1, p[3], self.max_steps), k + 1)
         j0, j1 = k + 1 - win.k0, hi - win.k0
         busy = win.events[j0:j1] | win.arrivals[j0:j1]
         if w.threats:  # a pop-up threat revealed

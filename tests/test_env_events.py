@@ -153,6 +153,61 @@ def test_an_events_step_is_the_sum_of_the_steps_it_spans():
         assert decisions <= ra["steps"] / 10, (decisions, ra["steps"])
 
 
+def _digest(out) -> list:
+    """The outputs of a step (or a reset) as comparable values, arrays by bytes."""
+    if isinstance(out, dict):
+        return [(k, _digest(v)) for k, v in sorted(out.items())]
+    if isinstance(out, (list, tuple)):
+        return [_digest(v) for v in out]
+    if isinstance(out, np.ndarray):
+        return [out.dtype.str, out.shape, out.tobytes()]
+    if isinstance(out, float):
+        return ["float", out.hex()]  # 0.0 and -0.0 differ here
+    return [type(out).__name__, repr(out)]
+
+
+@pytest.mark.parametrize("kw", [
+    dict(family="dubins", action_reference="route", action_mode="discrete",
+         route_preview=True),
+    dict(family="clothoid", action_reference="absolute", action_mode="continuous",
+         threats="mixed", n_uavs=3, max_steps=70, terminate_on_collision=True),
+    dict(family="dubins3d", dim=3, action_reference="planner", action_mode="discrete",
+         decision_interval=0.7, n_uavs=3, blocked_events=True),
+])
+def test_the_quiet_inner_steps_skipped_in_bulk_change_nothing(kw):
+    """An events step skips the inner steps in which nothing happens in bulk; with an
+    ``on_world_step`` callback it runs every step in turn. The two give the same
+    outputs, bit for bit, and the same world after every step."""
+    kw = {**POPUP, "decisions": "events", **kw}
+    ticks = []
+
+    def rollout(callback: bool, seed: int) -> tuple[list, int]:
+        env = parallel_env(**kw)
+        if callback:
+            env.on_world_step = lambda e: ticks.append(e.world.k)
+        rng = np.random.default_rng(seed)
+        out = [_digest(env.reset(seed=seed))]
+        while env.agents:
+            acts = {}
+            for a in env.agents:  # mostly keep: long runs of inner steps
+                sp = env.action_space(a)
+                if rng.random() < 0.3:
+                    acts[a] = (int(rng.integers(sp.n)) if hasattr(sp, "n") else
+                               rng.uniform(-1.0, 1.0, sp.shape).astype(np.float32))
+            res = env.step(acts)
+            w = env.world
+            out.append(_digest((res, env.state(), w.k, w.arrived, w.visible,
+                                env._min_sep, env.summary)))
+        return out, env.world.k
+
+    for seed in range(3):
+        ticks.clear()
+        a, _ = rollout(False, seed)
+        b, k = rollout(True, seed)
+        assert a == b, seed
+        assert ticks == list(range(1, k + 1))  # the callback saw every step
+
+
 def _independent_conflict(env, i: int) -> bool:
     """A loss of separation of flying UAV i within the look-ahead, every path kept,
     from the path objects (not the world's tables)."""
