@@ -566,7 +566,7 @@ class SimultaneousArrivalEnv(ParallelEnv):
             if not going or flags:
                 break
             if bulk:
-                inner += self._skip_quiet(going)
+                inner += self._skip_quiet(going, acc, lost_any, intr_any)
         eta_l = w.arrival_time.tolist()
         for a in going:
             i = idx[a]
@@ -591,15 +591,20 @@ class SimultaneousArrivalEnv(ParallelEnv):
         self._finish(live, terms, truncs, infos)
         return observations, rewards, terms, truncs, infos
 
-    def _skip_quiet(self, going: list[str]) -> int:
+    def _skip_quiet(self, going: list[str], acc: list, lost_any: list, intr_any: list
+                    ) -> int:
         """Advance the world over the steps after the current one in which nothing
-        happens for :meth:`_run_to_event`, in bulk; returns how many.
+        but penalties happens for :meth:`_run_to_event`, in bulk; returns how many.
 
-        A quiet step is one the per-step loop would book as nothing: no penalty, no
-        arrival, no reveal, no change of the predicted conflicts, no periodic event
-        of an agent of ``going``, before ``max_steps``. It adds ``0.0`` to every
-        reward sum (exact), leaves the flags and the cost untouched and changes only
-        ``world.k`` and the smallest separation seen. Only steps inside both the
+        A quiet step is one in which the per-step loop would book no arrival, no
+        reveal, no change of the predicted conflicts, no periodic event of an agent
+        of ``going``, no collision that ends the episode, before ``max_steps``; with
+        no penalty either it adds ``0.0`` to every reward sum (exact) and changes
+        only ``world.k`` and the smallest separation seen. The penalties of the
+        quiet steps that have some are booked here as the loop books them: the same
+        float operations per step and UAV, summed into ``acc`` (the reward sums of
+        ``going``) and the costs in step order (``np.add.accumulate`` adds
+        sequentially, not pairwise), flags and counters alike. Only steps inside both the
         current step window and the cached prediction are skipped, so the windows
         and predictions are made at the same steps, with the same arguments, as the
         per-step loop makes them (a table filled in other chunks could differ in
@@ -618,11 +623,15 @@ class SimultaneousArrivalEnv(ParallelEnv):
         if not (q is not None and q[0] is win and q[1] is p and q[2] == going
                 and q[3] == self.max_steps and q[4] <= k and q[6] == last):
             q = self._quiet = self._quiet_steps(going)
-        busy = q[5]
+        busy, pen = q[5], q[7]
         nxt = busy[bisect_right(busy, k)]  # the next busy step (or the range's end)
         s = nxt - k - 1
         if s > 0:
             j0 = k + 1 - win.k0
+            p0, p1 = bisect_right(pen, k), bisect_right(pen, nxt - 1)
+            if p1 > p0:  # quiet steps with penalties
+                self._book_penalties(win, [x - win.k0 for x in pen[p0:p1]], going, acc,
+                                     lost_any, intr_any)
             # the smallest separation over the skipped rows, as the loop's running
             # minimum takes it (fmin: a nan never replaces a number there either)
             mind = float(np.fmin.reduce(win.min_distance[j0: j0 + s]))
@@ -633,15 +642,19 @@ class SimultaneousArrivalEnv(ParallelEnv):
 
     def _quiet_steps(self, going: list[str]) -> tuple:
         """The cache of :meth:`_skip_quiet`: ``(window, prediction, going, max_steps,
-        first step, busy)``, ``busy`` the sorted steps after the current one, inside
-        the window and the prediction, at which the per-step loop must run (see
-        :meth:`_skip_quiet`), then the first step past them."""
+        first step, busy, last decisions, penalties)``: ``busy`` the sorted steps
+        after the current one, inside the window and the prediction, at which the
+        per-step loop must run (see :meth:`_skip_quiet`), then the first step past
+        them; ``penalties`` the other steps with a penalty."""
         w, cfg = self.world, self.config
         k, win, p = w.k, w.win, self._pred
         # steps k + 1 .. hi - 1 may be skipped (none if max_steps was lowered below k)
         hi = max(min(win.k1, p[3], self.max_steps), k + 1)
         j0, j1 = k + 1 - win.k0, hi - win.k0
-        busy = win.events[j0:j1] | win.arrivals[j0:j1]
+        ev = win.events[j0:j1]
+        busy = win.arrivals[j0:j1].copy()
+        if cfg.terminate_on_collision:  # a lost separation ends the episode
+            busy |= win.pairs_lost[j0:j1] > 0
         if w.threats:  # a pop-up threat revealed
             busy |= (win.sensed[j0:j1] & ~w.visible).any(axis=1)
         # the predicted conflicts change (against the previous step's row, as
@@ -657,8 +670,33 @@ class SimultaneousArrivalEnv(ParallelEnv):
             busy |= ((t[:, None] - last[None, :]) >= interval - 1e-9 * interval).any(axis=1)
         steps = (np.flatnonzero(busy) + (k + 1)).tolist()
         steps.append(hi)
+        pen = (np.flatnonzero(ev & ~busy) + (k + 1)).tolist()
         last = None if interval is None else self._last_decision.tolist()
-        return (win, p, list(going), self.max_steps, k, steps, last)
+        return (win, p, list(going), self.max_steps, k, steps, last, pen)
+
+    def _book_penalties(self, win, rows: list, going: list[str], acc: list,
+                        lost_any: list, intr_any: list) -> None:
+        """The penalties of window ``rows`` (steps with a lost separation or an
+        intrusion and nothing else, see :meth:`_skip_quiet`), booked as
+        :meth:`_advance` and :meth:`_run_to_event` book them step by step."""
+        cfg = self.config
+        lost, intr = win.lost_any[rows], win.intruding[rows]
+        # rewards.step_penalty as _advance writes it, elementwise (no replan after
+        # an events step's first inner step: w_replan times False)
+        pen = cfg.w_separation * lost + cfg.w_intrusion * intr + cfg.w_replan * False
+        cost = self._cost
+        c = np.add.accumulate(np.concatenate([np.array([cost], dtype=float), pen]))[-1]
+        self._cost[:] = c.tolist()
+        idx = [self.agent_name_mapping[a] for a in going]
+        a0 = np.array([[acc[i] for i in idx]], dtype=float)
+        r = np.add.accumulate(np.concatenate([a0, -pen[:, idx]]))[-1].tolist()
+        la, ia = lost[:, idx].any(axis=0).tolist(), intr[:, idx].any(axis=0).tolist()
+        for m, i in enumerate(idx):
+            acc[i] = r[m]
+            lost_any[i] = lost_any[i] or la[m]
+            intr_any[i] = intr_any[i] or ia[m]
+        self._collisions += int(win.pairs_lost[rows].sum())
+        self._intrusions += int(intr.sum())
 
     def _finish(self, live, terms, truncs, infos, ended: bool = True) -> None:
         """``ended`` False: no agent of ``live`` terminated or was truncated."""

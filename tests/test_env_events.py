@@ -197,7 +197,8 @@ def test_the_quiet_inner_steps_skipped_in_bulk_change_nothing(kw):
             res = env.step(acts)
             w = env.world
             out.append(_digest((res, env.state(), w.k, w.arrived, w.visible,
-                                env._min_sep, env.summary)))
+                                env._min_sep, env._cost, env._collisions,
+                                env._intrusions, env.summary)))
         return out, env.world.k
 
     for seed in range(3):
