@@ -1371,7 +1371,8 @@ class _Coordinator:
                 low = self._apart_F(m, ts[None, :], P, E, v, kap, sig, I[:, None], J[:, None])
                 for k in np.flatnonzero(np.any(low < need[:, None], axis=1)):
                     i, j = int(I[k]), int(J[k])
-                    found = self._pair_apart(i, j, P, E, v, kap, sig, float(need[k]), ts)
+                    found = self._pair_apart(i, j, P, E, v, kap, sig, float(need[k]), ts,
+                                             low[k])
                     if found is not None:
                         out.append((found[0], found[1], i, j, name))
         return out
@@ -1387,7 +1388,7 @@ class _Coordinator:
                 + _turn_integral(aj, v[j] * t, kap[j], sig[j]))
 
     @classmethod
-    def _pair_apart(cls, i: int, j: int, P, E, v, kap, sig, need: float, ts):
+    def _pair_apart(cls, i: int, j: int, P, E, v, kap, sig, need: float, ts, low=None):
         """The least over the times ``ts`` of the bound of :meth:`_turn_apart` for
         UAVs i, j, and its time, when it is below ``need``; else None.
 
@@ -1395,11 +1396,21 @@ class _Coordinator:
         r_j(0)| + (v_i + v_j) t`` (``|dJ/dalpha| <= v t``), so its maximum over a
         grid of directions plus that constant times half the grid step bounds its
         maximum; the cells that could hold more than the grid's best are searched
-        again on a grid ``_BOUND_SPLIT`` times finer (at most ``_BOUND_CELLS``)."""
+        again on a grid ``_BOUND_SPLIT`` times finer (at most ``_BOUND_CELLS``).
+
+        ``low`` (optional, one per time) are values of ``F`` at some direction,
+        lower bounds of its maximum and so of the bound: a time where one is
+        already at ``need`` (with room for rounding) cannot give a bound below it,
+        and its grid is not searched (the bound is the same as with every grid)."""
         tol = 1e-9 * (1.0 + need)
         half = math.pi / _BOUND_DIRECTIONS
         phi = (np.arange(_BOUND_DIRECTIONS) + 0.5) * (2.0 * half)
         m = np.column_stack([np.cos(phi), np.sin(phi)])
+        rows = (np.arange(len(ts)) if low is None else
+                np.flatnonzero(~(np.asarray(low) >= need - tol + 1e-12 * (1.0 + need))))
+        if rows.size == 0:
+            return None
+        ts = ts[rows]
         vals = cls._apart_F(m[None, :, :], ts[:, None], P, E, v, kap, sig, i, j)
         lip = float(np.linalg.norm(P[i] - P[j])) + (v[i] + v[j]) * ts
         off = ((np.arange(_BOUND_SPLIT) + 0.5) / _BOUND_SPLIT * 2.0 - 1.0) * half
