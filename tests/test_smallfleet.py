@@ -1,0 +1,72 @@
+"""The small-fleet shortcuts of the turn-apart proof decide as the full search does."""
+
+import math
+
+import numpy as np
+import pytest
+from unison.planners import coordination as C
+from unison.planners.families import get_family
+from unison.planners.scenario import UAV, Scenario
+
+
+def _close_pairs(n_cases: int, seed: int = 0):
+    """Two UAVs departing a few safety radii apart, on random converging headings."""
+    rng = np.random.default_rng(seed)
+    for _ in range(n_cases):
+        d = rng.uniform(1.5, 6.0)
+        u1 = UAV((0.0, 0.0, rng.uniform(-1.2, 1.2)), (40.0, 0.0, 0.0),
+                 kappa_max=float(rng.uniform(0.5, 2.0)), safety_radius=1.5)
+        u2 = UAV((0.0, d, rng.uniform(-1.2, 1.2)), (40.0, rng.uniform(4, 8), 0.0),
+                 kappa_max=float(rng.uniform(0.5, 2.0)), safety_radius=1.5,
+                 speed=float(rng.uniform(0.8, 1.2)))
+        yield Scenario((u1, u2))
+
+
+def _pair_inputs(sc, fam):
+    co = C._Coordinator(sc, get_family(fam), C.PlanConfig())
+    sharp = bool(co.fam.sharpness_limited)
+    v = np.array([u.speed for u in co.u])
+    kap = np.array([u.limits.kappa_max for u in co.u])
+    sig = np.array([u.limits.sigma_max if sharp else math.inf for u in co.u])
+    A = np.array([list(u.start)[:3] for u in co.u], dtype=float)
+    P, H = A[:, :2], A[:, 2]
+    E = np.column_stack([np.cos(H), np.sin(H)])
+    t_max = 4.0 * float(np.max(1.0 / kap + kap / sig)) / float(v.min())
+    ts = t_max * np.arange(1, C._BOUND_TIMES + 1) / C._BOUND_TIMES
+    return v, kap, sig, P, E, ts
+
+
+@pytest.mark.parametrize("fam", ["dubins", "clothoid"])
+def test_straight_flight_direction_is_below_a_brute_force_maximum(fam):
+    # the skip rests on F at the straight-flight direction being a lower bound of
+    # max_m F: against a dense brute-force maximization over directions
+    phi = np.linspace(0.0, 2.0 * math.pi, 20_000, endpoint=False)
+    m = np.column_stack([np.cos(phi), np.sin(phi)])
+    for sc in _close_pairs(12, seed=1):
+        v, kap, sig, P, E, ts = _pair_inputs(sc, fam)
+        gap = (P[0] - P[1])[None, :] + ts[:, None] * (v[0] * E[0] - v[1] * E[1])[None, :]
+        ms = gap / np.linalg.norm(gap, axis=1, keepdims=True)
+        low = C._Coordinator._apart_F(ms, ts, P, E, v, kap, sig, 0, 1)
+        brute = C._Coordinator._apart_F(m[None, :, :], ts[:, None], P, E, v, kap, sig, 0, 1)
+        # F is Lipschitz in the angle (constant |r_i - r_j| + (v_i + v_j) t): the
+        # grid's maximum plus half a step of that bounds the maximum from above
+        lip = np.linalg.norm(P[0] - P[1]) + (v[0] + v[1]) * ts
+        assert np.all(low <= brute.max(axis=1) + lip * math.pi / phi.size + 1e-12)
+        # and no less than the straight flights' distance
+        assert np.all(low >= np.linalg.norm(gap, axis=1) - 1e-12)
+
+
+@pytest.mark.parametrize("fam", ["dubins", "clothoid"])
+def test_pair_apart_with_lower_bounds_equals_the_full_grid(fam):
+    found = 0
+    for sc in _close_pairs(60, seed=2):
+        v, kap, sig, P, E, ts = _pair_inputs(sc, fam)
+        need = 3.0
+        gap = (P[0] - P[1])[None, :] + ts[:, None] * (v[0] * E[0] - v[1] * E[1])[None, :]
+        ms = gap / np.linalg.norm(gap, axis=1, keepdims=True)
+        low = C._Coordinator._apart_F(ms, ts, P, E, v, kap, sig, 0, 1)
+        full = C._Coordinator._pair_apart(0, 1, P, E, v, kap, sig, need, ts)
+        fast = C._Coordinator._pair_apart(0, 1, P, E, v, kap, sig, need, ts, low)
+        assert fast == full
+        found += full is not None
+    assert found >= 5  # the cases exercise the proof, not only its absence
