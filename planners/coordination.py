@@ -116,6 +116,12 @@ def _turn_integral(alpha, s, kappa, sigma) -> np.ndarray:
     alpha, s, kappa, sigma = np.broadcast_arrays(*(np.asarray(x, dtype=float)
                                                   for x in (alpha, s, kappa, sigma)))
     lim = np.isfinite(sigma)
+    if not lim.any():  # a curvature bound alone (Dubins): the same terms, no Fresnel part
+        s_star = (alpha + 0.0) / kappa
+        b = np.minimum(s, s_star)
+        out = np.maximum(s - s_star, 0.0) + 0.0
+        g_b = np.where(b > 0.0, kappa * b - 0.0, 0.0)
+        return out + np.where(b > 0.0, (np.sin(alpha - 0.0) - np.sin(alpha - g_b)) / kappa, 0.0)
     sg = np.where(lim, sigma, 1.0)
     s1 = np.where(lim, kappa / sg, 0.0)
     d1 = np.where(lim, 0.5 * kappa * kappa / sg, 0.0)
@@ -128,6 +134,19 @@ def _turn_integral(alpha, s, kappa, sigma) -> np.ndarray:
         lim, np.sqrt(math.pi / sg) * (np.cos(alpha) * fc + np.sin(alpha) * fs), 0.0)
     g_b = np.where(b > s1, kappa * b - d1, d1)
     return out + np.where(b > s1, (np.sin(alpha - d1) - np.sin(alpha - g_b)) / kappa, 0.0)
+
+
+def _pairs_within(P: np.ndarray, r: float) -> np.ndarray:
+    """``cKDTree(P).query_pairs(r, output_type="ndarray")``, in its order; two points
+    without the tree, whose cost is most of a small fleet's turn-apart proof (a
+    distance within rounding of ``r`` asks the tree)."""
+    if len(P) == 2:
+        d = math.sqrt(float((P[0, 0] - P[1, 0]) ** 2 + (P[0, 1] - P[1, 1]) ** 2))
+        if d < r * (1.0 - 1e-9):
+            return np.array([[0, 1]], dtype=np.intp)
+        if d > r * (1.0 + 1e-9):
+            return np.empty((0, 2), dtype=np.intp)
+    return cKDTree(P).query_pairs(r, output_type="ndarray")
 
 
 def _box_gap(lo: np.ndarray, hi: np.ndarray, lo2: np.ndarray, hi2: np.ndarray) -> np.ndarray:
@@ -1356,7 +1375,7 @@ class _Coordinator:
         for name, P, H in (("after departure", A[:, :2], A[:, 2]),
                            ("before arrival", B[:, :2], B[:, 2] + math.pi)):
             E = np.column_stack([np.cos(H), np.sin(H)])
-            ij = cKDTree(P).query_pairs(reach, output_type="ndarray")
+            ij = _pairs_within(P, reach)
             for c in range(0, len(ij), 4096):  # bounded memory: 4096 pairs x the times
                 I, J = ij[c: c + 4096, 0], ij[c: c + 4096, 1]
                 need = R[I] + R[J]
