@@ -693,6 +693,16 @@ class Family(ABC):
                  rtol: float = 1e-9) -> Path:
         """A flyable path of length ``length`` (relative tolerance ``rtol``)."""
 
+    def build_length(self, start, goal, params: dict, limits: Limits) -> float:
+        """The length of :meth:`build`'s path when it exists and is flyable under
+        ``limits``, else NaN (a length scan's one number; families may give it
+        without making the path)."""
+        try:
+            p = self.build(start, goal, params, limits)
+        except (NoPathError, ValueError):
+            return math.nan
+        return p.length if p.is_flyable(limits) else math.nan
+
     def build_via(self, start, waypoint, goal, params: dict, limits: Limits,
                   flyable_only: bool = False) -> Path:
         """``start -> waypoint`` by :meth:`shortest`, then ``waypoint -> goal`` by

@@ -723,11 +723,7 @@ class _Coordinator:
 
     def _build_length(self, u: _UAVState, opt: _Option, t: float) -> float:
         self.family_calls += 1
-        try:
-            p = self.fam.build(u.start, u.goal, self._params(u, opt, t), u.limits)
-        except (NoPathError, ValueError):
-            return math.nan
-        return p.length if p.is_flyable(u.limits) else math.nan
+        return self.fam.build_length(u.start, u.goal, self._params(u, opt, t), u.limits)
 
     def _scan(self, u: _UAVState, opt: _Option) -> tuple[np.ndarray, np.ndarray]:
         key = ("scan", opt)

@@ -1092,6 +1092,25 @@ class DubinsFamily(RadiusFamily):
         word, r = self.word_and_radius(params, limits)
         return path(start, goal, word, radius=r)
 
+    def build_length(self, start, goal, params: dict, limits: Limits) -> float:
+        """:meth:`build`'s length (NaN where it raises or the path is not flyable),
+        by the same numbers without the path object."""
+        if type(self).build is not DubinsFamily.build:
+            return super().build_length(start, goal, params, limits)
+        try:
+            word, r = self.word_and_radius(params, limits)
+            s, g = as_pose2d(start, "start"), as_pose2d(goal, "goal")
+            r = check_positive("radius", r)
+        except ValueError:
+            return math.nan
+        segs = _WORD_FN[word](_Goal(s, g), r, r)
+        if segs is None:
+            return math.nan
+        info = _leg_chain(s.x, s.y, s.heading, *_WORD_TURNS[word], *segs, r, r)[3]
+        length, kmax = info.tolist()[:2]
+        # Path.is_flyable, in the plane: the curvature bound alone
+        return length if not kmax > limits.kappa_max * (1 + 1e-9) + 1e-9 else math.nan
+
     def shortest(self, start, goal, limits: Limits) -> DubinsPath:
         """The shortest CSC path at r_min."""
         return _shortest_of(start, goal, limits.r_min, self.words)

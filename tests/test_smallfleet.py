@@ -70,3 +70,32 @@ def test_pair_apart_with_lower_bounds_equals_the_full_grid(fam):
         assert fast == full
         found += full is not None
     assert found >= 5  # the cases exercise the proof, not only its absence
+
+
+def test_dubins_build_length_equals_the_built_path():
+    # the scan's length without the path object: the same number as build's path,
+    # NaN exactly where build raises or its path is not flyable
+    from unison.planners.base import Family, NoPathError
+    fam = get_family("dubins")
+    rng = np.random.default_rng(3)
+    seen = {"nan": 0, "len": 0}
+    for _ in range(400):
+        u = UAV((0.0, 0.0, rng.uniform(-3, 3)),
+                (rng.uniform(-6, 20), rng.uniform(-6, 6), rng.uniform(-3, 3)),
+                kappa_max=float(rng.uniform(0.3, 2.0)))
+        lim = u.limits
+        lo, hi = fam.param_bounds(lim)["radius"]
+        word = str(rng.choice(list(fam.words) + ["LRL", "XYZ"]))
+        r = float(rng.choice([lo, hi, rng.uniform(lo, hi), 0.5 * lo, 2.0 * hi]))
+        params = {"word": word, "radius": r}
+        got = fam.build_length(u.start, u.target, params, lim)
+        ref = Family.build_length(fam, u.start, u.target, params, lim)
+        try:
+            p = fam.build(u.start, u.target, params, lim)
+            want = p.length if p.is_flyable(lim) else math.nan
+        except (NoPathError, ValueError):
+            want = math.nan
+        assert (math.isnan(got) and math.isnan(want)) or got == want
+        assert (math.isnan(ref) and math.isnan(want)) or ref == want
+        seen["nan" if math.isnan(want) else "len"] += 1
+    assert seen["nan"] > 20 and seen["len"] > 100
