@@ -1233,6 +1233,34 @@ def _length_table_nb(start, goal, r, words, bs, bi):
 
 
 @njit(cache=True)
+def _length_columns_nb(start, goal, radii, words):
+    """:func:`_length_table_nb` of every candidate at each of ``radii``, as columns:
+    ``keys`` (sign of n, root index, word position; as ``int()`` truncates them) in
+    the order they first appear, and ``cols[k, n]`` the length of key k at radius n
+    (NaN where that word does not exist; the last row of a key at one radius)."""
+    tables = [_length_table_nb(start, goal, radii[n], words, 0.0, 0.0)
+              for n in range(radii.size)]
+    total = 0
+    for t in tables:
+        total += t.shape[0]
+    keys = np.empty((total, 3), np.int64)
+    cols = np.full((total, radii.size), np.nan)
+    K = 0
+    for n in range(radii.size):
+        t = tables[n]
+        for q in range(t.shape[0]):
+            a, b, c = int(t[q, 0]), int(t[q, 1]), int(t[q, 2])
+            k = 0
+            while k < K and not (keys[k, 0] == a and keys[k, 1] == b and keys[k, 2] == c):
+                k += 1
+            if k == K:
+                keys[K, 0], keys[K, 1], keys[K, 2] = a, b, c
+                K += 1
+            cols[k, n] = t[q, 3]
+    return keys[:K], cols[:K]
+
+
+@njit(cache=True)
 def _via_nb(sx, sy, sz, sh, sc, wx, wy, wz, wh, wc, gx, gy, gz, gh, gc, w, r, r_first, words,
             kappa_max, climb_max, flyable_only):
     """:meth:`Dubins3DFamily.build_via` in one call: the second leg (:func:`_path_nb`,
@@ -1363,11 +1391,27 @@ class Dubins3DFamily(RadiusFamily):
         target = check_positive("length", length)
         rtol = check_positive("rtol", rtol)
         radii = geomspace(limits.r_min, limits.radius_max, self.n_grid)
-        tables = [_lengths(a, b, r, self.words) for r in radii.tolist()]
-        keys = sorted({k for t in tables for k in t})
+        # the tables of _lengths at every radius, as one column per (branch, word):
+        # the same compiled calls, without a dict per radius
+        A, B = np.array(tuple(a)), np.array(tuple(b))
+        words, widx = self.words, dubins._word_indices(self.words)
+        keys, table = _length_columns_nb(A, B, radii, widx)
+        cols = {((sg, i), words[j]): table[k] for k, (sg, i, j) in enumerate(keys.tolist())}
+
+        def word_length(r: float, key) -> float:  # _word_length, from A and B
+            w1 = dubins._word_indices((key[1],))
+            L = None
+            for sg, i, _, x in _length_table_nb(A, B, r, w1, float(key[0][0]),
+                                                float(key[0][1])).tolist():
+                if (int(sg), int(i)) == key[0]:
+                    L = x
+            if L is None:
+                raise _Missing
+            return L
+
         best: Path | None = None
-        for key in keys:  # (branch, word)
-            vals = np.array([t.get(key, math.nan) for t in tables]) - target
+        for key in sorted(cols):  # (branch, word)
+            vals = cols[key] - target
             # the intervals with both ends finite and no same-sign product, in one pass
             v0, v1 = vals[:-1], vals[1:]
             for i in np.flatnonzero(np.isfinite(v0) & np.isfinite(v1)
@@ -1377,7 +1421,7 @@ class Dubins3DFamily(RadiusFamily):
                     break
                 try:
                     r_star = radii[i] if f0 == 0.0 else brentq(
-                        lambda r, key=key: _word_length(a, b, key[1], r, key[0]) - target,
+                        lambda r, key=key: word_length(r, key) - target,
                         radii[i], radii[i + 1], xtol=1e-15 * radii[i + 1],
                         rtol=4 * np.finfo(float).eps, maxiter=200)
                     p = path(a, b, key[1], radius=r_star, branch=key[0])

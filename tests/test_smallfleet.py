@@ -99,3 +99,55 @@ def test_dubins_build_length_equals_the_built_path():
         assert (math.isnan(ref) and math.isnan(want)) or ref == want
         seen["nan" if math.isnan(want) else "len"] += 1
     assert seen["nan"] > 20 and seen["len"] > 100
+
+
+def _lengthen3d_reference(fam, start, goal, length, limits, rtol=1e-9):
+    """Dubins3DFamily.lengthen as it was: a dict of lengths per radius."""
+    from scipy.optimize import brentq
+    from unison.planners import dubins3d as D
+    from unison.planners.base import NoPathError, as_pose3d
+    a, b = as_pose3d(start, "start"), as_pose3d(goal, "goal")
+    radii = D.geomspace(limits.r_min, limits.radius_max, fam.n_grid)
+    tables = [D._lengths(a, b, r, fam.words) for r in radii.tolist()]
+    best = None
+    for key in sorted({k for t in tables for k in t}):
+        vals = np.array([t.get(key, math.nan) for t in tables]) - length
+        v0, v1 = vals[:-1], vals[1:]
+        for i in np.flatnonzero(np.isfinite(v0) & np.isfinite(v1) & ~(v0 * v1 > 0.0)).tolist():
+            if best is not None and radii[i] >= best.params["radius"]:
+                break
+            try:
+                r_star = radii[i] if vals[i] == 0.0 else brentq(
+                    lambda r, key=key: D._word_length(a, b, key[1], r, key[0]) - length,
+                    radii[i], radii[i + 1], xtol=1e-15 * radii[i + 1],
+                    rtol=4 * np.finfo(float).eps, maxiter=200)
+                p = D.path(a, b, key[1], radius=r_star, branch=key[0])
+            except (NoPathError, D._Missing):
+                continue
+            if abs(p.length - length) <= rtol * length:
+                if best is None or p.params["radius"] < best.params["radius"]:
+                    best = p
+                break
+    return best
+
+
+def test_dubins3d_lengthen_equals_the_per_radius_tables():
+    from unison.planners.base import NoPathError
+    fam = get_family("dubins3d")
+    rng = np.random.default_rng(4)
+    done = 0
+    for _ in range(40):
+        u = UAV((0.0, 0.0, 0.0, rng.uniform(-3, 3), 0.0),
+                (rng.uniform(5, 30), rng.uniform(-10, 10), rng.uniform(-4, 4),
+                 rng.uniform(-3, 3), 0.0), kappa_max=float(rng.uniform(0.3, 1.5)))
+        lim = u.limits
+        L = fam.shortest(u.start, u.target, lim).length * float(rng.uniform(1.0, 1.6))
+        ref = _lengthen3d_reference(fam, u.start, u.target, L, lim)
+        try:
+            got = fam.lengthen(u.start, u.target, L, lim)
+        except NoPathError:
+            assert ref is None
+            continue
+        assert ref is not None and got.length == ref.length and got.params == ref.params
+        done += 1
+    assert done >= 20
