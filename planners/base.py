@@ -703,6 +703,10 @@ class Family(ABC):
             return math.nan
         return p.length if p.is_flyable(limits) else math.nan
 
+    def build_lengths(self, start, goal, params_list, limits: Limits) -> list[float]:
+        """:meth:`build_length` of each of ``params_list`` (a scan along a ray)."""
+        return [self.build_length(start, goal, p, limits) for p in params_list]
+
     def build_via(self, start, waypoint, goal, params: dict, limits: Limits,
                   flyable_only: bool = False) -> Path:
         """``start -> waypoint`` by :meth:`shortest`, then ``waypoint -> goal`` by

@@ -729,7 +729,9 @@ class _Coordinator:
         key = ("scan", opt)
         if key not in u.min_cache:
             ts = np.linspace(0.0, 1.0, self.cfg.scan_points)
-            u.min_cache[key] = (ts, np.array([self._build_length(u, opt, t) for t in ts]))
+            self.family_calls += len(ts)  # one build per point, as _build_length counts
+            u.min_cache[key] = (ts, np.array(self.fam.build_lengths(
+                u.start, u.goal, [self._params(u, opt, t) for t in ts], u.limits)))
         return u.min_cache[key]
 
     def _solve_word(self, u: _UAVState, opt: _Option, length: float) -> Path:

@@ -620,6 +620,26 @@ def _leg_chain(x, y, h, s0, s_mid, s1, a0, mid, a1, r0, r1):
     return table, cum, angles, np.array([cum[-1], kmax, rows[0, 5], rows[1, 5], rows[2, 5]])
 
 
+@njit(cache=True)
+def _csc_lengths_nb(g, s0: int, s1: int, x, y, h, t0, t_mid, t1, radii, kappa_max):
+    """Per radius of ``radii``, the length of the CSC word of turns ``(s0, s1)``
+    (``_WORD_TURNS`` ``(t0, t_mid, t1)``) from pose ``(x, y, h)`` at that common
+    radius, as :class:`DubinsPath` has it, when it exists and is flyable under
+    ``kappa_max`` (Path.is_flyable in the plane); NaN otherwise. The same compiled
+    calls as :func:`path`, in one loop."""
+    out = np.empty(radii.size)
+    for n in range(radii.size):
+        r = radii[n]
+        segs = _csc(g, s0, s1, r, r)
+        if segs is None:
+            out[n] = np.nan
+            continue
+        a0, mid, a1 = (0.0, 0.0, 0.0) if segs is None else segs
+        info = _leg_chain(x, y, h, t0, t_mid, t1, a0, mid, a1, r, r)[3]
+        out[n] = np.nan if info[1] > kappa_max * (1 + 1e-9) + 1e-9 else info[0]
+    return out
+
+
 def _check_word(word) -> str:
     if word not in WORDS:
         raise ValueError(f"word must be one of {WORDS}, got {word!r}")
@@ -1110,6 +1130,32 @@ class DubinsFamily(RadiusFamily):
         length, kmax = info.tolist()[:2]
         # Path.is_flyable, in the plane: the curvature bound alone
         return length if not kmax > limits.kappa_max * (1 + 1e-9) + 1e-9 else math.nan
+
+    def build_lengths(self, start, goal, params_list, limits: Limits) -> list[float]:
+        """:meth:`build_length` of each of ``params_list``: a scan of one CSC word
+        (radii valid as given) in one compiled call."""
+        if type(self).build is not DubinsFamily.build or not params_list:
+            return super().build_lengths(start, goal, params_list, limits)
+        word = params_list[0].get("word") if type(params_list[0]) is dict else None
+        radii = []
+        for params in params_list:
+            if type(params) is not dict or params.get("word") != word:
+                return super().build_lengths(start, goal, params_list, limits)
+            try:
+                w, r = self.word_and_radius(params, limits)
+                r = check_positive("radius", r)
+            except ValueError:
+                return super().build_lengths(start, goal, params_list, limits)
+            radii.append(r)
+        if word not in CSC_WORDS:
+            return super().build_lengths(start, goal, params_list, limits)
+        try:
+            s, g = as_pose2d(start, "start"), as_pose2d(goal, "goal")
+        except ValueError:
+            return [math.nan] * len(params_list)
+        s0, s1 = (1 if word[0] == "L" else -1), (1 if word[2] == "L" else -1)
+        return _csc_lengths_nb(_Goal(s, g), s0, s1, s.x, s.y, s.heading, *_WORD_TURNS[word],
+                               np.array(radii, dtype=float), limits.kappa_max).tolist()
 
     def shortest(self, start, goal, limits: Limits) -> DubinsPath:
         """The shortest CSC path at r_min."""

@@ -151,3 +151,28 @@ def test_dubins3d_lengthen_equals_the_per_radius_tables():
         assert ref is not None and got.length == ref.length and got.params == ref.params
         done += 1
     assert done >= 20
+
+
+def test_dubins_build_lengths_scan_equals_one_by_one():
+    # the coordinator's ray scan (one word, radii log-spaced over the bounds) in one
+    # compiled call: the numbers of build_length, NaN where it has NaN
+    fam = get_family("dubins")
+    rng = np.random.default_rng(6)
+    nan_seen = 0
+    for _ in range(150):
+        u = UAV((0.0, 0.0, rng.uniform(-3, 3)),
+                (rng.uniform(-6, 20), rng.uniform(-6, 6), rng.uniform(-3, 3)),
+                kappa_max=float(rng.uniform(0.3, 2.0)))
+        lim = u.limits
+        lo, hi = fam.param_bounds(lim)["radius"]
+        word = str(rng.choice(fam.words))
+        ps = [{"word": word, "radius": lo * (hi / lo) ** t} for t in np.linspace(0.0, 1.0, 25)]
+        if rng.random() < 0.2:  # mixed or invalid lists take the one-by-one way
+            ps[3] = {"word": "LRL", "radius": 0.5 * lo}
+        got = fam.build_lengths(u.start, u.target, ps, lim)
+        want = [fam.build_length(u.start, u.target, p, lim) for p in ps]
+        assert len(got) == len(want)
+        for x, y in zip(got, want):
+            assert (math.isnan(x) and math.isnan(y)) or x == y
+        nan_seen += sum(math.isnan(y) for y in want)
+    assert nan_seen > 0
