@@ -633,6 +633,9 @@ def _per_uav(name: str, v: Any, n: int) -> np.ndarray:
     return np.broadcast_to(a, (n,)).astype(float)
 
 
+_FEW_PATHS = 8  # check: up to this many paths, their pairs' window boxes without the index
+
+
 def _window_boxes(P: np.ndarray, w: int) -> tuple[np.ndarray, np.ndarray]:
     """Per path and time window of ``w`` intervals, the AABB of its samples
     (both window ends included): (N, n_windows, dim) each."""
@@ -731,13 +734,20 @@ def check(paths: Sequence[Path], radii: Any, threats: Sequence = (), known_only:
     lo_all, hi_all = P.min(axis=1) - pad[:, None], P.max(axis=1) + pad[:, None]
     wlo, whi = _window_boxes(P, window)
     n_win, dim = wlo.shape[1], wlo.shape[2]
-    I, J = overlapping_boxes((wlo - pad[:, None, None]).reshape(-1, dim),
-                             (whi + pad[:, None, None]).reshape(-1, dim),
-                             groups=np.tile(np.arange(n_win), n))
-    # box k is window k % n_win of path k // n_win; one box per path and window,
-    # so the paths of a pair differ, in order, and a pair meeting in several
-    # windows is listed once
-    pk = np.unique(I // n_win * n + J // n_win)
+    blo, bhi = wlo - pad[:, None, None], whi + pad[:, None, None]
+    if n <= _FEW_PATHS and np.all(np.isfinite(blo)) and np.all(np.isfinite(bhi)):
+        # a few paths: every pair's boxes window by window, the exact test the
+        # index's candidates get (the index finds every overlap), in (i, j) order
+        a, b = np.triu_indices(n, 1)
+        meet = np.all((blo[a] <= bhi[b]) & (blo[b] <= bhi[a]), axis=2).any(axis=1)
+        pk = (a * n + b)[meet].astype(np.int64)
+    else:
+        I, J = overlapping_boxes(blo.reshape(-1, dim), bhi.reshape(-1, dim),
+                                 groups=np.tile(np.arange(n_win), n))
+        # box k is window k % n_win of path k // n_win; one box per path and window,
+        # so the paths of a pair differ, in order, and a pair meeting in several
+        # windows is listed once
+        pk = np.unique(I // n_win * n + J // n_win)
     I, J = pk // n, pk % n
     n_pruned = n * (n - 1) // 2 - int(I.size)
 

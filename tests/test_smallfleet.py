@@ -176,3 +176,22 @@ def test_dubins_build_lengths_scan_equals_one_by_one():
             assert (math.isnan(x) and math.isnan(y)) or x == y
         nan_seen += sum(math.isnan(y) for y in want)
     assert nan_seen > 0
+
+
+def test_safety_check_few_paths_equals_the_box_index(monkeypatch):
+    # a few paths' window boxes compared pair by pair list what the spatial index
+    # lists: the same reports as with the index alone
+    from unison.planners import safety
+    from unison.planners import scenarios as S
+    fam = get_family("dubins")
+    for seed in range(12):
+        n = 2 + seed % 5
+        sc = S.generate(n, seed=seed, n_threats=2, pairing="random" if seed % 2 else "parallel")
+        paths = [fam.shortest(u.start, u.target, u.limits) for u in sc.uavs]
+        radii = [u.safety_radius for u in sc.uavs]
+        fast = safety.check(paths, radii, sc.threats)
+        monkeypatch.setattr(safety, "_FEW_PATHS", 0)
+        slow = safety.check(paths, radii, sc.threats)
+        monkeypatch.setattr(safety, "_FEW_PATHS", 8)
+        assert repr(fast) == repr(slow)
+        assert [repr(p) for p in fast.pairs] == [repr(p) for p in slow.pairs]
