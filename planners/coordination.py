@@ -149,6 +149,19 @@ def _pairs_within(P: np.ndarray, r: float) -> np.ndarray:
     return cKDTree(P).query_pairs(r, output_type="ndarray")
 
 
+def _pairs_near(X: np.ndarray, r: float) -> np.ndarray:
+    """Pairs ``(i, j)``, i < j, of the points ``X`` at most ``r`` apart, and for a
+    few points possibly some a rounding more: every pair of
+    ``cKDTree(X).query_pairs(r)``, for callers that test the distance again (and
+    sort the pairs themselves)."""
+    n = len(X)
+    if n > 16:
+        return cKDTree(X).query_pairs(r, output_type="ndarray")
+    a, b = np.triu_indices(n, 1)
+    d = np.sqrt(np.sum((X[a] - X[b]) ** 2, axis=1))
+    return np.column_stack([a, b])[d <= r * (1.0 + 1e-9) + 1e-300]
+
+
 def _box_gap(lo: np.ndarray, hi: np.ndarray, lo2: np.ndarray, hi2: np.ndarray) -> np.ndarray:
     """Euclidean gap between the boxes ``[lo, hi]`` (n, dim) and the box ``[lo2, hi2]``
     (0 where they meet): a lower bound of the distance between any points of the
@@ -1295,8 +1308,7 @@ class _Coordinator:
             # the pairs within the largest sum of radii, from a KD-tree (a lattice's
             # columns would make a sweep on x quadratic; the radius has room for
             # rounding), in the order a sweep on x meets them; the first too close
-            ij = cKDTree(xyz).query_pairs(2.0 * radii.max() * (1.0 + 1e-9),
-                                          output_type="ndarray")
+            ij = _pairs_near(xyz, 2.0 * radii.max() * (1.0 + 1e-9))
             rank = np.empty(len(xyz), dtype=np.intp)
             rank[np.argsort(xyz[:, 0])] = np.arange(len(xyz))
             ra, rb = rank[ij[:, 0]], rank[ij[:, 1]]

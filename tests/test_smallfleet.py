@@ -195,3 +195,26 @@ def test_safety_check_few_paths_equals_the_box_index(monkeypatch):
         monkeypatch.setattr(safety, "_FEW_PATHS", 8)
         assert repr(fast) == repr(slow)
         assert [repr(p) for p in fast.pairs] == [repr(p) for p in slow.pairs]
+
+
+def test_impossible_few_uavs_equals_the_kd_tree(monkeypatch):
+    # starts or targets too close: the same first pair and words as with the tree
+    from scipy.spatial import cKDTree
+    rng = np.random.default_rng(8)
+    reasons = set()
+    for _ in range(80):
+        n = int(rng.integers(2, 7))
+        pts = rng.uniform(0.0, 6.0, (n, 2))
+        uavs = tuple(UAV((float(x), float(y), 0.0), (float(x) + 40.0, float(y) + rng.uniform(-9, 9),
+                                                     0.0), safety_radius=1.0)
+                     for x, y in pts)
+        sc = Scenario(uavs)
+        co = C._Coordinator(sc, get_family("dubins"), C.PlanConfig())
+        fast = co.impossible()
+        monkeypatch.setattr(C, "_pairs_near", lambda X, r: cKDTree(X).query_pairs(
+            r, output_type="ndarray"))
+        slow = C._Coordinator(sc, get_family("dubins"), C.PlanConfig()).impossible()
+        monkeypatch.undo()
+        assert fast == slow
+        reasons.add(fast.split(" are ")[0])
+    assert len(reasons) > 5
