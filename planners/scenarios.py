@@ -69,6 +69,17 @@ def _min_pair_distance(p: np.ndarray) -> float:
     return float(d[:, 1].min())
 
 
+def _closer_than(p: np.ndarray, d: float) -> bool:
+    """``_min_pair_distance(p) < d``; a few points by their pairs at once, and the
+    KD-tree's own figure where that is within rounding of ``d``."""
+    if 2 <= len(p) <= 16:
+        a, b = np.triu_indices(len(p), 1)
+        m = float(np.sqrt(np.min(np.sum((p[a] - p[b]) ** 2, axis=1))))
+        if m > d * (1.0 + 1e-9):
+            return False
+    return _min_pair_distance(p) < d
+
+
 def generate(n_uavs: int, dim: int = 2, seed: int = 0, n_threats: int = 0,
              popup_fraction: float = 0.0, kappa_max: float = 1.0,
              safety_radius: float = 1.5, sensor_radius: float = 20.0, speed: float = 1.0,
@@ -138,7 +149,7 @@ def generate(n_uavs: int, dim: int = 2, seed: int = 0, n_threats: int = 0,
             t_pts = np.column_stack([t_xy, zt])
         else:
             s_pts, t_pts = s_xy, t_xy
-        if _min_pair_distance(s_pts) < sp or _min_pair_distance(t_pts) < sp:
+        if _closer_than(s_pts, sp) or _closer_than(t_pts, sp):
             continue  # cannot happen by construction; kept as the stated guarantee
         if np.min(np.linalg.norm(t_pts - s_pts, axis=1)) < min_st:
             continue

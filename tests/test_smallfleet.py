@@ -218,3 +218,16 @@ def test_impossible_few_uavs_equals_the_kd_tree(monkeypatch):
         assert fast == slow
         reasons.add(fast.split(" are ")[0])
     assert len(reasons) > 5
+
+
+def test_closer_than_equals_the_kd_tree_minimum():
+    from unison.planners.scenarios import _closer_than, _min_pair_distance
+    rng = np.random.default_rng(9)
+    hits = 0
+    for _ in range(400):
+        n = int(rng.integers(1, 20))
+        p = rng.uniform(0.0, 10.0, (n, int(rng.integers(2, 4))))
+        d = float(rng.uniform(0.1, 4.0)) if rng.random() < 0.8 else _min_pair_distance(p)
+        assert _closer_than(p, d) == (_min_pair_distance(p) < d)
+        hits += _closer_than(p, d)
+    assert 50 < hits < 350
