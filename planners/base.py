@@ -44,6 +44,21 @@ def check_finite(name: str, value: Any) -> float:
     return v
 
 
+_TRIU: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+
+
+def triu_pairs(n: int) -> tuple[np.ndarray, np.ndarray]:
+    """``np.triu_indices(n, 1)``, cached per ``n`` (read-only arrays): the pairs
+    ``i < j`` of n items in row order, without rebuilding them per call."""
+    got = _TRIU.get(n)
+    if got is None:
+        a, b = np.triu_indices(n, 1)
+        a.flags.writeable = False
+        b.flags.writeable = False
+        got = _TRIU[n] = (a, b)
+    return got
+
+
 def check_positive(name: str, value: Any) -> float:
     """Return ``value`` as a float > 0, or raise ``ValueError`` naming ``name``."""
     v = check_finite(name, value)

@@ -83,7 +83,7 @@ from scipy.spatial import cKDTree
 from scipy.special import fresnel
 
 from . import safety as _safety
-from .base import Family, Limits, NoPathError, Path, PiecewisePath, check_int
+from .base import Family, Limits, NoPathError, Path, PiecewisePath, check_int, triu_pairs
 from .families import get_family
 from .routes import VisibilityGraph, footprints
 from .waypoints import via, waypoint_pose
@@ -157,7 +157,7 @@ def _pairs_near(X: np.ndarray, r: float) -> np.ndarray:
     n = len(X)
     if n > 16:
         return cKDTree(X).query_pairs(r, output_type="ndarray")
-    a, b = np.triu_indices(n, 1)
+    a, b = triu_pairs(n)
     d = np.sqrt(np.sum((X[a] - X[b]) ** 2, axis=1))
     return np.column_stack([a, b])[d <= r * (1.0 + 1e-9) + 1e-300]
 

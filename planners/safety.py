@@ -43,7 +43,7 @@ from typing import Any
 import numpy as np
 from scipy.spatial import cKDTree
 
-from .base import Path, check_positive
+from .base import Path, check_positive, triu_pairs
 
 _MAX_SAMPLES = 200_001        # hard bound on any grid
 _GOLDEN_ITERS = 80            # bracket shrinks by 0.618**80 ~ 2e-17
@@ -738,7 +738,7 @@ def check(paths: Sequence[Path], radii: Any, threats: Sequence = (), known_only:
     if n <= _FEW_PATHS and np.all(np.isfinite(blo)) and np.all(np.isfinite(bhi)):
         # a few paths: every pair's boxes window by window, the exact test the
         # index's candidates get (the index finds every overlap), in (i, j) order
-        a, b = np.triu_indices(n, 1)
+        a, b = triu_pairs(n)
         meet = np.all((blo[a] <= bhi[b]) & (blo[b] <= bhi[a]), axis=2).any(axis=1)
         pk = (a * n + b)[meet].astype(np.int64)
     else:

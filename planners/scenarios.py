@@ -44,7 +44,7 @@ import math
 import numpy as np
 from scipy.spatial import cKDTree
 
-from .base import check_finite, check_int, check_positive
+from .base import check_finite, check_int, check_positive, triu_pairs
 from .scenario import UAV, Box, Circle, Cylinder, Rect, Scenario
 
 __all__ = ["NAMES", "generate", "named"]
@@ -73,7 +73,7 @@ def _closer_than(p: np.ndarray, d: float) -> bool:
     """``_min_pair_distance(p) < d``; a few points by their pairs at once, and the
     KD-tree's own figure where that is within rounding of ``d``."""
     if 2 <= len(p) <= 16:
-        a, b = np.triu_indices(len(p), 1)
+        a, b = triu_pairs(len(p))
         m = float(np.sqrt(np.min(np.sum((p[a] - p[b]) ** 2, axis=1))))
         if m > d * (1.0 + 1e-9):
             return False
