@@ -1348,6 +1348,32 @@ class Dubins3DFamily(RadiusFamily):
         word, r = self.word_and_radius(params, limits)
         return path(start, goal, word, radius=r)
 
+    def build_length(self, start, goal, params: dict, limits: Limits) -> float:
+        """:meth:`build`'s length (NaN where it raises or the path is not flyable),
+        from the compiled construction's figures without the path object."""
+        if type(self).build is not Dubins3DFamily.build:
+            return super().build_length(start, goal, params, limits)
+        try:
+            word, r = self.word_and_radius(params, limits)
+            a, b = as_pose3d(start, "start"), as_pose3d(goal, "goal")
+            r = check_positive("radius", r)
+        except ValueError:
+            return math.nan
+        info = _path_nb(np.array(tuple(a)), np.array(tuple(b)), dubins.WORDS.index(word),
+                        r, r, 0.0, 0.0)[2].tolist()
+        if info[0] == 0.0:
+            return math.nan
+        length, kmax, climb = info[12], info[13], info[14]
+        # Path.is_flyable of the Dubins3DPath (its torsion is 0)
+        tol = 1e-9
+        if kmax > limits.kappa_max * (1 + tol) + tol:
+            return math.nan
+        if limits.tau_max is not None and 0.0 > limits.tau_max * (1 + tol) + tol:
+            return math.nan
+        if limits.climb_max is not None and climb > limits.climb_max + tol:
+            return math.nan
+        return length
+
     def shortest(self, start, goal, limits: Limits) -> Path:
         return shortest(start, goal, limits.r_min, words=self.words)
 

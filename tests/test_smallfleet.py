@@ -231,3 +231,36 @@ def test_closer_than_equals_the_kd_tree_minimum():
         assert _closer_than(p, d) == (_min_pair_distance(p) < d)
         hits += _closer_than(p, d)
     assert 50 < hits < 350
+
+
+def test_dubins3d_build_length_equals_the_built_path():
+    from unison.planners.base import Family, NoPathError
+    fam = get_family("dubins3d")
+    rng = np.random.default_rng(10)
+    seen = {"nan": 0, "len": 0}
+    for _ in range(300):
+        kw = {}
+        if rng.random() < 0.4:
+            kw["max_climb"] = float(rng.uniform(0.05, 0.6))
+        if rng.random() < 0.3:
+            kw["tau_max"] = float(rng.uniform(0.1, 1.0))
+        u = UAV((0.0, 0.0, 0.0, rng.uniform(-3, 3), 0.0),
+                (rng.uniform(-5, 25), rng.uniform(-8, 8), rng.uniform(-6, 6),
+                 rng.uniform(-3, 3), float(rng.uniform(-0.3, 0.3))),
+                kappa_max=float(rng.uniform(0.3, 1.5)), **kw)
+        lim = u.limits
+        lo, hi = fam.param_bounds(lim)["radius"]
+        word = str(rng.choice(list(fam.words) + ["LRL", "XYZ"]))
+        r = float(rng.choice([lo, hi, rng.uniform(lo, hi), 0.5 * lo]))
+        params = {"word": word, "radius": r}
+        got = fam.build_length(u.start, u.target, params, lim)
+        try:
+            p = fam.build(u.start, u.target, params, lim)
+            want = p.length if p.is_flyable(lim) else math.nan
+        except (NoPathError, ValueError):
+            want = math.nan
+        ref = Family.build_length(fam, u.start, u.target, params, lim)
+        assert (math.isnan(got) and math.isnan(want)) or got == want
+        assert (math.isnan(ref) and math.isnan(want)) or ref == want
+        seen["nan" if math.isnan(want) else "len"] += 1
+    assert seen["nan"] > 20 and seen["len"] > 80
