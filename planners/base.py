@@ -44,6 +44,21 @@ def check_finite(name: str, value: Any) -> float:
     return v
 
 
+_TRIU: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+
+
+def triu_pairs(n: int) -> tuple[np.ndarray, np.ndarray]:
+    """``np.triu_indices(n, 1)``, cached per ``n`` (read-only arrays): the pairs
+    ``i < j`` of n items in row order, without rebuilding them per call."""
+    got = _TRIU.get(n)
+    if got is None:
+        a, b = np.triu_indices(n, 1)
+        a.flags.writeable = False
+        b.flags.writeable = False
+        got = _TRIU[n] = (a, b)
+    return got
+
+
 def check_positive(name: str, value: Any) -> float:
     """Return ``value`` as a float > 0, or raise ``ValueError`` naming ``name``."""
     v = check_finite(name, value)
@@ -692,6 +707,20 @@ class Family(ABC):
     def lengthen(self, start, goal, length: float, limits: Limits,
                  rtol: float = 1e-9) -> Path:
         """A flyable path of length ``length`` (relative tolerance ``rtol``)."""
+
+    def build_length(self, start, goal, params: dict, limits: Limits) -> float:
+        """The length of :meth:`build`'s path when it exists and is flyable under
+        ``limits``, else NaN (a length scan's one number; families may give it
+        without making the path)."""
+        try:
+            p = self.build(start, goal, params, limits)
+        except (NoPathError, ValueError):
+            return math.nan
+        return p.length if p.is_flyable(limits) else math.nan
+
+    def build_lengths(self, start, goal, params_list, limits: Limits) -> list[float]:
+        """:meth:`build_length` of each of ``params_list`` (a scan along a ray)."""
+        return [self.build_length(start, goal, p, limits) for p in params_list]
 
     def build_via(self, start, waypoint, goal, params: dict, limits: Limits,
                   flyable_only: bool = False) -> Path:

@@ -83,7 +83,7 @@ from scipy.spatial import cKDTree
 from scipy.special import fresnel
 
 from . import safety as _safety
-from .base import Family, Limits, NoPathError, Path, PiecewisePath, check_int
+from .base import Family, Limits, NoPathError, Path, PiecewisePath, check_int, triu_pairs
 from .families import get_family
 from .routes import VisibilityGraph, footprints
 from .waypoints import via, waypoint_pose
@@ -116,6 +116,12 @@ def _turn_integral(alpha, s, kappa, sigma) -> np.ndarray:
     alpha, s, kappa, sigma = np.broadcast_arrays(*(np.asarray(x, dtype=float)
                                                   for x in (alpha, s, kappa, sigma)))
     lim = np.isfinite(sigma)
+    if not lim.any():  # a curvature bound alone (Dubins): the same terms, no Fresnel part
+        s_star = (alpha + 0.0) / kappa
+        b = np.minimum(s, s_star)
+        out = np.maximum(s - s_star, 0.0) + 0.0
+        g_b = np.where(b > 0.0, kappa * b - 0.0, 0.0)
+        return out + np.where(b > 0.0, (np.sin(alpha - 0.0) - np.sin(alpha - g_b)) / kappa, 0.0)
     sg = np.where(lim, sigma, 1.0)
     s1 = np.where(lim, kappa / sg, 0.0)
     d1 = np.where(lim, 0.5 * kappa * kappa / sg, 0.0)
@@ -128,6 +134,32 @@ def _turn_integral(alpha, s, kappa, sigma) -> np.ndarray:
         lim, np.sqrt(math.pi / sg) * (np.cos(alpha) * fc + np.sin(alpha) * fs), 0.0)
     g_b = np.where(b > s1, kappa * b - d1, d1)
     return out + np.where(b > s1, (np.sin(alpha - d1) - np.sin(alpha - g_b)) / kappa, 0.0)
+
+
+def _pairs_within(P: np.ndarray, r: float) -> np.ndarray:
+    """``cKDTree(P).query_pairs(r, output_type="ndarray")``, in its order; two points
+    without the tree, whose cost is most of a small fleet's turn-apart proof (a
+    distance within rounding of ``r`` asks the tree)."""
+    if len(P) == 2:
+        d = math.sqrt(float((P[0, 0] - P[1, 0]) ** 2 + (P[0, 1] - P[1, 1]) ** 2))
+        if d < r * (1.0 - 1e-9):
+            return np.array([[0, 1]], dtype=np.intp)
+        if d > r * (1.0 + 1e-9):
+            return np.empty((0, 2), dtype=np.intp)
+    return cKDTree(P).query_pairs(r, output_type="ndarray")
+
+
+def _pairs_near(X: np.ndarray, r: float) -> np.ndarray:
+    """Pairs ``(i, j)``, i < j, of the points ``X`` at most ``r`` apart, and for a
+    few points possibly some a rounding more: every pair of
+    ``cKDTree(X).query_pairs(r)``, for callers that test the distance again (and
+    sort the pairs themselves)."""
+    n = len(X)
+    if n > 16:
+        return cKDTree(X).query_pairs(r, output_type="ndarray")
+    a, b = triu_pairs(n)
+    d = np.sqrt(np.sum((X[a] - X[b]) ** 2, axis=1))
+    return np.column_stack([a, b])[d <= r * (1.0 + 1e-9) + 1e-300]
 
 
 def _box_gap(lo: np.ndarray, hi: np.ndarray, lo2: np.ndarray, hi2: np.ndarray) -> np.ndarray:
@@ -704,17 +736,15 @@ class _Coordinator:
 
     def _build_length(self, u: _UAVState, opt: _Option, t: float) -> float:
         self.family_calls += 1
-        try:
-            p = self.fam.build(u.start, u.goal, self._params(u, opt, t), u.limits)
-        except (NoPathError, ValueError):
-            return math.nan
-        return p.length if p.is_flyable(u.limits) else math.nan
+        return self.fam.build_length(u.start, u.goal, self._params(u, opt, t), u.limits)
 
     def _scan(self, u: _UAVState, opt: _Option) -> tuple[np.ndarray, np.ndarray]:
         key = ("scan", opt)
         if key not in u.min_cache:
             ts = np.linspace(0.0, 1.0, self.cfg.scan_points)
-            u.min_cache[key] = (ts, np.array([self._build_length(u, opt, t) for t in ts]))
+            self.family_calls += len(ts)  # one build per point, as _build_length counts
+            u.min_cache[key] = (ts, np.array(self.fam.build_lengths(
+                u.start, u.goal, [self._params(u, opt, t) for t in ts], u.limits)))
         return u.min_cache[key]
 
     def _solve_word(self, u: _UAVState, opt: _Option, length: float) -> Path:
@@ -1278,8 +1308,7 @@ class _Coordinator:
             # the pairs within the largest sum of radii, from a KD-tree (a lattice's
             # columns would make a sweep on x quadratic; the radius has room for
             # rounding), in the order a sweep on x meets them; the first too close
-            ij = cKDTree(xyz).query_pairs(2.0 * radii.max() * (1.0 + 1e-9),
-                                          output_type="ndarray")
+            ij = _pairs_near(xyz, 2.0 * radii.max() * (1.0 + 1e-9))
             rank = np.empty(len(xyz), dtype=np.intp)
             rank[np.argsort(xyz[:, 0])] = np.arange(len(xyz))
             ra, rb = rank[ij[:, 0]], rank[ij[:, 1]]
@@ -1356,7 +1385,7 @@ class _Coordinator:
         for name, P, H in (("after departure", A[:, :2], A[:, 2]),
                            ("before arrival", B[:, :2], B[:, 2] + math.pi)):
             E = np.column_stack([np.cos(H), np.sin(H)])
-            ij = cKDTree(P).query_pairs(reach, output_type="ndarray")
+            ij = _pairs_within(P, reach)
             for c in range(0, len(ij), 4096):  # bounded memory: 4096 pairs x the times
                 I, J = ij[c: c + 4096, 0], ij[c: c + 4096, 1]
                 need = R[I] + R[J]
@@ -1371,7 +1400,8 @@ class _Coordinator:
                 low = self._apart_F(m, ts[None, :], P, E, v, kap, sig, I[:, None], J[:, None])
                 for k in np.flatnonzero(np.any(low < need[:, None], axis=1)):
                     i, j = int(I[k]), int(J[k])
-                    found = self._pair_apart(i, j, P, E, v, kap, sig, float(need[k]), ts)
+                    found = self._pair_apart(i, j, P, E, v, kap, sig, float(need[k]), ts,
+                                             low[k])
                     if found is not None:
                         out.append((found[0], found[1], i, j, name))
         return out
@@ -1387,7 +1417,7 @@ class _Coordinator:
                 + _turn_integral(aj, v[j] * t, kap[j], sig[j]))
 
     @classmethod
-    def _pair_apart(cls, i: int, j: int, P, E, v, kap, sig, need: float, ts):
+    def _pair_apart(cls, i: int, j: int, P, E, v, kap, sig, need: float, ts, low=None):
         """The least over the times ``ts`` of the bound of :meth:`_turn_apart` for
         UAVs i, j, and its time, when it is below ``need``; else None.
 
@@ -1395,11 +1425,21 @@ class _Coordinator:
         r_j(0)| + (v_i + v_j) t`` (``|dJ/dalpha| <= v t``), so its maximum over a
         grid of directions plus that constant times half the grid step bounds its
         maximum; the cells that could hold more than the grid's best are searched
-        again on a grid ``_BOUND_SPLIT`` times finer (at most ``_BOUND_CELLS``)."""
+        again on a grid ``_BOUND_SPLIT`` times finer (at most ``_BOUND_CELLS``).
+
+        ``low`` (optional, one per time) are values of ``F`` at some direction,
+        lower bounds of its maximum and so of the bound: a time where one is
+        already at ``need`` (with room for rounding) cannot give a bound below it,
+        and its grid is not searched (the bound is the same as with every grid)."""
         tol = 1e-9 * (1.0 + need)
         half = math.pi / _BOUND_DIRECTIONS
         phi = (np.arange(_BOUND_DIRECTIONS) + 0.5) * (2.0 * half)
         m = np.column_stack([np.cos(phi), np.sin(phi)])
+        rows = (np.arange(len(ts)) if low is None else
+                np.flatnonzero(~(np.asarray(low) >= need - tol + 1e-12 * (1.0 + need))))
+        if rows.size == 0:
+            return None
+        ts = ts[rows]
         vals = cls._apart_F(m[None, :, :], ts[:, None], P, E, v, kap, sig, i, j)
         lip = float(np.linalg.norm(P[i] - P[j])) + (v[i] + v[j]) * ts
         off = ((np.arange(_BOUND_SPLIT) + 0.5) / _BOUND_SPLIT * 2.0 - 1.0) * half
