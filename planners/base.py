@@ -708,19 +708,20 @@ class Family(ABC):
                  rtol: float = 1e-9) -> Path:
         """A flyable path of length ``length`` (relative tolerance ``rtol``)."""
 
-    def build_length(self, start, goal, params: dict, limits: Limits) -> float:
+    def _scan_length(self, start, goal, params: dict, limits: Limits) -> float:
         """The length of :meth:`build`'s path when it exists and is flyable under
-        ``limits``, else NaN (a length scan's one number; families may give it
-        without making the path)."""
+        ``limits``, else NaN: the coordinator's length scan (eq. 4.3.3's root
+        bracketing), where NaN marks a gap of the scan. Internal, as NaN is no
+        answer for a user; families may give it without making the path."""
         try:
             p = self.build(start, goal, params, limits)
         except (NoPathError, ValueError):
             return math.nan
         return p.length if p.is_flyable(limits) else math.nan
 
-    def build_lengths(self, start, goal, params_list, limits: Limits) -> list[float]:
-        """:meth:`build_length` of each of ``params_list`` (a scan along a ray)."""
-        return [self.build_length(start, goal, p, limits) for p in params_list]
+    def _scan_lengths(self, start, goal, params_list, limits: Limits) -> list[float]:
+        """:meth:`_scan_length` of each of ``params_list`` (a scan along a ray)."""
+        return [self._scan_length(start, goal, p, limits) for p in params_list]
 
     def build_via(self, start, waypoint, goal, params: dict, limits: Limits,
                   flyable_only: bool = False) -> Path:

@@ -736,14 +736,14 @@ class _Coordinator:
 
     def _build_length(self, u: _UAVState, opt: _Option, t: float) -> float:
         self.family_calls += 1
-        return self.fam.build_length(u.start, u.goal, self._params(u, opt, t), u.limits)
+        return self.fam._scan_length(u.start, u.goal, self._params(u, opt, t), u.limits)
 
     def _scan(self, u: _UAVState, opt: _Option) -> tuple[np.ndarray, np.ndarray]:
         key = ("scan", opt)
         if key not in u.min_cache:
             ts = np.linspace(0.0, 1.0, self.cfg.scan_points)
             self.family_calls += len(ts)  # one build per point, as _build_length counts
-            u.min_cache[key] = (ts, np.array(self.fam.build_lengths(
+            u.min_cache[key] = (ts, np.array(self.fam._scan_lengths(
                 u.start, u.goal, [self._params(u, opt, t) for t in ts], u.limits)))
         return u.min_cache[key]
 

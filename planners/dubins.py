@@ -1112,11 +1112,11 @@ class DubinsFamily(RadiusFamily):
         word, r = self.word_and_radius(params, limits)
         return path(start, goal, word, radius=r)
 
-    def build_length(self, start, goal, params: dict, limits: Limits) -> float:
+    def _scan_length(self, start, goal, params: dict, limits: Limits) -> float:
         """:meth:`build`'s length (NaN where it raises or the path is not flyable),
         by the same numbers without the path object."""
         if type(self).build is not DubinsFamily.build:
-            return super().build_length(start, goal, params, limits)
+            return super()._scan_length(start, goal, params, limits)
         try:
             word, r = self.word_and_radius(params, limits)
             s, g = as_pose2d(start, "start"), as_pose2d(goal, "goal")
@@ -1131,24 +1131,24 @@ class DubinsFamily(RadiusFamily):
         # Path.is_flyable, in the plane: the curvature bound alone
         return length if not kmax > limits.kappa_max * (1 + 1e-9) + 1e-9 else math.nan
 
-    def build_lengths(self, start, goal, params_list, limits: Limits) -> list[float]:
-        """:meth:`build_length` of each of ``params_list``: a scan of one CSC word
+    def _scan_lengths(self, start, goal, params_list, limits: Limits) -> list[float]:
+        """:meth:`_scan_length` of each of ``params_list``: a scan of one CSC word
         (radii valid as given) in one compiled call."""
         if type(self).build is not DubinsFamily.build or not params_list:
-            return super().build_lengths(start, goal, params_list, limits)
+            return super()._scan_lengths(start, goal, params_list, limits)
         word = params_list[0].get("word") if type(params_list[0]) is dict else None
         radii = []
         for params in params_list:
             if type(params) is not dict or params.get("word") != word:
-                return super().build_lengths(start, goal, params_list, limits)
+                return super()._scan_lengths(start, goal, params_list, limits)
             try:
                 w, r = self.word_and_radius(params, limits)
                 r = check_positive("radius", r)
             except ValueError:
-                return super().build_lengths(start, goal, params_list, limits)
+                return super()._scan_lengths(start, goal, params_list, limits)
             radii.append(r)
         if word not in CSC_WORDS:
-            return super().build_lengths(start, goal, params_list, limits)
+            return super()._scan_lengths(start, goal, params_list, limits)
         try:
             s, g = as_pose2d(start, "start"), as_pose2d(goal, "goal")
         except ValueError:

@@ -1348,11 +1348,11 @@ class Dubins3DFamily(RadiusFamily):
         word, r = self.word_and_radius(params, limits)
         return path(start, goal, word, radius=r)
 
-    def build_length(self, start, goal, params: dict, limits: Limits) -> float:
+    def _scan_length(self, start, goal, params: dict, limits: Limits) -> float:
         """:meth:`build`'s length (NaN where it raises or the path is not flyable),
         from the compiled construction's figures without the path object."""
         if type(self).build is not Dubins3DFamily.build:
-            return super().build_length(start, goal, params, limits)
+            return super()._scan_length(start, goal, params, limits)
         try:
             word, r = self.word_and_radius(params, limits)
             a, b = as_pose3d(start, "start"), as_pose3d(goal, "goal")

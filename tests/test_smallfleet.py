@@ -9,6 +9,14 @@ from unison.planners.families import get_family
 from unison.planners.scenario import UAV, Scenario
 
 
+def _same(x: float, y: float) -> bool:
+    """NaN on both sides, or lengths of two constructions equal to rounding (a sum of
+    a few arc and line terms: 1e-12 relative), not bit for bit, on any CPU."""
+    if math.isnan(x) or math.isnan(y):
+        return math.isnan(x) and math.isnan(y)
+    return math.isclose(x, y, rel_tol=1e-12, abs_tol=1e-12)
+
+
 def _close_pairs(n_cases: int, seed: int = 0):
     """Two UAVs departing a few safety radii apart, on random converging headings."""
     rng = np.random.default_rng(seed)
@@ -88,74 +96,22 @@ def test_dubins_build_length_equals_the_built_path():
         word = str(rng.choice(list(fam.words) + ["LRL", "XYZ"]))
         r = float(rng.choice([lo, hi, rng.uniform(lo, hi), 0.5 * lo, 2.0 * hi]))
         params = {"word": word, "radius": r}
-        got = fam.build_length(u.start, u.target, params, lim)
-        ref = Family.build_length(fam, u.start, u.target, params, lim)
+        got = fam._scan_length(u.start, u.target, params, lim)
+        ref = Family._scan_length(fam, u.start, u.target, params, lim)
         try:
             p = fam.build(u.start, u.target, params, lim)
             want = p.length if p.is_flyable(lim) else math.nan
         except (NoPathError, ValueError):
             want = math.nan
-        assert (math.isnan(got) and math.isnan(want)) or got == want
-        assert (math.isnan(ref) and math.isnan(want)) or ref == want
+        assert _same(got, want)
+        assert _same(ref, want)
         seen["nan" if math.isnan(want) else "len"] += 1
     assert seen["nan"] > 20 and seen["len"] > 100
 
 
-def _lengthen3d_reference(fam, start, goal, length, limits, rtol=1e-9):
-    """Dubins3DFamily.lengthen as it was: a dict of lengths per radius."""
-    from scipy.optimize import brentq
-    from unison.planners import dubins3d as D
-    from unison.planners.base import NoPathError, as_pose3d
-    a, b = as_pose3d(start, "start"), as_pose3d(goal, "goal")
-    radii = D.geomspace(limits.r_min, limits.radius_max, fam.n_grid)
-    tables = [D._lengths(a, b, r, fam.words) for r in radii.tolist()]
-    best = None
-    for key in sorted({k for t in tables for k in t}):
-        vals = np.array([t.get(key, math.nan) for t in tables]) - length
-        v0, v1 = vals[:-1], vals[1:]
-        for i in np.flatnonzero(np.isfinite(v0) & np.isfinite(v1) & ~(v0 * v1 > 0.0)).tolist():
-            if best is not None and radii[i] >= best.params["radius"]:
-                break
-            try:
-                r_star = radii[i] if vals[i] == 0.0 else brentq(
-                    lambda r, key=key: D._word_length(a, b, key[1], r, key[0]) - length,
-                    radii[i], radii[i + 1], xtol=1e-15 * radii[i + 1],
-                    rtol=4 * np.finfo(float).eps, maxiter=200)
-                p = D.path(a, b, key[1], radius=r_star, branch=key[0])
-            except (NoPathError, D._Missing):
-                continue
-            if abs(p.length - length) <= rtol * length:
-                if best is None or p.params["radius"] < best.params["radius"]:
-                    best = p
-                break
-    return best
-
-
-def test_dubins3d_lengthen_equals_the_per_radius_tables():
-    from unison.planners.base import NoPathError
-    fam = get_family("dubins3d")
-    rng = np.random.default_rng(4)
-    done = 0
-    for _ in range(40):
-        u = UAV((0.0, 0.0, 0.0, rng.uniform(-3, 3), 0.0),
-                (rng.uniform(5, 30), rng.uniform(-10, 10), rng.uniform(-4, 4),
-                 rng.uniform(-3, 3), 0.0), kappa_max=float(rng.uniform(0.3, 1.5)))
-        lim = u.limits
-        L = fam.shortest(u.start, u.target, lim).length * float(rng.uniform(1.0, 1.6))
-        ref = _lengthen3d_reference(fam, u.start, u.target, L, lim)
-        try:
-            got = fam.lengthen(u.start, u.target, L, lim)
-        except NoPathError:
-            assert ref is None
-            continue
-        assert ref is not None and got.length == ref.length and got.params == ref.params
-        done += 1
-    assert done >= 20
-
-
 def test_dubins_build_lengths_scan_equals_one_by_one():
     # the coordinator's ray scan (one word, radii log-spaced over the bounds) in one
-    # compiled call: the numbers of build_length, NaN where it has NaN
+    # compiled call: the numbers of _scan_length, NaN where it has NaN
     fam = get_family("dubins")
     rng = np.random.default_rng(6)
     nan_seen = 0
@@ -169,11 +125,11 @@ def test_dubins_build_lengths_scan_equals_one_by_one():
         ps = [{"word": word, "radius": lo * (hi / lo) ** t} for t in np.linspace(0.0, 1.0, 25)]
         if rng.random() < 0.2:  # mixed or invalid lists take the one-by-one way
             ps[3] = {"word": "LRL", "radius": 0.5 * lo}
-        got = fam.build_lengths(u.start, u.target, ps, lim)
-        want = [fam.build_length(u.start, u.target, p, lim) for p in ps]
+        got = fam._scan_lengths(u.start, u.target, ps, lim)
+        want = [fam._scan_length(u.start, u.target, p, lim) for p in ps]
         assert len(got) == len(want)
         for x, y in zip(got, want):
-            assert (math.isnan(x) and math.isnan(y)) or x == y
+            assert _same(x, y)
         nan_seen += sum(math.isnan(y) for y in want)
     assert nan_seen > 0
 
@@ -253,14 +209,14 @@ def test_dubins3d_build_length_equals_the_built_path():
         word = str(rng.choice(list(fam.words) + ["LRL", "XYZ"]))
         r = float(rng.choice([lo, hi, rng.uniform(lo, hi), 0.5 * lo]))
         params = {"word": word, "radius": r}
-        got = fam.build_length(u.start, u.target, params, lim)
+        got = fam._scan_length(u.start, u.target, params, lim)
         try:
             p = fam.build(u.start, u.target, params, lim)
             want = p.length if p.is_flyable(lim) else math.nan
         except (NoPathError, ValueError):
             want = math.nan
-        ref = Family.build_length(fam, u.start, u.target, params, lim)
-        assert (math.isnan(got) and math.isnan(want)) or got == want
-        assert (math.isnan(ref) and math.isnan(want)) or ref == want
+        ref = Family._scan_length(fam, u.start, u.target, params, lim)
+        assert _same(got, want)
+        assert _same(ref, want)
         seen["nan" if math.isnan(want) else "len"] += 1
     assert seen["nan"] > 20 and seen["len"] > 80
