@@ -339,6 +339,18 @@ class Limits:
     def r_min(self) -> float:
         return 1.0 / self.kappa_max
 
+    def admits(self, curvature: float, torsion: float = 0.0, climb: float = 0.0,
+               tol: float = 1e-9) -> bool:
+        """True when a path's largest curvature, torsion and climb angle respect
+        these bounds, to ``tol`` (relative and absolute; the climb absolute): the
+        test of :meth:`Path.is_flyable`, for callers that have the figures but no
+        path object."""
+        if curvature > self.kappa_max * (1 + tol) + tol:
+            return False
+        if self.tau_max is not None and torsion > self.tau_max * (1 + tol) + tol:
+            return False
+        return self.climb_max is None or not climb > self.climb_max + tol
+
 
 # --------------------------------------------------------------------------- paths
 
@@ -464,14 +476,14 @@ class Path(ABC):
 
     def is_flyable(self, limits: Limits, tol: float = 1e-9) -> bool:
         """True when curvature (3D: torsion, climb) respect ``limits``."""
-        if self.max_curvature > limits.kappa_max * (1 + tol) + tol:
+        if not limits.admits(self.max_curvature, tol=tol):
             return False
-        if self.dim == 3:
-            if limits.tau_max is not None and self.max_torsion > limits.tau_max * (1 + tol) + tol:
-                return False
-            if limits.climb_max is not None and self.max_climb > limits.climb_max + tol:
-                return False
-        return True
+        if self.dim != 3:
+            return True
+        # torsion and climb are sampled (4001 poses): only where they are bounded
+        tau = self.max_torsion if limits.tau_max is not None else 0.0
+        climb = self.max_climb if limits.climb_max is not None else 0.0
+        return limits.admits(0.0, tau, climb, tol)
 
     def __repr__(self) -> str:
         return f"<{type(self).__name__} kind={self.kind} length={self.length:.6g} {self.params}>"

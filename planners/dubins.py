@@ -1120,7 +1120,6 @@ class DubinsFamily(RadiusFamily):
         try:
             word, r = self.word_and_radius(params, limits)
             s, g = as_pose2d(start, "start"), as_pose2d(goal, "goal")
-            r = check_positive("radius", r)
         except ValueError:
             return math.nan
         segs = _WORD_FN[word](_Goal(s, g), r, r)
@@ -1128,8 +1127,7 @@ class DubinsFamily(RadiusFamily):
             return math.nan
         info = _leg_chain(s.x, s.y, s.heading, *_WORD_TURNS[word], *segs, r, r)[3]
         length, kmax = info.tolist()[:2]
-        # Path.is_flyable, in the plane: the curvature bound alone
-        return length if not kmax > limits.kappa_max * (1 + 1e-9) + 1e-9 else math.nan
+        return length if limits.admits(kmax) else math.nan
 
     def _scan_lengths(self, start, goal, params_list, limits: Limits) -> list[float]:
         """:meth:`_scan_length` of each of ``params_list``: a scan of one CSC word
@@ -1143,7 +1141,6 @@ class DubinsFamily(RadiusFamily):
                 return super()._scan_lengths(start, goal, params_list, limits)
             try:
                 w, r = self.word_and_radius(params, limits)
-                r = check_positive("radius", r)
             except ValueError:
                 return super()._scan_lengths(start, goal, params_list, limits)
             radii.append(r)

@@ -1356,7 +1356,6 @@ class Dubins3DFamily(RadiusFamily):
         try:
             word, r = self.word_and_radius(params, limits)
             a, b = as_pose3d(start, "start"), as_pose3d(goal, "goal")
-            r = check_positive("radius", r)
         except ValueError:
             return math.nan
         info = _path_nb(np.array(tuple(a)), np.array(tuple(b)), dubins.WORDS.index(word),
@@ -1364,15 +1363,8 @@ class Dubins3DFamily(RadiusFamily):
         if info[0] == 0.0:
             return math.nan
         length, kmax, climb = info[12], info[13], info[14]
-        # Path.is_flyable of the Dubins3DPath (its torsion is 0)
-        tol = 1e-9
-        if kmax > limits.kappa_max * (1 + tol) + tol:
-            return math.nan
-        if limits.tau_max is not None and 0.0 > limits.tau_max * (1 + tol) + tol:
-            return math.nan
-        if limits.climb_max is not None and climb > limits.climb_max + tol:
-            return math.nan
-        return length
+        # the Dubins3DPath's is_flyable: its arcs are planar, its torsion 0
+        return length if limits.admits(kmax, 0.0, climb) else math.nan
 
     def shortest(self, start, goal, limits: Limits) -> Path:
         return shortest(start, goal, limits.r_min, words=self.words)

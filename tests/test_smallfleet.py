@@ -17,6 +17,15 @@ def _same(x: float, y: float) -> bool:
     return math.isclose(x, y, rel_tol=1e-12, abs_tol=1e-12)
 
 
+def _planar_case(fam, rng):
+    """A UAV from the origin to a random pose up to 20 away, a random turn bound:
+    the UAV, its limits and the family's radius bounds."""
+    u = UAV((0.0, 0.0, rng.uniform(-3, 3)),
+            (rng.uniform(-6, 20), rng.uniform(-6, 6), rng.uniform(-3, 3)),
+            kappa_max=float(rng.uniform(0.3, 2.0)))
+    return (u, u.limits, *fam.param_bounds(u.limits)["radius"])
+
+
 def _close_pairs(n_cases: int, seed: int = 0):
     """Two UAVs departing a few safety radii apart, on random converging headings."""
     rng = np.random.default_rng(seed)
@@ -88,11 +97,7 @@ def test_dubins_build_length_equals_the_built_path():
     rng = np.random.default_rng(3)
     seen = {"nan": 0, "len": 0}
     for _ in range(400):
-        u = UAV((0.0, 0.0, rng.uniform(-3, 3)),
-                (rng.uniform(-6, 20), rng.uniform(-6, 6), rng.uniform(-3, 3)),
-                kappa_max=float(rng.uniform(0.3, 2.0)))
-        lim = u.limits
-        lo, hi = fam.param_bounds(lim)["radius"]
+        u, lim, lo, hi = _planar_case(fam, rng)
         word = str(rng.choice(list(fam.words) + ["LRL", "XYZ"]))
         r = float(rng.choice([lo, hi, rng.uniform(lo, hi), 0.5 * lo, 2.0 * hi]))
         params = {"word": word, "radius": r}
@@ -116,11 +121,7 @@ def test_dubins_build_lengths_scan_equals_one_by_one():
     rng = np.random.default_rng(6)
     nan_seen = 0
     for _ in range(150):
-        u = UAV((0.0, 0.0, rng.uniform(-3, 3)),
-                (rng.uniform(-6, 20), rng.uniform(-6, 6), rng.uniform(-3, 3)),
-                kappa_max=float(rng.uniform(0.3, 2.0)))
-        lim = u.limits
-        lo, hi = fam.param_bounds(lim)["radius"]
+        u, lim, lo, hi = _planar_case(fam, rng)
         word = str(rng.choice(fam.words))
         ps = [{"word": word, "radius": lo * (hi / lo) ** t} for t in np.linspace(0.0, 1.0, 25)]
         if rng.random() < 0.2:  # mixed or invalid lists take the one-by-one way
