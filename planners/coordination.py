@@ -136,19 +136,6 @@ def _turn_integral(alpha, s, kappa, sigma) -> np.ndarray:
     return out + np.where(b > s1, (np.sin(alpha - d1) - np.sin(alpha - g_b)) / kappa, 0.0)
 
 
-def _pairs_within(P: np.ndarray, r: float) -> np.ndarray:
-    """``cKDTree(P).query_pairs(r, output_type="ndarray")``, in its order; two points
-    without the tree, whose cost is most of a small fleet's turn-apart proof (a
-    distance within rounding of ``r`` asks the tree)."""
-    if len(P) == 2:
-        d = math.sqrt(float((P[0, 0] - P[1, 0]) ** 2 + (P[0, 1] - P[1, 1]) ** 2))
-        if d < r * (1.0 - 1e-9):
-            return np.array([[0, 1]], dtype=np.intp)
-        if d > r * (1.0 + 1e-9):
-            return np.empty((0, 2), dtype=np.intp)
-    return cKDTree(P).query_pairs(r, output_type="ndarray")
-
-
 def _pairs_near(X: np.ndarray, r: float) -> np.ndarray:
     """Pairs ``(i, j)``, i < j, of the points ``X`` at most ``r`` apart, and for a
     few points possibly some a rounding more: every pair of
@@ -1338,7 +1325,9 @@ class _Coordinator:
         if not pairs:
             return ""
         first = [p for p in pairs if p[4] == pairs[0][4]]
-        bound, t, i, j, name = min(first, key=lambda p: p[0])
+        # ties (a lattice's translated pairs) go to the first pair, not to the order
+        # in which the pairs were found
+        bound, t, i, j, name = min(first, key=lambda p: (p[0], p[2], p[3]))
         sharp = bool(self.fam.sharpness_limited)
         what = "curvature and sharpness" if sharp else "curvature"
         r = self.u[i].radius + self.u[j].radius
@@ -1385,7 +1374,7 @@ class _Coordinator:
         for name, P, H in (("after departure", A[:, :2], A[:, 2]),
                            ("before arrival", B[:, :2], B[:, 2] + math.pi)):
             E = np.column_stack([np.cos(H), np.sin(H)])
-            ij = _pairs_within(P, reach)
+            ij = _pairs_near(P, reach)  # a pair beyond reach has no bound below it
             for c in range(0, len(ij), 4096):  # bounded memory: 4096 pairs x the times
                 I, J = ij[c: c + 4096, 0], ij[c: c + 4096, 1]
                 need = R[I] + R[J]
